@@ -1,0 +1,108 @@
+//! The one error type of geoswim-core.
+//!
+//! Every variant carries the numbers or names a user needs to find the cause:
+//! the field of a configuration, the shape at which a computation failed.
+
+use std::path::PathBuf;
+
+/// Errors of geoswim-core. Bad input is always an `Err`, never a panic.
+#[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
+pub enum Error {
+    /// A preset name that does not exist.
+    #[error("unknown system preset '{name}' (known presets: {known})")]
+    UnknownPreset {
+        /// The name given.
+        name: String,
+        /// The known names, comma separated.
+        known: String,
+    },
+    /// A parameter outside its domain.
+    #[error("invalid value for '{field}': {message}")]
+    InvalidParameter {
+        /// Dotted path of the field, e.g. `drag_ratio` or `curvature.lengths`.
+        field: String,
+        /// What is wrong, with the value.
+        message: String,
+    },
+    /// A system file that does not parse (unknown key, wrong type, bad version).
+    #[error("cannot read system file {}: {message}", path.display())]
+    SystemFile {
+        /// The file.
+        path: PathBuf,
+        /// The parser's message, naming the key and line.
+        message: String,
+    },
+    /// A shape with the wrong number of coordinates.
+    #[error("shape has {got} coordinates but the system has {expected} shape variables")]
+    ShapeDimension {
+        /// Shape variables of the system.
+        expected: usize,
+        /// Coordinates given.
+        got: usize,
+    },
+    /// A shape with a NaN or infinite coordinate.
+    #[error("shape {shape:?} is not finite")]
+    NonFiniteShape {
+        /// The offending shape.
+        shape: Vec<f64>,
+    },
+    /// The body-velocity block ω_ξ of the Pfaffian cannot be inverted.
+    #[error(
+        "the drag block ω_ξ is singular at shape {shape:?} (reciprocal condition {rcond:.3e}): \
+         the body cannot resist some rigid motion (zero drag coefficient or drag ratio?)"
+    )]
+    SingularPfaffian {
+        /// Shape at which it happened.
+        shape: Vec<f64>,
+        /// Reciprocal condition number of the scaled ω_ξ.
+        rcond: f64,
+    },
+    /// The elongation model gave a non-positive stretch.
+    #[error("stretch λ = {lambda} ≤ 0 at curvature κ = {kappa} (shape {shape:?})")]
+    NonPositiveStretch {
+        /// Shape.
+        shape: Vec<f64>,
+        /// Local curvature.
+        kappa: f64,
+        /// Stretch.
+        lambda: f64,
+    },
+    /// A tabulated elongation curve asked outside its table.
+    #[error(
+        "curvature κ = {kappa} is outside the tabulated elongation curve [{lo}, {hi}] (shape {shape:?})"
+    )]
+    ElongationOutOfRange {
+        /// Shape.
+        shape: Vec<f64>,
+        /// Local curvature.
+        kappa: f64,
+        /// Table start.
+        lo: f64,
+        /// Table end.
+        hi: f64,
+    },
+    /// An operating-system error on a named file.
+    #[error("{action} {}: {source}", path.display())]
+    Io {
+        /// What was being done ("cannot read", "cannot write").
+        action: &'static str,
+        /// The file.
+        path: PathBuf,
+        /// The underlying error.
+        source: std::io::Error,
+    },
+}
+
+/// Result alias of geoswim-core.
+pub type Result<T> = std::result::Result<T, Error>;
+
+impl Error {
+    /// Shorthand for [`Error::InvalidParameter`].
+    pub fn invalid(field: impl Into<String>, message: impl Into<String>) -> Self {
+        Self::InvalidParameter {
+            field: field.into(),
+            message: message.into(),
+        }
+    }
+}

@@ -1,0 +1,205 @@
+//! Shape grids and fields of connection, metric and CCF, evaluated in parallel.
+//!
+//! Every grid point is computed independently by the same deterministic code,
+//! so a field is bit-identical whether it is computed on one thread or many.
+
+use nalgebra::Vector3;
+use rayon::prelude::*;
+
+use crate::ccf::constraint_curvature;
+use crate::error::{Error, Result};
+use crate::system::System;
+
+/// A tensor grid over the shape space: one axis of values per shape variable.
+/// Points are ordered C-style: the first shape variable varies slowest.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ShapeGrid {
+    axes: Vec<Vec<f64>>,
+}
+
+impl ShapeGrid {
+    /// A grid from explicit axes (each non-empty and finite).
+    pub fn new(axes: Vec<Vec<f64>>) -> Result<Self> {
+        if axes.is_empty() || axes.iter().any(|a| a.is_empty()) {
+            return Err(Error::invalid(
+                "grid",
+                "every axis needs at least one point",
+            ));
+        }
+        if axes.iter().flatten().any(|v| !v.is_finite()) {
+            return Err(Error::invalid("grid", "axis values must be finite"));
+        }
+        Ok(Self { axes })
+    }
+
+    /// `n` evenly spaced points over [lo, hi] on every one of `m` axes.
+    pub fn uniform(m: usize, n: usize, lo: f64, hi: f64) -> Result<Self> {
+        Self::uniform_ranges(n, &vec![(lo, hi); m])
+    }
+
+    /// `n` evenly spaced points on each axis over the given ranges.
+    pub fn uniform_ranges(n: usize, ranges: &[(f64, f64)]) -> Result<Self> {
+        if n < 2 {
+            return Err(Error::invalid(
+                "grid",
+                format!("need at least 2 points per axis, got {n}"),
+            ));
+        }
+        if ranges
+            .iter()
+            .any(|(lo, hi)| !(lo.is_finite() && hi.is_finite() && lo < hi))
+        {
+            return Err(Error::invalid(
+                "range",
+                format!("need finite lo < hi, got {ranges:?}"),
+            ));
+        }
+        let axes = ranges
+            .iter()
+            .map(|&(lo, hi)| {
+                (0..n)
+                    .map(|i| lo + (hi - lo) * i as f64 / (n - 1) as f64)
+                    .collect()
+            })
+            .collect();
+        Self::new(axes)
+    }
+
+    /// The axes.
+    pub fn axes(&self) -> &[Vec<f64>] {
+        &self.axes
+    }
+
+    /// Number of shape variables.
+    pub fn dim(&self) -> usize {
+        self.axes.len()
+    }
+
+    /// Number of points.
+    pub fn len(&self) -> usize {
+        self.axes.iter().map(Vec::len).product()
+    }
+
+    /// Whether the grid has no points (never, for a constructed grid).
+    pub fn is_empty(&self) -> bool {
+        self.len() == 0
+    }
+
+    /// The shape at flat index `idx`.
+    pub fn point(&self, mut idx: usize) -> Vec<f64> {
+        let mut p = vec![0.0; self.axes.len()];
+        for d in (0..self.axes.len()).rev() {
+            let n = self.axes[d].len();
+            p[d] = self.axes[d][idx % n];
+            idx /= n;
+        }
+        p
+    }
+}
+
+/// How to spread a grid over threads.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum Parallelism {
+    /// One thread, in order.
+    Sequential,
+    /// The current rayon pool.
+    #[default]
+    Rayon,
+}
+
+/// What to compute at each grid point.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct FieldContents {
+    /// The power metric.
+    pub metric: bool,
+    /// The constraint curvature function.
+    pub ccf: bool,
+}
+
+/// A, M and the CCF sampled on a grid.
+#[derive(Debug, Clone)]
+pub struct ConnectionField {
+    /// The grid.
+    pub grid: ShapeGrid,
+    /// Shape variables m.
+    pub m: usize,
+    /// A at each point, flat: point-major, then row (x, y, θ), then column: len × 3 × m.
+    pub connection: Vec<f64>,
+    /// M at each point, point-major, row-major: len × m × m (empty if not asked for).
+    pub metric: Vec<f64>,
+    /// CCF at each point: len × pairs × 3 (empty if not asked for).
+    pub ccf: Vec<f64>,
+}
+
+struct PointValues {
+    a: Vec<f64>,
+    m: Vec<f64>,
+    ccf: Vec<f64>,
+}
+
+impl System {
+    /// Evaluates A (and optionally M and the CCF) on every grid point.
+    ///
+    /// `progress` is called once per finished point (from any thread). The
+    /// first failing point, in grid order, is reported.
+    pub fn field(
+        &self,
+        grid: &ShapeGrid,
+        contents: FieldContents,
+        parallelism: Parallelism,
+        progress: Option<&(dyn Fn() + Sync)>,
+    ) -> Result<ConnectionField> {
+        if grid.dim() != self.n_shapes() {
+            return Err(Error::ShapeDimension {
+                expected: self.n_shapes(),
+                got: grid.dim(),
+            });
+        }
+        let m = self.n_shapes();
+        let one = |idx: usize| -> Result<PointValues> {
+            let alpha = grid.point(idx);
+            let point = self.evaluate(&alpha)?;
+            let mut a = Vec::with_capacity(3 * m);
+            for r in 0..3 {
+                for c in 0..m {
+                    a.push(point.connection[(r, c)]);
+                }
+            }
+            let mm = if contents.metric {
+                (0..m * m).map(|k| point.metric[(k / m, k % m)]).collect()
+            } else {
+                Vec::new()
+            };
+            let ccf = if contents.ccf {
+                constraint_curvature(self, &alpha)?
+                    .iter()
+                    .flat_map(|v: &Vector3<f64>| [v.x, v.y, v.z])
+                    .collect()
+            } else {
+                Vec::new()
+            };
+            if let Some(p) = progress {
+                p();
+            }
+            Ok(PointValues { a, m: mm, ccf })
+        };
+        let results: Vec<Result<PointValues>> = match parallelism {
+            Parallelism::Sequential => (0..grid.len()).map(one).collect(),
+            Parallelism::Rayon => (0..grid.len()).into_par_iter().map(one).collect(),
+        };
+        let mut field = ConnectionField {
+            grid: grid.clone(),
+            m,
+            connection: Vec::with_capacity(grid.len() * 3 * m),
+            metric: Vec::new(),
+            ccf: Vec::new(),
+        };
+        for r in results {
+            let v = r?;
+            field.connection.extend(v.a);
+            field.metric.extend(v.m);
+            field.ccf.extend(v.ccf);
+        }
+        Ok(field)
+    }
+}

@@ -1,0 +1,55 @@
+//! # geoswim-core
+//!
+//! Geometric mechanics of drag-dominated swimmers: backbone kinematics with
+//! curvature-coupled extension, resistive-force drag, the local connection
+//! A(α) and power metric M(α), their fields over shape grids (in parallel,
+//! bit-identical on any number of threads), and the constraint curvature
+//! function. Conventions are those of the project's PHYSICS.md; above all
+//! **ξ = −A(α) α̇**, rows (x, y, θ), columns shape variables.
+//!
+//! ```
+//! use geoswim_core::System;
+//!
+//! let purcell = System::preset("purcell")?;
+//! let a = purcell.connection(&[0.0, 0.0])?;
+//! // closed form at the straight shape: A_y = (1/18, 1/18), A_θ = (−7/27, 7/27)
+//! assert!((a[(1, 0)] - 1.0 / 18.0).abs() < 1e-12);
+//! assert!((a[(2, 1)] - 7.0 / 27.0).abs() < 1e-12);
+//! # Ok::<(), geoswim_core::Error>(())
+//! ```
+//!
+//! What it is not for: inertial swimmers (no momentum terms), 3-D bodies.
+//!
+//! Where each equation lives:
+//! * [`quadrature`]: composite Gauss–Legendre rules and spectral cumulative integration;
+//! * [`curvature`]: κ(α, u) = Σ αᵢ κᵢ(u) for modal, piecewise-constant and link bases;
+//! * [`elongation`]: λ(κ);
+//! * [`backbone`]: θ, P, ∂P/∂α (thesis eq. 2.3–2.12, 3.4);
+//! * [`connection`]: the Pfaffian, A = ω_ξ⁻¹ω_α and the metric (eq. 2.13–2.24, 2.27);
+//! * [`frame`]: base frames and A_F = Ad_{F⁻¹}A − J_F;
+//! * [`ccf`]: DA = −(∂A₂/∂α₁ − ∂A₁/∂α₂) + [A₁, A₂];
+//! * [`reconstruction`]: ġ = g ξ̂ integrated on SE(2);
+//! * [`grid`]: fields over shape grids with rayon.
+
+pub mod backbone;
+pub mod ccf;
+pub mod connection;
+pub mod curvature;
+pub mod elongation;
+mod error;
+pub mod frame;
+pub mod grid;
+pub mod quadrature;
+pub mod reconstruction;
+pub mod se2;
+pub mod system;
+
+pub use ccf::constraint_curvature;
+pub use connection::{ConnectionPoint, Drag};
+pub use curvature::{CurvatureBasis, LinkChain, ModalBasis, Mode, PiecewiseConstant};
+pub use elongation::{Elongation, TabulatedStretch};
+pub use error::{Error, Result};
+pub use frame::BaseFrame;
+pub use grid::{ConnectionField, FieldContents, Parallelism, ShapeGrid};
+pub use quadrature::QuadratureSettings;
+pub use system::{CurvatureSpec, GridSpec, PRESETS, System, SystemSpec};

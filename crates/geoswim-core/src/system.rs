@@ -1,0 +1,414 @@
+//! Systems: a backbone, its elongation, its drag and its base frame, from a
+//! preset or a versioned TOML file (`version = 1`, unknown keys refused).
+//!
+//! ```toml
+//! version = 1
+//! name = "soft_snake"
+//! length = 1.0            # body length L (default 1)
+//! drag_coefficient = 1.0  # c (default 1)
+//! drag_ratio = 1.8        # r, lateral : longitudinal (default 2)
+//! base_frame = "center"   # center | com-mean | tail | head (default center)
+//! elongation = "quadratic:0.05"   # none | quadratic:B | absolute:B | { type = "tabulated", ... }
+//! [curvature]
+//! type = "piecewise"      # serpenoid | piecewise | links | purcell | modes
+//! segments = 2
+//! [grid]
+//! range = [-5.0, 5.0]     # default shape range of every shape variable
+//! [quadrature]
+//! nodes = 14
+//! panels_per_length = 8
+//! ```
+
+use std::f64::consts::PI;
+use std::path::Path;
+use std::sync::Arc;
+
+use nalgebra::{DMatrix, Matrix3xX};
+use serde::{Deserialize, Serialize};
+
+use crate::backbone::{BackboneModel, Kinematics, NodeTable};
+use crate::connection::{self, ConnectionPoint, Drag};
+use crate::curvature::{CurvatureBasis, LinkChain, ModalBasis, Mode, PiecewiseConstant};
+use crate::elongation::Elongation;
+use crate::error::{Error, Result};
+use crate::frame::BaseFrame;
+use crate::quadrature::{GaussLegendre, QuadratureSettings};
+
+/// The names of the presets.
+pub const PRESETS: [&str; 3] = ["purcell", "serpenoid", "piecewise"];
+
+/// The curvature model of a system file.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "type", rename_all = "kebab-case", deny_unknown_fields)]
+pub enum CurvatureSpec {
+    /// κ = α₁ cos 2πu + α₂ sin 2πu.
+    Serpenoid {},
+    /// Piecewise-constant curvature, `segments` equal segments or given `lengths`.
+    Piecewise {
+        /// Number of equal segments (default 2).
+        #[serde(default)]
+        segments: Option<usize>,
+        /// Relative segment lengths, tail first (instead of `segments`).
+        #[serde(default)]
+        lengths: Option<Vec<f64>>,
+    },
+    /// A chain of rigid links with the given relative lengths, tail first.
+    Links {
+        /// Relative link lengths.
+        lengths: Vec<f64>,
+    },
+    /// The Purcell swimmer: three equal links.
+    Purcell {},
+    /// User-given modes.
+    Modes {
+        /// One entry per shape variable.
+        modes: Vec<Mode>,
+    },
+}
+
+impl CurvatureSpec {
+    fn build(&self) -> Result<Arc<dyn CurvatureBasis>> {
+        Ok(match self {
+            CurvatureSpec::Serpenoid {} => Arc::new(ModalBasis::serpenoid()),
+            CurvatureSpec::Piecewise { segments, lengths } => match (segments, lengths) {
+                (Some(_), Some(_)) => {
+                    return Err(Error::invalid(
+                        "curvature",
+                        "give either 'segments' or 'lengths', not both",
+                    ));
+                }
+                (_, Some(l)) => Arc::new(PiecewiseConstant::with_lengths(l)?),
+                (s, None) => Arc::new(PiecewiseConstant::equal(s.unwrap_or(2))?),
+            },
+            CurvatureSpec::Links { lengths } => Arc::new(LinkChain::new(lengths)?),
+            CurvatureSpec::Purcell {} => Arc::new(LinkChain::purcell()),
+            CurvatureSpec::Modes { modes } => Arc::new(ModalBasis::new(modes.clone())?),
+        })
+    }
+
+    fn default_range(&self) -> (f64, f64) {
+        match self {
+            CurvatureSpec::Serpenoid {} => (-12.0, 12.0),
+            CurvatureSpec::Links { .. } | CurvatureSpec::Purcell {} => (-2.0 * PI, 2.0 * PI),
+            CurvatureSpec::Piecewise { .. } | CurvatureSpec::Modes { .. } => (-5.0, 5.0),
+        }
+    }
+}
+
+/// The default shape-space window of a system.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct GridSpec {
+    /// [lo, hi] for every shape variable.
+    pub range: [f64; 2],
+}
+
+fn one() -> f64 {
+    1.0
+}
+fn two() -> f64 {
+    2.0
+}
+
+/// A system file, field for field. Defaults are those of the reference program.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SystemSpec {
+    /// Format version; must be 1.
+    pub version: u32,
+    /// A name for outputs (default: the curvature type).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub name: Option<String>,
+    /// The curvature model.
+    pub curvature: CurvatureSpec,
+    /// The stretch law (default `none`).
+    #[serde(default)]
+    pub elongation: Elongation,
+    /// Body length L (default 1).
+    #[serde(default = "one")]
+    pub length: f64,
+    /// Longitudinal drag coefficient c (default 1).
+    #[serde(default = "one")]
+    pub drag_coefficient: f64,
+    /// Lateral : longitudinal drag ratio r (default 2).
+    #[serde(default = "two")]
+    pub drag_ratio: f64,
+    /// Base frame (default `center`).
+    #[serde(default)]
+    pub base_frame: BaseFrame,
+    /// Default shape window (default: by curvature type).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub grid: Option<GridSpec>,
+    /// Quadrature resolution.
+    #[serde(default)]
+    pub quadrature: QuadratureSettings,
+}
+
+impl SystemSpec {
+    /// The spec of a preset: `purcell`, `serpenoid` or `piecewise` (PHYSICS.md §2).
+    pub fn preset(name: &str) -> Result<Self> {
+        let (curvature, base_frame) = match name {
+            "purcell" => (CurvatureSpec::Purcell {}, BaseFrame::Center),
+            "serpenoid" => (CurvatureSpec::Serpenoid {}, BaseFrame::ComMean),
+            "piecewise" => (
+                CurvatureSpec::Piecewise {
+                    segments: Some(2),
+                    lengths: None,
+                },
+                BaseFrame::Center,
+            ),
+            _ => {
+                return Err(Error::UnknownPreset {
+                    name: name.to_string(),
+                    known: PRESETS.join(", "),
+                });
+            }
+        };
+        Ok(Self {
+            version: 1,
+            name: Some(name.to_string()),
+            curvature,
+            elongation: Elongation::None,
+            length: 1.0,
+            drag_coefficient: 1.0,
+            drag_ratio: 2.0,
+            base_frame,
+            grid: None,
+            quadrature: QuadratureSettings::default(),
+        })
+    }
+
+    /// Parses a system file's text; `path` names the file in errors.
+    pub fn from_toml_str(text: &str, path: &Path) -> Result<Self> {
+        let spec: Self = toml::from_str(text).map_err(|e| Error::SystemFile {
+            path: path.to_path_buf(),
+            message: e.to_string(),
+        })?;
+        if spec.version != 1 {
+            return Err(Error::SystemFile {
+                path: path.to_path_buf(),
+                message: format!(
+                    "unsupported version {} (this geoswim reads version 1)",
+                    spec.version
+                ),
+            });
+        }
+        Ok(spec)
+    }
+
+    /// Reads a system file.
+    pub fn from_toml_file(path: &Path) -> Result<Self> {
+        let text = std::fs::read_to_string(path).map_err(|source| Error::Io {
+            action: "cannot read system file",
+            path: path.to_path_buf(),
+            source,
+        })?;
+        Self::from_toml_str(&text, path)
+    }
+
+    /// The spec as a TOML document.
+    pub fn to_toml(&self) -> String {
+        toml::to_string(self).unwrap_or_else(|e| format!("# cannot serialise: {e}\n"))
+    }
+
+    /// Checks every parameter, naming the offending field.
+    pub fn validate(&self) -> Result<()> {
+        let positive = |field: &str, v: f64| {
+            if v.is_finite() && v > 0.0 {
+                Ok(())
+            } else {
+                Err(Error::invalid(
+                    field,
+                    format!("must be positive and finite, got {v}"),
+                ))
+            }
+        };
+        positive("length", self.length)?;
+        positive("drag_coefficient", self.drag_coefficient)?;
+        if !(self.drag_ratio.is_finite() && self.drag_ratio >= 0.0) {
+            return Err(Error::invalid(
+                "drag_ratio",
+                format!("must be finite and non-negative, got {}", self.drag_ratio),
+            ));
+        }
+        self.elongation.validate()?;
+        self.quadrature.validate()?;
+        if let Some(g) = &self.grid
+            && !(g.range[0].is_finite() && g.range[1].is_finite() && g.range[0] < g.range[1])
+        {
+            return Err(Error::invalid(
+                "grid.range",
+                format!("need lo < hi, got {:?}", g.range),
+            ));
+        }
+        let basis = self.curvature.build()?;
+        if basis.is_rigid_links() && !self.elongation.is_none() {
+            return Err(Error::invalid(
+                "elongation",
+                "a chain of rigid links cannot stretch; elongation needs a continuous curvature model",
+            ));
+        }
+        Ok(())
+    }
+}
+
+/// A drag-dominated swimmer, ready to evaluate.
+#[derive(Debug, Clone)]
+pub struct System {
+    spec: SystemSpec,
+    basis: Arc<dyn CurvatureBasis>,
+    table: Arc<NodeTable>,
+}
+
+impl System {
+    /// Builds a system from a validated spec.
+    pub fn new(spec: SystemSpec) -> Result<Self> {
+        spec.validate()?;
+        let basis = spec.curvature.build()?;
+        let gauss = Arc::new(GaussLegendre::new(spec.quadrature.nodes));
+        let table = Arc::new(NodeTable::new(basis.as_ref(), &[], &spec.quadrature, gauss));
+        Ok(Self { spec, basis, table })
+    }
+
+    /// A preset by name.
+    pub fn preset(name: &str) -> Result<Self> {
+        Self::new(SystemSpec::preset(name)?)
+    }
+
+    /// A system file.
+    pub fn from_toml_file(path: &Path) -> Result<Self> {
+        Self::new(SystemSpec::from_toml_file(path)?)
+    }
+
+    /// A system with a user-provided curvature basis (the spec's curvature is
+    /// kept only as a description).
+    pub fn with_basis(spec: SystemSpec, basis: Arc<dyn CurvatureBasis>) -> Result<Self> {
+        spec.validate()?;
+        let gauss = Arc::new(GaussLegendre::new(spec.quadrature.nodes));
+        let table = Arc::new(NodeTable::new(basis.as_ref(), &[], &spec.quadrature, gauss));
+        Ok(Self { spec, basis, table })
+    }
+
+    /// The definition.
+    pub fn spec(&self) -> &SystemSpec {
+        &self.spec
+    }
+
+    /// A copy with a changed definition (for overrides): `f` edits the spec.
+    pub fn modified(&self, f: impl FnOnce(&mut SystemSpec)) -> Result<Self> {
+        let mut spec = self.spec.clone();
+        f(&mut spec);
+        Self::new(spec)
+    }
+
+    /// The name used in outputs.
+    pub fn name(&self) -> String {
+        self.spec.name.clone().unwrap_or_else(|| {
+            match &self.spec.curvature {
+                CurvatureSpec::Serpenoid {} => "serpenoid",
+                CurvatureSpec::Piecewise { .. } => "piecewise",
+                CurvatureSpec::Links { .. } => "links",
+                CurvatureSpec::Purcell {} => "purcell",
+                CurvatureSpec::Modes { .. } => "modes",
+            }
+            .to_string()
+        })
+    }
+
+    /// Number of shape variables m.
+    pub fn n_shapes(&self) -> usize {
+        self.basis.n_shapes()
+    }
+
+    /// The curvature basis.
+    pub fn basis(&self) -> &dyn CurvatureBasis {
+        self.basis.as_ref()
+    }
+
+    /// The default shape window, one (lo, hi) per shape variable.
+    pub fn default_range(&self) -> Vec<(f64, f64)> {
+        let r = match &self.spec.grid {
+            Some(g) => (g.range[0], g.range[1]),
+            None => self.spec.curvature.default_range(),
+        };
+        vec![r; self.n_shapes()]
+    }
+
+    /// Drag parameters.
+    pub fn drag(&self) -> Drag {
+        Drag {
+            coefficient: self.spec.drag_coefficient,
+            ratio: self.spec.drag_ratio,
+        }
+    }
+
+    /// Shape planes across which A has a kink (from a kink of λ(κ)), as
+    /// (shape index, value); derivatives there are taken one-sided.
+    pub fn kink_planes(&self) -> Vec<(usize, f64)> {
+        self.spec
+            .elongation
+            .kink_levels()
+            .into_iter()
+            .flat_map(|l| self.basis.kink_planes(l))
+            .collect()
+    }
+
+    /// Checks a shape's length and finiteness.
+    pub fn check_shape(&self, alpha: &[f64]) -> Result<()> {
+        if alpha.len() != self.n_shapes() {
+            return Err(Error::ShapeDimension {
+                expected: self.n_shapes(),
+                got: alpha.len(),
+            });
+        }
+        if alpha.iter().any(|a| !a.is_finite()) {
+            return Err(Error::NonFiniteShape {
+                shape: alpha.to_vec(),
+            });
+        }
+        Ok(())
+    }
+
+    fn model(&self) -> BackboneModel<'_> {
+        BackboneModel {
+            basis: self.basis.as_ref(),
+            elongation: &self.spec.elongation,
+            length: self.spec.length,
+            static_table: &self.table,
+            settings: &self.spec.quadrature,
+        }
+    }
+
+    /// The backbone sampled at the quadrature nodes.
+    pub fn kinematics(&self, alpha: &[f64]) -> Result<Kinematics> {
+        self.check_shape(alpha)?;
+        self.model().kinematics(alpha)
+    }
+
+    /// Connection, metric and frame at shape α.
+    pub fn evaluate(&self, alpha: &[f64]) -> Result<ConnectionPoint> {
+        self.evaluate_in(alpha, self.spec.base_frame)
+    }
+
+    /// As [`System::evaluate`], in another base frame.
+    pub fn evaluate_in(&self, alpha: &[f64], frame: BaseFrame) -> Result<ConnectionPoint> {
+        let kin = self.kinematics(alpha)?;
+        let pose = frame.pose(&kin);
+        connection::evaluate(&kin, &self.drag(), pose)
+    }
+
+    /// The local connection A(α) (3×m, rows x, y, θ); ξ = −A α̇.
+    pub fn connection(&self, alpha: &[f64]) -> Result<Matrix3xX<f64>> {
+        Ok(self.evaluate(alpha)?.connection)
+    }
+
+    /// The power metric M(α) (m×m).
+    pub fn metric(&self, alpha: &[f64]) -> Result<DMatrix<f64>> {
+        Ok(self.evaluate(alpha)?.metric)
+    }
+
+    /// Total physical length L ∫ λ(κ(α, u)) du.
+    pub fn total_length(&self, alpha: &[f64]) -> Result<f64> {
+        Ok(self.kinematics(alpha)?.total_length())
+    }
+}
