@@ -155,7 +155,7 @@ impl BackboneModel<'_> {
                         lo: o.lo,
                         hi: o.hi,
                     })?;
-            if !(lam > 0.0) {
+            if lam.is_nan() || lam <= 0.0 {
                 return Err(Error::NonPositiveStretch {
                     shape: alpha.to_vec(),
                     kappa,

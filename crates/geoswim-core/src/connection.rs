@@ -129,7 +129,7 @@ pub fn connection_and_metric(
         shape: shape.to_vec(),
         rcond,
     };
-    if !(rcond >= 1e-12) {
+    if rcond.is_nan() || rcond < 1e-12 {
         return Err(singular());
     }
     let chol = omega_xi.cholesky().ok_or_else(singular)?;

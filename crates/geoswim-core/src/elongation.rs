@@ -60,8 +60,7 @@ impl TabulatedStretch {
                 ),
             ));
         }
-        if curvature.windows(2).any(|w| !(w[1] > w[0])) || curvature.iter().any(|k| !k.is_finite())
-        {
+        if curvature.windows(2).any(|w| w[1] <= w[0]) || curvature.iter().any(|k| !k.is_finite()) {
             return Err(Error::invalid(
                 f,
                 "curvature knots must be finite and strictly increasing",

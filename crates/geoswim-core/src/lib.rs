@@ -21,15 +21,16 @@
 //! What it is not for: inertial swimmers (no momentum terms), 3-D bodies.
 //!
 //! Where each equation lives:
-//! * [`quadrature`]: composite Gauss–Legendre rules and spectral cumulative integration;
-//! * [`curvature`]: κ(α, u) = Σ αᵢ κᵢ(u) for modal, piecewise-constant and link bases;
-//! * [`elongation`]: λ(κ);
-//! * [`backbone`]: θ, P, ∂P/∂α (thesis eq. 2.3–2.12, 3.4);
-//! * [`connection`]: the Pfaffian, A = ω_ξ⁻¹ω_α and the metric (eq. 2.13–2.24, 2.27);
-//! * [`frame`]: base frames and A_F = Ad_{F⁻¹}A − J_F;
-//! * [`ccf`]: DA = −(∂A₂/∂α₁ − ∂A₁/∂α₂) + [A₁, A₂];
-//! * [`reconstruction`]: ġ = g ξ̂ integrated on SE(2);
-//! * [`grid`]: fields over shape grids with rayon.
+//!
+//! * [`quadrature`] — composite Gauss–Legendre rules and spectral cumulative integration;
+//! * [`curvature`] — κ(α, u) = Σ αᵢ κᵢ(u) for modal, piecewise-constant and link bases;
+//! * [`elongation`] — λ(κ);
+//! * [`backbone`] — θ, P, ∂P/∂α (thesis eq. 2.3–2.12, 3.4);
+//! * [`connection`] — the Pfaffian, A = ω_ξ⁻¹ω_α and the metric (eq. 2.13–2.24, 2.27);
+//! * [`frame`] — base frames and A_F = Ad_{F⁻¹}A − J_F;
+//! * [`ccf`] — DA = −(∂A₂/∂α₁ − ∂A₁/∂α₂) + [A₁, A₂];
+//! * [`reconstruction`] — ġ = g ξ̂ integrated on SE(2);
+//! * [`grid`] — fields over shape grids with rayon.
 
 pub mod backbone;
 pub mod ccf;
