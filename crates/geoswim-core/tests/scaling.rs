@@ -65,9 +65,12 @@ fn isotropic_drag_keeps_the_centroid_still() {
                 );
             }
             // and the drag ratio matters otherwise
-            let mid = preset_with(name, |s| s.drag_ratio = 1.0)
-                .connection(&alpha)
-                .expect("A");
+            let mid = preset_with(name, |s| {
+                s.drag_ratio = 1.0;
+                s.base_frame = BaseFrame::Center;
+            })
+            .connection(&alpha)
+            .expect("A");
             assert!(mid.row(0).abs().max() + mid.row(1).abs().max() > 1e-6);
         }
     }
