@@ -1,1 +1,4 @@
-//! Cross-crate integration tests.
+//! Cross-crate integration tests: what the CLI layer writes, checked against
+//! the core library that computed it.
+
+mod field_files;

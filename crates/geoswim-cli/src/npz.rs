@@ -65,7 +65,10 @@ impl NpzWriter {
     /// rename). An archive without arrays is valid and loads as an empty `NpzFile`.
     pub fn write(&self, path: &Path) -> Result<()> {
         let bytes = self.to_bytes().map_err(|e| {
-            anyhow!("cannot build npz archive: {e:#}\nFile path: {}", path.display())
+            anyhow!(
+                "cannot build npz archive: {e:#}\nFile path: {}",
+                path.display()
+            )
         })?;
         crate::atomic::write_atomic(path, &bytes)
     }
@@ -120,7 +123,8 @@ fn npy_header(descr: &str, shape: &[usize]) -> Result<Vec<u8>> {
             format!("({})", parts.join(", "))
         }
     };
-    let mut dict = format!("{{'descr': '{descr}', 'fortran_order': False, 'shape': {shape_text}, }}");
+    let mut dict =
+        format!("{{'descr': '{descr}', 'fortran_order': False, 'shape': {shape_text}, }}");
     // 8 bytes magic + version, 2 bytes length, the dict, then at least the final '\n'.
     let unpadded = NPY_MAGIC.len() + 2 + dict.len() + 1;
     let padding = unpadded.next_multiple_of(NPY_ALIGN) - unpadded;
@@ -136,6 +140,7 @@ fn npy_header(descr: &str, shape: &[usize]) -> Result<Vec<u8>> {
 }
 
 #[cfg(test)]
+#[allow(clippy::unwrap_used)] // a failing unwrap is a failing test
 mod tests {
     use super::*;
     use std::io::Read;
@@ -153,14 +158,20 @@ mod tests {
         assert_eq!(&bytes[..8], NPY_MAGIC, "magic and version 1.0");
         let header_len = u16::from_le_bytes([bytes[8], bytes[9]]) as usize;
         let total = 10 + header_len;
-        assert_eq!(total % 64, 0, "header length {total} is not a multiple of 64");
+        assert_eq!(
+            total % 64,
+            0,
+            "header length {total} is not a multiple of 64"
+        );
         let dict = std::str::from_utf8(&bytes[10..total]).unwrap();
         assert!(dict.ends_with('\n'));
         let dict = dict.trim_end();
         assert!(dict.starts_with('{') && dict.ends_with('}'), "{dict}");
 
         let after = |key: &str| -> &str {
-            let pos = dict.find(key).unwrap_or_else(|| panic!("{key} missing in {dict}"));
+            let pos = dict
+                .find(key)
+                .unwrap_or_else(|| panic!("{key} missing in {dict}"));
             &dict[pos + key.len()..]
         };
         let descr = after("'descr': '");
@@ -246,7 +257,14 @@ mod tests {
         let names: Vec<&str> = entries.iter().map(|(n, _)| n.as_str()).collect();
         assert_eq!(
             names,
-            ["matrix.npy", "special.npy", "scalar.npy", "empty.npy", "cube.npy", "mask.npy"]
+            [
+                "matrix.npy",
+                "special.npy",
+                "scalar.npy",
+                "empty.npy",
+                "cube.npy",
+                "mask.npy"
+            ]
         );
         let expected: [(&[usize], &[f64]); 5] = [
             (&[3, 4], &matrix),

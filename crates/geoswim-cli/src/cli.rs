@@ -1,0 +1,44 @@
+//! The command tree. Doc comments are the `--help` texts.
+
+use clap::{Parser, Subcommand};
+
+use crate::commands::{connection::ConnectionCommand, demo::DemoCommand};
+
+/// geoswim: geometric mechanics of drag-dominated swimmers.
+///
+/// Conventions: xi = -A(alpha) alpha_dot (rows x, y, theta; columns shape
+/// variables), body lengths and radians. JSON goes to stdout with --json,
+/// messages to stderr, files to --out DIR.
+#[derive(Debug, Parser)]
+#[command(name = "geoswim", version, about, long_about)]
+pub struct Cli {
+    /// What to do.
+    #[command(subcommand)]
+    pub command: Command,
+}
+
+/// The subcommands.
+#[derive(Debug, Subcommand)]
+pub enum Command {
+    /// Local connection A, power metric M and constraint curvature at a shape or on a grid.
+    ///
+    /// Examples:
+    ///   geoswim connection --system purcell --at 0.5,-0.3 --json
+    ///   geoswim connection --system serpenoid --grid 41 --out out/serpenoid
+    Connection(ConnectionCommand),
+    /// Run the main job on built-in data: the three presets' connection fields and plots.
+    ///
+    /// Example:
+    ///   geoswim demo --out geoswim-demo
+    Demo(DemoCommand),
+}
+
+impl Command {
+    /// Runs the chosen subcommand.
+    pub fn run(&self) -> anyhow::Result<()> {
+        match self {
+            Command::Connection(c) => c.run(),
+            Command::Demo(c) => c.run(),
+        }
+    }
+}

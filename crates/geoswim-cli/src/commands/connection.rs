@@ -1,0 +1,289 @@
+//! `geoswim connection` (INTERFACES.md §2).
+
+use std::path::{Path, PathBuf};
+
+use anyhow::{Context, Result, bail};
+use clap::{Args, ValueEnum};
+use geoswim_core::{FieldContents, Parallelism, ShapeGrid, System, constraint_curvature};
+use serde_json::{Value, json};
+
+use crate::atomic::write_atomic;
+use crate::npz::NpzWriter;
+use crate::plot;
+use crate::progress;
+use crate::system_args::{SystemArgs, parse_list};
+
+/// Coordinates in which the connection is expressed.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub enum Coords {
+    /// The system's base frame.
+    Body,
+    /// Minimum-perturbation coordinates.
+    Optimal,
+}
+
+/// Local connection A, power metric M and constraint curvature function.
+///
+/// Convention: xi = -A(alpha) alpha_dot; `body_velocity_jacobian` is J = -A.
+#[derive(Debug, Args)]
+pub struct ConnectionCommand {
+    #[command(flatten)]
+    system: SystemArgs,
+    /// Evaluate at one shape, e.g. --at 0.5,-0.3.
+    #[arg(long, value_name = "A1,A2", conflicts_with = "grid")]
+    at: Option<String>,
+    /// Evaluate on an N×N grid (with --out DIR).
+    #[arg(long, value_name = "N", required_unless_present = "at")]
+    grid: Option<usize>,
+    /// Grid range for every shape variable (default: the system's).
+    #[arg(
+        long,
+        value_name = "LO,HI",
+        requires = "grid",
+        allow_hyphen_values = true
+    )]
+    range: Option<String>,
+    /// body (the system's base frame) or optimal (minimum-perturbation coordinates).
+    #[arg(long, value_enum, default_value_t = Coords::Body)]
+    coords: Coords,
+    /// Print the result as JSON on stdout.
+    #[arg(long)]
+    json: bool,
+    /// Directory for connection.npz, connection.csv, plots (PNG, SVG) and system.toml.
+    #[arg(long, value_name = "DIR")]
+    out: Option<PathBuf>,
+}
+
+impl ConnectionCommand {
+    /// Runs the command.
+    pub fn run(&self) -> Result<()> {
+        if self.coords == Coords::Optimal {
+            bail!(
+                "--coords optimal is not available yet: minimum-perturbation coordinates are \
+                 being built (gait-geometry issue); use --coords body"
+            );
+        }
+        let system = self.system.system()?;
+        if let Some(at) = &self.at {
+            let alpha = parse_list(at, "--at")?;
+            let value = point_json(&system, &alpha)?;
+            if self.json {
+                println!("{}", serde_json::to_string_pretty(&value)?);
+            } else {
+                eprintln!("{}", serde_json::to_string_pretty(&value)?);
+            }
+            if let Some(dir) = &self.out {
+                std::fs::create_dir_all(dir)
+                    .with_context(|| format!("cannot create output directory {}", dir.display()))?;
+                write_atomic(
+                    &dir.join("connection.json"),
+                    serde_json::to_string_pretty(&value)?.as_bytes(),
+                )?;
+            }
+            return Ok(());
+        }
+        let n = self.grid.unwrap_or(21);
+        let Some(dir) = &self.out else {
+            bail!("--grid needs --out DIR for its files (connection.npz, CSV, plots)");
+        };
+        let ranges = match &self.range {
+            Some(r) => {
+                let v = parse_list(r, "--range")?;
+                if v.len() != 2 {
+                    bail!("--range expects LO,HI, got {} numbers", v.len());
+                }
+                vec![(v[0], v[1]); system.n_shapes()]
+            }
+            None => system.default_range(),
+        };
+        let summary = write_field(&system, n, &ranges, dir)?;
+        if self.json {
+            println!("{}", serde_json::to_string_pretty(&summary)?);
+        }
+        eprintln!(
+            "wrote {} ({}×{} grid of {})",
+            dir.display(),
+            n,
+            n,
+            system.name()
+        );
+        Ok(())
+    }
+}
+
+fn matrix_rows(m: &nalgebra::Matrix3xX<f64>) -> Value {
+    json!(
+        (0..3)
+            .map(|r| m.row(r).iter().copied().collect::<Vec<f64>>())
+            .collect::<Vec<_>>()
+    )
+}
+
+/// The JSON object of one shape (INTERFACES.md §2).
+pub fn point_json(system: &System, alpha: &[f64]) -> Result<Value> {
+    let point = system
+        .evaluate(alpha)
+        .with_context(|| format!("at shape {alpha:?}"))?;
+    let ccf = constraint_curvature(system, alpha)?;
+    let ccf_json = if ccf.len() == 1 {
+        json!([ccf[0].x, ccf[0].y, ccf[0].z])
+    } else {
+        json!(ccf.iter().map(|v| vec![v.x, v.y, v.z]).collect::<Vec<_>>())
+    };
+    let m = point.metric.nrows();
+    let metric: Vec<Vec<f64>> = (0..m)
+        .map(|r| (0..m).map(|c| point.metric[(r, c)]).collect())
+        .collect();
+    Ok(json!({
+        "system": system.name(),
+        "shape": alpha,
+        "coords": "body",
+        "base_frame": system.spec().base_frame.to_string(),
+        "convention": "xi = -A alpha_dot",
+        "local_connection": matrix_rows(&point.connection),
+        "body_velocity_jacobian": matrix_rows(&point.body_velocity_jacobian()),
+        "metric": metric,
+        "ccf": ccf_json,
+        "total_length": point.total_length,
+    }))
+}
+
+/// Evaluates the N×N field and writes NPZ, CSV, plots and the effective system.
+pub fn write_field(system: &System, n: usize, ranges: &[(f64, f64)], dir: &Path) -> Result<Value> {
+    let m = system.n_shapes();
+    if m != 2 {
+        bail!(
+            "--grid writes 2-D fields; system '{}' has {m} shape variables",
+            system.name()
+        );
+    }
+    let grid = ShapeGrid::uniform_ranges(n, ranges)?;
+    std::fs::create_dir_all(dir)
+        .with_context(|| format!("cannot create output directory {}", dir.display()))?;
+    let bar = progress::bar(grid.len() as u64, &format!("{} field", system.name()));
+    let tick = || bar.inc(1);
+    let field = system
+        .field(
+            &grid,
+            FieldContents {
+                metric: true,
+                ccf: true,
+            },
+            Parallelism::Rayon,
+            Some(&tick),
+        )
+        .with_context(|| format!("evaluating the {}×{} grid of '{}'", n, n, system.name()))?;
+    bar.finish_and_clear();
+
+    let (ax1, ax2) = (&grid.axes()[0], &grid.axes()[1]);
+    let mut alpha1 = Vec::with_capacity(n * n);
+    let mut alpha2 = Vec::with_capacity(n * n);
+    for a1 in ax1 {
+        for a2 in ax2 {
+            alpha1.push(*a1);
+            alpha2.push(*a2);
+        }
+    }
+    let mut npz = NpzWriter::new();
+    npz.add("alpha1", &[n, n], &alpha1)?;
+    npz.add("alpha2", &[n, n], &alpha2)?;
+    npz.add("A", &[n, n, 3, 2], &field.connection)?;
+    npz.add("metric", &[n, n, 2, 2], &field.metric)?;
+    npz.add("ccf", &[n, n, 3], &field.ccf)?;
+    npz.write(&dir.join("connection.npz"))?;
+
+    let mut csv = csv::Writer::from_writer(Vec::new());
+    csv.write_record([
+        "alpha1",
+        "alpha2",
+        "A_x1",
+        "A_x2",
+        "A_y1",
+        "A_y2",
+        "A_theta1",
+        "A_theta2",
+        "M11",
+        "M12",
+        "M21",
+        "M22",
+        "ccf_x",
+        "ccf_y",
+        "ccf_theta",
+    ])?;
+    for p in 0..grid.len() {
+        let mut row = vec![alpha1[p], alpha2[p]];
+        row.extend_from_slice(&field.connection[6 * p..6 * p + 6]);
+        row.extend_from_slice(&field.metric[4 * p..4 * p + 4]);
+        row.extend_from_slice(&field.ccf[3 * p..3 * p + 3]);
+        csv.write_record(row.iter().map(|v| format!("{v:.17e}")))?;
+    }
+    let bytes = csv.into_inner().context("cannot finish the CSV table")?;
+    write_atomic(&dir.join("connection.csv"), &bytes)?;
+    write_atomic(&dir.join("system.toml"), system.spec().to_toml().as_bytes())?;
+
+    let mut files = vec![
+        "connection.npz".to_string(),
+        "connection.csv".into(),
+        "system.toml".into(),
+    ];
+    let rows = ["x", "y", "theta"];
+    let symbols = ["x", "y", "θ"];
+    for (r, (row, sym)) in rows.iter().zip(symbols).enumerate() {
+        let u: Vec<f64> = (0..grid.len())
+            .map(|p| -field.connection[6 * p + 2 * r])
+            .collect();
+        let v: Vec<f64> = (0..grid.len())
+            .map(|p| -field.connection[6 * p + 2 * r + 1])
+            .collect();
+        let title = format!(
+            "{}: −A_{sym} row (ξ_{sym} = −A_{sym} · dα/dt)",
+            system.name()
+        );
+        let quiver = plot::QuiverField {
+            x: ax1,
+            y: ax2,
+            u: &u,
+            v: &v,
+            title: &title,
+            x_label: "α₁ (rad / body length)",
+            y_label: "α₂ (rad / body length)",
+            colour_label: "|A row|",
+        };
+        for ext in ["png", "svg"] {
+            let name = format!("connection_{row}.{ext}");
+            plot::quiver(&quiver, &dir.join(&name))?;
+            files.push(name);
+        }
+        let values: Vec<f64> = (0..grid.len()).map(|p| field.ccf[3 * p + r]).collect();
+        let title = format!("{}: constraint curvature DA_{sym}", system.name());
+        let heat = plot::HeatmapField {
+            x: ax1,
+            y: ax2,
+            values: &values,
+            title: &title,
+            x_label: "α₁ (rad / body length)",
+            y_label: "α₂ (rad / body length)",
+            colour_label: &format!("DA_{sym}"),
+        };
+        for ext in ["png", "svg"] {
+            let name = format!("ccf_{row}.{ext}");
+            plot::heatmap(&heat, &dir.join(&name))?;
+            files.push(name);
+        }
+    }
+    let summary = json!({
+        "system": system.name(),
+        "coords": "body",
+        "base_frame": system.spec().base_frame.to_string(),
+        "convention": "xi = -A alpha_dot",
+        "grid": {"n": n, "range": ranges.iter().map(|(a, b)| vec![*a, *b]).collect::<Vec<_>>(),
+                 "indexing": "ij: A[i, j] is at (alpha1[i, j], alpha2[i, j])"},
+        "arrays": {"alpha1": [n, n], "alpha2": [n, n], "A": [n, n, 3, 2], "metric": [n, n, 2, 2], "ccf": [n, n, 3]},
+        "files": files,
+    });
+    write_atomic(
+        &dir.join("connection.json"),
+        serde_json::to_string_pretty(&summary)?.as_bytes(),
+    )?;
+    Ok(summary)
+}

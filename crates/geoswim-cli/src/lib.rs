@@ -1,0 +1,37 @@
+//! # geoswim-cli
+//!
+//! The `geoswim` command-line tool as a library: the command tree, the
+//! writers of results (JSON, CSV, NPZ) and the plots (PNG, SVG). Plots are
+//! drawn here, from data already computed by geoswim-core; compute
+//! functions never take plotting flags.
+//!
+//! Exit codes of the binary: 0 success, 1 failure (bad input or a
+//! computation that cannot be done), 2 usage error (from clap).
+
+pub mod atomic;
+pub mod cli;
+pub mod commands;
+pub mod npz;
+pub mod plot;
+pub mod progress;
+pub mod system_args;
+
+use std::process::ExitCode;
+
+use clap::Parser;
+
+/// Parses the command line, runs it and prints any error as one short
+/// chain (never a backtrace).
+pub fn run_from_args() -> ExitCode {
+    let cli = cli::Cli::parse();
+    match cli.command.run() {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(err) => {
+            eprintln!("error: {err}");
+            for cause in err.chain().skip(1) {
+                eprintln!("  caused by: {cause}");
+            }
+            ExitCode::from(1)
+        }
+    }
+}

@@ -1,0 +1,84 @@
+//! `--system NAME|FILE.toml` and its overrides (INTERFACES.md §1).
+
+use std::path::Path;
+
+use anyhow::{Context, Result};
+use clap::Args;
+use geoswim_core::{BaseFrame, Elongation, PRESETS, System, SystemSpec};
+
+/// The model options shared by every command that takes a system.
+#[derive(Debug, Clone, Args)]
+pub struct SystemArgs {
+    /// A preset (purcell, serpenoid, piecewise) or a system file (FILE.toml).
+    #[arg(long, value_name = "NAME|FILE.toml")]
+    pub system: String,
+    /// Override the elongation: none, quadratic:B or absolute:B.
+    #[arg(long, value_name = "KIND[:B]")]
+    pub elongation: Option<String>,
+    /// Override the lateral : longitudinal drag ratio r.
+    #[arg(long, value_name = "R")]
+    pub drag_ratio: Option<f64>,
+    /// Override the drag coefficient c.
+    #[arg(long, value_name = "C")]
+    pub drag_coefficient: Option<f64>,
+    /// Override the base frame: center, com-mean, tail or head.
+    #[arg(long, value_name = "FRAME")]
+    pub base_frame: Option<String>,
+    /// Override the body length L.
+    #[arg(long, value_name = "L")]
+    pub length: Option<f64>,
+}
+
+impl SystemArgs {
+    /// The system's spec with the overrides applied.
+    pub fn spec(&self) -> Result<SystemSpec> {
+        let looks_like_file = self.system.ends_with(".toml") || Path::new(&self.system).is_file();
+        let mut spec = if looks_like_file {
+            SystemSpec::from_toml_file(Path::new(&self.system))?
+        } else if PRESETS.contains(&self.system.as_str()) {
+            SystemSpec::preset(&self.system)?
+        } else {
+            return Err(geoswim_core::Error::UnknownPreset {
+                name: self.system.clone(),
+                known: PRESETS.join(", "),
+            })
+            .context("--system takes a preset name or the path of a .toml system file");
+        };
+        if let Some(e) = &self.elongation {
+            spec.elongation = e.parse::<Elongation>().context("in --elongation")?;
+        }
+        if let Some(r) = self.drag_ratio {
+            spec.drag_ratio = r;
+        }
+        if let Some(c) = self.drag_coefficient {
+            spec.drag_coefficient = c;
+        }
+        if let Some(f) = &self.base_frame {
+            spec.base_frame = f.parse::<BaseFrame>().context("in --base-frame")?;
+        }
+        if let Some(l) = self.length {
+            spec.length = l;
+        }
+        Ok(spec)
+    }
+
+    /// The system, validated.
+    pub fn system(&self) -> Result<System> {
+        let spec = self.spec()?;
+        System::new(spec).with_context(|| format!("invalid system '{}'", self.system))
+    }
+}
+
+/// Parses `A,B,...` into floats, naming the flag in errors.
+pub fn parse_list(text: &str, flag: &str) -> Result<Vec<f64>> {
+    text.split(',')
+        .map(|t| {
+            t.trim().parse::<f64>().with_context(|| {
+                format!(
+                    "{flag} expects comma-separated numbers like 1.0,0.5; '{}' is not a number",
+                    t.trim()
+                )
+            })
+        })
+        .collect()
+}

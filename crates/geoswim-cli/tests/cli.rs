@@ -1,0 +1,255 @@
+//! The `geoswim` binary end to end: JSON contract, files, errors and exit codes.
+use std::path::PathBuf;
+use std::process::{Command, Output};
+
+fn geoswim(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_geoswim"))
+        .args(args)
+        .env("RUST_BACKTRACE", "0")
+        .output()
+        .expect("the geoswim binary runs")
+}
+
+fn temp_dir(name: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("geoswim-cli-test-{}-{name}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    d
+}
+
+fn stderr(o: &Output) -> String {
+    String::from_utf8_lossy(&o.stderr).into_owned()
+}
+
+#[test]
+fn connection_json_follows_the_interface_contract() {
+    let o = geoswim(&[
+        "connection",
+        "--system",
+        "purcell",
+        "--at",
+        "0.5,-0.3",
+        "--json",
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout).expect("JSON on stdout");
+    assert_eq!(v["system"], "purcell");
+    assert_eq!(v["coords"], "body");
+    assert_eq!(v["convention"], "xi = -A alpha_dot");
+    assert_eq!(v["shape"], serde_json::json!([0.5, -0.3]));
+    let a = &v["local_connection"];
+    let expected = [
+        [0.0309951, 0.0258181],
+        [0.0499102, 0.0504971],
+        [-0.2595984, 0.2683278],
+    ];
+    for r in 0..3 {
+        for c in 0..2 {
+            let x = a[r][c].as_f64().expect("number");
+            assert!((x - expected[r][c]).abs() < 6e-8, "A[{r}][{c}] = {x}");
+            let j = v["body_velocity_jacobian"][r][c].as_f64().expect("number");
+            assert_eq!(j, -x);
+        }
+    }
+    let m = &v["metric"];
+    assert_eq!(m[0][1], m[1][0]);
+    assert_eq!(v["ccf"].as_array().expect("array").len(), 3);
+}
+
+#[test]
+fn overrides_change_the_system() {
+    let base = geoswim(&[
+        "connection",
+        "--system",
+        "piecewise",
+        "--at",
+        "1,0.5",
+        "--json",
+    ]);
+    let soft = geoswim(&[
+        "connection",
+        "--system",
+        "piecewise",
+        "--at",
+        "1,0.5",
+        "--json",
+        "--elongation",
+        "quadratic:0.05",
+        "--drag-ratio",
+        "1.8",
+        "--base-frame",
+        "com-mean",
+        "--length",
+        "2",
+    ]);
+    assert!(
+        base.status.success() && soft.status.success(),
+        "{}",
+        stderr(&soft)
+    );
+    let b: serde_json::Value = serde_json::from_slice(&base.stdout).expect("json");
+    let s: serde_json::Value = serde_json::from_slice(&soft.stdout).expect("json");
+    assert_eq!(s["base_frame"], "com-mean");
+    let lb = b["total_length"].as_f64().expect("number");
+    let ls = s["total_length"].as_f64().expect("number");
+    assert!((lb - 1.0).abs() < 1e-14);
+    assert!(
+        (ls - 2.0 * (0.5 * (1.0 + 0.05) + 0.5 * (1.0 + 0.05 * 0.25))).abs() < 1e-13,
+        "{ls}"
+    );
+}
+
+#[test]
+fn grid_writes_npz_csv_plots_and_the_effective_system() {
+    let dir = temp_dir("grid");
+    let out = dir.to_string_lossy().to_string();
+    let o = geoswim(&[
+        "connection",
+        "--system",
+        "serpenoid",
+        "--grid",
+        "9",
+        "--out",
+        &out,
+        "--json",
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let summary: serde_json::Value = serde_json::from_slice(&o.stdout).expect("json");
+    assert_eq!(summary["arrays"]["A"], serde_json::json!([9, 9, 3, 2]));
+    for f in summary["files"].as_array().expect("files") {
+        let p = dir.join(f.as_str().expect("name"));
+        let len = std::fs::metadata(&p).expect("file exists").len();
+        assert!(len > 100, "{} is too small", p.display());
+    }
+    let csv = std::fs::read_to_string(dir.join("connection.csv")).expect("csv");
+    assert_eq!(csv.lines().count(), 82);
+    assert!(csv.starts_with("alpha1,alpha2,A_x1"));
+    // the effective system file reads back as a system
+    let toml = dir.join("system.toml").to_string_lossy().to_string();
+    let again = geoswim(&["connection", "--system", &toml, "--at", "1,0.5", "--json"]);
+    assert!(again.status.success(), "{}", stderr(&again));
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn bad_input_gives_a_clear_error_and_a_failing_exit_code() {
+    let cases: Vec<(Vec<&str>, &str)> = vec![
+        (
+            vec!["connection", "--system", "purcel", "--at", "0,0", "--json"],
+            "unknown system preset 'purcel'",
+        ),
+        (
+            vec![
+                "connection",
+                "--system",
+                "purcell",
+                "--at",
+                "nan,0",
+                "--json",
+            ],
+            "not finite",
+        ),
+        (
+            vec!["connection", "--system", "purcell", "--at", "1,x", "--json"],
+            "'x' is not a number",
+        ),
+        (
+            vec![
+                "connection",
+                "--system",
+                "purcell",
+                "--at",
+                "1,2,3",
+                "--json",
+            ],
+            "3 coordinates",
+        ),
+        (
+            vec![
+                "connection",
+                "--system",
+                "piecewise",
+                "--drag-ratio",
+                "0",
+                "--at",
+                "0,0",
+            ],
+            "singular",
+        ),
+        (
+            vec![
+                "connection",
+                "--system",
+                "piecewise",
+                "--elongation",
+                "cubic:1",
+                "--at",
+                "0,0",
+            ],
+            "cubic:1",
+        ),
+        (
+            vec!["connection", "--system", "missing.toml", "--at", "0,0"],
+            "missing.toml",
+        ),
+        (
+            vec!["connection", "--system", "purcell", "--grid", "5"],
+            "--out",
+        ),
+    ];
+    for (args, needle) in cases {
+        let o = geoswim(&args);
+        assert_eq!(o.status.code(), Some(1), "{args:?}: {}", stderr(&o));
+        let e = stderr(&o);
+        assert!(e.contains(needle), "{args:?}: expected '{needle}' in:\n{e}");
+        assert!(
+            !e.contains("panicked") && !e.contains("stack backtrace"),
+            "{e}"
+        );
+        assert!(o.stdout.is_empty(), "nothing on stdout for a failure");
+    }
+    // a typo in a system file names the key and the file
+    let dir = temp_dir("typo");
+    std::fs::create_dir_all(&dir).expect("dir");
+    let f = dir.join("snake.toml");
+    std::fs::write(
+        &f,
+        "version = 1\ndrag_raito = 2\n[curvature]\ntype = \"piecewise\"\n",
+    )
+    .expect("write");
+    let o = geoswim(&[
+        "connection",
+        "--system",
+        &f.to_string_lossy(),
+        "--at",
+        "0,0",
+    ]);
+    assert_eq!(o.status.code(), Some(1));
+    let e = stderr(&o);
+    assert!(e.contains("drag_raito") && e.contains("snake.toml"), "{e}");
+    // usage errors are exit code 2
+    assert_eq!(
+        geoswim(&["connection", "--at", "0,0"]).status.code(),
+        Some(2)
+    );
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn demo_writes_every_preset_and_an_index() {
+    let dir = temp_dir("demo");
+    let out = dir.to_string_lossy().to_string();
+    let o = geoswim(&["demo", "--out", &out, "--grid", "7"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let index = std::fs::read_to_string(dir.join("index.html")).expect("index");
+    for p in ["purcell", "serpenoid", "piecewise"] {
+        for kind in ["connection", "ccf"] {
+            for row in ["x", "y", "theta"] {
+                let rel = format!("{p}/{kind}_{row}.png");
+                assert!(index.contains(&rel), "index links {rel}");
+                let bytes = std::fs::read(dir.join(&rel)).expect("png exists");
+                assert_eq!(&bytes[..8], b"\x89PNG\r\n\x1a\n");
+            }
+        }
+    }
+    let _ = std::fs::remove_dir_all(&dir);
+}

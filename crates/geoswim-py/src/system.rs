@@ -1,0 +1,366 @@
+//! The native `System` class: a thin shell over [`geoswim_core::System`].
+//!
+//! Copy semantics: every input shape is copied out of its array before the
+//! GIL is released, and every returned array is a new, owned, C-contiguous
+//! float64 array (never a view of Rust memory).
+
+use std::panic::AssertUnwindSafe;
+use std::path::{Path, PathBuf};
+
+use geoswim_core::{
+    BaseFrame, Elongation, FieldContents, Parallelism, ShapeGrid, System, SystemSpec,
+    constraint_curvature,
+};
+use numpy::ndarray::{Array1, Array2, Array3, Array4, ArrayD};
+use numpy::{AllowTypeChange, IntoPyArray, PyArray2, PyArrayDyn, PyArrayLike1};
+use pyo3::exceptions::PyValueError;
+use pyo3::prelude::*;
+use pyo3::types::{PyDict, PyTuple};
+
+use crate::errors::{core_err, internal_err};
+
+/// Grid points evaluated between two checks for Ctrl-C (`KeyboardInterrupt`).
+const POINTS_PER_CHUNK: usize = 2048;
+
+/// Runs `f` with the GIL released (`py.detach`), converting a core error with
+/// [`core_err`] and a panic into an internal `GeoswimError`, so no panic
+/// reaches Python. Every call into geoswim-core goes through here.
+pub fn detached<T, F>(py: Python<'_>, f: F) -> PyResult<T>
+where
+    T: Send,
+    F: FnOnce() -> geoswim_core::Result<T> + Send,
+{
+    match py.detach(|| std::panic::catch_unwind(AssertUnwindSafe(f))) {
+        Ok(Ok(value)) => Ok(value),
+        Ok(Err(err)) => Err(core_err(err)),
+        Err(payload) => {
+            let what = payload
+                .downcast_ref::<&str>()
+                .map(|s| (*s).to_string())
+                .or_else(|| payload.downcast_ref::<String>().cloned())
+                .unwrap_or_else(|| "a panic without a message".to_string());
+            Err(internal_err(what))
+        }
+    }
+}
+
+/// Keyword overrides accepted by every constructor, applied on top of the
+/// preset or file before validation.
+struct Overrides {
+    elongation: Option<String>,
+    drag_ratio: Option<f64>,
+    drag_coefficient: Option<f64>,
+    base_frame: Option<String>,
+    length: Option<f64>,
+}
+
+impl Overrides {
+    fn apply(self, spec: &mut SystemSpec) -> geoswim_core::Result<()> {
+        if let Some(e) = self.elongation {
+            spec.elongation = e.parse::<Elongation>()?;
+        }
+        if let Some(f) = self.base_frame {
+            spec.base_frame = f.parse::<BaseFrame>()?;
+        }
+        if let Some(r) = self.drag_ratio {
+            spec.drag_ratio = r;
+        }
+        if let Some(c) = self.drag_coefficient {
+            spec.drag_coefficient = c;
+        }
+        if let Some(l) = self.length {
+            spec.length = l;
+        }
+        Ok(())
+    }
+
+    fn build(
+        self,
+        py: Python<'_>,
+        spec: impl FnOnce() -> geoswim_core::Result<SystemSpec> + Send,
+    ) -> PyResult<PySystem> {
+        let inner = detached(py, move || {
+            let mut spec = spec()?;
+            self.apply(&mut spec)?;
+            System::new(spec)
+        })?;
+        Ok(PySystem { inner })
+    }
+}
+
+/// A drag-dominated swimmer (native class; use `geoswim.System`).
+///
+/// Conventions: body velocity ξ = (x, y, θ) = −A(α) α̇; rows of A are
+/// (x, y, θ), columns are shape variables.
+#[pyclass(name = "System", module = "geoswim._geoswim", frozen)]
+pub struct PySystem {
+    inner: System,
+}
+
+impl PySystem {
+    /// The wrapped core system.
+    pub fn inner(&self) -> &System {
+        &self.inner
+    }
+}
+
+fn shape_vec(alpha: &PyArrayLike1<'_, f64, AllowTypeChange>) -> Vec<f64> {
+    alpha.as_array().iter().copied().collect()
+}
+
+#[pymethods]
+impl PySystem {
+    /// A preset (`purcell`, `serpenoid`, `piecewise`) with optional overrides.
+    ///
+    /// `elongation` is `"none"`, `"quadratic:B"` (λ = 1 + Bκ²) or
+    /// `"absolute:B"` (λ = 1 + B|κ|); `base_frame` is `"center"`,
+    /// `"com-mean"`, `"tail"` or `"head"`. Raises ConfigError.
+    #[staticmethod]
+    #[pyo3(signature = (name, *, elongation=None, drag_ratio=None, drag_coefficient=None, base_frame=None, length=None))]
+    fn preset(
+        py: Python<'_>,
+        name: String,
+        elongation: Option<String>,
+        drag_ratio: Option<f64>,
+        drag_coefficient: Option<f64>,
+        base_frame: Option<String>,
+        length: Option<f64>,
+    ) -> PyResult<Self> {
+        Overrides {
+            elongation,
+            drag_ratio,
+            drag_coefficient,
+            base_frame,
+            length,
+        }
+        .build(py, move || SystemSpec::preset(&name))
+    }
+
+    /// A system file (TOML, `version = 1`) with the same overrides as `preset`.
+    ///
+    /// Raises FileNotFoundError / PermissionError / OSError, or ConfigError.
+    #[staticmethod]
+    #[pyo3(signature = (path, *, elongation=None, drag_ratio=None, drag_coefficient=None, base_frame=None, length=None))]
+    fn from_toml(
+        py: Python<'_>,
+        path: PathBuf,
+        elongation: Option<String>,
+        drag_ratio: Option<f64>,
+        drag_coefficient: Option<f64>,
+        base_frame: Option<String>,
+        length: Option<f64>,
+    ) -> PyResult<Self> {
+        Overrides {
+            elongation,
+            drag_ratio,
+            drag_coefficient,
+            base_frame,
+            length,
+        }
+        .build(py, move || SystemSpec::from_toml_file(&path))
+    }
+
+    /// A system from the text of a system file (errors name the file `<string>`).
+    #[staticmethod]
+    #[pyo3(signature = (text, *, elongation=None, drag_ratio=None, drag_coefficient=None, base_frame=None, length=None))]
+    fn from_toml_string(
+        py: Python<'_>,
+        text: String,
+        elongation: Option<String>,
+        drag_ratio: Option<f64>,
+        drag_coefficient: Option<f64>,
+        base_frame: Option<String>,
+        length: Option<f64>,
+    ) -> PyResult<Self> {
+        Overrides {
+            elongation,
+            drag_ratio,
+            drag_coefficient,
+            base_frame,
+            length,
+        }
+        .build(py, move || {
+            SystemSpec::from_toml_str(&text, Path::new("<string>"))
+        })
+    }
+
+    /// The name used in outputs.
+    #[getter]
+    fn name(&self) -> String {
+        self.inner.name()
+    }
+
+    /// Number of shape variables m.
+    #[getter]
+    fn n_shapes(&self) -> usize {
+        self.inner.n_shapes()
+    }
+
+    /// The default shape window: one (lo, hi) per shape variable.
+    #[getter]
+    fn default_range(&self) -> Vec<(f64, f64)> {
+        self.inner.default_range()
+    }
+
+    /// The local connection A(α), shape (3, m): ξ = −A(α) α̇, rows (x, y, θ).
+    fn connection<'py>(
+        &self,
+        py: Python<'py>,
+        alpha: PyArrayLike1<'py, f64, AllowTypeChange>,
+    ) -> PyResult<Bound<'py, PyArray2<f64>>> {
+        let alpha = shape_vec(&alpha);
+        let a = detached(py, || self.inner.connection(&alpha))?;
+        Ok(Array2::from_shape_fn((3, a.ncols()), |(r, c)| a[(r, c)]).into_pyarray(py))
+    }
+
+    /// The power metric M(α), shape (m, m): the Schur complement
+    /// M = M_αα − ω_αᵀ ω_ξ⁻¹ ω_α of the dissipation matrix
+    /// [[ω_ξ, ω_α], [ω_αᵀ, M_αα]], so the dissipated power is α̇ᵀ M α̇.
+    fn metric<'py>(
+        &self,
+        py: Python<'py>,
+        alpha: PyArrayLike1<'py, f64, AllowTypeChange>,
+    ) -> PyResult<Bound<'py, PyArray2<f64>>> {
+        let alpha = shape_vec(&alpha);
+        let m = detached(py, || self.inner.metric(&alpha))?;
+        Ok(Array2::from_shape_fn((m.nrows(), m.ncols()), |(r, c)| m[(r, c)]).into_pyarray(py))
+    }
+
+    /// The constraint curvature DA_ij = −(∂A_j/∂α_i − ∂A_i/∂α_j) + [A_i, A_j].
+    ///
+    /// Shape (3,) for m = 2; for any other m, shape (pairs, 3) with one row
+    /// per pair (i, j), i < j, in lexicographic order ((0, 3) for m = 1).
+    fn ccf<'py>(
+        &self,
+        py: Python<'py>,
+        alpha: PyArrayLike1<'py, f64, AllowTypeChange>,
+    ) -> PyResult<Bound<'py, PyArrayDyn<f64>>> {
+        let alpha = shape_vec(&alpha);
+        let d = detached(py, || constraint_curvature(&self.inner, &alpha))?;
+        let out: ArrayD<f64> = if self.inner.n_shapes() == 2 && d.len() == 1 {
+            Array1::from_vec(vec![d[0].x, d[0].y, d[0].z]).into_dyn()
+        } else {
+            Array2::from_shape_fn((d.len(), 3), |(p, k)| d[p][k]).into_dyn()
+        };
+        Ok(out.into_pyarray(py))
+    }
+
+    /// Total physical length L ∫₀¹ λ(κ(α, u)) du.
+    fn total_length(
+        &self,
+        py: Python<'_>,
+        alpha: PyArrayLike1<'_, f64, AllowTypeChange>,
+    ) -> PyResult<f64> {
+        let alpha = shape_vec(&alpha);
+        detached(py, || self.inner.total_length(&alpha))
+    }
+
+    /// A, M and the CCF on an n×n uniform grid (systems with m = 2 only).
+    ///
+    /// `ranges` is one (lo, hi) per shape variable (default: `default_range`).
+    /// Returns a dict of new arrays: `alpha1`, `alpha2` (n, n) with indexing
+    /// 'ij'; `A` (n, n, 3, m); `metric` (n, n, m, m); `ccf` (n, n, 3). Points
+    /// are computed in parallel without the GIL, bit-identical to point
+    /// evaluations; Ctrl-C is honoured between chunks of points.
+    #[pyo3(signature = (n, ranges=None))]
+    fn connection_grid<'py>(
+        &self,
+        py: Python<'py>,
+        n: usize,
+        ranges: Option<Vec<(f64, f64)>>,
+    ) -> PyResult<Bound<'py, PyDict>> {
+        let m = self.inner.n_shapes();
+        if m != 2 {
+            return Err(PyValueError::new_err(format!(
+                "connection_grid needs a system with 2 shape variables; '{}' has {m} \
+                 (evaluate connection/metric/ccf point by point instead)",
+                self.inner.name()
+            )));
+        }
+        if n < 2 {
+            return Err(PyValueError::new_err(format!(
+                "connection_grid needs n >= 2 points per axis, got {n}"
+            )));
+        }
+        let ranges = ranges.unwrap_or_else(|| self.inner.default_range());
+        if ranges.len() != m {
+            return Err(PyValueError::new_err(format!(
+                "range needs one (lo, hi) per shape variable ({m}), got {}",
+                ranges.len()
+            )));
+        }
+        if let Some((lo, hi)) = ranges
+            .iter()
+            .find(|(lo, hi)| !(lo.is_finite() && hi.is_finite() && lo < hi))
+        {
+            return Err(PyValueError::new_err(format!(
+                "range needs finite lo < hi, got ({lo}, {hi})"
+            )));
+        }
+        let grid = detached(py, || ShapeGrid::uniform_ranges(n, &ranges))?;
+        let (axis1, axis2) = match grid.axes() {
+            [a1, a2] => (a1.clone(), a2.clone()),
+            _ => return Err(internal_err("a 2-D grid without two axes")),
+        };
+        let contents = FieldContents {
+            metric: true,
+            ccf: true,
+        };
+        let mut connection = Vec::with_capacity(n * n * 3 * m);
+        let mut metric = Vec::with_capacity(n * n * m * m);
+        let mut ccf = Vec::with_capacity(n * n * 3);
+        // Rows of the first axis in chunks: every point is computed by the
+        // same code whatever the chunking, so the field is unchanged.
+        let rows = (POINTS_PER_CHUNK / n).max(1);
+        for chunk in axis1.chunks(rows) {
+            let field = detached(py, || {
+                let sub = ShapeGrid::new(vec![chunk.to_vec(), axis2.clone()])?;
+                self.inner.field(&sub, contents, Parallelism::Rayon, None)
+            })?;
+            connection.extend(field.connection);
+            metric.extend(field.metric);
+            ccf.extend(field.ccf);
+            py.check_signals()?;
+        }
+        let alpha1 = Array2::from_shape_fn((n, n), |(i, _)| axis1[i]);
+        let alpha2 = Array2::from_shape_fn((n, n), |(_, j)| axis2[j]);
+        let a = Array4::from_shape_vec((n, n, 3, m), connection).map_err(internal_err)?;
+        let metric = Array4::from_shape_vec((n, n, m, m), metric).map_err(internal_err)?;
+        let ccf = Array3::from_shape_vec((n, n, 3), ccf).map_err(internal_err)?;
+        let out = PyDict::new(py);
+        out.set_item("alpha1", alpha1.into_pyarray(py))?;
+        out.set_item("alpha2", alpha2.into_pyarray(py))?;
+        out.set_item("A", a.into_pyarray(py))?;
+        out.set_item("metric", metric.into_pyarray(py))?;
+        out.set_item("ccf", ccf.into_pyarray(py))?;
+        Ok(out)
+    }
+
+    /// The system as a TOML system file (`version = 1`), overrides included.
+    fn to_toml(&self) -> String {
+        self.inner.spec().to_toml()
+    }
+
+    /// Pickle support: rebuilt from `to_toml()` by `from_toml_string`.
+    fn __reduce__<'py>(slf: &Bound<'py, Self>) -> PyResult<Bound<'py, PyTuple>> {
+        let py = slf.py();
+        let ctor = py
+            .get_type::<PySystem>()
+            .getattr(pyo3::intern!(py, "from_toml_string"))?;
+        let text = slf.get().inner.spec().to_toml();
+        PyTuple::new(py, [ctor, PyTuple::new(py, [text])?.into_any()])
+    }
+
+    /// Systems are equal when their definitions (specs) are equal.
+    fn __eq__(&self, other: PyRef<'_, Self>) -> bool {
+        self.inner.spec() == other.inner.spec()
+    }
+
+    fn __repr__(&self) -> String {
+        format!(
+            "<geoswim._geoswim.System '{}' ({} shape variables)>",
+            self.inner.name(),
+            self.inner.n_shapes()
+        )
+    }
+}
