@@ -30,8 +30,7 @@ pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
             .map_err(|e| anyhow!("cannot create temporary file {}: {e}", tmp.display()))?;
         file.write_all(bytes)
             .map_err(|e| anyhow!("cannot write temporary file {}: {e}", tmp.display()))?;
-        file.sync_all()
-            .map_err(|e| anyhow!("cannot flush temporary file {}: {e}", tmp.display()))?;
+        // `write_atomic_with` flushes the file to disk before renaming it.
         Ok(())
     })
 }
@@ -53,10 +52,10 @@ pub fn write_atomic_with(path: &Path, write: impl FnOnce(&Path) -> Result<()>) -
         if !tmp.is_file() {
             return Err(anyhow!("the writer created no file at {}", tmp.display()));
         }
-        // Best effort: make the contents durable before the rename publishes them.
-        if let Ok(file) = File::open(&tmp) {
-            let _ = file.sync_all();
-        }
+        // Make the contents durable before the rename publishes them.
+        File::open(&tmp)
+            .and_then(|file| file.sync_all())
+            .map_err(|e| anyhow!("cannot flush {} to disk: {e}", tmp.display()))?;
         fs::rename(&tmp, path)
             .map_err(|e| anyhow!("cannot rename {} into place: {e}", tmp.display()))
     });

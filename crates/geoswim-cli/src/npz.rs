@@ -56,11 +56,6 @@ impl NpzWriter {
         Ok(())
     }
 
-    /// Names of the arrays added so far, in order.
-    pub fn names(&self) -> impl Iterator<Item = &str> {
-        self.entries.iter().map(|(name, _)| name.as_str())
-    }
-
     /// Writes the archive to `path` atomically (temporary file in the same directory, then
     /// rename). An archive without arrays is valid and loads as an empty `NpzFile`.
     pub fn write(&self, path: &Path) -> Result<()> {
@@ -243,7 +238,10 @@ mod tests {
         npz.add_bool("mask", &[2, 3], &[true, false, true, false, false, true])
             .unwrap();
         assert_eq!(
-            npz.names().collect::<Vec<_>>(),
+            npz.entries
+                .iter()
+                .map(|(n, _)| n.as_str())
+                .collect::<Vec<_>>(),
             ["matrix", "special", "scalar", "empty", "cube", "mask"]
         );
 
@@ -326,7 +324,7 @@ mod tests {
         assert!(npz.add("a", &[1], &[2.0]).is_err());
         assert!(npz.add_bool("a", &[1], &[true]).is_err());
         assert!(npz.add_bool("b", &[2], &[true]).is_err());
-        assert_eq!(npz.names().count(), 1);
+        assert_eq!(npz.entries.len(), 1);
     }
 
     #[test]

@@ -412,16 +412,13 @@ fn draw_quiver<DB: DrawingBackend>(root: &DrawingArea<DB, Shift>, f: &QuiverFiel
         (f.u[k].is_finite() && f.v[k].is_finite() && m.is_finite()).then_some(m)
     };
     let max_magnitude = (0..nx * ny).filter_map(magnitude).fold(0.0, f64::max);
-    let (lo, hi) = (
-        0.0,
-        if max_magnitude > 0.0 {
-            max_magnitude
-        } else {
-            1.0
-        },
-    );
+    let top = if max_magnitude > 0.0 {
+        max_magnitude
+    } else {
+        1.0
+    };
     let colour = |m: f64| {
-        let t = ((m - lo) / (hi - lo)).clamp(0.0, 1.0);
+        let t = (m / top).clamp(0.0, 1.0);
         ViridisRGB::get_color(if t.is_finite() { t } else { 0.0 } * VIRIDIS_TOP)
     };
 
@@ -467,7 +464,7 @@ fn draw_quiver<DB: DrawingBackend>(root: &DrawingArea<DB, Shift>, f: &QuiverFiel
             draw_arrow(root, centre, (scale * du, scale * dv), colour(m))?;
         }
     }
-    colour_bar(&bar, f.colour_label, (lo, hi), colour, &[])
+    colour_bar(&bar, f.colour_label, (0.0, top), colour, &[])
 }
 
 /// Draws one arrow centred on `centre` spanning `delta` (pixels): a shaft and a filled

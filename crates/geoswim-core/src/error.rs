@@ -82,6 +82,14 @@ pub enum Error {
         /// Table end.
         hi: f64,
     },
+    /// A failure at one instant of a gait.
+    #[error("along the gait at t = {t:.6}: {source}")]
+    AlongGait {
+        /// Gait phase (periods).
+        t: f64,
+        /// What failed there.
+        source: Box<Error>,
+    },
     /// An operating-system error on a named file.
     #[error("{action} {}: {source}", path.display())]
     Io {

@@ -30,6 +30,8 @@
 //! * [`frame`] — base frames and A_F = Ad_{F⁻¹}A − J_F;
 //! * [`ccf`] — DA = −(∂A₂/∂α₁ − ∂A₁/∂α₂) + [A₁, A₂];
 //! * [`reconstruction`] — ġ = g ξ̂ integrated on SE(2);
+//! * [`gait`] — circles, ellipses, Fourier series α(t);
+//! * [`simulate`] — displacement, BVI = ∫ξ dt and cost = ∫√(α̇ᵀMα̇) dt of a gait;
 //! * [`grid`] — fields over shape grids with rayon.
 
 pub mod backbone;
@@ -39,10 +41,12 @@ pub mod curvature;
 pub mod elongation;
 mod error;
 pub mod frame;
+pub mod gait;
 pub mod grid;
 pub mod quadrature;
 pub mod reconstruction;
 pub mod se2;
+pub mod simulate;
 pub mod system;
 
 pub use ccf::constraint_curvature;
@@ -51,6 +55,8 @@ pub use curvature::{CurvatureBasis, LinkChain, ModalBasis, Mode, PiecewiseConsta
 pub use elongation::{Elongation, TabulatedStretch};
 pub use error::{Error, Result};
 pub use frame::BaseFrame;
+pub use gait::Gait;
 pub use grid::{ConnectionField, FieldContents, Parallelism, ShapeGrid};
 pub use quadrature::QuadratureSettings;
+pub use simulate::{ConnectionSource, Simulation, SimulationSettings, simulate_with};
 pub use system::{CurvatureSpec, GridSpec, PRESETS, System, SystemSpec};

@@ -91,3 +91,23 @@ fn serpenoid_com_mean_straight_shape_is_symmetric() {
     assert!(a[(1, 0)].abs() < 1e-14, "A_y1 = {}", a[(1, 0)]);
     assert!(a[(0, 0)].abs() < 1e-14 && a[(0, 1)].abs() < 1e-14);
 }
+
+#[test]
+fn constraint_curvature_at_the_straight_shape() {
+    use geoswim_core::constraint_curvature;
+    // reference program: Purcell DA(0,0) = (−0.0205761, 0, 0); piecewise (−1/384, 0, 0)
+    let p = constraint_curvature(&System::preset("purcell").expect("preset"), &[0.0, 0.0])
+        .expect("ccf")[0];
+    assert!(
+        (p.x + 0.0205761).abs() < 1e-7 && p.y.abs() < 1e-12 && p.z.abs() < 1e-12,
+        "{p:?}"
+    );
+    // exactly −5/243 for the three-link swimmer
+    assert!((p.x + 5.0 / 243.0).abs() < 1e-11, "{p:?}");
+    let q = constraint_curvature(&System::preset("piecewise").expect("preset"), &[0.0, 0.0])
+        .expect("ccf")[0];
+    assert!(
+        (q.x + 1.0 / 384.0).abs() < 1e-11 && q.y.abs() < 1e-12 && q.z.abs() < 1e-12,
+        "{q:?}"
+    );
+}

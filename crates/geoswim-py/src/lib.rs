@@ -19,12 +19,13 @@ pub mod errors;
 pub mod system;
 
 use pyo3::prelude::*;
+use pyo3::types::PyTuple;
 
 /// The module initialiser of `geoswim._geoswim`.
 #[pymodule]
 fn _geoswim(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
-    m.add("PRESETS", geoswim_core::PRESETS.to_vec())?;
+    m.add("PRESETS", PyTuple::new(m.py(), geoswim_core::PRESETS)?)?;
     m.add_class::<system::PySystem>()?;
     errors::register(m)?;
     Ok(())

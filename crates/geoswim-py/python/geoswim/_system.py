@@ -1,0 +1,325 @@
+"""The public :class:`System` and :class:`ConnectionGrid`.
+
+They wrap the native ``geoswim._geoswim.System`` (held as ``self._inner``):
+this layer converts inputs to float64 arrays, checks their dimensions and
+documents the equations; the numbers come from the Rust crate geoswim-core.
+
+Conventions (PHYSICS.md): the body velocity is ``xi = (x, y, theta) = -A(alpha) alpha_dot``;
+rows of ``A`` are (x, y, theta), columns are shape variables.
+
+Copy semantics: inputs are copied; every returned array is a new, owned,
+writable float64 array (never a view of Rust memory or of the input).
+"""
+
+from __future__ import annotations
+
+import os
+from dataclasses import dataclass
+from typing import Any, Callable, Dict, List, Optional, Sequence, Tuple, Union
+
+import numpy as np
+import numpy.typing as npt
+
+from . import _geoswim
+from ._geoswim import ShapeError
+
+__all__ = ["ConnectionGrid", "System"]
+
+FloatArray = npt.NDArray[np.float64]
+"""A float64 numpy array."""
+
+StrPath = Union[str, "os.PathLike[str]"]
+RangeLike = Union[Tuple[float, float], Sequence[Tuple[float, float]], npt.ArrayLike]
+
+
+def _as_shape(alpha: npt.ArrayLike) -> FloatArray:
+    """``alpha`` as a 1-D float64 array; ShapeError if it cannot be one."""
+    try:
+        a = np.asarray(alpha, dtype=np.float64)
+    except (TypeError, ValueError) as err:
+        raise ShapeError(f"a shape must be a sequence of real numbers ({err})") from err
+    if a.ndim != 1:
+        raise ShapeError(
+            f"a shape must be one-dimensional (one coordinate per shape variable), "
+            f"got an array of shape {a.shape}"
+        )
+    return a
+
+
+def _as_ranges(rng: Optional[RangeLike], m: int) -> Optional[List[Tuple[float, float]]]:
+    """``(lo, hi)`` for every axis, or one ``(lo, hi)`` per axis, as a list of m pairs."""
+    if rng is None:
+        return None
+    r = np.asarray(rng, dtype=np.float64)
+    if r.shape == (2,):
+        return [(float(r[0]), float(r[1]))] * m
+    if r.ndim == 2 and r.shape[1] == 2:
+        return [(float(lo), float(hi)) for lo, hi in r]
+    raise ValueError(
+        f"range must be (lo, hi) or one (lo, hi) per shape variable, got an array of shape {r.shape}"
+    )
+
+
+@dataclass(frozen=True, eq=False)
+class ConnectionGrid:
+    """A, M and the CCF sampled on an n x n uniform shape grid (``indexing='ij'``).
+
+    Attributes:
+        alpha1: (n, n) first shape variable, ``alpha1[i, j] = axis1[i]``.
+        alpha2: (n, n) second shape variable, ``alpha2[i, j] = axis2[j]``.
+        A: (n, n, 3, m) local connection, ``xi = -A alpha_dot``, rows (x, y, theta).
+        metric: (n, n, m, m) power metric.
+        ccf: (n, n, 3) constraint curvature DA = -(dA2/da1 - dA1/da2) + [A1, A2].
+    """
+
+    alpha1: FloatArray
+    alpha2: FloatArray
+    A: FloatArray
+    metric: FloatArray
+    ccf: FloatArray
+
+    @property
+    def n(self) -> int:
+        """Points per axis."""
+        return int(self.alpha1.shape[0])
+
+    def to_dict(self) -> Dict[str, FloatArray]:
+        """The arrays by name (the same objects, not copies)."""
+        return {
+            "alpha1": self.alpha1,
+            "alpha2": self.alpha2,
+            "A": self.A,
+            "metric": self.metric,
+            "ccf": self.ccf,
+        }
+
+
+class System:
+    """A drag-dominated swimmer: backbone, elongation, resistive-force drag, base frame.
+
+    Create one with :meth:`System.preset`, :meth:`System.from_toml` or
+    :meth:`System.from_toml_string`. Systems are immutable, compare equal when
+    their definitions are equal, and pickle (through :meth:`to_toml`).
+
+    Conventions: ``xi = -A(alpha) alpha_dot`` with xi = (x, y, theta) the body
+    velocity in the base frame; shapes are 1-D array-likes of m floats.
+    """
+
+    __slots__ = ("_inner",)
+    _inner: _geoswim.System
+
+    def __init__(self) -> None:
+        raise TypeError(
+            "create a System with System.preset(...), System.from_toml(...) "
+            "or System.from_toml_string(...)"
+        )
+
+    @classmethod
+    def _from_native(cls, inner: _geoswim.System) -> System:
+        self = object.__new__(cls)
+        object.__setattr__(self, "_inner", inner)
+        return self
+
+    # ----------------------------------------------------------------- constructors
+
+    @classmethod
+    def preset(
+        cls,
+        name: str,
+        *,
+        elongation: Optional[str] = None,
+        drag_ratio: Optional[float] = None,
+        drag_coefficient: Optional[float] = None,
+        base_frame: Optional[str] = None,
+        length: Optional[float] = None,
+    ) -> System:
+        """A preset swimmer, optionally with changed parameters.
+
+        Args:
+            name: ``"purcell"`` (three equal links), ``"serpenoid"``
+                (kappa = a1 cos 2 pi u + a2 sin 2 pi u) or ``"piecewise"``
+                (two constant-curvature halves); see ``geoswim.PRESETS``.
+            elongation: ``"none"``, ``"quadratic:B"`` (lambda = 1 + B kappa^2) or
+                ``"absolute:B"`` (lambda = 1 + B |kappa|).
+            drag_ratio: lateral : longitudinal drag ratio r (>= 0, default 2).
+            drag_coefficient: longitudinal drag coefficient c (> 0, default 1).
+            base_frame: ``"center"``, ``"com-mean"``, ``"tail"`` or ``"head"``.
+            length: body length L (> 0, default 1).
+
+        Raises:
+            ConfigError: unknown preset or a parameter outside its domain.
+        """
+        return cls._from_native(
+            _geoswim.System.preset(
+                name,
+                elongation=elongation,
+                drag_ratio=drag_ratio,
+                drag_coefficient=drag_coefficient,
+                base_frame=base_frame,
+                length=length,
+            )
+        )
+
+    @classmethod
+    def from_toml(
+        cls,
+        path: StrPath,
+        *,
+        elongation: Optional[str] = None,
+        drag_ratio: Optional[float] = None,
+        drag_coefficient: Optional[float] = None,
+        base_frame: Optional[str] = None,
+        length: Optional[float] = None,
+    ) -> System:
+        """A system file (TOML, ``version = 1``, unknown keys refused), with the
+        same keyword overrides as :meth:`preset`.
+
+        Raises:
+            FileNotFoundError, PermissionError, OSError: the file cannot be read.
+            ConfigError: the file does not parse or a parameter is invalid.
+        """
+        return cls._from_native(
+            _geoswim.System.from_toml(
+                os.fspath(path),
+                elongation=elongation,
+                drag_ratio=drag_ratio,
+                drag_coefficient=drag_coefficient,
+                base_frame=base_frame,
+                length=length,
+            )
+        )
+
+    @classmethod
+    def from_toml_string(
+        cls,
+        text: str,
+        *,
+        elongation: Optional[str] = None,
+        drag_ratio: Optional[float] = None,
+        drag_coefficient: Optional[float] = None,
+        base_frame: Optional[str] = None,
+        length: Optional[float] = None,
+    ) -> System:
+        """As :meth:`from_toml`, from the text of a system file (errors name it ``<string>``)."""
+        return cls._from_native(
+            _geoswim.System.from_toml_string(
+                text,
+                elongation=elongation,
+                drag_ratio=drag_ratio,
+                drag_coefficient=drag_coefficient,
+                base_frame=base_frame,
+                length=length,
+            )
+        )
+
+    # ------------------------------------------------------------------- properties
+
+    @property
+    def name(self) -> str:
+        """The name used in outputs (the file's ``name`` or the curvature type)."""
+        return self._inner.name
+
+    @property
+    def n_shapes(self) -> int:
+        """Number of shape variables m."""
+        return self._inner.n_shapes
+
+    @property
+    def default_range(self) -> Tuple[Tuple[float, float], ...]:
+        """The default shape window: one ``(lo, hi)`` per shape variable."""
+        return tuple(self._inner.default_range)
+
+    # ------------------------------------------------------------------ evaluation
+
+    def connection(self, alpha: npt.ArrayLike) -> FloatArray:
+        """The local connection A(alpha), shape (3, m).
+
+        The body velocity is ``xi = -A(alpha) @ alpha_dot`` with
+        ``A = omega_xi^-1 omega_alpha`` from the Pfaffian of zero net drag force
+        and torque; rows (x, y, theta), in the system's base frame.
+
+        Raises:
+            ShapeError: ``alpha`` is not m finite numbers.
+            SingularError: the drag block omega_xi is singular (e.g. ``drag_ratio=0``).
+            StretchError: the elongation law gave lambda <= 0.
+        """
+        return self._inner.connection(_as_shape(alpha))
+
+    def metric(self, alpha: npt.ArrayLike) -> FloatArray:
+        """The power metric M(alpha), shape (m, m), symmetric positive definite.
+
+        M is the Schur complement ``M = M_aa - omega_a^T omega_xi^-1 omega_a`` of the
+        dissipation matrix ``[[omega_xi, omega_a], [omega_a^T, M_aa]]``; the
+        power dissipated by a shape change is ``alpha_dot @ M @ alpha_dot``.
+
+        Raises: as :meth:`connection`.
+        """
+        return self._inner.metric(_as_shape(alpha))
+
+    def ccf(self, alpha: npt.ArrayLike) -> FloatArray:
+        """The constraint curvature function at alpha.
+
+        For each pair i < j: ``DA_ij = -(dA_j/da_i - dA_i/da_j) + [A_i, A_j]``
+        (A_i the i-th column of A, [., .] the se(2) bracket
+        ``[a, b] = (a_y b_t - b_y a_t, b_x a_t - a_x b_t, 0)``); a small
+        counter-clockwise loop of area S around alpha moves the body by
+        about ``S * DA``. Derivatives are fourth-order differences of the exact A.
+
+        Returns:
+            shape (3,) for m = 2 (rows x, y, theta); for any other m, shape
+            (pairs, 3) with one row per pair (i, j), i < j, in lexicographic
+            order ((0, 3) for m = 1).
+
+        Raises: as :meth:`connection`.
+        """
+        return self._inner.ccf(_as_shape(alpha))
+
+    def total_length(self, alpha: npt.ArrayLike) -> float:
+        """Total physical length ``L * integral_0^1 lambda(kappa(alpha, u)) du``."""
+        return self._inner.total_length(_as_shape(alpha))
+
+    def connection_grid(self, n: int, *, range: Optional[RangeLike] = None) -> ConnectionGrid:
+        """A, M and the CCF on an n x n uniform grid (systems with m = 2 only).
+
+        Args:
+            n: points per axis (>= 2), ``lo + (hi - lo) * i / (n - 1)``.
+            range: ``(lo, hi)`` for both axes, or ``[(lo1, hi1), (lo2, hi2)]``;
+                default :attr:`default_range`.
+
+        Every point is computed independently (in parallel, without the GIL;
+        Ctrl-C is honoured between chunks), so each value equals the point
+        evaluation at ``(alpha1[i, j], alpha2[i, j])`` bit for bit.
+
+        Raises:
+            ValueError: m != 2, n < 2 or a bad range.
+            GeoswimError subclasses: as :meth:`connection`, for the first failing point.
+        """
+        if self.n_shapes != 2:
+            raise ValueError(
+                f"connection_grid needs a system with 2 shape variables; "
+                f"{self.name!r} has {self.n_shapes} (evaluate point by point instead)"
+            )
+        d = self._inner.connection_grid(int(n), _as_ranges(range, self.n_shapes))
+        return ConnectionGrid(
+            alpha1=d["alpha1"], alpha2=d["alpha2"], A=d["A"], metric=d["metric"], ccf=d["ccf"]
+        )
+
+    # ------------------------------------------------------------ serialisation etc.
+
+    def to_toml(self) -> str:
+        """The system as a system file (TOML, ``version = 1``), overrides included."""
+        return self._inner.to_toml()
+
+    def __reduce__(self) -> Tuple[Callable[..., System], Tuple[str]]:
+        return (System.from_toml_string, (self.to_toml(),))
+
+    def __eq__(self, other: object) -> bool:
+        if not isinstance(other, System):
+            return NotImplemented
+        return self._inner == other._inner
+
+    def __setattr__(self, name: str, value: Any) -> None:
+        raise AttributeError(f"geoswim.System is immutable (cannot set {name!r})")
+
+    def __repr__(self) -> str:
+        return f"<geoswim.System {self.name!r} (m = {self.n_shapes})>"
