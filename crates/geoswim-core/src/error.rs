@@ -82,6 +82,14 @@ pub enum Error {
         /// Table end.
         hi: f64,
     },
+    /// A shape outside the domain of a field defined on a grid.
+    #[error("shape {shape:?} is outside the domain {domain:?} of the optimal coordinates")]
+    OutsideDomain {
+        /// Shape.
+        shape: Vec<f64>,
+        /// The domain, one (lo, hi) per shape variable.
+        domain: Vec<(f64, f64)>,
+    },
     /// A failure at one instant of a gait.
     #[error("along the gait at t = {t:.6}: {source}")]
     AlongGait {

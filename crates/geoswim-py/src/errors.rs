@@ -57,9 +57,16 @@ pyo3::create_exception!(
 );
 
 /// Converts a core error into the matching Python exception (see the module docs).
+///
+/// A wrapped error (`Error::AlongGait`) gets the class of the error it wraps
+/// and the full message of the wrapper.
 pub fn core_err(err: Error) -> PyErr {
     let message = err.to_string();
-    match err {
+    let mut cause = &err;
+    while let Error::AlongGait { source, .. } = cause {
+        cause = source;
+    }
+    match cause {
         Error::UnknownPreset { .. } | Error::InvalidParameter { .. } | Error::SystemFile { .. } => {
             ConfigError::new_err(message)
         }
@@ -74,7 +81,9 @@ pub fn core_err(err: Error) -> PyErr {
             source,
         } => {
             let path = path.display().to_string();
-            // (errno, strerror, filename) fills OSError.errno/.strerror/.filename.
+            let action = *action;
+            // (errno, strerror, filename) fills OSError.errno/.strerror/.filename,
+            // and OSError picks the subclass of the errno (e.g. IsADirectoryError).
             match (source.kind(), source.raw_os_error()) {
                 (ErrorKind::NotFound, Some(errno)) => {
                     PyFileNotFoundError::new_err((errno, action, path))
@@ -101,6 +110,76 @@ pub fn internal_err(what: impl std::fmt::Display) -> PyErr {
     ))
 }
 
+/// One sample of each core error, by name, for the tests of [`core_err`]
+/// (`tests/test_errors.py`); `None` for an unknown name.
+pub fn sample_error(kind: &str) -> Option<Error> {
+    let shape = vec![0.5, -0.3];
+    let io = |kind: ErrorKind, errno: i32| Error::Io {
+        action: "cannot read system file",
+        path: "/nowhere/system.toml".into(),
+        source: if errno == 0 {
+            std::io::Error::new(kind, "synthetic")
+        } else {
+            std::io::Error::from_raw_os_error(errno)
+        },
+    };
+    Some(match kind {
+        "unknown_preset" => Error::UnknownPreset {
+            name: "snail".into(),
+            known: geoswim_core::PRESETS.join(", "),
+        },
+        "invalid_parameter" => Error::invalid("drag_ratio", "must be finite"),
+        "system_file" => Error::SystemFile {
+            path: "<string>".into(),
+            message: "unknown field `drag_ration`".into(),
+        },
+        "shape_dimension" => Error::ShapeDimension {
+            expected: 2,
+            got: 3,
+        },
+        "non_finite_shape" => Error::NonFiniteShape {
+            shape: vec![f64::NAN, 0.0],
+        },
+        "singular_pfaffian" => Error::SingularPfaffian { shape, rcond: 0.0 },
+        "non_positive_stretch" => Error::NonPositiveStretch {
+            shape,
+            kappa: 5.0,
+            lambda: -1.5,
+        },
+        "elongation_out_of_range" => Error::ElongationOutOfRange {
+            shape,
+            kappa: 3.0,
+            lo: -2.0,
+            hi: 2.0,
+        },
+        "along_gait" => Error::AlongGait {
+            t: 0.25,
+            source: Box::new(Error::AlongGait {
+                t: 0.5,
+                source: Box::new(Error::SingularPfaffian { shape, rcond: 0.0 }),
+            }),
+        },
+        "io_not_found" => io(ErrorKind::NotFound, 2),
+        "io_not_found_no_errno" => io(ErrorKind::NotFound, 0),
+        "io_permission_denied" => io(ErrorKind::PermissionDenied, 13),
+        "io_permission_denied_no_errno" => io(ErrorKind::PermissionDenied, 0),
+        "io_is_a_directory" => io(ErrorKind::IsADirectory, 21),
+        "io_other_no_errno" => io(ErrorKind::Other, 0),
+        _ => return None,
+    })
+}
+
+/// `_geoswim._sample_error(kind)`: the Python exception [`core_err`] makes
+/// of [`sample_error`]`(kind)` (returned, not raised). For the tests only.
+#[pyfunction]
+#[pyo3(name = "_sample_error")]
+pub fn py_sample_error(py: Python<'_>, kind: &str) -> PyResult<Py<PyAny>> {
+    let err = sample_error(kind).ok_or_else(|| {
+        pyo3::exceptions::PyValueError::new_err(format!("no sample error named '{kind}'"))
+    })?;
+    Ok(core_err(err).into_value(py).into_any())
+}
+
 /// Adds the exception classes to the native module.
 pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
     let py = m.py();
@@ -109,5 +188,6 @@ pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add("ShapeError", py.get_type::<ShapeError>())?;
     m.add("SingularError", py.get_type::<SingularError>())?;
     m.add("StretchError", py.get_type::<StretchError>())?;
+    m.add_function(pyo3::wrap_pyfunction!(py_sample_error, m)?)?;
     Ok(())
 }

@@ -1,0 +1,372 @@
+//! Minimum-perturbation ("optimal") coordinates (PHYSICS.md §4; Hatton &
+//! Choset; the reference program's `optimize_coordinate_choice`).
+//!
+//! A shape-dependent change of body frame β(α) = (β_x, β_y, β_θ) ∈ SE(2),
+//! g_opt = g β(α), gives the exact connection
+//!
+//! A_opt = Ad_{β⁻¹} A − J_β,  J_β column i = β⁻¹ ∂β/∂αᵢ, i.e.
+//! A_opt,θ = A_θ − ∇β_θ and
+//! A_opt,xy = R(β_θ)ᵀ [A_x − ∇β_x − β_y A_θ ; A_y − ∇β_y + β_x A_θ].
+//!
+//! Rotations keep lengths, so ∫|A_opt|² dα splits into two least-squares
+//! problems solved one after the other over the shape domain Ω with natural
+//! boundary conditions:
+//!
+//! 1. rotation: min ∫ |A_θ − ∇β_θ|² (a Neumann Poisson problem);
+//! 2. translation: min ∫ |A_x − ∇β_x − β_y A_θ|² + |A_y − ∇β_y + β_x A_θ|².
+//!
+//! Both are discretised with bilinear (Q1) finite elements on a uniform grid
+//! (2×2 Gauss points per cell, the exact A at each), assembled as sparse
+//! symmetric positive definite systems and solved by faer's sparse Cholesky.
+//! The normalisation β(α_ref) = identity (α_ref = 0 when 0 lies in the domain,
+//! else its centre) is exact: the rotation's free constant is shifted, and
+//! the translation is minimised under the two linear constraints by Lagrange
+//! multipliers.
+//!
+//! Between the nodes β is the natural bicubic spline through the nodal values
+//! and J_β uses the spline's exact derivative, so A_opt is a true change of
+//! frame: a closed gait's displacement in optimal coordinates equals
+//! β(α₀)⁻¹ g β(α₀) up to integration error. (The reference program
+//! interpolates linearly and differentiates by finite differences.)
+
+use faer::Mat;
+use faer::linalg::solvers::Solve;
+use faer::sparse::{SparseColMat, Triplet};
+use nalgebra::{DMatrix, Isometry2, Matrix3xX};
+use rayon::prelude::*;
+
+use crate::error::{Error, Result};
+use crate::se2;
+use crate::simulate::ConnectionSource;
+use crate::spline::Spline2;
+use crate::system::System;
+
+/// Optimal coordinates of a system over a rectangular shape domain.
+#[derive(Debug, Clone)]
+pub struct OptimalCoordinates {
+    system: System,
+    nodes: usize,
+    lo: [f64; 2],
+    h: [f64; 2],
+    reference: [f64; 2],
+    /// β_x, β_y, β_θ.
+    beta: [Spline2; 3],
+    /// Nodal values of β (x, y, θ), row-major over (i along α₁, j along α₂).
+    nodal: [Vec<f64>; 3],
+}
+
+const GAUSS2: [f64; 2] = [0.211_324_865_405_187_1, 0.788_675_134_594_812_9];
+
+impl OptimalCoordinates {
+    /// Solves for β on an n×n finite-element grid over `ranges` (two shape variables).
+    pub fn new(system: &System, n: usize, ranges: &[(f64, f64)]) -> Result<Self> {
+        if system.n_shapes() != 2 || ranges.len() != 2 {
+            return Err(Error::invalid(
+                "coords",
+                format!(
+                    "optimal coordinates need 2 shape variables, the system has {}",
+                    system.n_shapes()
+                ),
+            ));
+        }
+        if n < 3 {
+            return Err(Error::invalid(
+                "coords.nodes",
+                format!("need at least 3 nodes per axis, got {n}"),
+            ));
+        }
+        for (lo, hi) in ranges {
+            if !(lo.is_finite() && hi.is_finite() && lo < hi) {
+                return Err(Error::invalid(
+                    "coords.range",
+                    format!("need finite lo < hi, got {ranges:?}"),
+                ));
+            }
+        }
+        let lo = [ranges[0].0, ranges[1].0];
+        let h = [
+            (ranges[0].1 - lo[0]) / (n - 1) as f64,
+            (ranges[1].1 - lo[1]) / (n - 1) as f64,
+        ];
+        let reference = [0, 1].map(|d| {
+            let (a, b) = ranges[d];
+            if a <= 0.0 && 0.0 <= b {
+                0.0
+            } else {
+                0.5 * (a + b)
+            }
+        });
+        // exact A at the 2×2 Gauss points of every cell, in parallel
+        let cells = (n - 1) * (n - 1);
+        let samples: Vec<Result<Matrix3xX<f64>>> = (0..cells * 4)
+            .into_par_iter()
+            .map(|k| {
+                let (cell, q) = (k / 4, k % 4);
+                let (ci, cj) = (cell / (n - 1), cell % (n - 1));
+                let x = lo[0] + (ci as f64 + GAUSS2[q / 2]) * h[0];
+                let y = lo[1] + (cj as f64 + GAUSS2[q % 2]) * h[1];
+                system.connection(&[x, y])
+            })
+            .collect();
+        let mut a_q = Vec::with_capacity(samples.len());
+        for s in samples {
+            a_q.push(s?);
+        }
+        let theta = solve_rotation(n, h, &a_q)?;
+        let spline = |v: &[f64]| Spline2::new(lo[0], h[0], n, lo[1], h[1], n, v);
+        let mut theta_nodes = theta;
+        let shift = spline(&theta_nodes).eval(reference[0], reference[1]).0;
+        theta_nodes.iter_mut().for_each(|t| *t -= shift);
+        let theta_spline = spline(&theta_nodes);
+        let weights = theta_spline.cardinal_weights(reference[0], reference[1]);
+        let (bx, by) = solve_translation(n, h, &a_q, &weights)?;
+        let beta = [spline(&bx), spline(&by), theta_spline];
+        Ok(Self {
+            system: system.clone(),
+            nodes: n,
+            lo,
+            h,
+            reference,
+            beta,
+            nodal: [bx, by, theta_nodes],
+        })
+    }
+
+    /// The system.
+    pub fn system(&self) -> &System {
+        &self.system
+    }
+
+    /// Nodes per axis of the finite-element grid.
+    pub fn nodes(&self) -> usize {
+        self.nodes
+    }
+
+    /// The domain, one (lo, hi) per shape variable.
+    pub fn domain(&self) -> [(f64, f64); 2] {
+        [0, 1].map(|d| (self.lo[d], self.lo[d] + self.h[d] * (self.nodes - 1) as f64))
+    }
+
+    /// The shape where β is the identity.
+    pub fn reference(&self) -> [f64; 2] {
+        self.reference
+    }
+
+    /// Nodal values of β_x, β_y, β_θ (n×n, row-major, α₁ slowest).
+    pub fn nodal_beta(&self) -> &[Vec<f64>; 3] {
+        &self.nodal
+    }
+
+    fn check_domain(&self, alpha: &[f64]) -> Result<()> {
+        self.system.check_shape(alpha)?;
+        for d in 0..2 {
+            let (a, b) = self.domain()[d];
+            let slack = 1e-2 * self.h[d];
+            if alpha[d] < a - slack || alpha[d] > b + slack {
+                return Err(Error::OutsideDomain {
+                    shape: alpha.to_vec(),
+                    domain: self.domain().to_vec(),
+                });
+            }
+        }
+        Ok(())
+    }
+
+    /// β(α) and its body-velocity Jacobian J_β (column i = β⁻¹ ∂β/∂αᵢ).
+    pub fn beta(&self, alpha: &[f64]) -> Result<(Isometry2<f64>, Matrix3xX<f64>)> {
+        self.check_domain(alpha)?;
+        let [bx, by, bt] = [0, 1, 2].map(|k| self.beta[k].eval(alpha[0], alpha[1]));
+        let pose = se2::pose(bx.0, by.0, bt.0);
+        let (s, c) = bt.0.sin_cos();
+        let mut j = Matrix3xX::zeros(2);
+        for i in 0..2 {
+            j[(0, i)] = c * bx.1[i] + s * by.1[i];
+            j[(1, i)] = -s * bx.1[i] + c * by.1[i];
+            j[(2, i)] = bt.1[i];
+        }
+        Ok((pose, j))
+    }
+
+    /// A_opt(α) = Ad_{β⁻¹} A − J_β, with the exact A.
+    pub fn connection(&self, alpha: &[f64]) -> Result<Matrix3xX<f64>> {
+        let (pose, j) = self.beta(alpha)?;
+        let a = self.system.connection(alpha)?;
+        Ok(se2::adjoint(&pose.inverse()) * a - j)
+    }
+}
+
+impl ConnectionSource for OptimalCoordinates {
+    fn connection_and_metric(&self, alpha: &[f64]) -> Result<(Matrix3xX<f64>, DMatrix<f64>)> {
+        let (pose, j) = self.beta(alpha)?;
+        let p = self.system.evaluate(alpha)?;
+        Ok((se2::adjoint(&pose.inverse()) * p.connection - j, p.metric))
+    }
+    fn n_shapes(&self) -> usize {
+        2
+    }
+}
+
+/// Q1 shape functions and their gradients at local (ξ, η) of a cell of size h.
+fn q1(xi: f64, eta: f64, h: [f64; 2]) -> [(f64, [f64; 2]); 4] {
+    // corners in order (0,0), (1,0), (0,1), (1,1) in (ξ, η)
+    [
+        (
+            (1.0 - xi) * (1.0 - eta),
+            [-(1.0 - eta) / h[0], -(1.0 - xi) / h[1]],
+        ),
+        (xi * (1.0 - eta), [(1.0 - eta) / h[0], -xi / h[1]]),
+        ((1.0 - xi) * eta, [-eta / h[0], (1.0 - xi) / h[1]]),
+        (xi * eta, [eta / h[0], xi / h[1]]),
+    ]
+}
+
+fn corner_nodes(n: usize, ci: usize, cj: usize) -> [usize; 4] {
+    [
+        ci * n + cj,
+        (ci + 1) * n + cj,
+        ci * n + cj + 1,
+        (ci + 1) * n + cj + 1,
+    ]
+}
+
+fn sparse(dim: usize, triplets: &[Triplet<usize, usize, f64>]) -> Result<SparseColMat<usize, f64>> {
+    SparseColMat::try_new_from_triplets(dim, dim, triplets).map_err(|e| {
+        Error::invalid(
+            "coords",
+            format!("cannot assemble the finite-element system: {e:?}"),
+        )
+    })
+}
+
+/// Rotation: K φ = b with K_ij = ∫∇Nᵢ·∇Nⱼ, bᵢ = ∫∇Nᵢ·A_θ; node 0 held at 0.
+fn solve_rotation(n: usize, h: [f64; 2], a_q: &[Matrix3xX<f64>]) -> Result<Vec<f64>> {
+    let dofs = n * n;
+    let mut trip = Vec::new();
+    let mut rhs = vec![0.0; dofs];
+    let w = 0.25 * h[0] * h[1];
+    for ci in 0..n - 1 {
+        for cj in 0..n - 1 {
+            let nodes = corner_nodes(n, ci, cj);
+            for q in 0..4 {
+                let a = &a_q[(ci * (n - 1) + cj) * 4 + q];
+                let at = [a[(2, 0)], a[(2, 1)]];
+                let f = q1(GAUSS2[q / 2], GAUSS2[q % 2], h);
+                for (li, &ni) in nodes.iter().enumerate() {
+                    let gi = f[li].1;
+                    rhs[ni] += w * (gi[0] * at[0] + gi[1] * at[1]);
+                    for (lj, &nj) in nodes.iter().enumerate() {
+                        let gj = f[lj].1;
+                        trip.push((ni, nj, w * (gi[0] * gj[0] + gi[1] * gj[1])));
+                    }
+                }
+            }
+        }
+    }
+    // hold node 0 (remove its row and column); the constant is shifted later
+    let reduced: Vec<Triplet<usize, usize, f64>> = trip
+        .iter()
+        .filter(|(i, j, _)| *i != 0 && *j != 0)
+        .map(|&(i, j, v)| Triplet::new(i - 1, j - 1, v))
+        .collect();
+    let k = sparse(dofs - 1, &reduced)?;
+    let llt = k.sp_cholesky(faer::Side::Lower).map_err(|e| {
+        Error::invalid(
+            "coords",
+            format!("rotation system is not positive definite: {e:?}"),
+        )
+    })?;
+    let b = Mat::from_fn(dofs - 1, 1, |i, _| rhs[i + 1]);
+    let x = llt.solve(&b);
+    let mut phi = vec![0.0; dofs];
+    for i in 1..dofs {
+        phi[i] = x[(i - 1, 0)];
+    }
+    Ok(phi)
+}
+
+/// Translation: the normal equations of
+/// ∫ |∇β_x + β_y a_θ − a_x|² + |∇β_y − β_x a_θ − a_y|², with β_x(α_ref) = β_y(α_ref) = 0
+/// imposed through the spline weights `w` by Lagrange multipliers.
+fn solve_translation(
+    n: usize,
+    h: [f64; 2],
+    a_q: &[Matrix3xX<f64>],
+    weights: &[f64],
+) -> Result<(Vec<f64>, Vec<f64>)> {
+    let nn = n * n;
+    let dofs = 2 * nn;
+    let mut trip = Vec::new();
+    let mut rhs = vec![0.0; dofs];
+    let w = 0.25 * h[0] * h[1];
+    for ci in 0..n - 1 {
+        for cj in 0..n - 1 {
+            let nodes = corner_nodes(n, ci, cj);
+            for q in 0..4 {
+                let a = &a_q[(ci * (n - 1) + cj) * 4 + q];
+                let ax = [a[(0, 0)], a[(0, 1)]];
+                let ay = [a[(1, 0)], a[(1, 1)]];
+                let at = [a[(2, 0)], a[(2, 1)]];
+                let at2 = at[0] * at[0] + at[1] * at[1];
+                let f = q1(GAUSS2[q / 2], GAUSS2[q % 2], h);
+                let dot = |u: [f64; 2], v: [f64; 2]| u[0] * v[0] + u[1] * v[1];
+                for (li, &ni) in nodes.iter().enumerate() {
+                    let (ni_v, gi) = f[li];
+                    rhs[ni] += w * (dot(gi, ax) - ni_v * dot(at, ay));
+                    rhs[nn + ni] += w * (ni_v * dot(at, ax) + dot(gi, ay));
+                    for (lj, &nj) in nodes.iter().enumerate() {
+                        let (nj_v, gj) = f[lj];
+                        let diag = dot(gi, gj) + ni_v * nj_v * at2;
+                        let xy = dot(gi, at) * nj_v - ni_v * dot(at, gj);
+                        trip.push(Triplet::new(ni, nj, w * diag));
+                        trip.push(Triplet::new(nn + ni, nn + nj, w * diag));
+                        trip.push(Triplet::new(ni, nn + nj, w * xy));
+                        trip.push(Triplet::new(nn + nj, ni, w * xy));
+                    }
+                }
+            }
+        }
+    }
+    let k = sparse(dofs, &trip)?;
+    let llt = k.sp_cholesky(faer::Side::Lower).map_err(|e| {
+        Error::invalid(
+            "coords",
+            format!(
+                "the translation part of the optimal coordinates is singular ({e:?}): \
+                 A_θ vanishes on the whole domain"
+            ),
+        )
+    })?;
+    // columns: rhs, constraint for β_x, constraint for β_y
+    let b = Mat::from_fn(dofs, 3, |i, c| match c {
+        0 => rhs[i],
+        1 => {
+            if i < nn {
+                weights[i]
+            } else {
+                0.0
+            }
+        }
+        _ => {
+            if i >= nn {
+                weights[i - nn]
+            } else {
+                0.0
+            }
+        }
+    });
+    let x = llt.solve(&b);
+    // Schur complement S = C K⁻¹ Cᵀ (2×2), λ = S⁻¹ C z, β = z − K⁻¹Cᵀ λ
+    let c_dot = |col: usize, part: usize| -> f64 {
+        (0..nn).map(|i| weights[i] * x[(part * nn + i, col)]).sum()
+    };
+    let s = nalgebra::Matrix2::new(c_dot(1, 0), c_dot(2, 0), c_dot(1, 1), c_dot(2, 1));
+    let cz = nalgebra::Vector2::new(c_dot(0, 0), c_dot(0, 1));
+    let lambda = s
+        .try_inverse()
+        .ok_or_else(|| Error::invalid("coords", "cannot pin β at the reference shape"))?
+        * cz;
+    let sol: Vec<f64> = (0..dofs)
+        .map(|i| x[(i, 0)] - x[(i, 1)] * lambda[0] - x[(i, 2)] * lambda[1])
+        .collect();
+    Ok((sol[..nn].to_vec(), sol[nn..].to_vec()))
+}
