@@ -22,7 +22,20 @@ pub const DIFFERENCE_STEP: f64 = 1e-3;
 /// ∂A/∂αₖ at α for every k, by fourth-order differences of the exact A.
 pub fn connection_derivatives(system: &System, alpha: &[f64]) -> Result<Vec<Matrix3xX<f64>>> {
     system.check_shape(alpha)?;
-    let kinks = system.kink_planes();
+    derivatives_of(
+        &|a: &[f64]| system.connection(a),
+        alpha,
+        &system.kink_planes(),
+    )
+}
+
+/// ∂A/∂αₖ of any connection `f` by fourth-order central differences, one-sided
+/// where one of the `kinks` (shape index, value) falls inside the stencil.
+pub fn derivatives_of(
+    f: &dyn Fn(&[f64]) -> Result<Matrix3xX<f64>>,
+    alpha: &[f64],
+    kinks: &[(usize, f64)],
+) -> Result<Vec<Matrix3xX<f64>>> {
     let m = alpha.len();
     let mut out = Vec::with_capacity(m);
     for k in 0..m {
@@ -30,7 +43,7 @@ pub fn connection_derivatives(system: &System, alpha: &[f64]) -> Result<Vec<Matr
         let at = |offset: f64| -> Result<Matrix3xX<f64>> {
             let mut a = alpha.to_vec();
             a[k] += offset * h;
-            system.connection(&a)
+            f(&a)
         };
         let crossing = kinks
             .iter()
@@ -52,12 +65,9 @@ pub fn connection_derivatives(system: &System, alpha: &[f64]) -> Result<Vec<Matr
     Ok(out)
 }
 
-/// The CCF at α: one twist per pair (i, j), i < j, in lexicographic order
-/// (a single entry for two shape variables).
-pub fn constraint_curvature(system: &System, alpha: &[f64]) -> Result<Vec<Vector3<f64>>> {
-    let a = system.connection(alpha)?;
-    let d = connection_derivatives(system, alpha)?;
-    let m = alpha.len();
+/// DA for every pair (i, j), i < j, from A and its derivatives.
+pub fn curvature_from(a: &Matrix3xX<f64>, d: &[Matrix3xX<f64>]) -> Vec<Vector3<f64>> {
+    let m = a.ncols();
     let mut out = Vec::new();
     for i in 0..m {
         for j in (i + 1)..m {
@@ -67,5 +77,13 @@ pub fn constraint_curvature(system: &System, alpha: &[f64]) -> Result<Vec<Vector
             out.push(-curl + bracket(&ai, &aj));
         }
     }
-    Ok(out)
+    out
+}
+
+/// The CCF at α: one twist per pair (i, j), i < j, in lexicographic order
+/// (a single entry for two shape variables).
+pub fn constraint_curvature(system: &System, alpha: &[f64]) -> Result<Vec<Vector3<f64>>> {
+    let a = system.connection(alpha)?;
+    let d = connection_derivatives(system, alpha)?;
+    Ok(curvature_from(&a, &d))
 }

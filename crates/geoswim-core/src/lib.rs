@@ -61,5 +61,7 @@ pub use gait::Gait;
 pub use grid::{ConnectionField, FieldContents, Parallelism, ShapeGrid};
 pub use optimal::OptimalCoordinates;
 pub use quadrature::QuadratureSettings;
-pub use simulate::{ConnectionSource, Simulation, SimulationSettings, simulate_with};
+pub use simulate::{
+    ConnectionSource, GaitReport, Simulation, SimulationSettings, analyze_gait, simulate_with,
+};
 pub use system::{CurvatureSpec, GridSpec, PRESETS, System, SystemSpec};

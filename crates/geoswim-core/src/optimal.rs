@@ -32,10 +32,11 @@
 use faer::Mat;
 use faer::linalg::solvers::Solve;
 use faer::sparse::{SparseColMat, Triplet};
-use nalgebra::{DMatrix, Isometry2, Matrix3xX};
+use nalgebra::{DMatrix, Isometry2, Matrix3xX, Vector3};
 use rayon::prelude::*;
 
 use crate::error::{Error, Result};
+use crate::gait::Gait;
 use crate::se2;
 use crate::simulate::ConnectionSource;
 use crate::spline::Spline2;
@@ -53,6 +54,8 @@ pub struct OptimalCoordinates {
     beta: [Spline2; 3],
     /// Nodal values of β (x, y, θ), row-major over (i along α₁, j along α₂).
     nodal: [Vec<f64>; 3],
+    /// DA_opt at the nodes, computed on first use.
+    ccf_splines: std::sync::OnceLock<[Spline2; 3]>,
 }
 
 const GAUSS2: [f64; 2] = [0.211_324_865_405_187_1, 0.788_675_134_594_812_9];
@@ -129,6 +132,7 @@ impl OptimalCoordinates {
             reference,
             beta,
             nodal: [bx, by, theta_nodes],
+            ccf_splines: std::sync::OnceLock::new(),
         })
     }
 
@@ -161,7 +165,9 @@ impl OptimalCoordinates {
         self.system.check_shape(alpha)?;
         for d in 0..2 {
             let (a, b) = self.domain()[d];
-            let slack = 1e-2 * self.h[d];
+            // room for the difference stencils of the CCF at the boundary
+            let slack = (0.05 * self.h[d])
+                .max(4.0 * crate::ccf::DIFFERENCE_STEP * b.abs().max(a.abs()).max(1.0));
             if alpha[d] < a - slack || alpha[d] > b + slack {
                 return Err(Error::OutsideDomain {
                     shape: alpha.to_vec(),
@@ -192,6 +198,96 @@ impl OptimalCoordinates {
         let (pose, j) = self.beta(alpha)?;
         let a = self.system.connection(alpha)?;
         Ok(se2::adjoint(&pose.inverse()) * a - j)
+    }
+}
+
+impl OptimalCoordinates {
+    /// The CCF in optimal coordinates, DA_opt = −(∂A_opt,2/∂α₁ − ∂A_opt,1/∂α₂) + [A_opt,1, A_opt,2].
+    pub fn ccf(&self, alpha: &[f64]) -> Result<Vector3<f64>> {
+        let a = self.connection(alpha)?;
+        let d = crate::ccf::derivatives_of(
+            &|x: &[f64]| self.connection(x),
+            alpha,
+            &self.system.kink_planes(),
+        )?;
+        Ok(crate::ccf::curvature_from(&a, &d)[0])
+    }
+
+    /// DA_opt at the finite-element nodes (computed once, in parallel), as splines.
+    fn ccf_field(&self) -> Result<&[Spline2; 3]> {
+        if let Some(f) = self.ccf_splines.get() {
+            return Ok(f);
+        }
+        let n = self.nodes;
+        let values: Vec<Result<Vector3<f64>>> = (0..n * n)
+            .into_par_iter()
+            .map(|k| {
+                self.ccf(&[
+                    self.lo[0] + (k / n) as f64 * self.h[0],
+                    self.lo[1] + (k % n) as f64 * self.h[1],
+                ])
+            })
+            .collect();
+        let mut comps = [vec![0.0; n * n], vec![0.0; n * n], vec![0.0; n * n]];
+        for (k, v) in values.into_iter().enumerate() {
+            let v = v?;
+            for c in 0..3 {
+                comps[c][k] = v[c];
+            }
+        }
+        let splines =
+            comps.map(|v| Spline2::new(self.lo[0], self.h[0], n, self.lo[1], self.h[1], n, &v));
+        Ok(self.ccf_splines.get_or_init(|| splines))
+    }
+
+    /// Corrected body-velocity integral: the signed area integral of DA_opt over
+    /// the region the gait encloses, ∬ w(α) DA_opt dα with w the winding number
+    /// (non-convex and self-crossing gaits included). Computed by Green's
+    /// theorem as ∮ F dα₂ with F(α₁, α₂) = ∫_{lo₁}^{α₁} DA_opt(s, α₂) ds, on the
+    /// bicubic spline of DA_opt at the finite-element nodes (exact on each
+    /// spline piece with two Gauss points per cell).
+    pub fn corrected_bvi(&self, gait: &Gait) -> Result<Vector3<f64>> {
+        gait.validate()?;
+        if gait.dim() != 2 {
+            return Err(Error::ShapeDimension {
+                expected: 2,
+                got: gait.dim(),
+            });
+        }
+        let field = self.ccf_field()?;
+        let panels = 256;
+        let gauss = crate::quadrature::GaussLegendre::new(4);
+        let mut total = Vector3::zeros();
+        for p in 0..panels {
+            for (x, w) in gauss.nodes.iter().zip(&gauss.weights) {
+                let t = (p as f64 + x) / panels as f64;
+                let (alpha, rate) = gait.sample(t);
+                self.check_domain(&alpha).map_err(|e| Error::AlongGait {
+                    t,
+                    source: Box::new(e),
+                })?;
+                let big_f = self.strip_integral(field, alpha[0], alpha[1]);
+                total += big_f * (rate[1] * w / panels as f64);
+            }
+        }
+        Ok(total)
+    }
+
+    /// ∫_{lo₁}^{x} DA_opt(s, y) ds on the spline, two Gauss points per cell.
+    fn strip_integral(&self, field: &[Spline2; 3], x: f64, y: f64) -> Vector3<f64> {
+        let mut acc = Vector3::zeros();
+        let mut a = self.lo[0];
+        while a < x {
+            let b = (a + self.h[0]).min(x);
+            for g in GAUSS2 {
+                let s = a + g * (b - a);
+                for c in 0..3 {
+                    acc[c] += 0.5 * (b - a) * field[c].eval(s, y).0;
+                }
+            }
+            a = b;
+        }
+        acc
     }
 }
 

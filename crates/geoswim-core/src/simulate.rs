@@ -203,3 +203,39 @@ impl System {
         simulate_with(self, gait, settings)
     }
 }
+
+/// Everything INTERFACES.md §3 reports about one gait.
+#[derive(Debug, Clone)]
+pub struct GaitReport {
+    /// In the system's base frame.
+    pub body: Simulation,
+    /// In minimum-perturbation coordinates.
+    pub optimal: Simulation,
+    /// Corrected BVI: ∬ DA_opt over the enclosed region.
+    pub cbvi: Vector3<f64>,
+    /// Optimal-coordinate displacement per unit cost, per component (x, y, θ).
+    pub efficiency: Vector3<f64>,
+}
+
+/// Simulates a gait in body and optimal coordinates, with its cBVI and efficiency.
+pub fn analyze_gait(
+    system: &System,
+    coords: &crate::optimal::OptimalCoordinates,
+    gait: &Gait,
+    settings: &SimulationSettings,
+) -> Result<GaitReport> {
+    let body = system.simulate(gait, settings)?;
+    let optimal = simulate_with(coords, gait, settings)?;
+    let cbvi = coords.corrected_bvi(gait)?;
+    let efficiency = if body.cost > 0.0 {
+        optimal.displacement / body.cost
+    } else {
+        Vector3::zeros()
+    };
+    Ok(GaitReport {
+        body,
+        optimal,
+        cbvi,
+        efficiency,
+    })
+}

@@ -11,6 +11,7 @@ import numpy as np
 import pytest
 
 import geoswim
+from geoswim import _geoswim
 
 
 def test_hierarchy() -> None:
@@ -20,6 +21,46 @@ def test_hierarchy() -> None:
         assert cls.__module__ == "geoswim" and cls.__doc__
         err = pickle.loads(pickle.dumps(cls("message")))
         assert type(err) is cls and str(err) == "message"
+
+
+@pytest.mark.parametrize(
+    ("kind", "cls"),
+    [
+        ("unknown_preset", geoswim.ConfigError),
+        ("invalid_parameter", geoswim.ConfigError),
+        ("system_file", geoswim.ConfigError),
+        ("shape_dimension", geoswim.ShapeError),
+        ("non_finite_shape", geoswim.ShapeError),
+        ("singular_pfaffian", geoswim.SingularError),
+        ("non_positive_stretch", geoswim.StretchError),
+        ("elongation_out_of_range", geoswim.StretchError),
+        ("along_gait", geoswim.SingularError),
+        ("io_not_found", FileNotFoundError),
+        ("io_not_found_no_errno", FileNotFoundError),
+        ("io_permission_denied", PermissionError),
+        ("io_permission_denied_no_errno", PermissionError),
+        ("io_is_a_directory", IsADirectoryError),
+        ("io_other_no_errno", OSError),
+    ],
+)
+def test_every_core_error_maps_to_its_class(kind: str, cls: type) -> None:
+    """The one mapping (src/errors.rs core_err), variant by variant."""
+    err = _geoswim._sample_error(kind)
+    assert type(err) is cls, (kind, type(err))
+    assert str(err)
+    if isinstance(err, OSError) and err.errno is not None:
+        assert err.filename == "/nowhere/system.toml"
+        assert err.strerror == "cannot read system file"
+
+
+def test_wrapped_errors_keep_the_outer_message() -> None:
+    err = _geoswim._sample_error("along_gait")
+    assert str(err).startswith("along the gait at t = 0.250000: along the gait at t = 0.500000: the drag block")
+
+
+def test_sample_error_names_are_checked() -> None:
+    with pytest.raises(ValueError, match="no sample error"):
+        _geoswim._sample_error("nonsense")
 
 
 # ------------------------------------------------------------------ ConfigError

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import _thread
 import threading
 import time
 from typing import List
@@ -101,3 +102,27 @@ def test_concurrent_grids_release_the_gil(piecewise: geoswim.System) -> None:
         assert np.array_equal(r.A, expected.A) and np.array_equal(r.ccf, expected.ccf)
     if elapsed > 0.1:
         assert ticks >= 10, f"main thread starved for {elapsed:.2f} s: the GIL was held"
+
+
+def test_ctrl_c_interrupts_a_long_grid(piecewise: geoswim.System) -> None:
+    """KeyboardInterrupt is honoured between chunks instead of after the whole grid."""
+    n = 151  # 22801 points: several seconds, 12 chunks
+    timer = threading.Timer(0.3, _thread.interrupt_main)
+    start = time.perf_counter()
+    timer.start()
+    try:
+        with pytest.raises(KeyboardInterrupt):
+            piecewise.connection_grid(n)
+    finally:
+        timer.cancel()
+    elapsed = time.perf_counter() - start
+    single = time.perf_counter()
+    piecewise.connection_grid(21)
+    per_point = (time.perf_counter() - single) / 21**2
+    assert elapsed < 0.3 + 0.5 * n * n * per_point, f"interrupt took {elapsed:.2f} s"
+
+
+def test_n_must_be_an_integer(piecewise: geoswim.System) -> None:
+    with pytest.raises(TypeError):
+        piecewise.connection_grid(5.5)  # type: ignore[arg-type]
+    assert piecewise.connection_grid(np.int64(3)).n == 3

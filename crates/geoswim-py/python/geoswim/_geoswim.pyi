@@ -20,6 +20,9 @@ class ShapeError(GeoswimError): ...
 class SingularError(GeoswimError): ...
 class StretchError(GeoswimError): ...
 
+def _sample_error(kind: str) -> BaseException:
+    """The exception mapped from a sample core error (tests only)."""
+
 class System:
     @staticmethod
     def preset(

@@ -13,6 +13,7 @@ writable float64 array (never a view of Rust memory or of the input).
 
 from __future__ import annotations
 
+import operator
 import os
 from dataclasses import dataclass
 from typing import Any, Callable, Dict, List, Optional, Sequence, Tuple, Union
@@ -299,7 +300,7 @@ class System:
                 f"connection_grid needs a system with 2 shape variables; "
                 f"{self.name!r} has {self.n_shapes} (evaluate point by point instead)"
             )
-        d = self._inner.connection_grid(int(n), _as_ranges(range, self.n_shapes))
+        d = self._inner.connection_grid(operator.index(n), _as_ranges(range, self.n_shapes))
         return ConnectionGrid(
             alpha1=d["alpha1"], alpha2=d["alpha2"], A=d["A"], metric=d["metric"], ccf=d["ccf"]
         )
