@@ -2,7 +2,10 @@
 
 use clap::{Parser, Subcommand};
 
-use crate::commands::{connection::ConnectionCommand, demo::DemoCommand};
+use crate::commands::{
+    connection::ConnectionCommand, coords::CoordsCommand, demo::DemoCommand,
+    simulate::SimulateCommand,
+};
 
 /// geoswim: geometric mechanics of drag-dominated swimmers.
 ///
@@ -26,6 +29,17 @@ pub enum Command {
     ///   geoswim connection --system purcell --at 0.5,-0.3 --json
     ///   geoswim connection --system serpenoid --grid 41 --out out/serpenoid
     Connection(ConnectionCommand),
+    /// Minimum-perturbation coordinates beta(alpha): nodal fields, plots and their effect on A.
+    ///
+    /// Example:
+    ///   geoswim coords --system purcell --coords-nodes 41 --out out/purcell-coords
+    Coords(CoordsCommand),
+    /// Simulate a gait: displacement, BVI, corrected BVI, cost, efficiency.
+    ///
+    /// Examples:
+    ///   geoswim simulate --system purcell --gait circle --radius 1 --json
+    ///   geoswim simulate --system serpenoid --gait ellipse --axes 6,3 --tilt 45 --out out/sim
+    Simulate(SimulateCommand),
     /// Run the main job on built-in data: the three presets' connection fields and plots.
     ///
     /// Example:
@@ -39,6 +53,8 @@ impl Command {
         match self {
             Command::Connection(c) => c.run(),
             Command::Demo(c) => c.run(),
+            Command::Coords(c) => c.run(),
+            Command::Simulate(c) => c.run(),
         }
     }
 }

@@ -11,6 +11,8 @@
 pub mod atomic;
 pub mod cli;
 pub mod commands;
+pub mod coords_args;
+pub mod gait_args;
 pub mod npz;
 pub mod plot;
 pub mod progress;
@@ -33,5 +35,16 @@ pub fn run_from_args() -> ExitCode {
             }
             ExitCode::from(1)
         }
+    }
+}
+
+/// Prints a JSON value on stdout; a closed pipe (`geoswim … | head`) is not an error.
+pub fn print_json(value: &serde_json::Value) -> anyhow::Result<()> {
+    use std::io::Write;
+    let text = serde_json::to_string_pretty(value)?;
+    let mut out = std::io::stdout().lock();
+    match writeln!(out, "{text}").and_then(|()| out.flush()) {
+        Err(e) if e.kind() == std::io::ErrorKind::BrokenPipe => Ok(()),
+        other => Ok(other?),
     }
 }

@@ -32,6 +32,7 @@
 //! * [`reconstruction`] — ġ = g ξ̂ integrated on SE(2);
 //! * [`gait`] — circles, ellipses, Fourier series α(t);
 //! * [`simulate`] — displacement, BVI = ∫ξ dt and cost = ∫√(α̇ᵀMα̇) dt of a gait;
+//! * [`optimize`] — optimal gaits: maximise efficiency D/C or displacement over Fourier coefficients (soap-bubble gradient, trust-region QP with clarabel);
 //! * [`grid`] — fields over shape grids with rayon.
 
 pub mod backbone;
@@ -44,6 +45,7 @@ pub mod frame;
 pub mod gait;
 pub mod grid;
 pub mod optimal;
+pub mod optimize;
 pub mod quadrature;
 pub mod reconstruction;
 pub mod se2;
@@ -60,6 +62,10 @@ pub use frame::BaseFrame;
 pub use gait::Gait;
 pub use grid::{ConnectionField, FieldContents, Parallelism, ShapeGrid};
 pub use optimal::OptimalCoordinates;
+pub use optimize::{
+    Direction, GaitOptimizer, Objective, OptimalGait, OptimizationStatus, OptimizeSettings,
+    SurrogateEvaluation, optimize_gait,
+};
 pub use quadrature::QuadratureSettings;
 pub use simulate::{
     ConnectionSource, GaitReport, Simulation, SimulationSettings, analyze_gait, simulate_with,

@@ -70,7 +70,9 @@ pub fn core_err(err: Error) -> PyErr {
         Error::UnknownPreset { .. } | Error::InvalidParameter { .. } | Error::SystemFile { .. } => {
             ConfigError::new_err(message)
         }
-        Error::ShapeDimension { .. } | Error::NonFiniteShape { .. } => ShapeError::new_err(message),
+        Error::ShapeDimension { .. }
+        | Error::NonFiniteShape { .. }
+        | Error::OutsideDomain { .. } => ShapeError::new_err(message),
         Error::SingularPfaffian { .. } => SingularError::new_err(message),
         Error::NonPositiveStretch { .. } | Error::ElongationOutOfRange { .. } => {
             StretchError::new_err(message)

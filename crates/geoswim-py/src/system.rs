@@ -24,7 +24,7 @@ const POINTS_PER_CHUNK: usize = 2048;
 
 /// Runs `f` with the GIL released (`py.detach`), converting a core error with
 /// [`core_err`] and a panic into an internal `GeoswimError`, so no panic
-/// reaches Python. Every call into geoswim-core goes through here.
+/// reaches Python. Every fallible call into geoswim-core goes through here.
 pub fn detached<T, F>(py: Python<'_>, f: F) -> PyResult<T>
 where
     T: Send,

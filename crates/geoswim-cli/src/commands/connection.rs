@@ -4,10 +4,16 @@ use std::path::{Path, PathBuf};
 
 use anyhow::{Context, Result, bail};
 use clap::{Args, ValueEnum};
-use geoswim_core::{FieldContents, Parallelism, ShapeGrid, System, constraint_curvature};
+use geoswim_core::{
+    ConnectionField, FieldContents, OptimalCoordinates, Parallelism, ShapeGrid, System,
+    constraint_curvature,
+};
+use nalgebra::{DMatrix, Matrix3xX, Vector3};
+use rayon::prelude::*;
 use serde_json::{Value, json};
 
 use crate::atomic::write_atomic;
+use crate::coords_args::CoordsArgs;
 use crate::npz::NpzWriter;
 use crate::plot;
 use crate::progress;
@@ -46,6 +52,8 @@ pub struct ConnectionCommand {
     /// body (the system's base frame) or optimal (minimum-perturbation coordinates).
     #[arg(long, value_enum, default_value_t = Coords::Body)]
     coords: Coords,
+    #[command(flatten)]
+    coords_grid: CoordsArgs,
     /// Print the result as JSON on stdout.
     #[arg(long)]
     json: bool,
@@ -57,18 +65,20 @@ pub struct ConnectionCommand {
 impl ConnectionCommand {
     /// Runs the command.
     pub fn run(&self) -> Result<()> {
-        if self.coords == Coords::Optimal {
-            bail!(
-                "--coords optimal is not available yet: minimum-perturbation coordinates are \
-                 being built (gait-geometry issue); use --coords body"
-            );
-        }
         let system = self.system.system()?;
+        let optimal = match self.coords {
+            Coords::Body => None,
+            Coords::Optimal => Some(self.coords_grid.build(&system)?),
+        };
+        let fields = match &optimal {
+            None => Fields::Body(&system),
+            Some(oc) => Fields::Optimal(oc),
+        };
         if let Some(at) = &self.at {
             let alpha = parse_list(at, "--at")?;
-            let value = point_json(&system, &alpha)?;
+            let value = point_json(&fields, &alpha)?;
             if self.json {
-                println!("{}", serde_json::to_string_pretty(&value)?);
+                crate::print_json(&value)?;
             } else {
                 eprintln!("{}", serde_json::to_string_pretty(&value)?);
             }
@@ -96,9 +106,9 @@ impl ConnectionCommand {
             }
             None => system.default_range(),
         };
-        let summary = write_field(&system, n, &ranges, dir)?;
+        let summary = write_field_of(&fields, n, &ranges, dir)?;
         if self.json {
-            println!("{}", serde_json::to_string_pretty(&summary)?);
+            crate::print_json(&summary)?;
         }
         eprintln!(
             "wrote {} ({}×{} grid of {})",
@@ -119,37 +129,90 @@ fn matrix_rows(m: &nalgebra::Matrix3xX<f64>) -> Value {
     )
 }
 
+/// Where the connection comes from: the system's base frame, or optimal coordinates.
+#[derive(Clone, Copy)]
+pub enum Fields<'a> {
+    /// Body coordinates (the system's base frame).
+    Body(&'a System),
+    /// Minimum-perturbation coordinates.
+    Optimal(&'a OptimalCoordinates),
+}
+
+impl Fields<'_> {
+    fn system(&self) -> &System {
+        match self {
+            Fields::Body(s) => s,
+            Fields::Optimal(oc) => oc.system(),
+        }
+    }
+    fn coords_name(&self) -> &'static str {
+        match self {
+            Fields::Body(_) => "body",
+            Fields::Optimal(_) => "optimal",
+        }
+    }
+    /// A, M and the CCFs (one per pair) at α.
+    fn at(
+        &self,
+        alpha: &[f64],
+    ) -> geoswim_core::Result<(Matrix3xX<f64>, DMatrix<f64>, Vec<Vector3<f64>>, f64)> {
+        match self {
+            Fields::Body(s) => {
+                let p = s.evaluate(alpha)?;
+                let ccf = constraint_curvature(s, alpha)?;
+                Ok((p.connection, p.metric, ccf, p.total_length))
+            }
+            Fields::Optimal(oc) => {
+                let a = oc.connection(alpha)?;
+                let p = oc.system().evaluate(alpha)?;
+                Ok((a, p.metric, vec![oc.ccf(alpha)?], p.total_length))
+            }
+        }
+    }
+}
+
 /// The JSON object of one shape (INTERFACES.md §2).
-pub fn point_json(system: &System, alpha: &[f64]) -> Result<Value> {
-    let point = system
-        .evaluate(alpha)
+pub fn point_json(fields: &Fields, alpha: &[f64]) -> Result<Value> {
+    let system = fields.system();
+    let (a, metric_m, ccf, total_length) = fields
+        .at(alpha)
         .with_context(|| format!("at shape {alpha:?}"))?;
-    let ccf = constraint_curvature(system, alpha)?;
     let ccf_json = if ccf.len() == 1 {
         json!([ccf[0].x, ccf[0].y, ccf[0].z])
     } else {
         json!(ccf.iter().map(|v| vec![v.x, v.y, v.z]).collect::<Vec<_>>())
     };
-    let m = point.metric.nrows();
+    let m = metric_m.nrows();
     let metric: Vec<Vec<f64>> = (0..m)
-        .map(|r| (0..m).map(|c| point.metric[(r, c)]).collect())
+        .map(|r| (0..m).map(|c| metric_m[(r, c)]).collect())
         .collect();
     Ok(json!({
         "system": system.name(),
         "shape": alpha,
-        "coords": "body",
+        "coords": fields.coords_name(),
         "base_frame": system.spec().base_frame.to_string(),
         "convention": "xi = -A alpha_dot",
-        "local_connection": matrix_rows(&point.connection),
-        "body_velocity_jacobian": matrix_rows(&point.body_velocity_jacobian()),
+        "local_connection": matrix_rows(&a),
+        "body_velocity_jacobian": matrix_rows(&(-&a)),
         "metric": metric,
         "ccf": ccf_json,
-        "total_length": point.total_length,
+        "total_length": total_length,
     }))
 }
 
-/// Evaluates the N×N field and writes NPZ, CSV, plots and the effective system.
+/// Evaluates the N×N field of the system's body connection and writes its files.
 pub fn write_field(system: &System, n: usize, ranges: &[(f64, f64)], dir: &Path) -> Result<Value> {
+    write_field_of(&Fields::Body(system), n, ranges, dir)
+}
+
+/// Evaluates the N×N field and writes NPZ, CSV, plots and the effective system.
+pub fn write_field_of(
+    fields: &Fields,
+    n: usize,
+    ranges: &[(f64, f64)],
+    dir: &Path,
+) -> Result<Value> {
+    let system = fields.system();
     let m = system.n_shapes();
     if m != 2 {
         bail!(
@@ -162,8 +225,8 @@ pub fn write_field(system: &System, n: usize, ranges: &[(f64, f64)], dir: &Path)
         .with_context(|| format!("cannot create output directory {}", dir.display()))?;
     let bar = progress::bar(grid.len() as u64, &format!("{} field", system.name()));
     let tick = || bar.inc(1);
-    let field = system
-        .field(
+    let field = match fields {
+        Fields::Body(s) => s.field(
             &grid,
             FieldContents {
                 metric: true,
@@ -171,8 +234,52 @@ pub fn write_field(system: &System, n: usize, ranges: &[(f64, f64)], dir: &Path)
             },
             Parallelism::Rayon,
             Some(&tick),
-        )
-        .with_context(|| format!("evaluating the {}×{} grid of '{}'", n, n, system.name()))?;
+        ),
+        Fields::Optimal(_) => {
+            let values: Vec<geoswim_core::Result<_>> = (0..grid.len())
+                .into_par_iter()
+                .map(|p| {
+                    let r = fields.at(&grid.point(p));
+                    tick();
+                    r
+                })
+                .collect();
+            let mut out = ConnectionField {
+                grid: grid.clone(),
+                m,
+                connection: vec![],
+                metric: vec![],
+                ccf: vec![],
+            };
+            let mut first_error = None;
+            for v in values {
+                match v {
+                    Ok((a, mm, ccf, _)) => {
+                        for r in 0..3 {
+                            for c in 0..2 {
+                                out.connection.push(a[(r, c)]);
+                            }
+                        }
+                        for r in 0..2 {
+                            for c in 0..2 {
+                                out.metric.push(mm[(r, c)]);
+                            }
+                        }
+                        out.ccf.extend([ccf[0].x, ccf[0].y, ccf[0].z]);
+                    }
+                    Err(e) => {
+                        first_error = Some(e);
+                        break;
+                    }
+                }
+            }
+            match first_error {
+                Some(e) => Err(e),
+                None => Ok(out),
+            }
+        }
+    }
+    .with_context(|| format!("evaluating the {}×{} grid of '{}'", n, n, system.name()))?;
     bar.finish_and_clear();
 
     let (ax1, ax2) = (&grid.axes()[0], &grid.axes()[1]);
@@ -273,7 +380,7 @@ pub fn write_field(system: &System, n: usize, ranges: &[(f64, f64)], dir: &Path)
     }
     let summary = json!({
         "system": system.name(),
-        "coords": "body",
+        "coords": fields.coords_name(),
         "base_frame": system.spec().base_frame.to_string(),
         "convention": "xi = -A alpha_dot",
         "grid": {"n": n, "range": ranges.iter().map(|(a, b)| vec![*a, *b]).collect::<Vec<_>>(),

@@ -1,4 +1,6 @@
 //! One module per subcommand.
 
 pub mod connection;
+pub mod coords;
 pub mod demo;
+pub mod simulate;

@@ -1,0 +1,120 @@
+//! `geoswim coords`: minimum-perturbation coordinates β(α) as fields.
+
+use std::path::PathBuf;
+
+use anyhow::{Context, Result};
+use clap::Args;
+use serde_json::json;
+
+use crate::atomic::write_atomic;
+use crate::coords_args::CoordsArgs;
+use crate::npz::NpzWriter;
+use crate::plot;
+use crate::system_args::SystemArgs;
+
+/// Solve for the minimum-perturbation coordinates and write β and its effect.
+///
+/// beta(alpha) in SE(2) is the change of body frame g_opt = g beta(alpha) that
+/// makes the connection as small as possible over the domain (least squares,
+/// rotation first, then translation; beta = identity at alpha = 0).
+#[derive(Debug, Args)]
+pub struct CoordsCommand {
+    #[command(flatten)]
+    system: SystemArgs,
+    #[command(flatten)]
+    coords: CoordsArgs,
+    /// Print a summary as JSON on stdout.
+    #[arg(long)]
+    json: bool,
+    /// Directory for coords.npz, coords.json and the β plots.
+    #[arg(long, value_name = "DIR")]
+    out: PathBuf,
+}
+
+impl CoordsCommand {
+    /// Runs the command.
+    pub fn run(&self) -> Result<()> {
+        let system = self.system.system()?;
+        let oc = self.coords.build(&system)?;
+        let n = oc.nodes();
+        let [(lo1, hi1), (lo2, hi2)] = oc.domain();
+        let ax1: Vec<f64> = (0..n)
+            .map(|i| lo1 + (hi1 - lo1) * i as f64 / (n - 1) as f64)
+            .collect();
+        let ax2: Vec<f64> = (0..n)
+            .map(|j| lo2 + (hi2 - lo2) * j as f64 / (n - 1) as f64)
+            .collect();
+        // mean squared size of each row of A, body and optimal, on the node grid
+        let mut body = [0.0; 3];
+        let mut opt = [0.0; 3];
+        for a1 in &ax1 {
+            for a2 in &ax2 {
+                let b = system.connection(&[*a1, *a2])?;
+                let o = oc.connection(&[*a1, *a2])?;
+                for r in 0..3 {
+                    body[r] += b.row(r).norm_squared() / (n * n) as f64;
+                    opt[r] += o.row(r).norm_squared() / (n * n) as f64;
+                }
+            }
+        }
+        std::fs::create_dir_all(&self.out)
+            .with_context(|| format!("cannot create output directory {}", self.out.display()))?;
+        let mut npz = NpzWriter::new();
+        let alpha1: Vec<f64> = ax1
+            .iter()
+            .flat_map(|a| std::iter::repeat_n(*a, n))
+            .collect();
+        let alpha2: Vec<f64> = (0..n).flat_map(|_| ax2.iter().copied()).collect();
+        npz.add("alpha1", &[n, n], &alpha1)?;
+        npz.add("alpha2", &[n, n], &alpha2)?;
+        let nodal = oc.nodal_beta();
+        let beta: Vec<f64> = (0..n * n)
+            .flat_map(|k| [nodal[0][k], nodal[1][k], nodal[2][k]])
+            .collect();
+        npz.add("beta", &[n, n, 3], &beta)?;
+        npz.write(&self.out.join("coords.npz"))?;
+        let mut files = vec!["coords.npz".to_string()];
+        for (c, (name, sym)) in [("x", "β_x"), ("y", "β_y"), ("theta", "β_θ")]
+            .iter()
+            .enumerate()
+        {
+            let title = format!("{}: optimal-coordinate frame {sym}", system.name());
+            let heat = plot::HeatmapField {
+                x: &ax1,
+                y: &ax2,
+                values: &nodal[c],
+                title: &title,
+                x_label: "α₁ (rad / body length)",
+                y_label: "α₂ (rad / body length)",
+                colour_label: sym,
+            };
+            for ext in ["png", "svg"] {
+                let f = format!("beta_{name}.{ext}");
+                plot::heatmap(&heat, &self.out.join(&f))?;
+                files.push(f);
+            }
+        }
+        let summary = json!({
+            "system": system.name(),
+            "nodes": n,
+            "domain": oc.domain(),
+            "reference": oc.reference(),
+            "convention": "g_opt = g beta(alpha); A_opt = Ad_{beta^-1} A - J_beta; xi = -A alpha_dot",
+            "mean_square_connection": {
+                "body": {"x": body[0], "y": body[1], "theta": body[2]},
+                "optimal": {"x": opt[0], "y": opt[1], "theta": opt[2]},
+            },
+            "arrays": {"alpha1": [n, n], "alpha2": [n, n], "beta": [n, n, 3]},
+            "files": files,
+        });
+        write_atomic(
+            &self.out.join("coords.json"),
+            serde_json::to_string_pretty(&summary)?.as_bytes(),
+        )?;
+        if self.json {
+            crate::print_json(&summary)?;
+        }
+        eprintln!("wrote {}", self.out.display());
+        Ok(())
+    }
+}

@@ -1,0 +1,136 @@
+//! `geoswim simulate` (INTERFACES.md §3).
+
+use std::path::PathBuf;
+
+use anyhow::{Context, Result};
+use clap::Args;
+use geoswim_core::{GaitReport, SimulationSettings, analyze_gait};
+use serde_json::{Value, json};
+
+use crate::atomic::write_atomic;
+use crate::coords_args::CoordsArgs;
+use crate::gait_args::GaitArgs;
+use crate::system_args::SystemArgs;
+
+/// Simulate a gait: net displacement, BVI, corrected BVI, cost and efficiency.
+///
+/// A circle is alpha(t) = c + R (cos 2 pi t, sin 2 pi t), t in [0, 1):
+/// counter-clockwise from angle 0. `displacement` is g(1) from g(0) = identity in
+/// the system's base frame; `displacement_optimal` the same in minimum-perturbation
+/// coordinates, which `efficiency` (displacement per metric path length) uses.
+#[derive(Debug, Args)]
+pub struct SimulateCommand {
+    #[command(flatten)]
+    system: SystemArgs,
+    #[command(flatten)]
+    gait: GaitArgs,
+    #[command(flatten)]
+    coords: CoordsArgs,
+    /// Number of periods to simulate.
+    #[arg(long, default_value_t = 1)]
+    periods: usize,
+    /// Absolute tolerance of displacement, BVI and cost.
+    #[arg(long, default_value_t = 1e-10)]
+    tolerance: f64,
+    /// Print the result as JSON on stdout.
+    #[arg(long)]
+    json: bool,
+    /// Directory for simulation.json and trajectory.csv.
+    #[arg(long, value_name = "DIR")]
+    out: Option<PathBuf>,
+}
+
+fn v3(v: &nalgebra::Vector3<f64>) -> Value {
+    json!([v.x, v.y, v.z])
+}
+
+/// The JSON object of INTERFACES.md §3 for a report.
+pub fn report_json(system_name: &str, gait: &geoswim_core::Gait, r: &GaitReport) -> Value {
+    json!({
+        "system": system_name,
+        "gait": gait,
+        "convention": "xi = -A alpha_dot",
+        "displacement": v3(&r.body.displacement),
+        "displacement_optimal": v3(&r.optimal.displacement),
+        "bvi": v3(&r.body.bvi),
+        "bvi_optimal": v3(&r.optimal.bvi),
+        "cbvi": v3(&r.cbvi),
+        "cost": r.body.cost,
+        "efficiency": {"x": r.efficiency.x, "y": r.efficiency.y, "theta": r.efficiency.z},
+        "integration": {
+            "steps_per_period": r.body.steps_per_period,
+            "error_estimate": r.body.error_estimate.max(r.optimal.error_estimate),
+            "converged": r.body.converged && r.optimal.converged,
+        },
+    })
+}
+
+impl SimulateCommand {
+    /// Runs the command.
+    pub fn run(&self) -> Result<()> {
+        let system = self.system.system()?;
+        let gait = self.gait.gait()?;
+        let coords = self.coords.build(&system)?;
+        let settings = SimulationSettings {
+            tolerance: self.tolerance,
+            periods: self.periods,
+            ..Default::default()
+        };
+        let report = analyze_gait(&system, &coords, &gait, &settings)
+            .with_context(|| format!("simulating the gait on '{}'", system.name()))?;
+        let mut value = report_json(&system.name(), &gait, &report);
+        value["coords"] = json!({"nodes": coords.nodes(), "domain": coords.domain(), "reference": coords.reference()});
+        value["periods"] = json!(self.periods);
+        if self.json {
+            crate::print_json(&value)?;
+        } else {
+            let d = &report.body.displacement;
+            eprintln!(
+                "{}: displacement ({:.6}, {:.6}, {:.6}), cost {:.6}, efficiency x {:.6}",
+                system.name(),
+                d.x,
+                d.y,
+                d.z,
+                report.body.cost,
+                report.efficiency.x
+            );
+        }
+        if let Some(dir) = &self.out {
+            std::fs::create_dir_all(dir)
+                .with_context(|| format!("cannot create output directory {}", dir.display()))?;
+            write_atomic(
+                &dir.join("simulation.json"),
+                serde_json::to_string_pretty(&value)?.as_bytes(),
+            )?;
+            let mut csv = csv::Writer::from_writer(Vec::new());
+            csv.write_record([
+                "t",
+                "x",
+                "y",
+                "theta",
+                "x_optimal",
+                "y_optimal",
+                "theta_optimal",
+            ])?;
+            for (b, o) in report
+                .body
+                .trajectory
+                .iter()
+                .zip(&report.optimal.trajectory)
+            {
+                csv.write_record(
+                    [b[0], b[1], b[2], b[3], o[1], o[2], o[3]]
+                        .iter()
+                        .map(|v| format!("{v:.17e}")),
+                )?;
+            }
+            write_atomic(
+                &dir.join("trajectory.csv"),
+                &csv.into_inner().context("cannot finish the CSV table")?,
+            )?;
+            write_atomic(&dir.join("system.toml"), system.spec().to_toml().as_bytes())?;
+            eprintln!("wrote {}", dir.display());
+        }
+        Ok(())
+    }
+}

@@ -1,0 +1,126 @@
+//! `--gait circle|ellipse|fourier|FILE.toml` and its parameters (INTERFACES.md §3).
+
+use std::path::Path;
+
+use anyhow::{Context, Result, bail};
+use clap::Args;
+use geoswim_core::Gait;
+use serde::Deserialize;
+
+use crate::system_args::parse_list;
+
+/// The gait options of `simulate` (and later `optimize`).
+#[derive(Debug, Clone, Args)]
+pub struct GaitArgs {
+    /// circle, ellipse, fourier (with --coeffs FILE) or a gait file (FILE.toml).
+    #[arg(long, value_name = "KIND|FILE.toml", default_value = "circle")]
+    pub gait: String,
+    /// Circle radius.
+    #[arg(long, value_name = "R")]
+    pub radius: Option<f64>,
+    /// Centre of a circle or ellipse.
+    #[arg(long, value_name = "C1,C2", allow_hyphen_values = true)]
+    pub center: Option<String>,
+    /// Semi-axes of an ellipse.
+    #[arg(long, value_name = "A,B")]
+    pub axes: Option<String>,
+    /// Tilt of an ellipse's first axis from the α₁ axis, in degrees.
+    #[arg(long, value_name = "DEG", allow_hyphen_values = true)]
+    pub tilt: Option<f64>,
+    /// Fourier coefficients: a TOML or JSON file with `mean`, `cos`, `sin`.
+    #[arg(long, value_name = "FILE")]
+    pub coeffs: Option<String>,
+}
+
+/// A gait file: `version = 1` and a `[gait]` table.
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct GaitFile {
+    version: u32,
+    gait: Gait,
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct Coefficients {
+    mean: Vec<f64>,
+    cos: Vec<Vec<f64>>,
+    sin: Vec<Vec<f64>>,
+}
+
+fn read(path: &str) -> Result<String> {
+    std::fs::read_to_string(path)
+        .with_context(|| format!("cannot read gait file\nFile path: {path}"))
+}
+
+impl GaitArgs {
+    /// The gait described by the flags.
+    pub fn gait(&self) -> Result<Gait> {
+        let center = match &self.center {
+            Some(c) => {
+                let v = parse_list(c, "--center")?;
+                if v.len() != 2 {
+                    bail!("--center expects C1,C2, got {} numbers", v.len());
+                }
+                [v[0], v[1]]
+            }
+            None => [0.0, 0.0],
+        };
+        let gait = match self.gait.as_str() {
+            "circle" => {
+                let radius = self.radius.context("--gait circle needs --radius R")?;
+                Gait::Circle { center, radius }
+            }
+            "ellipse" => {
+                let axes = parse_list(
+                    self.axes
+                        .as_deref()
+                        .context("--gait ellipse needs --axes A,B")?,
+                    "--axes",
+                )?;
+                if axes.len() != 2 {
+                    bail!("--axes expects A,B, got {} numbers", axes.len());
+                }
+                Gait::Ellipse {
+                    center,
+                    axes: [axes[0], axes[1]],
+                    tilt: self.tilt.unwrap_or(0.0).to_radians(),
+                }
+            }
+            "fourier" => {
+                let path = self
+                    .coeffs
+                    .as_deref()
+                    .context("--gait fourier needs --coeffs FILE")?;
+                let text = read(path)?;
+                let c: Coefficients = if path.ends_with(".json") {
+                    serde_json::from_str(&text)
+                        .with_context(|| format!("bad coefficient file\nFile path: {path}"))?
+                } else {
+                    toml::from_str(&text)
+                        .with_context(|| format!("bad coefficient file\nFile path: {path}"))?
+                };
+                Gait::Fourier {
+                    mean: c.mean,
+                    cos: c.cos,
+                    sin: c.sin,
+                }
+            }
+            file if file.ends_with(".toml") || Path::new(file).is_file() => {
+                let text = read(file)?;
+                let g: GaitFile = toml::from_str(&text)
+                    .with_context(|| format!("bad gait file\nFile path: {file}"))?;
+                if g.version != 1 {
+                    bail!(
+                        "unsupported gait file version {} (this geoswim reads version 1)\nFile path: {file}",
+                        g.version
+                    );
+                }
+                g.gait
+            }
+            other => bail!("--gait '{other}' is not circle, ellipse, fourier or a .toml gait file"),
+        };
+        gait.validate()?;
+        Ok(gait)
+    }
+}
