@@ -29,6 +29,13 @@ pub enum Command {
     ///   geoswim connection --system purcell --at 0.5,-0.3 --json
     ///   geoswim connection --system serpenoid --grid 41 --out out/serpenoid
     Connection(ConnectionCommand),
+    /// Constraint curvature function DA = -(dA2/da1 - dA1/da2) + [A1, A2], at a shape or on a grid.
+    ///
+    /// A small counter-clockwise loop of radius eps around alpha moves the body by
+    /// pi eps^2 DA(alpha). Examples:
+    ///   geoswim ccf --system piecewise --at 0,0 --json
+    ///   geoswim ccf --system purcell --coords optimal --grid 41 --out out/purcell-ccf
+    Ccf(ConnectionCommand),
     /// Minimum-perturbation coordinates beta(alpha): nodal fields, plots and their effect on A.
     ///
     /// Example:
@@ -54,6 +61,7 @@ impl Command {
             Command::Connection(c) => c.run(),
             Command::Demo(c) => c.run(),
             Command::Coords(c) => c.run(),
+            Command::Ccf(c) => c.run_ccf(),
             Command::Simulate(c) => c.run(),
         }
     }

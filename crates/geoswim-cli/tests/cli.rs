@@ -253,3 +253,136 @@ fn demo_writes_every_preset_and_an_index() {
     }
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+#[test]
+fn simulate_json_follows_the_interface_contract() {
+    let o = geoswim(&[
+        "simulate", "--system", "purcell", "--gait", "circle", "--radius", "1", "--json",
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout).expect("json");
+    for key in [
+        "displacement",
+        "displacement_optimal",
+        "bvi",
+        "bvi_optimal",
+        "cbvi",
+    ] {
+        assert_eq!(v[key].as_array().map(Vec::len), Some(3), "{key}");
+    }
+    let d: Vec<f64> = v["displacement"]
+        .as_array()
+        .expect("array")
+        .iter()
+        .map(|x| x.as_f64().expect("f"))
+        .collect();
+    let dopt: Vec<f64> = v["displacement_optimal"]
+        .as_array()
+        .expect("array")
+        .iter()
+        .map(|x| x.as_f64().expect("f"))
+        .collect();
+    // PHYSICS.md: the radius-1 Purcell circle moves |g| = 0.051281
+    assert!(
+        ((d[0] * d[0] + d[1] * d[1]).sqrt() - 0.051281).abs() < 2e-6,
+        "{d:?}"
+    );
+    let cost = v["cost"].as_f64().expect("cost");
+    let ex = v["efficiency"]["x"].as_f64().expect("efficiency");
+    assert!((ex - dopt[0] / cost).abs() < 1e-15);
+    assert_eq!(v["integration"]["converged"], true);
+    // ellipse and gait-file forms
+    let dir = temp_dir("gaitfile");
+    std::fs::create_dir_all(&dir).expect("dir");
+    let f = dir.join("gait.toml");
+    std::fs::write(
+        &f,
+        "version = 1\n[gait]\ntype = \"circle\"\ncenter = [0.0, 0.0]\nradius = 1.0\n",
+    )
+    .expect("write");
+    let o2 = geoswim(&[
+        "simulate",
+        "--system",
+        "purcell",
+        "--gait",
+        &f.to_string_lossy(),
+        "--json",
+    ]);
+    assert!(o2.status.success(), "{}", stderr(&o2));
+    let v2: serde_json::Value = serde_json::from_slice(&o2.stdout).expect("json");
+    assert_eq!(v2["displacement"], v["displacement"]);
+    let e = geoswim(&[
+        "simulate", "--system", "purcell", "--gait", "ellipse", "--axes", "1,0.5", "--tilt", "45",
+        "--json",
+    ]);
+    assert!(e.status.success(), "{}", stderr(&e));
+    let bad = geoswim(&[
+        "simulate", "--system", "purcell", "--gait", "circle", "--radius", "9", "--json",
+    ]);
+    assert_eq!(bad.status.code(), Some(1));
+    assert!(
+        stderr(&bad).contains("outside the domain"),
+        "{}",
+        stderr(&bad)
+    );
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn optimal_coordinates_from_the_command_line() {
+    let o = geoswim(&[
+        "connection",
+        "--system",
+        "purcell",
+        "--at",
+        "0.5,-0.3",
+        "--coords",
+        "optimal",
+        "--json",
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout).expect("json");
+    assert_eq!(v["coords"], "optimal");
+    // the rotational CCF does not depend on the frame
+    let body = geoswim(&["ccf", "--system", "purcell", "--at", "0.5,-0.3", "--json"]);
+    let b: serde_json::Value = serde_json::from_slice(&body.stdout).expect("json");
+    let (t_opt, t_body) = (
+        v["ccf"][2].as_f64().expect("f"),
+        b["ccf"][2].as_f64().expect("f"),
+    );
+    assert!(
+        (t_opt - t_body).abs() < 1e-6 * t_body.abs().max(1e-3),
+        "{t_opt} vs {t_body}"
+    );
+    assert!(
+        b.get("local_connection").is_none(),
+        "ccf prints only the CCF"
+    );
+    let dir = temp_dir("coords");
+    let out = dir.to_string_lossy().to_string();
+    let c = geoswim(&[
+        "coords",
+        "--system",
+        "piecewise",
+        "--coords-nodes",
+        "15",
+        "--out",
+        &out,
+        "--json",
+    ]);
+    assert!(c.status.success(), "{}", stderr(&c));
+    let s: serde_json::Value = serde_json::from_slice(&c.stdout).expect("json");
+    for row in ["x", "y", "theta"] {
+        let (b, o) = (
+            s["mean_square_connection"]["body"][row]
+                .as_f64()
+                .expect("f"),
+            s["mean_square_connection"]["optimal"][row]
+                .as_f64()
+                .expect("f"),
+        );
+        assert!(o < b, "row {row}: optimal {o} ≥ body {b}");
+    }
+    assert!(dir.join("coords.npz").is_file() && dir.join("beta_theta.png").is_file());
+    let _ = std::fs::remove_dir_all(&dir);
+}

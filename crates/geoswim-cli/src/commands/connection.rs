@@ -65,6 +65,15 @@ pub struct ConnectionCommand {
 impl ConnectionCommand {
     /// Runs the command.
     pub fn run(&self) -> Result<()> {
+        self.run_with(false)
+    }
+
+    /// Runs `geoswim ccf`: the same evaluation, reporting only the CCF at a point.
+    pub fn run_ccf(&self) -> Result<()> {
+        self.run_with(true)
+    }
+
+    fn run_with(&self, ccf_only: bool) -> Result<()> {
         let system = self.system.system()?;
         let optimal = match self.coords {
             Coords::Body => None,
@@ -76,7 +85,20 @@ impl ConnectionCommand {
         };
         if let Some(at) = &self.at {
             let alpha = parse_list(at, "--at")?;
-            let value = point_json(&fields, &alpha)?;
+            let mut value = point_json(&fields, &alpha)?;
+            if ccf_only {
+                let keep = [
+                    "system",
+                    "shape",
+                    "coords",
+                    "base_frame",
+                    "convention",
+                    "ccf",
+                ];
+                if let Value::Object(map) = &mut value {
+                    map.retain(|k, _| keep.contains(&k.as_str()));
+                }
+            }
             if self.json {
                 crate::print_json(&value)?;
             } else {
