@@ -151,6 +151,9 @@ fn matrix_rows(m: &nalgebra::Matrix3xX<f64>) -> Value {
     )
 }
 
+/// A, M, the CCFs (one per pair) and the total length at one shape.
+type PointValues = (Matrix3xX<f64>, DMatrix<f64>, Vec<Vector3<f64>>, f64);
+
 /// Where the connection comes from: the system's base frame, or optimal coordinates.
 #[derive(Clone, Copy)]
 pub enum Fields<'a> {
@@ -174,10 +177,7 @@ impl Fields<'_> {
         }
     }
     /// A, M and the CCFs (one per pair) at α.
-    fn at(
-        &self,
-        alpha: &[f64],
-    ) -> geoswim_core::Result<(Matrix3xX<f64>, DMatrix<f64>, Vec<Vector3<f64>>, f64)> {
+    fn at(&self, alpha: &[f64]) -> geoswim_core::Result<PointValues> {
         match self {
             Fields::Body(s) => {
                 let p = s.evaluate(alpha)?;
@@ -399,6 +399,19 @@ pub fn write_field_of(
             plot::heatmap(&heat, &dir.join(&name))?;
             files.push(name);
         }
+    }
+    let ellipses = plot::EllipseField {
+        x: ax1,
+        y: ax2,
+        metric: &field.metric,
+        title: &format!("{}: power metric (unit-cost shape changes)", system.name()),
+        x_label: "α₁ (rad / body length)",
+        y_label: "α₂ (rad / body length)",
+    };
+    for ext in ["png", "svg"] {
+        let name = format!("metric.{ext}");
+        plot::metric_ellipses(&ellipses, &dir.join(&name))?;
+        files.push(name);
     }
     let summary = json!({
         "system": system.name(),

@@ -7,9 +7,12 @@ use clap::Args;
 use geoswim_core::{GaitReport, SimulationSettings, analyze_gait};
 use serde_json::{Value, json};
 
+use rayon::prelude::*;
+
 use crate::atomic::write_atomic;
 use crate::coords_args::CoordsArgs;
 use crate::gait_args::GaitArgs;
+use crate::plot;
 use crate::system_args::SystemArgs;
 
 /// Simulate a gait: net displacement, BVI, corrected BVI, cost and efficiency.
@@ -129,8 +132,85 @@ impl SimulateCommand {
                 &csv.into_inner().context("cannot finish the CSV table")?,
             )?;
             write_atomic(&dir.join("system.toml"), system.spec().to_toml().as_bytes())?;
+            write_plots(&system.name(), &coords, &gait, &report, dir)?;
             eprintln!("wrote {}", dir.display());
         }
         Ok(())
     }
+}
+
+/// The x–y trajectory and the optimal-coordinate CCF with the gait drawn on it.
+fn write_plots(
+    name: &str,
+    coords: &geoswim_core::OptimalCoordinates,
+    gait: &geoswim_core::Gait,
+    report: &GaitReport,
+    dir: &std::path::Path,
+) -> Result<()> {
+    let series = |traj: &[[f64; 4]], label: &str| plot::Series {
+        points: traj.iter().map(|p| [p[1], p[2]]).collect(),
+        label: label.to_string(),
+        markers: false,
+    };
+    let trajectory = plot::LinePlot {
+        series: vec![
+            series(&report.body.trajectory, "base frame"),
+            series(&report.optimal.trajectory, "optimal coordinates"),
+        ],
+        title: format!("{name}: body-frame position over the gait"),
+        x_label: "x (body lengths)".into(),
+        y_label: "y (body lengths)".into(),
+        equal_aspect: true,
+    };
+    for ext in ["png", "svg"] {
+        plot::line_plot(&trajectory, &dir.join(format!("trajectory.{ext}")))?;
+    }
+    // DA_opt on a grid over the coordinates' domain, with the gait on top
+    let n = 41;
+    let [(lo1, hi1), (lo2, hi2)] = coords.domain();
+    let ax1: Vec<f64> = (0..n)
+        .map(|i| lo1 + (hi1 - lo1) * i as f64 / (n - 1) as f64)
+        .collect();
+    let ax2: Vec<f64> = (0..n)
+        .map(|j| lo2 + (hi2 - lo2) * j as f64 / (n - 1) as f64)
+        .collect();
+    let values: Vec<geoswim_core::Result<nalgebra::Vector3<f64>>> = (0..n * n)
+        .into_par_iter()
+        .map(|k| coords.ccf(&[ax1[k / n], ax2[k % n]]))
+        .collect();
+    let mut ccf = Vec::with_capacity(n * n);
+    for v in values {
+        ccf.push(v?);
+    }
+    let path = plot::Curve {
+        points: (0..=400)
+            .map(|k| {
+                let a = gait.sample(k as f64 / 400.0).0;
+                [a[0], a[1]]
+            })
+            .collect(),
+        label: "gait".into(),
+        closed: true,
+    };
+    for (c, (row, sym)) in [("x", "x"), ("y", "y"), ("theta", "θ")].iter().enumerate() {
+        let vals: Vec<f64> = ccf.iter().map(|v| v[c]).collect();
+        let title = format!("{name}: DA_{sym} in optimal coordinates, with the gait");
+        let heat = plot::HeatmapField {
+            x: &ax1,
+            y: &ax2,
+            values: &vals,
+            title: &title,
+            x_label: "α₁ (rad / body length)",
+            y_label: "α₂ (rad / body length)",
+            colour_label: &format!("DA_{sym}"),
+        };
+        for ext in ["png", "svg"] {
+            plot::heatmap_with_paths(
+                &heat,
+                std::slice::from_ref(&path),
+                &dir.join(format!("ccf_optimal_{row}.{ext}")),
+            )?;
+        }
+    }
+    Ok(())
 }
