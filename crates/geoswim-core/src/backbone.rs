@@ -70,11 +70,32 @@ impl NodeTable {
     }
 }
 
+/// The node table of one evaluation: the system's shared table (borrowed, so
+/// that parallel evaluations touch no shared reference count) or one built
+/// for this shape.
+#[derive(Debug, Clone)]
+pub enum TableRef<'a> {
+    /// The system's shape-independent table.
+    Shared(&'a NodeTable),
+    /// A table for this shape (moving breakpoints).
+    Own(Arc<NodeTable>),
+}
+
+impl std::ops::Deref for TableRef<'_> {
+    type Target = NodeTable;
+    fn deref(&self) -> &NodeTable {
+        match self {
+            TableRef::Shared(t) => t,
+            TableRef::Own(t) => t,
+        }
+    }
+}
+
 /// The backbone of one shape, sampled at the nodes of its rule.
 #[derive(Debug, Clone)]
-pub struct Kinematics {
+pub struct Kinematics<'a> {
     /// The node table used.
-    pub table: Arc<NodeTable>,
+    pub table: TableRef<'a>,
     /// The shape α.
     pub alpha: Vec<f64>,
     /// Tangent angle θ(u_j).
@@ -102,12 +123,12 @@ pub struct BackboneModel<'a> {
     /// Body length L.
     pub length: f64,
     /// The shape-independent node table (used when no breakpoint moves with α).
-    pub static_table: &'a Arc<NodeTable>,
+    pub static_table: &'a NodeTable,
     /// Quadrature settings (for shape-dependent tables).
     pub settings: &'a QuadratureSettings,
 }
 
-impl BackboneModel<'_> {
+impl<'a> BackboneModel<'a> {
     /// True when the pieces of the rule depend on the shape (a kink of λ(κ)
     /// crossed by a smoothly varying curvature).
     pub fn has_moving_breakpoints(&self) -> bool {
@@ -115,24 +136,24 @@ impl BackboneModel<'_> {
     }
 
     /// The node table for shape α.
-    pub fn table_for(&self, alpha: &[f64]) -> Arc<NodeTable> {
+    pub fn table_for(&self, alpha: &[f64]) -> TableRef<'a> {
         if !self.has_moving_breakpoints() {
-            return self.static_table.clone();
+            return TableRef::Shared(self.static_table);
         }
         let mut extra = Vec::new();
         for level in self.elongation.kink_levels() {
             extra.extend(curvature_level_crossings(self.basis, alpha, level, 256));
         }
-        Arc::new(NodeTable::new(
+        TableRef::Own(Arc::new(NodeTable::new(
             self.basis,
             &extra,
             self.settings,
             self.static_table.rule.rule.clone(),
-        ))
+        )))
     }
 
     /// Samples the backbone at shape α (already checked finite and of length m).
-    pub fn kinematics(&self, alpha: &[f64]) -> Result<Kinematics> {
+    pub fn kinematics(&self, alpha: &[f64]) -> Result<Kinematics<'a>> {
         let table = self.table_for(alpha);
         let m = table.m;
         let n = table.rule.len();
@@ -197,7 +218,7 @@ impl BackboneModel<'_> {
     }
 }
 
-impl Kinematics {
+impl Kinematics<'_> {
     /// Total physical length L ∫ λ du.
     pub fn total_length(&self) -> f64 {
         self.length

@@ -3,7 +3,6 @@
 //! Every grid point is computed independently by the same deterministic code,
 //! so a field is bit-identical whether it is computed on one thread or many.
 
-use nalgebra::Vector3;
 use rayon::prelude::*;
 
 use crate::ccf::constraint_curvature;
@@ -131,12 +130,6 @@ pub struct ConnectionField {
     pub ccf: Vec<f64>,
 }
 
-struct PointValues {
-    a: Vec<f64>,
-    m: Vec<f64>,
-    ccf: Vec<f64>,
-}
-
 impl System {
     /// Evaluates A (and optionally M and the CCF) on every grid point.
     ///
@@ -156,49 +149,62 @@ impl System {
             });
         }
         let m = self.n_shapes();
-        let one = |idx: usize| -> Result<PointValues> {
+        let pairs = m * (m - 1) / 2;
+        let n_a = 3 * m;
+        let n_m = if contents.metric { m * m } else { 0 };
+        let n_c = if contents.ccf { 3 * pairs } else { 0 };
+        let stride = n_a + n_m + n_c;
+        // each point writes its own slice of one buffer: no per-point allocation
+        // crosses threads, and the order of the output is the grid's
+        let one = |idx: usize, out: &mut [f64]| -> Result<()> {
             let alpha = grid.point(idx);
             let point = self.evaluate(&alpha)?;
-            let mut a = Vec::with_capacity(3 * m);
             for r in 0..3 {
                 for c in 0..m {
-                    a.push(point.connection[(r, c)]);
+                    out[r * m + c] = point.connection[(r, c)];
                 }
             }
-            let mm = if contents.metric {
-                (0..m * m).map(|k| point.metric[(k / m, k % m)]).collect()
-            } else {
-                Vec::new()
-            };
-            let ccf = if contents.ccf {
-                constraint_curvature(self, &alpha)?
-                    .iter()
-                    .flat_map(|v: &Vector3<f64>| [v.x, v.y, v.z])
-                    .collect()
-            } else {
-                Vec::new()
-            };
+            if contents.metric {
+                for k in 0..m * m {
+                    out[n_a + k] = point.metric[(k / m, k % m)];
+                }
+            }
+            if contents.ccf {
+                for (p, v) in constraint_curvature(self, &alpha)?.iter().enumerate() {
+                    out[n_a + n_m + 3 * p..n_a + n_m + 3 * p + 3].copy_from_slice(&[v.x, v.y, v.z]);
+                }
+            }
             if let Some(p) = progress {
                 p();
             }
-            Ok(PointValues { a, m: mm, ccf })
+            Ok(())
         };
-        let results: Vec<Result<PointValues>> = match parallelism {
-            Parallelism::Sequential => (0..grid.len()).map(one).collect(),
-            Parallelism::Rayon => (0..grid.len()).into_par_iter().map(one).collect(),
+        let mut values = vec![0.0; grid.len() * stride];
+        let first_error = match parallelism {
+            Parallelism::Sequential => values
+                .chunks_mut(stride)
+                .enumerate()
+                .find_map(|(idx, out)| one(idx, out).err().map(|e| (idx, e))),
+            Parallelism::Rayon => values
+                .par_chunks_mut(stride)
+                .enumerate()
+                .filter_map(|(idx, out)| one(idx, out).err().map(|e| (idx, e)))
+                .min_by_key(|(idx, _)| *idx),
         };
+        if let Some((_, e)) = first_error {
+            return Err(e);
+        }
         let mut field = ConnectionField {
             grid: grid.clone(),
             m,
-            connection: Vec::with_capacity(grid.len() * 3 * m),
-            metric: Vec::new(),
-            ccf: Vec::new(),
+            connection: Vec::with_capacity(grid.len() * n_a),
+            metric: Vec::with_capacity(grid.len() * n_m),
+            ccf: Vec::with_capacity(grid.len() * n_c),
         };
-        for r in results {
-            let v = r?;
-            field.connection.extend(v.a);
-            field.metric.extend(v.m);
-            field.ccf.extend(v.ccf);
+        for chunk in values.chunks(stride) {
+            field.connection.extend_from_slice(&chunk[..n_a]);
+            field.metric.extend_from_slice(&chunk[n_a..n_a + n_m]);
+            field.ccf.extend_from_slice(&chunk[n_a + n_m..]);
         }
         Ok(field)
     }

@@ -63,8 +63,8 @@ pub use gait::Gait;
 pub use grid::{ConnectionField, FieldContents, Parallelism, ShapeGrid};
 pub use optimal::OptimalCoordinates;
 pub use optimize::{
-    Direction, GaitOptimizer, Objective, OptimalGait, OptimizationStatus, OptimizeSettings,
-    SurrogateEvaluation, optimize_gait,
+    Direction, GaitOptimizer, HessianModel, Objective, OptimalGait, OptimizationStatus,
+    OptimizeSettings, SurrogateEvaluation, optimize_gait,
 };
 pub use quadrature::QuadratureSettings;
 pub use simulate::{

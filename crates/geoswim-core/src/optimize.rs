@@ -21,9 +21,16 @@
 //!   the same field as [`OptimalCoordinates::corrected_bvi`];
 //! * cost: C = ∫₀¹ √(α̇ᵀ M(α) α̇) dt, with M the natural bicubic spline of the
 //!   exact power metric at the same nodes;
-//! * `efficiency`: J = D_dir / C; `displacement`: J = D_dir, the gait being
-//!   kept inside the shape domain (the amplitude bound below is then what
-//!   limits it).
+//! * `efficiency`: J = D_dir / C (scale-free: small gaits move little,
+//!   large ones pay more than they gain);
+//! * `displacement`: J = D_dir subject to a metric-length budget C ≤ L
+//!   (`cost_budget`, default the seed's cost) and the domain bound below.
+//!   Without a budget the problem has no sensible answer inside the domain:
+//!   the winding-number weighted cBVI of a loop run n times is n times that of
+//!   the loop, so the optimiser fills the amplitude bound with the highest
+//!   harmonic (observed). The budget is kept by the linearised constraint
+//!   ∇Cᵀd ≤ L − C in the step and restored after it by scaling the harmonics
+//!   about the mean (f ← f·L/C(f)), so every iterate is feasible.
 //!
 //! All integrals over t use composite Gauss–Legendre quadrature (`panels`
 //! panels × 4 points).
@@ -31,14 +38,23 @@
 //! # Analytic gradients
 //!
 //! For a perturbation δα(t) of the gait (for a Fourier parameter, δα is its
-//! basis function cos 2πnt, sin 2πnt or 1 in the shape variable it belongs to):
+//! basis function 1, cos 2πnt or sin 2πnt in the shape variable it belongs to,
+//! δα̇ its time derivative):
 //!
-//! * soap-bubble variation of the area integral (exact for any closed curve,
-//!   counter-clockwise or not):
-//!   δD = ∮ DA_opt(α) (α̇₂ δα₁ − α̇₁ δα₂) dt,
-//!   i.e. DA_opt times the outward normal displacement (α̇₂, −α̇₁)·δα of a
-//!   counter-clockwise curve: the CCF pushes the gait outward where it has the
-//!   sign of the motion;
+//! * soap bubble: the first variation of the area integral of DA_opt is
+//!   δD = ∮ DA_opt(α) (α̇₂ δα₁ − α̇₁ δα₂) dt
+//!   (exact for any closed curve): DA_opt times the outward normal
+//!   displacement (α̇₂, −α̇₁)·δα of a counter-clockwise curve, so the CCF
+//!   pushes the gait outward where it has the sign of the motion. (The
+//!   form (α̇₁ δα₂ − α̇₂ δα₁) has the wrong sign: the tests check this one
+//!   against differences of [`OptimalCoordinates::corrected_bvi`].) It comes
+//!   from δ∮ F α̇₂ dt = ∮ [(DA_opt δα₁ + ∂F/∂α₂ δα₂) α̇₂ + F δα̇₂] dt by an
+//!   integration by parts; the optimiser uses this form before the
+//!   integration by parts, which is the exact derivative of the quadrature it
+//!   evaluates. Both are reported ([`SurrogateEvaluation`]); they agree to the
+//!   quadrature error of the integration by parts (F is a C² spline, so that
+//!   error falls only like panels⁻³: ~10⁻⁷ at 64 panels, enough to stall a
+//!   tight optimisation, which is why the optimiser does not use it);
 //! * metric length: δC = ∫ [α̇ᵀ M δα̇ + ½ α̇ᵀ (Σₖ ∂M/∂αₖ δαₖ) α̇] / √(α̇ᵀ M α̇) dt
 //!   (∂M/∂αₖ the exact derivative of the metric's spline): the metric pulls
 //!   the gait inward;
@@ -58,25 +74,40 @@
 //! # Step
 //!
 //! A trust-region sequential quadratic method on f = −σJ (σ = ±1, below): at
-//! p with gradient g = ∇f and a damped-BFGS Hessian model B (Powell damping
-//! keeps B positive definite; B₀ = (‖g‖/r₀) I, rescaled by yᵀy/sᵀy at the
-//! first update), clarabel solves
+//! p with gradient g = ∇f and a positive definite model Hessian B, clarabel
+//! solves
 //!
 //! min_d gᵀd + ½ dᵀ B d  subject to |dⱼ| ≤ r (box trust region) and the
-//! amplitude bound at p + d.
+//! amplitude bound at p + d
 //!
-//! The step is accepted when ρ = (f(p) − f(p + d)) / (−gᵀd − ½dᵀBd) > 10⁻⁴;
-//! r shrinks to ¼‖d‖∞ when ρ < ¼ and doubles when ρ > ¾ with the step on the
-//! trust-region boundary. B is updated after every trial (s = d,
-//! y = g(p + d) − g(p)).
+//! (in the scaled step d/r, with the objective normalised, so that the
+//! solver's tolerances are relative to the step). The step is accepted when
+//! ρ = (f(p) − f(p + d)) / (−gᵀd − ½dᵀBd) > 10⁻⁴; r shrinks to ¼‖d‖∞ when
+//! ρ < ¼ and doubles (up to W̄) when ρ > ¾ with the step on the boundary.
+//!
+//! The model ([`HessianModel`]): by default the Hessian H of f by central
+//! differences of the analytic gradient (in parallel) — of the Lagrangian
+//! f + λ(C − L) with the cost budget, plus a large curvature κ n nᵀ across
+//! the budget's level set (n = ∇C/‖∇C‖) — made positive definite by replacing
+//! its eigenvalues λᵢ with max(|λᵢ|, 10⁻⁸ max|λ|). This is the choice the
+//! evidence demanded: efficiency is invariant under re-timing of a gait (both
+//! D and C are geometric), so the objective has a nearly flat valley of
+//! re-parametrisations (exactly flat but for the truncation to K harmonics),
+//! in which damped BFGS ([`HessianModel::Bfgs`], also available) creeps for
+//! hundreds of steps; the difference Hessian converges in tens. At a
+//! first-order point the same Hessian is checked for a direction of negative
+//! curvature of f (a saddle of J), and the optimiser steps along it when that
+//! improves J.
 //!
 //! # Stopping (a status, never an error)
 //!
 //! * [`OptimizationStatus::Converged`]: the projected gradient
 //!   χ = ‖P_Ω(p + σ∇J) − p‖₂ (P_Ω the Euclidean projection on the amplitude
-//!   bound; χ = ‖∇J‖ when the bound is not active) satisfies
-//!   χ · W̄ ≤ `gradient_tolerance` · |J|, W̄ the mean half-width (a unit-free
-//!   test: the relative change of J over a step of the domain's size);
+//!   bound, by the same QP without trust region; χ = ‖∇J‖ when the bound
+//!   cannot be reached) satisfies χ · W̄ ≤ `gradient_tolerance` · |J|, W̄ the
+//!   mean half-width (unit-free: the relative change of J over a step of the
+//!   domain's size; 10⁻⁵ by default, about the level at which the
+//!   quadrature stops being invariant under a shift of the start time);
 //! * [`OptimizationStatus::Stalled`]: the trust radius fell below
 //!   `min_radius` · W̄, or the model can predict no improvement above rounding;
 //! * [`OptimizationStatus::IterationLimit`]: `max_iterations` trust-region
@@ -91,18 +122,31 @@
 //! optimiser keeps the seed's sense of traversal: σ = sign D_dir(seed) (+1 if
 //! it is zero), and it maximises σJ, so the magnitude of the motion grows in
 //! the direction the seed already moves. To move the other way, pass the
-//! reversed seed or run the result backwards ([`Gait::reversed`]).
+//! reversed seed or run the result backwards ([`Gait::reversed`]). A seed
+//! with a symmetry of the problem keeps it along the way unless the saddle
+//! check finds a way out.
+//!
+//! # Start phase
+//!
+//! Shifting the start time, α(t) → α(t + t₀), changes neither the path, nor
+//! its cost, nor the surrogate; but the exact net displacement of a period
+//! that starts at t₀ is g₀ = h(t₀)⁻¹ g h(t₀) (h the pose reached at t₀), so
+//! for x and y the split between the two components depends on t₀. Once the
+//! optimiser has converged, it picks the t₀ among the exact simulation's
+//! trajectory samples that maximises σ·D_dir, shifts the coefficients
+//! (aₙ' = aₙ cos 2πnt₀ + bₙ sin 2πnt₀, bₙ' = bₙ cos 2πnt₀ − aₙ sin 2πnt₀) and
+//! polishes to convergence again.
 //!
 //! # Reported values
 //!
 //! The final gait is simulated exactly in optimal coordinates
 //! ([`simulate_with`], tolerance 10⁻⁸ by default): [`OptimalGait`] reports this
 //! displacement, the exact cost and efficiency (displacement / cost per
-//! component, as [`crate::GaitReport`]) next to the surrogate values
-//! the optimiser used. The cBVI is a close but not exact approximation of the
-//! displacement in optimal coordinates (they differ by higher-order terms of
-//! the gait's size), so the exact efficiency of the returned gait is close to,
-//! not exactly at, its own maximum.
+//! component, as [`crate::GaitReport`]) next to the surrogate values the
+//! optimiser used. The cBVI approximates the displacement in optimal
+//! coordinates to higher order in the gait's size but not exactly (≈ 2 % for
+//! the Purcell optimum), so the exact efficiency of the returned gait is close
+//! to, not exactly at, its own maximum.
 
 use std::f64::consts::PI;
 use std::fmt;
@@ -268,8 +312,25 @@ pub struct OptimizeSettings {
     pub panels: usize,
     /// Fraction of the domain's half-width the amplitude bound allows (0 < f ≤ 1).
     pub amplitude_fraction: f64,
+    /// The Hessian model of the trust-region step.
+    pub hessian: HessianModel,
+    /// `displacement` only: the metric length C the gait may use (default:
+    /// the seed's). Without a budget, winding n times round a loop would
+    /// multiply the displacement by n.
+    pub cost_budget: Option<f64>,
     /// Simulation of the final gait in optimal coordinates.
     pub simulation: SimulationSettings,
+}
+
+/// The Hessian model of the trust-region quadratic programme.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum HessianModel {
+    /// Central differences of the analytic gradient (2 × 2(2K+1) gradient
+    /// evaluations per accepted step, in parallel), made positive definite
+    /// by replacing each eigenvalue λᵢ with max(|λᵢ|, 10⁻⁸ max|λ|).
+    Differences,
+    /// Damped (Powell) BFGS updates from the analytic gradient only.
+    Bfgs,
 }
 
 impl Default for OptimizeSettings {
@@ -279,11 +340,13 @@ impl Default for OptimizeSettings {
         Self {
             order: 4,
             max_iterations: 200,
-            gradient_tolerance: 1e-6,
+            gradient_tolerance: 1e-5,
             initial_radius: 0.1,
             min_radius: 1e-10,
             panels: 64,
             amplitude_fraction: 1.0,
+            hessian: HessianModel::Differences,
+            cost_budget: None,
             simulation: SimulationSettings {
                 tolerance: 1e-8,
                 ..SimulationSettings::default()
@@ -320,6 +383,9 @@ impl OptimizeSettings {
         positive("optimize.gradient_tolerance", self.gradient_tolerance)?;
         positive("optimize.initial_radius", self.initial_radius)?;
         positive("optimize.min_radius", self.min_radius)?;
+        if let Some(b) = self.cost_budget {
+            positive("optimize.cost_budget", b)?;
+        }
         if !(self.amplitude_fraction > 0.0 && self.amplitude_fraction <= 1.0) {
             return Err(Error::invalid(
                 "optimize.amplitude_fraction",
@@ -341,9 +407,14 @@ pub struct SurrogateEvaluation {
     pub cost: f64,
     /// ∂J/∂p (layout of [`fourier_parameters`]).
     pub gradient: Vec<f64>,
-    /// ∂D_dir/∂p by the soap-bubble variation ∮ DA_opt (α̇₂ δα₁ − α̇₁ δα₂) dt.
+    /// ∂D_dir/∂p, the exact derivative of the quadrature of ∮ F α̇₂ dt:
+    /// ∮ [(DA_opt δα₁ + ∂F/∂α₂ δα₂) α̇₂ + F δα̇₂] dt (∂F/∂α₁ = DA_opt).
     pub displacement_gradient: Vec<f64>,
-    /// ∂C/∂p = ∫ [α̇ᵀ M δα̇ + ½ α̇ᵀ ∂M[δα] α̇] / √(α̇ᵀ M α̇) dt.
+    /// ∂D_dir/∂p by the soap-bubble variation ∮ DA_opt (α̇₂ δα₁ − α̇₁ δα₂) dt
+    /// (the same variation after an integration by parts, so equal to
+    /// `displacement_gradient` up to the quadrature error of that step).
+    pub soap_bubble_gradient: Vec<f64>,
+    /// ∂C/∂p = ∫ (α̇ᵀ M δα̇ + ½ α̇ᵀ (Σₖ ∂M/∂αₖ δαₖ) α̇) / √(α̇ᵀ M α̇) dt.
     pub cost_gradient: Vec<f64>,
 }
 
@@ -358,6 +429,8 @@ pub struct OptimalGait {
     pub direction: Direction,
     /// σ = ±1: the optimiser maximised σJ (the seed's sense of motion).
     pub sense: f64,
+    /// `displacement`: the metric length the gait was allowed (the seed's by default).
+    pub cost_budget: Option<f64>,
     /// How it ended.
     pub status: OptimizationStatus,
     /// Trust-region steps taken (accepted or not).
@@ -366,7 +439,9 @@ pub struct OptimalGait {
     pub evaluations: usize,
     /// Final projected gradient norm χ = ‖P_Ω(p + σ∇J) − p‖₂ (units of J per unit of α).
     pub gradient_norm: f64,
-    /// Surrogate J of the seed and after every accepted step (σJ is non-decreasing).
+    /// Surrogate J of the seed and after every accepted step (σJ is
+    /// non-decreasing, but for the start-phase shift, which changes J only by
+    /// the quadrature's error).
     pub history: Vec<f64>,
     /// The surrogate at the final gait (J, cBVI, cost and gradients).
     pub surrogate: SurrogateEvaluation,
@@ -471,34 +546,6 @@ pub fn fourier_gait(params: &[f64], order: usize) -> Result<Gait> {
 // Bicubic fields with exact derivatives and exact integrals along α₁
 // ---------------------------------------------------------------------------
 
-/// Second derivatives of the natural cubic spline through `v` (uniform `h`):
-/// m₀ = m_{n−1} = 0, m_{k−1} + 4m_k + m_{k+1} = 6(v_{k−1} − 2v_k + v_{k+1})/h².
-fn natural_second(v: &[f64], h: f64) -> Vec<f64> {
-    let n = v.len();
-    let mut m = vec![0.0; n];
-    if n < 3 {
-        return m;
-    }
-    let k_int = n - 2;
-    let mut c = vec![0.0; k_int];
-    let mut d = vec![0.0; k_int];
-    for k in 0..k_int {
-        let rhs = 6.0 * (v[k] - 2.0 * v[k + 1] + v[k + 2]) / (h * h);
-        let denom = if k == 0 { 4.0 } else { 4.0 - c[k - 1] };
-        c[k] = 1.0 / denom;
-        d[k] = if k == 0 {
-            rhs / denom
-        } else {
-            (rhs - d[k - 1]) / denom
-        };
-    }
-    for k in (0..k_int).rev() {
-        let next = if k + 1 < k_int { m[k + 2] } else { 0.0 };
-        m[k + 1] = d[k] - c[k] * next;
-    }
-    m
-}
-
 /// A uniform knot axis x₀ + k h, k < n, with the linear map values → natural
 /// second derivatives (`second[k * n + j]` = ∂m_k/∂v_j).
 #[derive(Debug, Clone)]
@@ -515,7 +562,7 @@ impl Axis {
         for j in 0..n {
             let mut e = vec![0.0; n];
             e[j] = 1.0;
-            let m = natural_second(&e, h);
+            let m = crate::spline::natural_second_derivatives(&e, h);
             for k in 0..n {
                 second[k * n + j] = m[k];
             }
@@ -632,7 +679,7 @@ impl Fields {
                 (0..n)
                     .map(|j| {
                         let col: Vec<f64> = (0..n).map(|i| v[i * n + j]).collect();
-                        let second = natural_second(&col, h[0]);
+                        let second = crate::spline::natural_second_derivatives(&col, h[0]);
                         let mut cumulative = vec![0.0; n];
                         for k in 0..n - 1 {
                             cumulative[k + 1] = cumulative[k] + 0.5 * h[0] * (col[k] + col[k + 1])
@@ -812,6 +859,13 @@ impl<'a> GaitOptimizer<'a> {
     /// As [`GaitOptimizer::evaluate`], at a parameter vector (layout of
     /// [`fourier_parameters`]). Every quadrature point must lie in the domain.
     pub fn evaluate_parameters(&self, params: &[f64]) -> Result<SurrogateEvaluation> {
+        self.evaluate_inner(params, true)
+    }
+
+    /// The surrogate at p; `check` refuses quadrature points outside the
+    /// domain (the difference Hessian steps just outside at the bound, where
+    /// the splines' end cubics continue smoothly).
+    fn evaluate_inner(&self, params: &[f64], check: bool) -> Result<SurrogateEvaluation> {
         let k_max = self.settings.order;
         let np = parameter_count(k_max);
         if params.len() != np {
@@ -833,6 +887,7 @@ impl<'a> GaitOptimizer<'a> {
         let mut disp = Vector3::zeros();
         let mut cost = 0.0;
         let mut g_d = vec![0.0; np];
+        let mut g_sb = vec![0.0; np];
         let mut g_c = vec![0.0; np];
         let slack = [0, 1].map(|d| 1e-9 * (self.domain[d].1 - self.domain[d].0));
         for (q, (&t, &w)) in self.nodes.iter().zip(&self.weights).enumerate() {
@@ -849,7 +904,9 @@ impl<'a> GaitOptimizer<'a> {
                     alpha[i] += a * cq[n] + bb * sq[n];
                     rate[i] += om * (bb * cq[n] - a * sq[n]);
                 }
-                if alpha[i] < self.domain[i].0 - slack[i] || alpha[i] > self.domain[i].1 + slack[i]
+                if check
+                    && (alpha[i] < self.domain[i].0 - slack[i]
+                        || alpha[i] > self.domain[i].1 + slack[i])
                 {
                     return Err(Error::AlongGait {
                         t,
@@ -862,51 +919,53 @@ impl<'a> GaitOptimizer<'a> {
             }
             self.fields
                 .eval(alpha[0], alpha[1], &mut scratch, &mut samples);
+            // D = ∮ F α̇₂ dt
             for c in 0..3 {
                 disp[c] += w * samples[c].integral * rate[1];
             }
-            // soap bubble: δD = ∮ DA (α̇₂ δα₁ − α̇₁ δα₂) dt
-            let da = samples[dir].value;
-            let mut coef_d = [w * da * rate[1], -w * da * rate[0]];
-            let mut coef_ddot = [0.0, 0.0];
-            if std::env::var("GEOSWIM_DISCRETE").is_ok() {
-                coef_d = [w * da * rate[1], w * samples[dir].integral_dy * rate[1]];
-                coef_ddot = [0.0, w * samples[dir].integral];
-            }
-            // metric length
+            let f = samples[dir];
+            // exact variation of the quadrature: (∂₁F δα₁ + ∂₂F δα₂) α̇₂ + F δα̇₂, ∂₁F = DA
+            let coef_d = [w * f.value * rate[1], w * f.integral_dy * rate[1]];
+            let coef_ddot = [0.0, w * f.integral];
+            // soap bubble: DA (α̇₂ δα₁ − α̇₁ δα₂)
+            let coef_sb = [w * f.value * rate[1], -w * f.value * rate[0]];
+            // metric length: [α̇ᵀM δα̇ + ½ α̇ᵀ ∂M[δα] α̇] / √(α̇ᵀMα̇)
             let (m11, m12, m22) = (samples[3], samples[4], samples[5]);
-            let m = [[m11.value, m12.value], [m12.value, m22.value]];
             let mr = [
-                m[0][0] * rate[0] + m[0][1] * rate[1],
-                m[1][0] * rate[0] + m[1][1] * rate[1],
+                m11.value * rate[0] + m12.value * rate[1],
+                m12.value * rate[0] + m22.value * rate[1],
             ];
             let power = rate[0] * mr[0] + rate[1] * mr[1];
             let speed = power.max(0.0).sqrt();
             cost += w * speed;
             let (mut coef_c, mut coef_cdot) = ([0.0; 2], [0.0; 2]);
             if speed > 0.0 {
-                let quad = |d11: f64, d12: f64, d22: f64| {
-                    rate[0] * rate[0] * d11
+                let half_quad = |d11: f64, d12: f64, d22: f64| {
+                    0.5 * (rate[0] * rate[0] * d11
                         + 2.0 * rate[0] * rate[1] * d12
-                        + rate[1] * rate[1] * d22
+                        + rate[1] * rate[1] * d22)
                 };
                 coef_c = [
-                    w * 0.5 * quad(m11.dx, m12.dx, m22.dx) / speed,
-                    w * 0.5 * quad(m11.dy, m12.dy, m22.dy) / speed,
+                    w * half_quad(m11.dx, m12.dx, m22.dx) / speed,
+                    w * half_quad(m11.dy, m12.dy, m22.dy) / speed,
                 ];
                 coef_cdot = [w * mr[0] / speed, w * mr[1] / speed];
             }
             for i in 0..2 {
                 let o = i * block;
                 g_d[o] += coef_d[i];
+                g_sb[o] += coef_sb[i];
                 g_c[o] += coef_c[i];
                 for n in 0..k_max {
                     let om = 2.0 * PI * (n + 1) as f64;
-                    // basis cos: δα = cos, δα̇ = −ω sin; sin: δα = sin, δα̇ = ω cos
-                    g_d[o + 1 + n] += coef_d[i] * cq[n] - coef_ddot[i] * om * sq[n];
-                    g_d[o + 1 + k_max + n] += coef_d[i] * sq[n] + coef_ddot[i] * om * cq[n];
-                    g_c[o + 1 + n] += coef_c[i] * cq[n] - coef_cdot[i] * om * sq[n];
-                    g_c[o + 1 + k_max + n] += coef_c[i] * sq[n] + coef_cdot[i] * om * cq[n];
+                    // cos basis: δα = cos, δα̇ = −ω sin; sin basis: δα = sin, δα̇ = ω cos
+                    let (ic, is) = (o + 1 + n, o + 1 + k_max + n);
+                    g_d[ic] += coef_d[i] * cq[n] - coef_ddot[i] * om * sq[n];
+                    g_d[is] += coef_d[i] * sq[n] + coef_ddot[i] * om * cq[n];
+                    g_sb[ic] += coef_sb[i] * cq[n];
+                    g_sb[is] += coef_sb[i] * sq[n];
+                    g_c[ic] += coef_c[i] * cq[n] - coef_cdot[i] * om * sq[n];
+                    g_c[is] += coef_c[i] * sq[n] + coef_cdot[i] * om * cq[n];
                 }
             }
         }
@@ -934,8 +993,45 @@ impl<'a> GaitOptimizer<'a> {
             cost,
             gradient,
             displacement_gradient: g_d,
+            soap_bubble_gradient: g_sb,
             cost_gradient: g_c,
         })
+    }
+
+    /// The Hessians of J and C by central differences of their analytic
+    /// gradients, H[:, j] = (∇(p + h eⱼ) − ∇(p − h eⱼ)) / 2h, h = 10⁻⁴ W̄,
+    /// columns in parallel, symmetrised.
+    fn hessian(&self, params: &[f64]) -> Result<(DMatrix<f64>, DMatrix<f64>)> {
+        let np = params.len();
+        let h = 1e-4 * self.scale();
+        type Column = (Vec<f64>, Vec<f64>);
+        let cols: Vec<Result<Column>> = (0..np)
+            .into_par_iter()
+            .map(|j| {
+                let mut p = params.to_vec();
+                p[j] = params[j] + h;
+                let plus = self.evaluate_inner(&p, false)?;
+                p[j] = params[j] - h;
+                let minus = self.evaluate_inner(&p, false)?;
+                let diff = |a: &[f64], b: &[f64]| -> Vec<f64> {
+                    a.iter().zip(b).map(|(x, y)| (x - y) / (2.0 * h)).collect()
+                };
+                Ok((
+                    diff(&plus.gradient, &minus.gradient),
+                    diff(&plus.cost_gradient, &minus.cost_gradient),
+                ))
+            })
+            .collect();
+        let mut hj = DMatrix::zeros(np, np);
+        let mut hc = DMatrix::zeros(np, np);
+        for (j, c) in cols.into_iter().enumerate() {
+            let (cj, cc) = c?;
+            for i in 0..np {
+                hj[(i, j)] = cj[i];
+                hc[(i, j)] = cc[i];
+            }
+        }
+        Ok(((&hj + hj.transpose()) * 0.5, (&hc + hc.transpose()) * 0.5))
     }
 
     /// The default seed: the counter-clockwise circle of radius W_min/4 around
@@ -999,6 +1095,14 @@ impl<'a> GaitOptimizer<'a> {
         let seed = seed.cloned().unwrap_or_else(|| self.default_seed());
         let p0 = self.seed_parameters(&seed)?;
         let first = self.evaluate_parameters(&p0)?;
+        let budget = match self.objective {
+            Objective::Displacement => Some(self.settings.cost_budget.unwrap_or(first.cost)),
+            Objective::Efficiency => None,
+        };
+        let Point {
+            params: p0,
+            eval: first,
+        } = self.feasible(p0, budget)?;
         let sigma = if first.displacement[self.direction.index()] < 0.0 {
             -1.0
         } else {
@@ -1016,17 +1120,43 @@ impl<'a> GaitOptimizer<'a> {
         };
         let mut evaluations = 1;
         let mut history = vec![current.eval.objective];
-        let mut hessian: Option<DMatrix<f64>> = None;
+        // the model Hessian of f = −σJ; `fresh`: it belongs to the current point
+        let mut model: Option<DMatrix<f64>> = None;
+        let mut fresh = false;
         let mut first_update = true;
         let mut status = OptimizationStatus::IterationLimit;
         let mut iterations = 0;
+        let mut phased = false;
         let mut chi;
         loop {
-            // gradient of f = −σJ
             let g = DVector::from_iterator(np, current.eval.gradient.iter().map(|v| -sigma * v));
-            chi = self.criticality(&current.params, &g);
+            chi = self.criticality(&current, &g, budget);
             let j_abs = current.eval.objective.abs().max(f64::MIN_POSITIVE);
             if chi * scale <= tol * j_abs {
+                // second order: leave a saddle along its direction of negative curvature
+                if self.settings.hessian == HessianModel::Differences
+                    && let Some(better) = self.escape_saddle(&current, sigma, radius, budget)?
+                {
+                    evaluations += 2 * np + 2;
+                    current = better;
+                    history.push(current.eval.objective);
+                    fresh = false;
+                    continue;
+                }
+                // once: the start phase that maximises the exact displacement, then polish
+                if !phased {
+                    phased = true;
+                    if let Some(p) = self.best_phase(&current.params, sigma)? {
+                        current = Point {
+                            eval: self.evaluate_parameters(&p)?,
+                            params: p,
+                        };
+                        history.push(current.eval.objective);
+                        evaluations += 1;
+                        fresh = false;
+                        continue;
+                    }
+                }
                 status = OptimizationStatus::Converged;
                 break;
             }
@@ -1038,10 +1168,27 @@ impl<'a> GaitOptimizer<'a> {
                 break;
             }
             iterations += 1;
-            let b = hessian
-                .get_or_insert_with(|| DMatrix::identity(np, np) * (g.norm() / radius).max(1e-300))
-                .clone();
-            let Some(step) = self.solve_step(&current.params, &g, &b, Some(radius)) else {
+            let b = match self.settings.hessian {
+                HessianModel::Differences => {
+                    if !fresh {
+                        let h = self.lagrangian_hessian(&current, sigma, budget)?;
+                        evaluations += 2 * np;
+                        model = Some(convexify(h));
+                        fresh = true;
+                    }
+                    model.clone()
+                }
+                HessianModel::Bfgs => Some(
+                    model
+                        .get_or_insert_with(|| {
+                            DMatrix::identity(np, np) * (g.norm() / radius).max(1e-300)
+                        })
+                        .clone(),
+                ),
+            }
+            .ok_or_else(|| Error::invalid("optimize", "no Hessian model"))?;
+            let row = self.cost_row(&current, budget);
+            let Some(step) = self.solve_step(&current.params, &g, &b, Some(radius), row) else {
                 radius *= 0.25;
                 continue;
             };
@@ -1060,7 +1207,7 @@ impl<'a> GaitOptimizer<'a> {
             let step_inf = d.amax();
             let predicted = -(g.dot(&d) + 0.5 * d.dot(&(&b * &d)));
             let f_now = -sigma * current.eval.objective;
-            if !(predicted > 1e-15 * f_now.abs().max(f64::MIN_POSITIVE)) {
+            if predicted.is_nan() || predicted <= 1e-15 * f_now.abs().max(f64::MIN_POSITIVE) {
                 if step_inf < 0.5 * radius {
                     // the model's optimum lies inside the region and predicts nothing
                     status = OptimizationStatus::Stalled;
@@ -1069,20 +1216,21 @@ impl<'a> GaitOptimizer<'a> {
                 radius = 0.25 * step_inf.max(radius * 0.25);
                 continue;
             }
-            let trial = match self.evaluate_parameters(&trial_params) {
-                Ok(e) => e,
-                Err(_) => {
-                    radius = 0.25 * step_inf;
-                    continue;
-                }
+            let Ok(Point {
+                params: trial_params,
+                eval: trial,
+            }) = self.feasible(trial_params, budget)
+            else {
+                radius = 0.25 * step_inf;
+                continue;
             };
             evaluations += 1;
             let f_trial = -sigma * trial.objective;
             let rho = (f_now - f_trial) / predicted;
-            if std::env::var("GEOSWIM_DEBUG").is_ok() { eprintln!("DEBUG it {iterations} r {radius:.3e} step {step_inf:.3e} pred {predicted:.3e} rho {rho:.4} chi {chi:.3e} J {}", current.eval.objective); }
-            // damped BFGS update of the model Hessian
-            let g_trial = DVector::from_iterator(np, trial.gradient.iter().map(|v| -sigma * v));
-            if let Some(bm) = hessian.as_mut() {
+            if self.settings.hessian == HessianModel::Bfgs
+                && let Some(bm) = model.as_mut()
+            {
+                let g_trial = DVector::from_iterator(np, trial.gradient.iter().map(|v| -sigma * v));
                 bfgs_update(bm, &d, &(g_trial - &g), &mut first_update);
             }
             if rho > 1e-4 {
@@ -1091,12 +1239,20 @@ impl<'a> GaitOptimizer<'a> {
                     eval: trial,
                 };
                 history.push(current.eval.objective);
+                fresh = false;
             }
             if rho < 0.25 {
                 radius = 0.25 * step_inf;
             } else if rho > 0.75 && step_inf >= 0.99 * radius {
                 radius = (2.0 * radius).min(r_max);
             }
+        }
+        if !phased && let Some(p) = self.best_phase(&current.params, sigma)? {
+            let e = self.evaluate_parameters(&p)?;
+            let g = DVector::from_iterator(np, e.gradient.iter().map(|v| -sigma * v));
+            current = Point { params: p, eval: e };
+            chi = self.criticality(&current, &g, budget);
+            evaluations += 1;
         }
         let gait = fourier_gait(&current.params, self.settings.order)?;
         let simulation = simulate_with(self.coords, &gait, &self.settings.simulation)?;
@@ -1112,6 +1268,7 @@ impl<'a> GaitOptimizer<'a> {
             objective: self.objective,
             direction: self.direction,
             sense: sigma,
+            cost_budget: budget,
             status,
             iterations,
             evaluations,
@@ -1123,6 +1280,146 @@ impl<'a> GaitOptimizer<'a> {
             efficiency,
             simulation,
         })
+    }
+
+    /// At a first-order point: when the difference Hessian of J has a
+    /// direction v of positive curvature (negative for f = −σJ) beyond
+    /// 10⁻⁶ max|H|, tries p ± τv (‖τv‖∞ = r, then r/4, r/16) and returns the
+    /// better point if it improves σJ.
+    fn escape_saddle(
+        &self,
+        at: &Point,
+        sigma: f64,
+        radius: f64,
+        budget: Option<f64>,
+    ) -> Result<Option<Point>> {
+        let h = self.lagrangian_hessian(at, sigma, budget)?;
+        let size = h.amax();
+        let eig = h.symmetric_eigen();
+        let (imin, lmin) =
+            eig.eigenvalues
+                .iter()
+                .enumerate()
+                .fold(
+                    (0, f64::INFINITY),
+                    |acc, (i, &l)| if l < acc.1 { (i, l) } else { acc },
+                );
+        if lmin.is_nan() || lmin >= -1e-6 * size {
+            return Ok(None);
+        }
+        let v = eig.eigenvectors.column(imin).into_owned();
+        let vmax = v.amax();
+        if vmax.is_nan() || vmax <= 0.0 {
+            return Ok(None);
+        }
+        let f_now = -sigma * at.eval.objective;
+        for shrink in [1.0, 0.25, 0.0625] {
+            let tau = radius * shrink / vmax;
+            let mut best: Option<Point> = None;
+            for sign in [1.0, -1.0] {
+                let Ok(Point { params: p, eval: e }) = self.feasible(
+                    at.params
+                        .iter()
+                        .zip(v.iter())
+                        .map(|(a, d)| a + sign * tau * d)
+                        .collect(),
+                    budget,
+                ) else {
+                    continue;
+                };
+                let better_than_best = best
+                    .as_ref()
+                    .is_none_or(|b| sigma * e.objective > sigma * b.eval.objective);
+                if -sigma * e.objective < f_now && better_than_best {
+                    best = Some(Point { params: p, eval: e });
+                }
+            }
+            if best.is_some() {
+                return Ok(best);
+            }
+        }
+        Ok(None)
+    }
+
+    /// The start phase t₀ among the exact simulation's trajectory samples
+    /// that maximises σ·D_dir: starting at t₀ conjugates the net displacement
+    /// g of one period by the pose h(t₀) reached there, g₀ = h(t₀)⁻¹ g h(t₀),
+    /// while the path, its cost and the surrogate stay the same. Returns the
+    /// parameters of α(t + t₀) (aₙ' = aₙ cos 2πnt₀ + bₙ sin 2πnt₀,
+    /// bₙ' = bₙ cos 2πnt₀ − aₙ sin 2πnt₀) when that is better than t₀ = 0;
+    /// `None` for θ (conjugation keeps the rotation).
+    fn best_phase(&self, params: &[f64], sigma: f64) -> Result<Option<Vec<f64>>> {
+        let dir = self.direction.index();
+        if dir == 2 {
+            return Ok(None);
+        }
+        let gait = fourier_gait(params, self.settings.order)?;
+        let one = SimulationSettings {
+            periods: 1,
+            ..self.settings.simulation
+        };
+        let sim = simulate_with(self.coords, &gait, &one)?;
+        let mut best = (sigma * sim.displacement[dir], 0.0);
+        for s in &sim.trajectory {
+            if s[0] <= 0.0 || s[0] >= 1.0 {
+                continue;
+            }
+            let h = crate::se2::pose(s[1], s[2], s[3]);
+            let g0 = crate::se2::coordinates(&(h.inverse() * sim.pose * h));
+            if sigma * g0[dir] > best.0 + 1e-9 * g0.norm() {
+                best = (sigma * g0[dir], s[0]);
+            }
+        }
+        if best.1 == 0.0 {
+            return Ok(None);
+        }
+        let k = self.settings.order;
+        let block = 2 * k + 1;
+        let mut p = params.to_vec();
+        for i in 0..2 {
+            for n in 0..k {
+                let (sn, cs) = (2.0 * PI * (n + 1) as f64 * best.1).sin_cos();
+                let (ia, ib) = (i * block + 1 + n, i * block + 1 + k + n);
+                let (a, b) = (params[ia], params[ib]);
+                p[ia] = a * cs + b * sn;
+                p[ib] = b * cs - a * sn;
+            }
+        }
+        Ok(Some(p))
+    }
+
+    /// The feasible point nearest to p along the optimiser's restorations: the
+    /// amplitude bound by [`Self::restore_bound`], then (with a cost budget L)
+    /// the harmonics scaled about the mean by f, f ← f·L/C(f), until C ≤ L.
+    fn feasible(&self, p: Vec<f64>, budget: Option<f64>) -> Result<Point> {
+        let p = self.restore_bound(p);
+        let mut eval = self.evaluate_parameters(&p)?;
+        let Some(limit) = budget else {
+            return Ok(Point { params: p, eval });
+        };
+        let block = 2 * self.settings.order + 1;
+        let mut f = 1.0;
+        let mut q = p.clone();
+        for _ in 0..20 {
+            if eval.cost <= limit * (1.0 + 1e-12) {
+                return Ok(Point { params: q, eval });
+            }
+            f *= limit / eval.cost * (1.0 - 1e-13);
+            q = p.clone();
+            for i in 0..2 {
+                q[i * block + 1..(i + 1) * block]
+                    .iter_mut()
+                    .for_each(|v| *v *= f);
+            }
+            eval = self.evaluate_parameters(&q)?;
+        }
+        Err(Error::invalid(
+            "optimize.cost_budget",
+            format!(
+                "cannot bring the gait's cost {} down to the budget {limit}",
+                eval.cost
+            ),
+        ))
     }
 
     /// Scales each shape variable's offset and harmonics so that its amplitude
@@ -1141,48 +1438,106 @@ impl<'a> GaitOptimizer<'a> {
         p
     }
 
-    /// χ = ‖P_Ω(p − g) − p‖₂ for g = ∇f: ‖g‖ when p − g keeps the amplitude
-    /// bound (checked through the bound's Lipschitz constant √(K+1)), else by
-    /// the projection QP.
-    fn criticality(&self, params: &[f64], g: &DVector<f64>) -> f64 {
+    /// The linearised cost budget at p, ∇Cᵀd ≤ L − C(p), when there is a budget.
+    fn cost_row<'p>(&self, at: &'p Point, budget: Option<f64>) -> Option<(f64, &'p [f64])> {
+        budget.map(|l| (l - at.eval.cost, at.eval.cost_gradient.as_slice()))
+    }
+
+    /// The Hessian of the Lagrangian of min f = −σJ s.t. C ≤ L:
+    /// H_f + λ H_C + κ n nᵀ, λ = max(0, −∇f·∇C / ‖∇C‖²), n = ∇C/‖∇C‖,
+    /// κ = 10 max|H_f + λH_C| when the budget is active (C ≥ (1 − 10⁻⁶) L),
+    /// else H_f. (The Lagrangian needs to be convex only along the budget's
+    /// level set; the κ term makes it so across it without touching the
+    /// directions along it.)
+    fn lagrangian_hessian(
+        &self,
+        at: &Point,
+        sigma: f64,
+        budget: Option<f64>,
+    ) -> Result<DMatrix<f64>> {
+        let (hj, hc) = self.hessian(&at.params)?;
+        let mut h = hj * (-sigma);
+        if let Some(l) = budget
+            && at.eval.cost >= (1.0 - 1e-6) * l
+        {
+            let gc = DVector::from_column_slice(&at.eval.cost_gradient);
+            let gf = DVector::from_iterator(gc.len(), at.eval.gradient.iter().map(|v| -sigma * v));
+            let lambda = (-gf.dot(&gc) / gc.norm_squared().max(1e-300)).max(0.0);
+            h += hc * lambda;
+            let n = &gc / gc.norm().max(1e-300);
+            let kappa = 10.0 * h.amax();
+            h += &n * n.transpose() * kappa;
+        }
+        Ok(h)
+    }
+
+    /// χ = ‖P_Ω(p − g) − p‖₂ for g = ∇f, Ω the amplitude bound and the
+    /// linearised cost budget: ‖g‖ when p − g keeps the amplitude bound
+    /// (checked through the bound's Lipschitz constant √(K+1)) and there is
+    /// no budget, else by the projection QP.
+    fn criticality(&self, at: &Point, g: &DVector<f64>, budget: Option<f64>) -> f64 {
+        let params = &at.params;
         let k = self.settings.order;
         let block = 2 * k + 1;
         let amp = self.amplitude(params);
         let lip = ((k + 1) as f64).sqrt();
-        let free = (0..2).all(|i| {
-            let gi = g.rows(i * block, block).norm();
-            self.half_width[i] - amp[i] >= lip * gi
-        });
+        let free = budget.is_none()
+            && (0..2).all(|i| {
+                let gi = g.rows(i * block, block).norm();
+                self.half_width[i] - amp[i] >= lip * gi
+            });
         if free {
             return g.norm();
         }
         let np = params.len();
-        match self.solve_step(params, g, &DMatrix::identity(np, np), None) {
+        let row = self.cost_row(at, budget);
+        match self.solve_step(params, g, &DMatrix::identity(np, np), None, row) {
             Some(d) => d.iter().map(|v| v * v).sum::<f64>().sqrt(),
             None => g.norm(),
         }
     }
 
     /// Solves min gᵀd + ½dᵀBd s.t. |dⱼ| ≤ r (if given) and the amplitude bound
-    /// at p + d, with clarabel. Variables [d, u₁, u₂, s₁₁ … s₂K].
+    /// at p + d, with clarabel. The problem is solved in the scaled step
+    /// z = d/ℓ (ℓ = r, or ‖g‖∞ for the projection) with the objective divided
+    /// by max(ℓ‖g‖∞, ℓ² max|B|), so that the solver's tolerances are relative to
+    /// the step and not to the (possibly tiny) predicted change. The bound of a
+    /// shape variable enters only when the trust region can reach it
+    /// (Wᵢ − boundᵢ(p) < (1 + √2 K) r); it is then written with auxiliary
+    /// variables uᵢ ≥ |mᵢ + dₘ − cᵢ| and cones sᵢₙ ≥ ‖(aᵢₙ + d, bᵢₙ + d)‖.
     fn solve_step(
         &self,
         params: &[f64],
         g: &DVector<f64>,
         b: &DMatrix<f64>,
         radius: Option<f64>,
+        cost_row: Option<(f64, &[f64])>,
     ) -> Option<Vec<f64>> {
         let k = self.settings.order;
         let block = 2 * k + 1;
         let np = params.len();
-        let nv = np + 2 + 2 * k;
-        let u = |i: usize| np + i;
-        let s = |i: usize, n: usize| np + 2 + i * k + n;
-        // P: upper triangle of B
+        let ell = match radius {
+            Some(r) => r,
+            None => g.amax(),
+        };
+        if !(ell > 0.0 && ell.is_finite()) {
+            return None;
+        }
+        let amp = self.amplitude(params);
+        let reach = (1.0 + std::f64::consts::SQRT_2 * k as f64) * 1.01;
+        let active: Vec<usize> = (0..2)
+            .filter(|&i| radius.is_none_or(|r| self.half_width[i] - amp[i] < reach * r))
+            .collect();
+        // variables: z (np), then per active shape: u, s₁ … s_K
+        let nv = np + active.len() * (k + 1);
+        let u = |a: usize| np + a * (k + 1);
+        let s = |a: usize, n: usize| np + a * (k + 1) + 1 + n;
+        let kappa = (ell * g.amax()).max(ell * ell * b.amax()).max(1e-300);
+        // P: upper triangle of ℓ²B/κ
         let (mut pi, mut pj, mut pv) = (Vec::new(), Vec::new(), Vec::new());
         for c in 0..np {
             for r in 0..=c {
-                let v = 0.5 * (b[(r, c)] + b[(c, r)]);
+                let v = 0.5 * (b[(r, c)] + b[(c, r)]) * ell * ell / kappa;
                 if v != 0.0 {
                     pi.push(r);
                     pj.push(c);
@@ -1192,9 +1547,12 @@ impl<'a> GaitOptimizer<'a> {
         }
         let p_mat = CscMatrix::new_from_triplets(nv, nv, pi, pj, pv);
         let mut q = vec![0.0; nv];
-        q[..np].copy_from_slice(g.as_slice());
+        for j in 0..np {
+            q[j] = g[j] * ell / kappa;
+        }
         let (mut ai, mut aj, mut av, mut rhs) = (Vec::new(), Vec::new(), Vec::new(), Vec::new());
         let mut row = 0;
+        // one row Σ v x ≤ bval (all rows and right-hand sides in units of ℓ)
         let mut push = |entries: &[(usize, f64)], bval: f64, row: &mut usize| {
             for &(col, v) in entries {
                 ai.push(*row);
@@ -1204,55 +1562,79 @@ impl<'a> GaitOptimizer<'a> {
             rhs.push(bval);
             *row += 1;
         };
-        if let Some(r) = radius {
+        if radius.is_some() {
             for j in 0..np {
-                push(&[(j, 1.0)], r, &mut row);
-                push(&[(j, -1.0)], r, &mut row);
+                push(&[(j, 1.0)], 1.0, &mut row);
+                push(&[(j, -1.0)], 1.0, &mut row);
             }
         }
-        for i in 0..2 {
-            let off = params[i * block] - self.center[i];
+        for (a, &i) in active.iter().enumerate() {
+            let off = (params[i * block] - self.center[i]) / ell;
             let m = i * block;
-            push(&[(m, 1.0), (u(i), -1.0)], -off, &mut row);
-            push(&[(m, -1.0), (u(i), -1.0)], off, &mut row);
-            let mut e = vec![(u(i), 1.0)];
-            e.extend((0..k).map(|n| (s(i, n), 1.0)));
-            push(&e, self.half_width[i], &mut row);
+            push(&[(m, 1.0), (u(a), -1.0)], -off, &mut row);
+            push(&[(m, -1.0), (u(a), -1.0)], off, &mut row);
+            let mut e = vec![(u(a), 1.0)];
+            e.extend((0..k).map(|n| (s(a, n), 1.0)));
+            push(&e, self.half_width[i] / ell, &mut row);
+        }
+        if let Some((slack, grad)) = cost_row {
+            // ∇Cᵀd ≤ L − C, normalised by ‖∇C‖∞
+            let norm = max_abs(grad).max(1e-300);
+            let entries: Vec<(usize, f64)> = grad
+                .iter()
+                .enumerate()
+                .filter(|(_, v)| **v != 0.0)
+                .map(|(j, v)| (j, v / norm))
+                .collect();
+            push(&entries, slack.max(0.0) / (norm * ell), &mut row);
         }
         let n_nonneg = row;
-        for i in 0..2 {
+        for (a, &i) in active.iter().enumerate() {
             for n in 0..k {
                 let (ca, cb) = (i * block + 1 + n, i * block + 1 + k + n);
-                push(&[(s(i, n), -1.0)], 0.0, &mut row);
-                push(&[(ca, -1.0)], params[ca], &mut row);
-                push(&[(cb, -1.0)], params[cb], &mut row);
+                push(&[(s(a, n), -1.0)], 0.0, &mut row);
+                push(&[(ca, -1.0)], params[ca] / ell, &mut row);
+                push(&[(cb, -1.0)], params[cb] / ell, &mut row);
             }
         }
         let a_mat = CscMatrix::new_from_triplets(row, nv, ai, aj, av);
-        let mut cones = vec![SupportedConeT::NonnegativeConeT(n_nonneg)];
-        cones.extend((0..2 * k).map(|_| SupportedConeT::SecondOrderConeT(3)));
-        let mut settings = DefaultSettings::<f64>::default();
-        settings.verbose = false;
-        settings.max_threads = 1;
-        let mut solver = match DefaultSolver::new(&p_mat, &q, &a_mat, &rhs, &cones, settings) {
-            Ok(s) => s,
-            Err(e) => {
-                eprintln!("DEBUG qp error {e:?}");
-                return None;
-            }
+        let mut cones = Vec::new();
+        if n_nonneg > 0 {
+            cones.push(SupportedConeT::NonnegativeConeT(n_nonneg));
+        }
+        cones.extend((0..active.len() * k).map(|_| SupportedConeT::SecondOrderConeT(3)));
+        let settings = DefaultSettings::<f64> {
+            verbose: false,
+            max_threads: 1,
+            tol_gap_abs: 1e-10,
+            tol_gap_rel: 1e-10,
+            tol_feas: 1e-10,
+            ..DefaultSettings::default()
         };
+        let mut solver = DefaultSolver::new(&p_mat, &q, &a_mat, &rhs, &cones, settings).ok()?;
         solver.solve();
         match solver.solution.status {
             SolverStatus::Solved | SolverStatus::AlmostSolved => {
-                let d = solver.solution.x[..np].to_vec();
+                let d: Vec<f64> = solver.solution.x[..np].iter().map(|z| z * ell).collect();
                 d.iter().all(|v| v.is_finite()).then_some(d)
             }
-            st => {
-                eprintln!("DEBUG qp status {st:?}");
-                None
-            }
+            _ => None,
         }
     }
+}
+
+fn max_abs(v: &[f64]) -> f64 {
+    v.iter().fold(0.0, |m, x| m.max(x.abs()))
+}
+
+/// The positive definite model of a symmetric H: its eigenvalues λᵢ replaced
+/// by max(|λᵢ|, 10⁻⁸ max|λ|) (directions of negative curvature keep their
+/// scale, those of positive curvature are left alone).
+fn convexify(h: DMatrix<f64>) -> DMatrix<f64> {
+    let eig = h.symmetric_eigen();
+    let size = eig.eigenvalues.amax().max(1e-300);
+    let lambda = eig.eigenvalues.map(|l| l.abs().max(1e-8 * size));
+    &eig.eigenvectors * DMatrix::from_diagonal(&lambda) * eig.eigenvectors.transpose()
 }
 
 /// Damped (Powell) BFGS: with sᵀy < 0.2 sᵀBs, y ← θy + (1 − θ)Bs,
@@ -1267,7 +1649,7 @@ fn bfgs_update(b: &mut DMatrix<f64>, s: &DVector<f64>, y: &DVector<f64>, first: 
     }
     let bs = &*b * s;
     let sbs = s.dot(&bs);
-    if !(sbs > 0.0) || !sbs.is_finite() {
+    if !sbs.is_finite() || sbs <= 0.0 {
         return;
     }
     let (y, sy) = if sy < 0.2 * sbs {
@@ -1278,7 +1660,7 @@ fn bfgs_update(b: &mut DMatrix<f64>, s: &DVector<f64>, y: &DVector<f64>, first: 
     } else {
         (y.clone(), sy)
     };
-    if !(sy > 0.0) || !sy.is_finite() {
+    if !sy.is_finite() || sy <= 0.0 {
         return;
     }
     *b += &y * y.transpose() / sy - &bs * bs.transpose() / sbs;
@@ -1320,7 +1702,7 @@ mod tests {
         let cols: Vec<Column> = (0..n)
             .map(|j| {
                 let col: Vec<f64> = (0..n).map(|i| vals[i * n + j]).collect();
-                let second = natural_second(&col, hx);
+                let second = crate::spline::natural_second_derivatives(&col, hx);
                 let mut cumulative = vec![0.0; n];
                 for k in 0..n - 1 {
                     cumulative[k + 1] = cumulative[k] + 0.5 * hx * (col[k] + col[k + 1])

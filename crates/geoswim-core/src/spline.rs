@@ -14,8 +14,9 @@ pub struct Spline1 {
     second: Vec<f64>,
 }
 
-/// Second derivatives of the natural spline through `v` (uniform spacing `h`).
-fn natural_second_derivatives(v: &[f64], h: f64) -> Vec<f64> {
+/// Second derivatives of the natural spline through `v` (uniform spacing `h`):
+/// m₀ = m_{n−1} = 0, m_{k−1} + 4m_k + m_{k+1} = 6(v_{k−1} − 2v_k + v_{k+1})/h².
+pub(crate) fn natural_second_derivatives(v: &[f64], h: f64) -> Vec<f64> {
     let n = v.len();
     let mut m = vec![0.0; n];
     if n < 3 {

@@ -380,7 +380,7 @@ impl System {
     }
 
     /// The backbone sampled at the quadrature nodes.
-    pub fn kinematics(&self, alpha: &[f64]) -> Result<Kinematics> {
+    pub fn kinematics(&self, alpha: &[f64]) -> Result<Kinematics<'_>> {
         self.check_shape(alpha)?;
         self.model().kinematics(alpha)
     }
