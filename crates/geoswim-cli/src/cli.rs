@@ -4,7 +4,7 @@ use clap::{Parser, Subcommand};
 
 use crate::commands::{
     connection::ConnectionCommand, coords::CoordsCommand, demo::DemoCommand,
-    simulate::SimulateCommand,
+    optimize::OptimizeCommand, simulate::SimulateCommand,
 };
 
 /// geoswim: geometric mechanics of drag-dominated swimmers.
@@ -47,6 +47,12 @@ pub enum Command {
     ///   geoswim simulate --system purcell --gait circle --radius 1 --json
     ///   geoswim simulate --system serpenoid --gait ellipse --axes 6,3 --tilt 45 --out out/sim
     Simulate(SimulateCommand),
+    /// Optimise a gait for efficiency or displacement along x, y or theta.
+    ///
+    /// Examples:
+    ///   geoswim optimize --system purcell --objective efficiency --direction x --json
+    ///   geoswim optimize --system serpenoid --direction theta --out out/turn
+    Optimize(OptimizeCommand),
     /// Run the main job on built-in data: the three presets' connection fields and plots.
     ///
     /// Example:
@@ -63,6 +69,7 @@ impl Command {
             Command::Coords(c) => c.run(),
             Command::Ccf(c) => c.run_ccf(),
             Command::Simulate(c) => c.run(),
+            Command::Optimize(c) => c.run(),
         }
     }
 }

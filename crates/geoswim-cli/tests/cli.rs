@@ -386,3 +386,49 @@ fn optimal_coordinates_from_the_command_line() {
     assert!(dir.join("coords.npz").is_file() && dir.join("beta_theta.png").is_file());
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+#[test]
+fn optimize_finds_a_converged_gait_that_beats_circles() {
+    let dir = temp_dir("optimize");
+    let out = dir.to_string_lossy().to_string();
+    let o = geoswim(&[
+        "optimize",
+        "--system",
+        "purcell",
+        "--objective",
+        "efficiency",
+        "--direction",
+        "x",
+        "--json",
+        "--out",
+        &out,
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout).expect("json");
+    assert_eq!(v["convergence"]["status"], "converged");
+    let best = v["efficiency"]["x"].as_f64().expect("f").abs();
+    for r in ["0.75", "1.25", "1.75"] {
+        let c = geoswim(&[
+            "simulate", "--system", "purcell", "--gait", "circle", "--radius", r, "--json",
+        ]);
+        let cv: serde_json::Value = serde_json::from_slice(&c.stdout).expect("json");
+        let e = cv["efficiency"]["x"].as_f64().expect("f").abs();
+        assert!(best > e, "optimum {best} vs circle r={r} {e}");
+    }
+    // the written gait file simulates to the same efficiency
+    let gait = dir.join("gait.toml").to_string_lossy().to_string();
+    let s = geoswim(&["simulate", "--system", "purcell", "--gait", &gait, "--json"]);
+    let sv: serde_json::Value = serde_json::from_slice(&s.stdout).expect("json");
+    assert!((sv["efficiency"]["x"].as_f64().expect("f").abs() - best).abs() < 1e-6);
+    let bad = geoswim(&[
+        "optimize",
+        "--system",
+        "purcell",
+        "--objective",
+        "speed",
+        "--json",
+    ]);
+    assert_eq!(bad.status.code(), Some(1));
+    assert!(stderr(&bad).contains("objective"), "{}", stderr(&bad));
+    let _ = std::fs::remove_dir_all(&dir);
+}

@@ -3,4 +3,5 @@
 pub mod connection;
 pub mod coords;
 pub mod demo;
+pub mod optimize;
 pub mod simulate;
