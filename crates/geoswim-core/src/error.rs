@@ -114,6 +114,18 @@ pub enum Error {
 pub type Result<T> = std::result::Result<T, Error>;
 
 impl Error {
+    /// `Ok` when `v` is finite and positive, else an [`Error::InvalidParameter`] naming `field`.
+    pub fn check_positive(field: &str, v: f64) -> Result<()> {
+        if v.is_finite() && v > 0.0 {
+            Ok(())
+        } else {
+            Err(Self::invalid(
+                field,
+                format!("must be positive and finite, got {v}"),
+            ))
+        }
+    }
+
     /// Shorthand for [`Error::InvalidParameter`].
     pub fn invalid(field: impl Into<String>, message: impl Into<String>) -> Self {
         Self::InvalidParameter {

@@ -370,16 +370,7 @@ impl OptimizeSettings {
                 format!("must be between 1 and 100000, got {}", self.panels),
             ));
         }
-        let positive = |field: &str, v: f64| {
-            if v.is_finite() && v > 0.0 {
-                Ok(())
-            } else {
-                Err(Error::invalid(
-                    field,
-                    format!("must be positive and finite, got {v}"),
-                ))
-            }
-        };
+        let positive = Error::check_positive;
         positive("optimize.gradient_tolerance", self.gradient_tolerance)?;
         positive("optimize.initial_radius", self.initial_radius)?;
         positive("optimize.min_radius", self.min_radius)?;

@@ -213,16 +213,7 @@ impl SystemSpec {
 
     /// Checks every parameter, naming the offending field.
     pub fn validate(&self) -> Result<()> {
-        let positive = |field: &str, v: f64| {
-            if v.is_finite() && v > 0.0 {
-                Ok(())
-            } else {
-                Err(Error::invalid(
-                    field,
-                    format!("must be positive and finite, got {v}"),
-                ))
-            }
-        };
+        let positive = Error::check_positive;
         positive("length", self.length)?;
         positive("drag_coefficient", self.drag_coefficient)?;
         if !(self.drag_ratio.is_finite() && self.drag_ratio >= 0.0) {
