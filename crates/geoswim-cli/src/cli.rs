@@ -28,6 +28,7 @@ pub enum Command {
     /// Examples:
     ///   geoswim connection --system purcell --at 0.5,-0.3 --json
     ///   geoswim connection --system serpenoid --grid 41 --out out/serpenoid
+    #[command(verbatim_doc_comment)]
     Connection(ConnectionCommand),
     /// Constraint curvature function DA = -(dA2/da1 - dA1/da2) + [A1, A2], at a shape or on a grid.
     ///
@@ -35,28 +36,33 @@ pub enum Command {
     /// pi eps^2 DA(alpha). Examples:
     ///   geoswim ccf --system piecewise --at 0,0 --json
     ///   geoswim ccf --system purcell --coords optimal --grid 41 --out out/purcell-ccf
+    #[command(verbatim_doc_comment)]
     Ccf(ConnectionCommand),
     /// Minimum-perturbation coordinates beta(alpha): nodal fields, plots and their effect on A.
     ///
     /// Example:
     ///   geoswim coords --system purcell --coords-nodes 41 --out out/purcell-coords
+    #[command(verbatim_doc_comment)]
     Coords(CoordsCommand),
     /// Simulate a gait: displacement, BVI, corrected BVI, cost, efficiency.
     ///
     /// Examples:
     ///   geoswim simulate --system purcell --gait circle --radius 1 --json
     ///   geoswim simulate --system serpenoid --gait ellipse --axes 6,3 --tilt 45 --out out/sim
+    #[command(verbatim_doc_comment)]
     Simulate(SimulateCommand),
     /// Optimise a gait for efficiency or displacement along x, y or theta.
     ///
     /// Examples:
     ///   geoswim optimize --system purcell --objective efficiency --direction x --json
     ///   geoswim optimize --system serpenoid --direction theta --out out/turn
+    #[command(verbatim_doc_comment)]
     Optimize(OptimizeCommand),
     /// Run the main job on built-in data: the three presets' connection fields and plots.
     ///
     /// Example:
     ///   geoswim demo --out geoswim-demo
+    #[command(verbatim_doc_comment)]
     Demo(DemoCommand),
 }
 
