@@ -4,7 +4,7 @@ use clap::{Parser, Subcommand};
 
 use crate::commands::{
     connection::ConnectionCommand, coords::CoordsCommand, demo::DemoCommand,
-    optimize::OptimizeCommand, simulate::SimulateCommand,
+    optimize::OptimizeCommand, simulate::SimulateCommand, sweep::SweepCommand,
 };
 
 /// geoswim: geometric mechanics of drag-dominated swimmers.
@@ -58,6 +58,13 @@ pub enum Command {
     ///   geoswim optimize --system serpenoid --direction theta --out out/turn
     #[command(verbatim_doc_comment)]
     Optimize(OptimizeCommand),
+    /// Extensibility study: the most efficient gait as the elongation coefficient b grows.
+    ///
+    /// Examples:
+    ///   geoswim sweep --out out/sweep
+    ///   geoswim sweep --config sweep.toml --steps 5 --out out/sweep-small --json
+    #[command(verbatim_doc_comment)]
+    Sweep(SweepCommand),
     /// Run the main job on built-in data: the three presets' connection fields and plots.
     ///
     /// Example:
@@ -76,6 +83,7 @@ impl Command {
             Command::Ccf(c) => c.run_ccf(),
             Command::Simulate(c) => c.run(),
             Command::Optimize(c) => c.run(),
+            Command::Sweep(c) => c.run(),
         }
     }
 }

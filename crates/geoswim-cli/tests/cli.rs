@@ -432,3 +432,62 @@ fn optimize_finds_a_converged_gait_that_beats_circles() {
     assert!(stderr(&bad).contains("objective"), "{}", stderr(&bad));
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+#[test]
+fn sweep_writes_the_table_and_figures() {
+    let dir = temp_dir("sweep");
+    std::fs::create_dir_all(&dir).expect("temp dir");
+    let config = dir.join("sweep.toml");
+    std::fs::write(
+        &config,
+        "version = 1\nsystems = [\"piecewise\"]\nelongations = [\"absolute\"]\ncoords_nodes = 15\n",
+    )
+    .expect("config file");
+    let out = dir.join("out");
+    let (config_s, out_s) = (
+        config.to_string_lossy().to_string(),
+        out.to_string_lossy().to_string(),
+    );
+    let o = geoswim(&[
+        "sweep", "--config", &config_s, "--steps", "2", "--out", &out_s, "--json",
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    for f in [
+        "sweep.csv",
+        "sweep.json",
+        "efficiency_vs_b.png",
+        "efficiency_vs_b.svg",
+        "displacement_vs_cost.png",
+        "displacement_vs_cost.svg",
+    ] {
+        assert!(out.join(f).is_file(), "missing {f}");
+    }
+    let text = std::fs::read_to_string(out.join("sweep.json")).expect("sweep.json");
+    let v: serde_json::Value = serde_json::from_str(&text).expect("json");
+    let rows = v["rows"].as_array().expect("rows");
+    assert_eq!(rows.len(), 2);
+    assert_eq!(rows[0]["b"].as_f64(), Some(0.0));
+    assert!(rows[1]["b"].as_f64().expect("b") > 0.0);
+    for r in rows {
+        assert_eq!(r["system"], "piecewise");
+        assert_eq!(r["elongation"], "absolute");
+        assert!(
+            r["extensible"]["efficiency"]
+                .as_f64()
+                .expect("f")
+                .is_finite()
+        );
+        assert!(r["twin"]["length_rms"].as_f64().expect("f") >= 1.0 - 1e-12);
+        assert!(r["extensible"]["status"].is_string());
+    }
+    assert_eq!(v["config"]["steps"], 2);
+    let stdout: serde_json::Value = serde_json::from_slice(&o.stdout).expect("stdout json");
+    assert_eq!(stdout["rows"].as_array().map(Vec::len), Some(2));
+    let csv = std::fs::read_to_string(out.join("sweep.csv")).expect("csv");
+    assert_eq!(csv.lines().count(), 3);
+    std::fs::write(&config, "version = 1\nsytems = [\"piecewise\"]\n").expect("bad file");
+    let bad = geoswim(&["sweep", "--config", &config_s, "--out", &out_s]);
+    assert_eq!(bad.status.code(), Some(1));
+    assert!(stderr(&bad).contains("sytems"), "{}", stderr(&bad));
+    let _ = std::fs::remove_dir_all(&dir);
+}

@@ -51,6 +51,7 @@ pub mod reconstruction;
 pub mod se2;
 pub mod simulate;
 pub mod spline;
+pub mod sweep;
 pub mod system;
 
 pub use ccf::constraint_curvature;
@@ -70,4 +71,5 @@ pub use quadrature::QuadratureSettings;
 pub use simulate::{
     ConnectionSource, GaitReport, Simulation, SimulationSettings, analyze_gait, simulate_with,
 };
+pub use sweep::{BMax, SweepConfig, SweepOptimum, SweepRow, SweepTable, rms_length, run_sweep};
 pub use system::{CurvatureSpec, GridSpec, PRESETS, System, SystemSpec};

@@ -5,3 +5,4 @@ pub mod coords;
 pub mod demo;
 pub mod optimize;
 pub mod simulate;
+pub mod sweep;

@@ -1,0 +1,407 @@
+//! The extensibility study of thesis §3.3–3.4: how the most efficient gait of a
+//! swimmer changes as its body stretches with curvature.
+//!
+//! For every curvature model × elongation kind the coefficient b of
+//! λ = 1 + bκ² (`quadratic`) or λ = 1 + b|κ| (`absolute`) runs from 0 to
+//! `b_max`. At each b the minimum-perturbation coordinates of the system are
+//! solved on its preset window and the gait of maximum efficiency along the
+//! chosen direction is found, seeded from the optimum at the previous b (the
+//! first b from the optimiser's default seed). Each extensible system is paired
+//! with its *RMS-length inextensible twin*: the same curvature model without
+//! elongation and with body length L_rms = √(⟨L(α(t))²⟩), the mean taken over
+//! one period of the extensible system's optimal gait, optimised the same way
+//! (seeded from the previous twin's optimum). The twin separates the effect of
+//! a longer body from that of a body whose length changes along the gait.
+//!
+//! ```toml
+//! version = 1
+//! systems = ["piecewise", "serpenoid"]
+//! elongations = ["quadratic", "absolute"]
+//! steps = 20          # values of b from 0 to b_max inclusive
+//! coords_nodes = 31
+//! direction = "x"
+//! order = 4
+//! [b_max]
+//! quadratic = 0.101
+//! absolute = 0.318
+//! ```
+
+use rayon::prelude::*;
+use serde::{Deserialize, Serialize};
+
+use crate::elongation::Elongation;
+use crate::error::{Error, Result};
+use crate::gait::Gait;
+use crate::optimal::OptimalCoordinates;
+use crate::optimize::{Direction, OptimizationStatus, OptimizeSettings, optimize_gait};
+use crate::system::{System, SystemSpec};
+
+/// Curvature models the sweep knows (preset names).
+pub const SWEEP_SYSTEMS: [&str; 2] = ["piecewise", "serpenoid"];
+/// Elongation kinds the sweep knows.
+pub const SWEEP_ELONGATIONS: [&str; 2] = ["quadratic", "absolute"];
+
+/// Phases at which the extensible system's optimal gait is sampled for L_rms.
+const LENGTH_SAMPLES: usize = 200;
+
+fn default_version() -> u32 {
+    1
+}
+fn default_systems() -> Vec<String> {
+    SWEEP_SYSTEMS.iter().map(|s| s.to_string()).collect()
+}
+fn default_elongations() -> Vec<String> {
+    SWEEP_ELONGATIONS.iter().map(|s| s.to_string()).collect()
+}
+fn default_steps() -> usize {
+    20
+}
+fn default_coords_nodes() -> usize {
+    31
+}
+fn default_direction() -> String {
+    "x".to_string()
+}
+fn default_order() -> usize {
+    4
+}
+fn default_b_quadratic() -> f64 {
+    0.101
+}
+// The thesis's rounded value (λ ≈ 2 at |κ| = π), not 1/π exactly.
+#[allow(clippy::approx_constant)]
+fn default_b_absolute() -> f64 {
+    0.318
+}
+
+/// The largest coefficient b of each elongation kind.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct BMax {
+    /// Largest b of λ = 1 + bκ² (default 0.101).
+    #[serde(default = "default_b_quadratic")]
+    pub quadratic: f64,
+    /// Largest b of λ = 1 + b|κ| (default 0.318 ≈ 1/π: λ = 2 at |κ| = π).
+    #[serde(default = "default_b_absolute")]
+    pub absolute: f64,
+}
+
+impl Default for BMax {
+    fn default() -> Self {
+        Self {
+            quadratic: default_b_quadratic(),
+            absolute: default_b_absolute(),
+        }
+    }
+}
+
+/// A sweep file (`version = 1`, unknown keys refused); every field has a default.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SweepConfig {
+    /// Format version; must be 1.
+    #[serde(default = "default_version")]
+    pub version: u32,
+    /// Curvature models (preset names): `piecewise`, `serpenoid` (default both).
+    #[serde(default = "default_systems")]
+    pub systems: Vec<String>,
+    /// Elongation kinds: `quadratic`, `absolute` (default both).
+    #[serde(default = "default_elongations")]
+    pub elongations: Vec<String>,
+    /// Largest b per kind.
+    #[serde(default)]
+    pub b_max: BMax,
+    /// Number of b values, evenly spaced from 0 to `b_max` inclusive (default 20).
+    #[serde(default = "default_steps")]
+    pub steps: usize,
+    /// Finite-element nodes per axis of the optimal coordinates (default 31).
+    #[serde(default = "default_coords_nodes")]
+    pub coords_nodes: usize,
+    /// Direction of the efficiency that is maximised: `x`, `y` or `theta` (default `x`).
+    #[serde(default = "default_direction")]
+    pub direction: String,
+    /// Fourier harmonics per shape variable of the gaits (default 4).
+    #[serde(default = "default_order")]
+    pub order: usize,
+}
+
+impl Default for SweepConfig {
+    fn default() -> Self {
+        Self {
+            version: default_version(),
+            systems: default_systems(),
+            elongations: default_elongations(),
+            b_max: BMax::default(),
+            steps: default_steps(),
+            coords_nodes: default_coords_nodes(),
+            direction: default_direction(),
+            order: default_order(),
+        }
+    }
+}
+
+fn check_names(field: &str, names: &[String], known: &[&str]) -> Result<()> {
+    if names.is_empty() {
+        return Err(Error::invalid(field, "must name at least one entry"));
+    }
+    for (i, n) in names.iter().enumerate() {
+        if !known.contains(&n.as_str()) {
+            return Err(Error::invalid(
+                field,
+                format!("unknown name '{n}' (known: {})", known.join(", ")),
+            ));
+        }
+        if names[..i].contains(n) {
+            return Err(Error::invalid(field, format!("'{n}' is given twice")));
+        }
+    }
+    Ok(())
+}
+
+impl SweepConfig {
+    /// Parses a sweep file's text; a parse error (unknown key, wrong type)
+    /// is an [`Error::InvalidParameter`] for the field `sweep` whose message
+    /// names the key. The result is validated.
+    pub fn from_toml_str(text: &str) -> Result<Self> {
+        let config: Self =
+            toml::from_str(text).map_err(|e| Error::invalid("sweep", e.to_string()))?;
+        config.validate()?;
+        Ok(config)
+    }
+
+    /// Checks every field, naming the offending one.
+    pub fn validate(&self) -> Result<()> {
+        if self.version != 1 {
+            return Err(Error::invalid(
+                "version",
+                format!(
+                    "unsupported version {} (this geoswim reads version 1)",
+                    self.version
+                ),
+            ));
+        }
+        check_names("systems", &self.systems, &SWEEP_SYSTEMS)?;
+        check_names("elongations", &self.elongations, &SWEEP_ELONGATIONS)?;
+        Error::check_positive("b_max.quadratic", self.b_max.quadratic)?;
+        Error::check_positive("b_max.absolute", self.b_max.absolute)?;
+        if !(1..=10_000).contains(&self.steps) {
+            return Err(Error::invalid(
+                "steps",
+                format!("must be between 1 and 10000, got {}", self.steps),
+            ));
+        }
+        if self.coords_nodes < 3 {
+            return Err(Error::invalid(
+                "coords_nodes",
+                format!("need at least 3 nodes per axis, got {}", self.coords_nodes),
+            ));
+        }
+        self.direction.parse::<Direction>()?;
+        self.settings().validate()?;
+        Ok(())
+    }
+
+    /// The optimiser settings of every optimisation: defaults with `order`.
+    pub fn settings(&self) -> OptimizeSettings {
+        OptimizeSettings {
+            order: self.order,
+            ..OptimizeSettings::default()
+        }
+    }
+
+    /// The b values of an elongation kind: `steps` evenly spaced values from 0
+    /// to its `b_max` inclusive (just 0 when `steps` is 1). Unknown kinds are
+    /// an error naming the field `elongations`.
+    pub fn b_values(&self, kind: &str) -> Result<Vec<f64>> {
+        let b_max = match kind {
+            "quadratic" => self.b_max.quadratic,
+            "absolute" => self.b_max.absolute,
+            _ => {
+                return Err(Error::invalid(
+                    "elongations",
+                    format!(
+                        "unknown name '{kind}' (known: {})",
+                        SWEEP_ELONGATIONS.join(", ")
+                    ),
+                ));
+            }
+        };
+        if self.steps <= 1 {
+            return Ok(vec![0.0]);
+        }
+        let n = self.steps - 1;
+        Ok((0..=n).map(|i| b_max * i as f64 / n as f64).collect())
+    }
+
+    /// Number of gait optimisations a sweep runs (two per row: system and twin).
+    pub fn optimisation_count(&self) -> usize {
+        2 * self.systems.len() * self.elongations.len() * self.steps
+    }
+}
+
+/// The optimum of one system at one b.
+#[derive(Debug, Clone)]
+pub struct SweepOptimum {
+    /// Displacement along the direction in optimal coordinates (exact simulation).
+    pub displacement: f64,
+    /// Metric cost ∫ √(α̇ᵀ M α̇) dt.
+    pub cost: f64,
+    /// Efficiency along the direction: displacement / cost.
+    pub efficiency: f64,
+    /// How the optimisation ended.
+    pub status: OptimizationStatus,
+    /// Trust-region iterations taken.
+    pub iterations: usize,
+    /// The optimal gait.
+    pub gait: Gait,
+}
+
+/// One row of a sweep: an extensible system at one b and its RMS-length twin.
+#[derive(Debug, Clone)]
+pub struct SweepRow {
+    /// Curvature model (preset name).
+    pub system: String,
+    /// Elongation kind: `quadratic` or `absolute`.
+    pub elongation: String,
+    /// Coefficient b of the elongation law.
+    pub b: f64,
+    /// The extensible system's optimum.
+    pub extensible: SweepOptimum,
+    /// L_rms = √(⟨L(α(t))²⟩) over the extensible optimum's period: the twin's body length.
+    pub twin_length: f64,
+    /// The optimum of the inextensible twin of length `twin_length`.
+    pub twin: SweepOptimum,
+}
+
+/// The result of [`run_sweep`]: the configuration and its rows, ordered by
+/// system, then elongation kind (both in the configuration's order), then b
+/// increasing.
+#[derive(Debug, Clone)]
+pub struct SweepTable {
+    /// The configuration that was run.
+    pub config: SweepConfig,
+    /// The rows.
+    pub rows: Vec<SweepRow>,
+}
+
+/// L_rms = √(mean over `LENGTH_SAMPLES` phases of L(α(t))²), the RMS total
+/// length of `system` along `gait`.
+pub fn rms_length(system: &System, gait: &Gait) -> Result<f64> {
+    let mut sum = 0.0;
+    for k in 0..LENGTH_SAMPLES {
+        let t = k as f64 / LENGTH_SAMPLES as f64;
+        let (alpha, _) = gait.sample(t);
+        let l = system.total_length(&alpha).map_err(|e| Error::AlongGait {
+            t,
+            source: Box::new(e),
+        })?;
+        sum += l * l;
+    }
+    Ok((sum / LENGTH_SAMPLES as f64).sqrt())
+}
+
+fn optimise(
+    system: &System,
+    config: &SweepConfig,
+    seed: Option<&Gait>,
+    settings: &OptimizeSettings,
+) -> Result<SweepOptimum> {
+    let ranges = system.default_range();
+    let coords = OptimalCoordinates::new(system, config.coords_nodes, &ranges)?;
+    let result = optimize_gait(&coords, "efficiency", &config.direction, seed, settings)?;
+    let d = result.direction.index();
+    Ok(SweepOptimum {
+        displacement: result.displacement_optimal[d],
+        cost: result.cost,
+        efficiency: result.efficiency[d],
+        status: result.status,
+        iterations: result.iterations,
+        gait: result.gait,
+    })
+}
+
+fn context(name: &str, kind: &str, b: f64, what: &str, e: Error) -> Error {
+    Error::invalid(
+        format!("sweep (system '{name}', elongation {kind}, b = {b})"),
+        format!("{what}: {e}"),
+    )
+}
+
+fn run_chain(
+    config: &SweepConfig,
+    name: &str,
+    kind: &str,
+    progress: Option<&(dyn Fn() + Sync)>,
+) -> Result<Vec<SweepRow>> {
+    let settings = config.settings();
+    let base = SystemSpec::preset(name)?;
+    let mut rows: Vec<SweepRow> = Vec::new();
+    for b in config.b_values(kind)? {
+        let ctx = |what: &'static str| move |e: Error| context(name, kind, b, what, e);
+        let mut spec = base.clone();
+        spec.elongation = match kind {
+            "quadratic" => Elongation::Quadratic { b },
+            _ => Elongation::Absolute { b },
+        };
+        let system = System::new(spec).map_err(ctx("building the system"))?;
+        let seed = rows.last().map(|r| &r.extensible.gait);
+        let extensible =
+            optimise(&system, config, seed, &settings).map_err(ctx("optimising the system"))?;
+        if let Some(p) = progress {
+            p();
+        }
+        let twin_length =
+            rms_length(&system, &extensible.gait).map_err(ctx("the RMS body length"))?;
+        let mut twin_spec = base.clone();
+        twin_spec.length = twin_length;
+        let twin_system = System::new(twin_spec).map_err(ctx("building the twin"))?;
+        let twin_seed = rows.last().map(|r| &r.twin.gait);
+        let twin = optimise(&twin_system, config, twin_seed, &settings)
+            .map_err(ctx("optimising the RMS-length twin"))?;
+        if let Some(p) = progress {
+            p();
+        }
+        rows.push(SweepRow {
+            system: name.to_string(),
+            elongation: kind.to_string(),
+            b,
+            extensible,
+            twin_length,
+            twin,
+        });
+    }
+    Ok(rows)
+}
+
+/// Runs the extensibility sweep of `config` (module docs). The (system, kind)
+/// chains run in parallel with rayon; within a chain the b values run in
+/// increasing order, each seeded from the previous optimum. `progress` is
+/// called once after every optimisation ([`SweepConfig::optimisation_count`]
+/// calls in all). A failing optimisation aborts the sweep with an error naming
+/// the system, kind and b; an optimisation that ends without converging is
+/// recorded in the row's status.
+pub fn run_sweep(config: &SweepConfig, progress: Option<&(dyn Fn() + Sync)>) -> Result<SweepTable> {
+    config.validate()?;
+    let chains: Vec<(&str, &str)> = config
+        .systems
+        .iter()
+        .flat_map(|s| {
+            config
+                .elongations
+                .iter()
+                .map(move |k| (s.as_str(), k.as_str()))
+        })
+        .collect();
+    let results: Vec<Result<Vec<SweepRow>>> = chains
+        .par_iter()
+        .map(|(name, kind)| run_chain(config, name, kind, progress))
+        .collect();
+    let mut rows = Vec::with_capacity(config.steps * chains.len());
+    for r in results {
+        rows.extend(r?);
+    }
+    Ok(SweepTable {
+        config: config.clone(),
+        rows,
+    })
+}
