@@ -37,13 +37,8 @@ impl CoordsCommand {
         let system = self.system.system()?;
         let oc = self.coords.build(&system)?;
         let n = oc.nodes();
-        let [(lo1, hi1), (lo2, hi2)] = oc.domain();
-        let ax1: Vec<f64> = (0..n)
-            .map(|i| lo1 + (hi1 - lo1) * i as f64 / (n - 1) as f64)
-            .collect();
-        let ax2: Vec<f64> = (0..n)
-            .map(|j| lo2 + (hi2 - lo2) * j as f64 / (n - 1) as f64)
-            .collect();
+        let grid = geoswim_core::ShapeGrid::uniform_ranges(n, &oc.domain())?;
+        let (ax1, ax2) = (grid.axes()[0].clone(), grid.axes()[1].clone());
         // mean squared size of each row of A, body and optimal, on the node grid
         let mut body = [0.0; 3];
         let mut opt = [0.0; 3];

@@ -167,13 +167,8 @@ fn write_plots(
     }
     // DA_opt on a grid over the coordinates' domain, with the gait on top
     let n = 41;
-    let [(lo1, hi1), (lo2, hi2)] = coords.domain();
-    let ax1: Vec<f64> = (0..n)
-        .map(|i| lo1 + (hi1 - lo1) * i as f64 / (n - 1) as f64)
-        .collect();
-    let ax2: Vec<f64> = (0..n)
-        .map(|j| lo2 + (hi2 - lo2) * j as f64 / (n - 1) as f64)
-        .collect();
+    let grid = geoswim_core::ShapeGrid::uniform_ranges(n, &coords.domain())?;
+    let (ax1, ax2) = (grid.axes()[0].clone(), grid.axes()[1].clone());
     let values: Vec<geoswim_core::Result<nalgebra::Vector3<f64>>> = (0..n * n)
         .into_par_iter()
         .map(|k| coords.ccf(&[ax1[k / n], ax2[k % n]]))
