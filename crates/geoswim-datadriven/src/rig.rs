@@ -1,0 +1,293 @@
+//! The marker rig: which markers sit on which actuator, and where (INTERFACES.md §5).
+//!
+//! Stored in an MCAP log as the metadata record `geoswim.rig` (all values
+//! strings; `actuators` is a JSON list), or given as a `--rig FILE.toml` with
+//! the same fields.
+
+use std::collections::BTreeMap;
+use std::path::Path;
+
+use serde::{Deserialize, Serialize};
+
+use crate::error::{Error, Result};
+
+/// Name of the MCAP metadata record that holds the rig.
+pub const RIG_METADATA_NAME: &str = "geoswim.rig";
+
+/// How shape is measured from the markers.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum ShapeModel {
+    /// One constant-curvature arc per actuator, fitted through its markers.
+    PiecewiseCircleFit,
+    /// One straight link per actuator; shape = relative link angles.
+    LinkAngles,
+}
+
+impl ShapeModel {
+    /// The name used in files.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            ShapeModel::PiecewiseCircleFit => "piecewise-circle-fit",
+            ShapeModel::LinkAngles => "link-angles",
+        }
+    }
+}
+
+/// One actuator (a segment of constant curvature, or a link) and its markers.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Actuator {
+    /// Actuator name, e.g. `a1`.
+    pub name: String,
+    /// Marker labels on this actuator, tail first.
+    pub markers: Vec<String>,
+    /// Reference arc-length position of each marker on the backbone, body lengths, s ∈ [−1/2, 1/2].
+    pub marker_s: Vec<f64>,
+}
+
+/// The rig of a recording.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Rig {
+    /// Format version, `"1"`.
+    pub version: String,
+    /// How shape is measured.
+    pub shape_model: ShapeModel,
+    /// Reference body length in metres.
+    pub body_length_m: f64,
+    /// Actuators, tail first.
+    pub actuators: Vec<Actuator>,
+}
+
+impl Rig {
+    /// Check the rig: version 1, positive length, ≥ 1 actuator, ≥ 2 markers
+    /// each (3 for circle fits), `marker_s` of the same length, increasing, inside [−1/2, 1/2],
+    /// and marker names unique.
+    pub fn validate(&self, origin: &str) -> Result<()> {
+        let err = |field: &str, message: String| Error::Rig {
+            origin: origin.to_string(),
+            field: field.to_string(),
+            message,
+        };
+        if self.version != "1" {
+            return Err(err(
+                "version",
+                format!(
+                    "'{}' is not supported (this geoswim reads \"1\")",
+                    self.version
+                ),
+            ));
+        }
+        if !(self.body_length_m.is_finite() && self.body_length_m > 0.0) {
+            return Err(err(
+                "body_length_m",
+                format!(
+                    "must be a positive length in metres, got {}",
+                    self.body_length_m
+                ),
+            ));
+        }
+        if self.actuators.is_empty() {
+            return Err(err("actuators", "the list is empty".into()));
+        }
+        let min_markers = match self.shape_model {
+            ShapeModel::PiecewiseCircleFit => 3,
+            ShapeModel::LinkAngles => 2,
+        };
+        let mut names = std::collections::BTreeSet::new();
+        for (i, a) in self.actuators.iter().enumerate() {
+            let field = format!("actuators[{i}] ({})", a.name);
+            if a.markers.len() < min_markers {
+                return Err(err(
+                    &format!("{field}.markers"),
+                    format!(
+                        "{} markers; {} needs at least {min_markers}",
+                        a.markers.len(),
+                        self.shape_model.as_str()
+                    ),
+                ));
+            }
+            if a.marker_s.len() != a.markers.len() {
+                return Err(err(
+                    &format!("{field}.marker_s"),
+                    format!(
+                        "{} positions for {} markers",
+                        a.marker_s.len(),
+                        a.markers.len()
+                    ),
+                ));
+            }
+            for w in a.marker_s.windows(2) {
+                if w[1].partial_cmp(&w[0]) != Some(std::cmp::Ordering::Greater) {
+                    return Err(err(
+                        &format!("{field}.marker_s"),
+                        format!("must increase tail to head, got {:?}", a.marker_s),
+                    ));
+                }
+            }
+            if a.marker_s
+                .iter()
+                .any(|s| !(s.is_finite() && (-0.5..=0.5).contains(s)))
+            {
+                return Err(err(
+                    &format!("{field}.marker_s"),
+                    format!("positions must lie in [-0.5, 0.5], got {:?}", a.marker_s),
+                ));
+            }
+            for m in &a.markers {
+                if !names.insert(m.clone()) {
+                    return Err(err(
+                        &format!("{field}.markers"),
+                        format!("marker '{m}' is listed twice"),
+                    ));
+                }
+            }
+        }
+        Ok(())
+    }
+
+    /// All marker labels, actuator by actuator.
+    pub fn marker_labels(&self) -> Vec<String> {
+        self.actuators
+            .iter()
+            .flat_map(|a| a.markers.iter().cloned())
+            .collect()
+    }
+
+    /// Number of shape variables the rig measures: one curvature per actuator,
+    /// or one angle per joint (actuators − 1) for link chains.
+    pub fn n_shape(&self) -> usize {
+        match self.shape_model {
+            ShapeModel::PiecewiseCircleFit => self.actuators.len(),
+            ShapeModel::LinkAngles => self.actuators.len().saturating_sub(1),
+        }
+    }
+
+    /// The `geoswim.rig` metadata map (all values strings).
+    pub fn to_metadata(&self) -> BTreeMap<String, String> {
+        let mut m = BTreeMap::new();
+        m.insert("version".into(), self.version.clone());
+        m.insert("shape_model".into(), self.shape_model.as_str().into());
+        m.insert("body_length_m".into(), format!("{}", self.body_length_m));
+        m.insert(
+            "actuators".into(),
+            serde_json::to_string(&self.actuators).unwrap_or_else(|_| "[]".into()),
+        );
+        m
+    }
+
+    /// Read the `geoswim.rig` metadata map; unknown keys are errors.
+    pub fn from_metadata(map: &BTreeMap<String, String>) -> Result<Self> {
+        let origin = format!("metadata record {RIG_METADATA_NAME}");
+        let err = |field: &str, message: String| Error::Rig {
+            origin: origin.clone(),
+            field: field.to_string(),
+            message,
+        };
+        for k in map.keys() {
+            if !["version", "shape_model", "body_length_m", "actuators"].contains(&k.as_str()) {
+                return Err(err(
+                    k,
+                    "unknown key (known: version, shape_model, body_length_m, actuators)".into(),
+                ));
+            }
+        }
+        let get = |k: &str| map.get(k).ok_or_else(|| err(k, "missing".into()));
+        let shape_model = match get("shape_model")?.as_str() {
+            "piecewise-circle-fit" => ShapeModel::PiecewiseCircleFit,
+            "link-angles" => ShapeModel::LinkAngles,
+            other => {
+                return Err(err(
+                    "shape_model",
+                    format!("'{other}' is not piecewise-circle-fit or link-angles"),
+                ));
+            }
+        };
+        let body_length_m = get("body_length_m")?
+            .trim()
+            .parse::<f64>()
+            .map_err(|e| err("body_length_m", format!("not a number: {e}")))?;
+        let actuators: Vec<Actuator> = serde_json::from_str(get("actuators")?)
+            .map_err(|e| err("actuators", format!("not a JSON list of actuators: {e}")))?;
+        let rig = Rig {
+            version: get("version")?.clone(),
+            shape_model,
+            body_length_m,
+            actuators,
+        };
+        rig.validate(&origin)?;
+        Ok(rig)
+    }
+
+    /// Read a rig TOML file (the same fields; unknown keys are errors).
+    pub fn from_toml_file(path: &Path) -> Result<Self> {
+        let text = std::fs::read_to_string(path).map_err(|e| Error::io(path, e))?;
+        let rig: Rig = toml::from_str(&text).map_err(|e| Error::Rig {
+            origin: path.display().to_string(),
+            field: "(file)".into(),
+            message: e.to_string(),
+        })?;
+        rig.validate(&path.display().to_string())?;
+        Ok(rig)
+    }
+
+    /// The rig of INTERFACES.md §5 for an `n`-actuator piecewise snake: equal actuators
+    /// tail to head, three markers each at 1/10, 1/2 and 9/10 of the actuator.
+    pub fn piecewise_default(n_actuators: usize, body_length_m: f64) -> Self {
+        let w = 1.0 / n_actuators as f64;
+        let actuators = (0..n_actuators)
+            .map(|i| {
+                let s0 = -0.5 + i as f64 * w;
+                let name = format!("a{}", i + 1);
+                Actuator {
+                    markers: (0..3).map(|k| format!("{name}:{k}")).collect(),
+                    marker_s: [0.1, 0.5, 0.9].iter().map(|f| s0 + f * w).collect(),
+                    name,
+                }
+            })
+            .collect();
+        Rig {
+            version: "1".into(),
+            shape_model: ShapeModel::PiecewiseCircleFit,
+            body_length_m,
+            actuators,
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn metadata_round_trip_and_interfaces_example() {
+        let rig = Rig::piecewise_default(2, 0.22);
+        rig.validate("test").expect("valid");
+        for (s, e) in rig.actuators[0].marker_s.iter().zip([-0.45, -0.25, -0.05]) {
+            assert!((s - e).abs() < 1e-15, "{s} vs {e}");
+        }
+        let back = Rig::from_metadata(&rig.to_metadata()).expect("reads back");
+        assert_eq!(back, rig);
+    }
+
+    #[test]
+    fn bad_rigs_name_the_field() {
+        let mut m = Rig::piecewise_default(2, 0.22).to_metadata();
+        m.insert("body_lenght_m".into(), "0.2".into());
+        let e = Rig::from_metadata(&m).expect_err("typo").to_string();
+        assert!(e.contains("body_lenght_m"), "{e}");
+        let mut rig = Rig::piecewise_default(2, 0.22);
+        rig.actuators[1].marker_s.pop();
+        let e = rig.validate("x").expect_err("short").to_string();
+        assert!(e.contains("actuators[1] (a2).marker_s"), "{e}");
+        let mut rig = Rig::piecewise_default(2, 0.22);
+        rig.actuators[1].markers[0] = "a1:0".into();
+        assert!(
+            rig.validate("x")
+                .expect_err("dup")
+                .to_string()
+                .contains("listed twice")
+        );
+    }
+}
