@@ -5,12 +5,14 @@
 //!
 //! - [`markers`]: the in-memory recording every importer produces;
 //! - [`rig`]: which markers sit on which actuator (`geoswim.rig`);
-//! - [`state`]: the per-frame swimmer state written as `/geoswim/state`.
+//! - [`state`]: the per-frame swimmer state written as `/geoswim/state`;
+//! - [`synth`]: the simulated robot and recorder (truth side of the tests).
 
 pub mod error;
 pub mod markers;
 pub mod rig;
 pub mod state;
+pub mod synth;
 
 pub use error::{Error, Result};
 pub use geoswim_core as core;

@@ -164,6 +164,30 @@ impl Rig {
         }
     }
 
+    /// The reference extent [u₀, u₁] of each actuator on the backbone, body lengths:
+    /// boundaries midway between neighbouring actuators' outer markers, the ends at ±½.
+    pub fn actuator_extents(&self) -> Vec<(f64, f64)> {
+        let n = self.actuators.len();
+        (0..n)
+            .map(|i| {
+                let first = |k: usize| self.actuators[k].marker_s[0];
+                let last =
+                    |k: usize| self.actuators[k].marker_s[self.actuators[k].marker_s.len() - 1];
+                let lo = if i == 0 {
+                    -0.5
+                } else {
+                    0.5 * (last(i - 1) + first(i))
+                };
+                let hi = if i + 1 == n {
+                    0.5
+                } else {
+                    0.5 * (last(i) + first(i + 1))
+                };
+                (lo, hi)
+            })
+            .collect()
+    }
+
     /// The `geoswim.rig` metadata map (all values strings).
     pub fn to_metadata(&self) -> BTreeMap<String, String> {
         let mut m = BTreeMap::new();
