@@ -146,10 +146,14 @@ pub struct EmpiricalSettings {
     pub max_radius: Option<f64>,
     /// The neighbourhood rule.
     pub neighbourhood: Neighbourhood,
+    /// Largest condition number of the normal matrix XᵀX of the six-term
+    /// regression, with α̇ scaled by its RMS and δ by the neighbourhood radius;
+    /// a worse neighbourhood keeps growing (or, at its limits, is unsupported as singular).
+    pub max_condition: f64,
 }
 
 impl Default for EmpiricalSettings {
-    /// 21 × 21 nodes on the samples' bounding box, τ = 0.7, k from 6 to 4096, radius ≤ grid spacing.
+    /// 21 × 21 nodes on the samples' bounding box, τ = 0.7, k from 6 to 4096, radius ≤ grid spacing, condition ≤ 1e4.
     fn default() -> Self {
         EmpiricalSettings {
             grid: 21,
@@ -159,6 +163,7 @@ impl Default for EmpiricalSettings {
             k_max: 4096,
             max_radius: None,
             neighbourhood: Neighbourhood::AdaptiveKnn,
+            max_condition: 1e4,
         }
     }
 }
@@ -184,6 +189,12 @@ impl EmpiricalSettings {
                     "need 6 ≤ k_min ≤ k_max, got {} and {}",
                     self.k_min, self.k_max
                 ),
+            ));
+        }
+        if !(self.max_condition >= 1.0) {
+            return Err(Error::invalid(
+                "max_condition",
+                format!("must be ≥ 1, got {}", self.max_condition),
             ));
         }
         if let Some(r) = self.max_radius
@@ -383,6 +394,7 @@ fn fit_node(
     center: [f64; 2],
     radius: f64,
     rcond: f64,
+    max_condition: f64,
 ) -> NodeFit {
     let k = idx.len();
     // Offsets scaled by the radius keep the normal equations well scaled.
@@ -404,8 +416,11 @@ fn fit_node(
             yty[i] += samples.xi[p][i] * samples.xi[p][i];
         }
     }
-    // Column equilibration, then an eigen-decomposition: singular if the condition is hopeless.
-    let d: Vec<f64> = (0..6).map(|c| xtx[(c, c)].sqrt()).collect();
+    // One common scale (the RMS shape speed) for every column, *not* per-column
+    // equilibration: a column that is small because the samples do not spread
+    // in α (a lone lane) must look small, so that its derivative is not invented.
+    let common = (0.5 * (xtx[(0, 0)] + xtx[(1, 1)])).sqrt();
+    let d = [common; 6];
     if d.iter().any(|&v| !(v > 0.0)) {
         return NodeFit::unsupported(Support::Singular, k, radius, rcond);
     }
@@ -422,7 +437,7 @@ fn fit_node(
         .fold((f64::INFINITY, 0.0f64), |(lo, hi), &e| {
             (lo.min(e), hi.max(e))
         });
-    if !(emin > 1e-10 * emax) {
+    if !(emin * max_condition > emax) {
         return NodeFit::unsupported(Support::Singular, k, radius, rcond);
     }
     let mut inv_s = Matrix6::zeros();
@@ -511,9 +526,13 @@ pub fn fit_empirical(
                 Neighbourhood::AdaptiveKnn => {
                     adaptive_node(&tree, samples, center, max_radius, settings)
                 }
-                Neighbourhood::SquareWindow { factor } => {
-                    window_node(&tree, samples, center, [factor * h[0], factor * h[1]])
-                }
+                Neighbourhood::SquareWindow { factor } => window_node(
+                    &tree,
+                    samples,
+                    center,
+                    [factor * h[0], factor * h[1]],
+                    settings.max_condition,
+                ),
             }
         })
         .collect();
@@ -534,7 +553,10 @@ fn adaptive_node(
     settings: &EmpiricalSettings,
 ) -> NodeFit {
     let mut want = (4 * settings.k_min).min(settings.k_max);
+    let mut next_try = settings.k_min;
+    let mut singular = false;
     loop {
+        next_try = next_try.max(settings.k_min);
         let Some(qty) = NonZeroUsize::new(want) else {
             return NodeFit::unsupported(Support::TooFewSamples, 0, f64::NAN, f64::NAN);
         };
@@ -548,7 +570,7 @@ fn adaptive_node(
             .take_while(|&(_, d)| d <= max_radius)
             .collect();
         let exhausted = within.len() < found.len() || found.len() < want || want >= settings.k_max;
-        // Grow k one sample at a time through this batch.
+        // Grow k one sample at a time through this batch (the batch restarts from the nearest).
         let mut g = [0.0; 3];
         let mut last_rcond = 0.0;
         for (k, &(p, _)) in within.iter().enumerate() {
@@ -559,9 +581,22 @@ fn adaptive_node(
             let kk = k + 1;
             if kk >= settings.k_min {
                 last_rcond = rcond_2x2(g);
-                if last_rcond >= settings.rcond {
+                if last_rcond >= settings.rcond && kk >= next_try {
                     let idx: Vec<usize> = within[..kk].iter().map(|&(p, _)| p).collect();
-                    return fit_node(samples, &idx, center, within[k].1, last_rcond);
+                    let fit = fit_node(
+                        samples,
+                        &idx,
+                        center,
+                        within[k].1,
+                        last_rcond,
+                        settings.max_condition,
+                    );
+                    if fit.support == Support::Supported {
+                        return fit;
+                    }
+                    // Enough directions of α̇ but not enough spread in α: grow by a quarter.
+                    singular = true;
+                    next_try = kk + kk.div_ceil(4);
                 }
             }
         }
@@ -569,6 +604,8 @@ fn adaptive_node(
             let radius = within.last().map_or(f64::NAN, |w| w.1);
             let support = if within.len() < settings.k_min {
                 Support::TooFewSamples
+            } else if singular {
+                Support::Singular
             } else {
                 Support::LowRcond
             };
@@ -583,6 +620,7 @@ fn window_node(
     samples: &Samples,
     center: [f64; 2],
     half: [f64; 2],
+    max_condition: f64,
 ) -> NodeFit {
     let r2 = half[0] * half[0] + half[1] * half[1];
     let found = tree
@@ -615,7 +653,7 @@ fn window_node(
     if idx.len() < 6 {
         return NodeFit::unsupported(Support::TooFewSamples, idx.len(), radius, rcond);
     }
-    fit_node(samples, &idx, center, radius, rcond)
+    fit_node(samples, &idx, center, radius, rcond, max_condition)
 }
 
 #[cfg(test)]
@@ -775,5 +813,24 @@ mod tests {
         // G = [[2, 1], [1, 3]]: ‖G‖₁ = 4, G⁻¹ = [[3, −1], [−1, 2]]/5, ‖G⁻¹‖₁ = 4/5.
         assert!((rcond_2x2([2.0, 1.0, 3.0]) - 1.0 / (4.0 * 0.8)).abs() < 1e-15);
         assert!((rcond_2x2([1.0, 0.0, 1.0]) - 1.0).abs() < 1e-15);
+    }
+}
+#[cfg(test)]
+mod neighbourhood_tests {
+    use super::*;
+
+    /// Two crossing lanes give α̇ in both directions (rcond 1) but no spread of α
+    /// across either lane: the cross derivatives are not identifiable.
+    #[test]
+    fn crossing_lanes_do_not_identify_cross_derivatives() {
+        let mut s = Samples::default();
+        for k in -3..=3 {
+            let x = k as f64 * 0.05;
+            s.push([x, 0.0], [1.0, 0.0], [0.3, 0.1, 0.2]);
+            s.push([0.0, x + 0.01], [0.0, 1.0], [0.3, 0.1, 0.2]);
+        }
+        let idx: Vec<usize> = (0..s.len()).collect();
+        let f = fit_node(&s, &idx, [0.0, 0.0], 0.2, 1.0, 1e6);
+        assert_eq!(f.support, Support::Singular, "{f:?}");
     }
 }
