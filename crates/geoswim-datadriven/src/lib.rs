@@ -4,10 +4,12 @@
 //! empirical local connection out.
 //!
 //! - [`markers`]: the in-memory recording every importer produces;
+//! - [`import`]: Motive CSV, Vicon CSV, C3D and tidy CSV importers;
 //! - [`rig`]: which markers sit on which actuator (`geoswim.rig`);
 //! - [`state`]: the per-frame swimmer state written as `/geoswim/state`.
 
 pub mod error;
+pub mod import;
 pub mod markers;
 pub mod rig;
 pub mod state;
