@@ -4,6 +4,7 @@
 //! empirical local connection out.
 //!
 //! - [`markers`]: the in-memory recording every importer produces;
+//! - [`import`]: Motive CSV, Vicon CSV, C3D and tidy CSV importers;
 //! - [`rig`]: which markers sit on which actuator (`geoswim.rig`);
 //! - [`motion`]: shape, pose and their rates over a recording ([`differentiate`]: the smoother);
 //! - [`empirical`]: the rcond-adaptive kNN regression of the local connection;
@@ -17,6 +18,7 @@
 pub mod differentiate;
 pub mod empirical;
 pub mod error;
+pub mod import;
 pub mod markers;
 pub mod motion;
 pub mod rig;
