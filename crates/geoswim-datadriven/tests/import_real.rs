@@ -1,5 +1,6 @@
-//! The importers against the real third-party files of
-//! `/work/shared/fixtures/real/` (override with `GEOSWIM_REAL_FIXTURES`).
+//! The importers against the real third-party files vendored in
+//! `tests/fixtures/real/` at the repository root (a byte-for-byte copy of the
+//! project's shared fixtures, SHA256SUMS included; override with `GEOSWIM_REAL_FIXTURES`).
 //! Expected values come from that folder's README (checked there with ezc3d
 //! and py-c3d), not from this reader's output.
 #![allow(missing_docs)]
@@ -15,16 +16,12 @@ use geoswim_datadriven::import::{
 fn root() -> Option<PathBuf> {
     let p = std::env::var("GEOSWIM_REAL_FIXTURES")
         .map(PathBuf::from)
-        .unwrap_or_else(|_| PathBuf::from("/work/shared/fixtures/real"));
-    if p.is_dir() {
-        Some(p)
-    } else {
-        eprintln!(
-            "SKIPPED: real fixtures not found at {} (set GEOSWIM_REAL_FIXTURES)",
-            p.display()
-        );
-        None
-    }
+        .unwrap_or_else(|_| {
+            Path::new(env!("CARGO_MANIFEST_DIR")).join("../../tests/fixtures/real")
+        });
+    // The fixtures are part of the repository: their absence is a failure, not a skip.
+    assert!(p.is_dir(), "real fixtures not found at {}", p.display());
+    Some(p)
 }
 
 fn load(rel: &str) -> Option<MarkerTrajectories> {
