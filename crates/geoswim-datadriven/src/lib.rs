@@ -5,6 +5,7 @@
 //!
 //! - [`markers`]: the in-memory recording every importer produces;
 //! - [`import`]: Motive CSV, Vicon CSV, C3D and tidy CSV importers;
+//! - [`clean`]: time order, duplicates, axes to z up, short gaps;
 //! - [`rig`]: which markers sit on which actuator (`geoswim.rig`);
 //! - [`motion`]: shape, pose and their rates over a recording ([`differentiate`]: the smoother);
 //! - [`empirical`]: the rcond-adaptive kNN regression of the local connection;
@@ -15,6 +16,7 @@
 // `!(x > 0.0)` is how this crate rejects NaN along with non-positive values.
 #![allow(clippy::neg_cmp_op_on_partial_ord)]
 
+pub mod clean;
 pub mod differentiate;
 pub mod empirical;
 pub mod error;

@@ -116,6 +116,20 @@ impl Motion {
             && self.body_velocity[k].iter().all(|v| v.is_finite())
     }
 
+    /// ORs per-frame quality bits (e.g. the cleaning report's `frame_flags`) into the motion.
+    pub fn add_quality_flags(&mut self, flags: &[u8]) -> Result<()> {
+        if flags.len() != self.len() {
+            return Err(Error::data(
+                "quality flags",
+                format!("{} flags for {} frames", flags.len(), self.len()),
+            ));
+        }
+        for (q, f) in self.quality.iter_mut().zip(flags) {
+            *q |= f;
+        }
+        Ok(())
+    }
+
     /// Number of usable frames.
     pub fn n_usable(&self) -> usize {
         (0..self.len()).filter(|&k| self.usable(k)).count()

@@ -1,0 +1,47 @@
+//! The empirical connection at scale: 10⁶ samples on a 51 × 51 grid (issue target ≤ 2 s on 2 cores).
+#![allow(missing_docs)]
+
+use criterion::{Criterion, criterion_group, criterion_main};
+use geoswim_datadriven::empirical::{EmpiricalSettings, Samples, fit_empirical};
+
+/// 10⁶ samples of a smooth known connection, α̇ in random directions.
+fn samples(n: usize) -> Samples {
+    let mut s = Samples::default();
+    let mut x: u64 = 0x9e37_79b9_7f4a_7c15;
+    let mut rnd = || {
+        x ^= x << 13;
+        x ^= x >> 7;
+        x ^= x << 17;
+        (x >> 11) as f64 / (1u64 << 53) as f64
+    };
+    for _ in 0..n {
+        let a = [8.0 * rnd() - 4.0, 8.0 * rnd() - 4.0];
+        let ang = std::f64::consts::TAU * rnd();
+        let d = [3.0 * ang.cos(), 3.0 * ang.sin()];
+        let conn = [
+            [0.3 + 0.1 * a[0].sin(), -0.2 * a[1]],
+            [0.05 * a[0] * a[1], 1.0 - 0.3 * a[0]],
+            [0.7, 0.2 * a[0].cos()],
+        ];
+        let xi = [0, 1, 2].map(|r| -(conn[r][0] * d[0] + conn[r][1] * d[1]) + 1e-3 * (rnd() - 0.5));
+        s.push(a, d, xi);
+    }
+    s
+}
+
+fn bench(c: &mut Criterion) {
+    let s = samples(1_000_000);
+    let settings = EmpiricalSettings {
+        grid: 51,
+        ..Default::default()
+    };
+    let mut g = c.benchmark_group("empirical");
+    g.sample_size(10);
+    g.bench_function("knn_1e6_samples_51x51", |b| {
+        b.iter(|| fit_empirical(&s, &settings).expect("fit"))
+    });
+    g.finish();
+}
+
+criterion_group!(benches, bench);
+criterion_main!(benches);
