@@ -5,11 +5,16 @@
 //!
 //! - [`markers`]: the in-memory recording every importer produces;
 //! - [`rig`]: which markers sit on which actuator (`geoswim.rig`);
-//! - [`state`]: the per-frame swimmer state written as `/geoswim/state`.
+//! - [`state`]: the per-frame swimmer state written as `/geoswim/state`;
+//! - [`mcap_log`]: reading any ROS 2 MCAP mocap log and writing the geoswim log,
+//!   built on [`ros2msg`] (schema text) and [`cdr`] (message decoding).
 
+pub mod cdr;
 pub mod error;
 pub mod markers;
+pub mod mcap_log;
 pub mod rig;
+pub mod ros2msg;
 pub mod state;
 
 pub use error::{Error, Result};
