@@ -4,26 +4,31 @@
 //! empirical local connection out.
 //!
 //! - [`markers`]: the in-memory recording every importer produces;
+//! - [`mcap_log`]: reading any ROS 2 MCAP mocap log and writing the geoswim log,
+//!   built on [`ros2msg`] (schema text) and [`cdr`] (message decoding);
 //! - [`import`]: Motive CSV, Vicon CSV, C3D and tidy CSV importers;
 //! - [`clean`]: time order, duplicates, axes to z up, short gaps;
 //! - [`rig`]: which markers sit on which actuator (`geoswim.rig`);
+//! - [`shape`]: circle fits / link angles and the body pose, per frame;
 //! - [`motion`]: shape, pose and their rates over a recording ([`differentiate`]: the smoother);
 //! - [`empirical`]: the rcond-adaptive kNN regression of the local connection;
-//! - [`shape`]: circle fits / link angles and the body pose, per frame;
 //! - [`state`]: the per-frame swimmer state written as `/geoswim/state`;
 //! - [`synth`]: the simulated robot and recorder (truth side of the tests).
 
 // `!(x > 0.0)` is how this crate rejects NaN along with non-positive values.
 #![allow(clippy::neg_cmp_op_on_partial_ord)]
 
+pub mod cdr;
 pub mod clean;
 pub mod differentiate;
 pub mod empirical;
 pub mod error;
 pub mod import;
 pub mod markers;
+pub mod mcap_log;
 pub mod motion;
 pub mod rig;
+pub mod ros2msg;
 pub mod shape;
 pub mod state;
 pub mod synth;
