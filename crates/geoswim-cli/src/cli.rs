@@ -3,8 +3,9 @@
 use clap::{Parser, Subcommand};
 
 use crate::commands::{
-    connection::ConnectionCommand, coords::CoordsCommand, demo::DemoCommand,
-    optimize::OptimizeCommand, simulate::SimulateCommand, sweep::SweepCommand,
+    connection::ConnectionCommand, convert::ConvertCommand, coords::CoordsCommand,
+    demo::DemoCommand, empirical::EmpiricalCommand, optimize::OptimizeCommand,
+    simulate::SimulateCommand, sweep::SweepCommand, synth::SynthCommand,
 };
 
 /// geoswim: geometric mechanics of drag-dominated swimmers.
@@ -65,6 +66,28 @@ pub enum Command {
     ///   geoswim sweep --config sweep.toml --steps 5 --out out/sweep-small --json
     #[command(verbatim_doc_comment)]
     Sweep(SweepCommand),
+    /// Convert a recording (Motive CSV, Vicon CSV, C3D, tidy CSV, foreign MCAP) to a geoswim log.
+    ///
+    /// Examples:
+    ///   geoswim convert take.csv take.mcap --rig rig.toml
+    ///   geoswim convert trial.c3d trial.mcap --units mm --up z --json
+    #[command(verbatim_doc_comment)]
+    Convert(ConvertCommand),
+    /// Simulate a robot and its motion capture: write the markers of a gait as a geoswim log.
+    ///
+    /// Examples:
+    ///   geoswim synth --system piecewise --elongation quadratic:0.05 --gait lawnmower --extent 4 \
+    ///       --lanes 33 --period 60 --periods 1 --noise-mm 0.3 --out lawnmower.mcap
+    ///   geoswim synth --system piecewise --gait circle --radius 2 --out circle.mcap --truth truth.csv
+    #[command(verbatim_doc_comment)]
+    Synth(SynthCommand),
+    /// The empirical local connection regressed from motion-capture logs (rcond-adaptive kNN).
+    ///
+    /// Examples:
+    ///   geoswim empirical --data lawnmower.mcap --grid 15 --range -3.5,3.5 --out out/emp
+    ///   geoswim empirical --data a.mcap b.mcap --system piecewise --holdout circle.mcap --out out/emp --json
+    #[command(verbatim_doc_comment)]
+    Empirical(EmpiricalCommand),
     /// Run the main job on built-in data: the three presets' connection fields and plots.
     ///
     /// Example:
@@ -78,6 +101,9 @@ impl Command {
     pub fn run(&self) -> anyhow::Result<()> {
         match self {
             Command::Connection(c) => c.run(),
+            Command::Convert(c) => c.run(),
+            Command::Synth(c) => c.run(),
+            Command::Empirical(c) => c.run(),
             Command::Demo(c) => c.run(),
             Command::Coords(c) => c.run(),
             Command::Ccf(c) => c.run_ccf(),

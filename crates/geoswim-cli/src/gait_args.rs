@@ -12,7 +12,7 @@ use crate::system_args::parse_list;
 /// The gait options of `simulate` (and later `optimize`).
 #[derive(Debug, Clone, Args)]
 pub struct GaitArgs {
-    /// circle, ellipse, fourier (with --coeffs FILE) or a gait file (FILE.toml).
+    /// circle, ellipse, fourier (with --coeffs FILE), lawnmower, ellipse-sweep or a gait file (FILE.toml).
     #[arg(long, value_name = "KIND|FILE.toml", default_value = "circle")]
     pub gait: String,
     /// Circle radius.
@@ -30,6 +30,18 @@ pub struct GaitArgs {
     /// Fourier coefficients: a TOML or JSON file with `mean`, `cos`, `sin`.
     #[arg(long, value_name = "FILE")]
     pub coeffs: Option<String>,
+    /// Lawnmower: half-width of the square it covers around --center (thesis §4.1).
+    #[arg(long, value_name = "H")]
+    pub extent: Option<f64>,
+    /// Lawnmower: lanes in each direction.
+    #[arg(long, value_name = "N", default_value_t = 9)]
+    pub lanes: usize,
+    /// Ellipse sweep: semi-axes when the first axis lies along a diagonal (with --axes along α₁).
+    #[arg(long, value_name = "A,B")]
+    pub diagonal_axes: Option<String>,
+    /// Ellipse sweep: loops round the ellipse per period.
+    #[arg(long, value_name = "N", default_value_t = 8)]
+    pub loops: usize,
 }
 
 /// A gait file: `version = 1` and a `[gait]` table.
@@ -85,6 +97,32 @@ impl GaitArgs {
                     center,
                     axes: [axes[0], axes[1]],
                     tilt: self.tilt.unwrap_or(0.0).to_radians(),
+                }
+            }
+            "lawnmower" => {
+                let h = self.extent.context("--gait lawnmower needs --extent H")?;
+                Gait::lawnmower(
+                    [center[0] - h, center[1] - h],
+                    [center[0] + h, center[1] + h],
+                    self.lanes,
+                )
+            }
+            "ellipse-sweep" => {
+                let pair = |flag: &str, v: Option<&str>| -> Result<[f64; 2]> {
+                    let v = parse_list(
+                        v.with_context(|| format!("--gait ellipse-sweep needs {flag} A,B"))?,
+                        flag,
+                    )?;
+                    if v.len() != 2 {
+                        bail!("{flag} expects A,B, got {} numbers", v.len());
+                    }
+                    Ok([v[0], v[1]])
+                };
+                Gait::EllipseSweep {
+                    center,
+                    axes: pair("--axes", self.axes.as_deref())?,
+                    diagonal_axes: pair("--diagonal-axes", self.diagonal_axes.as_deref())?,
+                    loops: self.loops,
                 }
             }
             "fourier" => {

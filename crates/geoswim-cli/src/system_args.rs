@@ -30,6 +30,18 @@ pub struct SystemArgs {
 }
 
 impl SystemArgs {
+    /// The options of `--system NAME|FILE.toml` with no overrides.
+    pub fn named(system: &str) -> Self {
+        SystemArgs {
+            system: system.to_string(),
+            elongation: None,
+            drag_ratio: None,
+            drag_coefficient: None,
+            base_frame: None,
+            length: None,
+        }
+    }
+
     /// The system's spec with the overrides applied.
     pub fn spec(&self) -> Result<SystemSpec> {
         let looks_like_file = self.system.ends_with(".toml") || Path::new(&self.system).is_file();

@@ -28,6 +28,9 @@ pub struct Drag {
     pub coefficient: f64,
     /// Lateral : longitudinal drag ratio r.
     pub ratio: f64,
+    /// Isotropic point drag at the head tip (PHYSICS.md §6), F = −c_head · c · L · v_tip;
+    /// `head` = c_head (dimensionless, 0 for none).
+    pub head: f64,
 }
 
 /// The connection, the metric and what they were computed from, at one shape.
@@ -94,6 +97,25 @@ pub fn dissipation_matrix(kin: &Kinematics, drag: &Drag) -> DMatrix<f64> {
         for a in 0..dim {
             for b in a..dim {
                 full[(a, b)] += jac[a] * djac[b] + jac[dim + a] * djac[dim + b];
+            }
+        }
+    }
+    if drag.head != 0.0 {
+        // v_tip = J_ξ(P_head) ξ + ∂P_head/∂α α̇; isotropic: 𝓜 += c_head c L Jᵀ J.
+        let weight = drag.head * drag.coefficient * kin.length;
+        let (px, py) = (kin.head[0], kin.head[1]);
+        jac.iter_mut().for_each(|v| *v = 0.0);
+        jac[0] = 1.0;
+        jac[2] = -py;
+        jac[dim + 1] = 1.0;
+        jac[dim + 2] = px;
+        for i in 0..m {
+            jac[3 + i] = kin.head[2 + 2 * i];
+            jac[dim + 3 + i] = kin.head[3 + 2 * i];
+        }
+        for a in 0..dim {
+            for b in a..dim {
+                full[(a, b)] += weight * (jac[a] * jac[b] + jac[dim + a] * jac[dim + b]);
             }
         }
     }

@@ -103,6 +103,9 @@ pub struct GridSpec {
     pub range: [f64; 2],
 }
 
+fn is_zero(v: &f64) -> bool {
+    *v == 0.0
+}
 fn one() -> f64 {
     1.0
 }
@@ -136,6 +139,9 @@ pub struct SystemSpec {
     /// Base frame (default `center`).
     #[serde(default)]
     pub base_frame: BaseFrame,
+    /// Isotropic point drag at the head tip, c_head (PHYSICS.md §6; default 0).
+    #[serde(default, skip_serializing_if = "is_zero")]
+    pub head_drag: f64,
     /// Default shape window (default: by curvature type).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub grid: Option<GridSpec>,
@@ -173,6 +179,7 @@ impl SystemSpec {
             drag_coefficient: 1.0,
             drag_ratio: 2.0,
             base_frame,
+            head_drag: 0.0,
             grid: None,
             quadrature: QuadratureSettings::default(),
         })
@@ -220,6 +227,12 @@ impl SystemSpec {
             return Err(Error::invalid(
                 "drag_ratio",
                 format!("must be finite and non-negative, got {}", self.drag_ratio),
+            ));
+        }
+        if !(self.head_drag.is_finite() && self.head_drag >= 0.0) {
+            return Err(Error::invalid(
+                "head_drag",
+                format!("must be finite and non-negative, got {}", self.head_drag),
             ));
         }
         self.elongation.validate()?;
@@ -330,6 +343,7 @@ impl System {
         Drag {
             coefficient: self.spec.drag_coefficient,
             ratio: self.spec.drag_ratio,
+            head: self.spec.head_drag,
         }
     }
 

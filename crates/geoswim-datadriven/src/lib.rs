@@ -13,6 +13,7 @@
 //! - [`motion`]: shape, pose and their rates over a recording ([`differentiate`]: the smoother);
 //! - [`empirical`]: the rcond-adaptive kNN regression of the local connection;
 //! - [`state`]: the per-frame swimmer state written as `/geoswim/state`;
+//! - [`trial`]: one recording from its file to measured motion;
 //! - [`synth`]: the simulated robot and recorder (truth side of the tests).
 
 // `!(x > 0.0)` is how this crate rejects NaN along with non-positive values.
@@ -32,6 +33,7 @@ pub mod ros2msg;
 pub mod shape;
 pub mod state;
 pub mod synth;
+pub mod trial;
 
 pub use error::{Error, Result};
 pub use geoswim_core as core;

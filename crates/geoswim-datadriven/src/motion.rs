@@ -105,9 +105,10 @@ impl Motion {
         [v[0] / self.body_length_m, v[1] / self.body_length_m, v[2]]
     }
 
-    /// Whether frame k can enter a fit: not excluded, everything finite.
+    /// Whether frame k can enter a fit: not excluded, not an edge of the smoother
+    /// (its one-sided windows are biased), everything finite.
     pub fn usable(&self, k: usize) -> bool {
-        self.quality[k] & QUALITY_EXCLUDED == 0
+        self.quality[k] & (QUALITY_EXCLUDED | QUALITY_EDGE) == 0
             && self
                 .alpha_at(k)
                 .iter()

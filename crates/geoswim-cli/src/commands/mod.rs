@@ -1,8 +1,11 @@
 //! One module per subcommand.
 
 pub mod connection;
+pub mod convert;
 pub mod coords;
 pub mod demo;
+pub mod empirical;
 pub mod optimize;
 pub mod simulate;
 pub mod sweep;
+pub mod synth;

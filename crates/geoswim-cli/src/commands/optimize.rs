@@ -62,6 +62,10 @@ impl OptimizeCommand {
                     axes: None,
                     tilt: None,
                     coeffs: None,
+                    extent: None,
+                    lanes: 9,
+                    diagonal_axes: None,
+                    loops: 8,
                 }
                 .gait()?,
             ),

@@ -1,0 +1,500 @@
+//! `geoswim empirical` (INTERFACES.md §6): the local connection regressed from motion capture.
+
+use std::path::{Path, PathBuf};
+
+use anyhow::{Context, Result, bail};
+use clap::Args;
+use geoswim_core::System;
+use geoswim_datadriven::empirical::{
+    EmpiricalConnection, EmpiricalSettings, Neighbourhood, Samples, Support, fit_empirical,
+};
+use geoswim_datadriven::rig::Rig;
+use geoswim_datadriven::trial::{Trial, TrialOptions, load_trial};
+use serde_json::{Value, json};
+
+use crate::atomic::write_atomic;
+use crate::npz::NpzWriter;
+use crate::plot;
+use crate::system_args::{SystemArgs, parse_list};
+
+/// Regress the local connection from motion-capture logs (rcond-adaptive kNN, PHYSICS.md §5).
+///
+/// Each grid node gets A from the six-term regression of the body velocity on the shape
+/// velocity over its neighbourhood; nodes without enough independent samples are masked.
+/// With --system the model's A and CCF are drawn beside the empirical ones; with --holdout
+/// the fit predicts another log's body velocity.
+#[derive(Debug, Args)]
+pub struct EmpiricalCommand {
+    /// Logs to fit (geoswim MCAP, or any format `geoswim convert` reads).
+    #[arg(long = "data", value_name = "LOG.mcap", required = true, num_args = 1..)]
+    data: Vec<PathBuf>,
+    /// Grid nodes per axis.
+    #[arg(long, default_value_t = 21)]
+    grid: usize,
+    /// Grid range LO,HI (both axes) or LO1,HI1,LO2,HI2; default: the samples' bounding box.
+    #[arg(long, value_name = "LO,HI", allow_hyphen_values = true)]
+    range: Option<String>,
+    /// rcond threshold τ of the shape-velocity Gram matrix.
+    #[arg(long, default_value_t = 0.7)]
+    rcond: f64,
+    /// Smallest neighbourhood.
+    #[arg(long, default_value_t = 6)]
+    k_min: usize,
+    /// Largest neighbourhood radius (default: the grid spacing).
+    #[arg(long)]
+    max_radius: Option<f64>,
+    /// knn (rcond-adaptive, default) or window (the reference program's fixed square window).
+    #[arg(long, default_value = "knn")]
+    method: String,
+    /// Rig file overriding the logs' `geoswim.rig` records.
+    #[arg(long, value_name = "FILE.toml")]
+    rig: Option<PathBuf>,
+    /// A model to compare with (its base frame is the body frame measured).
+    #[arg(long, value_name = "NAME|FILE.toml")]
+    system: Option<String>,
+    /// A log held out of the fit whose body velocity the fit predicts.
+    #[arg(long, value_name = "LOG.mcap")]
+    holdout: Option<PathBuf>,
+    /// Output directory.
+    #[arg(long, value_name = "DIR")]
+    out: PathBuf,
+    /// Print the summary as JSON on stdout.
+    #[arg(long)]
+    json: bool,
+}
+
+const ROWS: [&str; 3] = ["x", "y", "theta"];
+const SYMBOLS: [&str; 3] = ["x", "y", "θ"];
+
+impl EmpiricalCommand {
+    fn settings(&self) -> Result<EmpiricalSettings> {
+        let range = match &self.range {
+            None => None,
+            Some(text) => {
+                let v = parse_list(text, "--range")?;
+                match v.len() {
+                    2 => Some([(v[0], v[1]), (v[0], v[1])]),
+                    4 => Some([(v[0], v[1]), (v[2], v[3])]),
+                    n => bail!("--range expects LO,HI or LO1,HI1,LO2,HI2, got {n} numbers"),
+                }
+            }
+        };
+        let neighbourhood = match self.method.as_str() {
+            "knn" => Neighbourhood::AdaptiveKnn,
+            "window" => Neighbourhood::SquareWindow { factor: 0.9 },
+            other => bail!("--method takes knn or window, not '{other}'"),
+        };
+        Ok(EmpiricalSettings {
+            grid: self.grid,
+            range,
+            rcond: self.rcond,
+            k_min: self.k_min,
+            max_radius: self.max_radius,
+            neighbourhood,
+            ..Default::default()
+        })
+    }
+
+    /// Runs the command.
+    pub fn run(&self) -> Result<()> {
+        let settings = self.settings()?;
+        let system = match &self.system {
+            Some(name) => Some(SystemArgs::named(name).system()?),
+            None => None,
+        };
+        let mut options = TrialOptions::default();
+        if let Some(p) = &self.rig {
+            options.rig = Some(Rig::from_toml_file(p)?);
+        }
+        if let Some(s) = &system {
+            options.motion.base_frame = s.spec().base_frame;
+        }
+        let trials: Vec<Trial> = self
+            .data
+            .iter()
+            .map(|p| load_trial(p, &options).with_context(|| format!("loading {}", p.display())))
+            .collect::<Result<_>>()?;
+        let samples = Samples::from_motions(trials.iter().map(|t| &t.motion))?;
+        let fit = fit_empirical(&samples, &settings)?;
+        std::fs::create_dir_all(&self.out)
+            .with_context(|| format!("cannot create output directory {}", self.out.display()))?;
+        let mut summary = summary_json(&fit, &trials);
+        write_npz(&fit, system.as_ref(), &self.out.join("empirical.npz"))?;
+        let mut files = vec!["empirical.npz".to_string(), "empirical.json".to_string()];
+        files.extend(draw(&fit, &samples, system.as_ref(), &self.out)?);
+        if let Some(s) = &system {
+            summary["model_comparison"] = compare(&fit, s)?;
+        }
+        if let Some(h) = &self.holdout {
+            let trial = load_trial(h, &options)
+                .with_context(|| format!("loading the held-out log {}", h.display()))?;
+            let (value, names) = holdout(&fit, &trial, &self.out)?;
+            summary["holdout"] = value;
+            files.extend(names);
+        }
+        summary["files"] = json!(files);
+        write_atomic(
+            &self.out.join("empirical.json"),
+            serde_json::to_string_pretty(&summary)?.as_bytes(),
+        )?;
+        if self.json {
+            crate::print_json(&summary)?;
+        } else {
+            eprintln!(
+                "{} samples, {} of {} nodes supported; wrote {}",
+                fit.n_samples,
+                fit.n_supported(),
+                fit.nodes.len(),
+                self.out.display()
+            );
+        }
+        Ok(())
+    }
+}
+
+fn summary_json(fit: &EmpiricalConnection, trials: &[Trial]) -> Value {
+    let count = |s: Support| fit.nodes.iter().filter(|n| n.support == s).count();
+    json!({
+        "convention": "xi = -A alpha_dot",
+        "units": "body lengths per second and rad/s; alpha in rad per body length",
+        "logs": trials.iter().map(|t| json!({
+            "path": t.path, "frames": t.motion.len(), "usable_frames": t.motion.n_usable(),
+            "axis_map": t.clean_report.axis_map, "filled": t.clean_report.filled,
+        })).collect::<Vec<_>>(),
+        "samples": fit.n_samples,
+        "grid": {"alpha1": [fit.alpha1[0], fit.alpha1[fit.alpha1.len() - 1]],
+                 "alpha2": [fit.alpha2[0], fit.alpha2[fit.alpha2.len() - 1]], "nodes": fit.alpha1.len()},
+        "settings": {"rcond": fit.settings.rcond, "k_min": fit.settings.k_min, "k_max": fit.settings.k_max,
+                     "max_radius": fit.settings.max_radius, "max_condition": fit.settings.max_condition,
+                     "method": match fit.settings.neighbourhood { Neighbourhood::AdaptiveKnn => "knn", Neighbourhood::SquareWindow { .. } => "window" }},
+        "supported": count(Support::Supported),
+        "unsupported": {"too_few_samples": count(Support::TooFewSamples), "low_rcond": count(Support::LowRcond), "singular": count(Support::Singular)},
+    })
+}
+
+fn write_npz(fit: &EmpiricalConnection, system: Option<&System>, path: &Path) -> Result<()> {
+    let n1 = fit.alpha1.len();
+    let n2 = fit.alpha2.len();
+    let mut npz = NpzWriter::new();
+    npz.add("alpha1", &[n1], &fit.alpha1)?;
+    npz.add("alpha2", &[n2], &fit.alpha2)?;
+    let flat = |f: &dyn Fn(&geoswim_datadriven::empirical::NodeFit) -> Vec<f64>| -> Vec<f64> {
+        fit.nodes.iter().flat_map(f).collect()
+    };
+    npz.add(
+        "A",
+        &[n1, n2, 3, 2],
+        &flat(&|n| n.a.iter().flatten().copied().collect()),
+    )?;
+    npz.add_bool(
+        "supported",
+        &[n1, n2],
+        &fit.nodes
+            .iter()
+            .map(|n| n.support == Support::Supported)
+            .collect::<Vec<_>>(),
+    )?;
+    npz.add("k", &[n1, n2], &flat(&|n| vec![n.k as f64]))?;
+    npz.add("radius", &[n1, n2], &flat(&|n| vec![n.radius]))?;
+    npz.add("rcond", &[n1, n2], &flat(&|n| vec![n.rcond]))?;
+    npz.add(
+        "stderr",
+        &[n1, n2, 3, 2],
+        &flat(&|n| n.stderr.iter().flatten().copied().collect()),
+    )?;
+    npz.add(
+        "residual_rms",
+        &[n1, n2, 3],
+        &flat(&|n| n.residual_rms.to_vec()),
+    )?;
+    npz.add(
+        "gradient",
+        &[n1, n2, 3, 2, 2],
+        &flat(&|n| n.gradient.iter().flatten().flatten().copied().collect()),
+    )?;
+    npz.add("ccf", &[n1, n2, 3], &flat(&|n| n.ccf().to_vec()))?;
+    if let Some(s) = system {
+        let (a, d) = model_fields(fit, s)?;
+        npz.add("A_model", &[n1, n2, 3, 2], &a)?;
+        npz.add("ccf_model", &[n1, n2, 3], &d)?;
+    }
+    npz.write(path)
+}
+
+/// The model's A (N×N×3×2) and CCF (N×N×3) on the fit's nodes.
+fn model_fields(fit: &EmpiricalConnection, system: &System) -> Result<(Vec<f64>, Vec<f64>)> {
+    let mut a = Vec::new();
+    let mut d = Vec::new();
+    for &a1 in &fit.alpha1 {
+        for &a2 in &fit.alpha2 {
+            let m = system.connection(&[a1, a2])?;
+            for r in 0..3 {
+                for c in 0..2 {
+                    a.push(m[(r, c)]);
+                }
+            }
+            let dd = geoswim_core::constraint_curvature(system, &[a1, a2])?;
+            d.extend_from_slice(dd[0].as_slice());
+        }
+    }
+    Ok((a, d))
+}
+
+fn compare(fit: &EmpiricalConnection, system: &System) -> Result<Value> {
+    let (a, _) = model_fields(fit, system)?;
+    let max_a = a.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+    let (mut max_err, mut se, mut n) = (0.0f64, 0.0, 0usize);
+    for (q, node) in fit.nodes.iter().enumerate() {
+        if node.support != Support::Supported {
+            continue;
+        }
+        for r in 0..3 {
+            for c in 0..2 {
+                let e = node.a[r][c] - a[6 * q + 2 * r + c];
+                max_err = max_err.max(e.abs());
+                se += e * e;
+                n += 1;
+            }
+        }
+    }
+    Ok(json!({
+        "system": system.name(),
+        "max_abs_A_model": max_a,
+        "max_error": max_err,
+        "rms_error": if n > 0 { (se / n as f64).sqrt() } else { f64::NAN },
+        "max_error_relative": max_err / max_a,
+    }))
+}
+
+fn draw(
+    fit: &EmpiricalConnection,
+    samples: &Samples,
+    system: Option<&System>,
+    dir: &Path,
+) -> Result<Vec<String>> {
+    let (ax1, ax2) = (&fit.alpha1, &fit.alpha2);
+    let mut files = Vec::new();
+    let model = match system {
+        Some(s) => Some(model_fields(fit, s)?),
+        None => None,
+    };
+    let xl = "α₁ (rad / body length)";
+    let yl = "α₂ (rad / body length)";
+    for (r, (row, sym)) in ROWS.iter().zip(SYMBOLS).enumerate() {
+        let u: Vec<f64> = fit.nodes.iter().map(|n| -n.a[r][0]).collect();
+        let v: Vec<f64> = fit.nodes.iter().map(|n| -n.a[r][1]).collect();
+        let title = format!("empirical −A_{sym} row ({} samples)", fit.n_samples);
+        let field = plot::QuiverField {
+            x: ax1,
+            y: ax2,
+            u: &u,
+            v: &v,
+            title: &title,
+            x_label: xl,
+            y_label: yl,
+            colour_label: "|A row|",
+        };
+        let name = format!("empirical_A_{row}.png");
+        plot::quiver(&field, &dir.join(&name))?;
+        files.push(name);
+        let ccf: Vec<f64> = fit.nodes.iter().map(|n| n.ccf()[r]).collect();
+        let title = format!("empirical constraint curvature DA_{sym}");
+        let heat = plot::HeatmapField {
+            x: ax1,
+            y: ax2,
+            values: &ccf,
+            title: &title,
+            x_label: xl,
+            y_label: yl,
+            colour_label: &format!("DA_{sym}"),
+        };
+        let name = format!("empirical_ccf_{row}.png");
+        plot::heatmap(&heat, &dir.join(&name))?;
+        files.push(name);
+        let se: Vec<f64> = fit
+            .nodes
+            .iter()
+            .map(|n| n.stderr[r][0].hypot(n.stderr[r][1]))
+            .collect();
+        let title = format!("standard error of A_{sym} (grey: unsupported)");
+        let heat = plot::HeatmapField {
+            x: ax1,
+            y: ax2,
+            values: &se,
+            title: &title,
+            x_label: xl,
+            y_label: yl,
+            colour_label: "stderr",
+        };
+        let name = format!("stderr_{row}.png");
+        plot::heatmap(&heat, &dir.join(&name))?;
+        files.push(name);
+        if let Some((a, d)) = &model {
+            let n = fit.nodes.len();
+            let u: Vec<f64> = (0..n).map(|q| -a[6 * q + 2 * r]).collect();
+            let v: Vec<f64> = (0..n).map(|q| -a[6 * q + 2 * r + 1]).collect();
+            let title = format!(
+                "model −A_{sym} row ({})",
+                system.map(|s| s.name()).unwrap_or_default()
+            );
+            let field = plot::QuiverField {
+                x: ax1,
+                y: ax2,
+                u: &u,
+                v: &v,
+                title: &title,
+                x_label: xl,
+                y_label: yl,
+                colour_label: "|A row|",
+            };
+            let name = format!("model_A_{row}.png");
+            plot::quiver(&field, &dir.join(&name))?;
+            files.push(name);
+            let dm: Vec<f64> = (0..n).map(|q| d[3 * q + r]).collect();
+            let title = format!("model constraint curvature DA_{sym}");
+            let heat = plot::HeatmapField {
+                x: ax1,
+                y: ax2,
+                values: &dm,
+                title: &title,
+                x_label: xl,
+                y_label: yl,
+                colour_label: &format!("DA_{sym}"),
+            };
+            let name = format!("model_ccf_{row}.png");
+            plot::heatmap(&heat, &dir.join(&name))?;
+            files.push(name);
+        }
+    }
+    // Support: the neighbourhood size, with the sampled shapes and a few neighbourhoods drawn over it.
+    let k: Vec<f64> = fit
+        .nodes
+        .iter()
+        .map(|n| {
+            if n.support == Support::Supported {
+                n.k as f64
+            } else {
+                f64::NAN
+            }
+        })
+        .collect();
+    let step = (samples.len() / 4000).max(1);
+    let mut curves = vec![plot::Curve {
+        points: samples.alpha.iter().step_by(step).copied().collect(),
+        label: "samples (shape path)".into(),
+        closed: false,
+    }];
+    let n2 = fit.alpha2.len();
+    for (i, j) in [
+        (fit.alpha1.len() / 4, n2 / 4),
+        (fit.alpha1.len() / 2, n2 / 2),
+        (3 * fit.alpha1.len() / 4, 3 * n2 / 4),
+    ] {
+        let node = fit.node(i, j);
+        if node.support == Support::Supported {
+            let c = [fit.alpha1[i], fit.alpha2[j]];
+            curves.push(plot::Curve {
+                points: (0..48)
+                    .map(|t| {
+                        let a = std::f64::consts::TAU * t as f64 / 48.0;
+                        [c[0] + node.radius * a.cos(), c[1] + node.radius * a.sin()]
+                    })
+                    .collect(),
+                label: format!("neighbourhood k = {}", node.k),
+                closed: true,
+            });
+        }
+    }
+    let heat = plot::HeatmapField {
+        x: ax1,
+        y: ax2,
+        values: &k,
+        title: "support: neighbourhood size k (grey: unsupported)",
+        x_label: xl,
+        y_label: yl,
+        colour_label: "k",
+    };
+    plot::heatmap_with_paths(&heat, &curves, &dir.join("support.png"))?;
+    files.push("support.png".into());
+    let rc: Vec<f64> = fit.nodes.iter().map(|n| n.rcond).collect();
+    let heat = plot::HeatmapField {
+        x: ax1,
+        y: ax2,
+        values: &rc,
+        title: "rcond of the shape-velocity Gram matrix",
+        x_label: xl,
+        y_label: yl,
+        colour_label: "rcond",
+    };
+    plot::heatmap(&heat, &dir.join("rcond.png"))?;
+    files.push("rcond.png".into());
+    Ok(files)
+}
+
+fn holdout(fit: &EmpiricalConnection, trial: &Trial, dir: &Path) -> Result<(Value, Vec<String>)> {
+    let m = &trial.motion;
+    let times = m.times_s();
+    let mut meas: [Vec<[f64; 2]>; 3] = Default::default();
+    let mut pred: [Vec<[f64; 2]>; 3] = Default::default();
+    let (mut se, mut ss, mut n) = ([0.0; 3], [0.0; 3], 0usize);
+    for k in 0..m.len() {
+        if !m.usable(k) {
+            continue;
+        }
+        let a = m.alpha_at(k);
+        let d = m.alpha_dot_at(k);
+        let Some(p) = fit.predict([a[0], a[1]], [d[0], d[1]]) else {
+            continue;
+        };
+        let y = m.body_velocity_model(k);
+        for c in 0..3 {
+            meas[c].push([times[k], y[c]]);
+            pred[c].push([times[k], p[c]]);
+            se[c] += (p[c] - y[c]).powi(2);
+            ss[c] += y[c] * y[c];
+        }
+        n += 1;
+    }
+    if n == 0 {
+        bail!(
+            "no frame of the held-out log {} lies inside the fitted support",
+            trial.path.display()
+        );
+    }
+    let rmse: Vec<f64> = se.iter().map(|s| (s / n as f64).sqrt()).collect();
+    let rel: Vec<f64> = (0..3).map(|c| (se[c] / ss[c]).sqrt()).collect();
+    let mut files = Vec::new();
+    for (c, row) in ROWS.iter().enumerate() {
+        let unit = if c < 2 { "body lengths / s" } else { "rad / s" };
+        let lp = plot::LinePlot {
+            series: vec![
+                plot::Series {
+                    points: meas[c].clone(),
+                    label: "measured".into(),
+                    markers: false,
+                },
+                plot::Series {
+                    points: pred[c].clone(),
+                    label: "predicted −A(α) α̇".into(),
+                    markers: false,
+                },
+            ],
+            title: format!(
+                "held-out body velocity ξ_{}: RMSE {:.3e} ({:.1} % of RMS)",
+                SYMBOLS[c],
+                rmse[c],
+                100.0 * rel[c]
+            ),
+            x_label: "t (s)".into(),
+            y_label: format!("ξ_{} ({unit})", SYMBOLS[c]),
+            equal_aspect: false,
+        };
+        let name = format!("holdout_velocity_{row}.png");
+        plot::line_plot(&lp, &dir.join(&name))?;
+        files.push(name);
+    }
+    Ok((
+        json!({"path": trial.path, "frames_predicted": n, "frames": m.len(), "rmse": rmse, "rmse_relative": rel}),
+        files,
+    ))
+}

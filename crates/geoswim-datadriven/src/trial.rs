@@ -1,0 +1,132 @@
+//! A trial: one recording taken from its file to measured motion.
+//!
+//! file → markers (MCAP via [`crate::mcap_log`], or any [`crate::import`]
+//! format) → [`crate::clean`] → identities ([`crate::identity`], when the
+//! recorder gave no stable labels) → [`crate::motion`]. The rig comes from
+//! an explicit override, else the log's `geoswim.rig` record.
+//!
+//! A log with no markers but `/geoswim/state` messages (a log geoswim wrote
+//! after analysis) is read from its states.
+
+use std::path::{Path, PathBuf};
+
+use crate::clean::{CleanReport, CleanSettings, clean};
+use crate::error::{Error, Result};
+use crate::import::{ImportOptions, read_recording_with};
+use crate::markers::MarkerTrajectories;
+use crate::mcap_log::read_log;
+use crate::motion::{Motion, MotionSettings, extract_motion};
+use crate::rig::Rig;
+
+/// How a trial is loaded.
+#[derive(Debug, Clone, Default)]
+pub struct TrialOptions {
+    /// Rig to use instead of the log's `geoswim.rig` record.
+    pub rig: Option<Rig>,
+    /// Cleaning settings.
+    pub clean: CleanSettings,
+    /// Motion measurement settings.
+    pub motion: MotionSettings,
+    /// Importer options for non-MCAP files.
+    pub import: ImportOptions,
+}
+
+/// A loaded trial.
+#[derive(Debug, Clone)]
+pub struct Trial {
+    /// The file.
+    pub path: PathBuf,
+    /// The rig used.
+    pub rig: Rig,
+    /// The cleaned markers (None when the trial was read from `/geoswim/state`).
+    pub markers: Option<MarkerTrajectories>,
+    /// What cleaning did.
+    pub clean_report: CleanReport,
+    /// The measured motion.
+    pub motion: Motion,
+}
+
+fn is_mcap(path: &Path) -> Result<bool> {
+    use std::io::Read;
+    let mut head = [0u8; 8];
+    let mut f = std::fs::File::open(path).map_err(|e| Error::io(path, e))?;
+    let n = f.read(&mut head).map_err(|e| Error::io(path, e))?;
+    Ok(n == 8 && &head[..5] == b"\x89MCAP")
+}
+
+/// Loads one trial.
+pub fn load_trial(path: &Path, options: &TrialOptions) -> Result<Trial> {
+    let (markers, log_rig, states) = if is_mcap(path)? {
+        let log = read_log(path)?;
+        (log.markers, log.rig, log.states)
+    } else {
+        (
+            Some(read_recording_with(path, &options.import)?),
+            None,
+            Vec::new(),
+        )
+    };
+    let rig = match (&options.rig, log_rig) {
+        (Some(r), _) => r.clone(),
+        (None, Some(r)) => r,
+        (None, None) => {
+            return Err(Error::Rig {
+                origin: path.display().to_string(),
+                field: "(all)".into(),
+                message:
+                    "the file has no geoswim.rig metadata record; give the rig with --rig FILE.toml"
+                        .into(),
+            });
+        }
+    };
+    rig.validate(&path.display().to_string())?;
+    match markers {
+        Some(raw) => {
+            let (cleaned, clean_report) = clean(&raw, &options.clean)?;
+            let labelled = if cleaned.labels_stable
+                && rig
+                    .marker_labels()
+                    .iter()
+                    .all(|l| cleaned.marker_index(l).is_some())
+            {
+                cleaned
+            } else {
+                let missing: Vec<String> = rig
+                    .marker_labels()
+                    .into_iter()
+                    .filter(|l| cleaned.marker_index(l).is_none())
+                    .collect();
+                return Err(Error::data(
+                    format!("{}", path.display()),
+                    format!(
+                        "the recording has no stable labels for the rig's markers ({})",
+                        missing.join(", ")
+                    ),
+                ));
+            };
+            let mut motion = extract_motion(&labelled, &rig, &options.motion)?;
+            motion.add_quality_flags(&clean_report.frame_flags)?;
+            Ok(Trial {
+                path: path.to_path_buf(),
+                rig,
+                markers: Some(labelled),
+                clean_report,
+                motion,
+            })
+        }
+        None if !states.is_empty() => {
+            let motion = Motion::from_states(&states, rig.body_length_m)?;
+            Ok(Trial {
+                path: path.to_path_buf(),
+                rig,
+                markers: None,
+                clean_report: CleanReport::default(),
+                motion,
+            })
+        }
+        None => Err(Error::Unsupported {
+            path: path.to_path_buf(),
+            message: "holds neither marker messages nor /geoswim/state messages".into(),
+        }),
+    }
+}
