@@ -6,6 +6,8 @@
 
 use std::panic::AssertUnwindSafe;
 use std::path::{Path, PathBuf};
+use std::sync::mpsc::{self, RecvTimeoutError};
+use std::time::Duration;
 
 use geoswim_core::{
     BaseFrame, Elongation, FieldContents, Parallelism, ShapeGrid, System, SystemSpec,
@@ -24,13 +26,19 @@ const POINTS_PER_CHUNK: usize = 2048;
 
 /// Runs `f` with the GIL released (`py.detach`), converting a core error with
 /// [`core_err`] and a panic into an internal `GeoswimError`, so no panic
-/// reaches Python. Every fallible call into geoswim-core goes through here.
+/// reaches Python. Every fallible call into geoswim-core goes through here
+/// (or through [`interruptible`] for calls that may take seconds).
 pub fn detached<T, F>(py: Python<'_>, f: F) -> PyResult<T>
 where
     T: Send,
     F: FnOnce() -> geoswim_core::Result<T> + Send,
 {
-    match py.detach(|| std::panic::catch_unwind(AssertUnwindSafe(f))) {
+    settle(py.detach(|| std::panic::catch_unwind(AssertUnwindSafe(f))))
+}
+
+/// The outcome of a core call run under `catch_unwind`, as a Python result.
+fn settle<T>(outcome: std::thread::Result<geoswim_core::Result<T>>) -> PyResult<T> {
+    match outcome {
         Ok(Ok(value)) => Ok(value),
         Ok(Err(err)) => Err(core_err(err)),
         Err(payload) => {
@@ -40,6 +48,46 @@ where
                 .or_else(|| payload.downcast_ref::<String>().cloned())
                 .unwrap_or_else(|| "a panic without a message".to_string());
             Err(internal_err(what))
+        }
+    }
+}
+
+/// How often a caller blocked in [`interruptible`] looks for Ctrl-C.
+const SIGNAL_POLL: Duration = Duration::from_millis(50);
+
+/// As [`detached`], for long calls (simulation, optimisation, optimal
+/// coordinates, the sweep), and honouring Ctrl-C.
+///
+/// `f` runs on a worker thread of its own; the calling thread waits for it
+/// without the GIL and, every 50 ms, takes the GIL to run Python's signal
+/// handlers (`py.check_signals()`), so Ctrl-C raises `KeyboardInterrupt` at
+/// once. geoswim-core offers no cancellation hook for these calls, so the
+/// abandoned computation runs to its end on its worker thread and its result
+/// is dropped; hence `f` owns its inputs (`'static`).
+pub fn interruptible<T, F>(py: Python<'_>, f: F) -> PyResult<T>
+where
+    T: Send + 'static,
+    F: FnOnce() -> geoswim_core::Result<T> + Send + 'static,
+{
+    let (tx, rx) = mpsc::channel();
+    std::thread::Builder::new()
+        .name("geoswim-call".into())
+        .spawn(move || {
+            // the receiver is gone only after a KeyboardInterrupt: drop the result
+            let _ = tx.send(std::panic::catch_unwind(AssertUnwindSafe(f)));
+        })
+        .map_err(|e| internal_err(format!("cannot start a worker thread: {e}")))?;
+    let mut rx = rx;
+    loop {
+        // the receiver is not Sync: move it into the GIL-free closure and back
+        let (received, back) = py.detach(move || (rx.recv_timeout(SIGNAL_POLL), rx));
+        rx = back;
+        match received {
+            Ok(outcome) => return settle(outcome),
+            Err(RecvTimeoutError::Timeout) => py.check_signals()?,
+            Err(RecvTimeoutError::Disconnected) => {
+                return Err(internal_err("the worker thread ended without a result"));
+            }
         }
     }
 }
@@ -102,9 +150,14 @@ impl PySystem {
     pub fn inner(&self) -> &System {
         &self.inner
     }
+
+    /// Wraps a core system.
+    pub fn from_core(inner: System) -> Self {
+        Self { inner }
+    }
 }
 
-fn shape_vec(alpha: &PyArrayLike1<'_, f64, AllowTypeChange>) -> Vec<f64> {
+pub(crate) fn shape_vec(alpha: &PyArrayLike1<'_, f64, AllowTypeChange>) -> Vec<f64> {
     alpha.as_array().iter().copied().collect()
 }
 

@@ -12,3 +12,35 @@ from hypothesis import settings
 # no deadline (the first call of a process is slower), a fixed example budget.
 settings.register_profile("geoswim", database=None, deadline=None, max_examples=60)
 settings.load_profile("geoswim")
+
+
+import json  # noqa: E402
+import os  # noqa: E402
+import subprocess  # noqa: E402
+from typing import Any, Callable  # noqa: E402
+
+import pytest  # noqa: E402
+
+CliRunner = Callable[..., Any]
+
+
+@pytest.fixture(scope="session")
+def geoswim_cli() -> CliRunner:
+    """Runs the geoswim CLI binary named by ``GEOSWIM_BIN`` and returns its parsed
+    ``--json`` output (scripts/test-python builds the binary and sets the variable).
+    Skips the test when the variable is not set."""
+    binary = os.environ.get("GEOSWIM_BIN")
+    if not binary:
+        pytest.skip(
+            "GEOSWIM_BIN is not set: build the CLI (cargo build --release -p geoswim-cli) and "
+            "export GEOSWIM_BIN=<target>/release/geoswim to run the Python == CLI checks"
+        )
+    if not os.access(binary, os.X_OK):
+        pytest.fail(f"GEOSWIM_BIN={binary!r} is not an executable file")
+
+    def run(*args: str) -> Any:
+        done = subprocess.run([binary, *args], capture_output=True, text=True, timeout=600)
+        assert done.returncode == 0, f"geoswim {' '.join(args)} failed:\n{done.stderr}"
+        return json.loads(done.stdout)
+
+    return run

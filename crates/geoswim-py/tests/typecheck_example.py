@@ -3,7 +3,7 @@ and run as a smoke test. Not a pytest module (its name does not start with ``tes
 
 from __future__ import annotations
 
-from typing import Tuple
+from typing import List, Tuple
 
 import numpy as np
 import numpy.typing as npt
@@ -34,6 +34,17 @@ def main() -> None:
     assert m == 2 and len(window) == 2 and xi.shape == (3,) and metric.shape == (2, 2)
     assert ccf.shape == (3,) and length > 1.0 and grid.A.shape == (5, 5, 3, 2)
     assert "version = 1" in text and "no-such-swimmer" in message
+    gait: geoswim.Gait = geoswim.Gait.circle(radius=1.0, center=(0.0, 0.0))
+    alpha, alpha_dot = gait.sample(np.linspace(0.0, 1.0, 5))
+    coords = geoswim.OptimalCoordinates(geoswim.System.preset("purcell"), nodes=7)
+    r: geoswim.SimulationResult = geoswim.simulate(geoswim.System.preset("purcell"), gait, coords=coords)
+    eff_x: float = r.efficiency["x"]
+    beta: npt.NDArray[np.float64] = coords.beta([0.1, 0.2])
+    best: geoswim.OptimalGaitResult = geoswim.optimize(coords.system, "efficiency", "x", order=1, coords=coords)
+    config = geoswim.SweepConfig(systems=("piecewise",), elongations=("quadratic",), steps=1, coords_nodes=5, order=1)
+    chains: List[geoswim.SweepConfig] = config.chains()
+    assert alpha.shape == (5, 2) and alpha_dot.shape == (5, 2) and r.trajectory.shape[1] == 4
+    assert beta.shape == (3,) and isinstance(eff_x, float) and best.gait.kind == "fourier" and len(chains) == 1
     print(f"typed example ok: {s!r}, xi = {xi}")
 
 

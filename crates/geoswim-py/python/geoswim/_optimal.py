@@ -1,0 +1,179 @@
+"""Minimum-perturbation ("optimal") coordinates: :class:`OptimalCoordinates`.
+
+A shape-dependent change of body frame beta(alpha) in SE(2), ``g_opt = g beta(alpha)``,
+chosen to make the connection as small as possible over a rectangular shape
+domain (least squares, rotation first, then translation; Q1 finite elements
+on an n x n grid, beta = identity at the reference shape). The exact
+connection in these coordinates is ``A_opt = Ad_{beta^-1} A - J_beta``
+(``J_beta`` column i = ``beta^-1 d beta / d alpha_i``). Computed by
+geoswim-core (``optimal.rs``).
+"""
+
+from __future__ import annotations
+
+import operator
+from dataclasses import dataclass
+from typing import Callable, Dict, Optional, Tuple
+
+import numpy.typing as npt
+
+from . import _geoswim
+from ._gait import Gait
+from ._system import FloatArray, RangeLike, System, _as_ranges, _as_shape
+
+__all__ = ["OptimalCoordinates", "OptimalCoordinatesGrid"]
+
+
+@dataclass(frozen=True, eq=False)
+class OptimalCoordinatesGrid:
+    """beta, A_opt and DA_opt on an n x n uniform grid (``indexing='ij'``).
+
+    Attributes:
+        alpha1, alpha2: (n, n) shape variables, ``alpha1[i, j] = axis1[i]``, ``alpha2[i, j] = axis2[j]``.
+        beta: (n, n, 3) beta(alpha) as (x, y, theta), theta in (-pi, pi].
+        A: (n, n, 3, 2) A_opt, rows (x, y, theta), columns shape variables.
+        ccf: (n, n, 3) DA_opt.
+    """
+
+    alpha1: FloatArray
+    alpha2: FloatArray
+    beta: FloatArray
+    A: FloatArray
+    ccf: FloatArray
+
+    def to_dict(self) -> Dict[str, FloatArray]:
+        """The arrays by name (the same objects, not copies)."""
+        return {"alpha1": self.alpha1, "alpha2": self.alpha2, "beta": self.beta, "A": self.A, "ccf": self.ccf}
+
+
+class OptimalCoordinates:
+    """Minimum-perturbation coordinates of a system with two shape variables.
+
+    ``OptimalCoordinates(system, nodes=31, range=None)`` solves for beta on a
+    ``nodes x nodes`` finite-element grid over ``range`` (``(lo, hi)`` for both
+    axes or one pair per axis; default ``system.default_range``), exactly as
+    ``geoswim simulate/optimize --coords-nodes N --coords-range LO,HI``. The
+    solve releases the GIL and honours Ctrl-C. Objects pickle (the solve is
+    repeated on unpickling; it is deterministic, so the copy is identical).
+
+    Raises:
+        ConfigError: the system does not have 2 shape variables, nodes < 3, or a bad range.
+    """
+
+    __slots__ = ("_inner",)
+    _inner: _geoswim.OptimalCoordinates
+
+    def __init__(self, system: System, nodes: int = 31, range: Optional[RangeLike] = None) -> None:
+        if not isinstance(system, System):
+            raise TypeError(f"system must be a geoswim.System, got {type(system).__name__}")
+        inner = _geoswim.OptimalCoordinates(
+            system._inner, operator.index(nodes), _as_ranges(range, system.n_shapes)
+        )
+        object.__setattr__(self, "_inner", inner)
+
+    # ------------------------------------------------------------------- properties
+
+    @property
+    def system(self) -> System:
+        """The system the coordinates belong to."""
+        return System._from_native(self._inner.system)
+
+    @property
+    def nodes(self) -> int:
+        """Finite-element nodes per axis."""
+        return self._inner.nodes
+
+    @property
+    def range(self) -> Tuple[Tuple[float, float], ...]:
+        """The ranges as given (one ``(lo, hi)`` per shape variable)."""
+        return tuple(self._inner.ranges)
+
+    @property
+    def domain(self) -> Tuple[Tuple[float, float], ...]:
+        """The finite-element domain, one ``(lo, hi)`` per axis (``hi = lo + h (n - 1)``)."""
+        return tuple(self._inner.domain)
+
+    @property
+    def reference(self) -> Tuple[float, float]:
+        """The shape where beta is the identity (0 when inside the domain, else its centre)."""
+        return self._inner.reference
+
+    # ------------------------------------------------------------------ evaluation
+
+    def nodal_beta(self) -> FloatArray:
+        """beta at the finite-element nodes, shape (n, n, 3): ``[i, j]`` at
+        ``(axis1[i], axis2[j])``, last axis (x, y, theta) (theta not wrapped)."""
+        return self._inner.nodal_beta()
+
+    def beta(self, alpha: npt.ArrayLike) -> FloatArray:
+        """beta(alpha) as (x, y, theta), shape (3,), theta in (-pi, pi].
+
+        Between the nodes beta is the natural bicubic spline through the nodal values.
+
+        Raises:
+            ShapeError: alpha is not 2 finite numbers, or lies outside the domain.
+        """
+        pose, _ = self._inner.beta(_as_shape(alpha))
+        return pose
+
+    def beta_jacobian(self, alpha: npt.ArrayLike) -> FloatArray:
+        """J_beta(alpha), shape (3, 2): column i = ``beta^-1 d beta / d alpha_i`` (body velocity)."""
+        _, jac = self._inner.beta(_as_shape(alpha))
+        return jac
+
+    def connection(self, alpha: npt.ArrayLike) -> FloatArray:
+        """The local connection in optimal coordinates, shape (3, 2):
+        ``A_opt = Ad_{beta^-1} A - J_beta`` (so ``xi_opt = -A_opt alpha_dot``)."""
+        return self._inner.connection(_as_shape(alpha))
+
+    def ccf(self, alpha: npt.ArrayLike) -> FloatArray:
+        """The constraint curvature in optimal coordinates, shape (3,):
+        ``DA_opt = -(dA_opt,2/da1 - dA_opt,1/da2) + [A_opt,1, A_opt,2]``."""
+        return self._inner.ccf(_as_shape(alpha))
+
+    def corrected_bvi(self, gait: Gait) -> FloatArray:
+        """The corrected BVI ``cBVI = iint w(alpha) DA_opt dalpha`` over the region the
+        gait encloses (w its winding number), shape (3,)."""
+        return self._inner.corrected_bvi(gait._inner)
+
+    def grid(self, n: int, *, range: Optional[RangeLike] = None) -> OptimalCoordinatesGrid:
+        """beta, A_opt and DA_opt on an n x n grid over ``range`` (default: the domain).
+
+        Each point is computed independently (in parallel, without the GIL), so
+        every value equals the point evaluation at ``(alpha1[i, j], alpha2[i, j])``
+        bit for bit.
+        """
+        d = self._inner.grid(operator.index(n), _as_ranges(range, 2))
+        return OptimalCoordinatesGrid(
+            alpha1=d["alpha1"], alpha2=d["alpha2"], beta=d["beta"], A=d["A"], ccf=d["ccf"]
+        )
+
+    # ------------------------------------------------------------ serialisation etc.
+
+    def __reduce__(
+        self,
+    ) -> Tuple[Callable[..., OptimalCoordinates], Tuple[System, int, Tuple[Tuple[float, float], ...]]]:
+        return (OptimalCoordinates, (self.system, self.nodes, self.range))
+
+    def __setattr__(self, name: str, value: object) -> None:
+        raise AttributeError(f"geoswim.OptimalCoordinates is immutable (cannot set {name!r})")
+
+    def __repr__(self) -> str:
+        return f"<geoswim.OptimalCoordinates {self.system.name!r} ({self.nodes}x{self.nodes} nodes over {self.range})>"
+
+
+def _coords_for(
+    system: System,
+    coords: Optional[OptimalCoordinates],
+    coords_nodes: int,
+    coords_range: Optional[RangeLike],
+) -> OptimalCoordinates:
+    """The given coordinates (checked to belong to ``system``) or new ones."""
+    if coords is None:
+        return OptimalCoordinates(system, coords_nodes, coords_range)
+    if not isinstance(coords, OptimalCoordinates):
+        raise TypeError(f"coords must be a geoswim.OptimalCoordinates, got {type(coords).__name__}")
+    if coords.system != system:
+        raise ValueError("coords belong to another system than the one given")
+    return coords
+

@@ -1,0 +1,200 @@
+"""``geoswim.optimize``: the gait of maximum efficiency (or displacement) along x, y or theta."""
+
+from __future__ import annotations
+
+import operator
+from dataclasses import dataclass
+from typing import Any, Dict, Optional
+
+from . import _geoswim
+from ._gait import Gait
+from ._optimal import OptimalCoordinates, _coords_for
+from ._results import Efficiency, _floats, _pairs
+from ._system import FloatArray, RangeLike, System
+
+__all__ = ["OBJECTIVES", "DIRECTIONS", "OptimalGaitResult", "optimize"]
+
+OBJECTIVES = ("efficiency", "displacement")
+"""Objectives :func:`optimize` knows."""
+DIRECTIONS = ("x", "y", "theta")
+"""Components of the displacement :func:`optimize` can target."""
+
+
+@dataclass(frozen=True, eq=False)
+class OptimalGaitResult:
+    """What :func:`optimize` found (INTERFACES.md §4).
+
+    Attributes:
+        system: the system's name.
+        objective: ``efficiency`` (J = D_dir / C) or ``displacement`` (J = D_dir, C <= budget).
+        direction: ``x``, ``y`` or ``theta``.
+        gait: the optimal gait, a Fourier series of the optimiser's order.
+        displacement_optimal: (3,) exact net displacement in optimal coordinates (simulated).
+        cost: exact metric cost ``int sqrt(alpha_dot^T M alpha_dot) dt``.
+        efficiency: ``displacement_optimal / cost`` per component.
+        status: ``converged``, ``stalled`` or ``iteration-limit`` (never an error).
+        iterations: trust-region steps taken; evaluations: surrogate evaluations.
+        gradient_norm: final projected gradient norm chi.
+        history: (k,) surrogate J of the seed and after every accepted step.
+        sense: +1 or -1, the optimiser maximised sense * J (the seed's sense of motion).
+        cost_budget: the metric length allowed (``displacement`` only), else None.
+        surrogate_cbvi: (3,) the surrogate's corrected BVI ``iint DA_opt``;
+        surrogate_cost, surrogate_objective: the surrogate's C and J.
+        trajectory_optimal: (n, 4) (t, x, y, theta) of the final simulation.
+        coords: the optimal coordinates used.
+    """
+
+    system: str
+    objective: str
+    direction: str
+    gait: Gait
+    displacement_optimal: FloatArray
+    cost: float
+    efficiency: Efficiency
+    status: str
+    iterations: int
+    evaluations: int
+    gradient_norm: float
+    history: FloatArray
+    sense: float
+    cost_budget: Optional[float]
+    surrogate_cbvi: FloatArray
+    surrogate_cost: float
+    surrogate_objective: float
+    trajectory_optimal: FloatArray
+    coords: OptimalCoordinates
+
+    @property
+    def converged(self) -> bool:
+        """Whether the optimiser reached a first-order optimum."""
+        return self.status == "converged"
+
+    @property
+    def objective_value(self) -> float:
+        """The exact objective: ``efficiency[direction]`` or ``displacement_optimal[direction]``."""
+        if self.objective == "efficiency":
+            return self.efficiency[self.direction]
+        return float(self.displacement_optimal[DIRECTIONS.index(self.direction)])
+
+    def to_dict(self) -> Dict[str, Any]:
+        """The JSON object of ``geoswim optimize --json`` (same keys, same numbers)."""
+        return {
+            "system": self.system,
+            "objective": self.objective,
+            "direction": self.direction,
+            "convention": "xi = -A alpha_dot",
+            "gait": self.gait.to_dict(),
+            "displacement_optimal": _floats(self.displacement_optimal),
+            "cost": self.cost,
+            "efficiency": self.efficiency.to_dict(),
+            "convergence": {
+                "status": self.status,
+                "iterations": self.iterations,
+                "evaluations": self.evaluations,
+                "gradient_norm": self.gradient_norm,
+                "objective_history": _floats(self.history),
+            },
+            "surrogate": {
+                "cbvi": _floats(self.surrogate_cbvi),
+                "cost": self.surrogate_cost,
+                "objective": self.surrogate_objective,
+            },
+            "coords": {"nodes": self.coords.nodes, "domain": _pairs(self.coords.domain)},
+        }
+
+
+def optimize(
+    system: System,
+    objective: str = "efficiency",
+    direction: str = "x",
+    *,
+    seed: Optional[Gait] = None,
+    order: int = 4,
+    max_iterations: int = 200,
+    coords_nodes: int = 31,
+    coords_range: Optional[RangeLike] = None,
+    coords: Optional[OptimalCoordinates] = None,
+    gradient_tolerance: Optional[float] = None,
+    initial_radius: Optional[float] = None,
+    min_radius: Optional[float] = None,
+    panels: Optional[int] = None,
+    amplitude_fraction: Optional[float] = None,
+    hessian: Optional[str] = None,
+    cost_budget: Optional[float] = None,
+    simulation_tolerance: Optional[float] = None,
+) -> OptimalGaitResult:
+    """Optimise a gait over its Fourier coefficients, in optimal coordinates.
+
+    Maximises ``J = D_dir / C`` (``efficiency``) or ``J = D_dir`` subject to
+    ``C <= cost_budget`` (``displacement``; default budget: the seed's cost),
+    where on the soap-bubble surrogate ``D = iint DA_opt dalpha`` (the corrected
+    BVI) and ``C = int sqrt(alpha_dot^T M alpha_dot) dt``; analytic gradients
+    (soap-bubble variation ``dD = oint DA_opt (a2' da1 - a1' da2) dt``),
+    trust-region QP steps solved by clarabel, the amplitude kept inside the
+    domain. The final gait is simulated exactly in optimal coordinates.
+
+    The defaults are those of ``geoswim optimize`` (settings left None keep
+    the core's defaults), whose ``--json`` numbers
+    :meth:`OptimalGaitResult.to_dict` reproduces bit for bit.
+
+    Args:
+        system: the swimmer (two shape variables).
+        objective: ``"efficiency"`` or ``"displacement"``.
+        direction: ``"x"``, ``"y"`` or ``"theta"``.
+        seed: the starting gait (default: a counter-clockwise circle of a
+            quarter of the domain's half-width about the reference shape); the
+            optimiser keeps its sense of motion.
+        order: Fourier harmonics K per shape variable.
+        max_iterations: trust-region steps at most.
+        coords_nodes, coords_range, coords: the optimal coordinates (as :func:`simulate`).
+        hessian: ``"differences"`` (default) or ``"bfgs"``.
+
+    Runs without the GIL; Ctrl-C raises KeyboardInterrupt (the abandoned
+    optimisation finishes in the background).
+
+    Raises:
+        ConfigError: unknown objective or direction, or an invalid setting.
+        ValueError: unknown hessian model, or ``coords`` of another system.
+    """
+    if not isinstance(system, System):
+        raise TypeError(f"system must be a geoswim.System, got {type(system).__name__}")
+    if seed is not None and not isinstance(seed, Gait):
+        raise TypeError(f"seed must be a geoswim.Gait or None, got {type(seed).__name__}")
+    oc = _coords_for(system, coords, coords_nodes, coords_range)
+    r = _geoswim.optimize(
+        oc._inner,
+        str(objective),
+        str(direction),
+        seed=None if seed is None else seed._inner,
+        order=operator.index(order),
+        max_iterations=operator.index(max_iterations),
+        gradient_tolerance=gradient_tolerance,
+        initial_radius=initial_radius,
+        min_radius=min_radius,
+        panels=None if panels is None else operator.index(panels),
+        amplitude_fraction=amplitude_fraction,
+        hessian=hessian,
+        cost_budget=cost_budget,
+        simulation_tolerance=simulation_tolerance,
+    )
+    return OptimalGaitResult(
+        system=system.name,
+        objective=str(r["objective"]),
+        direction=str(r["direction"]),
+        gait=Gait._from_native(r["gait"]),
+        displacement_optimal=r["displacement_optimal"],
+        cost=float(r["cost"]),
+        efficiency=Efficiency._from_array(r["efficiency"]),
+        status=str(r["status"]),
+        iterations=int(r["iterations"]),
+        evaluations=int(r["evaluations"]),
+        gradient_norm=float(r["gradient_norm"]),
+        history=r["history"],
+        sense=float(r["sense"]),
+        cost_budget=None if r["cost_budget"] is None else float(r["cost_budget"]),
+        surrogate_cbvi=r["surrogate_cbvi"],
+        surrogate_cost=float(r["surrogate_cost"]),
+        surrogate_objective=float(r["surrogate_objective"]),
+        trajectory_optimal=r["trajectory_optimal"],
+        coords=oc,
+    )

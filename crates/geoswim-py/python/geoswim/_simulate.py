@@ -1,0 +1,167 @@
+"""``geoswim.simulate``: net displacement, BVI, corrected BVI, cost and efficiency of a gait."""
+
+from __future__ import annotations
+
+import operator
+from dataclasses import dataclass
+from typing import Any, Dict, Optional
+
+from . import _geoswim
+from ._gait import Gait
+from ._optimal import OptimalCoordinates, _coords_for
+from ._results import Efficiency, _floats, _pairs
+from ._system import FloatArray, RangeLike, System
+
+__all__ = ["SimulationResult", "simulate"]
+
+CONVENTION = "xi = -A alpha_dot"
+
+
+@dataclass(frozen=True, eq=False)
+class SimulationResult:
+    """What :func:`simulate` found (INTERFACES.md §3; all vectors are (x, y, theta)).
+
+    Attributes:
+        system: the system's name.
+        gait: the gait simulated.
+        displacement: (3,) net g(T) from g(0) = identity, ``g_dot = g xi^``,
+            ``xi = -A(alpha) alpha_dot``, in the system's base frame.
+        displacement_optimal: (3,) the same in minimum-perturbation coordinates.
+        bvi: (3,) body-velocity integral ``int xi dt = -oint A dalpha``.
+        bvi_optimal: (3,) the same with A_opt.
+        cbvi: (3,) corrected BVI ``iint DA_opt dalpha`` over the enclosed region.
+        cost: metric path length ``int sqrt(alpha_dot^T M alpha_dot) dt``.
+        efficiency: ``displacement_optimal / cost`` per component.
+        trajectory: (n, 4) columns (t, x, y, theta) of g(t) in the base frame,
+            ``trajectory_samples`` points per period plus t = T.
+        trajectory_optimal: (n, 4) the same in optimal coordinates.
+        periods: periods simulated (T).
+        steps_per_period, error_estimate, converged: the integration (step
+            doubling until successive results agree to the tolerance;
+            Richardson estimate of the remaining error).
+        coords: the optimal coordinates used.
+    """
+
+    system: str
+    gait: Gait
+    displacement: FloatArray
+    displacement_optimal: FloatArray
+    bvi: FloatArray
+    bvi_optimal: FloatArray
+    cbvi: FloatArray
+    cost: float
+    efficiency: Efficiency
+    trajectory: FloatArray
+    trajectory_optimal: FloatArray
+    periods: int
+    steps_per_period: int
+    error_estimate: float
+    converged: bool
+    coords: OptimalCoordinates
+
+    def to_dict(self) -> Dict[str, Any]:
+        """The JSON object of ``geoswim simulate --json`` (same keys, same numbers)."""
+        return {
+            "system": self.system,
+            "gait": self.gait.to_dict(),
+            "convention": CONVENTION,
+            "displacement": _floats(self.displacement),
+            "displacement_optimal": _floats(self.displacement_optimal),
+            "bvi": _floats(self.bvi),
+            "bvi_optimal": _floats(self.bvi_optimal),
+            "cbvi": _floats(self.cbvi),
+            "cost": self.cost,
+            "efficiency": self.efficiency.to_dict(),
+            "integration": {
+                "steps_per_period": self.steps_per_period,
+                "error_estimate": self.error_estimate,
+                "converged": self.converged,
+            },
+            "coords": {
+                "nodes": self.coords.nodes,
+                "domain": _pairs(self.coords.domain),
+                "reference": list(self.coords.reference),
+            },
+            "periods": self.periods,
+        }
+
+
+def simulate(
+    system: System,
+    gait: Gait,
+    periods: int = 1,
+    tolerance: float = 1e-10,
+    coords_nodes: int = 31,
+    *,
+    coords_range: Optional[RangeLike] = None,
+    coords: Optional[OptimalCoordinates] = None,
+    trajectory_samples: int = 100,
+    min_steps: int = 32,
+    max_steps: int = 1 << 16,
+) -> SimulationResult:
+    """Simulate a gait: ``g_dot = g xi^`` with ``xi = -A(alpha) alpha_dot`` from g(0) = e.
+
+    In body and in minimum-perturbation coordinates: displacement g(T), BVI
+    ``int xi dt``, corrected BVI ``iint DA_opt``, cost
+    ``int sqrt(alpha_dot^T M alpha_dot) dt`` and ``efficiency =
+    displacement_optimal / cost`` (fourth-order Magnus steps at two Gauss
+    points, step count doubled from ``min_steps`` until successive results
+    agree to ``tolerance`` or ``max_steps`` is reached). The defaults are those
+    of ``geoswim simulate``, whose ``--json`` numbers :meth:`SimulationResult.to_dict`
+    reproduces bit for bit.
+
+    Args:
+        system: the swimmer (two shape variables for the optimal coordinates).
+        gait: the shape path.
+        periods: number of periods T.
+        tolerance: target absolute accuracy of displacement, BVI and cost.
+        coords_nodes: finite-element nodes per axis of the optimal coordinates.
+        coords_range: their domain (default ``system.default_range``).
+        coords: reuse already solved optimal coordinates (of this system)
+            instead of ``coords_nodes``/``coords_range``.
+        trajectory_samples: poses recorded per period.
+
+    Runs without the GIL; Ctrl-C raises KeyboardInterrupt at once (the
+    computation is abandoned in the background: geoswim-core has no
+    cancellation hook).
+
+    Raises:
+        ShapeError: the gait's dimension is not the system's.
+        ConfigError: invalid gait or settings.
+        ValueError: ``coords`` of another system, or a bad tolerance.
+        SingularError, StretchError: along the gait (the message gives t).
+    """
+    if not isinstance(system, System):
+        raise TypeError(f"system must be a geoswim.System, got {type(system).__name__}")
+    if not isinstance(gait, Gait):
+        raise TypeError(f"gait must be a geoswim.Gait, got {type(gait).__name__}")
+    oc = _coords_for(system, coords, coords_nodes, coords_range)
+    periods = operator.index(periods)
+    r = _geoswim.simulate(
+        system._inner,
+        gait._inner,
+        oc._inner,
+        periods=periods,
+        tolerance=float(tolerance),
+        min_steps=operator.index(min_steps),
+        max_steps=operator.index(max_steps),
+        trajectory_samples=operator.index(trajectory_samples),
+    )
+    return SimulationResult(
+        system=system.name,
+        gait=gait,
+        displacement=r["displacement"],
+        displacement_optimal=r["displacement_optimal"],
+        bvi=r["bvi"],
+        bvi_optimal=r["bvi_optimal"],
+        cbvi=r["cbvi"],
+        cost=float(r["cost"]),
+        efficiency=Efficiency._from_array(r["efficiency"]),
+        trajectory=r["trajectory"],
+        trajectory_optimal=r["trajectory_optimal"],
+        periods=periods,
+        steps_per_period=int(r["steps_per_period"]),
+        error_estimate=float(r["error_estimate"]),
+        converged=bool(r["converged"]),
+        coords=oc,
+    )

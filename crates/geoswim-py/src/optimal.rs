@@ -1,0 +1,254 @@
+//! The native `OptimalCoordinates` class: minimum-perturbation coordinates
+//! β(α) of a two-shape system ([`geoswim_core::OptimalCoordinates`]).
+//!
+//! g_opt = g β(α); A_opt = Ad_{β⁻¹} A − J_β (J_β column i = β⁻¹ ∂β/∂αᵢ).
+
+use std::sync::Arc;
+
+use geoswim_core::se2::coordinates;
+use geoswim_core::{OptimalCoordinates, ShapeGrid};
+use numpy::ndarray::{Array1, Array2, Array3, Array4};
+use numpy::{AllowTypeChange, IntoPyArray, PyArray1, PyArray2, PyArray3, PyArrayLike1};
+use pyo3::exceptions::PyValueError;
+use pyo3::prelude::*;
+use pyo3::types::{PyDict, PyTuple};
+use rayon::prelude::*;
+
+use crate::errors::internal_err;
+use crate::gait::PyGait;
+use crate::system::{PySystem, detached, interruptible, shape_vec};
+
+/// Minimum-perturbation coordinates (native class; use `geoswim.OptimalCoordinates`).
+#[pyclass(name = "OptimalCoordinates", module = "geoswim._geoswim", frozen)]
+pub struct PyOptimalCoordinates {
+    inner: Arc<OptimalCoordinates>,
+    /// The ranges as given (the domain is rebuilt from them when unpickled).
+    ranges: Vec<(f64, f64)>,
+}
+
+impl PyOptimalCoordinates {
+    /// The shared core coordinates.
+    pub fn shared(&self) -> Arc<OptimalCoordinates> {
+        Arc::clone(&self.inner)
+    }
+}
+
+fn v3<'py>(py: Python<'py>, v: &nalgebra::Vector3<f64>) -> Bound<'py, PyArray1<f64>> {
+    Array1::from_vec(vec![v.x, v.y, v.z]).into_pyarray(py)
+}
+
+fn m3x<'py>(py: Python<'py>, a: &nalgebra::Matrix3xX<f64>) -> Bound<'py, PyArray2<f64>> {
+    Array2::from_shape_fn((3, a.ncols()), |(r, c)| a[(r, c)]).into_pyarray(py)
+}
+
+#[pymethods]
+impl PyOptimalCoordinates {
+    /// Solves for β on an n×n finite-element grid over `ranges` (default:
+    /// the system's default range). Honours Ctrl-C.
+    #[new]
+    #[pyo3(signature = (system, nodes=31, ranges=None))]
+    fn new(
+        py: Python<'_>,
+        system: PyRef<'_, PySystem>,
+        nodes: usize,
+        ranges: Option<Vec<(f64, f64)>>,
+    ) -> PyResult<Self> {
+        let system = system.inner().clone();
+        let ranges = ranges.unwrap_or_else(|| system.default_range());
+        let given = ranges.clone();
+        let inner = interruptible(py, move || OptimalCoordinates::new(&system, nodes, &ranges))?;
+        Ok(Self {
+            inner: Arc::new(inner),
+            ranges: given,
+        })
+    }
+
+    /// The system.
+    #[getter]
+    fn system(&self) -> PySystem {
+        PySystem::from_core(self.inner.system().clone())
+    }
+
+    /// Nodes per axis of the finite-element grid.
+    #[getter]
+    fn nodes(&self) -> usize {
+        self.inner.nodes()
+    }
+
+    /// The ranges the coordinates were solved over, as given.
+    #[getter]
+    fn ranges(&self) -> Vec<(f64, f64)> {
+        self.ranges.clone()
+    }
+
+    /// The domain, one (lo, hi) per shape variable (lo + h (n − 1) for hi).
+    #[getter]
+    fn domain(&self) -> Vec<(f64, f64)> {
+        self.inner.domain().to_vec()
+    }
+
+    /// The shape where β is the identity.
+    #[getter]
+    fn reference(&self) -> (f64, f64) {
+        let r = self.inner.reference();
+        (r[0], r[1])
+    }
+
+    /// Nodal values of β, shape (n, n, 3): [i, j] at (axis1[i], axis2[j]), last axis (x, y, θ).
+    fn nodal_beta<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray3<f64>> {
+        let n = self.inner.nodes();
+        let nodal = self.inner.nodal_beta();
+        Array3::from_shape_fn((n, n, 3), |(i, j, c)| nodal[c][i * n + j]).into_pyarray(py)
+    }
+
+    /// β(α) as (x, y, θ), and its body-velocity Jacobian J_β (3, 2).
+    fn beta<'py>(
+        &self,
+        py: Python<'py>,
+        alpha: PyArrayLike1<'py, f64, AllowTypeChange>,
+    ) -> PyResult<Bound<'py, PyTuple>> {
+        let alpha = shape_vec(&alpha);
+        let (pose, j) = detached(py, || self.inner.beta(&alpha))?;
+        PyTuple::new(
+            py,
+            [
+                v3(py, &coordinates(&pose)).into_any(),
+                m3x(py, &j).into_any(),
+            ],
+        )
+    }
+
+    /// A_opt(α) = Ad_{β⁻¹} A − J_β, shape (3, 2).
+    fn connection<'py>(
+        &self,
+        py: Python<'py>,
+        alpha: PyArrayLike1<'py, f64, AllowTypeChange>,
+    ) -> PyResult<Bound<'py, PyArray2<f64>>> {
+        let alpha = shape_vec(&alpha);
+        let a = detached(py, || self.inner.connection(&alpha))?;
+        Ok(m3x(py, &a))
+    }
+
+    /// DA_opt(α), shape (3,).
+    fn ccf<'py>(
+        &self,
+        py: Python<'py>,
+        alpha: PyArrayLike1<'py, f64, AllowTypeChange>,
+    ) -> PyResult<Bound<'py, PyArray1<f64>>> {
+        let alpha = shape_vec(&alpha);
+        let d = detached(py, || self.inner.ccf(&alpha))?;
+        Ok(v3(py, &d))
+    }
+
+    /// The corrected BVI ∬ w(α) DA_opt dα (w the winding number of the gait), shape (3,).
+    fn corrected_bvi<'py>(
+        &self,
+        py: Python<'py>,
+        gait: PyRef<'py, PyGait>,
+    ) -> PyResult<Bound<'py, PyArray1<f64>>> {
+        let gait = gait.inner().clone();
+        let coords = self.shared();
+        let d = interruptible(py, move || coords.corrected_bvi(&gait))?;
+        Ok(v3(py, &d))
+    }
+
+    /// β, A_opt and DA_opt on an n×n uniform grid over `ranges` (default:
+    /// the domain), every point computed independently in parallel.
+    ///
+    /// Returns a dict: `alpha1`, `alpha2` (n, n), `beta` (n, n, 3),
+    /// `A` (n, n, 3, 2), `ccf` (n, n, 3).
+    #[pyo3(signature = (n, ranges=None))]
+    fn grid<'py>(
+        &self,
+        py: Python<'py>,
+        n: usize,
+        ranges: Option<Vec<(f64, f64)>>,
+    ) -> PyResult<Bound<'py, PyDict>> {
+        if n < 2 {
+            return Err(PyValueError::new_err(format!(
+                "a grid needs n >= 2 points per axis, got {n}"
+            )));
+        }
+        let ranges = ranges.unwrap_or_else(|| self.inner.domain().to_vec());
+        if ranges.len() != 2 {
+            return Err(PyValueError::new_err(format!(
+                "range needs one (lo, hi) per shape variable (2), got {}",
+                ranges.len()
+            )));
+        }
+        let coords = self.shared();
+        let (ax1, ax2, points) = interruptible(py, move || {
+            let grid = ShapeGrid::uniform_ranges(n, &ranges)?;
+            let (ax1, ax2) = (grid.axes()[0].clone(), grid.axes()[1].clone());
+            let points: Vec<geoswim_core::Result<_>> = (0..n * n)
+                .into_par_iter()
+                .map(|k| {
+                    let alpha = [ax1[k / n], ax2[k % n]];
+                    let (pose, _) = coords.beta(&alpha)?;
+                    let a = coords.connection(&alpha)?;
+                    let d = coords.ccf(&alpha)?;
+                    Ok((coordinates(&pose), a, d))
+                })
+                .collect();
+            let points = points
+                .into_iter()
+                .collect::<geoswim_core::Result<Vec<_>>>()?;
+            Ok((ax1, ax2, points))
+        })?;
+        let mut beta = Array3::zeros((n, n, 3));
+        let mut a = Array4::zeros((n, n, 3, 2));
+        let mut ccf = Array3::zeros((n, n, 3));
+        for (k, (b, ak, d)) in points.iter().enumerate() {
+            let (i, j) = (k / n, k % n);
+            for r in 0..3 {
+                beta[(i, j, r)] = b[r];
+                ccf[(i, j, r)] = d[r];
+                if ak.ncols() != 2 {
+                    return Err(internal_err("A_opt without two columns"));
+                }
+                for c in 0..2 {
+                    a[(i, j, r, c)] = ak[(r, c)];
+                }
+            }
+        }
+        let out = PyDict::new(py);
+        out.set_item(
+            "alpha1",
+            Array2::from_shape_fn((n, n), |(i, _)| ax1[i]).into_pyarray(py),
+        )?;
+        out.set_item(
+            "alpha2",
+            Array2::from_shape_fn((n, n), |(_, j)| ax2[j]).into_pyarray(py),
+        )?;
+        out.set_item("beta", beta.into_pyarray(py))?;
+        out.set_item("A", a.into_pyarray(py))?;
+        out.set_item("ccf", ccf.into_pyarray(py))?;
+        Ok(out)
+    }
+
+    /// Pickle support: solved again from (system, nodes, ranges) — the
+    /// solution is deterministic, so the copy is equal bit for bit.
+    fn __reduce__<'py>(slf: &Bound<'py, Self>) -> PyResult<Bound<'py, PyTuple>> {
+        let py = slf.py();
+        let me = slf.get();
+        let system = Bound::new(py, PySystem::from_core(me.inner.system().clone()))?;
+        let args = PyTuple::new(
+            py,
+            [
+                system.into_any(),
+                me.inner.nodes().into_pyobject(py)?.into_any(),
+                me.ranges.clone().into_pyobject(py)?.into_any(),
+            ],
+        )?;
+        PyTuple::new(py, [py.get_type::<Self>().into_any(), args.into_any()])
+    }
+
+    fn __repr__(&self) -> String {
+        format!(
+            "<geoswim._geoswim.OptimalCoordinates '{}' ({n}×{n} nodes over {:?})>",
+            self.inner.system().name(),
+            self.ranges,
+            n = self.inner.nodes()
+        )
+    }
+}

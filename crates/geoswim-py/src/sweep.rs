@@ -1,0 +1,133 @@
+//! The extensibility sweep of thesis §3.3–3.4 ([`geoswim_core::run_sweep`]).
+//!
+//! A configuration crosses the boundary as the dict of its sweep-file
+//! layout (the CLI's `"config"` object): `version`, `systems`,
+//! `elongations`, `b_max` (`quadratic`, `absolute`), `steps`,
+//! `coords_nodes`, `direction`, `order`.
+
+use geoswim_core::{BMax, SweepConfig, SweepOptimum, rms_length, run_sweep};
+use pyo3::exceptions::PyValueError;
+use pyo3::prelude::*;
+use pyo3::types::{PyDict, PyList};
+
+use crate::gait::PyGait;
+use crate::system::{PySystem, detached, interruptible};
+
+fn item<'py, T: FromPyObjectOwned<'py>>(d: &Bound<'py, PyDict>, key: &str) -> PyResult<T> {
+    let value = d
+        .get_item(key)?
+        .ok_or_else(|| PyValueError::new_err(format!("sweep configuration without '{key}'")))?;
+    value.extract::<T>().map_err(|e| {
+        let e: PyErr = e.into();
+        PyValueError::new_err(format!("sweep configuration '{key}': {e}"))
+    })
+}
+
+/// The core configuration of a dict in the sweep-file layout (not validated).
+pub fn config_from(d: &Bound<'_, PyDict>) -> PyResult<SweepConfig> {
+    let b_max: Bound<'_, PyDict> = item(d, "b_max")?;
+    Ok(SweepConfig {
+        version: item(d, "version")?,
+        systems: item(d, "systems")?,
+        elongations: item(d, "elongations")?,
+        b_max: BMax {
+            quadratic: item(&b_max, "quadratic")?,
+            absolute: item(&b_max, "absolute")?,
+        },
+        steps: item(d, "steps")?,
+        coords_nodes: item(d, "coords_nodes")?,
+        direction: item(d, "direction")?,
+        order: item(d, "order")?,
+    })
+}
+
+fn config_dict<'py>(py: Python<'py>, c: &SweepConfig) -> PyResult<Bound<'py, PyDict>> {
+    let d = PyDict::new(py);
+    let b_max = PyDict::new(py);
+    b_max.set_item("quadratic", c.b_max.quadratic)?;
+    b_max.set_item("absolute", c.b_max.absolute)?;
+    d.set_item("version", c.version)?;
+    d.set_item("systems", c.systems.clone())?;
+    d.set_item("elongations", c.elongations.clone())?;
+    d.set_item("b_max", b_max)?;
+    d.set_item("steps", c.steps)?;
+    d.set_item("coords_nodes", c.coords_nodes)?;
+    d.set_item("direction", c.direction.clone())?;
+    d.set_item("order", c.order)?;
+    Ok(d)
+}
+
+/// The default sweep configuration (the full study), as a dict.
+#[pyfunction]
+pub fn sweep_config_default(py: Python<'_>) -> PyResult<Bound<'_, PyDict>> {
+    config_dict(py, &SweepConfig::default())
+}
+
+/// Parses the text of a sweep file (validated) into a dict.
+#[pyfunction]
+pub fn sweep_config_from_toml(py: Python<'_>, text: String) -> PyResult<Bound<'_, PyDict>> {
+    let c = detached(py, || SweepConfig::from_toml_str(&text))?;
+    config_dict(py, &c)
+}
+
+/// Checks a configuration dict (ConfigError naming the field).
+#[pyfunction]
+pub fn sweep_config_validate(py: Python<'_>, config: Bound<'_, PyDict>) -> PyResult<()> {
+    let c = config_from(&config)?;
+    detached(py, || c.validate())
+}
+
+/// The b values of an elongation kind: `steps` values from 0 to b_max inclusive.
+#[pyfunction]
+pub fn sweep_b_values(
+    py: Python<'_>,
+    config: Bound<'_, PyDict>,
+    kind: String,
+) -> PyResult<Vec<f64>> {
+    let c = config_from(&config)?;
+    detached(py, || c.b_values(&kind))
+}
+
+fn optimum_dict<'py>(py: Python<'py>, o: &SweepOptimum) -> PyResult<Bound<'py, PyDict>> {
+    let d = PyDict::new(py);
+    d.set_item("displacement", o.displacement)?;
+    d.set_item("cost", o.cost)?;
+    d.set_item("efficiency", o.efficiency)?;
+    d.set_item("status", o.status.name())?;
+    d.set_item("iterations", o.iterations)?;
+    d.set_item("gait", PyGait::new(o.gait.clone())?)?;
+    Ok(d)
+}
+
+/// Runs the sweep of a configuration dict; returns its rows as dicts
+/// (`system`, `elongation`, `b`, `extensible`, `twin_length`, `twin`).
+/// Honours Ctrl-C (the abandoned sweep finishes in the background).
+#[pyfunction]
+pub fn sweep<'py>(py: Python<'py>, config: Bound<'py, PyDict>) -> PyResult<Bound<'py, PyList>> {
+    let c = config_from(&config)?;
+    let table = interruptible(py, move || run_sweep(&c, None))?;
+    let rows = PyList::empty(py);
+    for r in &table.rows {
+        let d = PyDict::new(py);
+        d.set_item("system", r.system.clone())?;
+        d.set_item("elongation", r.elongation.clone())?;
+        d.set_item("b", r.b)?;
+        d.set_item("extensible", optimum_dict(py, &r.extensible)?)?;
+        d.set_item("twin_length", r.twin_length)?;
+        d.set_item("twin", optimum_dict(py, &r.twin)?)?;
+        rows.append(d)?;
+    }
+    Ok(rows)
+}
+
+/// L_rms = √(⟨L(α(t))²⟩) over 200 phases of the gait.
+#[pyfunction]
+#[pyo3(name = "rms_length")]
+pub fn py_rms_length(
+    py: Python<'_>,
+    system: PyRef<'_, PySystem>,
+    gait: PyRef<'_, PyGait>,
+) -> PyResult<f64> {
+    let (system, gait) = (system.inner(), gait.inner());
+    detached(py, || rms_length(system, gait))
+}

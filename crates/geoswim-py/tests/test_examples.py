@@ -1,0 +1,23 @@
+"""examples/python_quickstart.py runs end to end and saves its figure."""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+EXAMPLE = Path(__file__).resolve().parents[3] / "examples" / "python_quickstart.py"
+
+
+def test_quickstart_runs_and_saves_a_png(tmp_path: Path) -> None:
+    pytest.importorskip("matplotlib")
+    assert EXAMPLE.is_file(), EXAMPLE
+    done = subprocess.run(
+        [sys.executable, str(EXAMPLE), str(tmp_path)], capture_output=True, text=True, timeout=600, cwd=tmp_path
+    )
+    assert done.returncode == 0, done.stderr
+    png = tmp_path / "quickstart.png"
+    assert png.is_file() and png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    assert "optimal gait" in done.stdout
