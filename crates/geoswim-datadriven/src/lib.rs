@@ -13,6 +13,7 @@
 //! - [`motion`]: shape, pose and their rates over a recording ([`differentiate`]: the smoother);
 //! - [`empirical`]: the rcond-adaptive kNN regression of the local connection;
 //! - [`state`]: the per-frame swimmer state written as `/geoswim/state`;
+//! - [`diagnose`]: where the sim-to-real gap lies, which effect causes it, how far it shrinks;
 //! - [`trial`]: one recording from its file to measured motion;
 //! - [`synth`]: the simulated robot and recorder (truth side of the tests).
 
@@ -21,6 +22,7 @@
 
 pub mod cdr;
 pub mod clean;
+pub mod diagnose;
 pub mod differentiate;
 pub mod empirical;
 pub mod error;

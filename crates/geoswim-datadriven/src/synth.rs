@@ -35,6 +35,26 @@ pub enum UpAxis {
     Y,
 }
 
+/// Physics outside the effect library, for testing that a diagnosis says `unknown`.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub enum Decoy {
+    /// None: the system's own physics.
+    #[default]
+    None,
+    /// A speed-dependent drag: ξ = −A(α) α̇ · (1 + k (|α̇| / reference − 1)).
+    SpeedGain {
+        /// Gain k.
+        k: f64,
+        /// Shape speed |α̇| (per second) at which the gain is 1.
+        reference: f64,
+    },
+    /// A constant drift in the body frame (a current, a tilted bed), body lengths per second.
+    BodyDrift {
+        /// (v_x, v_y) added to the body velocity.
+        velocity: [f64; 2],
+    },
+}
+
 /// How the synthetic recording is made.
 #[derive(Debug, Clone, PartialEq)]
 pub struct SynthSettings {
@@ -63,6 +83,12 @@ pub struct SynthSettings {
     pub up_axis: UpAxis,
     /// Seed of the random number generator: the same seed gives the same file.
     pub seed: u64,
+    /// The marker set displaced rigidly from the base frame by h⁻¹, so that the
+    /// body frame measured from the markers is the model's base frame moved by
+    /// h = (dx, dy, dθ) (body lengths, rad).
+    pub marker_offset: [f64; 3],
+    /// Physics outside the library.
+    pub decoy: Decoy,
 }
 
 impl SynthSettings {
@@ -81,6 +107,8 @@ impl SynthSettings {
             substeps: 2,
             up_axis: UpAxis::Z,
             seed: 1,
+            marker_offset: [0.0; 3],
+            decoy: Decoy::None,
         }
     }
 
@@ -296,8 +324,25 @@ pub fn synthesize(system: &System, gait: &Gait, settings: &SynthSettings) -> Res
         for i in 0..a.len() {
             xi -= conn.column(i) * (da[i] / period);
         }
+        match settings.decoy {
+            Decoy::None => {}
+            Decoy::SpeedGain { k, reference } => {
+                let speed = da.iter().map(|d| (d / period).powi(2)).sum::<f64>().sqrt();
+                xi *= 1.0 + k * (speed / reference - 1.0);
+            }
+            Decoy::BodyDrift { velocity } => {
+                xi.x += velocity[0];
+                xi.y += velocity[1];
+            }
+        }
         Ok(xi)
     };
+    let offset_inv = se2::pose(
+        settings.marker_offset[0],
+        settings.marker_offset[1],
+        settings.marker_offset[2],
+    )
+    .inverse();
 
     let mut rng = StdRng::seed_from_u64(settings.seed);
     let mut g = Isometry2::identity();
@@ -313,7 +358,7 @@ pub fn synthesize(system: &System, gait: &Gait, settings: &SynthSettings) -> Res
         }
         let (alpha, dalpha) = gait.sample(t / period);
         let frame_pose = renderer.base_frame(&alpha)?;
-        let to_world = g * frame_pose.inverse();
+        let to_world = g * offset_inv * frame_pose.inverse();
         for &u in &marker_u {
             let p = to_world * renderer.point_mid(&alpha, u)?;
             clean.push([scale * p.x, scale * p.y, settings.marker_height_m]);

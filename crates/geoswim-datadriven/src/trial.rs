@@ -81,39 +81,7 @@ pub fn load_trial(path: &Path, options: &TrialOptions) -> Result<Trial> {
     };
     rig.validate(&path.display().to_string())?;
     match markers {
-        Some(raw) => {
-            let (cleaned, clean_report) = clean(&raw, &options.clean)?;
-            let labelled = if cleaned.labels_stable
-                && rig
-                    .marker_labels()
-                    .iter()
-                    .all(|l| cleaned.marker_index(l).is_some())
-            {
-                cleaned
-            } else {
-                let missing: Vec<String> = rig
-                    .marker_labels()
-                    .into_iter()
-                    .filter(|l| cleaned.marker_index(l).is_none())
-                    .collect();
-                return Err(Error::data(
-                    format!("{}", path.display()),
-                    format!(
-                        "the recording has no stable labels for the rig's markers ({})",
-                        missing.join(", ")
-                    ),
-                ));
-            };
-            let mut motion = extract_motion(&labelled, &rig, &options.motion)?;
-            motion.add_quality_flags(&clean_report.frame_flags)?;
-            Ok(Trial {
-                path: path.to_path_buf(),
-                rig,
-                markers: Some(labelled),
-                clean_report,
-                motion,
-            })
-        }
+        Some(raw) => trial_from_markers(path, &raw, &rig, options),
         None if !states.is_empty() => {
             let motion = Motion::from_states(&states, rig.body_length_m)?;
             Ok(Trial {
@@ -129,4 +97,43 @@ pub fn load_trial(path: &Path, options: &TrialOptions) -> Result<Trial> {
             message: "holds neither marker messages nor /geoswim/state messages".into(),
         }),
     }
+}
+
+/// A trial from a recording already in memory (`path` names it in messages).
+pub fn trial_from_markers(
+    path: &Path,
+    raw: &MarkerTrajectories,
+    rig: &Rig,
+    options: &TrialOptions,
+) -> Result<Trial> {
+    rig.validate(&path.display().to_string())?;
+    let (cleaned, clean_report) = clean(raw, &options.clean)?;
+    if !(cleaned.labels_stable
+        && rig
+            .marker_labels()
+            .iter()
+            .all(|l| cleaned.marker_index(l).is_some()))
+    {
+        let missing: Vec<String> = rig
+            .marker_labels()
+            .into_iter()
+            .filter(|l| cleaned.marker_index(l).is_none())
+            .collect();
+        return Err(Error::data(
+            format!("{}", path.display()),
+            format!(
+                "the recording has no stable labels for the rig's markers ({})",
+                missing.join(", ")
+            ),
+        ));
+    }
+    let mut motion = extract_motion(&cleaned, rig, &options.motion)?;
+    motion.add_quality_flags(&clean_report.frame_flags)?;
+    Ok(Trial {
+        path: path.to_path_buf(),
+        rig: rig.clone(),
+        markers: Some(cleaned),
+        clean_report,
+        motion,
+    })
 }
