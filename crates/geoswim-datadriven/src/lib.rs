@@ -6,6 +6,7 @@
 //! - [`markers`]: the in-memory recording every importer produces;
 //! - [`import`]: Motive CSV, Vicon CSV, C3D and tidy CSV importers;
 //! - [`rig`]: which markers sit on which actuator (`geoswim.rig`);
+//! - [`identity`]: marker identities rebuilt from geometry and motion (unlabelled, hopping or swapped columns);
 //! - [`motion`]: shape, pose and their rates over a recording ([`differentiate`]: the smoother);
 //! - [`empirical`]: the rcond-adaptive kNN regression of the local connection;
 //! - [`shape`]: circle fits / link angles and the body pose, per frame;
@@ -18,6 +19,7 @@
 pub mod differentiate;
 pub mod empirical;
 pub mod error;
+pub mod identity;
 pub mod import;
 pub mod markers;
 pub mod motion;
