@@ -9,6 +9,7 @@
 //! - [`import`]: Motive CSV, Vicon CSV, C3D and tidy CSV importers;
 //! - [`clean`]: time order, duplicates, axes to z up, short gaps;
 //! - [`rig`]: which markers sit on which actuator (`geoswim.rig`);
+//! - [`identity`]: marker identities rebuilt from geometry and motion (unlabelled, hopping or swapped columns);
 //! - [`shape`]: circle fits / link angles and the body pose, per frame;
 //! - [`motion`]: shape, pose and their rates over a recording ([`differentiate`]: the smoother);
 //! - [`empirical`]: the rcond-adaptive kNN regression of the local connection;
@@ -26,6 +27,7 @@ pub mod diagnose;
 pub mod differentiate;
 pub mod empirical;
 pub mod error;
+pub mod identity;
 pub mod import;
 pub mod markers;
 pub mod mcap_log;

@@ -1,8 +1,9 @@
 //! A trial: one recording taken from its file to measured motion.
 //!
 //! file → markers (MCAP via [`crate::mcap_log`], or any [`crate::import`]
-//! format) → [`crate::clean`] → identities ([`crate::identity`], when the
-//! recorder gave no stable labels) → [`crate::motion`]. The rig comes from
+//! format) → [`crate::clean`] (sorted, z up, short gaps filled) →
+//! identities ([`crate::identity`], when the recorder gave no stable labels)
+//! → [`crate::motion`]. The rig comes from
 //! an explicit override, else the log's `geoswim.rig` record.
 //!
 //! A log with no markers but `/geoswim/state` messages (a log geoswim wrote
@@ -12,6 +13,7 @@ use std::path::{Path, PathBuf};
 
 use crate::clean::{CleanReport, CleanSettings, clean};
 use crate::error::{Error, Result};
+use crate::identity::{IdentitySettings, repair_identities};
 use crate::import::{ImportOptions, read_recording_with};
 use crate::markers::MarkerTrajectories;
 use crate::mcap_log::read_log;
@@ -29,6 +31,8 @@ pub struct TrialOptions {
     pub motion: MotionSettings,
     /// Importer options for non-MCAP files.
     pub import: ImportOptions,
+    /// Identity repair, for recorders without stable labels.
+    pub identity: IdentitySettings,
 }
 
 /// A loaded trial.
@@ -107,28 +111,22 @@ pub fn trial_from_markers(
     options: &TrialOptions,
 ) -> Result<Trial> {
     rig.validate(&path.display().to_string())?;
-    let (cleaned, clean_report) = clean(raw, &options.clean)?;
+    let (mut cleaned, clean_report) = clean(raw, &options.clean)?;
+    let mut flags = clean_report.frame_flags.clone();
     if !(cleaned.labels_stable
         && rig
             .marker_labels()
             .iter()
             .all(|l| cleaned.marker_index(l).is_some()))
     {
-        let missing: Vec<String> = rig
-            .marker_labels()
-            .into_iter()
-            .filter(|l| cleaned.marker_index(l).is_none())
-            .collect();
-        return Err(Error::data(
-            format!("{}", path.display()),
-            format!(
-                "the recording has no stable labels for the rig's markers ({})",
-                missing.join(", ")
-            ),
-        ));
+        let (fixed, report) = repair_identities(&cleaned, rig, &options.identity)?;
+        for (f, g) in flags.iter_mut().zip(&report.frame_flags) {
+            *f |= g;
+        }
+        cleaned = fixed;
     }
     let mut motion = extract_motion(&cleaned, rig, &options.motion)?;
-    motion.add_quality_flags(&clean_report.frame_flags)?;
+    motion.add_quality_flags(&flags)?;
     Ok(Trial {
         path: path.to_path_buf(),
         rig: rig.clone(),
