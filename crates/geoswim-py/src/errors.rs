@@ -6,7 +6,12 @@
 //!     ├── ConfigError       unknown preset, invalid parameter, unreadable system file
 //!     ├── ShapeError        shape of the wrong length, non-finite shape
 //!     ├── SingularError     singular Pfaffian drag block ω_ξ
-//!     └── StretchError      non-positive stretch λ, or κ outside a tabulated curve
+//!     ├── StretchError      non-positive stretch λ, or κ outside a tabulated curve
+//!     ├── LogError          a recording that does not follow its format, a channel whose
+//!     │                     schema cannot be decoded, a file with nothing geoswim can use
+//!     ├── RigError          an incomplete or inconsistent marker rig
+//!     └── DataError         measured data that cannot give a result (missing marker,
+//!                           duplicate stamps, too few samples)
 //! FileNotFoundError / PermissionError / OSError   for `Error::Io`, by `io::ErrorKind`
 //! ```
 //!
@@ -22,6 +27,7 @@
 use std::io::ErrorKind;
 
 use geoswim_core::Error;
+use geoswim_datadriven::Error as DataPathError;
 use pyo3::exceptions::{PyException, PyFileNotFoundError, PyOSError, PyPermissionError};
 use pyo3::prelude::*;
 
@@ -56,6 +62,68 @@ pyo3::create_exception!(
     "The elongation law gave a non-positive stretch λ, or κ fell outside a tabulated curve."
 );
 
+pyo3::create_exception!(
+    geoswim,
+    LogError,
+    GeoswimError,
+    "A recording that does not follow its format (naming the line or byte), a channel whose \
+     schema cannot be decoded, or a file that holds nothing geoswim can use."
+);
+pyo3::create_exception!(
+    geoswim,
+    RigError,
+    GeoswimError,
+    "A marker rig (the geoswim.rig record or a rig file) that is incomplete or inconsistent."
+);
+pyo3::create_exception!(
+    geoswim,
+    DataError,
+    GeoswimError,
+    "Measured data that cannot give a result: a missing marker, duplicate stamps, too few samples."
+);
+
+/// An `OSError` subclass chosen by the kind of `source`, with errno, message and file name.
+fn io_err(source: &std::io::Error, action: &str, path: String, message: String) -> PyErr {
+    // (errno, strerror, filename) fills OSError.errno/.strerror/.filename,
+    // and OSError picks the subclass of the errno (e.g. IsADirectoryError).
+    match (source.kind(), source.raw_os_error()) {
+        (ErrorKind::NotFound, Some(errno)) => {
+            PyFileNotFoundError::new_err((errno, action.to_string(), path))
+        }
+        (ErrorKind::NotFound, None) => PyFileNotFoundError::new_err(message),
+        (ErrorKind::PermissionDenied, Some(errno)) => {
+            PyPermissionError::new_err((errno, action.to_string(), path))
+        }
+        (ErrorKind::PermissionDenied, None) => PyPermissionError::new_err(message),
+        (_, Some(errno)) => PyOSError::new_err((errno, action.to_string(), path)),
+        (_, None) => PyOSError::new_err(message),
+    }
+}
+
+/// Converts a data-path error into the matching Python exception (see the module docs).
+///
+/// `Io` → FileNotFoundError / PermissionError / OSError by kind (`.filename` is
+/// the file); `Format`, `Schema`, `Unsupported` → LogError; `Rig` → RigError;
+/// `Data` → DataError; `InvalidParameter` → ConfigError; `Core` → [`core_err`].
+pub fn data_err(err: DataPathError) -> PyErr {
+    let message = err.to_string();
+    match err {
+        DataPathError::Io { path, source } => {
+            let action = format!("{source}");
+            io_err(&source, &action, path.display().to_string(), message)
+        }
+        DataPathError::Format { .. }
+        | DataPathError::Schema { .. }
+        | DataPathError::Unsupported { .. } => LogError::new_err(message),
+        DataPathError::Rig { .. } => RigError::new_err(message),
+        DataPathError::Data { .. } => DataError::new_err(message),
+        DataPathError::InvalidParameter { .. } => ConfigError::new_err(message),
+        DataPathError::Core(e) => core_err(e),
+        // `Error` is non-exhaustive: future variants land here until they get an arm.
+        _ => GeoswimError::new_err(message),
+    }
+}
+
 /// Converts a core error into the matching Python exception (see the module docs).
 ///
 /// A wrapped error (`Error::AlongGait`) gets the class of the error it wraps
@@ -81,24 +149,7 @@ pub fn core_err(err: Error) -> PyErr {
             action,
             path,
             source,
-        } => {
-            let path = path.display().to_string();
-            let action = *action;
-            // (errno, strerror, filename) fills OSError.errno/.strerror/.filename,
-            // and OSError picks the subclass of the errno (e.g. IsADirectoryError).
-            match (source.kind(), source.raw_os_error()) {
-                (ErrorKind::NotFound, Some(errno)) => {
-                    PyFileNotFoundError::new_err((errno, action, path))
-                }
-                (ErrorKind::NotFound, None) => PyFileNotFoundError::new_err(message),
-                (ErrorKind::PermissionDenied, Some(errno)) => {
-                    PyPermissionError::new_err((errno, action, path))
-                }
-                (ErrorKind::PermissionDenied, None) => PyPermissionError::new_err(message),
-                (_, Some(errno)) => PyOSError::new_err((errno, action, path)),
-                (_, None) => PyOSError::new_err(message),
-            }
-        }
+        } => io_err(source, action, path.display().to_string(), message),
         // `Error` is non-exhaustive: future variants land here until they get an arm.
         _ => GeoswimError::new_err(message),
     }
@@ -190,6 +241,9 @@ pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add("ShapeError", py.get_type::<ShapeError>())?;
     m.add("SingularError", py.get_type::<SingularError>())?;
     m.add("StretchError", py.get_type::<StretchError>())?;
+    m.add("LogError", py.get_type::<LogError>())?;
+    m.add("RigError", py.get_type::<RigError>())?;
+    m.add("DataError", py.get_type::<DataError>())?;
     m.add_function(pyo3::wrap_pyfunction!(py_sample_error, m)?)?;
     Ok(())
 }

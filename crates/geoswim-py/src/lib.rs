@@ -15,17 +15,26 @@
 //! * [`optimal`] — the native `OptimalCoordinates` class;
 //! * [`simulate`], [`optimize`], [`sweep`] — the functions behind
 //!   `geoswim.simulate`, `geoswim.optimize` and `geoswim.sweep`;
-//! * [`errors`] — the exception hierarchy and [`errors::core_err`], the one
-//!   mapping from [`geoswim_core::Error`].
+//! * [`logs`] — reading, writing and converting motion-capture recordings,
+//!   and the marker rig ([`geoswim_datadriven`]);
+//! * [`synth`] — the simulated robot and recorder behind `geoswim.synth`;
+//! * [`empirical`] — trials and the empirical connection (native
+//!   `EmpiricalConnection` class);
+//! * [`errors`] — the exception hierarchy, [`errors::core_err`] and
+//!   [`errors::data_err`], the mappings from [`geoswim_core::Error`] and
+//!   [`geoswim_datadriven::Error`].
 //!
 //! Build and test with `scripts/test-python`.
 
+pub mod empirical;
 pub mod errors;
 pub mod gait;
+pub mod logs;
 pub mod optimal;
 pub mod optimize;
 pub mod simulate;
 pub mod sweep;
+pub mod synth;
 pub mod system;
 
 use pyo3::prelude::*;
@@ -47,6 +56,18 @@ fn _geoswim(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(sweep::sweep_config_validate, m)?)?;
     m.add_function(wrap_pyfunction!(sweep::sweep_b_values, m)?)?;
     m.add_function(wrap_pyfunction!(sweep::py_rms_length, m)?)?;
+    m.add_class::<empirical::PyEmpiricalConnection>()?;
+    m.add_function(wrap_pyfunction!(logs::read_log, m)?)?;
+    m.add_function(wrap_pyfunction!(logs::read_recording, m)?)?;
+    m.add_function(wrap_pyfunction!(logs::write_log, m)?)?;
+    m.add_function(wrap_pyfunction!(logs::convert, m)?)?;
+    m.add_function(wrap_pyfunction!(logs::rig_validate, m)?)?;
+    m.add_function(wrap_pyfunction!(logs::rig_from_toml, m)?)?;
+    m.add_function(wrap_pyfunction!(logs::rig_piecewise_default, m)?)?;
+    m.add_function(wrap_pyfunction!(logs::rig_metadata, m)?)?;
+    m.add_function(wrap_pyfunction!(synth::synth, m)?)?;
+    m.add_function(wrap_pyfunction!(empirical::load_trial, m)?)?;
+    m.add_function(wrap_pyfunction!(empirical::empirical, m)?)?;
     errors::register(m)?;
     Ok(())
 }

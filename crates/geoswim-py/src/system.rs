@@ -19,7 +19,7 @@ use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyTuple};
 
-use crate::errors::{core_err, internal_err};
+use crate::errors::{core_err, data_err, internal_err};
 
 /// Grid points evaluated between two checks for Ctrl-C (`KeyboardInterrupt`).
 const POINTS_PER_CHUNK: usize = 2048;
@@ -33,14 +33,43 @@ where
     T: Send,
     F: FnOnce() -> geoswim_core::Result<T> + Send,
 {
-    settle(py.detach(|| std::panic::catch_unwind(AssertUnwindSafe(f))))
+    settle(
+        py.detach(|| std::panic::catch_unwind(AssertUnwindSafe(f))),
+        core_err,
+    )
 }
 
-/// The outcome of a core call run under `catch_unwind`, as a Python result.
-fn settle<T>(outcome: std::thread::Result<geoswim_core::Result<T>>) -> PyResult<T> {
+/// As [`detached`], for calls into geoswim-datadriven (errors mapped by
+/// [`crate::errors::data_err`]).
+pub fn detached_data<T, F>(py: Python<'_>, f: F) -> PyResult<T>
+where
+    T: Send,
+    F: FnOnce() -> geoswim_datadriven::Result<T> + Send,
+{
+    settle(
+        py.detach(|| std::panic::catch_unwind(AssertUnwindSafe(f))),
+        data_err,
+    )
+}
+
+/// As [`detached`], for a closure with its own error type, mapped by `map`.
+pub(crate) fn detached_with<T, E, F>(py: Python<'_>, f: F, map: fn(E) -> PyErr) -> PyResult<T>
+where
+    T: Send,
+    E: Send,
+    F: FnOnce() -> Result<T, E> + Send,
+{
+    settle(
+        py.detach(|| std::panic::catch_unwind(AssertUnwindSafe(f))),
+        map,
+    )
+}
+
+/// The outcome of a call run under `catch_unwind`, as a Python result.
+fn settle<T, E>(outcome: std::thread::Result<Result<T, E>>, map: fn(E) -> PyErr) -> PyResult<T> {
     match outcome {
         Ok(Ok(value)) => Ok(value),
-        Ok(Err(err)) => Err(core_err(err)),
+        Ok(Err(err)) => Err(map(err)),
         Err(payload) => {
             let what = payload
                 .downcast_ref::<&str>()
@@ -69,6 +98,25 @@ where
     T: Send + 'static,
     F: FnOnce() -> geoswim_core::Result<T> + Send + 'static,
 {
+    interruptible_with(py, f, core_err)
+}
+
+/// As [`interruptible`], for calls into geoswim-datadriven (reading and
+/// fitting logs, synthesis); errors mapped by [`crate::errors::data_err`].
+pub fn interruptible_data<T, F>(py: Python<'_>, f: F) -> PyResult<T>
+where
+    T: Send + 'static,
+    F: FnOnce() -> geoswim_datadriven::Result<T> + Send + 'static,
+{
+    interruptible_with(py, f, data_err)
+}
+
+fn interruptible_with<T, E, F>(py: Python<'_>, f: F, map: fn(E) -> PyErr) -> PyResult<T>
+where
+    T: Send + 'static,
+    E: Send + 'static,
+    F: FnOnce() -> Result<T, E> + Send + 'static,
+{
     let (tx, rx) = mpsc::channel();
     std::thread::Builder::new()
         .name("geoswim-call".into())
@@ -83,7 +131,7 @@ where
         let (received, back) = py.detach(move || (rx.recv_timeout(SIGNAL_POLL), rx));
         rx = back;
         match received {
-            Ok(outcome) => return settle(outcome),
+            Ok(outcome) => return settle(outcome, map),
             Err(RecvTimeoutError::Timeout) => py.check_signals()?,
             Err(RecvTimeoutError::Disconnected) => {
                 return Err(internal_err("the worker thread ended without a result"));
@@ -100,6 +148,7 @@ struct Overrides {
     drag_coefficient: Option<f64>,
     base_frame: Option<String>,
     length: Option<f64>,
+    head_drag: Option<f64>,
 }
 
 impl Overrides {
@@ -118,6 +167,9 @@ impl Overrides {
         }
         if let Some(l) = self.length {
             spec.length = l;
+        }
+        if let Some(h) = self.head_drag {
+            spec.head_drag = h;
         }
         Ok(())
     }
@@ -167,9 +219,11 @@ impl PySystem {
     ///
     /// `elongation` is `"none"`, `"quadratic:B"` (λ = 1 + Bκ²) or
     /// `"absolute:B"` (λ = 1 + B|κ|); `base_frame` is `"center"`,
-    /// `"com-mean"`, `"tail"` or `"head"`. Raises ConfigError.
+    /// `"com-mean"`, `"tail"` or `"head"`; `head_drag` is the coefficient
+    /// c_head ≥ 0 of an isotropic point drag F = −c_head v at the head tip
+    /// (PHYSICS.md §6). Raises ConfigError.
     #[staticmethod]
-    #[pyo3(signature = (name, *, elongation=None, drag_ratio=None, drag_coefficient=None, base_frame=None, length=None))]
+    #[pyo3(signature = (name, *, elongation=None, drag_ratio=None, drag_coefficient=None, base_frame=None, length=None, head_drag=None))]
     fn preset(
         py: Python<'_>,
         name: String,
@@ -178,6 +232,7 @@ impl PySystem {
         drag_coefficient: Option<f64>,
         base_frame: Option<String>,
         length: Option<f64>,
+        head_drag: Option<f64>,
     ) -> PyResult<Self> {
         Overrides {
             elongation,
@@ -185,6 +240,7 @@ impl PySystem {
             drag_coefficient,
             base_frame,
             length,
+            head_drag,
         }
         .build(py, move || SystemSpec::preset(&name))
     }
@@ -193,7 +249,7 @@ impl PySystem {
     ///
     /// Raises FileNotFoundError / PermissionError / OSError, or ConfigError.
     #[staticmethod]
-    #[pyo3(signature = (path, *, elongation=None, drag_ratio=None, drag_coefficient=None, base_frame=None, length=None))]
+    #[pyo3(signature = (path, *, elongation=None, drag_ratio=None, drag_coefficient=None, base_frame=None, length=None, head_drag=None))]
     fn from_toml(
         py: Python<'_>,
         path: PathBuf,
@@ -202,6 +258,7 @@ impl PySystem {
         drag_coefficient: Option<f64>,
         base_frame: Option<String>,
         length: Option<f64>,
+        head_drag: Option<f64>,
     ) -> PyResult<Self> {
         Overrides {
             elongation,
@@ -209,13 +266,14 @@ impl PySystem {
             drag_coefficient,
             base_frame,
             length,
+            head_drag,
         }
         .build(py, move || SystemSpec::from_toml_file(&path))
     }
 
     /// A system from the text of a system file (errors name the file `<string>`).
     #[staticmethod]
-    #[pyo3(signature = (text, *, elongation=None, drag_ratio=None, drag_coefficient=None, base_frame=None, length=None))]
+    #[pyo3(signature = (text, *, elongation=None, drag_ratio=None, drag_coefficient=None, base_frame=None, length=None, head_drag=None))]
     fn from_toml_string(
         py: Python<'_>,
         text: String,
@@ -224,6 +282,7 @@ impl PySystem {
         drag_coefficient: Option<f64>,
         base_frame: Option<String>,
         length: Option<f64>,
+        head_drag: Option<f64>,
     ) -> PyResult<Self> {
         Overrides {
             elongation,
@@ -231,6 +290,7 @@ impl PySystem {
             drag_coefficient,
             base_frame,
             length,
+            head_drag,
         }
         .build(py, move || {
             SystemSpec::from_toml_str(&text, Path::new("<string>"))

@@ -45,6 +45,25 @@ def main() -> None:
     chains: List[geoswim.SweepConfig] = config.chains()
     assert alpha.shape == (5, 2) and alpha_dot.shape == (5, 2) and r.trajectory.shape[1] == 4
     assert beta.shape == (3,) and isinstance(eff_x, float) and best.gait.kind == "fourier" and len(chains) == 1
+    import tempfile
+    from pathlib import Path
+
+    with tempfile.TemporaryDirectory() as tmp:
+        log_path = Path(tmp) / "synth.mcap"
+        rec: geoswim.SynthResult = geoswim.synth(
+            geoswim.System.preset("piecewise"),
+            geoswim.Gait.lawnmower((-3.0, -3.0), (3.0, 3.0), 5),
+            period=10.0, periods=1.0, noise_mm=0.1, out=log_path,
+        )
+        log: geoswim.Log = geoswim.read_log(log_path)
+        assert log.markers is not None and log.rig is not None
+        positions: npt.NDArray[np.float64] = log.markers.positions
+        rig: geoswim.Rig = geoswim.Rig.from_dict(log.rig.to_dict())
+        trial: geoswim.Trial = geoswim.load_trial(log_path, rig=rig)
+        emp: geoswim.EmpiricalResult = geoswim.empirical([log], grid=7)
+        xi_hat: npt.NDArray[np.float64] = emp.predict([0.0, 0.0], [1.0, 0.0])
+        assert positions.shape == rec.markers.positions.shape and trial.alpha.shape[1] == 2
+        assert emp.A.shape == (7, 7, 3, 2) and xi_hat.shape == (3,)
     print(f"typed example ok: {s!r}, xi = {xi}")
 
 

@@ -19,7 +19,11 @@ Errors derive from :class:`GeoswimError`: :class:`ConfigError` (unknown
 preset, invalid parameter, bad system or sweep file, unknown objective or
 direction), :class:`ShapeError` (wrong length, NaN/inf, outside the optimal
 coordinates' domain), :class:`SingularError` (singular Pfaffian drag block),
-:class:`StretchError` (non-positive stretch, outside a tabulated curve).
+:class:`StretchError` (non-positive stretch, outside a tabulated curve),
+:class:`LogError` (a recording that breaks its format, naming the line or
+byte; an undecodable schema; nothing usable), :class:`RigError` (an
+incomplete or inconsistent marker rig), :class:`DataError` (measured data
+that cannot give a result).
 Unreadable files raise FileNotFoundError / PermissionError / OSError; bad
 array arguments raise ValueError.
 """
@@ -27,44 +31,80 @@ array arguments raise ValueError.
 from ._geoswim import (
     PRESETS,
     ConfigError,
+    DataError,
     GeoswimError,
+    LogError,
+    RigError,
     ShapeError,
     SingularError,
     StretchError,
     __version__,
 )
+from ._empirical import EmpiricalResult, Trial, empirical, load_trial
 from ._gait import Gait
+from ._logs import (
+    Actuator,
+    Log,
+    Markers,
+    PoseTrack,
+    Rig,
+    States,
+    convert,
+    read_log,
+    read_recording,
+    write_log,
+)
 from ._optimal import OptimalCoordinates, OptimalCoordinatesGrid
 from ._optimize import DIRECTIONS, OBJECTIVES, OptimalGaitResult, optimize
 from ._results import Efficiency
 from ._simulate import SimulationResult, simulate
 from ._sweep import SweepConfig, SweepOptimum, SweepRow, SweepTable, rms_length, sweep
+from ._synth import SynthResult, synth
 from ._system import ConnectionGrid, System
 
 __all__ = [
     "DIRECTIONS",
     "OBJECTIVES",
     "PRESETS",
+    "Actuator",
     "ConfigError",
     "ConnectionGrid",
+    "DataError",
     "Efficiency",
+    "EmpiricalResult",
     "Gait",
     "GeoswimError",
+    "Log",
+    "LogError",
+    "Markers",
     "OptimalCoordinates",
     "OptimalCoordinatesGrid",
     "OptimalGaitResult",
+    "PoseTrack",
+    "Rig",
+    "RigError",
     "ShapeError",
     "SimulationResult",
     "SingularError",
+    "States",
     "StretchError",
     "SweepConfig",
     "SweepOptimum",
     "SweepRow",
     "SweepTable",
+    "SynthResult",
     "System",
+    "Trial",
     "__version__",
+    "convert",
+    "empirical",
+    "load_trial",
     "optimize",
+    "read_log",
+    "read_recording",
     "rms_length",
     "simulate",
     "sweep",
+    "synth",
+    "write_log",
 ]

@@ -1,5 +1,6 @@
 """Type stub of the native module ``geoswim._geoswim`` (src/lib.rs, src/system.rs, src/gait.rs,
-src/optimal.rs, src/simulate.rs, src/optimize.rs, src/sweep.rs, src/errors.rs).
+src/optimal.rs, src/simulate.rs, src/optimize.rs, src/sweep.rs, src/logs.rs, src/synth.rs,
+src/empirical.rs, src/errors.rs).
 
 Use the public wrappers in ``geoswim``; this module is private. Every array
 returned is a new float64 array. Keep in sync with the Rust signatures:
@@ -21,6 +22,9 @@ class ConfigError(GeoswimError): ...
 class ShapeError(GeoswimError): ...
 class SingularError(GeoswimError): ...
 class StretchError(GeoswimError): ...
+class LogError(GeoswimError): ...
+class RigError(GeoswimError): ...
+class DataError(GeoswimError): ...
 
 def _sample_error(kind: str) -> BaseException:
     """The exception mapped from a sample core error (tests only)."""
@@ -35,6 +39,7 @@ class System:
         drag_coefficient: Optional[float] = None,
         base_frame: Optional[str] = None,
         length: Optional[float] = None,
+        head_drag: Optional[float] = None,
     ) -> System: ...
     @staticmethod
     def from_toml(
@@ -45,6 +50,7 @@ class System:
         drag_coefficient: Optional[float] = None,
         base_frame: Optional[str] = None,
         length: Optional[float] = None,
+        head_drag: Optional[float] = None,
     ) -> System: ...
     @staticmethod
     def from_toml_string(
@@ -55,6 +61,7 @@ class System:
         drag_coefficient: Optional[float] = None,
         base_frame: Optional[str] = None,
         length: Optional[float] = None,
+        head_drag: Optional[float] = None,
     ) -> System: ...
     @property
     def name(self) -> str: ...
@@ -164,3 +171,76 @@ def sweep_config_from_toml(text: str) -> dict[str, Any]: ...
 def sweep_config_validate(config: dict[str, Any]) -> None: ...
 def sweep_b_values(config: dict[str, Any], kind: str) -> list[float]: ...
 def rms_length(system: System, gait: Gait) -> float: ...
+
+def read_log(path: str) -> dict[str, Any]: ...
+def read_recording(
+    path: str, format: Optional[str] = None, units: Optional[str] = None, lenient: bool = False
+) -> dict[str, Any]: ...
+def write_log(
+    path: str,
+    markers: dict[str, Any],
+    rig: Optional[dict[str, Any]] = None,
+    compression: str = "zstd",
+    metadata: Optional[dict[str, str]] = None,
+) -> None: ...
+def convert(
+    input: str,
+    output: str,
+    format: Optional[str] = None,
+    units: Optional[str] = None,
+    up: str = "auto",
+    rig: Optional[dict[str, Any]] = None,
+    rig_path: Optional[str] = None,
+    compression: str = "zstd",
+    lenient: bool = False,
+) -> dict[str, Any]: ...
+def rig_validate(d: dict[str, Any]) -> dict[str, Any]: ...
+def rig_from_toml(path: str) -> dict[str, Any]: ...
+def rig_piecewise_default(n: int, body_length_m: float) -> dict[str, Any]: ...
+def rig_metadata(d: dict[str, Any]) -> dict[str, str]: ...
+def synth(
+    system: System,
+    gait: Gait,
+    *,
+    rig: Optional[dict[str, Any]] = None,
+    body_length: float = 0.22,
+    period: float = 1.0,
+    periods: float = 4.0,
+    rate: float = 120.0,
+    noise_mm: float = 0.0,
+    dropout_rate: float = 0.0,
+    dropout_frames: float = 3.0,
+    jitter_ms: float = 0.0,
+    up: str = "z",
+    seed: int = 1,
+    out: Optional[str] = None,
+) -> dict[str, Any]: ...
+def load_trial(
+    source: Union[str, dict[str, Any]],
+    rig: Optional[dict[str, Any]] = None,
+    base_frame: Optional[str] = None,
+) -> dict[str, Any]: ...
+
+class EmpiricalConnection:
+    def arrays(self) -> dict[str, Any]: ...
+    @staticmethod
+    def from_arrays(d: dict[str, Any]) -> EmpiricalConnection: ...
+    def predict(
+        self, alpha: npt.ArrayLike, alpha_dot: npt.ArrayLike
+    ) -> npt.NDArray[np.float64]: ...
+    def connection_at(self, alpha: npt.ArrayLike) -> npt.NDArray[np.float64]: ...
+    def summary(self) -> dict[str, Any]: ...
+    def __reduce__(self) -> tuple[Any, tuple[dict[str, Any]]]: ...
+
+def empirical(
+    sources: list[Union[str, dict[str, Any]]],
+    *,
+    grid: int = 21,
+    range: Optional[list[tuple[float, float]]] = None,
+    rcond: float = 0.7,
+    k_min: int = 6,
+    max_radius: Optional[float] = None,
+    method: str = "knn",
+    rig: Optional[dict[str, Any]] = None,
+    base_frame: Optional[str] = None,
+) -> tuple[EmpiricalConnection, list[dict[str, Any]]]: ...

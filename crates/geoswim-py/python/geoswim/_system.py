@@ -133,6 +133,7 @@ class System:
         drag_coefficient: Optional[float] = None,
         base_frame: Optional[str] = None,
         length: Optional[float] = None,
+        head_drag: Optional[float] = None,
     ) -> System:
         """A preset swimmer, optionally with changed parameters.
 
@@ -146,6 +147,9 @@ class System:
             drag_coefficient: longitudinal drag coefficient c (> 0, default 1).
             base_frame: ``"center"``, ``"com-mean"``, ``"tail"`` or ``"head"``.
             length: body length L (> 0, default 1).
+            head_drag: coefficient c_head >= 0 of an isotropic point drag
+                ``F = -c_head v`` at the head tip, added to the Pfaffian
+                (PHYSICS.md section 6; default 0).
 
         Raises:
             ConfigError: unknown preset or a parameter outside its domain.
@@ -158,6 +162,7 @@ class System:
                 drag_coefficient=drag_coefficient,
                 base_frame=base_frame,
                 length=length,
+                head_drag=head_drag,
             )
         )
 
@@ -171,6 +176,7 @@ class System:
         drag_coefficient: Optional[float] = None,
         base_frame: Optional[str] = None,
         length: Optional[float] = None,
+        head_drag: Optional[float] = None,
     ) -> System:
         """A system file (TOML, ``version = 1``, unknown keys refused), with the
         same keyword overrides as :meth:`preset`.
@@ -187,6 +193,7 @@ class System:
                 drag_coefficient=drag_coefficient,
                 base_frame=base_frame,
                 length=length,
+                head_drag=head_drag,
             )
         )
 
@@ -200,6 +207,7 @@ class System:
         drag_coefficient: Optional[float] = None,
         base_frame: Optional[str] = None,
         length: Optional[float] = None,
+        head_drag: Optional[float] = None,
     ) -> System:
         """As :meth:`from_toml`, from the text of a system file (errors name it ``<string>``)."""
         return cls._from_native(
@@ -210,6 +218,7 @@ class System:
                 drag_coefficient=drag_coefficient,
                 base_frame=base_frame,
                 length=length,
+                head_drag=head_drag,
             )
         )
 
