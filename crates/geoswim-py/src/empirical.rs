@@ -11,12 +11,10 @@ use std::path::PathBuf;
 use std::sync::Arc;
 
 use geoswim_core::BaseFrame;
-use geoswim_datadriven::clean::clean;
 use geoswim_datadriven::empirical::{
     EmpiricalConnection, EmpiricalSettings, Neighbourhood, NodeFit, Samples, Support, fit_empirical,
 };
 use geoswim_datadriven::markers::MarkerTrajectories;
-use geoswim_datadriven::motion::extract_motion;
 use geoswim_datadriven::rig::Rig;
 use geoswim_datadriven::trial::{Trial, TrialOptions, load_trial as dd_load_trial};
 use geoswim_datadriven::{Error, Result as DataResult};
@@ -69,7 +67,8 @@ fn source(obj: &Bound<'_, PyAny>) -> PyResult<Source> {
     Ok(Source::Path(obj.extract()?))
 }
 
-/// `load_trial` for a recording in memory: the same steps on the same data.
+/// `load_trial` for a recording in memory: the rig from the options or the log, then
+/// [`geoswim_datadriven::trial::trial_from_markers`], the same steps on the same data.
 fn trial_from_parts(
     path: PathBuf,
     raw: &MarkerTrajectories,
@@ -88,31 +87,7 @@ fn trial_from_parts(
             });
         }
     };
-    rig.validate(&path.display().to_string())?;
-    let (cleaned, clean_report) = clean(raw, &options.clean)?;
-    let missing: Vec<String> = rig
-        .marker_labels()
-        .into_iter()
-        .filter(|l| cleaned.marker_index(l).is_none())
-        .collect();
-    if !cleaned.labels_stable || !missing.is_empty() {
-        return Err(Error::data(
-            format!("{}", path.display()),
-            format!(
-                "the recording has no stable labels for the rig's markers ({})",
-                missing.join(", ")
-            ),
-        ));
-    }
-    let mut motion = extract_motion(&cleaned, &rig, &options.motion)?;
-    motion.add_quality_flags(&clean_report.frame_flags)?;
-    Ok(Trial {
-        path,
-        rig,
-        markers: Some(cleaned),
-        clean_report,
-        motion,
-    })
+    geoswim_datadriven::trial::trial_from_markers(&path, raw, &rig, options)
 }
 
 fn load(source: &Source, options: &TrialOptions) -> DataResult<Trial> {
