@@ -83,9 +83,9 @@ pub struct SynthSettings {
     pub up_axis: UpAxis,
     /// Seed of the random number generator: the same seed gives the same file.
     pub seed: u64,
-    /// The marker set displaced rigidly from the base frame by h⁻¹, so that the
-    /// body frame measured from the markers is the model's base frame moved by
-    /// h = (dx, dy, dθ) (body lengths, rad).
+    /// The marker set displaced rigidly in the base frame by h, so that the body
+    /// frame measured from the markers is the model's base frame moved by
+    /// h = (dx, dy, dθ) (body lengths, rad): M = B h.
     pub marker_offset: [f64; 3],
     /// Physics outside the library.
     pub decoy: Decoy,
@@ -337,12 +337,11 @@ pub fn synthesize(system: &System, gait: &Gait, settings: &SynthSettings) -> Res
         }
         Ok(xi)
     };
-    let offset_inv = se2::pose(
+    let offset = se2::pose(
         settings.marker_offset[0],
         settings.marker_offset[1],
         settings.marker_offset[2],
-    )
-    .inverse();
+    );
 
     let mut rng = StdRng::seed_from_u64(settings.seed);
     let mut g = Isometry2::identity();
@@ -358,7 +357,7 @@ pub fn synthesize(system: &System, gait: &Gait, settings: &SynthSettings) -> Res
         }
         let (alpha, dalpha) = gait.sample(t / period);
         let frame_pose = renderer.base_frame(&alpha)?;
-        let to_world = g * offset_inv * frame_pose.inverse();
+        let to_world = g * offset * frame_pose.inverse();
         for &u in &marker_u {
             let p = to_world * renderer.point_mid(&alpha, u)?;
             clean.push([scale * p.x, scale * p.y, settings.marker_height_m]);

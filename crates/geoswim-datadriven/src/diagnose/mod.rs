@@ -60,6 +60,11 @@ pub struct DiagnoseSettings {
     pub none_ratio: f64,
     /// Fraction of the excess over the floor a verdict must explain.
     pub explained_min: f64,
+    /// Least excess over the floor (Σ over components of (RMSE/floor)² − 1) an
+    /// effect must remove to count at all.
+    pub min_explained_excess: f64,
+    /// Least share of the remaining excess a second effect must remove.
+    pub pair_min_share: f64,
     /// Up to this many effects together (1 or 2).
     pub max_effects: usize,
     /// Grid of the where-map.
@@ -77,6 +82,8 @@ impl Default for DiagnoseSettings {
             bic_threshold: 10.0,
             none_ratio: 1.3,
             explained_min: 0.5,
+            min_explained_excess: 0.05,
+            pair_min_share: 0.25,
             max_effects: 2,
             grid: 11,
             max_iterations: 30,
@@ -494,8 +501,32 @@ pub fn diagnose_with_progress(
         progress(e.label());
         singles.push(score(vec![e], start_for(e))?);
     }
+    let floor_mean = {
+        let n: f64 = frames.iter().map(|f| f.len() as f64).sum();
+        [0, 1, 2].map(|c| {
+            (frames
+                .iter()
+                .zip(&floors)
+                .map(|(f, fl)| fl.xi[c].powi(2) * f.len() as f64)
+                .sum::<f64>()
+                / n)
+                .sqrt()
+        })
+    };
+    let ratio =
+        |r: &[f64; 3]| ((0..3).map(|c| (r[c] / floor_mean[c]).powi(2)).sum::<f64>() / 3.0).sqrt();
+    let excess = |r: &[f64; 3]| {
+        (0..3)
+            .map(|c| ((r[c] / floor_mean[c]).powi(2) - 1.0).max(0.0))
+            .sum::<f64>()
+    };
+    // A candidate must beat the base by ΔBIC and by CV RMSE, and explain a relevant part of
+    // the excess over the floor (so that a negligible parameter change is not "found").
+    let explained_of = |s: &Scored, base: &[f64; 3]| -> f64 { excess(base) - excess(&s.cv_rmse) };
     let is_candidate = |s: &Scored, base_bic: f64, base_cv: &[f64; 3]| {
-        s.delta_bic - base_bic < -settings.bic_threshold && combined(&s.cv_rmse) < combined(base_cv)
+        s.delta_bic - base_bic < -settings.bic_threshold
+            && combined(&s.cv_rmse) < combined(base_cv)
+            && explained_of(s, base_cv) >= settings.min_explained_excess
     };
     let mut order: Vec<usize> = (0..singles.len()).collect();
     order.sort_by(|&a, &b| combined(&singles[a].cv_rmse).total_cmp(&combined(&singles[b].cv_rmse)));
@@ -516,7 +547,11 @@ pub fn diagnose_with_progress(
             start.extend(&singles[j].model.params);
             let pair = score(vec![ei, ej], start)?;
             let base = &singles[i];
+            // The second effect must explain a further share of what the first left.
+            let left = excess(&base.cv_rmse);
+            let further = explained_of(&pair, &base.cv_rmse);
             if is_candidate(&pair, base.delta_bic, &base.cv_rmse)
+                && further >= settings.pair_min_share * left
                 && best_pair
                     .as_ref()
                     .is_none_or(|b| combined(&pair.cv_rmse) < combined(&b.cv_rmse))
@@ -529,27 +564,8 @@ pub fn diagnose_with_progress(
         }
     }
 
-    // Gap ratios and verdict.
-    let floor_mean = {
-        let n: f64 = frames.iter().map(|f| f.len() as f64).sum();
-        [0, 1, 2].map(|c| {
-            (frames
-                .iter()
-                .zip(&floors)
-                .map(|(f, fl)| fl.xi[c].powi(2) * f.len() as f64)
-                .sum::<f64>()
-                / n)
-                .sqrt()
-        })
-    };
-    let ratio =
-        |r: &[f64; 3]| ((0..3).map(|c| (r[c] / floor_mean[c]).powi(2)).sum::<f64>() / 3.0).sqrt();
+    // Verdict.
     let g0 = ratio(&cv0);
-    let excess = |r: &[f64; 3]| {
-        (0..3)
-            .map(|c| ((r[c] / floor_mean[c]).powi(2) - 1.0).max(0.0))
-            .sum::<f64>()
-    };
     let (effect_name, explained) = match &chosen {
         None => (
             if g0 < settings.none_ratio {
@@ -581,26 +597,29 @@ pub fn diagnose_with_progress(
             }
         }
     };
-    // Confidence: BIC weight of the choice among all scored models (and the nominal).
-    let confidence = match &chosen {
-        Some(s) if effect_name != "unknown" => {
-            let mut w = 0.0;
-            for t in singles.iter().map(|t| t.delta_bic).chain([0.0]) {
-                w += (-(t - s.delta_bic) / 2.0).exp();
-            }
+    // Confidence: the BIC weight of the verdict among the relevant alternatives.
+    let relevant: Vec<f64> = singles
+        .iter()
+        .filter(|t| explained_of(t, &cv0) >= settings.min_explained_excess)
+        .map(|t| t.delta_bic)
+        .collect();
+    let confidence = match (&chosen, effect_name.as_str()) {
+        (Some(s), name) if name != "unknown" => {
+            let w: f64 = relevant
+                .iter()
+                .chain([&0.0])
+                .map(|t| (-(t - s.delta_bic) / 2.0).clamp(-700.0, 700.0).exp())
+                .sum();
             1.0 / w.max(1.0)
         }
-        _ => {
-            // For none/unknown: how far the best effect is from qualifying.
-            let best = singles
+        (_, "none") => {
+            let w: f64 = relevant
                 .iter()
-                .map(|s| s.delta_bic)
-                .fold(f64::INFINITY, f64::min);
-            1.0 / (1.0
-                + (-(best + settings.bic_threshold) / 2.0)
-                    .clamp(-50.0, 50.0)
-                    .exp())
+                .map(|t| (-t / 2.0).clamp(-700.0, 700.0).exp())
+                .sum();
+            1.0 / (1.0 + w)
         }
+        _ => (1.0 - explained).clamp(0.0, 1.0),
     };
 
     let params_json = |s: &Scored| -> Value {
