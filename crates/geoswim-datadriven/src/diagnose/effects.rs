@@ -172,7 +172,8 @@ mod tests {
         let nominal = SystemSpec::preset("piecewise").expect("preset");
         let alpha = [1.3, -0.7];
         let rate = [0.4, 1.1];
-        let cases: [(Effect, f64, Box<dyn Fn(&mut SystemSpec)>); 4] = [
+        type Edit = Box<dyn Fn(&mut SystemSpec)>;
+        let cases: [(Effect, f64, Edit); 4] = [
             (
                 Effect::ElongationQuadratic,
                 0.05,
