@@ -4,8 +4,8 @@ use clap::{Parser, Subcommand};
 
 use crate::commands::{
     connection::ConnectionCommand, convert::ConvertCommand, coords::CoordsCommand,
-    demo::DemoCommand, empirical::EmpiricalCommand, optimize::OptimizeCommand,
-    simulate::SimulateCommand, sweep::SweepCommand, synth::SynthCommand,
+    demo::DemoCommand, diagnose::DiagnoseCommand, empirical::EmpiricalCommand,
+    optimize::OptimizeCommand, simulate::SimulateCommand, sweep::SweepCommand, synth::SynthCommand,
 };
 
 /// geoswim: geometric mechanics of drag-dominated swimmers.
@@ -88,6 +88,13 @@ pub enum Command {
     ///   geoswim empirical --data a.mcap b.mcap --system piecewise --holdout circle.mcap --out out/emp --json
     #[command(verbatim_doc_comment)]
     Empirical(EmpiricalCommand),
+    /// Sim-to-real diagnosis: where the gap lies, which unmodelled effect causes it, how far it shrinks.
+    ///
+    /// Examples:
+    ///   geoswim diagnose --system piecewise --data lawnmower.mcap circle.mcap ellipse.mcap --out out/diag
+    ///   geoswim diagnose --system my_snake.toml --data run1.mcap run2.mcap --out out/diag --json
+    #[command(verbatim_doc_comment)]
+    Diagnose(DiagnoseCommand),
     /// Run the main job on built-in data: the three presets' connection fields and plots.
     ///
     /// Example:
@@ -104,6 +111,7 @@ impl Command {
             Command::Convert(c) => c.run(),
             Command::Synth(c) => c.run(),
             Command::Empirical(c) => c.run(),
+            Command::Diagnose(c) => c.run(),
             Command::Demo(c) => c.run(),
             Command::Coords(c) => c.run(),
             Command::Ccf(c) => c.run_ccf(),

@@ -16,6 +16,7 @@ pub mod gait_args;
 pub mod npz;
 pub mod plot;
 pub mod progress;
+pub mod report;
 pub mod system_args;
 
 use std::process::ExitCode;

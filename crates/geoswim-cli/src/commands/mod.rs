@@ -4,6 +4,7 @@ pub mod connection;
 pub mod convert;
 pub mod coords;
 pub mod demo;
+pub mod diagnose;
 pub mod empirical;
 pub mod optimize;
 pub mod simulate;

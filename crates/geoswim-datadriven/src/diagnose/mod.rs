@@ -711,6 +711,24 @@ pub fn diagnose_with_progress(
     let before_d = disp(&pred0);
     let after_d = disp(&after_preds);
     let shrink = 1.0 - combined(&cv_after) / combined(&cv0);
+    let path_of = |f: &Frames, xi: &[[f64; 3]]| -> Vec<[f64; 2]> {
+        let mut g = nalgebra::Isometry2::identity();
+        let mut out = vec![[0.0, 0.0]];
+        for k in 1..f.len() {
+            let dt = f.t[k] - f.t[k - 1];
+            let w = [0, 1, 2].map(|c| 0.5 * (xi[k - 1][c] + xi[k][c]) * dt);
+            g *= se2::exp(&nalgebra::Vector3::new(w[0], w[1], w[2]));
+            out.push([g.translation.x, g.translation.y]);
+        }
+        out
+    };
+    let trajectories: Vec<Value> = folds_frames
+        .iter()
+        .enumerate()
+        .map(|(i, f)| {
+            json!({"name": f.name, "measured": path_of(f, &f.xi), "nominal": path_of(f, &pred0[i]), "after": path_of(f, &after_preds[i])})
+        })
+        .collect();
 
     let parameters = match (after_model, effect_name.as_str()) {
         (Some(s), name) if name != "unknown" => params_json(s),
@@ -748,6 +766,7 @@ pub fn diagnose_with_progress(
             },
         },
         "nominal": {"system": system0.name(), "spec": nominal},
+        "trajectories": trajectories,
         "units": "rmse in body lengths/s (v_x/L, v_y/L) and rad/s; displacement per cycle in body lengths and rad",
         "settings": {"bic_threshold": settings.bic_threshold, "none_ratio": settings.none_ratio, "explained_min": settings.explained_min, "bootstrap": settings.bootstrap},
     });
@@ -827,6 +846,8 @@ fn localise(
     let system = geoswim_core::System::new(nominal.clone())?;
     let mut cells = Vec::new();
     let mut identifiable = 0;
+    let mut gap_map = vec![f64::NAN; emp.nodes.len()];
+    let mut ccf_map = vec![f64::NAN; emp.nodes.len()];
     for (i, &a1) in emp.alpha1.iter().enumerate() {
         for (j, &a2) in emp.alpha2.iter().enumerate() {
             let node = emp.node(i, j);
@@ -840,6 +861,9 @@ fn localise(
             .sqrt();
             let se = node.stderr[worst][0].hypot(node.stderr[worst][1]);
             cells.push((a1, a2, gap, se, node.rcond));
+            gap_map[i * emp.alpha2.len() + j] = gap;
+            let dm = geoswim_core::constraint_curvature(&system, &[a1, a2])?;
+            ccf_map[i * emp.alpha2.len() + j] = node.ccf()[worst] - dm[0][worst];
         }
     }
     cells.sort_by(|a, b| b.2.total_cmp(&a.2));
@@ -852,5 +876,6 @@ fn localise(
         "phase": peak.map(|b| (b as f64 + 0.5) / bins as f64),
         "phase_bins": means,
         "harmonics": {"1f": harmonics[0], "2f": harmonics[1], "3f": harmonics[2]},
+        "map": {"alpha1": emp.alpha1, "alpha2": emp.alpha2, "connection_gap": gap_map, "ccf_gap": ccf_map},
     }))
 }

@@ -1,0 +1,247 @@
+//! Self-contained HTML reports: one page, read top to bottom, figures inlined as SVG.
+
+use std::fmt::Write as _;
+use std::path::Path;
+
+use anyhow::{Context, Result};
+use serde_json::Value;
+
+fn esc(s: &str) -> String {
+    s.replace('&', "&amp;")
+        .replace('<', "&lt;")
+        .replace('>', "&gt;")
+        .replace('"', "&quot;")
+}
+
+fn num(v: &Value) -> String {
+    match v.as_f64() {
+        Some(x) if x.is_finite() && (x.abs() >= 1e4 || (x != 0.0 && x.abs() < 1e-3)) => {
+            format!("{x:.3e}")
+        }
+        Some(x) if x.is_finite() => format!("{x:.4}"),
+        Some(_) => "–".into(),
+        None => esc(&v.to_string()),
+    }
+}
+
+fn triple(v: &Value) -> String {
+    v.as_array()
+        .map(|a| a.iter().map(num).collect::<Vec<_>>().join(", "))
+        .unwrap_or_else(|| "–".into())
+}
+
+fn params(v: &Value) -> String {
+    let Some(obj) = v.as_object() else {
+        return "–".into();
+    };
+    let mut parts = Vec::new();
+    for (k, x) in obj {
+        if k.ends_with("_ci95") {
+            continue;
+        }
+        let ci = obj
+            .get(&format!("{k}_ci95"))
+            .map(|c| format!(" [{}]", triple(c)))
+            .unwrap_or_default();
+        parts.push(format!(
+            "{k} = {}{ci}",
+            if x.is_string() {
+                esc(x.as_str().unwrap_or(""))
+            } else {
+                num(x)
+            }
+        ));
+    }
+    if parts.is_empty() {
+        "–".into()
+    } else {
+        parts.join("; ")
+    }
+}
+
+/// A horizontal bar chart as inline SVG: one bar per (label, value), a dashed line at `mark`.
+fn bars(rows: &[(String, f64)], mark: f64, unit: &str) -> String {
+    let max = rows.iter().map(|r| r.1).fold(mark, f64::max).max(1e-12) * 1.1;
+    let (w, bar_h) = (560.0, 22.0);
+    let h = rows.len() as f64 * (bar_h + 8.0) + 30.0;
+    let mut s =
+        format!(r#"<svg xmlns="http://www.w3.org/2000/svg" width="{w}" height="{h}" role="img">"#);
+    for (i, (label, v)) in rows.iter().enumerate() {
+        let y = 8.0 + i as f64 * (bar_h + 8.0);
+        let len = (v / max * (w - 230.0)).max(0.0);
+        let _ = write!(
+            s,
+            r##"<text x="0" y="{ty}" font-size="13" font-family="sans-serif">{label}</text><rect x="170" y="{y}" width="{len}" height="{bar_h}" fill="#0072B2"/><text x="{tx}" y="{ty}" font-size="12" font-family="sans-serif">{val} {unit}</text>"##,
+            ty = y + 16.0,
+            label = esc(label),
+            tx = 176.0 + len,
+            val = num(&Value::from(*v)),
+        );
+    }
+    let mx = 170.0 + mark / max * (w - 230.0);
+    let _ = write!(
+        s,
+        r##"<line x1="{mx}" y1="0" x2="{mx}" y2="{y2}" stroke="#D55E00" stroke-dasharray="4 3"/><text x="{tx}" y="{ty}" font-size="11" fill="#D55E00" font-family="sans-serif">noise floor</text></svg>"##,
+        y2 = h - 18.0,
+        tx = mx + 3.0,
+        ty = h - 4.0
+    );
+    s
+}
+
+/// The diagnosis page.
+pub fn diagnosis_html(report: &Value, dir: &Path, figures: &[(String, String)]) -> Result<String> {
+    let effect = report["effect"].as_str().unwrap_or("?");
+    let gap = &report["gap"];
+    let verdict = match effect {
+        "none" => "No effect beyond noise: the gap between model and robot is at the noise floor."
+            .to_string(),
+        "unknown" => "A structured gap remains that no effect in the library explains.".to_string(),
+        e => format!(
+            "The gap is explained by <b>{}</b>: {}.",
+            esc(e),
+            params(&report["parameters"])
+        ),
+    };
+    let mut h = String::new();
+    let _ = write!(
+        h,
+        r#"<!DOCTYPE html><html lang="en"><head><meta charset="utf-8"><title>geoswim diagnosis: {effect}</title>
+<style>body{{font-family:sans-serif;max-width:1000px;margin:2em auto;padding:0 1em;color:#222;line-height:1.45}}
+table{{border-collapse:collapse;margin:1em 0}}td,th{{border:1px solid #bbb;padding:4px 8px;text-align:left;font-size:14px}}
+th{{background:#eee}}.verdict{{font-size:1.3em;padding:.8em 1em;background:#eef5fb;border-left:6px solid #0072B2}}
+figure{{margin:1.5em 0}}figcaption{{font-size:14px;color:#555}}svg{{max-width:100%;height:auto}}code{{background:#f3f3f3;padding:0 3px}}</style></head><body>
+<h1>Sim-to-real diagnosis</h1>
+<p>Nominal model: <code>{system}</code>. Logs: {logs}. Convention ξ = −A(α) α̇; velocities in body lengths per second and rad/s.</p>
+<p class="verdict" id="verdict">Verdict: <b>{effect}</b> (confidence {conf}). {verdict}</p>
+<h2>How far the gap shrinks (held-out gaits)</h2>
+<table><tr><th></th><th>RMSE (v<sub>x</sub>/L, v<sub>y</sub>/L, ω)</th><th>gap / noise floor</th><th>displacement-per-cycle error (x, y, θ)</th></tr>
+<tr><td>nominal</td><td>{b_rmse}</td><td>{b_g}</td><td>{b_d}</td></tr>
+<tr><td>with the verdict</td><td>{a_rmse}</td><td>{a_g}</td><td>{a_d}</td></tr></table>
+<p>Shrink 1 − RMSE<sub>after</sub>/RMSE<sub>before</sub> = <b>{shrink}</b>; share of the excess over the noise floor explained: {expl}. Noise floor RMSE: {floor}.</p>
+"#,
+        effect = esc(effect),
+        system = esc(report["nominal"]["system"].as_str().unwrap_or("")),
+        logs = report["evidence"]["folds"]
+            .as_array()
+            .map_or(0, |a| a.len()),
+        conf = num(&report["confidence"]),
+        b_rmse = triple(&gap["before"]["rmse"]),
+        b_g = num(&gap["before"]["gap_ratio"]),
+        b_d = triple(&gap["before"]["displacement_per_cycle"]),
+        a_rmse = triple(&gap["after"]["rmse"]),
+        a_g = num(&gap["after"]["gap_ratio"]),
+        a_d = triple(&gap["after"]["displacement_per_cycle"]),
+        shrink = num(&gap["shrink"]),
+        expl = num(&gap["explained_fraction_of_excess"]),
+        floor = triple(&report["noise_floor"]["rmse"]),
+    );
+    let names = ["v_x", "v_y", "ω"];
+    let floor = report["noise_floor"]["rmse"]
+        .as_array()
+        .cloned()
+        .unwrap_or_default();
+    let before = gap["before"]["rmse"]
+        .as_array()
+        .cloned()
+        .unwrap_or_default();
+    if floor.len() == 3 && before.len() == 3 {
+        let rows: Vec<(String, f64)> = (0..3)
+            .map(|c| {
+                (
+                    format!("{} (nominal)", names[c]),
+                    before[c].as_f64().unwrap_or(0.0)
+                        / floor[c].as_f64().unwrap_or(1.0).max(1e-300),
+                )
+            })
+            .collect();
+        let _ = write!(
+            h,
+            "<h2>Where: which component</h2><p>RMSE of the nominal model's prediction in units of the noise floor.</p>{}",
+            bars(&rows, 1.0, "× floor")
+        );
+    }
+    let w = &report["where"];
+    let _ = write!(
+        h,
+        "<h2>Where: shape space and gait phase</h2><p>Largest gap in component <b>{}</b>; {} of {} shape cells identifiable (rcond-adaptive neighbourhoods). Peak of the phase-binned residual at phase {} of the cycle; harmonic amplitudes 1f {}, 2f {}, 3f {}.</p>",
+        esc(w["component"].as_str().unwrap_or("")),
+        num(&w["identifiable_cells"]),
+        num(&w["cells"]),
+        num(&w["phase"]),
+        num(&w["harmonics"]["1f"]),
+        num(&w["harmonics"]["2f"]),
+        num(&w["harmonics"]["3f"]),
+    );
+    let _ = write!(
+        h,
+        "<table><tr><th>α₁</th><th>α₂</th><th>|ΔA|</th><th>stderr</th><th>rcond</th></tr>"
+    );
+    for c in w["shape_cells_detail"]
+        .as_array()
+        .into_iter()
+        .flatten()
+        .take(8)
+    {
+        let _ = write!(
+            h,
+            "<tr><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td></tr>",
+            num(&c["alpha"][0]),
+            num(&c["alpha"][1]),
+            num(&c["gap"]),
+            num(&c["stderr"]),
+            num(&c["rcond"])
+        );
+    }
+    h.push_str("</table>");
+    for (stem, caption) in figures {
+        let svg = std::fs::read_to_string(dir.join(format!("{stem}.svg")))
+            .with_context(|| format!("cannot read figure {stem}.svg"))?;
+        let svg = svg.trim_start_matches(|c| c != '<');
+        let svg = svg
+            .strip_prefix("<?xml")
+            .map(|r| r.split_once("?>").map_or(r, |x| x.1))
+            .unwrap_or(svg);
+        let _ = write!(
+            h,
+            "<figure id=\"{stem}\">{svg}<figcaption>{} (also <code>{stem}.png</code>)</figcaption></figure>",
+            esc(caption)
+        );
+    }
+    h.push_str("<h2>Which effect: the ranking</h2><table><tr><th>effect</th><th>parameters [95 % CI]</th><th>CV RMSE</th><th>ΔBIC</th><th>candidate</th></tr>");
+    for r in report["ranking"].as_array().into_iter().flatten() {
+        let _ = write!(
+            h,
+            "<tr><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td></tr>",
+            esc(r["label"].as_str().unwrap_or("")),
+            params(&r["parameters"]),
+            num(&r["cv_rmse_combined"]),
+            num(&r["delta_bic"]),
+            if r["candidate"].as_bool() == Some(true) {
+                "yes"
+            } else {
+                "no"
+            }
+        );
+    }
+    h.push_str("</table>");
+    if let Some(s) = report["evidence"]["stretch_vs_curvature"].as_object() {
+        let _ = write!(
+            h,
+            "<h2>Direct evidence: stretch against curvature</h2><p>Measured actuator stretch λ − 1 regressed on κ² gives b = {} ± {} (R² {}); on |κ|, b = {} ± {} (R² {}), from {} samples.</p>",
+            num(&s["quadratic"]["b"]),
+            num(&s["quadratic"]["stderr"]),
+            num(&s["quadratic"]["r2"]),
+            num(&s["absolute"]["b"]),
+            num(&s["absolute"]["stderr"]),
+            num(&s["absolute"]["r2"]),
+            num(&s["samples"])
+        );
+    }
+    let _ = write!(
+        h,
+        "<h2>Method</h2><p>Noise floor from the marker noise (smoother residual) and a parametric bootstrap of the extraction; each effect fitted by bounded Levenberg–Marquardt on the floor-weighted body-velocity residual; leave-one-log-out cross-validation and ΔBIC with an effective sample size {} (autocorrelated frames). Full numbers in <code>diagnosis.json</code>.</p></body></html>",
+        num(&report["evidence"]["n_effective"])
+    );
+    Ok(h)
+}
