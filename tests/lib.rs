@@ -1,4 +1,6 @@
-//! Shared helpers of the cross-crate tests.
+//! Shared helpers of the cross-crate tests, and the withheld-effect benchmark of the diagnosis.
+
+pub mod diagnosis_benchmark;
 
 use std::io::Read;
 use std::path::Path;

@@ -1,0 +1,500 @@
+//! The withheld-effect benchmark of `geoswim diagnose` (issue: sim-to-real diagnosis).
+//!
+//! A scenario is a robot (the nominal piecewise swimmer plus, possibly, one or two library
+//! effects or a decoy outside the library) filmed on three gaits: an excitation gait
+//! (lawnmower) and two held-out gaits (circle, ellipse), 0.22 m body, 3 markers per
+//! actuator, 120 Hz, marker noise 0.2–0.5 mm, dropouts. The logs are written as real
+//! geoswim MCAP files into a directory that holds nothing else; the diagnosis reads only
+//! those files and the nominal model. The truth stays in this harness and is joined with
+//! the verdict afterwards by [`score`].
+
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+use geoswim_core::{Elongation, Gait, System, SystemSpec};
+use geoswim_datadriven::diagnose::effects::{Augmented, Effect};
+use geoswim_datadriven::diagnose::{DiagnoseSettings, diagnose};
+use geoswim_datadriven::mcap_log::{GeoswimLogOut, LogWriteOptions, write_log};
+use geoswim_datadriven::rig::Rig;
+use geoswim_datadriven::synth::{Decoy, SynthSettings, synthesize};
+use geoswim_datadriven::trial::{Trial, TrialOptions, load_trial};
+use serde_json::{Value, json};
+
+/// What the robot really is (withheld from the diagnosis).
+#[derive(Debug, Clone, PartialEq)]
+pub enum Truth {
+    /// The nominal model itself.
+    Null,
+    /// One or two library effects with their parameters (INTERFACES.md §7 names).
+    Effects(Vec<(Effect, Vec<f64>)>),
+    /// Physics outside the library: the right answer is `unknown`.
+    Decoy(Decoy),
+}
+
+/// One scenario of the matrix.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Scenario {
+    /// A name for tables.
+    pub name: String,
+    /// The truth.
+    pub truth: Truth,
+    /// Marker noise, mm.
+    pub noise_mm: f64,
+    /// Seed of the recorder.
+    pub seed: u64,
+}
+
+/// What the diagnosis said and how it scores.
+#[derive(Debug, Clone)]
+pub struct Outcome {
+    /// The scenario.
+    pub scenario: Scenario,
+    /// The verdict (`effect` of the report).
+    pub verdict: String,
+    /// Whether the verdict is the right one.
+    pub correct: bool,
+    /// Relative parameter errors of the verdict's parameters against the truth (same effect only).
+    pub parameter_errors: Vec<f64>,
+    /// Effect-induced RMSE of the truth over the noise floor (0 for null).
+    pub magnitude: f64,
+    /// The diagnosis's held-out shrink.
+    pub shrink: f64,
+    /// What the true model would shrink the gap by.
+    pub oracle_shrink: f64,
+    /// Seconds spent in the diagnosis.
+    pub seconds: f64,
+    /// The full report.
+    pub report: Value,
+}
+
+fn nominal() -> SystemSpec {
+    SystemSpec::preset("piecewise").unwrap_or_else(|e| panic!("preset: {e}"))
+}
+
+/// The CI subset: null at two noise levels, each single effect once, two decoys.
+pub fn ci_scenarios() -> Vec<Scenario> {
+    let s = |name: &str, truth: Truth, noise_mm: f64, seed: u64| Scenario {
+        name: name.into(),
+        truth,
+        noise_mm,
+        seed,
+    };
+    vec![
+        s("null 0.3 mm", Truth::Null, 0.3, 11),
+        s("null 0.5 mm", Truth::Null, 0.5, 12),
+        s(
+            "elongation b = 0.03",
+            Truth::Effects(vec![(Effect::ElongationQuadratic, vec![0.03])]),
+            0.3,
+            13,
+        ),
+        s(
+            "drag-ratio r = 1.5",
+            Truth::Effects(vec![(Effect::DragRatio, vec![1.5])]),
+            0.3,
+            14,
+        ),
+        s(
+            "head-drag c = 0.4",
+            Truth::Effects(vec![(Effect::HeadDrag, vec![0.4])]),
+            0.3,
+            15,
+        ),
+        s(
+            "frame-offset",
+            Truth::Effects(vec![(Effect::FrameOffset, vec![0.03, -0.02, 0.05])]),
+            0.3,
+            16,
+        ),
+        s(
+            "decoy: body drift",
+            Truth::Decoy(Decoy::BodyDrift {
+                velocity: [0.0, 0.05],
+            }),
+            0.3,
+            17,
+        ),
+        s(
+            "decoy: speed-dependent drag",
+            Truth::Decoy(Decoy::SpeedGain {
+                k: 0.3,
+                reference: 15.0,
+            }),
+            0.3,
+            18,
+        ),
+    ]
+}
+
+/// The full matrix (offline benchmark).
+pub fn full_scenarios() -> Vec<Scenario> {
+    let mut v = Vec::new();
+    let mut seed = 100;
+    let mut push = |name: String, truth: Truth, noise_mm: f64| {
+        seed += 1;
+        v.push(Scenario {
+            name,
+            truth,
+            noise_mm,
+            seed,
+        });
+    };
+    for noise in [0.2, 0.5] {
+        for k in 0..5 {
+            push(format!("null {noise} mm #{k}"), Truth::Null, noise);
+        }
+    }
+    for noise in [0.2, 0.5] {
+        for b in [0.004, 0.01, 0.03] {
+            push(
+                format!("elongation b = {b} ({noise} mm)"),
+                Truth::Effects(vec![(Effect::ElongationQuadratic, vec![b])]),
+                noise,
+            );
+        }
+        for b in [0.03, 0.1] {
+            push(
+                format!("elongation |κ| b = {b} ({noise} mm)"),
+                Truth::Effects(vec![(Effect::ElongationAbsolute, vec![b])]),
+                noise,
+            );
+        }
+        for r in [1.8, 1.5, 1.2] {
+            push(
+                format!("drag-ratio r = {r} ({noise} mm)"),
+                Truth::Effects(vec![(Effect::DragRatio, vec![r])]),
+                noise,
+            );
+        }
+        for c in [0.05, 0.15, 0.4] {
+            push(
+                format!("head-drag c = {c} ({noise} mm)"),
+                Truth::Effects(vec![(Effect::HeadDrag, vec![c])]),
+                noise,
+            );
+        }
+        for d in [0.005, 0.015, 0.04] {
+            push(
+                format!("frame-offset {d} ({noise} mm)"),
+                Truth::Effects(vec![(Effect::FrameOffset, vec![d, -d, 2.0 * d])]),
+                noise,
+            );
+        }
+        push(
+            format!("pair: elongation + drag-ratio ({noise} mm)"),
+            Truth::Effects(vec![
+                (Effect::ElongationQuadratic, vec![0.03]),
+                (Effect::DragRatio, vec![1.5]),
+            ]),
+            noise,
+        );
+        push(
+            format!("pair: head-drag + frame-offset ({noise} mm)"),
+            Truth::Effects(vec![
+                (Effect::HeadDrag, vec![0.4]),
+                (Effect::FrameOffset, vec![0.03, -0.02, 0.05]),
+            ]),
+            noise,
+        );
+        push(
+            format!("decoy: body drift ({noise} mm)"),
+            Truth::Decoy(Decoy::BodyDrift {
+                velocity: [0.0, 0.05],
+            }),
+            noise,
+        );
+        push(
+            format!("decoy: speed-dependent drag ({noise} mm)"),
+            Truth::Decoy(Decoy::SpeedGain {
+                k: 0.3,
+                reference: 15.0,
+            }),
+            noise,
+        );
+    }
+    v
+}
+
+/// The truth as a spec edit, a marker offset and a decoy.
+fn truth_model(truth: &Truth) -> (SystemSpec, [f64; 3], Decoy) {
+    let mut spec = nominal();
+    let mut offset = [0.0; 3];
+    let mut decoy = Decoy::None;
+    match truth {
+        Truth::Null => {}
+        Truth::Decoy(d) => decoy = *d,
+        Truth::Effects(list) => {
+            for (e, p) in list {
+                match e {
+                    Effect::ElongationQuadratic => {
+                        spec.elongation = Elongation::Quadratic { b: p[0] }
+                    }
+                    Effect::ElongationAbsolute => {
+                        spec.elongation = Elongation::Absolute { b: p[0] }
+                    }
+                    Effect::DragRatio => spec.drag_ratio = p[0],
+                    Effect::HeadDrag => spec.head_drag = p[0],
+                    Effect::FrameOffset => offset = [p[0], p[1], p[2]],
+                }
+            }
+        }
+    }
+    (spec, offset, decoy)
+}
+
+/// Writes the scenario's three logs into `dir` (nothing else goes there) and returns their paths.
+pub fn generate(
+    scenario: &Scenario,
+    dir: &Path,
+) -> Result<Vec<PathBuf>, Box<dyn std::error::Error>> {
+    std::fs::create_dir_all(dir)?;
+    let (spec, offset, decoy) = truth_model(&scenario.truth);
+    let system = System::new(spec)?;
+    let gaits = [
+        (
+            "lawnmower",
+            Gait::lawnmower([-4.0, -4.0], [4.0, 4.0], 17),
+            30.0,
+            1.0,
+        ),
+        ("circle", Gait::circle([0.0, 0.0], 2.5), 1.0, 10.0),
+        (
+            "ellipse",
+            Gait::Ellipse {
+                center: [0.5, 0.0],
+                axes: [3.0, 1.5],
+                tilt: 0.7,
+            },
+            1.2,
+            8.0,
+        ),
+    ];
+    let mut paths = Vec::new();
+    for (i, (name, gait, period, periods)) in gaits.iter().enumerate() {
+        let mut s = SynthSettings::new(Rig::piecewise_default(2, 0.22));
+        s.period_s = *period;
+        s.periods = *periods;
+        s.noise_m = scenario.noise_mm * 1e-3;
+        s.dropout_rate = 0.002;
+        s.seed = scenario.seed * 10 + i as u64;
+        s.marker_offset = offset;
+        s.decoy = decoy;
+        let out = synthesize(&system, gait, &s)?;
+        let path = dir.join(format!("{name}.mcap"));
+        write_log(
+            &path,
+            &GeoswimLogOut {
+                markers: &out.markers,
+                states: &[],
+                rig: Some(&s.rig),
+                metadata: None,
+            },
+            &LogWriteOptions::default(),
+        )?;
+        paths.push(path);
+    }
+    Ok(paths)
+}
+
+/// Combined RMSE (root mean square of the component RMSEs) of a model over the trials' usable frames.
+fn rmse_of(trials: &[Trial], model: &Augmented) -> Result<f64, Box<dyn std::error::Error>> {
+    let mut se = [0.0; 3];
+    let mut n = 0.0;
+    for t in trials {
+        let m = &t.motion;
+        for k in (0..m.len()).step_by(3) {
+            if !m.usable(k) {
+                continue;
+            }
+            let p = model.predict(m.alpha_at(k), m.alpha_dot_at(k))?;
+            let y = m.body_velocity_model(k);
+            for c in 0..3 {
+                se[c] += (y[c] - p[c]).powi(2);
+            }
+            n += 1.0;
+        }
+    }
+    Ok(((se[0] + se[1] + se[2]) / (3.0 * n)).sqrt())
+}
+
+/// Runs one scenario: generate, diagnose the files, score against the withheld truth.
+pub fn run(scenario: &Scenario, work: &Path) -> Result<Outcome, Box<dyn std::error::Error>> {
+    let dir = work.join(
+        scenario
+            .name
+            .replace([' ', '=', ':', '|', '(', ')', '#', '+'], "_"),
+    );
+    let paths = generate(scenario, &dir)?;
+    // The diagnosis sees the files and the nominal model only.
+    let t0 = Instant::now();
+    let trials: Vec<Trial> = paths
+        .iter()
+        .map(|p| load_trial(p, &TrialOptions::default()))
+        .collect::<Result<_, _>>()?;
+    let report = diagnose(&nominal(), &trials, &DiagnoseSettings::default())?.report;
+    let seconds = t0.elapsed().as_secs_f64();
+    Ok(score(scenario, &trials, report, seconds)?)
+}
+
+/// Joins a report with the truth.
+pub fn score(
+    scenario: &Scenario,
+    trials: &[Trial],
+    report: Value,
+    seconds: f64,
+) -> Result<Outcome, Box<dyn std::error::Error>> {
+    let verdict = report["effect"].as_str().unwrap_or("?").to_string();
+    let floor = {
+        let f: Vec<f64> = report["noise_floor"]["rmse"]
+            .as_array()
+            .map(|a| a.iter().filter_map(Value::as_f64).collect())
+            .unwrap_or_default();
+        (f.iter().map(|v| v * v).sum::<f64>() / f.len().max(1) as f64).sqrt()
+    };
+    let nominal_model = Augmented::new(&nominal(), &[], &[])?;
+    let rmse_nominal = rmse_of(trials, &nominal_model)?;
+    let (correct, parameter_errors, oracle) = match &scenario.truth {
+        Truth::Null => (verdict == "none", vec![], rmse_nominal),
+        Truth::Decoy(_) => (verdict == "unknown", vec![], f64::NAN),
+        Truth::Effects(list) => {
+            let mut names: Vec<&str> = list.iter().map(|(e, _)| e.name()).collect();
+            names.sort_unstable();
+            let mut said: Vec<&str> = verdict.split('+').collect();
+            said.sort_unstable();
+            let correct = names == said;
+            let mut errs = Vec::new();
+            if correct {
+                // Relative error of each parameter; the frame offset as one vector (‖Δ‖ / ‖h‖).
+                for (e, p) in list {
+                    let est: Vec<f64> = e
+                        .parameter_names()
+                        .iter()
+                        .map(|n| report["parameters"][*n].as_f64().unwrap_or(f64::NAN))
+                        .collect();
+                    if *e == Effect::FrameOffset {
+                        let d: f64 = est
+                            .iter()
+                            .zip(p)
+                            .map(|(a, b)| (a - b).powi(2))
+                            .sum::<f64>()
+                            .sqrt();
+                        let n: f64 = p.iter().map(|b| b * b).sum::<f64>().sqrt();
+                        errs.push(d / n);
+                    } else {
+                        errs.push((est[0] - p[0]).abs() / p[0].abs());
+                    }
+                }
+            }
+            let effects: Vec<Effect> = list.iter().map(|(e, _)| *e).collect();
+            let params: Vec<f64> = list.iter().flat_map(|(_, p)| p.iter().copied()).collect();
+            let oracle = rmse_of(trials, &Augmented::new(&nominal(), &effects, &params)?)?;
+            (correct, errs, oracle)
+        }
+    };
+    let magnitude = if oracle.is_finite() {
+        (rmse_nominal.powi(2) - oracle.powi(2)).max(0.0).sqrt() / floor
+    } else {
+        f64::NAN
+    };
+    let oracle_shrink = if oracle.is_finite() {
+        1.0 - oracle / rmse_nominal
+    } else {
+        f64::NAN
+    };
+    Ok(Outcome {
+        scenario: scenario.clone(),
+        verdict,
+        correct,
+        parameter_errors,
+        magnitude,
+        shrink: report["gap"]["shrink"].as_f64().unwrap_or(f64::NAN),
+        oracle_shrink,
+        seconds,
+        report,
+    })
+}
+
+/// The scorecard of a set of outcomes, as JSON and as a Markdown table.
+pub fn scorecard(outcomes: &[Outcome]) -> (Value, String) {
+    let nulls: Vec<&Outcome> = outcomes
+        .iter()
+        .filter(|o| o.scenario.truth == Truth::Null)
+        .collect();
+    let singles: Vec<&Outcome> = outcomes
+        .iter()
+        .filter(|o| matches!(&o.scenario.truth, Truth::Effects(l) if l.len() == 1))
+        .collect();
+    let decoys: Vec<&Outcome> = outcomes
+        .iter()
+        .filter(|o| matches!(o.scenario.truth, Truth::Decoy(_)))
+        .collect();
+    let frac = |v: &[&Outcome], f: &dyn Fn(&Outcome) -> bool| {
+        if v.is_empty() {
+            f64::NAN
+        } else {
+            v.iter().filter(|o| f(o)).count() as f64 / v.len() as f64
+        }
+    };
+    let fpr = frac(&nulls, &|o| o.verdict != "none");
+    let strong: Vec<&Outcome> = singles
+        .iter()
+        .copied()
+        .filter(|o| o.magnitude >= 1.0)
+        .collect();
+    let accuracy = frac(&strong, &|o| o.correct);
+    let mut errs: Vec<f64> = singles
+        .iter()
+        .filter(|o| o.magnitude >= 3.0)
+        .flat_map(|o| o.parameter_errors.iter().copied())
+        .collect();
+    errs.sort_by(f64::total_cmp);
+    let median_err = if errs.is_empty() {
+        f64::NAN
+    } else {
+        errs[errs.len() / 2]
+    };
+    let mut ratios: Vec<f64> = strong
+        .iter()
+        .filter(|o| o.correct && o.oracle_shrink > 0.0)
+        .map(|o| o.shrink / o.oracle_shrink)
+        .collect();
+    ratios.sort_by(f64::total_cmp);
+    let median_ratio = if ratios.is_empty() {
+        f64::NAN
+    } else {
+        ratios[ratios.len() / 2]
+    };
+    let decoy_ok = frac(&decoys, &|o| o.verdict == "unknown");
+    let card = json!({
+        "scenarios": outcomes.len(),
+        "false_positive_rate_null": fpr,
+        "accuracy_single_effects_at_1x_floor": accuracy,
+        "single_effects_at_1x_floor": strong.len(),
+        "median_parameter_error_at_3x_floor": median_err,
+        "median_shrink_over_oracle_shrink": median_ratio,
+        "decoys_reported_unknown": decoy_ok,
+        "seconds_mean": outcomes.iter().map(|o| o.seconds).sum::<f64>() / outcomes.len().max(1) as f64,
+    });
+    let mut md = String::from(
+        "| scenario | truth magnitude (× floor) | verdict | correct | parameters | param. error | shrink | oracle shrink | s |\n|---|---|---|---|---|---|---|---|---|\n",
+    );
+    for o in outcomes {
+        md.push_str(&format!(
+            "| {} | {:.2} | {} | {} | {} | {} | {:.3} | {:.3} | {:.1} |\n",
+            o.scenario.name,
+            o.magnitude,
+            o.verdict,
+            if o.correct { "yes" } else { "**no**" },
+            o.report["parameters"],
+            o.parameter_errors
+                .iter()
+                .map(|e| format!("{:.1} %", 100.0 * e))
+                .collect::<Vec<_>>()
+                .join(", "),
+            o.shrink,
+            o.oracle_shrink,
+            o.seconds
+        ));
+    }
+    (card, md)
+}
