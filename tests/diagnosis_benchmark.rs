@@ -333,7 +333,7 @@ pub fn run(scenario: &Scenario, work: &Path) -> Result<Outcome, Box<dyn std::err
         .collect::<Result<_, _>>()?;
     let report = diagnose(&nominal(), &trials, &DiagnoseSettings::default())?.report;
     let seconds = t0.elapsed().as_secs_f64();
-    Ok(score(scenario, &trials, report, seconds)?)
+    score(scenario, &trials, report, seconds)
 }
 
 /// Joins a report with the truth.
