@@ -590,3 +590,41 @@ pub fn empirical<'py>(
     )?;
     PyTuple::new(py, [conn.into_any(), list.into_any()])
 }
+
+/// `_geoswim.diagnose(system, sources, ...)`: the sim-to-real diagnosis of
+/// `geoswim diagnose` (INTERFACES.md §7) as its JSON text. The body frame measured
+/// is the nominal system's base frame.
+#[pyfunction]
+#[pyo3(signature = (system, sources, *, rig=None, bootstrap=2, max_effects=2, seed=1))]
+pub fn diagnose<'py>(
+    py: Python<'py>,
+    system: &crate::system::PySystem,
+    sources: Vec<Bound<'py, PyAny>>,
+    rig: Option<&Bound<'py, PyDict>>,
+    bootstrap: usize,
+    max_effects: usize,
+    seed: u64,
+) -> PyResult<String> {
+    let sources: Vec<Source> = sources.iter().map(source).collect::<PyResult<_>>()?;
+    if sources.is_empty() {
+        return Err(PyValueError::new_err("diagnose needs at least one log"));
+    }
+    let spec = system.inner().spec().clone();
+    let mut options = trial_options(opt_rig(rig)?, None)?;
+    options.motion.base_frame = spec.base_frame;
+    let settings = geoswim_datadriven::diagnose::DiagnoseSettings {
+        bootstrap,
+        max_effects,
+        seed,
+        ..Default::default()
+    };
+    interruptible_data(py, move || {
+        let trials: Vec<Trial> = sources
+            .iter()
+            .map(|s| load(s, &options))
+            .collect::<DataResult<_>>()?;
+        let d = geoswim_datadriven::diagnose::diagnose(&spec, &trials, &settings)?;
+        serde_json::to_string(&d.report)
+            .map_err(|e| Error::data("diagnosis", format!("cannot serialise the report: {e}")))
+    })
+}

@@ -68,6 +68,7 @@ fn _geoswim(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(synth::synth, m)?)?;
     m.add_function(wrap_pyfunction!(empirical::load_trial, m)?)?;
     m.add_function(wrap_pyfunction!(empirical::empirical, m)?)?;
+    m.add_function(wrap_pyfunction!(empirical::diagnose, m)?)?;
     errors::register(m)?;
     Ok(())
 }

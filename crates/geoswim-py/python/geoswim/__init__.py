@@ -40,6 +40,7 @@ from ._geoswim import (
     StretchError,
     __version__,
 )
+from ._diagnose import Diagnosis, diagnose
 from ._empirical import EmpiricalResult, Trial, empirical, load_trial
 from ._gait import Gait
 from ._logs import (
@@ -92,11 +93,13 @@ __all__ = [
     "SweepOptimum",
     "SweepRow",
     "SweepTable",
+    "Diagnosis",
     "SynthResult",
     "System",
     "Trial",
     "__version__",
     "convert",
+    "diagnose",
     "empirical",
     "load_trial",
     "optimize",

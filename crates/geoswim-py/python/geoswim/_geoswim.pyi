@@ -244,3 +244,13 @@ def empirical(
     rig: Optional[dict[str, Any]] = None,
     base_frame: Optional[str] = None,
 ) -> tuple[EmpiricalConnection, list[dict[str, Any]]]: ...
+
+def diagnose(
+    system: System,
+    sources: list[Union[str, dict[str, Any]]],
+    *,
+    rig: Optional[dict[str, Any]] = None,
+    bootstrap: int = 2,
+    max_effects: int = 2,
+    seed: int = 1,
+) -> str: ...

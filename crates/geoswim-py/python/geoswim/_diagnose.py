@@ -1,0 +1,85 @@
+"""The sim-to-real diagnosis (INTERFACES.md section 7): ``geoswim diagnose`` from Python."""
+
+from __future__ import annotations
+
+import json
+import os
+from dataclasses import dataclass
+from typing import Any, Dict, List, Optional, Sequence, Union
+
+from . import _geoswim
+from ._empirical import LogLike, _source
+from ._logs import Log, RigLike, _rig_dict
+from ._system import System
+
+__all__ = ["Diagnosis", "diagnose"]
+
+
+@dataclass(frozen=True)
+class Diagnosis:
+    """What :func:`diagnose` found; :meth:`to_dict` is the JSON of INTERFACES.md section 7.
+
+    Attributes:
+        effect: ``none``, ``unknown``, or the library effect(s) (``elongation``,
+            ``drag-ratio``, ``head-drag``, ``frame-offset``; two joined by ``+``).
+        parameters: the fitted parameters with 95 % intervals (``b_ci95`` ...).
+        confidence: the BIC weight of the verdict among the relevant alternatives.
+        ranking: every effect with its cross-validated RMSE and delta BIC.
+        where: component, shape cells (alpha1, alpha2, gap) and gait phase of the gap.
+        gap: RMSE per component before and after on held-out gaits, and ``shrink``.
+    """
+
+    effect: str
+    parameters: Dict[str, Any]
+    confidence: float
+    ranking: List[Dict[str, Any]]
+    where: Dict[str, Any]
+    gap: Dict[str, Any]
+    report: Dict[str, Any]
+
+    def to_dict(self) -> Dict[str, Any]:
+        """The whole report (the ``--json`` output of ``geoswim diagnose``)."""
+        return json.loads(json.dumps(self.report))
+
+
+def diagnose(
+    system: System,
+    logs: Union[LogLike, Sequence[LogLike]],
+    *,
+    rig: Optional[RigLike] = None,
+    bootstrap: int = 2,
+    max_effects: int = 2,
+    seed: int = 1,
+) -> Diagnosis:
+    """Diagnose the gap between the nominal ``system`` and what the robot did in ``logs``:
+    ``geoswim diagnose --system S --data LOG ...`` (the same report).
+
+    Each log is one gait, held out in turn. For every library effect E with parameters
+    theta, the predicted body velocity xi = -A(alpha; theta) alpha_dot along the measured
+    shape path is fitted to the measured one (weighted by the noise floor), scored by
+    leave-one-log-out RMSE and delta BIC; the verdict is the best effect that is
+    significant and relevant, or ``none`` / ``unknown``.
+    """
+    items: Sequence[LogLike]
+    if isinstance(logs, (str, os.PathLike, Log)):
+        items = [logs]
+    else:
+        items = list(logs)
+    text = _geoswim.diagnose(
+        system._inner,
+        [_source(x) for x in items],
+        rig=_rig_dict(rig),
+        bootstrap=bootstrap,
+        max_effects=max_effects,
+        seed=seed,
+    )
+    report: Dict[str, Any] = json.loads(text)
+    return Diagnosis(
+        effect=str(report["effect"]),
+        parameters=dict(report["parameters"]),
+        confidence=float(report["confidence"]),
+        ranking=list(report["ranking"]),
+        where=dict(report["where"]),
+        gap=dict(report["gap"]),
+        report=report,
+    )

@@ -1,0 +1,55 @@
+"""geoswim.diagnose equals `geoswim diagnose --json` and finds a withheld elongation."""
+
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+from pathlib import Path
+
+import pytest
+
+import geoswim
+
+
+def _logs(tmp_path: Path) -> list[Path]:
+    truth = geoswim.System.preset("piecewise", elongation="quadratic:0.04")
+    paths = []
+    for i, (gait, period, periods) in enumerate(
+        [
+            (geoswim.Gait.lawnmower((-4.0, -4.0), (4.0, 4.0), 9), 16.0, 1.0),
+            (geoswim.Gait.circle(2.5), 1.0, 6.0),
+        ]
+    ):
+        p = tmp_path / f"log{i}.mcap"
+        geoswim.synth(truth, gait, period=period, periods=periods, noise_mm=0.3, seed=5 + i, out=p)
+        paths.append(p)
+    return paths
+
+
+def test_diagnose_finds_the_withheld_elongation_and_matches_the_cli(tmp_path: Path) -> None:
+    paths = _logs(tmp_path)
+    nominal = geoswim.System.preset("piecewise")
+    d = geoswim.diagnose(nominal, paths)
+    assert d.effect == "elongation"
+    assert d.parameters["kind"] == "quadratic"
+    assert abs(d.parameters["b"] - 0.04) < 0.006
+    assert d.to_dict()["gap"]["shrink"] == d.gap["shrink"]
+    exe = os.environ.get("GEOSWIM_BIN")
+    if not exe:
+        pytest.skip("GEOSWIM_BIN not set: no CLI to compare with")
+    out = subprocess.run(
+        [exe, "diagnose", "--system", "piecewise", "--data", *map(str, paths), "--out", str(tmp_path / "d"), "--json"],
+        check=True,
+        capture_output=True,
+        text=True,
+    )
+    cli = json.loads(out.stdout)
+    assert cli == d.to_dict()
+
+
+def test_diagnose_errors_are_mapped(tmp_path: Path) -> None:
+    with pytest.raises(FileNotFoundError):
+        geoswim.diagnose(geoswim.System.preset("piecewise"), [tmp_path / "missing.mcap"])
+    with pytest.raises(ValueError):
+        geoswim.diagnose(geoswim.System.preset("piecewise"), [])
