@@ -1,5 +1,6 @@
 //! Cross-crate integration tests: what the CLI layer writes, checked against
 //! the core library that computed it.
 
+mod convert;
 mod diagnosis;
 mod field_files;
