@@ -15,6 +15,7 @@ fn esc(s: &str) -> String {
 
 fn num(v: &Value) -> String {
     match v.as_f64() {
+        Some(x) if x.is_finite() && x.fract() == 0.0 && x.abs() < 1e9 => format!("{x:.0}"),
         Some(x) if x.is_finite() && (x.abs() >= 1e4 || (x != 0.0 && x.abs() < 1e-3)) => {
             format!("{x:.3e}")
         }

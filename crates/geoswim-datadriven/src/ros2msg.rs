@@ -240,26 +240,45 @@ impl MessageSchema {
     /// recursion.
     pub fn check(&self) -> Result<(), SchemaError> {
         let mut stack = Vec::new();
-        self.check_rec(&self.root, &mut stack)
+        let mut done = HashMap::new();
+        self.check_rec(&self.root, &mut stack, &mut done).map(|_| ())
     }
 
-    fn check_rec(&self, name: &str, stack: &mut Vec<String>) -> Result<(), SchemaError> {
+    /// Checks `name` and returns its nesting height (0: no message fields). `done` holds
+    /// the height of every type already checked, so a type used by many fields is walked
+    /// once (without it, a chain of types each using the next twice is 2^depth work).
+    fn check_rec(
+        &self,
+        name: &str,
+        stack: &mut Vec<String>,
+        done: &mut HashMap<String, usize>,
+    ) -> Result<usize, SchemaError> {
         if stack.iter().any(|s| s == name) {
             return Err(serr(format!("type '{name}' contains itself")));
+        }
+        if let Some(&h) = done.get(name) {
+            if stack.len() + h > 64 {
+                return Err(serr("types are nested more than 64 deep"));
+            }
+            return Ok(h);
         }
         if stack.len() > 64 {
             return Err(serr("types are nested more than 64 deep"));
         }
         let def = self.get(name)?;
         stack.push(name.to_string());
+        let mut height = 0;
         for f in &def.fields {
             if let BaseType::Message(m) = &f.base {
-                self.check_rec(m, stack)
+                let h = self
+                    .check_rec(m, stack, done)
                     .map_err(|e| serr(format!("{name}.{}: {}", f.name, e.message)))?;
+                height = height.max(h + 1);
             }
         }
         stack.pop();
-        Ok(())
+        done.insert(name.to_string(), height);
+        Ok(height)
     }
 }
 
@@ -518,11 +537,13 @@ fn parse_array_suffix(ty: &str) -> Result<(&str, ArrayKind), String> {
                 .map_err(|_| format!("'{ty}': bad array bound '{n}'"))?,
         )
     } else {
-        ArrayKind::Fixed(
-            inner
-                .parse()
-                .map_err(|_| format!("'{ty}': bad array size '{inner}'"))?,
-        )
+        // IDL arrays need a positive size; a zero-size one would also make a zero-width
+        // message, which defeats the decoder's bytes-left bounds on work.
+        match inner.parse() {
+            Ok(0) => return Err(format!("'{ty}': a fixed array needs a positive size")),
+            Ok(n) => ArrayKind::Fixed(n),
+            Err(_) => return Err(format!("'{ty}': bad array size '{inner}'")),
+        }
     };
     Ok((base, kind))
 }

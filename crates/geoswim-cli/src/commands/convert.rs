@@ -11,14 +11,16 @@ use geoswim_datadriven::mcap_log::{
     GeoswimLogOut, LogCompression, LogWriteOptions, read_log, write_log,
 };
 use geoswim_datadriven::rig::Rig;
+use geoswim_datadriven::trial::{TrialOptions, trial_from_markers};
 use serde_json::json;
 
 /// Convert a recording (Motive CSV, Vicon CSV, C3D, tidy CSV or a foreign MCAP) to a geoswim log.
 ///
 /// Units become metres and the world z axis up (declared axis checked against the
 /// principal plane of the markers); frames are sorted, exact duplicates dropped; gaps stay
-/// gaps (the log lists only visible markers). The input is never modified; the output is
-/// written atomically.
+/// gaps (the log lists only visible markers). With a rig (--rig, or the input log's record)
+/// the log also gets `/geoswim/state`: pose, body velocity, shape and shape velocity per
+/// frame. The input is never modified; the output is written atomically.
 #[derive(Debug, Args)]
 pub struct ConvertCommand {
     /// Input recording.
@@ -124,11 +126,22 @@ impl ConvertCommand {
         for w in &report.warnings {
             eprintln!("warning: {w}");
         }
+        // With a rig, the log also carries the measured state of every frame (/geoswim/state).
+        let states = match &rig {
+            Some(r) => {
+                let trial = trial_from_markers(&self.input, &markers, r, &TrialOptions::default())
+                    .with_context(|| {
+                        format!("measuring shape and motion of {}", self.input.display())
+                    })?;
+                trial.motion.to_states()
+            }
+            None => Vec::new(),
+        };
         write_log(
             &self.output,
             &GeoswimLogOut {
                 markers: &markers,
-                states: &[],
+                states: &states,
                 rig: rig.as_ref(),
                 metadata: Some(&meta),
             },

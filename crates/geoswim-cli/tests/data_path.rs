@@ -1,0 +1,194 @@
+//! The data-path commands end to end: synth → empirical and diagnose, their files and errors.
+use std::path::PathBuf;
+use std::process::{Command, Output};
+
+fn geoswim(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_geoswim"))
+        .args(args)
+        .env("RUST_BACKTRACE", "0")
+        .output()
+        .expect("the geoswim binary runs")
+}
+
+fn temp_dir(name: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("geoswim-data-test-{}-{name}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    std::fs::create_dir_all(&d).expect("temp dir");
+    d
+}
+
+fn ok(o: &Output) {
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+}
+
+#[test]
+fn synth_empirical_and_diagnose_write_what_the_interfaces_promise() {
+    let d = temp_dir("pipeline");
+    let (lm, circle) = (d.join("lm.mcap"), d.join("circle.mcap"));
+    let s = |x: &PathBuf| x.display().to_string();
+    ok(&geoswim(&[
+        "synth",
+        "--system",
+        "piecewise",
+        "--elongation",
+        "quadratic:0.04",
+        "--gait",
+        "lawnmower",
+        "--extent",
+        "4",
+        "--lanes",
+        "9",
+        "--period",
+        "16",
+        "--periods",
+        "1",
+        "--noise-mm",
+        "0.3",
+        "--out",
+        &s(&lm),
+    ]));
+    ok(&geoswim(&[
+        "synth",
+        "--system",
+        "piecewise",
+        "--elongation",
+        "quadratic:0.04",
+        "--gait",
+        "circle",
+        "--radius",
+        "2.5",
+        "--periods",
+        "6",
+        "--noise-mm",
+        "0.3",
+        "--seed",
+        "2",
+        "--out",
+        &s(&circle),
+        "--truth",
+        &s(&d.join("truth.csv")),
+    ]));
+    assert!(d.join("truth.csv").exists());
+    // empirical: INTERFACES.md §6 arrays and the plots
+    let emp = d.join("emp");
+    let o = geoswim(&[
+        "empirical",
+        "--data",
+        &s(&lm),
+        "--grid",
+        "9",
+        "--range",
+        "-3.5,3.5",
+        "--system",
+        "piecewise",
+        "--holdout",
+        &s(&circle),
+        "--out",
+        &s(&emp),
+        "--json",
+    ]);
+    ok(&o);
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout).expect("JSON");
+    assert!(v["supported"].as_u64().unwrap_or(0) > 40, "{v}");
+    assert!(
+        v["holdout"]["rmse_relative"][1].as_f64().unwrap_or(1.0) < 0.2,
+        "{v}"
+    );
+    let names = geoswim_tests_npz_names(&emp.join("empirical.npz"));
+    for key in [
+        "alpha1",
+        "alpha2",
+        "A",
+        "supported",
+        "k",
+        "radius",
+        "rcond",
+        "stderr",
+    ] {
+        assert!(
+            names.iter().any(|n| n == key),
+            "empirical.npz lacks {key}: {names:?}"
+        );
+    }
+    for f in [
+        "empirical_A_x.png",
+        "model_A_x.png",
+        "support.png",
+        "holdout_velocity_y.png",
+    ] {
+        assert!(emp.join(f).exists(), "{f}");
+    }
+    // diagnose: INTERFACES.md §7 keys, diagnosis.json, report.html with inline figures
+    let diag = d.join("diag");
+    let o = geoswim(&[
+        "diagnose",
+        "--system",
+        "piecewise",
+        "--data",
+        &s(&lm),
+        &s(&circle),
+        "--out",
+        &s(&diag),
+        "--json",
+    ]);
+    ok(&o);
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout).expect("JSON");
+    for key in [
+        "effect",
+        "parameters",
+        "confidence",
+        "ranking",
+        "where",
+        "gap",
+    ] {
+        assert!(!v[key].is_null(), "missing {key}");
+    }
+    assert_eq!(v["effect"], "elongation", "{}", v["ranking"]);
+    assert!(
+        (v["parameters"]["b"].as_f64().unwrap_or(0.0) - 0.04).abs() < 0.006,
+        "{}",
+        v["parameters"]
+    );
+    assert!(v["gap"]["shrink"].as_f64().unwrap_or(0.0) > 0.5);
+    assert!(v["where"]["component"].is_string() && v["where"]["shape_cells"].is_array());
+    let html = std::fs::read_to_string(diag.join("report.html")).expect("report");
+    assert!(
+        html.contains("id=\"verdict\"") && html.contains("<svg") && html.contains("elongation")
+    );
+    let saved: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(diag.join("diagnosis.json")).expect("json"))
+            .expect("parse");
+    assert_eq!(saved, v);
+    // bad input: a nominal model with three shape variables, and a missing log
+    let o = geoswim(&[
+        "diagnose",
+        "--system",
+        "piecewise",
+        "--data",
+        &s(&d.join("missing.mcap")),
+        "--out",
+        &s(&diag),
+    ]);
+    assert_eq!(o.status.code(), Some(1));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("missing.mcap"));
+    let _ = std::fs::remove_dir_all(&d);
+}
+
+/// Array names of an npz (a zip of `.npy` files).
+fn geoswim_tests_npz_names(path: &std::path::Path) -> Vec<String> {
+    let bytes = std::fs::read(path).expect("npz");
+    // Local file headers: "PK\x03\x04", name length at offset 26, name at 30.
+    let mut names = Vec::new();
+    let mut i = 0;
+    while i + 30 <= bytes.len() {
+        if &bytes[i..i + 4] == b"PK\x03\x04" {
+            let n = u16::from_le_bytes([bytes[i + 26], bytes[i + 27]]) as usize;
+            let name = String::from_utf8_lossy(&bytes[i + 30..i + 30 + n]).into_owned();
+            names.push(name.trim_end_matches(".npy").to_string());
+            i += 30 + n;
+        } else {
+            i += 1;
+        }
+    }
+    names
+}
