@@ -154,7 +154,7 @@ pub fn full_scenarios() -> Vec<Scenario> {
         }
         for b in [0.03, 0.1] {
             push(
-                format!("elongation |κ| b = {b} ({noise} mm)"),
+                format!("elongation abs(κ) b = {b} ({noise} mm)"),
                 Truth::Effects(vec![(Effect::ElongationAbsolute, vec![b])]),
                 noise,
             );
