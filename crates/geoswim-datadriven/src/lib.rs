@@ -7,6 +7,7 @@
 //! - [`mcap_log`]: reading any ROS 2 MCAP mocap log and writing the geoswim log,
 //!   built on [`ros2msg`] (schema text) and [`cdr`] (message decoding);
 //! - [`import`]: Motive CSV, Vicon CSV, C3D and tidy CSV importers;
+//! - [`convert`]: any recording to the geoswim log (`geoswim convert`);
 //! - [`clean`]: time order, duplicates, axes to z up, short gaps;
 //! - [`rig`]: which markers sit on which actuator (`geoswim.rig`);
 //! - [`identity`]: marker identities rebuilt from geometry and motion (unlabelled, hopping or swapped columns);
@@ -23,6 +24,7 @@
 
 pub mod cdr;
 pub mod clean;
+pub mod convert;
 pub mod diagnose;
 pub mod differentiate;
 pub mod empirical;

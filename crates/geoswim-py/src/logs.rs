@@ -12,7 +12,8 @@
 use std::collections::BTreeMap;
 use std::path::PathBuf;
 
-use geoswim_datadriven::clean::{CleanReport, CleanSettings, UpAxis, clean};
+use geoswim_datadriven::clean::{CleanReport, UpAxis};
+use geoswim_datadriven::convert::{ConvertOptions, convert as dd_convert};
 use geoswim_datadriven::import::{Format, ImportOptions, LengthUnit, read_recording_with};
 use geoswim_datadriven::markers::{MarkerTrajectories, Provenance};
 use geoswim_datadriven::mcap_log::{
@@ -27,8 +28,8 @@ use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyList};
 
-use crate::errors::{ConfigError, RigError, data_err};
-use crate::system::{detached_data, detached_with, interruptible_data};
+use crate::errors::{ConfigError, data_err};
+use crate::system::{detached_data, interruptible_data};
 
 // ------------------------------------------------------------------------- markers
 
@@ -442,43 +443,8 @@ pub fn write_log(
     })
 }
 
-fn looks_like_mcap(path: &std::path::Path) -> geoswim_datadriven::Result<bool> {
-    use std::io::Read;
-    let mut head = [0u8; 5];
-    let mut f = std::fs::File::open(path).map_err(|e| Error::io(path, e))?;
-    let n = f.read(&mut head).map_err(|e| Error::io(path, e))?;
-    Ok(n == 5 && &head == b"\x89MCAP")
-}
-
-/// What a conversion produced (the CLI's `--json` summary, plus the warnings).
-struct Converted {
-    markers: MarkerTrajectories,
-    report: CleanReport,
-}
-
-/// Why a conversion stopped before writing.
-enum ConvertError {
-    Data(Error),
-    NoMarkers(String),
-    RigMarker(String),
-}
-
-impl From<Error> for ConvertError {
-    fn from(e: Error) -> Self {
-        ConvertError::Data(e)
-    }
-}
-
-fn convert_err(e: ConvertError) -> PyErr {
-    match e {
-        ConvertError::Data(e) => data_err(e),
-        ConvertError::NoMarkers(m) => crate::errors::LogError::new_err(m),
-        ConvertError::RigMarker(m) => RigError::new_err(m),
-    }
-}
-
-/// `_geoswim.convert(...)`: `geoswim convert IN OUT.mcap` (same steps, same
-/// file); returns the CLI's `--json` summary as a dict.
+/// `_geoswim.convert(...)`: `geoswim convert IN OUT.mcap` through the same
+/// [`geoswim_datadriven::convert::convert`]; returns the CLI's `--json` summary as JSON text.
 #[pyfunction]
 #[pyo3(signature = (input, output, format=None, units=None, up="auto", rig=None, rig_path=None, compression="zstd", lenient=false))]
 pub fn convert<'py>(
@@ -492,101 +458,31 @@ pub fn convert<'py>(
     rig_path: Option<PathBuf>,
     compression: &str,
     lenient: bool,
-) -> PyResult<Bound<'py, PyDict>> {
+) -> PyResult<String> {
     let compression = self::compression(compression)?;
     let up: UpAxis = up.parse().map_err(data_err)?;
     let rig_override = opt_rig(rig)?;
-    let format_is_mcap = format.as_deref() == Some("mcap");
-    let options = if format_is_mcap {
+    let force_mcap = format.as_deref() == Some("mcap");
+    let import = if force_mcap {
         ImportOptions::default()
     } else {
         import_options(format.as_deref(), units.as_deref(), lenient)?
     };
-    let (inp, out) = (input.clone(), output.clone());
-    let run = move || -> Result<Converted, ConvertError> {
-        let (raw, log_rig) =
-            if format_is_mcap || (options.format.is_none() && looks_like_mcap(&inp)?) {
-                let log = dd_read_log(&inp)?;
-                let channels = log
-                    .channels
-                    .iter()
-                    .map(|c| format!("{} [{}]", c.topic, c.schema_name))
-                    .collect::<Vec<_>>()
-                    .join(", ");
-                let markers = log.markers.ok_or_else(|| {
-                    ConvertError::NoMarkers(format!(
-                        "{}: no marker channel (channels: {channels})",
-                        inp.display()
-                    ))
-                })?;
-                (markers, log.rig)
-            } else {
-                (read_recording_with(&inp, &options)?, None)
-            };
-        let (markers, report) = clean(
-            &raw,
-            &CleanSettings {
-                up,
-                max_gap_frames: 0,
-                ..Default::default()
-            },
-        )?;
+    detached_data(py, move || {
         let rig = match (&rig_path, rig_override) {
             (Some(p), _) => Some(Rig::from_toml_file(p)?),
-            (None, Some(r)) => Some(r),
-            (None, None) => log_rig,
+            (None, r) => r,
         };
-        if let Some(r) = &rig {
-            for l in r.marker_labels() {
-                if markers.marker_index(&l).is_none() && markers.labels_stable {
-                    return Err(ConvertError::RigMarker(format!(
-                        "the rig names marker '{l}', which {} does not have",
-                        inp.display()
-                    )));
-                }
-            }
-        }
-        let mut meta = BTreeMap::new();
-        meta.insert(
-            "source_format".to_string(),
-            markers.provenance.source_format.clone(),
-        );
-        meta.insert("source_file".to_string(), inp.display().to_string());
-        meta.insert("axis_map".to_string(), report.axis_map.clone());
-        meta.insert("up_axis_source".to_string(), report.up_axis_source.clone());
-        meta.insert("units".to_string(), "SI".to_string());
-        dd_write_log(
-            &out,
-            &GeoswimLogOut {
-                markers: &markers,
-                states: &[],
-                rig: rig.as_ref(),
-                metadata: Some(&meta),
-            },
-            &LogWriteOptions {
-                compression,
-                ..Default::default()
-            },
-        )?;
-        Ok(Converted { markers, report })
-    };
-    let Converted { markers, report } = detached_with(py, run, convert_err)?;
-    let d = PyDict::new(py);
-    d.set_item("input", input.display().to_string())?;
-    d.set_item("output", output.display().to_string())?;
-    d.set_item("format", &markers.provenance.source_format)?;
-    d.set_item("frames", markers.n_frames())?;
-    d.set_item("markers", markers.n_markers())?;
-    d.set_item("labels_stable", markers.labels_stable)?;
-    d.set_item("rate_hz", markers.nominal_rate_hz)?;
-    d.set_item("source_units", &markers.provenance.source_units)?;
-    d.set_item("axis_map", &report.axis_map)?;
-    d.set_item("up_axis_source", &report.up_axis_source)?;
-    d.set_item("planarity", report.planarity)?;
-    d.set_item("duplicates_dropped", report.duplicates_dropped)?;
-    d.set_item("reordered", report.reordered)?;
-    d.set_item("warnings", report.warnings.clone())?;
-    Ok(d)
+        let options = ConvertOptions {
+            import,
+            force_mcap,
+            up,
+            rig,
+            compression,
+        };
+        let converted = dd_convert(&input, &output, &options)?;
+        Ok(converted.summary(&input, &output).to_string())
+    })
 }
 
 /// The dict of a cleaning report.

@@ -52,19 +52,6 @@ where
     )
 }
 
-/// As [`detached`], for a closure with its own error type, mapped by `map`.
-pub(crate) fn detached_with<T, E, F>(py: Python<'_>, f: F, map: fn(E) -> PyErr) -> PyResult<T>
-where
-    T: Send,
-    E: Send,
-    F: FnOnce() -> Result<T, E> + Send,
-{
-    settle(
-        py.detach(|| std::panic::catch_unwind(AssertUnwindSafe(f))),
-        map,
-    )
-}
-
 /// The outcome of a call run under `catch_unwind`, as a Python result.
 fn settle<T, E>(outcome: std::thread::Result<Result<T, E>>, map: fn(E) -> PyErr) -> PyResult<T> {
     match outcome {

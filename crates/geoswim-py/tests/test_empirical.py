@@ -139,7 +139,9 @@ def test_empirical_errors(tmp_path: Path, lawnmower: Path) -> None:
     take = motive / "hmv-s16_sample_optitrack_take_fmt1.21.csv"
     with pytest.raises(geoswim.RigError, match="geoswim.rig"):
         geoswim.load_trial(take)
-    with pytest.raises(geoswim.DataError, match="a1:0"):
+    # The take's labels are not the rig's, so identities are rebuilt from the rig's
+    # distances; none of its markers is spaced like a 0.2 m two-actuator snake.
+    with pytest.raises(geoswim.DataError, match="hmv-s16_sample_optitrack_take_fmt1.21.csv.*spaced like the rig"):
         geoswim.load_trial(take, rig=geoswim.Rig.piecewise_default(2, 0.2))
     with pytest.raises(geoswim.ConfigError, match="rcond"):
         geoswim.empirical(lawnmower, rcond=1.5)

@@ -82,7 +82,7 @@ where
                 r = rn;
                 cost = cn;
                 mu = (mu * 0.3).max(1e-9);
-                improved = rel > 1e-9;
+                improved = rel > 1e-7;
                 break;
             }
             mu *= 10.0;

@@ -76,7 +76,7 @@ pub struct DiagnoseSettings {
 impl Default for DiagnoseSettings {
     fn default() -> Self {
         DiagnoseSettings {
-            max_frames_per_trial: 1500,
+            max_frames_per_trial: 1000,
             bootstrap: 2,
             seed: 1,
             bic_threshold: 10.0,
@@ -472,7 +472,7 @@ pub fn diagnose_with_progress(
                 eval,
                 &full.params,
                 &bounds,
-                settings.max_iterations.min(10),
+                settings.max_iterations.min(6),
             )?;
             cv_pred.push(predict(
                 nominal,

@@ -39,7 +39,8 @@ class Diagnosis:
 
     def to_dict(self) -> Dict[str, Any]:
         """The whole report (the ``--json`` output of ``geoswim diagnose``)."""
-        return json.loads(json.dumps(self.report))
+        copy: Dict[str, Any] = json.loads(json.dumps(self.report))
+        return copy
 
 
 def diagnose(

@@ -15,6 +15,7 @@ int64 nanoseconds; ``times`` is seconds from the first frame.
 
 from __future__ import annotations
 
+import json
 import os
 from dataclasses import dataclass, field
 from typing import Any, Dict, List, Mapping, Optional, Sequence, Tuple, Union
@@ -504,7 +505,7 @@ def convert(
         rig_path = os.fspath(rig)
     else:
         rig_d = _rig_dict(rig)
-    return _geoswim.convert(
+    summary: Dict[str, Any] = json.loads(_geoswim.convert(
         os.fspath(input),
         os.fspath(output),
         format,
@@ -514,4 +515,5 @@ def convert(
         rig_path,
         compression,
         lenient,
-    )
+    ))
+    return summary
