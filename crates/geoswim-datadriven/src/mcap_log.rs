@@ -1485,8 +1485,17 @@ pub fn write_log_bytes(log: &GeoswimLogOut<'_>, options: &LogWriteOptions) -> Re
     let name = Path::new("<memory>");
     let compression = match options.compression {
         LogCompression::None => None,
+        #[cfg(feature = "zstd")]
         LogCompression::Zstd => Some(mcap::Compression::Zstd),
+        #[cfg(feature = "lz4")]
         LogCompression::Lz4 => Some(mcap::Compression::Lz4),
+        #[allow(unreachable_patterns)]
+        other => {
+            return Err(Error::invalid(
+                "compression",
+                format!("{other:?} needs geoswim-datadriven built with that feature"),
+            ));
+        }
     };
     let mut w = mcap::WriteOptions::new()
         .profile("ros2")

@@ -241,7 +241,8 @@ impl MessageSchema {
     pub fn check(&self) -> Result<(), SchemaError> {
         let mut stack = Vec::new();
         let mut done = HashMap::new();
-        self.check_rec(&self.root, &mut stack, &mut done).map(|_| ())
+        self.check_rec(&self.root, &mut stack, &mut done)
+            .map(|_| ())
     }
 
     /// Checks `name` and returns its nesting height (0: no message fields). `done` holds

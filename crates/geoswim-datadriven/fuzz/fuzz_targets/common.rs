@@ -1,4 +1,4 @@
-// Shared by the cdr targets (included with `#[path]`-less `mod common;` from each target).
+// Shared by the cdr target (`mod common;` in fuzz_targets/cdr.rs).
 use geoswim_datadriven::cdr::{self, CompiledType, FieldKind, Plan, Sink};
 use geoswim_datadriven::ros2msg::ArrayKind;
 
@@ -66,7 +66,11 @@ impl<'a> Sink<'a> for Count {
 pub fn decode_all(ty: &CompiledType, msg: &[u8]) {
     let generic = cdr::decode_value(ty, msg);
     let paths = all_paths(ty);
-    let all: Vec<(&str, u16)> = paths.iter().enumerate().map(|(i, p)| (p.as_str(), i as u16)).collect();
+    let all: Vec<(&str, u16)> = paths
+        .iter()
+        .enumerate()
+        .map(|(i, p)| (p.as_str(), i as u16))
+        .collect();
     let half: Vec<(&str, u16)> = all.iter().copied().step_by(2).collect();
     for wants in [&all[..], &half[..], &[][..]] {
         let plan = Plan::compile(ty, wants);

@@ -9,6 +9,10 @@ use libfuzzer_sys::fuzz_target;
 
 fuzz_target!(|data: &[u8]| {
     let _ = std::hint::black_box(parse_motive_csv(data, "fuzz.csv"));
-    let _ = std::hint::black_box(read_motive_take(data, "fuzz.csv", &ImportOptions::default()));
+    let _ = std::hint::black_box(read_motive_take(
+        data,
+        "fuzz.csv",
+        &ImportOptions::default(),
+    ));
     let _ = std::hint::black_box(parse_tidy_csv(data, "fuzz.csv"));
 });
