@@ -27,6 +27,9 @@ pub struct SystemArgs {
     /// Override the body length L.
     #[arg(long, value_name = "L")]
     pub length: Option<f64>,
+    /// Override the isotropic head point drag c_head (PHYSICS.md §6).
+    #[arg(long, value_name = "C")]
+    pub head_drag: Option<f64>,
 }
 
 impl SystemArgs {
@@ -39,6 +42,7 @@ impl SystemArgs {
             drag_coefficient: None,
             base_frame: None,
             length: None,
+            head_drag: None,
         }
     }
 
@@ -70,6 +74,9 @@ impl SystemArgs {
         }
         if let Some(l) = self.length {
             spec.length = l;
+        }
+        if let Some(c) = self.head_drag {
+            spec.head_drag = c;
         }
         Ok(spec)
     }

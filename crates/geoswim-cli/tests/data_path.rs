@@ -192,3 +192,33 @@ fn geoswim_tests_npz_names(path: &std::path::Path) -> Vec<String> {
     }
     names
 }
+
+#[test]
+fn head_drag_override_changes_the_connection() {
+    let at = |extra: &[&str]| -> serde_json::Value {
+        let mut args = vec![
+            "connection",
+            "--system",
+            "piecewise",
+            "--at",
+            "1,0.5",
+            "--json",
+        ];
+        args.extend_from_slice(extra);
+        let o = geoswim(&args);
+        ok(&o);
+        serde_json::from_slice(&o.stdout).expect("JSON")
+    };
+    let (plain, head) = (at(&[]), at(&["--head-drag", "0.4"]));
+    assert_ne!(plain["local_connection"], head["local_connection"]);
+    let o = geoswim(&[
+        "connection",
+        "--system",
+        "piecewise",
+        "--at",
+        "1,0.5",
+        "--head-drag=-1",
+    ]);
+    assert_eq!(o.status.code(), Some(1));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("head_drag"));
+}
