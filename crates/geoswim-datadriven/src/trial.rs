@@ -70,19 +70,7 @@ pub fn load_trial(path: &Path, options: &TrialOptions) -> Result<Trial> {
             Vec::new(),
         )
     };
-    let rig = match (&options.rig, log_rig) {
-        (Some(r), _) => r.clone(),
-        (None, Some(r)) => r,
-        (None, None) => {
-            return Err(Error::Rig {
-                origin: path.display().to_string(),
-                field: "(all)".into(),
-                message:
-                    "the file has no geoswim.rig metadata record; give the rig with --rig FILE.toml"
-                        .into(),
-            });
-        }
-    };
+    let rig = choose_rig(path, options.rig.as_ref(), log_rig, "--rig FILE.toml")?;
     rig.validate(&path.display().to_string())?;
     match markers {
         Some(raw) => trial_from_markers(path, &raw, &rig, options),
@@ -134,4 +122,25 @@ pub fn trial_from_markers(
         clean_report,
         motion,
     })
+}
+
+/// The rig of a trial: the one given, else the one the log records; `hint` tells the user
+/// how to give one (`--rig FILE.toml`, `rig=...`).
+pub fn choose_rig(
+    path: &Path,
+    given: Option<&Rig>,
+    recorded: Option<Rig>,
+    hint: &str,
+) -> Result<Rig> {
+    match (given, recorded) {
+        (Some(r), _) => Ok(r.clone()),
+        (None, Some(r)) => Ok(r),
+        (None, None) => Err(Error::Rig {
+            origin: path.display().to_string(),
+            field: "(all)".into(),
+            message: format!(
+                "the file has no geoswim.rig metadata record; give the rig with {hint}"
+            ),
+        }),
+    }
 }

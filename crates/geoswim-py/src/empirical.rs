@@ -75,18 +75,8 @@ fn trial_from_parts(
     log_rig: Option<Rig>,
     options: &TrialOptions,
 ) -> DataResult<Trial> {
-    let rig = match (&options.rig, log_rig) {
-        (Some(r), _) => r.clone(),
-        (None, Some(r)) => r,
-        (None, None) => {
-            return Err(Error::Rig {
-                origin: path.display().to_string(),
-                field: "(all)".into(),
-                message: "the log has no geoswim.rig metadata record; give the rig with rig=..."
-                    .into(),
-            });
-        }
-    };
+    let rig =
+        geoswim_datadriven::trial::choose_rig(&path, options.rig.as_ref(), log_rig, "rig=...")?;
     geoswim_datadriven::trial::trial_from_markers(&path, raw, &rig, options)
 }
 

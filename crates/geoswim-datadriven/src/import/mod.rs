@@ -271,6 +271,21 @@ pub(crate) fn show_cell(cell: &[u8]) -> String {
     String::from_utf8_lossy(cell).chars().take(40).collect()
 }
 
+/// The frame number in the first cell of a data row; an error names the line.
+pub(crate) fn frame_number(name: &str, rec: &csv::ByteRecord) -> Result<u64> {
+    let cell = rec.get(0).unwrap_or(b"");
+    std::str::from_utf8(cell)
+        .ok()
+        .and_then(|s| s.trim().parse().ok())
+        .ok_or_else(|| {
+            Error::format(
+                name,
+                format!("line {}, column 1 (Frame)", line_of(rec)),
+                format!("'{}' is not a frame number", show_cell(cell)),
+            )
+        })
+}
+
 /// The 1-based line of the record the reader returned last.
 pub(crate) fn line_of(rec: &csv::ByteRecord) -> u64 {
     rec.position().map_or(0, |p| p.line())

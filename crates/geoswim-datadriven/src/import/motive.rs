@@ -43,7 +43,10 @@
 use std::collections::BTreeMap;
 use std::io::Read;
 
-use super::{ImportOptions, LengthUnit, csv_error, line_of, parse_cell, seconds_to_ns, show_cell};
+use super::{
+    ImportOptions, LengthUnit, csv_error, frame_number, line_of, parse_cell, seconds_to_ns,
+    show_cell,
+};
 use crate::error::{Error, Result};
 use crate::markers::{MarkerTrajectories, Provenance};
 
@@ -441,17 +444,7 @@ fn read_take<R: Read>(
         .map_err(|e| csv_error(name, e))?
     {
         let line = line_of(&rec);
-        let cell0 = rec.get(0).unwrap_or(b"");
-        let frame: u64 = std::str::from_utf8(cell0)
-            .ok()
-            .and_then(|s| s.trim().parse().ok())
-            .ok_or_else(|| {
-                Error::format(
-                    name,
-                    format!("line {line}, column 1 (Frame)"),
-                    format!("'{}' is not a frame number", show_cell(cell0)),
-                )
-            })?;
+        let frame = frame_number(name, &rec)?;
         let tcell = rec.get(1).unwrap_or(b"");
         let t_file = match parse_cell(tcell, false) {
             Ok(Some(t)) => t,

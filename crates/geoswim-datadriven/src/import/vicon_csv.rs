@@ -24,7 +24,8 @@ use std::collections::BTreeMap;
 use std::io::{BufRead, BufReader, Read};
 
 use super::{
-    ImportOptions, LengthUnit, csv_error, line_of, parse_cell, seconds_to_ns, show_cell, text_cell,
+    ImportOptions, LengthUnit, csv_error, frame_number, line_of, parse_cell, seconds_to_ns,
+    show_cell, text_cell,
 };
 use crate::error::{Error, Result};
 use crate::markers::{MarkerTrajectories, Provenance};
@@ -278,17 +279,7 @@ pub fn read_vicon_csv_from<R: Read>(
             break;
         }
         let line = line_of(&rec);
-        let c0 = rec.get(0).unwrap_or(b"");
-        let frame: u64 = std::str::from_utf8(c0)
-            .ok()
-            .and_then(|s| s.trim().parse().ok())
-            .ok_or_else(|| {
-                Error::format(
-                    name,
-                    format!("line {line}, column 1 (Frame)"),
-                    format!("'{}' is not a frame number", show_cell(c0)),
-                )
-            })?;
+        let frame = frame_number(name, &rec)?;
         let c1 = rec.get(1).unwrap_or(b"");
         match std::str::from_utf8(c1).ok().map(str::trim) {
             Some("0") | Some("") => {}
