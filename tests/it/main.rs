@@ -3,4 +3,5 @@
 
 mod convert;
 mod diagnosis;
+mod docs;
 mod field_files;

@@ -4,7 +4,7 @@ use clap::{Parser, Subcommand};
 
 use crate::commands::{
     connection::ConnectionCommand, convert::ConvertCommand, coords::CoordsCommand,
-    demo::DemoCommand, diagnose::DiagnoseCommand, empirical::EmpiricalCommand,
+    demo::DemoCommand, diagnose::DiagnoseCommand, empirical::EmpiricalCommand, man::ManCommand,
     optimize::OptimizeCommand, simulate::SimulateCommand, sweep::SweepCommand, synth::SynthCommand,
 };
 
@@ -14,7 +14,15 @@ use crate::commands::{
 /// variables), body lengths and radians. JSON goes to stdout with --json,
 /// messages to stderr, files to --out DIR.
 #[derive(Debug, Parser)]
-#[command(name = "geoswim", version, about, long_about)]
+#[command(
+    name = "geoswim",
+    version,
+    about,
+    long_about,
+    after_help = "Exit codes: 0 success, 1 failure (bad input or data), 2 usage error. \
+                  More with --help.",
+    after_long_help = crate::errors::EXIT_CODES_HELP
+)]
 pub struct Cli {
     /// What to do.
     #[command(subcommand)]
@@ -101,6 +109,14 @@ pub enum Command {
     ///   geoswim demo --out geoswim-demo
     #[command(verbatim_doc_comment)]
     Demo(DemoCommand),
+    /// Write the command-line reference docs/cli.md (and roff man pages) from this command tree.
+    ///
+    /// Examples:
+    ///   geoswim man
+    ///   geoswim man --out cli.md --roff man/man1
+    ///   geoswim man --check
+    #[command(verbatim_doc_comment)]
+    Man(ManCommand),
 }
 
 impl Command {
@@ -118,6 +134,7 @@ impl Command {
             Command::Simulate(c) => c.run(),
             Command::Optimize(c) => c.run(),
             Command::Sweep(c) => c.run(),
+            Command::Man(c) => c.run(),
         }
     }
 }

@@ -5,13 +5,17 @@
 //! drawn here, from data already computed by geoswim-core; compute
 //! functions never take plotting flags.
 //!
-//! Exit codes of the binary: 0 success, 1 failure (bad input or a
-//! computation that cannot be done), 2 usage error (from clap).
+//! Exit codes of the binary ([`errors`]): 0 success, 1 failure (bad input,
+//! unusable data or a computation that cannot be done), 2 usage error (from
+//! clap). A failure prints one short chain on stderr, `error: <what>: <cause>`,
+//! naming the file, field, shape or time stamp, and a `hint:` line where the
+//! fix is known.
 
 pub mod atomic;
 pub mod cli;
 pub mod commands;
 pub mod coords_args;
+pub mod errors;
 pub mod gait_args;
 pub mod npz;
 pub mod plot;
@@ -24,17 +28,15 @@ use std::process::ExitCode;
 use clap::Parser;
 
 /// Parses the command line, runs it and prints any error as one short
-/// chain (never a backtrace).
+/// chain with a hint where one is known (never a backtrace; see [`errors::render`]).
+/// Usage errors exit from the parser with [`errors::EXIT_USAGE`].
 pub fn run_from_args() -> ExitCode {
     let cli = cli::Cli::parse();
     match cli.command.run() {
-        Ok(()) => ExitCode::SUCCESS,
+        Ok(()) => ExitCode::from(errors::EXIT_SUCCESS),
         Err(err) => {
-            eprintln!("error: {err}");
-            for cause in err.chain().skip(1) {
-                eprintln!("  caused by: {cause}");
-            }
-            ExitCode::from(1)
+            eprintln!("{}", errors::render(&err));
+            ExitCode::from(errors::EXIT_FAILURE)
         }
     }
 }

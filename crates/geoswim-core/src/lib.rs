@@ -1,20 +1,52 @@
 //! # geoswim-core
 //!
-//! Geometric mechanics of drag-dominated swimmers: backbone kinematics with
-//! curvature-coupled extension, resistive-force drag, the local connection
-//! A(α) and power metric M(α), their fields over shape grids (in parallel,
-//! bit-identical on any number of threads), and the constraint curvature
-//! function. Conventions are those of the project's PHYSICS.md; above all
-//! **ξ = −A(α) α̇**, rows (x, y, θ), columns shape variables.
+//! Geometric mechanics of drag-dominated swimmers (Purcell's three-link swimmer, serpenoid
+//! and piecewise-constant-curvature snakes, extensible soft snakes): backbone kinematics with
+//! curvature-coupled extension, resistive-force drag, the local connection A(α) and power
+//! metric M(α), their fields over shape grids (in parallel, bit-identical on any number of
+//! threads), the constraint curvature function, minimum-perturbation coordinates, gait
+//! simulation (displacement, BVI, cBVI, cost, efficiency) and gait optimisation. Use it to ask
+//! how a swimmer moves for a given shape change, or which shape change moves it best.
+//! Conventions are those of the project's PHYSICS.md; above all **ξ = −A(α) α̇**, rows
+//! (x, y, θ), columns shape variables; lengths in body lengths.
 //!
 //! ```
-//! use geoswim_core::System;
+//! use geoswim_core::{Gait, SimulationSettings, System, constraint_curvature};
 //!
 //! let purcell = System::preset("purcell")?;
 //! let a = purcell.connection(&[0.0, 0.0])?;
 //! // closed form at the straight shape: A_y = (1/18, 1/18), A_θ = (−7/27, 7/27)
 //! assert!((a[(1, 0)] - 1.0 / 18.0).abs() < 1e-12);
 //! assert!((a[(2, 1)] - 7.0 / 27.0).abs() < 1e-12);
+//!
+//! // The constraint curvature at the straight shape: DA = (−5/243, 0, 0) = (−0.0205761, 0, 0),
+//! // the reference program's value.
+//! let da = constraint_curvature(&purcell, &[0.0, 0.0])?[0];
+//! assert!((da.x + 0.0205761).abs() < 1e-7 && da.y.abs() < 1e-12);
+//!
+//! // What it means: a small counter-clockwise loop of radius ε around α moves the body by
+//! // π ε² DA(α) + O(ε³). Simulate one and compare.
+//! let eps = 0.01;
+//! let sim = purcell.simulate(&Gait::circle([0.0, 0.0], eps), &SimulationSettings::default())?;
+//! let predicted = std::f64::consts::PI * eps * eps * da.x;
+//! assert!((sim.displacement.x - predicted).abs() < 1e-2 * predicted.abs());
+//! # Ok::<(), geoswim_core::Error>(())
+//! ```
+//!
+//! Fields over a grid, optimal coordinates and an optimised gait:
+//!
+//! ```
+//! use geoswim_core::{FieldContents, OptimalCoordinates, OptimizeSettings, Parallelism};
+//! use geoswim_core::{ShapeGrid, System, optimize_gait};
+//!
+//! let snake = System::preset("piecewise")?;
+//! let grid = ShapeGrid::uniform_ranges(5, &snake.default_range())?;
+//! let field = snake.field(&grid, FieldContents { metric: true, ccf: true }, Parallelism::Rayon, None)?;
+//! assert_eq!(field.connection.len(), 25 * 3 * 2); // point-major, then row, then column
+//!
+//! let coords = OptimalCoordinates::new(&snake, 15, &snake.default_range())?;
+//! let best = optimize_gait(&coords, "efficiency", "x", None, &OptimizeSettings::default())?;
+//! assert!(best.efficiency.x.abs() > 0.0 && best.cost > 0.0);
 //! # Ok::<(), geoswim_core::Error>(())
 //! ```
 //!

@@ -1,7 +1,62 @@
 //! # geoswim-datadriven
 //!
-//! The data path of geoswim (thesis ch. 4, §5.2.2): motion-capture logs in,
-//! empirical local connection out.
+//! The data path of geoswim (thesis ch. 4, §5.2.2): motion-capture logs in, empirical local
+//! connection and sim-to-real diagnosis out. Use it to measure how a real robot's body
+//! velocity depends on its shape change, and to find which unmodelled effect (stretch, drag
+//! ratio, head drag, a frame offset) separates it from the model of geoswim-core.
+//!
+//! A simulated robot recorded to an MCAP log, read back, and its empirical connection fitted
+//! and compared with the model that made the data:
+//!
+//! ```
+//! use geoswim_core::{Gait, System};
+//! use geoswim_datadriven::empirical::{EmpiricalSettings, Samples, Support, fit_empirical};
+//! use geoswim_datadriven::mcap_log::{GeoswimLogOut, LogWriteOptions, write_log};
+//! use geoswim_datadriven::synth::{SynthSettings, synthesize};
+//! use geoswim_datadriven::trial::{TrialOptions, load_trial};
+//! use geoswim_datadriven::Rig;
+//!
+//! // The robot: the piecewise preset, 0.22 m, three markers per actuator, 120 Hz, no noise,
+//! // sweeping its shape space on a lawnmower gait for 30 s.
+//! let model = System::preset("piecewise")?;
+//! let mut settings = SynthSettings::new(Rig::piecewise_default(2, 0.22));
+//! settings.period_s = 30.0;
+//! settings.periods = 1.0;
+//! settings.noise_m = 0.0;
+//! let out = synthesize(&model, &Gait::lawnmower([-3.0, -3.0], [3.0, 3.0], 17), &settings)?;
+//!
+//! // Write the geoswim log (markers + the geoswim.rig record) and read it as a trial.
+//! let path = std::env::temp_dir().join(format!("geoswim-doc-{}.mcap", std::process::id()));
+//! let log = GeoswimLogOut { markers: &out.markers, states: &[], rig: Some(&settings.rig), metadata: None };
+//! write_log(&path, &log, &LogWriteOptions::default())?;
+//! let trial = load_trial(&path, &TrialOptions::default())?;
+//! std::fs::remove_file(&path).ok();
+//! assert_eq!(trial.motion.len(), out.markers.n_frames());
+//!
+//! // The empirical connection on a 7 × 7 grid inside the swept square, against the model.
+//! let fit = fit_empirical(
+//!     &Samples::from_motions([&trial.motion])?,
+//!     &EmpiricalSettings { grid: 7, range: Some([(-2.4, 2.4), (-2.4, 2.4)]), ..Default::default() },
+//! )?;
+//! let (mut worst, mut largest) = (0.0f64, 0.0f64);
+//! for (i, &a1) in fit.alpha1.iter().enumerate() {
+//!     for (j, &a2) in fit.alpha2.iter().enumerate() {
+//!         let exact = model.connection(&[a1, a2])?;
+//!         let node = fit.node(i, j);
+//!         assert_eq!(node.support, Support::Supported);
+//!         for r in 0..3 {
+//!             for c in 0..2 {
+//!                 worst = worst.max((node.a[r][c] - exact[(r, c)]).abs());
+//!                 largest = largest.max(exact[(r, c)].abs());
+//!             }
+//!         }
+//!     }
+//! }
+//! assert!(worst < 0.02 * largest, "{worst} vs max |A| = {largest}");
+//! # Ok::<(), Box<dyn std::error::Error>>(())
+//! ```
+//!
+//! Modules:
 //!
 //! - [`markers`]: the in-memory recording every importer produces;
 //! - [`mcap_log`]: reading any ROS 2 MCAP mocap log and writing the geoswim log,

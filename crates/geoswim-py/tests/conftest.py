@@ -17,6 +17,7 @@ settings.load_profile("geoswim")
 import json  # noqa: E402
 import os  # noqa: E402
 import subprocess  # noqa: E402
+from pathlib import Path  # noqa: E402
 from typing import Any, Callable  # noqa: E402
 
 import pytest  # noqa: E402
@@ -44,3 +45,18 @@ def geoswim_cli() -> CliRunner:
         return json.loads(done.stdout)
 
     return run
+
+
+@pytest.fixture(scope="session")
+def demo_dir(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """The output directory of ``$GEOSWIM_BIN demo --out <dir>``, run once per session.
+    Skips the test when ``GEOSWIM_BIN`` is not set (as ``geoswim_cli`` does)."""
+    binary = os.environ.get("GEOSWIM_BIN")
+    if not binary:
+        pytest.skip("GEOSWIM_BIN is not set: build the CLI and export GEOSWIM_BIN to run the demo")
+    out = tmp_path_factory.mktemp("demo") / "geoswim-demo"
+    done = subprocess.run(
+        [binary, "demo", "--out", str(out)], capture_output=True, text=True, timeout=900
+    )
+    assert done.returncode == 0, f"geoswim demo failed:\n{done.stderr}"
+    return out

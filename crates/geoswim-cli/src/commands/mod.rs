@@ -6,6 +6,7 @@ pub mod coords;
 pub mod demo;
 pub mod diagnose;
 pub mod empirical;
+pub mod man;
 pub mod optimize;
 pub mod simulate;
 pub mod sweep;
