@@ -3,9 +3,10 @@
 use clap::{Parser, Subcommand};
 
 use crate::commands::{
-    connection::ConnectionCommand, convert::ConvertCommand, coords::CoordsCommand,
-    demo::DemoCommand, diagnose::DiagnoseCommand, empirical::EmpiricalCommand,
-    optimize::OptimizeCommand, simulate::SimulateCommand, sweep::SweepCommand, synth::SynthCommand,
+    animate::AnimateCommand, connection::ConnectionCommand, convert::ConvertCommand,
+    coords::CoordsCommand, demo::DemoCommand, diagnose::DiagnoseCommand,
+    empirical::EmpiricalCommand, optimize::OptimizeCommand, simulate::SimulateCommand,
+    sweep::SweepCommand, synth::SynthCommand,
 };
 
 /// geoswim: geometric mechanics of drag-dominated swimmers.
@@ -95,7 +96,19 @@ pub enum Command {
     ///   geoswim diagnose --system my_snake.toml --data run1.mcap run2.mcap --out out/diag --json
     #[command(verbatim_doc_comment)]
     Diagnose(DiagnoseCommand),
-    /// Run the main job on built-in data: the three presets' connection fields and plots.
+    /// Animate a swimmer executing a gait (GIF, optional SVG frames), or race two gaits.
+    ///
+    /// Examples:
+    ///   geoswim animate --system piecewise --gait circle --radius 2 --periods 3 --out swim.gif
+    ///   geoswim animate --system purcell --gait out/opt/gait.toml --race circle.toml --out race.gif
+    #[command(verbatim_doc_comment)]
+    Animate(AnimateCommand),
+    /// Run the whole story on built-in data and write a folder with an index.html.
+    ///
+    /// The three presets' connection fields, CCFs, metric ellipses and shape spaces; an optimal
+    /// gait of the piecewise swimmer with its trajectory and animation; a synthetic soft-snake
+    /// robot (a withheld elongation) recorded as MCAP logs, its empirical connection, and the
+    /// diagnosis that finds the elongation. About half a minute in a release build.
     ///
     /// Example:
     ///   geoswim demo --out geoswim-demo
@@ -113,6 +126,7 @@ impl Command {
             Command::Empirical(c) => c.run(),
             Command::Diagnose(c) => c.run(),
             Command::Demo(c) => c.run(),
+            Command::Animate(c) => c.run(),
             Command::Coords(c) => c.run(),
             Command::Ccf(c) => c.run_ccf(),
             Command::Simulate(c) => c.run(),

@@ -8,6 +8,7 @@
 //! Exit codes of the binary: 0 success, 1 failure (bad input or a
 //! computation that cannot be done), 2 usage error (from clap).
 
+pub mod animation;
 pub mod atomic;
 pub mod cli;
 pub mod commands;

@@ -1,6 +1,8 @@
 //! Figures drawn from plain data: a quiver plot of a vector field, a diverging heat map of a
-//! scalar field with its zero contour (optionally with paths drawn over it), line plots, and
-//! the unit-cost ellipses of a metric field.
+//! scalar field with its zero contour (optionally with paths drawn over it), a sequential heat
+//! map of a non-negative field, line plots (also stacked in panels), the unit-cost ellipses of
+//! a metric field, the shape space illustrated with small backbones ([`shape_space`]) and the
+//! frames of a swimming animation ([`swim_frame_rgb`], [`swim_frame_svg`]).
 //!
 //! The output format follows the file extension: `.png` (bitmap) or `.svg` (vector). Files
 //! are written atomically (see [`crate::atomic`]). Text uses the embedded DejaVu Sans font,
@@ -15,6 +17,14 @@ use plotters::coord::types::RangedCoordf64;
 use plotters::prelude::*;
 use plotters::style::colors::colormaps::ViridisRGB;
 use plotters::style::text_anchor::{HPos, Pos, VPos};
+
+mod swimmer;
+mod traces;
+
+pub use swimmer::{
+    ShapeSpaceField, SwimScene, SwimmerTrack, shape_space, swim_frame_rgb, swim_frame_svg,
+};
+pub use traces::stacked_line_plots;
 
 /// Image size in pixels (width, height).
 const SIZE: (u32, u32) = (900, 800);
@@ -193,13 +203,50 @@ pub struct Curve {
 /// "path 1", "path 2", ...) and the zero contour; it goes into the corner of the plot that
 /// hides the least of the curves.
 pub fn heatmap_with_paths(field: &HeatmapField, paths: &[Curve], path: &Path) -> Result<()> {
+    heatmap_scaled(field, paths, ColourScale::Diverging, path)
+}
+
+/// Draws a heat map of a field that has no sign (a count, a condition number, a standard
+/// error, a distance) to `path` (`.png` or `.svg`).
+///
+/// As [`heatmap`], but coloured with the sequential viridis map (perceptually uniform and
+/// colour-blind safe, dark to light) from the smallest to the largest finite value, and
+/// without a zero contour: a diverging map would suggest a sign and a meaningful middle.
+pub fn heatmap_sequential(field: &HeatmapField, path: &Path) -> Result<()> {
+    heatmap_scaled(field, &[], ColourScale::Sequential, path)
+}
+
+/// [`heatmap_sequential`] with `paths` drawn over it as in [`heatmap_with_paths`].
+pub fn heatmap_sequential_with_paths(
+    field: &HeatmapField,
+    paths: &[Curve],
+    path: &Path,
+) -> Result<()> {
+    heatmap_scaled(field, paths, ColourScale::Sequential, path)
+}
+
+/// How the cells of a heat map are coloured.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum ColourScale {
+    /// RdBu, symmetric about zero, with the zero contour.
+    Diverging,
+    /// Viridis from the smallest to the largest value.
+    Sequential,
+}
+
+fn heatmap_scaled(
+    field: &HeatmapField,
+    paths: &[Curve],
+    scale: ColourScale,
+    path: &Path,
+) -> Result<()> {
     let fail =
         |e: anyhow::Error| anyhow!("cannot draw heat map: {e:#}\nFile path: {}", path.display());
     check_grid(field.x, field.y, &[("values", field.values)]).map_err(fail)?;
     render(
         path,
-        |root| draw_heatmap(root, field, paths, true),
-        |root| draw_heatmap(root, field, paths, false),
+        |root| draw_heatmap(root, field, paths, true, scale),
+        |root| draw_heatmap(root, field, paths, false, scale),
     )
 }
 
@@ -327,6 +374,16 @@ fn render(
     draw_png: impl FnOnce(&DrawingArea<BitMapBackend, Shift>) -> Result<()>,
     draw_svg: impl FnOnce(&DrawingArea<SVGBackend, Shift>) -> Result<()>,
 ) -> Result<()> {
+    render_sized(path, SIZE, draw_png, draw_svg)
+}
+
+/// [`render`] with an image size other than [`SIZE`].
+fn render_sized(
+    path: &Path,
+    size: (u32, u32),
+    draw_png: impl FnOnce(&DrawingArea<BitMapBackend, Shift>) -> Result<()>,
+    draw_svg: impl FnOnce(&DrawingArea<SVGBackend, Shift>) -> Result<()>,
+) -> Result<()> {
     let fail =
         |e: anyhow::Error| anyhow!("cannot draw figure: {e:#}\nFile path: {}", path.display());
     ensure_font().map_err(fail)?;
@@ -336,7 +393,7 @@ fn render(
         .unwrap_or_default();
     match ext.as_str() {
         "png" => crate::atomic::write_atomic_with(path, |tmp| {
-            let root = BitMapBackend::new(tmp, SIZE).into_drawing_area();
+            let root = BitMapBackend::new(tmp, size).into_drawing_area();
             draw_png(&root)?;
             root.present().map_err(drawing)?;
             Ok(())
@@ -344,7 +401,7 @@ fn render(
         "svg" => {
             let mut svg = String::new();
             {
-                let root = SVGBackend::with_string(&mut svg, SIZE).into_drawing_area();
+                let root = SVGBackend::with_string(&mut svg, size).into_drawing_area();
                 draw_svg(&root).map_err(fail)?;
                 root.present().map_err(|e| fail(drawing(e)))?;
             }
@@ -806,6 +863,7 @@ fn draw_heatmap<DB: DrawingBackend>(
     f: &HeatmapField,
     curves: &[Curve],
     segmentwise: bool,
+    scale: ColourScale,
 ) -> Result<()> {
     let (nx, ny) = (f.x.len(), f.y.len());
     let (x_edges, y_edges) = grid_edges(f.x, f.y);
@@ -815,7 +873,27 @@ fn draw_heatmap<DB: DrawingBackend>(
         .filter(|v| v.is_finite())
         .fold(0.0, |acc: f64, v| acc.max(v.abs()));
     let limit = if limit > 0.0 { limit } else { 1.0 };
-    let colour = |v: f64| diverging(v / limit);
+    let (lo, hi) = f
+        .values
+        .iter()
+        .filter(|v| v.is_finite())
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), &v| {
+            (lo.min(v), hi.max(v))
+        });
+    let (lo, hi) = if lo < hi {
+        (lo, hi)
+    } else if lo.is_finite() {
+        (lo - 0.5 * lo.abs().max(1.0), lo + 0.5 * lo.abs().max(1.0))
+    } else {
+        (0.0, 1.0)
+    };
+    let colour = |v: f64| match scale {
+        ColourScale::Diverging => diverging(v / limit),
+        ColourScale::Sequential => {
+            let t = ((v - lo) / (hi - lo)).clamp(0.0, 1.0);
+            ViridisRGB::get_color(if t.is_finite() { t } else { 0.0 })
+        }
+    };
 
     let (mut chart, bar) = layout(
         root,
@@ -836,7 +914,10 @@ fn draw_heatmap<DB: DrawingBackend>(
             })
         }))
         .map_err(drawing)?;
-    let segments = zero_contour(f.x, f.y, |i, j| f.values[i * ny + j]);
+    let segments = match scale {
+        ColourScale::Diverging => zero_contour(f.x, f.y, |i, j| f.values[i * ny + j]),
+        ColourScale::Sequential => Vec::new(),
+    };
     let map = PixelMap::new(&chart, (x_edges[0], x_edges[nx]), (y_edges[0], y_edges[ny]));
     if curves.is_empty() {
         chart
@@ -897,7 +978,10 @@ fn draw_heatmap<DB: DrawingBackend>(
             draw_legend(root, map.rect, &entries, &ink)?;
         }
     }
-    colour_bar(&bar, f.colour_label, (-limit, limit), colour, &[0.0])
+    match scale {
+        ColourScale::Diverging => colour_bar(&bar, f.colour_label, (-limit, limit), colour, &[0.0]),
+        ColourScale::Sequential => colour_bar(&bar, f.colour_label, (lo, hi), colour, &[]),
+    }
 }
 
 /// The `k`-th colour of the Okabe–Ito palette, cycling.
@@ -1512,6 +1596,17 @@ fn draw_line_plot<DB: DrawingBackend>(
     plot: &LinePlot,
     segmentwise: bool,
 ) -> Result<()> {
+    draw_line_plot_in(root, root, plot, segmentwise)
+}
+
+/// The line-plot figure in the part `area` of the whole drawing `root` (the pixel-level
+/// drawing uses backend coordinates, so it goes through `root`).
+fn draw_line_plot_in<DB: DrawingBackend>(
+    root: &DrawingArea<DB, Shift>,
+    area: &DrawingArea<DB, Shift>,
+    plot: &LinePlot,
+    segmentwise: bool,
+) -> Result<()> {
     let finite = |p: &&[f64; 2]| p[0].is_finite() && p[1].is_finite();
     let all = || {
         plot.series
@@ -1521,7 +1616,7 @@ fn draw_line_plot<DB: DrawingBackend>(
     };
     let mut x_range = padded_range(all().map(|p| p[0]));
     let mut y_range = padded_range(all().map(|p| p[1]));
-    let body = titled_body(root, &plot.title)?;
+    let body = titled_body(area, &plot.title)?;
     if plot.equal_aspect {
         (x_range, y_range) = equal_aspect(x_range, y_range, plotting_size(&body)?);
     }

@@ -238,7 +238,7 @@ fn bad_input_gives_a_clear_error_and_a_failing_exit_code() {
 fn demo_writes_every_preset_and_an_index() {
     let dir = temp_dir("demo");
     let out = dir.to_string_lossy().to_string();
-    let o = geoswim(&["demo", "--out", &out, "--grid", "7"]);
+    let o = geoswim(&["demo", "--out", &out, "--grid", "7", "--quick"]);
     assert!(o.status.success(), "{}", stderr(&o));
     let index = std::fs::read_to_string(dir.join("index.html")).expect("index");
     for p in ["purcell", "serpenoid", "piecewise"] {

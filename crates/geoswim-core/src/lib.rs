@@ -33,8 +33,10 @@
 //! * [`gait`] — circles, ellipses, Fourier series α(t);
 //! * [`simulate`] — displacement, BVI = ∫ξ dt and cost = ∫√(α̇ᵀMα̇) dt of a gait;
 //! * [`optimize`] — optimal gaits: maximise efficiency D/C or displacement over Fourier coefficients (soap-bubble gradient, trust-region QP with clarabel);
-//! * [`grid`] — fields over shape grids with rayon.
+//! * [`grid`] — fields over shape grids with rayon;
+//! * [`animation`] — the world backbone of a swimmer executing a gait, frame by frame: g(t) · F(α)⁻¹ · P(α, u) and κ(α, u).
 
+pub mod animation;
 pub mod backbone;
 pub mod ccf;
 pub mod connection;
@@ -54,6 +56,7 @@ pub mod spline;
 pub mod sweep;
 pub mod system;
 
+pub use animation::{Backbone, SwimFrame, body_backbone, frame_times, swim_frames, swim_poses};
 pub use ccf::constraint_curvature;
 pub use connection::{ConnectionPoint, Drag};
 pub use curvature::{CurvatureBasis, LinkChain, ModalBasis, Mode, PiecewiseConstant};

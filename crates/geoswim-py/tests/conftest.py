@@ -16,6 +16,7 @@ settings.load_profile("geoswim")
 
 import json  # noqa: E402
 import os  # noqa: E402
+import pathlib  # noqa: E402
 import subprocess  # noqa: E402
 from typing import Any, Callable  # noqa: E402
 
@@ -44,3 +45,22 @@ def geoswim_cli() -> CliRunner:
         return json.loads(done.stdout)
 
     return run
+
+
+@pytest.fixture(scope="session")
+def demo_dir(tmp_path_factory: pytest.TempPathFactory) -> pathlib.Path:
+    """The folder written once per session by the full ``geoswim demo --out DIR`` of the
+    binary named by ``GEOSWIM_BIN`` (skips when it is not set). Returns the folder
+    (``index.html``, ``demo.json`` and everything they link)."""
+    binary = os.environ.get("GEOSWIM_BIN")
+    if not binary:
+        pytest.skip("GEOSWIM_BIN is not set: build the CLI and export GEOSWIM_BIN to run the demo")
+    if not os.access(binary, os.X_OK):
+        pytest.fail(f"GEOSWIM_BIN={binary!r} is not an executable file")
+    out = pathlib.Path(tmp_path_factory.mktemp("demo")) / "geoswim-demo"
+    done = subprocess.run(
+        [binary, "demo", "--out", str(out)], capture_output=True, text=True, timeout=900
+    )
+    assert done.returncode == 0, f"geoswim demo failed:\n{done.stderr}"
+    assert (out / "index.html").is_file(), done.stderr
+    return out

@@ -4,6 +4,7 @@ use std::path::{Path, PathBuf};
 
 use anyhow::{Context, Result};
 use clap::Args;
+use geoswim_core::SystemSpec;
 use geoswim_datadriven::diagnose::{DiagnoseSettings, diagnose_with_progress};
 use geoswim_datadriven::rig::Rig;
 use geoswim_datadriven::trial::{Trial, TrialOptions, load_trial};
@@ -49,41 +50,17 @@ impl DiagnoseCommand {
     /// Runs the command.
     pub fn run(&self) -> Result<()> {
         let spec = self.system.spec()?;
-        let system = self.system.system()?;
-        let mut options = TrialOptions::default();
-        options.motion.base_frame = spec.base_frame;
-        if let Some(p) = &self.rig {
-            options.rig = Some(Rig::from_toml_file(p)?);
-        }
-        let trials: Vec<Trial> = self
-            .data
-            .iter()
-            .map(|p| load_trial(p, &options).with_context(|| format!("loading {}", p.display())))
-            .collect::<Result<_>>()?;
+        let rig = match &self.rig {
+            Some(p) => Some(Rig::from_toml_file(p)?),
+            None => None,
+        };
         let settings = DiagnoseSettings {
             bootstrap: self.bootstrap,
             max_effects: self.max_effects,
             seed: self.seed,
             ..Default::default()
         };
-        let bar = crate::progress::bar(9, "diagnosing");
-        let progress = |step: &str| {
-            bar.set_message(format!("diagnosing: {step}"));
-            bar.inc(1);
-        };
-        let diagnosis = diagnose_with_progress(&spec, &trials, &settings, &progress)
-            .with_context(|| format!("diagnosing against '{}'", system.name()))?;
-        bar.finish_and_clear();
-        let report = diagnosis.report;
-        std::fs::create_dir_all(&self.out)
-            .with_context(|| format!("cannot create output directory {}", self.out.display()))?;
-        write_atomic(
-            &self.out.join("diagnosis.json"),
-            serde_json::to_string_pretty(&report)?.as_bytes(),
-        )?;
-        let figures = draw(&report, &self.out)?;
-        let html = crate::report::diagnosis_html(&report, &self.out, &figures)?;
-        write_atomic(&self.out.join("report.html"), html.as_bytes())?;
+        let report = diagnose_to_dir(&spec, &self.data, rig, &settings, &self.out)?;
         if self.json {
             crate::print_json(&report)?;
         } else {
@@ -97,6 +74,47 @@ impl DiagnoseCommand {
         }
         Ok(())
     }
+}
+
+/// Diagnoses the logs `data` against the nominal model `spec` with `settings` and writes
+/// `diagnosis.json`, `report.html` and its figures into `out`; `rig` overrides the logs' rig
+/// records. Returns the report (INTERFACES.md §7).
+pub fn diagnose_to_dir(
+    spec: &SystemSpec,
+    data: &[PathBuf],
+    rig: Option<Rig>,
+    settings: &DiagnoseSettings,
+    out: &Path,
+) -> Result<Value> {
+    let system = geoswim_core::System::new(spec.clone())?;
+    let mut options = TrialOptions {
+        rig,
+        ..Default::default()
+    };
+    options.motion.base_frame = spec.base_frame;
+    let trials: Vec<Trial> = data
+        .iter()
+        .map(|p| load_trial(p, &options).with_context(|| format!("loading {}", p.display())))
+        .collect::<Result<_>>()?;
+    let bar = crate::progress::bar(9, "diagnosing");
+    let progress = |step: &str| {
+        bar.set_message(format!("diagnosing: {step}"));
+        bar.inc(1);
+    };
+    let diagnosis = diagnose_with_progress(spec, &trials, settings, &progress)
+        .with_context(|| format!("diagnosing against '{}'", system.name()))?;
+    bar.finish_and_clear();
+    let report = diagnosis.report;
+    std::fs::create_dir_all(out)
+        .with_context(|| format!("cannot create output directory {}", out.display()))?;
+    write_atomic(
+        &out.join("diagnosis.json"),
+        serde_json::to_string_pretty(&report)?.as_bytes(),
+    )?;
+    let figures = draw(&report, out)?;
+    let html = crate::report::diagnosis_html(&report, out, &figures)?;
+    write_atomic(&out.join("report.html"), html.as_bytes())?;
+    Ok(report)
 }
 
 fn floats(v: &Value) -> Vec<f64> {
@@ -160,7 +178,13 @@ fn draw(report: &Value, dir: &Path) -> Result<Vec<(String, String)>> {
                 colour_label: label,
             };
             for ext in ["png", "svg"] {
-                plot::heatmap(&heat, &dir.join(format!("{stem}.{ext}")))?;
+                let file = dir.join(format!("{stem}.{ext}"));
+                if key == "connection_gap" {
+                    // a distance: no sign, so a sequential map
+                    plot::heatmap_sequential(&heat, &file)?;
+                } else {
+                    plot::heatmap(&heat, &file)?;
+                }
             }
             out.push((stem.to_string(), title));
         }

@@ -102,54 +102,80 @@ impl EmpiricalCommand {
             Some(name) => Some(SystemArgs::named(name).system()?),
             None => None,
         };
-        let mut options = TrialOptions::default();
-        if let Some(p) = &self.rig {
-            options.rig = Some(Rig::from_toml_file(p)?);
-        }
-        if let Some(s) = &system {
-            options.motion.base_frame = s.spec().base_frame;
-        }
-        let trials: Vec<Trial> = self
-            .data
-            .iter()
-            .map(|p| load_trial(p, &options).with_context(|| format!("loading {}", p.display())))
-            .collect::<Result<_>>()?;
-        let samples = Samples::from_motions(trials.iter().map(|t| &t.motion))?;
-        let fit = fit_empirical(&samples, &settings)?;
-        std::fs::create_dir_all(&self.out)
-            .with_context(|| format!("cannot create output directory {}", self.out.display()))?;
-        let mut summary = summary_json(&fit, &trials);
-        write_npz(&fit, system.as_ref(), &self.out.join("empirical.npz"))?;
-        let mut files = vec!["empirical.npz".to_string(), "empirical.json".to_string()];
-        files.extend(draw(&fit, &samples, system.as_ref(), &self.out)?);
-        if let Some(s) = &system {
-            summary["model_comparison"] = compare(&fit, s)?;
-        }
-        if let Some(h) = &self.holdout {
-            let trial = load_trial(h, &options)
-                .with_context(|| format!("loading the held-out log {}", h.display()))?;
-            let (value, names) = holdout(&fit, &trial, &self.out)?;
-            summary["holdout"] = value;
-            files.extend(names);
-        }
-        summary["files"] = json!(files);
-        write_atomic(
-            &self.out.join("empirical.json"),
-            serde_json::to_string_pretty(&summary)?.as_bytes(),
+        let rig = match &self.rig {
+            Some(p) => Some(Rig::from_toml_file(p)?),
+            None => None,
+        };
+        let summary = empirical_to_dir(
+            &self.data,
+            &settings,
+            rig,
+            system.as_ref(),
+            self.holdout.as_deref(),
+            &self.out,
         )?;
         if self.json {
             crate::print_json(&summary)?;
         } else {
             eprintln!(
                 "{} samples, {} of {} nodes supported; wrote {}",
-                fit.n_samples,
-                fit.n_supported(),
-                fit.nodes.len(),
+                summary["samples"],
+                summary["supported"],
+                summary["grid"]["nodes"].as_u64().unwrap_or(0).pow(2),
                 self.out.display()
             );
         }
         Ok(())
     }
+}
+
+/// Fits the empirical connection to the logs `data` with `settings` and writes
+/// `empirical.npz`, `empirical.json` and the plots into `out`; with `system`, the model's
+/// fields and a comparison; with `holdout`, the prediction of that log's body velocity.
+/// `rig` overrides the logs' rig records. Returns the summary (`empirical.json`).
+pub fn empirical_to_dir(
+    data: &[PathBuf],
+    settings: &EmpiricalSettings,
+    rig: Option<Rig>,
+    system: Option<&System>,
+    holdout_log: Option<&Path>,
+    out: &Path,
+) -> Result<Value> {
+    let mut options = TrialOptions {
+        rig,
+        ..Default::default()
+    };
+    if let Some(s) = system {
+        options.motion.base_frame = s.spec().base_frame;
+    }
+    let trials: Vec<Trial> = data
+        .iter()
+        .map(|p| load_trial(p, &options).with_context(|| format!("loading {}", p.display())))
+        .collect::<Result<_>>()?;
+    let samples = Samples::from_motions(trials.iter().map(|t| &t.motion))?;
+    let fit = fit_empirical(&samples, settings)?;
+    std::fs::create_dir_all(out)
+        .with_context(|| format!("cannot create output directory {}", out.display()))?;
+    let mut summary = summary_json(&fit, &trials);
+    write_npz(&fit, system, &out.join("empirical.npz"))?;
+    let mut files = vec!["empirical.npz".to_string(), "empirical.json".to_string()];
+    files.extend(draw(&fit, &samples, system, out)?);
+    if let Some(s) = system {
+        summary["model_comparison"] = compare(&fit, s)?;
+    }
+    if let Some(h) = holdout_log {
+        let trial = load_trial(h, &options)
+            .with_context(|| format!("loading the held-out log {}", h.display()))?;
+        let (value, names) = holdout(&fit, &trial, out)?;
+        summary["holdout"] = value;
+        files.extend(names);
+    }
+    summary["files"] = json!(files);
+    write_atomic(
+        &out.join("empirical.json"),
+        serde_json::to_string_pretty(&summary)?.as_bytes(),
+    )?;
+    Ok(summary)
 }
 
 fn summary_json(fit: &EmpiricalConnection, trials: &[Trial]) -> Value {
@@ -327,7 +353,7 @@ fn draw(
             colour_label: "stderr",
         };
         let name = format!("stderr_{row}.png");
-        plot::heatmap(&heat, &dir.join(&name))?;
+        plot::heatmap_sequential(&heat, &dir.join(&name))?;
         files.push(name);
         if let Some((a, d)) = &model {
             let n = fit.nodes.len();
@@ -414,7 +440,7 @@ fn draw(
         y_label: yl,
         colour_label: "k",
     };
-    plot::heatmap_with_paths(&heat, &curves, &dir.join("support.png"))?;
+    plot::heatmap_sequential_with_paths(&heat, &curves, &dir.join("support.png"))?;
     files.push("support.png".into());
     let rc: Vec<f64> = fit.nodes.iter().map(|n| n.rcond).collect();
     let heat = plot::HeatmapField {
@@ -426,7 +452,7 @@ fn draw(
         y_label: yl,
         colour_label: "rcond",
     };
-    plot::heatmap(&heat, &dir.join("rcond.png"))?;
+    plot::heatmap_sequential(&heat, &dir.join("rcond.png"))?;
     files.push("rcond.png".into());
     Ok(files)
 }

@@ -1,5 +1,6 @@
 //! One module per subcommand.
 
+pub mod animate;
 pub mod connection;
 pub mod convert;
 pub mod coords;

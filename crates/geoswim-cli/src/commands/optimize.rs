@@ -1,11 +1,13 @@
 //! `geoswim optimize` (INTERFACES.md §4).
 
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 
 use anyhow::{Context, Result};
 use clap::Args;
-use geoswim_core::{Gait, OptimizeSettings, optimize_gait};
-use serde_json::json;
+use geoswim_core::{
+    Gait, OptimalCoordinates, OptimalGait, OptimizeSettings, System, optimize_gait,
+};
+use serde_json::{Value, json};
 
 use crate::atomic::write_atomic;
 use crate::coords_args::CoordsArgs;
@@ -89,31 +91,8 @@ impl OptimizeCommand {
         )
         .with_context(|| format!("optimising a gait of '{}'", system.name()))?;
         bar.finish_and_clear();
-        let d = result.displacement_optimal;
         let e = result.efficiency;
-        let value = json!({
-            "system": system.name(),
-            "objective": result.objective.name(),
-            "direction": result.direction.name(),
-            "convention": "xi = -A alpha_dot",
-            "gait": result.gait,
-            "displacement_optimal": [d.x, d.y, d.z],
-            "cost": result.cost,
-            "efficiency": {"x": e.x, "y": e.y, "theta": e.z},
-            "convergence": {
-                "status": result.status.name(),
-                "iterations": result.iterations,
-                "evaluations": result.evaluations,
-                "gradient_norm": result.gradient_norm,
-                "objective_history": result.history,
-            },
-            "surrogate": {
-                "cbvi": [result.surrogate.displacement.x, result.surrogate.displacement.y, result.surrogate.displacement.z],
-                "cost": result.surrogate.cost,
-                "objective": result.surrogate.objective,
-            },
-            "coords": {"nodes": coords.nodes(), "domain": coords.domain()},
-        });
+        let value = optimize_json(&system, &coords, &result);
         if self.json {
             crate::print_json(&value)?;
         } else {
@@ -127,25 +106,57 @@ impl OptimizeCommand {
             );
         }
         if let Some(dir) = &self.out {
-            std::fs::create_dir_all(dir)
-                .with_context(|| format!("cannot create output directory {}", dir.display()))?;
-            write_atomic(
-                &dir.join("optimize.json"),
-                serde_json::to_string_pretty(&value)?.as_bytes(),
-            )?;
-            #[derive(serde::Serialize)]
-            struct GaitFile<'a> {
-                version: u32,
-                gait: &'a Gait,
-            }
-            let toml = toml::to_string(&GaitFile {
-                version: 1,
-                gait: &result.gait,
-            })
-            .context("cannot write the optimal gait as TOML")?;
-            write_atomic(&dir.join("gait.toml"), toml.as_bytes())?;
+            write_optimize(dir, &value, &result.gait)?;
             eprintln!("wrote {}", dir.display());
         }
         Ok(())
     }
+}
+
+/// The JSON of INTERFACES.md §4 for an optimised gait.
+pub fn optimize_json(system: &System, coords: &OptimalCoordinates, result: &OptimalGait) -> Value {
+    let d = result.displacement_optimal;
+    let e = result.efficiency;
+    json!({
+        "system": system.name(),
+        "objective": result.objective.name(),
+        "direction": result.direction.name(),
+        "convention": "xi = -A alpha_dot",
+        "gait": result.gait,
+        "displacement_optimal": [d.x, d.y, d.z],
+        "cost": result.cost,
+        "efficiency": {"x": e.x, "y": e.y, "theta": e.z},
+        "convergence": {
+            "status": result.status.name(),
+            "iterations": result.iterations,
+            "evaluations": result.evaluations,
+            "gradient_norm": result.gradient_norm,
+            "objective_history": result.history,
+        },
+        "surrogate": {
+            "cbvi": [result.surrogate.displacement.x, result.surrogate.displacement.y, result.surrogate.displacement.z],
+            "cost": result.surrogate.cost,
+            "objective": result.surrogate.objective,
+        },
+        "coords": {"nodes": coords.nodes(), "domain": coords.domain()},
+    })
+}
+
+/// Writes `optimize.json` (`value`) and `gait.toml` (a gait file of `gait`) into `dir`.
+pub fn write_optimize(dir: &Path, value: &Value, gait: &Gait) -> Result<()> {
+    std::fs::create_dir_all(dir)
+        .with_context(|| format!("cannot create output directory {}", dir.display()))?;
+    write_atomic(
+        &dir.join("optimize.json"),
+        serde_json::to_string_pretty(value)?.as_bytes(),
+    )?;
+    #[derive(serde::Serialize)]
+    struct GaitFile<'a> {
+        version: u32,
+        gait: &'a Gait,
+    }
+    let toml = toml::to_string(&GaitFile { version: 1, gait })
+        .context("cannot write the optimal gait as TOML")?;
+    write_atomic(&dir.join("gait.toml"), toml.as_bytes())?;
+    Ok(())
 }

@@ -99,44 +99,57 @@ impl SimulateCommand {
             );
         }
         if let Some(dir) = &self.out {
-            std::fs::create_dir_all(dir)
-                .with_context(|| format!("cannot create output directory {}", dir.display()))?;
-            write_atomic(
-                &dir.join("simulation.json"),
-                serde_json::to_string_pretty(&value)?.as_bytes(),
-            )?;
-            let mut csv = csv::Writer::from_writer(Vec::new());
-            csv.write_record([
-                "t",
-                "x",
-                "y",
-                "theta",
-                "x_optimal",
-                "y_optimal",
-                "theta_optimal",
-            ])?;
-            for (b, o) in report
-                .body
-                .trajectory
-                .iter()
-                .zip(&report.optimal.trajectory)
-            {
-                csv.write_record(
-                    [b[0], b[1], b[2], b[3], o[1], o[2], o[3]]
-                        .iter()
-                        .map(|v| format!("{v:.17e}")),
-                )?;
-            }
-            write_atomic(
-                &dir.join("trajectory.csv"),
-                &csv.into_inner().context("cannot finish the CSV table")?,
-            )?;
-            write_atomic(&dir.join("system.toml"), system.spec().to_toml().as_bytes())?;
-            write_plots(&system.name(), &coords, &gait, &report, dir)?;
+            write_simulation(&system, &coords, &gait, &report, &value, dir)?;
             eprintln!("wrote {}", dir.display());
         }
         Ok(())
     }
+}
+
+/// Writes `simulation.json` (`value`), `trajectory.csv`, `system.toml` and the plots (x–y
+/// trajectory, optimal-coordinate CCFs with the gait) of a simulated gait into `dir`.
+pub fn write_simulation(
+    system: &geoswim_core::System,
+    coords: &geoswim_core::OptimalCoordinates,
+    gait: &geoswim_core::Gait,
+    report: &GaitReport,
+    value: &Value,
+    dir: &std::path::Path,
+) -> Result<()> {
+    std::fs::create_dir_all(dir)
+        .with_context(|| format!("cannot create output directory {}", dir.display()))?;
+    write_atomic(
+        &dir.join("simulation.json"),
+        serde_json::to_string_pretty(value)?.as_bytes(),
+    )?;
+    let mut csv = csv::Writer::from_writer(Vec::new());
+    csv.write_record([
+        "t",
+        "x",
+        "y",
+        "theta",
+        "x_optimal",
+        "y_optimal",
+        "theta_optimal",
+    ])?;
+    for (b, o) in report
+        .body
+        .trajectory
+        .iter()
+        .zip(&report.optimal.trajectory)
+    {
+        csv.write_record(
+            [b[0], b[1], b[2], b[3], o[1], o[2], o[3]]
+                .iter()
+                .map(|v| format!("{v:.17e}")),
+        )?;
+    }
+    write_atomic(
+        &dir.join("trajectory.csv"),
+        &csv.into_inner().context("cannot finish the CSV table")?,
+    )?;
+    write_atomic(&dir.join("system.toml"), system.spec().to_toml().as_bytes())?;
+    write_plots(&system.name(), coords, gait, report, dir)
 }
 
 /// The x–y trajectory and the optimal-coordinate CCF with the gait drawn on it.

@@ -1,13 +1,14 @@
 //! `geoswim synth`: a simulated robot filmed by a simulated recorder, written as a geoswim log.
 
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 
 use anyhow::{Context, Result, bail};
 use clap::Args;
+use geoswim_core::{Gait, System};
 use geoswim_datadriven::mcap_log::{GeoswimLogOut, LogWriteOptions, write_log};
 use geoswim_datadriven::rig::Rig;
 use geoswim_datadriven::synth::{SynthSettings, UpAxis, synthesize};
-use serde_json::json;
+use serde_json::{Value, json};
 
 use crate::gait_args::GaitArgs;
 use crate::system_args::SystemArgs;
@@ -90,69 +91,81 @@ impl SynthCommand {
             "y" => UpAxis::Y,
             other => bail!("--up takes z or y, not '{other}'"),
         };
-        let mut out = synthesize(&system, &gait, &settings)
-            .with_context(|| format!("simulating '{}'", system.name()))?;
-        out.markers.provenance.source_file = self.out.display().to_string();
-        let mut meta = std::collections::BTreeMap::new();
-        meta.insert("source_format".to_string(), "synth".to_string());
-        meta.insert("synth_system".to_string(), system.spec().to_toml());
-        meta.insert("synth_gait".to_string(), serde_json::to_string(&gait)?);
-        write_log(
-            &self.out,
-            &GeoswimLogOut {
-                markers: &out.markers,
-                states: &[],
-                rig: Some(&settings.rig),
-                metadata: Some(&meta),
-            },
-            &LogWriteOptions::default(),
-        )?;
-        if let Some(path) = &self.truth {
-            let mut csv = csv::Writer::from_writer(Vec::new());
-            let m = system.n_shapes();
-            let mut header: Vec<String> = ["stamp_ns", "x", "y", "theta", "vx", "vy", "omega"]
-                .iter()
-                .map(|s| s.to_string())
-                .collect();
-            header.extend((1..=m).map(|i| format!("alpha{i}")));
-            header.extend((1..=m).map(|i| format!("alpha_dot{i}")));
-            header.extend((1..=settings.rig.actuators.len()).map(|i| format!("arc_length{i}")));
-            csv.write_record(&header)?;
-            for s in &out.truth {
-                let mut row = vec![s.stamp_ns.to_string()];
-                row.extend(
-                    s.pose
-                        .iter()
-                        .chain(&s.body_velocity)
-                        .chain(&s.shape)
-                        .chain(&s.shape_velocity)
-                        .chain(&s.arc_length)
-                        .map(|v| format!("{v:.17e}")),
-                );
-                csv.write_record(&row)?;
-            }
-            let bytes = csv.into_inner().context("cannot finish the truth table")?;
-            crate::atomic::write_atomic(path, &bytes)?;
-        }
-        let summary = json!({
-            "log": self.out,
-            "system": system.name(),
-            "frames": out.markers.n_frames(),
-            "markers": out.markers.n_markers(),
-            "visible_fraction": out.markers.n_visible() as f64 / out.markers.positions.len().max(1) as f64,
-            "rate_hz": self.rate,
-            "seed": self.seed,
-        });
+        let summary = synth_log(&system, &gait, &settings, &self.out, self.truth.as_deref())?;
         if self.json {
             crate::print_json(&summary)?;
         } else {
             eprintln!(
                 "wrote {} ({} frames × {} markers)",
                 self.out.display(),
-                out.markers.n_frames(),
-                out.markers.n_markers()
+                summary["frames"],
+                summary["markers"]
             );
         }
         Ok(())
     }
+}
+
+/// Simulates `system` executing `gait` as filmed with `settings`, writes the geoswim log
+/// `log` (and the true state per frame to `truth`, if given) and returns the JSON summary.
+pub fn synth_log(
+    system: &System,
+    gait: &Gait,
+    settings: &SynthSettings,
+    log: &Path,
+    truth: Option<&Path>,
+) -> Result<Value> {
+    let mut out = synthesize(system, gait, settings)
+        .with_context(|| format!("simulating '{}'", system.name()))?;
+    out.markers.provenance.source_file = log.display().to_string();
+    let mut meta = std::collections::BTreeMap::new();
+    meta.insert("source_format".to_string(), "synth".to_string());
+    meta.insert("synth_system".to_string(), system.spec().to_toml());
+    meta.insert("synth_gait".to_string(), serde_json::to_string(gait)?);
+    write_log(
+        log,
+        &GeoswimLogOut {
+            markers: &out.markers,
+            states: &[],
+            rig: Some(&settings.rig),
+            metadata: Some(&meta),
+        },
+        &LogWriteOptions::default(),
+    )?;
+    if let Some(path) = truth {
+        let mut csv = csv::Writer::from_writer(Vec::new());
+        let m = system.n_shapes();
+        let mut header: Vec<String> = ["stamp_ns", "x", "y", "theta", "vx", "vy", "omega"]
+            .iter()
+            .map(|s| s.to_string())
+            .collect();
+        header.extend((1..=m).map(|i| format!("alpha{i}")));
+        header.extend((1..=m).map(|i| format!("alpha_dot{i}")));
+        header.extend((1..=settings.rig.actuators.len()).map(|i| format!("arc_length{i}")));
+        csv.write_record(&header)?;
+        for s in &out.truth {
+            let mut row = vec![s.stamp_ns.to_string()];
+            row.extend(
+                s.pose
+                    .iter()
+                    .chain(&s.body_velocity)
+                    .chain(&s.shape)
+                    .chain(&s.shape_velocity)
+                    .chain(&s.arc_length)
+                    .map(|v| format!("{v:.17e}")),
+            );
+            csv.write_record(&row)?;
+        }
+        let bytes = csv.into_inner().context("cannot finish the truth table")?;
+        crate::atomic::write_atomic(path, &bytes)?;
+    }
+    Ok(json!({
+        "log": log,
+        "system": system.name(),
+        "frames": out.markers.n_frames(),
+        "markers": out.markers.n_markers(),
+        "visible_fraction": out.markers.n_visible() as f64 / out.markers.positions.len().max(1) as f64,
+        "rate_hz": settings.rate_hz,
+        "seed": settings.seed,
+    }))
 }

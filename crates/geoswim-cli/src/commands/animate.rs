@@ -1,0 +1,214 @@
+//! `geoswim animate`: the swimmer executing a gait, as a GIF (and optionally SVG frames).
+
+use std::path::{Path, PathBuf};
+
+use anyhow::{Context, Result, bail};
+use clap::Args;
+use geoswim_core::{Gait, SimulationSettings, System, frame_times, swim_frames, swim_poses};
+use serde_json::{Value, json};
+
+use crate::animation::{frames_csv, lane_offsets, write_gif, write_svg_frames};
+use crate::atomic::write_atomic;
+use crate::gait_args::GaitArgs;
+use crate::plot::{SwimScene, SwimmerTrack};
+use crate::system_args::{SystemArgs, parse_list};
+
+/// Animate a swimmer executing a gait: backbone coloured by curvature, trace of its base frame.
+///
+/// The world pose g(t) of the base frame solves g' = g xi, xi = -A(alpha) alpha_dot, from
+/// g(0) = identity; the backbone is drawn where the kinematics put it, moved by g(t).
+/// FILE.gif gets the animation, FILE.csv the geometry of every frame.
+#[derive(Debug, Args)]
+pub struct AnimateCommand {
+    #[command(flatten)]
+    system: SystemArgs,
+    #[command(flatten)]
+    gait: GaitArgs,
+    /// A second gait (a gait file, version = 1, [gait] table) racing the first in a lane below.
+    #[arg(long, value_name = "GAIT.toml")]
+    race: Option<String>,
+    /// Number of gait periods shown.
+    #[arg(long, default_value_t = 3.0)]
+    periods: f64,
+    /// Number of frames (both ends included).
+    #[arg(long, default_value_t = 60)]
+    frames: usize,
+    /// Display time of each frame, milliseconds (GIF stores hundredths of a second).
+    #[arg(long, default_value_t = 80)]
+    delay_ms: u32,
+    /// Image size WIDTH,HEIGHT in pixels.
+    #[arg(long, value_name = "W,H", default_value = "840,660")]
+    size: String,
+    /// Output animation.
+    #[arg(long, value_name = "FILE.gif")]
+    out: PathBuf,
+    /// Also write every frame as DIR/frame_0000.svg, ...
+    #[arg(long, value_name = "DIR")]
+    svg_frames: Option<PathBuf>,
+    /// Print a summary as JSON on stdout.
+    #[arg(long)]
+    json: bool,
+}
+
+/// A short name of a gait for legends.
+pub fn gait_label(gait: &Gait) -> String {
+    match gait {
+        Gait::Circle { radius, .. } => format!("circle r = {radius}"),
+        Gait::Ellipse { axes, .. } => format!("ellipse {} × {}", axes[0], axes[1]),
+        Gait::Polygon { .. } => "polygon".into(),
+        Gait::EllipseSweep { .. } => "ellipse sweep".into(),
+        Gait::Fourier { cos, .. } => {
+            format!("Fourier gait, order {}", cos.first().map_or(0, Vec::len))
+        }
+    }
+}
+
+/// Poses per period of the trace drawn behind a swimmer.
+const TRACE_PER_PERIOD: f64 = 64.0;
+
+/// The swimmers' frames: each gait of `gaits` (label, gait) over `periods` periods in
+/// `frames` evenly spaced frames, in lanes that do not overlap, with traces of the base
+/// frame's origin at 64 poses per period.
+pub fn animation_tracks(
+    system: &System,
+    gaits: &[(String, Gait)],
+    periods: f64,
+    frames: usize,
+) -> Result<Vec<SwimmerTrack>> {
+    if !(periods.is_finite() && periods > 0.0) {
+        bail!("--periods must be positive, got {periods}");
+    }
+    if frames < 2 {
+        bail!("--frames must be at least 2, got {frames}");
+    }
+    let times = frame_times(periods, frames);
+    let settings = SimulationSettings::default();
+    let all: Vec<Vec<geoswim_core::SwimFrame>> = gaits
+        .iter()
+        .map(|(label, gait)| {
+            swim_frames(system, gait, &times, &settings)
+                .with_context(|| format!("swimming the gait '{label}' on '{}'", system.name()))
+        })
+        .collect::<Result<_>>()?;
+    let offsets = lane_offsets(&all);
+    let fine = frame_times(periods, (periods * TRACE_PER_PERIOD).ceil() as usize + 1);
+    let mut tracks = Vec::with_capacity(gaits.len());
+    for (((label, gait), frames), offset) in gaits.iter().zip(all).zip(offsets) {
+        let poses = swim_poses(system, gait, &fine, &settings)?;
+        tracks.push(SwimmerTrack {
+            label: label.clone(),
+            frames,
+            trace: fine
+                .iter()
+                .zip(poses)
+                .map(|(&t, p)| (t, [p[0], p[1]]))
+                .collect(),
+            offset,
+        });
+    }
+    Ok(tracks)
+}
+
+/// Writes the animation of `tracks` to `out` (GIF), its frames' data to `out` with the
+/// extension `.csv`, and optionally SVG frames; returns a JSON summary.
+pub fn write_animation(
+    tracks: &[SwimmerTrack],
+    title: &str,
+    size: (u32, u32),
+    delay_ms: u32,
+    out: &Path,
+    svg_frames: Option<&Path>,
+) -> Result<Value> {
+    if out.extension().and_then(|e| e.to_str()) != Some("gif") {
+        bail!(
+            "the animation is written as GIF: give --out a .gif name\nFile path: {}",
+            out.display()
+        );
+    }
+    if let Some(dir) = out.parent().filter(|d| !d.as_os_str().is_empty()) {
+        std::fs::create_dir_all(dir)
+            .with_context(|| format!("cannot create output directory {}", dir.display()))?;
+    }
+    let scene = SwimScene {
+        swimmers: tracks,
+        title,
+        size,
+    };
+    let n = tracks.iter().map(|t| t.frames.len()).min().unwrap_or(0);
+    let bar = crate::progress::bar(n as u64, "drawing frames");
+    let tick = || bar.inc(1);
+    let delay_cs = u16::try_from(delay_ms.div_ceil(10).max(2)).unwrap_or(u16::MAX);
+    write_gif(&scene, delay_cs, out, &tick)?;
+    bar.finish_and_clear();
+    let csv_path = out.with_extension("csv");
+    write_atomic(&csv_path, &frames_csv(tracks)?)?;
+    let svg = match svg_frames {
+        Some(dir) => Some(write_svg_frames(&scene, dir)?.len()),
+        None => None,
+    };
+    let last = |t: &SwimmerTrack| t.frames.last().map(|f| f.pose).unwrap_or([0.0; 3]);
+    Ok(json!({
+        "animation": out,
+        "frames_csv": csv_path,
+        "frames": n,
+        "frame_delay_ms": 10 * u32::from(delay_cs),
+        "size": [size.0, size.1],
+        "svg_frames": svg_frames.map(|d| json!({"dir": d, "count": svg})),
+        "swimmers": tracks.iter().map(|t| json!({
+            "label": t.label,
+            "periods": t.frames.last().map_or(0.0, |f| f.t),
+            "final_pose": last(t),
+            "lane_offset": t.offset,
+        })).collect::<Vec<_>>(),
+        "convention": "xi = -A alpha_dot; pose of the base frame from g(0) = identity",
+    }))
+}
+
+impl AnimateCommand {
+    /// Runs the command.
+    pub fn run(&self) -> Result<()> {
+        let system = self.system.system()?;
+        let gait = self.gait.gait()?;
+        let mut gaits = vec![(gait_label(&gait), gait)];
+        if let Some(file) = &self.race {
+            let other = GaitArgs {
+                gait: file.clone(),
+                radius: None,
+                center: None,
+                axes: None,
+                tilt: None,
+                coeffs: None,
+                extent: None,
+                lanes: 9,
+                diagonal_axes: None,
+                loops: 8,
+            }
+            .gait()
+            .context("in --race")?;
+            gaits.push((gait_label(&other), other));
+        }
+        let size = parse_list(&self.size, "--size")?;
+        if size.len() != 2 || size.iter().any(|v| !(64.0..=4096.0).contains(v)) {
+            bail!(
+                "--size expects WIDTH,HEIGHT between 64 and 4096 pixels, got {}",
+                self.size
+            );
+        }
+        let tracks = animation_tracks(&system, &gaits, self.periods, self.frames)?;
+        let title = format!("{} swimming ({} periods)", system.name(), self.periods);
+        let summary = write_animation(
+            &tracks,
+            &title,
+            (size[0] as u32, size[1] as u32),
+            self.delay_ms,
+            &self.out,
+            self.svg_frames.as_deref(),
+        )?;
+        if self.json {
+            crate::print_json(&summary)?;
+        } else {
+            eprintln!("wrote {} ({} frames)", self.out.display(), self.frames);
+        }
+        Ok(())
+    }
+}
