@@ -11,6 +11,7 @@
 //! naming the file, field, shape or time stamp, and a `hint:` line where the
 //! fix is known.
 
+pub mod animation;
 pub mod atomic;
 pub mod cli;
 pub mod commands;

@@ -300,7 +300,7 @@ mod tests {
                 "{}",
                 sub.get_name()
             );
-            for arg in sub.get_arguments() {
+            for arg in sub.get_arguments().filter(|a| !a.is_hide_set()) {
                 if let Some(l) = arg.get_long() {
                     assert!(md.contains(&format!("--{l}")), "{} --{l}", sub.get_name());
                 }
