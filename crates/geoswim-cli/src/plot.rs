@@ -2589,3 +2589,150 @@ mod tests {
         assert_eq!(short_number(0.0), "0");
     }
 }
+
+// ===========================================================================
+// Styled line plots (the extensibility sweep's figures): series with a chosen
+// colour, dashed or solid lines and per-point markers. Kept together here.
+// ===========================================================================
+
+/// Dash pattern (on, off) in pixels of a dashed [`StyledSeries`].
+const SERIES_DASH: (f64, f64) = (12.0, 7.0);
+
+/// One line of a [`StyledLinePlot`].
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct StyledSeries {
+    /// Points `[x, y]` in drawing order. Points with a non-finite coordinate are left out and
+    /// break the line.
+    pub points: Vec<[f64; 2]>,
+    /// Legend text (may be empty).
+    pub label: String,
+    /// Index into the Okabe–Ito palette (cycling), so that related series can share a colour.
+    pub colour: usize,
+    /// Whether the line is dashed.
+    pub dashed: bool,
+    /// Whether every point is marked with a small dot.
+    pub markers: bool,
+}
+
+/// Several styled lines on common axes, for [`styled_line_plot`].
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct StyledLinePlot {
+    /// The lines, drawn in this order (later ones on top).
+    pub series: Vec<StyledSeries>,
+    /// Figure title.
+    pub title: String,
+    /// Label of the horizontal axis.
+    pub x_label: String,
+    /// Label of the vertical axis.
+    pub y_label: String,
+    /// Whether the vertical range reaches down to zero (for quantities whose ratio to the
+    /// origin is read off the plot, such as displacement against cost).
+    pub y_from_zero: bool,
+    /// Whether the horizontal range reaches down to zero.
+    pub x_from_zero: bool,
+}
+
+/// Draws `plot` to `path` (`.png` or `.svg`, about 900×800 px).
+///
+/// As [`line_plot`], except that each series has its own palette colour
+/// ([`StyledSeries::colour`]) and may be dashed, and that either axis may be extended to
+/// include zero. Every series starts with a filled circle and ends with a filled square; the
+/// legend names the series and the two markers.
+pub fn styled_line_plot(plot: &StyledLinePlot, path: &Path) -> Result<()> {
+    render(
+        path,
+        |root| draw_styled_line_plot(root, plot, true),
+        |root| draw_styled_line_plot(root, plot, false),
+    )
+}
+
+fn draw_styled_line_plot<DB: DrawingBackend>(
+    root: &DrawingArea<DB, Shift>,
+    plot: &StyledLinePlot,
+    segmentwise: bool,
+) -> Result<()> {
+    let finite = |p: &&[f64; 2]| p[0].is_finite() && p[1].is_finite();
+    let all = || {
+        plot.series
+            .iter()
+            .flat_map(|s| s.points.iter())
+            .filter(finite)
+    };
+    let zero = |from_zero: bool| from_zero.then_some(0.0);
+    let x_range = padded_range(all().map(|p| p[0]).chain(zero(plot.x_from_zero)));
+    let y_range = padded_range(all().map(|p| p[1]).chain(zero(plot.y_from_zero)));
+    let body = titled_body(root, &plot.title)?;
+    let chart = axes(&body, &plot.x_label, &plot.y_label, x_range, y_range, true)?;
+    let map = PixelMap::new(&chart, x_range, y_range);
+    let mut ink = Vec::new();
+    for series in &plot.series {
+        let colour = palette(series.colour);
+        let points: Vec<[f64; 2]> = series.points.iter().map(|&p| map.px(p)).collect();
+        let runs = visible_runs(&points, map.rect);
+        for run in &runs {
+            let path = int_path(run);
+            if series.dashed {
+                for dash in dashes(&path, SERIES_DASH) {
+                    stroke(root, &dash, colour, LINE_PX, segmentwise)?;
+                }
+            } else {
+                stroke(root, &path, colour, LINE_PX, segmentwise)?;
+            }
+        }
+        let visible: Vec<(i32, i32)> = points
+            .iter()
+            .filter(finite)
+            .filter(|&&p| map.rect.contains(p))
+            .map(|&p| round_px(p))
+            .collect();
+        if series.markers {
+            for &p in &visible {
+                draw_glyph(root, Glyph::Circle, p, POINT_PX, colour)?;
+            }
+        }
+        if let Some(&last) = visible.last()
+            && visible.len() > 1
+        {
+            draw_glyph(root, Glyph::Square, last, SERIES_END_PX + 1, colour)?;
+        }
+        if let Some(&first) = visible.first() {
+            draw_glyph(root, Glyph::Circle, first, SERIES_END_PX, colour)?;
+        }
+        densify(&runs, &mut ink);
+        ink.extend(
+            points
+                .iter()
+                .filter(finite)
+                .filter(|&&p| map.rect.contains(p)),
+        );
+    }
+    if plot.series.len() > 1 || plot.series.iter().any(|s| !s.label.is_empty()) {
+        let mut entries: Vec<LegendEntry> = plot
+            .series
+            .iter()
+            .enumerate()
+            .map(|(k, s)| LegendEntry {
+                label: entry_label(&s.label, "series", k),
+                colour: palette(s.colour),
+                line_px: LINE_PX,
+                dashed: s.dashed,
+                arrow: false,
+                dots: s.markers,
+                glyph: Glyph::None,
+            })
+            .collect();
+        for (label, glyph) in [("start", Glyph::Circle), ("end", Glyph::Square)] {
+            entries.push(LegendEntry {
+                label: label.to_string(),
+                colour: MARKER_KEY,
+                line_px: 0,
+                dashed: false,
+                arrow: false,
+                dots: false,
+                glyph,
+            });
+        }
+        draw_legend(root, map.rect, &entries, &ink)?;
+    }
+    Ok(())
+}

@@ -491,3 +491,72 @@ fn sweep_writes_the_table_and_figures() {
     assert!(stderr(&bad).contains("sytems"), "{}", stderr(&bad));
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// Decodes a PNG file and returns its size and the number of distinct colours
+/// among its pixels (capped at 64).
+fn png_colours(path: &std::path::Path) -> (u32, u32, usize) {
+    let file = std::fs::File::open(path).expect("png file");
+    let mut reader = png::Decoder::new(std::io::BufReader::new(file))
+        .read_info()
+        .expect("png header");
+    let mut buf = vec![0; reader.output_buffer_size()];
+    let info = reader.next_frame(&mut buf).expect("png data");
+    let bytes = &buf[..info.buffer_size()];
+    let px = info.color_type.samples()
+        * if info.bit_depth == png::BitDepth::Sixteen {
+            2
+        } else {
+            1
+        };
+    let mut colours: Vec<&[u8]> = Vec::new();
+    for p in bytes.chunks(px) {
+        if !colours.contains(&p) {
+            colours.push(p);
+            if colours.len() >= 64 {
+                break;
+            }
+        }
+    }
+    (info.width, info.height, colours.len())
+}
+
+#[test]
+fn sweep_draws_the_thesis_figures() {
+    let dir = temp_dir("sweep_figures");
+    std::fs::create_dir_all(&dir).expect("temp dir");
+    let config = dir.join("sweep.toml");
+    std::fs::write(
+        &config,
+        "version = 1\nsystems = [\"piecewise\", \"serpenoid\"]\nelongations = [\"quadratic\"]\ncoords_nodes = 11\n",
+    )
+    .expect("config file");
+    let out = dir.join("out");
+    let (config_s, out_s) = (
+        config.to_string_lossy().to_string(),
+        out.to_string_lossy().to_string(),
+    );
+    let o = geoswim(&[
+        "sweep", "--config", &config_s, "--steps", "3", "--out", &out_s,
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let mut names = vec![
+        "displacement_vs_cost".to_string(),
+        "efficiency_vs_b".to_string(),
+    ];
+    for system in ["piecewise", "serpenoid"] {
+        names.push(format!("efficiency_vs_b_{system}"));
+        // fig. 3.10: first, middle and last b of each chain
+        for k in ["00", "01", "02"] {
+            names.push(format!("ccf_{system}_quadratic_b{k}"));
+        }
+    }
+    for name in &names {
+        let svg = std::fs::read_to_string(out.join(format!("{name}.svg"))).expect("svg");
+        assert!(svg.contains("<svg") && svg.contains("</svg>"), "{name}.svg");
+        let (w, h, colours) = png_colours(&out.join(format!("{name}.png")));
+        assert!(w >= 400 && h >= 400, "{name}.png is {w}×{h}");
+        // axes, text, lines or a colour map: far more than a blank canvas
+        assert!(colours >= 8, "{name}.png has only {colours} colours");
+    }
+    let _ = std::fs::remove_dir_all(&dir);
+}

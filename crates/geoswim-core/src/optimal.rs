@@ -300,6 +300,10 @@ impl ConnectionSource for OptimalCoordinates {
     fn n_shapes(&self) -> usize {
         2
     }
+    /// β is smooth, so A_opt jumps or kinks where the system's A does.
+    fn kink_planes(&self) -> Vec<(usize, f64)> {
+        self.system.kink_planes()
+    }
 }
 
 /// Q1 shape functions and their gradients at local (ξ, η) of a cell of size h.

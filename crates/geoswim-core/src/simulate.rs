@@ -11,6 +11,15 @@
 //! All three use the same two Gauss points per step, with the exact A and M
 //! there. The step count is doubled until successive results agree to the
 //! tolerance (the Richardson estimate of the error is reported).
+//!
+//! Where the connection jumps or kinks across a plane αᵢ = c of the shape
+//! space ([`ConnectionSource::kink_planes`], e.g. the piecewise swimmer with
+//! `absolute` elongation, whose A jumps across αᵢ = 0 because λ′ = b sign κ
+//! does), the times at which the gait crosses the plane are found once
+//! (sampling and bisection) and every step that contains one is split there
+//! into two Magnus steps. The integrand is smooth on each piece, so the
+//! fourth order (and the Richardson estimate) holds; without the split a jump
+//! would cost O(h) per crossing.
 
 use nalgebra::{DMatrix, DVector, Isometry2, Matrix3xX, Vector3};
 
@@ -75,6 +84,11 @@ pub trait ConnectionSource: Sync {
     fn connection_and_metric(&self, alpha: &[f64]) -> Result<(Matrix3xX<f64>, DMatrix<f64>)>;
     /// Shape variables.
     fn n_shapes(&self) -> usize;
+    /// Planes αᵢ = c, as (i, c), across which A or M may jump or kink; the
+    /// integrator puts a step boundary at every crossing (default: none).
+    fn kink_planes(&self) -> Vec<(usize, f64)> {
+        Vec::new()
+    }
 }
 
 impl ConnectionSource for System {
@@ -85,6 +99,70 @@ impl ConnectionSource for System {
     fn n_shapes(&self) -> usize {
         System::n_shapes(self)
     }
+    fn kink_planes(&self) -> Vec<(usize, f64)> {
+        System::kink_planes(self)
+    }
+}
+
+/// Samples per period of the search for plane crossings.
+const CROSSING_SAMPLES: usize = 4096;
+
+/// The times t ∈ (0, 1) at which `gait` crosses one of `planes`
+/// (αᵢ(t) = c with a change of sign of αᵢ − c), sorted: sign changes between
+/// `CROSSING_SAMPLES` equally spaced samples, refined by bisection to
+/// rounding. A crossing exactly at t = 0 needs no split (it is a step
+/// boundary of every pass); two crossings between neighbouring samples are
+/// not seen (the step containing them then converges at a lower order).
+fn crossing_times(gait: &Gait, planes: &[(usize, f64)]) -> Vec<f64> {
+    let mut times = Vec::new();
+    if planes.is_empty() {
+        return times;
+    }
+    let n = CROSSING_SAMPLES;
+    let values: Vec<Vec<f64>> = (0..=n)
+        .map(|k| gait.sample(k as f64 / n as f64).0)
+        .collect();
+    for &(i, c) in planes {
+        if i >= gait.dim() {
+            continue;
+        }
+        let side = |a: &[f64]| a[i] - c;
+        for k in 0..n {
+            let (f0, f1) = (side(&values[k]), side(&values[k + 1]));
+            if f0 == 0.0 {
+                if k > 0 {
+                    times.push(k as f64 / n as f64);
+                }
+                continue;
+            }
+            if f0 * f1 >= 0.0 {
+                continue;
+            }
+            let (mut lo, mut hi) = (k as f64 / n as f64, (k + 1) as f64 / n as f64);
+            for _ in 0..60 {
+                let mid = 0.5 * (lo + hi);
+                if mid <= lo || mid >= hi {
+                    break;
+                }
+                let fm = side(&gait.sample(mid).0);
+                if fm == 0.0 {
+                    lo = mid;
+                    hi = mid;
+                    break;
+                }
+                if (fm < 0.0) == (f0 < 0.0) {
+                    lo = mid;
+                } else {
+                    hi = mid;
+                }
+            }
+            times.push(0.5 * (lo + hi));
+        }
+    }
+    times.sort_by(f64::total_cmp);
+    times.dedup();
+    times.retain(|t| *t > 0.0 && *t < 1.0);
+    times
 }
 
 struct Pass {
@@ -99,6 +177,7 @@ fn one_pass(
     gait: &Gait,
     steps: usize,
     periods: usize,
+    crossings: &[f64],
 ) -> Result<Pass> {
     let total = steps * periods;
     let h = 1.0 / steps as f64;
@@ -108,29 +187,52 @@ fn one_pass(
     let mut cost = 0.0;
     let mut poses = Vec::with_capacity(total + 1);
     poses.push(g);
+    // the next crossing (index into `crossings`) within the current period
+    let mut next = 0;
+    let mut pieces = Vec::with_capacity(4);
     for k in 0..total {
-        let t = k as f64 * h;
-        let mut xis = [Vector3::zeros(); 2];
-        for (q, tq) in [t + (0.5 - c) * h, t + (0.5 + c) * h]
-            .into_iter()
-            .enumerate()
-        {
-            let (alpha, rate) = gait.sample(tq);
-            let (a, m) = source
-                .connection_and_metric(&alpha)
-                .map_err(|e| Error::AlongGait {
-                    t: tq,
-                    source: Box::new(e),
-                })?;
-            let r = DVector::from_vec(rate);
-            xis[q] = -(a * &r);
-            let power = (r.transpose() * m * &r)[(0, 0)];
-            cost += 0.5 * h * power.max(0.0).sqrt();
+        let (period, j) = (k / steps, k % steps);
+        if j == 0 {
+            next = 0;
         }
-        bvi += (xis[0] + xis[1]) * (0.5 * h);
-        let omega = (xis[0] + xis[1]) * (0.5 * h)
-            + bracket(&xis[0], &xis[1]) * (3f64.sqrt() / 12.0 * h * h);
-        g *= exp(&omega);
+        let (t0, t1) = (j as f64 * h, (j + 1) as f64 * h);
+        // the step [t0, t1] of this period, split at the crossings inside it
+        pieces.clear();
+        let mut a = t0;
+        while next < crossings.len() && crossings[next] < t1 {
+            if crossings[next] > a {
+                pieces.push((a, crossings[next]));
+                a = crossings[next];
+            }
+            next += 1;
+        }
+        pieces.push((a, t1));
+        for &(a, b) in &pieces {
+            let hs = b - a;
+            let offset = period as f64;
+            let mut xis = [Vector3::zeros(); 2];
+            for (q, tq) in [offset + a + (0.5 - c) * hs, offset + a + (0.5 + c) * hs]
+                .into_iter()
+                .enumerate()
+            {
+                let (alpha, rate) = gait.sample(tq);
+                let (am, m) =
+                    source
+                        .connection_and_metric(&alpha)
+                        .map_err(|e| Error::AlongGait {
+                            t: tq,
+                            source: Box::new(e),
+                        })?;
+                let r = DVector::from_vec(rate);
+                xis[q] = -(am * &r);
+                let power = (r.transpose() * m * &r)[(0, 0)];
+                cost += 0.5 * hs * power.max(0.0).sqrt();
+            }
+            bvi += (xis[0] + xis[1]) * (0.5 * hs);
+            let omega = (xis[0] + xis[1]) * (0.5 * hs)
+                + bracket(&xis[0], &xis[1]) * (3f64.sqrt() / 12.0 * hs * hs);
+            g *= exp(&omega);
+        }
         poses.push(g);
     }
     Ok(Pass {
@@ -160,10 +262,11 @@ pub fn simulate_with(
             "need periods ≥ 1 and 1 ≤ min_steps ≤ max_steps",
         ));
     }
+    let crossings = crossing_times(gait, &source.kink_planes());
     let mut steps = settings.min_steps;
-    let mut prev = one_pass(source, gait, steps, settings.periods)?;
+    let mut prev = one_pass(source, gait, steps, settings.periods, &crossings)?;
     loop {
-        let next = one_pass(source, gait, 2 * steps, settings.periods)?;
+        let next = one_pass(source, gait, 2 * steps, settings.periods, &crossings)?;
         let d = (coordinates(&next.pose) - coordinates(&prev.pose))
             .abs()
             .max()

@@ -273,6 +273,27 @@ pub struct SweepRow {
     pub twin: SweepOptimum,
 }
 
+impl SweepRow {
+    /// The extensible system of this row: the `system` preset with the row's
+    /// elongation kind at coefficient `b`.
+    pub fn extensible_system(&self) -> Result<System> {
+        check_names(
+            "elongations",
+            std::slice::from_ref(&self.elongation),
+            &SWEEP_ELONGATIONS,
+        )?;
+        extensible_system(&SystemSpec::preset(&self.system)?, &self.elongation, self.b)
+    }
+
+    /// The RMS-length twin of this row: the inextensible `system` preset with
+    /// body length `twin_length`.
+    pub fn twin_system(&self) -> Result<System> {
+        let mut spec = SystemSpec::preset(&self.system)?;
+        spec.length = self.twin_length;
+        System::new(spec)
+    }
+}
+
 /// The result of [`run_sweep`]: the configuration and its rows, ordered by
 /// system, then elongation kind (both in the configuration's order), then b
 /// increasing.
@@ -327,6 +348,40 @@ fn context(name: &str, kind: &str, b: f64, what: &str, e: Error) -> Error {
     )
 }
 
+/// The system of curvature model `base` with elongation `kind` at coefficient b.
+fn extensible_system(base: &SystemSpec, kind: &str, b: f64) -> Result<System> {
+    let mut spec = base.clone();
+    spec.elongation = match kind {
+        "quadratic" => Elongation::Quadratic { b },
+        _ => Elongation::Absolute { b },
+    };
+    System::new(spec)
+}
+
+/// The extensible optimum at b and the system it belongs to.
+type Extensible = (System, SweepOptimum);
+
+/// The RMS-length twin of the extensible optimum `ext` at b, seeded from the
+/// previous twin's optimum.
+fn twin_of(
+    base: &SystemSpec,
+    ext: &Extensible,
+    seed: Option<&Gait>,
+    config: &SweepConfig,
+    settings: &OptimizeSettings,
+) -> Result<(f64, SweepOptimum)> {
+    let twin_length = rms_length(&ext.0, &ext.1.gait)?;
+    let mut twin_spec = base.clone();
+    twin_spec.length = twin_length;
+    let twin_system = System::new(twin_spec)?;
+    let twin = optimise(&twin_system, config, seed, settings)?;
+    Ok((twin_length, twin))
+}
+
+/// One (system, kind) chain. The extensible optimum at bₖ₊₁ needs only the
+/// one at bₖ (its seed), and the twin at bₖ needs the extensible optimum at
+/// bₖ (its length) and the twin at bₖ₋₁ (its seed), so the twin of bₖ runs
+/// concurrently with the extensible optimisation of bₖ₊₁ (`rayon::join`).
 fn run_chain(
     config: &SweepConfig,
     name: &str,
@@ -335,47 +390,64 @@ fn run_chain(
 ) -> Result<Vec<SweepRow>> {
     let settings = config.settings();
     let base = SystemSpec::preset(name)?;
-    let mut rows: Vec<SweepRow> = Vec::new();
-    for b in config.b_values(kind)? {
-        let ctx = |what: &'static str| move |e: Error| context(name, kind, b, what, e);
-        let mut spec = base.clone();
-        spec.elongation = match kind {
-            "quadratic" => Elongation::Quadratic { b },
-            _ => Elongation::Absolute { b },
-        };
-        let system = System::new(spec).map_err(ctx("building the system"))?;
-        let seed = rows.last().map(|r| &r.extensible.gait);
-        let extensible =
-            optimise(&system, config, seed, &settings).map_err(ctx("optimising the system"))?;
+    let bs = config.b_values(kind)?;
+    let tick = || {
         if let Some(p) = progress {
             p();
         }
-        let twin_length =
-            rms_length(&system, &extensible.gait).map_err(ctx("the RMS body length"))?;
-        let mut twin_spec = base.clone();
-        twin_spec.length = twin_length;
-        let twin_system = System::new(twin_spec).map_err(ctx("building the twin"))?;
-        let twin_seed = rows.last().map(|r| &r.twin.gait);
-        let twin = optimise(&twin_system, config, twin_seed, &settings)
-            .map_err(ctx("optimising the RMS-length twin"))?;
-        if let Some(p) = progress {
-            p();
-        }
+    };
+    let ext_at = |k: usize, seed: Option<&Gait>| -> Result<Extensible> {
+        let b = bs[k];
+        let system = extensible_system(&base, kind, b)
+            .map_err(|e| context(name, kind, b, "building the system", e))?;
+        let optimum = optimise(&system, config, seed, &settings)
+            .map_err(|e| context(name, kind, b, "optimising the system", e))?;
+        tick();
+        Ok((system, optimum))
+    };
+    let twin_at = |k: usize, ext: &Extensible, seed: Option<&Gait>| {
+        let r = twin_of(&base, ext, seed, config, &settings)
+            .map_err(|e| context(name, kind, bs[k], "the RMS-length twin", e))?;
+        tick();
+        Ok::<_, Error>(r)
+    };
+    let mut rows: Vec<SweepRow> = Vec::with_capacity(bs.len());
+    let mut push = |k: usize, ext: Extensible, (twin_length, twin): (f64, SweepOptimum)| {
         rows.push(SweepRow {
             system: name.to_string(),
             elongation: kind.to_string(),
-            b,
-            extensible,
+            b: bs[k],
+            extensible: ext.1,
             twin_length,
             twin,
         });
+    };
+    let mut current = ext_at(0, None)?;
+    let mut twin_seed: Option<Gait> = None;
+    for k in 0..bs.len() {
+        let (next, twin) = if k + 1 < bs.len() {
+            let (next, twin) = rayon::join(
+                || ext_at(k + 1, Some(&current.1.gait)),
+                || twin_at(k, &current, twin_seed.as_ref()),
+            );
+            (Some(next?), twin?)
+        } else {
+            (None, twin_at(k, &current, twin_seed.as_ref())?)
+        };
+        twin_seed = Some(twin.1.gait.clone());
+        push(k, current, twin);
+        match next {
+            Some(n) => current = n,
+            None => break,
+        }
     }
     Ok(rows)
 }
 
 /// Runs the extensibility sweep of `config` (module docs). The (system, kind)
 /// chains run in parallel with rayon; within a chain the b values run in
-/// increasing order, each seeded from the previous optimum. `progress` is
+/// increasing order, each seeded from the previous optimum, and the twin of
+/// each b runs alongside the optimisation of the next b. `progress` is
 /// called once after every optimisation ([`SweepConfig::optimisation_count`]
 /// calls in all). A failing optimisation aborts the sweep with an error naming
 /// the system, kind and b; an optimisation that ends without converging is
