@@ -18,8 +18,8 @@ static TEMP_COUNTER: AtomicUsize = AtomicUsize::new(0);
 ///
 /// The data go to a temporary file in the same directory (named
 /// `.<stem>.tmp-<pid>-<n>.<ext>`), which is flushed to disk and then renamed over `path`.
-/// On failure the temporary file is removed and `path` is left as it was. The parent
-/// directory must exist.
+/// On failure the temporary file is removed and `path` is left as it was. A missing parent
+/// directory is created (see [`create_parent`]).
 pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
     write_atomic_with(path, |tmp| {
         let mut file = OpenOptions::new()
@@ -47,6 +47,7 @@ pub fn write_atomic_with(path: &Path, write: impl FnOnce(&Path) -> Result<()>) -
     let fail = |cause: &dyn std::fmt::Display| {
         anyhow!("cannot write file: {cause}\nFile path: {}", path.display())
     };
+    create_parent(path).map_err(|e| fail(&format_args!("{e:#}")))?;
     let tmp = temp_path(path).map_err(|e| fail(&e))?;
     let result = write(&tmp).and_then(|()| {
         if !tmp.is_file() {
@@ -65,6 +66,17 @@ pub fn write_atomic_with(path: &Path, write: impl FnOnce(&Path) -> Result<()>) -
             let _ = fs::remove_file(&tmp);
             Err(fail(&format_args!("{e:#}")))
         }
+    }
+}
+
+/// Creates the directory that will hold the output file `path`, with its parents, if it does
+/// not exist yet (`--out results/run1.mcap` in a fresh folder). Nothing is created for a bare
+/// file name.
+pub fn create_parent(path: &Path) -> Result<()> {
+    match path.parent() {
+        Some(dir) if !dir.as_os_str().is_empty() && !dir.is_dir() => fs::create_dir_all(dir)
+            .map_err(|e| anyhow!("cannot create the output directory {}: {e}", dir.display())),
+        _ => Ok(()),
     }
 }
 
@@ -91,6 +103,21 @@ fn temp_path(path: &Path) -> Result<PathBuf> {
 #[allow(clippy::unwrap_used)] // a failing unwrap is a failing test
 mod tests {
     use super::*;
+
+    #[test]
+    fn missing_parent_directories_are_created() {
+        let dir = scratch_dir("parent");
+        let target = dir.join("a").join("b").join("out.txt");
+        write_atomic(&target, b"x").unwrap();
+        assert_eq!(fs::read(&target).unwrap(), b"x");
+        // a parent that is a file cannot be created: an error naming the target, nothing written
+        let blocked = dir.join("out.txt-as-dir");
+        fs::write(&blocked, b"file").unwrap();
+        let err = write_atomic(&blocked.join("x.txt"), b"y").unwrap_err();
+        assert!(format!("{err:#}").contains("x.txt"), "{err:#}");
+        assert_eq!(fs::read(&blocked).unwrap(), b"file");
+        fs::remove_dir_all(&dir).unwrap();
+    }
 
     fn scratch_dir(tag: &str) -> PathBuf {
         let dir = std::env::temp_dir().join(format!(
@@ -177,10 +204,12 @@ mod tests {
     }
 
     #[test]
-    fn missing_directory_names_the_path_last() {
-        let target = std::env::temp_dir()
-            .join(format!("geoswim-no-such-dir-{}", std::process::id()))
-            .join("x.npz");
+    fn uncreatable_directory_names_the_path_last() {
+        // the parent "directory" is a file, so it can be neither used nor created
+        let dir = scratch_dir("blocked");
+        let blocker = dir.join("not-a-dir");
+        fs::write(&blocker, b"").unwrap();
+        let target = blocker.join("x.npz");
         let err = write_atomic(&target, b"data").unwrap_err();
         let msg = format!("{err:#}");
         assert!(msg.starts_with("cannot write file"), "{msg}");
@@ -188,5 +217,6 @@ mod tests {
             msg.ends_with(&format!("\nFile path: {}", target.display())),
             "{msg}"
         );
+        fs::remove_dir_all(&dir).unwrap();
     }
 }

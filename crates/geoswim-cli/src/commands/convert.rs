@@ -77,6 +77,7 @@ impl ConvertCommand {
             rig: self.rig.as_deref().map(Rig::from_toml_file).transpose()?,
             compression,
         };
+        crate::atomic::create_parent(&self.output)?;
         let converted = convert(&self.input, &self.output, &options)?;
         let Converted {
             markers, report, ..

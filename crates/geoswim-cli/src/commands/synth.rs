@@ -122,6 +122,7 @@ pub fn synth_log(
     meta.insert("source_format".to_string(), "synth".to_string());
     meta.insert("synth_system".to_string(), system.spec().to_toml());
     meta.insert("synth_gait".to_string(), serde_json::to_string(gait)?);
+    crate::atomic::create_parent(log)?;
     write_log(
         log,
         &GeoswimLogOut {
