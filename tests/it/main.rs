@@ -3,5 +3,6 @@
 
 mod convert;
 mod diagnosis;
+mod doc_commands;
 mod docs;
 mod field_files;
