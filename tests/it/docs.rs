@@ -3,7 +3,7 @@
 //!
 //! A fenced block preceded by `<!-- check: KIND -->` must load; by
 //! `<!-- check: KIND fails "TEXT" -->` it must fail with an error containing TEXT. KIND is
-//! `system`, `gait`, `coeffs`, `rig`, `rig-metadata` or `tidy-csv`. Every ```toml block of
+//! `system`, `gait`, `coeffs`, `rig`, `rig-metadata`, `tidy-csv` or `sweep`. Every ```toml block of
 //! these pages must carry a check.
 
 use std::collections::BTreeMap;
@@ -123,6 +123,23 @@ fn load(kind: &str, text: &str, scratch: &Path) -> Result<(), String> {
             assert!(m.frame(0)[1].iter().all(|v| v.is_nan()), "not seen = NaN");
             Ok(())
         }
+        "sweep" => {
+            let config =
+                geoswim_core::SweepConfig::from_toml_str(text).map_err(|e| e.to_string())?;
+            // usable, not only parsed: the b values and every row's window
+            for system in &config.systems {
+                for kind in &config.elongations {
+                    for b in config.b_values(kind).map_err(|e| e.to_string())? {
+                        let (lo, hi) = config
+                            .window
+                            .range(system, kind, b)
+                            .map_err(|e| e.to_string())?;
+                        assert!(lo < hi, "window [{lo}, {hi}]");
+                    }
+                }
+            }
+            Ok(())
+        }
         other => panic!("unknown check kind '{other}'"),
     }
 }
@@ -142,7 +159,13 @@ fn format_page_examples_load_with_the_real_parsers() {
         .iter()
         .map(|p| p.file_name().expect("name").to_string_lossy().into_owned())
         .collect();
-    for expected in ["system-toml.md", "gait-toml.md", "rig.md", "mcap-log.md"] {
+    for expected in [
+        "system-toml.md",
+        "gait-toml.md",
+        "rig.md",
+        "mcap-log.md",
+        "sweep-toml.md",
+    ] {
         assert!(
             names.iter().any(|n| n == expected),
             "docs/formats/{expected} is missing"

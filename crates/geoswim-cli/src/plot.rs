@@ -1437,22 +1437,19 @@ struct LegendEntry {
     glyph: Glyph,
 }
 
-/// Draws a legend box inside `rect` (pixels), in the corner that covers the fewest `ink`
-/// points (upper right, upper left, lower right, lower left on ties).
-fn draw_legend<DB: DrawingBackend>(
+/// Legend box geometry (pixels): padding, row height, line sample length, gap before the
+/// label, and the inset of the box from the plotting area's edges.
+const LEGEND_PAD: i32 = 10;
+const LEGEND_ROW: i32 = 26;
+const LEGEND_SAMPLE: i32 = 46;
+const LEGEND_GAP: i32 = 10;
+const LEGEND_INSET: f64 = 10.0;
+
+/// The size (width, height) in pixels of the legend box [`draw_legend`] draws for `entries`.
+fn legend_size<DB: DrawingBackend>(
     root: &DrawingArea<DB, Shift>,
-    rect: Rect,
     entries: &[LegendEntry],
-    ink: &[[f64; 2]],
-) -> Result<()> {
-    const PAD: i32 = 10;
-    const ROW: i32 = 26;
-    const SAMPLE: i32 = 46;
-    const GAP: i32 = 10;
-    const INSET: f64 = 10.0;
-    if entries.is_empty() {
-        return Ok(());
-    }
+) -> Result<(f64, f64)> {
     let style = font(TICK_PX);
     let mut text_width = 0;
     for entry in entries {
@@ -1461,8 +1458,30 @@ fn draw_legend<DB: DrawingBackend>(
             .map_err(drawing)?;
         text_width = text_width.max(i32::try_from(w).unwrap_or(i32::MAX / 4));
     }
-    let width = f64::from(2 * PAD + SAMPLE + GAP + text_width);
-    let height = f64::from(PAD + ROW * entries.len() as i32);
+    Ok((
+        f64::from(2 * LEGEND_PAD + LEGEND_SAMPLE + LEGEND_GAP + text_width),
+        f64::from(LEGEND_PAD + LEGEND_ROW * entries.len() as i32),
+    ))
+}
+
+/// Draws a legend box inside `rect` (pixels), in the corner that covers the fewest `ink`
+/// points (upper right, upper left, lower right, lower left on ties).
+fn draw_legend<DB: DrawingBackend>(
+    root: &DrawingArea<DB, Shift>,
+    rect: Rect,
+    entries: &[LegendEntry],
+    ink: &[[f64; 2]],
+) -> Result<()> {
+    const PAD: i32 = LEGEND_PAD;
+    const ROW: i32 = LEGEND_ROW;
+    const SAMPLE: i32 = LEGEND_SAMPLE;
+    const GAP: i32 = LEGEND_GAP;
+    const INSET: f64 = LEGEND_INSET;
+    if entries.is_empty() {
+        return Ok(());
+    }
+    let style = font(TICK_PX);
+    let (width, height) = legend_size(root, entries)?;
     let corners = [
         (rect.x1 - INSET - width, rect.y0 + INSET),
         (rect.x0 + INSET, rect.y0 + INSET),
@@ -2732,13 +2751,99 @@ pub struct StyledLinePlot {
 /// As [`line_plot`], except that each series has its own palette colour
 /// ([`StyledSeries::colour`]) and may be dashed, and that either axis may be extended to
 /// include zero. Every series starts with a filled circle and ends with a filled square; the
-/// legend names the series and the two markers.
+/// legend names the series and the two markers. The legend never covers a line or a marker:
+/// if no corner of the plotting area is free, the vertical range is extended at the corner
+/// that needs the least extension ([`legend_room`]).
 pub fn styled_line_plot(plot: &StyledLinePlot, path: &Path) -> Result<()> {
     render(
         path,
         |root| draw_styled_line_plot(root, plot, true),
         |root| draw_styled_line_plot(root, plot, false),
     )
+}
+
+/// The legend entries of a styled plot: one per series, then the start and end markers
+/// (none for a single unlabelled series).
+fn styled_legend_entries(plot: &StyledLinePlot) -> Vec<LegendEntry> {
+    if plot.series.len() <= 1 && plot.series.iter().all(|s| s.label.is_empty()) {
+        return Vec::new();
+    }
+    let mut entries: Vec<LegendEntry> = plot
+        .series
+        .iter()
+        .enumerate()
+        .map(|(k, s)| LegendEntry {
+            label: entry_label(&s.label, "series", k),
+            colour: palette(s.colour),
+            line_px: LINE_PX,
+            dashed: s.dashed,
+            arrow: false,
+            dots: s.markers,
+            glyph: Glyph::None,
+        })
+        .collect();
+    for (label, glyph) in [("start", Glyph::Circle), ("end", Glyph::Square)] {
+        entries.push(LegendEntry {
+            label: label.to_string(),
+            colour: MARKER_KEY,
+            line_px: 0,
+            dashed: false,
+            arrow: false,
+            dots: false,
+            glyph,
+        });
+    }
+    entries
+}
+
+/// How far to extend a vertical range so that a legend box fits in a corner without
+/// covering `ink`.
+///
+/// `ink` are points `[u, v]` in pixels of a plotting area `size` = (w, h) measured from its
+/// lower-left corner (v up); `legend` is the box's (width, height) including its inset and
+/// clearance. For the upper corners, the largest v of the ink under the box's horizontal
+/// span, m, must come down to h − H (H the box height): the range's top grows by
+/// c = m h / (h − H) − h pixels of the present scale. For the lower corners, the smallest v,
+/// m, must come up to H: the bottom grows by a = (H − m) h / (h − H). Returns
+/// (pixels added below, pixels added above) of the corner needing the least (corners in the
+/// order upper right, upper left, lower right, lower left on ties), or (0, 0) if the box is
+/// taller than the area.
+fn legend_room(ink: &[[f64; 2]], size: (f64, f64), legend: (f64, f64)) -> (f64, f64) {
+    let (w, h) = size;
+    let (lw, lh) = legend;
+    if lh >= h || lw >= w {
+        return (0.0, 0.0);
+    }
+    let spans = [(w - lw, w), (0.0, lw)];
+    let in_span = |(a, b): (f64, f64)| {
+        ink.iter()
+            .filter(move |p| p[0] >= a && p[0] <= b)
+            .map(|p| p[1])
+    };
+    let mut options = Vec::with_capacity(4);
+    for &span in &spans {
+        let top = in_span(span).fold(f64::NEG_INFINITY, f64::max);
+        let above = if top > h - lh {
+            top * h / (h - lh) - h
+        } else {
+            0.0
+        };
+        options.push((0.0, above));
+    }
+    for &span in &spans {
+        let bottom = in_span(span).fold(f64::INFINITY, f64::min);
+        let below = if bottom < lh {
+            (lh - bottom) * h / (h - lh)
+        } else {
+            0.0
+        };
+        options.push((below, 0.0));
+    }
+    options
+        .into_iter()
+        .fold((f64::INFINITY, f64::INFINITY), |best, o| {
+            if o.0 + o.1 < best.0 + best.1 { o } else { best }
+        })
 }
 
 fn draw_styled_line_plot<DB: DrawingBackend>(
@@ -2755,8 +2860,33 @@ fn draw_styled_line_plot<DB: DrawingBackend>(
     };
     let zero = |from_zero: bool| from_zero.then_some(0.0);
     let x_range = padded_range(all().map(|p| p[0]).chain(zero(plot.x_from_zero)));
-    let y_range = padded_range(all().map(|p| p[1]).chain(zero(plot.y_from_zero)));
+    let mut y_range = padded_range(all().map(|p| p[1]).chain(zero(plot.y_from_zero)));
     let body = titled_body(root, &plot.title)?;
+    let entries = styled_legend_entries(plot);
+    if !entries.is_empty() {
+        // Room for the legend: the data's lines and markers in pixels of the plotting area
+        // (v up from its bottom), and the box with its inset and a marker's clearance.
+        let (w, h) = plotting_size(&body)?;
+        let (w, h) = (f64::from(w), f64::from(h));
+        let to_px = |p: &[f64; 2]| {
+            [
+                (p[0] - x_range.0) / (x_range.1 - x_range.0) * w,
+                (p[1] - y_range.0) / (y_range.1 - y_range.0) * h,
+            ]
+        };
+        let runs: Vec<Vec<[f64; 2]>> = plot
+            .series
+            .iter()
+            .map(|s| s.points.iter().filter(finite).map(to_px).collect())
+            .collect();
+        let mut ink = Vec::new();
+        densify(&runs, &mut ink);
+        let (lw, lh) = legend_size(root, &entries)?;
+        let clearance = LEGEND_INSET + f64::from(SERIES_END_PX + 1) + 4.0;
+        let (below, above) = legend_room(&ink, (w, h), (lw + clearance, lh + clearance));
+        let per_px = (y_range.1 - y_range.0) / h;
+        y_range = (y_range.0 - below * per_px, y_range.1 + above * per_px);
+    }
     let chart = axes(&body, &plot.x_label, &plot.y_label, x_range, y_range, true)?;
     let map = PixelMap::new(&chart, x_range, y_range);
     let mut ink = Vec::new();
@@ -2801,33 +2931,86 @@ fn draw_styled_line_plot<DB: DrawingBackend>(
                 .filter(|&&p| map.rect.contains(p)),
         );
     }
-    if plot.series.len() > 1 || plot.series.iter().any(|s| !s.label.is_empty()) {
-        let mut entries: Vec<LegendEntry> = plot
-            .series
-            .iter()
-            .enumerate()
-            .map(|(k, s)| LegendEntry {
-                label: entry_label(&s.label, "series", k),
-                colour: palette(s.colour),
-                line_px: LINE_PX,
-                dashed: s.dashed,
-                arrow: false,
-                dots: s.markers,
-                glyph: Glyph::None,
-            })
-            .collect();
-        for (label, glyph) in [("start", Glyph::Circle), ("end", Glyph::Square)] {
-            entries.push(LegendEntry {
-                label: label.to_string(),
-                colour: MARKER_KEY,
-                line_px: 0,
-                dashed: false,
-                arrow: false,
-                dots: false,
-                glyph,
-            });
-        }
-        draw_legend(root, map.rect, &entries, &ink)?;
+    draw_legend(root, map.rect, &entries, &ink)
+}
+
+#[cfg(test)]
+mod styled_tests {
+    use super::legend_room;
+
+    /// Whether a box (lw, lh) in some corner of the area (w, h) is free of `ink` once the
+    /// range is extended by (below, above) pixels: v' = (v + below) h / (h + below + above).
+    fn some_corner_free(
+        ink: &[[f64; 2]],
+        (w, h): (f64, f64),
+        (lw, lh): (f64, f64),
+        (below, above): (f64, f64),
+    ) -> bool {
+        let v = |p: &[f64; 2]| (p[1] + below) * h / (h + below + above);
+        let tol = 1e-9;
+        let corners = [
+            ((w - lw, w), (h - lh, h)),
+            ((0.0, lw), (h - lh, h)),
+            ((w - lw, w), (0.0, lh)),
+            ((0.0, lw), (0.0, lh)),
+        ];
+        corners.iter().any(|&((x0, x1), (y0, y1))| {
+            ink.iter()
+                .all(|p| !(p[0] >= x0 && p[0] <= x1 && v(p) > y0 + tol && v(p) < y1 - tol))
+        })
     }
-    Ok(())
+
+    fn line(a: [f64; 2], b: [f64; 2]) -> Vec<[f64; 2]> {
+        (0..=200)
+            .map(|k| {
+                let t = k as f64 / 200.0;
+                [a[0] + t * (b[0] - a[0]), a[1] + t * (b[1] - a[1])]
+            })
+            .collect()
+    }
+
+    #[test]
+    fn a_free_corner_needs_no_room() {
+        // a rising diagonal leaves the upper left and lower right free
+        let ink = line([0.0, 0.0], [100.0, 100.0]);
+        assert_eq!(legend_room(&ink, (100.0, 100.0), (30.0, 20.0)), (0.0, 0.0));
+    }
+
+    #[test]
+    fn lines_near_top_and_bottom_get_the_least_extension() {
+        let size = (100.0, 100.0);
+        let legend = (30.0, 20.0);
+        // lines at v = 90 and v = 6 across the whole width: the top needs
+        // c = 90·100/80 − 100 = 12.5, the bottom a = (20 − 6)·100/80 = 17.5
+        let mut ink = line([0.0, 90.0], [100.0, 90.0]);
+        ink.extend(line([0.0, 6.0], [100.0, 6.0]));
+        let room = legend_room(&ink, size, legend);
+        assert!(
+            (room.0 - 0.0).abs() < 1e-12 && (room.1 - 12.5).abs() < 1e-9,
+            "{room:?}"
+        );
+        assert!(some_corner_free(&ink, size, legend, room));
+        assert!(!some_corner_free(&ink, size, legend, (0.0, 0.0)));
+        // swapped (v = 94 and v = 10): the bottom is cheaper
+        let mut ink = line([0.0, 94.0], [100.0, 94.0]);
+        ink.extend(line([0.0, 10.0], [100.0, 10.0]));
+        let room = legend_room(&ink, size, legend);
+        assert!((room.0 - 12.5).abs() < 1e-9 && room.1 == 0.0, "{room:?}");
+        assert!(some_corner_free(&ink, size, legend, room));
+    }
+
+    #[test]
+    fn crossing_curves_fill_every_corner_and_get_room() {
+        // the piecewise efficiency plot's pattern: curves through all four corners
+        let size = (770.0, 640.0);
+        let legend = (450.0, 190.0);
+        let mut ink = line([0.0, 320.0], [200.0, 600.0]);
+        ink.extend(line([200.0, 600.0], [770.0, 630.0]));
+        ink.extend(line([0.0, 320.0], [770.0, 10.0]));
+        ink.extend(line([0.0, 320.0], [770.0, 400.0]));
+        assert!(!some_corner_free(&ink, size, legend, (0.0, 0.0)));
+        let room = legend_room(&ink, size, legend);
+        assert!(room.0 + room.1 > 0.0);
+        assert!(some_corner_free(&ink, size, legend, room), "{room:?}");
+    }
 }

@@ -485,10 +485,75 @@ fn sweep_writes_the_table_and_figures() {
     assert_eq!(stdout["rows"].as_array().map(Vec::len), Some(2));
     let csv = std::fs::read_to_string(out.join("sweep.csv")).expect("csv");
     assert_eq!(csv.lines().count(), 3);
+    // the default window is the preset's, recorded per row
+    assert_eq!(v["config"]["window"], "preset");
+    for r in rows {
+        assert_eq!(r["window"], serde_json::json!([-5.0, 5.0]));
+    }
+    let header: Vec<&str> = csv.lines().next().expect("header").split(',').collect();
+    assert_eq!(header[..3], ["system", "elongation", "b"]);
+    assert_eq!(header[header.len() - 2..], ["window_lo", "window_hi"]);
     std::fs::write(&config, "version = 1\nsytems = [\"piecewise\"]\n").expect("bad file");
     let bad = geoswim(&["sweep", "--config", &config_s, "--out", &out_s]);
     assert_eq!(bad.status.code(), Some(1));
     assert!(stderr(&bad).contains("sytems"), "{}", stderr(&bad));
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn sweep_window_flag_sets_and_records_the_window() {
+    let dir = temp_dir("sweep_window");
+    std::fs::create_dir_all(&dir).expect("temp dir");
+    let config = dir.join("sweep.toml");
+    std::fs::write(
+        &config,
+        "version = 1\nsystems = [\"piecewise\"]\nelongations = [\"quadratic\"]\ncoords_nodes = 11\nwindow = [-7, 7]\n",
+    )
+    .expect("config file");
+    let out = dir.join("out");
+    let (config_s, out_s) = (
+        config.to_string_lossy().to_string(),
+        out.to_string_lossy().to_string(),
+    );
+    let windows = |args: &[&str]| -> Vec<(f64, f64)> {
+        let mut all = vec![
+            "sweep", "--config", &config_s, "--steps", "2", "--out", &out_s,
+        ];
+        all.extend_from_slice(args);
+        let o = geoswim(&all);
+        assert!(o.status.success(), "{args:?}: {}", stderr(&o));
+        let csv = std::fs::read_to_string(out.join("sweep.csv")).expect("csv");
+        let mut lines = csv.lines();
+        let header: Vec<&str> = lines.next().expect("header").split(',').collect();
+        let col = |name: &str| header.iter().position(|h| *h == name).expect(name);
+        let (lo, hi) = (col("window_lo"), col("window_hi"));
+        lines
+            .map(|l| {
+                let f: Vec<&str> = l.split(',').collect();
+                (f[lo].parse().expect("lo"), f[hi].parse().expect("hi"))
+            })
+            .collect()
+    };
+    // the file's window, then the flag over it: thesis ±⌈30b + 12⌉ at b = 0 and 0.101
+    assert_eq!(windows(&[]), vec![(-7.0, 7.0); 2]);
+    assert_eq!(
+        windows(&["--window", "thesis"]),
+        vec![(-12.0, 12.0), (-16.0, 16.0)]
+    );
+    assert_eq!(windows(&["--window", "-6,6.5"]), vec![(-6.0, 6.5); 2]);
+    let json: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("sweep.json")).expect("json"))
+            .expect("json");
+    assert_eq!(json["config"]["window"], serde_json::json!([-6.0, 6.5]));
+    for bad in ["5,5", "sysplotter"] {
+        let o = geoswim(&["sweep", "--window", bad, "--out", &out_s]);
+        assert_eq!(o.status.code(), Some(1), "{bad}");
+        assert!(stderr(&o).contains("window"), "{bad}: {}", stderr(&o));
+    }
+    std::fs::write(&config, "version = 1\nwindow = [4, -4]\n").expect("bad file");
+    let o = geoswim(&["sweep", "--config", &config_s, "--out", &out_s]);
+    assert_eq!(o.status.code(), Some(1));
+    assert!(stderr(&o).contains("window"), "{}", stderr(&o));
     let _ = std::fs::remove_dir_all(&dir);
 }
 

@@ -10,9 +10,10 @@
 //! ±5), `thesis` (the thesis's sysplotter files: window ±⌈30b + 12⌉ for
 //! quadratic, ±⌈(6/0.318)b + 12⌉ for absolute, 11 finite-element nodes), or
 //! `frozen` (the optimum at b ≈ 0.03 evaluated, unchanged, at every larger b).
+//! The whole sweep on the thesis's windows is `geoswim sweep --window thesis`.
 use geoswim_core::{
-    Elongation, Gait, OptimalCoordinates, OptimizeSettings, SimulationSettings, System, SystemSpec,
-    optimize_gait, rms_length, simulate_with,
+    Elongation, Gait, OptimalCoordinates, OptimizeSettings, SimulationSettings, SweepWindow,
+    System, SystemSpec, optimize_gait, rms_length, simulate_with,
 };
 
 /// Largest |αᵢ| along a gait (400 samples).
@@ -61,13 +62,6 @@ fn main() -> Result<(), geoswim_core::Error> {
             Elongation::Quadratic { b }
         }
     };
-    let thesis_window = |b: f64| {
-        if kind == "absolute" {
-            (6.0 / defaults.absolute * b + 12.0).ceil()
-        } else {
-            (30.0 * b + 12.0).ceil()
-        }
-    };
     let exact = SimulationSettings {
         tolerance: 1e-8,
         ..SimulationSettings::default()
@@ -81,12 +75,12 @@ fn main() -> Result<(), geoswim_core::Error> {
         let mut spec = SystemSpec::preset("piecewise")?;
         spec.elongation = elongation(b);
         let system = System::new(spec)?;
-        let w = if key == "thesis" {
-            thesis_window(b)
+        let range = if key == "thesis" {
+            SweepWindow::Thesis.range("piecewise", &kind, b)?
         } else {
-            window
+            (-window, window)
         };
-        let coords = OptimalCoordinates::new(&system, nodes, &[(-w, w); 2])?;
+        let coords = OptimalCoordinates::new(&system, nodes, &[range; 2])?;
         if let Some(g) = &frozen {
             let sim = simulate_with(&coords, g, &exact)?;
             let l = rms_length(&system, g)?;

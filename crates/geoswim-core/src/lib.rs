@@ -106,5 +106,7 @@ pub use quadrature::QuadratureSettings;
 pub use simulate::{
     ConnectionSource, GaitReport, Simulation, SimulationSettings, analyze_gait, simulate_with,
 };
-pub use sweep::{BMax, SweepConfig, SweepOptimum, SweepRow, SweepTable, rms_length, run_sweep};
+pub use sweep::{
+    BMax, SweepConfig, SweepOptimum, SweepRow, SweepTable, SweepWindow, rms_length, run_sweep,
+};
 pub use system::{CurvatureSpec, GridSpec, PRESETS, System, SystemSpec};

@@ -13,6 +13,11 @@
 //! (seeded from the previous twin's optimum). The twin separates the effect of
 //! a longer body from that of a body whose length changes along the gait.
 //!
+//! The shape window (the square of the optimal coordinates' finite elements
+//! and of the optimiser's amplitude bound) is chosen by [`SweepWindow`]: each
+//! preset's own window (default), the thesis's sysplotter windows, which grow
+//! with b, or one fixed window. The twin of a row uses the row's window.
+//!
 //! ```toml
 //! version = 1
 //! systems = ["piecewise", "serpenoid"]
@@ -21,13 +26,17 @@
 //! coords_nodes = 31
 //! direction = "x"
 //! order = 4
+//! window = "preset"   # or "thesis", or [lo, hi]
 //! [b_max]
 //! quadratic = 0.101
 //! absolute = 0.318
 //! ```
 
+use std::fmt;
+use std::str::FromStr;
+
 use rayon::prelude::*;
-use serde::{Deserialize, Serialize};
+use serde::{Deserialize, Deserializer, Serialize, Serializer};
 
 use crate::elongation::Elongation;
 use crate::error::{Error, Result};
@@ -95,6 +104,184 @@ impl Default for BMax {
     }
 }
 
+/// The shape window of a sweep's optimisations: the same square
+/// [lo, hi] × [lo, hi] for both shape variables (rad per body length).
+///
+/// In a sweep file `window = "preset"`, `window = "thesis"` or
+/// `window = [lo, hi]`; on the command line `preset`, `thesis` or `LO,HI`.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub enum SweepWindow {
+    /// Each preset's own window (`piecewise` ±5, `serpenoid` ±12): the default.
+    #[default]
+    Preset,
+    /// The windows of the thesis's sysplotter system files
+    /// (`UserFiles/Remaley/Systems`): piecewise quadratic ±⌈30b + 12⌉, piecewise
+    /// absolute ±⌈(6/0.318)b + 12⌉, serpenoid ±20 for every b.
+    Thesis,
+    /// One fixed window [lo, hi] for every system and b.
+    Fixed {
+        /// Lower edge.
+        lo: f64,
+        /// Upper edge.
+        hi: f64,
+    },
+}
+
+/// The thesis's largest b of `absolute` (its rounded 1/π), used in its window rule.
+#[allow(clippy::approx_constant)]
+const THESIS_B_ABSOLUTE: f64 = 0.318;
+
+/// The window `±half_width` as `(lo, hi)`.
+fn symmetric(half_width: f64) -> (f64, f64) {
+    (-half_width, half_width)
+}
+
+impl SweepWindow {
+    /// Checks a fixed window (finite, lo < hi), naming the field `window`.
+    pub fn validate(&self) -> Result<()> {
+        if let Self::Fixed { lo, hi } = *self {
+            if !(lo.is_finite() && hi.is_finite()) {
+                return Err(Error::invalid(
+                    "window",
+                    format!("edges must be finite, got [{lo}, {hi}]"),
+                ));
+            }
+            if lo >= hi {
+                return Err(Error::invalid(
+                    "window",
+                    format!("needs lo < hi, got [{lo}, {hi}]"),
+                ));
+            }
+        }
+        Ok(())
+    }
+
+    /// The window (lo, hi) of curvature model `system` (a preset name) with
+    /// elongation `kind` at coefficient b:
+    /// - `Preset`: the preset's `default_range`;
+    /// - `Thesis`: piecewise quadratic ±⌈30b + 12⌉, piecewise absolute
+    ///   ±⌈(6/0.318)b + 12⌉ (0.318 the thesis's b_max, also when `b_max` is
+    ///   changed), serpenoid ±20;
+    /// - `Fixed`: (lo, hi).
+    pub fn range(&self, system: &str, kind: &str, b: f64) -> Result<(f64, f64)> {
+        match *self {
+            Self::Preset => {
+                let preset = System::preset(system)?;
+                Ok(preset.default_range()[0])
+            }
+            Self::Thesis => match (system, kind) {
+                ("piecewise", "quadratic") => Ok(symmetric((30.0 * b + 12.0).ceil())),
+                ("piecewise", "absolute") => {
+                    Ok(symmetric((6.0 / THESIS_B_ABSOLUTE * b + 12.0).ceil()))
+                }
+                ("serpenoid", "quadratic" | "absolute") => Ok(symmetric(20.0)),
+                _ => Err(Error::invalid(
+                    "window",
+                    format!(
+                        "the thesis has no window for system '{system}' with elongation '{kind}'"
+                    ),
+                )),
+            },
+            Self::Fixed { lo, hi } => Ok((lo, hi)),
+        }
+    }
+}
+
+impl fmt::Display for SweepWindow {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            Self::Preset => f.write_str("preset"),
+            Self::Thesis => f.write_str("thesis"),
+            Self::Fixed { lo, hi } => write!(f, "{lo},{hi}"),
+        }
+    }
+}
+
+/// Parses `preset`, `thesis` or `LO,HI` (the command line's form); the result
+/// is validated.
+impl FromStr for SweepWindow {
+    type Err = Error;
+
+    fn from_str(s: &str) -> Result<Self> {
+        let window = match s.trim() {
+            "preset" => Self::Preset,
+            "thesis" => Self::Thesis,
+            other => {
+                let bad = || {
+                    Error::invalid(
+                        "window",
+                        format!("expected preset, thesis or LO,HI (e.g. -16,16), got '{other}'"),
+                    )
+                };
+                let (lo, hi) = other.split_once(',').ok_or_else(bad)?;
+                let number = |v: &str| v.trim().parse::<f64>().map_err(|_| bad());
+                Self::Fixed {
+                    lo: number(lo)?,
+                    hi: number(hi)?,
+                }
+            }
+        };
+        window.validate()?;
+        Ok(window)
+    }
+}
+
+impl Serialize for SweepWindow {
+    fn serialize<S: Serializer>(&self, serializer: S) -> std::result::Result<S::Ok, S::Error> {
+        match *self {
+            Self::Preset => serializer.serialize_str("preset"),
+            Self::Thesis => serializer.serialize_str("thesis"),
+            Self::Fixed { lo, hi } => [lo, hi].serialize(serializer),
+        }
+    }
+}
+
+/// `"preset"`, `"thesis"` or `[lo, hi]`; other strings and arrays of another
+/// length are errors naming `window` (lo < hi is checked by [`SweepWindow::validate`]).
+impl<'de> Deserialize<'de> for SweepWindow {
+    fn deserialize<D: Deserializer<'de>>(deserializer: D) -> std::result::Result<Self, D::Error> {
+        struct Visitor;
+        impl<'de> serde::de::Visitor<'de> for Visitor {
+            type Value = SweepWindow;
+
+            fn expecting(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+                f.write_str("window = \"preset\", \"thesis\" or [lo, hi]")
+            }
+
+            fn visit_str<E: serde::de::Error>(
+                self,
+                v: &str,
+            ) -> std::result::Result<Self::Value, E> {
+                match v {
+                    "preset" => Ok(SweepWindow::Preset),
+                    "thesis" => Ok(SweepWindow::Thesis),
+                    _ => Err(E::custom(format!(
+                        "window: unknown name '{v}' (expected \"preset\", \"thesis\" or [lo, hi])"
+                    ))),
+                }
+            }
+
+            fn visit_seq<A: serde::de::SeqAccess<'de>>(
+                self,
+                mut seq: A,
+            ) -> std::result::Result<Self::Value, A::Error> {
+                let mut edges = Vec::new();
+                while let Some(v) = seq.next_element::<f64>()? {
+                    edges.push(v);
+                }
+                match edges[..] {
+                    [lo, hi] => Ok(SweepWindow::Fixed { lo, hi }),
+                    _ => Err(serde::de::Error::custom(format!(
+                        "window: [lo, hi] needs 2 numbers, got {}",
+                        edges.len()
+                    ))),
+                }
+            }
+        }
+        deserializer.deserialize_any(Visitor)
+    }
+}
+
 /// A sweep file (`version = 1`, unknown keys refused); every field has a default.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -123,6 +310,9 @@ pub struct SweepConfig {
     /// Fourier harmonics per shape variable of the gaits (default 4).
     #[serde(default = "default_order")]
     pub order: usize,
+    /// Shape window of every optimisation (default `preset`).
+    #[serde(default)]
+    pub window: SweepWindow,
 }
 
 impl Default for SweepConfig {
@@ -136,6 +326,7 @@ impl Default for SweepConfig {
             coords_nodes: default_coords_nodes(),
             direction: default_direction(),
             order: default_order(),
+            window: SweepWindow::default(),
         }
     }
 }
@@ -197,6 +388,7 @@ impl SweepConfig {
             ));
         }
         self.direction.parse::<Direction>()?;
+        self.window.validate()?;
         self.settings().validate()?;
         Ok(())
     }
@@ -265,6 +457,9 @@ pub struct SweepRow {
     pub elongation: String,
     /// Coefficient b of the elongation law.
     pub b: f64,
+    /// Shape window (lo, hi) of both optimisations of the row (and of its
+    /// optimal coordinates), from [`SweepConfig::window`].
+    pub window: (f64, f64),
     /// The extensible system's optimum.
     pub extensible: SweepOptimum,
     /// L_rms = √(⟨L(α(t))²⟩) over the extensible optimum's period: the twin's body length.
@@ -323,11 +518,12 @@ pub fn rms_length(system: &System, gait: &Gait) -> Result<f64> {
 
 fn optimise(
     system: &System,
+    window: (f64, f64),
     config: &SweepConfig,
     seed: Option<&Gait>,
     settings: &OptimizeSettings,
 ) -> Result<SweepOptimum> {
-    let ranges = system.default_range();
+    let ranges = vec![window; system.n_shapes()];
     let coords = OptimalCoordinates::new(system, config.coords_nodes, &ranges)?;
     let result = optimize_gait(&coords, "efficiency", &config.direction, seed, settings)?;
     let d = result.direction.index();
@@ -358,8 +554,8 @@ fn extensible_system(base: &SystemSpec, kind: &str, b: f64) -> Result<System> {
     System::new(spec)
 }
 
-/// The extensible optimum at b and the system it belongs to.
-type Extensible = (System, SweepOptimum);
+/// The extensible optimum at b, the system it belongs to and its window.
+type Extensible = (System, SweepOptimum, (f64, f64));
 
 /// The RMS-length twin of the extensible optimum `ext` at b, seeded from the
 /// previous twin's optimum.
@@ -374,7 +570,7 @@ fn twin_of(
     let mut twin_spec = base.clone();
     twin_spec.length = twin_length;
     let twin_system = System::new(twin_spec)?;
-    let twin = optimise(&twin_system, config, seed, settings)?;
+    let twin = optimise(&twin_system, ext.2, config, seed, settings)?;
     Ok((twin_length, twin))
 }
 
@@ -400,10 +596,14 @@ fn run_chain(
         let b = bs[k];
         let system = extensible_system(&base, kind, b)
             .map_err(|e| context(name, kind, b, "building the system", e))?;
-        let optimum = optimise(&system, config, seed, &settings)
+        let window = config
+            .window
+            .range(name, kind, b)
+            .map_err(|e| context(name, kind, b, "the shape window", e))?;
+        let optimum = optimise(&system, window, config, seed, &settings)
             .map_err(|e| context(name, kind, b, "optimising the system", e))?;
         tick();
-        Ok((system, optimum))
+        Ok((system, optimum, window))
     };
     let twin_at = |k: usize, ext: &Extensible, seed: Option<&Gait>| {
         let r = twin_of(&base, ext, seed, config, &settings)
@@ -417,6 +617,7 @@ fn run_chain(
             system: name.to_string(),
             elongation: kind.to_string(),
             b: bs[k],
+            window: ext.2,
             extensible: ext.1,
             twin_length,
             twin,

@@ -1,6 +1,8 @@
-//! The extensibility sweep: ordering, the b = 0 limit, the RMS-length twin, config errors.
+//! The extensibility sweep: ordering, the b = 0 limit, the RMS-length twin, config errors,
+//! the shape window (preset, thesis, fixed).
 use geoswim_core::{
-    OptimalCoordinates, OptimizeSettings, SweepConfig, System, optimize_gait, run_sweep,
+    Gait, OptimalCoordinates, OptimizeSettings, SweepConfig, SweepWindow, System, optimize_gait,
+    run_sweep,
 };
 use std::sync::atomic::{AtomicUsize, Ordering};
 
@@ -84,4 +86,183 @@ fn bad_configs_are_errors_naming_the_field() {
     assert_eq!(d.b_values("absolute").expect("b").len(), 20);
     assert_eq!(d.b_values("absolute").expect("b")[19], d.b_max.absolute);
     assert!((d.b_max.absolute - 1.0 / std::f64::consts::PI).abs() < 1e-3);
+}
+
+#[test]
+fn window_key_parses_and_bad_windows_are_errors_naming_it() {
+    let parse = |w: &str| SweepConfig::from_toml_str(&format!("version = 1\nwindow = {w}\n"));
+    assert_eq!(SweepConfig::default().window, SweepWindow::Preset);
+    assert_eq!(
+        parse("\"preset\"").expect("preset").window,
+        SweepWindow::Preset
+    );
+    assert_eq!(
+        parse("\"thesis\"").expect("thesis").window,
+        SweepWindow::Thesis
+    );
+    // integers are numbers too
+    assert_eq!(
+        parse("[-8, 8.5]").expect("fixed").window,
+        SweepWindow::Fixed { lo: -8.0, hi: 8.5 }
+    );
+    for (bad, needle) in [
+        ("\"thesys\"", "thesys"),
+        ("[3, -3]", "lo < hi"),
+        ("[2, 2]", "lo < hi"),
+        ("[1, 2, 3]", "2 numbers"),
+        ("[\"a\", \"b\"]", "window"),
+        ("7", "window"),
+    ] {
+        let e = parse(bad).expect_err(bad).to_string();
+        assert!(e.contains("window"), "{bad}: {e}");
+        assert!(e.contains(needle), "{bad}: {e}");
+    }
+    // the command line's form
+    assert_eq!(
+        "thesis".parse::<SweepWindow>().expect("t"),
+        SweepWindow::Thesis
+    );
+    assert_eq!(
+        "-16,16".parse::<SweepWindow>().expect("f"),
+        SweepWindow::Fixed {
+            lo: -16.0,
+            hi: 16.0
+        }
+    );
+    for bad in ["5,5", "6,-6", "abc", "1", "1,x", "inf,2"] {
+        let e = bad.parse::<SweepWindow>().expect_err(bad).to_string();
+        assert!(e.contains("window"), "{bad}: {e}");
+    }
+    // written and read back (sweep.json's config, a saved sweep file)
+    for w in [
+        SweepWindow::Preset,
+        SweepWindow::Thesis,
+        SweepWindow::Fixed { lo: -7.5, hi: 9.0 },
+    ] {
+        let config = SweepConfig {
+            window: w,
+            ..SweepConfig::default()
+        };
+        let text = toml::to_string(&config).expect("toml");
+        assert_eq!(SweepConfig::from_toml_str(&text).expect(&text), config);
+        let display = w.to_string().parse::<SweepWindow>().expect("display");
+        assert_eq!(display, w);
+    }
+}
+
+#[test]
+fn window_ranges_follow_the_presets_and_the_thesis_system_files() {
+    // preset windows (system-toml.md: piecewise ±5, serpenoid ±12)
+    let p = SweepWindow::Preset;
+    assert_eq!(
+        p.range("piecewise", "quadratic", 0.07).expect("p"),
+        (-5.0, 5.0)
+    );
+    assert_eq!(
+        p.range("serpenoid", "absolute", 0.2).expect("s"),
+        (-12.0, 12.0)
+    );
+    // sysf_piecewise_const_stretch_b_0 / _b_101: ±12 and ±⌈30·0.101 + 12⌉ = ±16;
+    // _abs_b_318: ±⌈6 + 12⌉ = ±18; sysf_serpenoid_extendable_*: ±20
+    let t = SweepWindow::Thesis;
+    assert_eq!(
+        t.range("piecewise", "quadratic", 0.0).expect("q0"),
+        (-12.0, 12.0)
+    );
+    assert_eq!(
+        t.range("piecewise", "quadratic", 0.101).expect("q"),
+        (-16.0, 16.0)
+    );
+    assert_eq!(
+        t.range("piecewise", "quadratic", 0.05).expect("q"),
+        (-14.0, 14.0)
+    );
+    assert_eq!(
+        t.range(
+            "piecewise",
+            "absolute",
+            geoswim_core::BMax::default().absolute
+        )
+        .expect("a"),
+        (-18.0, 18.0)
+    );
+    assert_eq!(
+        t.range("piecewise", "absolute", 0.1).expect("a"),
+        (-14.0, 14.0)
+    );
+    assert_eq!(
+        t.range("serpenoid", "quadratic", 0.101).expect("s"),
+        (-20.0, 20.0)
+    );
+    let e = t
+        .range("purcell", "quadratic", 0.0)
+        .expect_err("no thesis window");
+    assert!(e.to_string().contains("window"), "{e}");
+    let f = SweepWindow::Fixed { lo: -3.0, hi: 4.0 };
+    assert_eq!(
+        f.range("serpenoid", "quadratic", 0.05).expect("f"),
+        (-3.0, 4.0)
+    );
+}
+
+/// Largest |αᵢ| along a gait (400 phases).
+fn reach(gait: &Gait) -> f64 {
+    (0..400)
+        .map(|k| gait.sample(k as f64 / 400.0).0)
+        .map(|a| a[0].abs().max(a[1].abs()))
+        .fold(0.0, f64::max)
+}
+
+fn piecewise_quadratic(window: &str) -> SweepConfig {
+    SweepConfig::from_toml_str(&format!(
+        r#"
+version = 1
+systems = ["piecewise"]
+elongations = ["quadratic"]
+steps = 2
+coords_nodes = 15
+window = {window}
+[b_max]
+quadratic = 0.05
+"#
+    ))
+    .expect("valid config")
+}
+
+/// docs/extensibility-study.md: on the preset's ±5 window the piecewise
+/// optimum at b > 0 sits on the window's edge (a boundary optimum); on the
+/// thesis's window ±⌈30b + 12⌉ it is interior.
+#[test]
+fn thesis_window_keeps_the_optimum_inside_and_the_preset_window_does_not() {
+    let thesis = run_sweep(&piecewise_quadratic("\"thesis\""), None).expect("thesis sweep");
+    assert_eq!(thesis.rows.len(), 2);
+    for r in &thesis.rows {
+        let expected = (30.0 * r.b + 12.0).ceil();
+        assert_eq!(r.window, (-expected, expected));
+        for o in [&r.extensible, &r.twin] {
+            let m = reach(&o.gait);
+            assert!(
+                m < 0.9 * expected,
+                "b = {}: max|α| = {m} on ±{expected}",
+                r.b
+            );
+        }
+    }
+    let preset = run_sweep(&piecewise_quadratic("\"preset\""), None).expect("preset sweep");
+    let r = &preset.rows[1];
+    assert!(r.b > 0.0);
+    assert_eq!(r.window, (-5.0, 5.0));
+    let m = reach(&r.extensible.gait);
+    assert!(
+        m > 5.0 - 1e-3 && m <= 5.0 + 1e-9,
+        "b = {}: max|α| = {m}",
+        r.b
+    );
+    // the bound costs efficiency: the interior optimum is better
+    assert!(
+        thesis.rows[1].extensible.efficiency.abs() > r.extensible.efficiency.abs(),
+        "{} vs {}",
+        thesis.rows[1].extensible.efficiency,
+        r.extensible.efficiency
+    );
 }

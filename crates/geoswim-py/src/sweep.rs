@@ -3,9 +3,10 @@
 //! A configuration crosses the boundary as the dict of its sweep-file
 //! layout (the CLI's `"config"` object): `version`, `systems`,
 //! `elongations`, `b_max` (`quadratic`, `absolute`), `steps`,
-//! `coords_nodes`, `direction`, `order`.
+//! `coords_nodes`, `direction`, `order` and the optional `window`
+//! (`"preset"` when absent, `"thesis"` or `[lo, hi]`).
 
-use geoswim_core::{BMax, SweepConfig, SweepOptimum, rms_length, run_sweep};
+use geoswim_core::{BMax, SweepConfig, SweepOptimum, SweepWindow, rms_length, run_sweep};
 use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyList};
@@ -38,7 +39,31 @@ pub fn config_from(d: &Bound<'_, PyDict>) -> PyResult<SweepConfig> {
         coords_nodes: item(d, "coords_nodes")?,
         direction: item(d, "direction")?,
         order: item(d, "order")?,
+        window: window_from(d)?,
     })
+}
+
+/// The optional `window` of a configuration dict: a name or `[lo, hi]`.
+fn window_from(d: &Bound<'_, PyDict>) -> PyResult<SweepWindow> {
+    let Some(value) = d.get_item("window")? else {
+        return Ok(SweepWindow::Preset);
+    };
+    let bad = |e: String| PyValueError::new_err(format!("sweep configuration 'window': {e}"));
+    if let Ok(name) = value.extract::<String>() {
+        return match name.as_str() {
+            "preset" => Ok(SweepWindow::Preset),
+            "thesis" => Ok(SweepWindow::Thesis),
+            _ => Err(bad(format!(
+                "unknown name '{name}' (expected \"preset\", \"thesis\" or [lo, hi])"
+            ))),
+        };
+    }
+    match value.extract::<Vec<f64>>().ok().as_deref() {
+        Some(&[lo, hi]) => Ok(SweepWindow::Fixed { lo, hi }),
+        _ => Err(bad(
+            "expected \"preset\", \"thesis\" or [lo, hi]".to_string()
+        )),
+    }
 }
 
 fn config_dict<'py>(py: Python<'py>, c: &SweepConfig) -> PyResult<Bound<'py, PyDict>> {
@@ -54,6 +79,11 @@ fn config_dict<'py>(py: Python<'py>, c: &SweepConfig) -> PyResult<Bound<'py, PyD
     d.set_item("coords_nodes", c.coords_nodes)?;
     d.set_item("direction", c.direction.clone())?;
     d.set_item("order", c.order)?;
+    match c.window {
+        SweepWindow::Preset => d.set_item("window", "preset")?,
+        SweepWindow::Thesis => d.set_item("window", "thesis")?,
+        SweepWindow::Fixed { lo, hi } => d.set_item("window", vec![lo, hi])?,
+    }
     Ok(d)
 }
 
@@ -100,7 +130,7 @@ fn optimum_dict<'py>(py: Python<'py>, o: &SweepOptimum) -> PyResult<Bound<'py, P
 }
 
 /// Runs the sweep of a configuration dict; returns its rows as dicts
-/// (`system`, `elongation`, `b`, `extensible`, `twin_length`, `twin`).
+/// (`system`, `window`, `elongation`, `b`, `extensible`, `twin_length`, `twin`).
 /// Honours Ctrl-C (the abandoned sweep finishes in the background).
 #[pyfunction]
 pub fn sweep<'py>(py: Python<'py>, config: Bound<'py, PyDict>) -> PyResult<Bound<'py, PyList>> {
@@ -110,6 +140,7 @@ pub fn sweep<'py>(py: Python<'py>, config: Bound<'py, PyDict>) -> PyResult<Bound
     for r in &table.rows {
         let d = PyDict::new(py);
         d.set_item("system", r.system.clone())?;
+        d.set_item("window", vec![r.window.0, r.window.1])?;
         d.set_item("elongation", r.elongation.clone())?;
         d.set_item("b", r.b)?;
         d.set_item("extensible", optimum_dict(py, &r.extensible)?)?;

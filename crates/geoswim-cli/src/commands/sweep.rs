@@ -5,7 +5,8 @@ use std::path::PathBuf;
 use anyhow::{Context, Result};
 use clap::Args;
 use geoswim_core::{
-    Direction, OptimalCoordinates, SweepConfig, SweepOptimum, SweepRow, SweepTable, run_sweep,
+    Direction, OptimalCoordinates, SweepConfig, SweepOptimum, SweepRow, SweepTable, SweepWindow,
+    run_sweep,
 };
 use rayon::prelude::*;
 use serde_json::json;
@@ -24,16 +25,24 @@ use crate::plot::{self, Curve, HeatmapField, StyledLinePlot, StyledSeries};
 /// .svg) to --out: displacement_vs_cost (thesis fig. 3.11), efficiency_vs_b
 /// and efficiency_vs_b_<system> (fig. 3.12, twins dashed) and
 /// ccf_<system>_<kind>_b<index> (fig. 3.10: the CCF in optimal coordinates
-/// with the optimal gait, at the first, middle and last b).
+/// with the optimal gait, at the first, middle and last b). Every row records
+/// its shape window (sweep.csv: window_lo, window_hi; sweep.json: "window").
 #[derive(Debug, Args)]
 pub struct SweepCommand {
     /// A sweep file (version = 1; keys systems, elongations, b_max.quadratic,
-    /// b_max.absolute, steps, coords_nodes, direction, order); default: the full sweep.
+    /// b_max.absolute, steps, coords_nodes, direction, order, window; see
+    /// docs/formats/sweep-toml.md); default: the full sweep.
     #[arg(long, value_name = "FILE.toml")]
     config: Option<PathBuf>,
     /// Number of b values from 0 to b_max inclusive (overrides the file's).
     #[arg(long, value_name = "N")]
     steps: Option<usize>,
+    /// Shape window of the optimisations (overrides the file's): `preset` (each
+    /// preset's: piecewise ±5, serpenoid ±12), `thesis` (the thesis's system
+    /// files: piecewise quadratic ±⌈30b + 12⌉, absolute ±⌈(6/0.318)b + 12⌉,
+    /// serpenoid ±20) or `LO,HI` (one window for all, e.g. --window=-16,16).
+    #[arg(long, value_name = "preset|thesis|LO,HI", allow_hyphen_values = true)]
+    window: Option<String>,
     /// Directory for sweep.csv, sweep.json and the figures.
     #[arg(long, value_name = "DIR")]
     out: PathBuf,
@@ -62,6 +71,7 @@ fn table_json(table: &SweepTable) -> serde_json::Value {
                 "system": r.system,
                 "elongation": r.elongation,
                 "b": r.b,
+                "window": [r.window.0, r.window.1],
                 "extensible": optimum_json(&r.extensible),
                 "twin": {
                     "length_rms": r.twin_length,
@@ -92,6 +102,8 @@ fn table_csv(table: &SweepTable) -> Result<Vec<u8>> {
         "twin_cost",
         "twin_efficiency",
         "twin_status",
+        "window_lo",
+        "window_hi",
     ])?;
     for r in &table.rows {
         let (e, t) = (&r.extensible, &r.twin);
@@ -108,6 +120,8 @@ fn table_csv(table: &SweepTable) -> Result<Vec<u8>> {
             format!("{:.17e}", t.cost),
             format!("{:.17e}", t.efficiency),
             t.status.name().to_string(),
+            format!("{:.17e}", r.window.0),
+            format!("{:.17e}", r.window.1),
         ])?;
     }
     csv.into_inner().context("cannot finish the CSV table")
@@ -164,7 +178,7 @@ fn ccf_figures(table: &SweepTable, dir: &std::path::Path) -> Result<Vec<String>>
         .par_iter()
         .map(|(system, kind, k, row)| {
             let model = row.extensible_system()?;
-            let ranges = model.default_range();
+            let ranges = vec![row.window; model.n_shapes()];
             let coords = OptimalCoordinates::new(&model, table.config.coords_nodes, &ranges)?;
             let axis = |(lo, hi): (f64, f64)| -> Vec<f64> {
                 (0..CCF_MAP_NODES)
@@ -323,6 +337,9 @@ impl SweepCommand {
         };
         if let Some(steps) = self.steps {
             config.steps = steps;
+        }
+        if let Some(window) = &self.window {
+            config.window = window.parse::<SweepWindow>().context("in --window")?;
         }
         config.validate().context("checking the sweep")?;
         std::fs::create_dir_all(&self.out)
