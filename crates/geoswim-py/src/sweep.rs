@@ -48,7 +48,9 @@ fn window_from(d: &Bound<'_, PyDict>) -> PyResult<SweepWindow> {
     let Some(value) = d.get_item("window")? else {
         return Ok(SweepWindow::Preset);
     };
-    let bad = |e: String| PyValueError::new_err(format!("sweep configuration 'window': {e}"));
+    let bad = |e: String| {
+        crate::errors::ConfigError::new_err(format!("sweep configuration 'window': {e}"))
+    };
     if let Ok(name) = value.extract::<String>() {
         return match name.as_str() {
             "preset" => Ok(SweepWindow::Preset),

@@ -68,6 +68,25 @@ def test_config() -> None:
         geoswim.SweepConfig.from_toml("/nowhere/sweep.toml")
 
 
+def test_window() -> None:
+    assert geoswim.SweepConfig().window == "preset"
+    thesis = geoswim.SweepConfig.from_toml_string('version = 1\nwindow = "thesis"\n')
+    assert thesis.window == "thesis" and thesis.to_dict()["window"] == "thesis"
+    fixed = geoswim.SweepConfig.from_toml_string("version = 1\nwindow = [-8, 8]\n")
+    assert fixed.window == (-8.0, 8.0) and fixed.to_dict()["window"] == [-8.0, 8.0]
+    assert geoswim.SweepConfig.from_dict(fixed.to_dict()) == fixed
+    with pytest.raises(geoswim.ConfigError, match="window"):
+        geoswim.SweepConfig(window="sysplotter")
+    with pytest.raises(geoswim.ConfigError, match="window"):
+        geoswim.SweepConfig(window=(5.0, -5.0))
+    # the window reaches the optimisations: every row records the thesis's ±⌈30b + 12⌉
+    small = geoswim.SweepConfig(
+        systems=("piecewise",), elongations=("quadratic",), steps=2, coords_nodes=7, order=1, window="thesis"
+    )
+    rows = geoswim.sweep(small).rows
+    assert [r.window for r in rows] == [(-12.0, 12.0), (-16.0, 16.0)]
+
+
 def test_chains_combine_to_the_serial_table(serial: geoswim.SweepTable) -> None:
     parts = [geoswim.sweep(c) for c in SMALL.chains()]
     random.Random(1).shuffle(parts)

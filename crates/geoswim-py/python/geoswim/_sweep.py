@@ -34,6 +34,13 @@ StrPath = Union[str, "os.PathLike[str]"]
 _DEFAULT: Dict[str, Any] = _geoswim.sweep_config_default()
 
 
+def _window_from(value: Any) -> Union[str, Tuple[float, float]]:
+    """A sweep file's ``window``: a name, or ``[lo, hi]`` as a tuple."""
+    if isinstance(value, str):
+        return value
+    return tuple(float(v) for v in value)  # type: ignore[return-value]
+
+
 @dataclass(frozen=True)
 class SweepConfig:
     """A sweep (the fields of a sweep file, ``version = 1``); every field has the
@@ -49,6 +56,9 @@ class SweepConfig:
         coords_nodes: finite-element nodes per axis of the optimal coordinates.
         direction: ``"x"``, ``"y"`` or ``"theta"``.
         order: Fourier harmonics per shape variable of the gaits.
+        window: shape window of every optimisation: ``"preset"`` (each preset's
+            own, the default), ``"thesis"`` (the thesis's sysplotter windows,
+            growing with b) or ``(lo, hi)``.
     """
 
     systems: Tuple[str, ...] = tuple(_DEFAULT["systems"])
@@ -59,6 +69,7 @@ class SweepConfig:
     coords_nodes: int = int(_DEFAULT["coords_nodes"])
     direction: str = str(_DEFAULT["direction"])
     order: int = int(_DEFAULT["order"])
+    window: Union[str, Tuple[float, float]] = "preset"
     version: int = field(default=1, repr=False)
 
     def __post_init__(self) -> None:
@@ -67,6 +78,8 @@ class SweepConfig:
             if isinstance(value, str):
                 value = (value,)
             object.__setattr__(self, name, tuple(str(v) for v in value))
+        if not isinstance(self.window, str):
+            object.__setattr__(self, "window", tuple(float(v) for v in self.window))
         _geoswim.sweep_config_validate(self.to_dict())
 
     @classmethod
@@ -82,6 +95,7 @@ class SweepConfig:
             coords_nodes=int(d.get("coords_nodes", _DEFAULT["coords_nodes"])),
             direction=str(d.get("direction", _DEFAULT["direction"])),
             order=int(d.get("order", _DEFAULT["order"])),
+            window=_window_from(d.get("window", "preset")),
             version=int(d.get("version", 1)),
         )
 
@@ -107,6 +121,7 @@ class SweepConfig:
             "coords_nodes": self.coords_nodes,
             "direction": self.direction,
             "order": self.order,
+            "window": self.window if isinstance(self.window, str) else list(self.window),
         }
 
     def b_values(self, kind: str) -> List[float]:
@@ -172,6 +187,8 @@ class SweepRow:
     system: str
     elongation: str
     b: float
+    window: Tuple[float, float]
+    """The shape window ``(lo, hi)`` of this row's optimisations."""
     extensible: SweepOptimum
     twin_length: float
     """``L_rms = sqrt(<L(alpha(t))^2>)`` over the extensible optimum's period."""
@@ -183,6 +200,7 @@ class SweepRow:
             "system": self.system,
             "elongation": self.elongation,
             "b": self.b,
+            "window": list(self.window),
             "extensible": self.extensible.to_dict(),
             "twin": {"length_rms": self.twin_length, "optimum": self.twin.to_dict()},
         }
@@ -268,6 +286,7 @@ def sweep(
                 system=str(r["system"]),
                 elongation=str(r["elongation"]),
                 b=float(r["b"]),
+                window=(float(r["window"][0]), float(r["window"][1])),
                 extensible=SweepOptimum._from_native(r["extensible"]),
                 twin_length=float(r["twin_length"]),
                 twin=SweepOptimum._from_native(r["twin"]),
