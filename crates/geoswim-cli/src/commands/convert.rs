@@ -78,7 +78,10 @@ impl ConvertCommand {
             compression,
         };
         crate::atomic::create_parent(&self.output)?;
-        let converted = convert(&self.input, &self.output, &options)?;
+        let spinner = crate::progress::spinner(&format!("converting {}", self.input.display()));
+        let converted = convert(&self.input, &self.output, &options);
+        spinner.finish_and_clear();
+        let converted = converted?;
         let Converted {
             markers, report, ..
         } = &converted;

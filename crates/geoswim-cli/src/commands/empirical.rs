@@ -106,6 +106,7 @@ impl EmpiricalCommand {
             Some(p) => Some(Rig::from_toml_file(p)?),
             None => None,
         };
+        let spinner = crate::progress::spinner("loading the logs and fitting the connection");
         let summary = empirical_to_dir(
             &self.data,
             &settings,
@@ -113,7 +114,9 @@ impl EmpiricalCommand {
             system.as_ref(),
             self.holdout.as_deref(),
             &self.out,
-        )?;
+        );
+        spinner.finish_and_clear();
+        let summary = summary?;
         if self.json {
             crate::print_json(&summary)?;
         } else {

@@ -91,7 +91,10 @@ impl SynthCommand {
             "y" => UpAxis::Y,
             other => bail!("--up takes z or y, not '{other}'"),
         };
-        let summary = synth_log(&system, &gait, &settings, &self.out, self.truth.as_deref())?;
+        let spinner = crate::progress::spinner("simulating the robot and its recorder");
+        let summary = synth_log(&system, &gait, &settings, &self.out, self.truth.as_deref());
+        spinner.finish_and_clear();
+        let summary = summary?;
         if self.json {
             crate::print_json(&summary)?;
         } else {
