@@ -54,7 +54,12 @@ const ARROW_FILL: f64 = 0.9;
 /// contrast against the white background for thin arrows.
 const VIRIDIS_TOP: f64 = 0.9;
 /// Colour of cells whose value is not finite.
-const MISSING: RGBColor = RGBColor(160, 160, 160);
+const MISSING: RGBColor = RGBColor(246, 246, 246);
+/// Hatching over [`MISSING`] cells (a light neutral with dark diagonal lines is told apart
+/// from every colour of viridis and RdBu, also in grey-scale print).
+const MISSING_HATCH: RGBColor = RGBColor(120, 120, 120);
+/// Spacing of the hatch lines, pixels along x.
+const HATCH_PX: f64 = 9.0;
 /// The Okabe–Ito palette (Okabe & Ito 2008), distinguishable with all common kinds of colour
 /// blindness: black, orange, sky blue, bluish green, vermillion, blue, reddish purple, yellow.
 const OKABE_ITO: [RGBColor; 8] = [
@@ -515,15 +520,34 @@ fn tick_label(value: f64, (lo, hi): (f64, f64)) -> String {
 
 type Chart<'a, DB> = ChartContext<'a, DB, Cartesian2d<RangedCoordf64, RangedCoordf64>>;
 
-/// Paints the white background and the title; returns the area below the title.
+/// Paints the white background and the title; returns the area below the title. A title
+/// wider than the area is set in a smaller font (down to the tick size) so that it is not
+/// clipped.
 fn titled_body<DB: DrawingBackend>(
     root: &DrawingArea<DB, Shift>,
     title: &str,
 ) -> Result<DrawingArea<DB, Shift>> {
     root.fill(&WHITE).map_err(drawing)?;
+    let px = title_px(root, title)?;
     root.margin(TITLE_MARGIN_TOP, 0, 0, 0)
-        .titled(title, font(TITLE_PX))
+        .titled(title, font(px))
         .map_err(drawing)
+}
+
+/// The title font size that fits `title` into the width of `area` with 12 px to spare on
+/// each side: [`TITLE_PX`], or smaller (not below [`TICK_PX`]).
+fn title_px<DB: DrawingBackend>(area: &DrawingArea<DB, Shift>, title: &str) -> Result<f64> {
+    let (width, _) = area.dim_in_pixel();
+    let room = f64::from(width.saturating_sub(24));
+    let (w, _) = area
+        .estimate_text_size(title, &font(TITLE_PX))
+        .map_err(drawing)?;
+    let w = f64::from(w);
+    Ok(if w > room && w > 0.0 {
+        (TITLE_PX * room / w).floor().max(TICK_PX)
+    } else {
+        TITLE_PX
+    })
 }
 
 /// A chart builder on `area` with the common margins and label areas.
@@ -914,11 +938,31 @@ fn draw_heatmap<DB: DrawingBackend>(
             })
         }))
         .map_err(drawing)?;
+    let map = PixelMap::new(&chart, (x_edges[0], x_edges[nx]), (y_edges[0], y_edges[ny]));
+    let mut any_missing = false;
+    for i in 0..nx {
+        for j in 0..ny {
+            if f.values[i * ny + j].is_finite() {
+                continue;
+            }
+            any_missing = true;
+            let (a, b) = (map.px([xe[i], ye[j]]), map.px([xe[i + 1], ye[j + 1]]));
+            let cell = Rect {
+                x0: a[0].min(b[0]),
+                y0: a[1].min(b[1]),
+                x1: a[0].max(b[0]),
+                y1: a[1].max(b[1]),
+            };
+            // hatch lines anchored to the plot, so that they continue across cells
+            for [p, q] in hatch_lines(cell, map.rect.x0 + map.rect.y1, HATCH_PX) {
+                stroke(root, &[round_px(p), round_px(q)], MISSING_HATCH, 1, true)?;
+            }
+        }
+    }
     let segments = match scale {
         ColourScale::Diverging => zero_contour(f.x, f.y, |i, j| f.values[i * ny + j]),
         ColourScale::Sequential => Vec::new(),
     };
-    let map = PixelMap::new(&chart, (x_edges[0], x_edges[nx]), (y_edges[0], y_edges[ny]));
     if curves.is_empty() {
         chart
             .draw_series(
@@ -979,9 +1023,76 @@ fn draw_heatmap<DB: DrawingBackend>(
         }
     }
     match scale {
-        ColourScale::Diverging => colour_bar(&bar, f.colour_label, (-limit, limit), colour, &[0.0]),
-        ColourScale::Sequential => colour_bar(&bar, f.colour_label, (lo, hi), colour, &[]),
+        ColourScale::Diverging => {
+            colour_bar(&bar, f.colour_label, (-limit, limit), colour, &[0.0])?
+        }
+        ColourScale::Sequential => colour_bar(&bar, f.colour_label, (lo, hi), colour, &[])?,
     }
+    if any_missing {
+        missing_key(&bar)?;
+    }
+    Ok(())
+}
+
+/// Segments of the lines x + y = c (pixels, y down: "/" on screen) for c = `anchor` + k
+/// `spacing`, clipped to `cell`.
+fn hatch_lines(cell: Rect, anchor: f64, spacing: f64) -> Vec<[[f64; 2]; 2]> {
+    let mut out = Vec::new();
+    if spacing.is_nan() || spacing <= 0.0 || cell.x1 <= cell.x0 || cell.y1 <= cell.y0 {
+        return out;
+    }
+    let first = ((cell.x0 + cell.y0 - anchor) / spacing).ceil() as i64;
+    let last = ((cell.x1 + cell.y1 - anchor) / spacing).floor() as i64;
+    for k in first..=last {
+        let c = anchor + k as f64 * spacing;
+        let (xa, xb) = ((c - cell.y1).max(cell.x0), (c - cell.y0).min(cell.x1));
+        if xb > xa {
+            out.push([[xa, c - xa], [xb, c - xb]]);
+        }
+    }
+    out
+}
+
+/// The key of the hatched cells under the colour bar in `panel`: a hatched swatch and
+/// "no estimate".
+fn missing_key<DB: DrawingBackend>(panel: &DrawingArea<DB, Shift>) -> Result<()> {
+    let (_, h) = panel.dim_in_pixel();
+    let top = f64::from(h.saturating_sub(X_LABEL_AREA_PX)) + 14.0;
+    let swatch = Rect {
+        x0: 6.0,
+        y0: top,
+        x1: 40.0,
+        y1: top + 22.0,
+    };
+    let corner = |x: f64, y: f64| (x.round() as i32, y.round() as i32);
+    panel
+        .draw(&Rectangle::new(
+            [corner(swatch.x0, swatch.y0), corner(swatch.x1, swatch.y1)],
+            MISSING.filled(),
+        ))
+        .map_err(drawing)?;
+    for [p, q] in hatch_lines(swatch, swatch.x0 + swatch.y1, HATCH_PX) {
+        panel
+            .draw(&PathElement::new(
+                vec![corner(p[0], p[1]), corner(q[0], q[1])],
+                MISSING_HATCH.stroke_width(1),
+            ))
+            .map_err(drawing)?;
+    }
+    panel
+        .draw(&Rectangle::new(
+            [corner(swatch.x0, swatch.y0), corner(swatch.x1, swatch.y1)],
+            MISSING_HATCH.stroke_width(1),
+        ))
+        .map_err(drawing)?;
+    panel
+        .draw(&Text::new(
+            "no estimate",
+            corner(swatch.x1 + 6.0, 0.5 * (swatch.y0 + swatch.y1)),
+            font(TICK_PX).pos(Pos::new(HPos::Left, VPos::Center)),
+        ))
+        .map_err(drawing)?;
+    Ok(())
 }
 
 /// The `k`-th colour of the Okabe–Ito palette, cycling.
@@ -1596,16 +1707,18 @@ fn draw_line_plot<DB: DrawingBackend>(
     plot: &LinePlot,
     segmentwise: bool,
 ) -> Result<()> {
-    draw_line_plot_in(root, root, plot, segmentwise)
+    draw_line_plot_in(root, root, plot, segmentwise, true)
 }
 
 /// The line-plot figure in the part `area` of the whole drawing `root` (the pixel-level
-/// drawing uses backend coordinates, so it goes through `root`).
+/// drawing uses backend coordinates, so it goes through `root`); without its legend unless
+/// `legend` (e.g. when one legend outside serves several panels).
 fn draw_line_plot_in<DB: DrawingBackend>(
     root: &DrawingArea<DB, Shift>,
     area: &DrawingArea<DB, Shift>,
     plot: &LinePlot,
     segmentwise: bool,
+    legend: bool,
 ) -> Result<()> {
     let finite = |p: &&[f64; 2]| p[0].is_finite() && p[1].is_finite();
     let all = || {
@@ -1657,7 +1770,7 @@ fn draw_line_plot_in<DB: DrawingBackend>(
                 .filter(|&&p| map.rect.contains(p)),
         );
     }
-    if plot.series.len() > 1 || plot.series.iter().any(|s| !s.label.is_empty()) {
+    if legend && (plot.series.len() > 1 || plot.series.iter().any(|s| !s.label.is_empty())) {
         let mut entries: Vec<LegendEntry> = plot
             .series
             .iter()

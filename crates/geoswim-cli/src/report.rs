@@ -90,7 +90,24 @@ fn bars(rows: &[(String, f64)], mark: f64, unit: &str) -> String {
     s
 }
 
-/// The diagnosis page.
+/// The figure `stem` of `dir` inlined as SVG with its caption (PNG named beside it).
+fn inline_figure(dir: &Path, stem: &str, caption: &str) -> Result<String> {
+    let svg = std::fs::read_to_string(dir.join(format!("{stem}.svg")))
+        .with_context(|| format!("cannot read figure {stem}.svg"))?;
+    let svg = svg.trim_start_matches(|c| c != '<');
+    let svg = svg
+        .strip_prefix("<?xml")
+        .map(|r| r.split_once("?>").map_or(r, |x| x.1))
+        .unwrap_or(svg);
+    Ok(format!(
+        "<figure id=\"{stem}\">{svg}<figcaption>{} (also <code>{stem}.png</code>)</figcaption></figure>",
+        esc(caption)
+    ))
+}
+
+/// The diagnosis page. `figures` are (stem, caption) of SVG files in `dir`: `velocity_*`
+/// go into the before/after section, `where_*` into the where section, the rest
+/// (trajectories) after the ranking.
 pub fn diagnosis_html(report: &Value, dir: &Path, figures: &[(String, String)]) -> Result<String> {
     let effect = report["effect"].as_str().unwrap_or("?");
     let gap = &report["gap"];
@@ -107,20 +124,21 @@ pub fn diagnosis_html(report: &Value, dir: &Path, figures: &[(String, String)]) 
     let mut h = String::new();
     let _ = write!(
         h,
-        r#"<!DOCTYPE html><html lang="en"><head><meta charset="utf-8"><title>geoswim diagnosis: {effect}</title>
+        r##"<!DOCTYPE html><html lang="en"><head><meta charset="utf-8"><title>geoswim diagnosis: {effect}</title>
 <style>body{{font-family:sans-serif;max-width:1000px;margin:2em auto;padding:0 1em;color:#222;line-height:1.45}}
 table{{border-collapse:collapse;margin:1em 0}}td,th{{border:1px solid #bbb;padding:4px 8px;text-align:left;font-size:14px}}
-th{{background:#eee}}.verdict{{font-size:1.3em;padding:.8em 1em;background:#eef5fb;border-left:6px solid #0072B2}}
+th{{background:#eee}}nav a{{margin-right:1em}}.verdict{{font-size:1.3em;padding:.8em 1em;background:#eef5fb;border-left:6px solid #0072B2}}
 figure{{margin:1.5em 0}}figcaption{{font-size:14px;color:#555}}svg{{max-width:100%;height:auto}}code{{background:#f3f3f3;padding:0 3px}}</style></head><body>
 <h1>Sim-to-real diagnosis</h1>
 <p>Nominal model: <code>{system}</code>. Logs: {logs}. Convention ξ = −A(α) α̇; velocities in body lengths per second and rad/s.</p>
 <p class="verdict" id="verdict">Verdict: <b>{effect}</b> (confidence {conf}). {verdict}</p>
-<h2>How far the gap shrinks (held-out gaits)</h2>
+<nav><a href="#shrink">how far the gap shrinks</a><a href="#before-after">before/after body velocities</a><a href="#where">where</a><a href="#ranking">which effect</a><a href="#trajectories">trajectories</a><a href="#method">method</a></nav>
+<h2 id="shrink">How far the gap shrinks (held-out gaits)</h2>
 <table><tr><th></th><th>RMSE (v<sub>x</sub>/L, v<sub>y</sub>/L, ω)</th><th>gap / noise floor</th><th>displacement-per-cycle error (x, y, θ)</th></tr>
 <tr><td>nominal</td><td>{b_rmse}</td><td>{b_g}</td><td>{b_d}</td></tr>
 <tr><td>with the verdict</td><td>{a_rmse}</td><td>{a_g}</td><td>{a_d}</td></tr></table>
 <p>Shrink 1 − RMSE<sub>after</sub>/RMSE<sub>before</sub> = <b>{shrink}</b>; share of the excess over the noise floor explained: {expl}. Noise floor RMSE: {floor}.</p>
-"#,
+"##,
         effect = esc(effect),
         system = esc(report["nominal"]["system"].as_str().unwrap_or("")),
         logs = report["evidence"]["folds"]
@@ -137,6 +155,31 @@ figure{{margin:1.5em 0}}figcaption{{font-size:14px;color:#555}}svg{{max-width:10
         expl = num(&gap["explained_fraction_of_excess"]),
         floor = triple(&report["noise_floor"]["rmse"]),
     );
+    // before/after, log by log
+    let _ = write!(
+        h,
+        "<h2 id=\"before-after\">Before and after: body velocities of each held-out log</h2>\
+         <p>Each log is held out in turn: the effect is fitted on the others and predicts this \
+         one. Before = the nominal model, after = the model with the verdict's effect. \
+         RMSE (v<sub>x</sub>/L, v<sub>y</sub>/L, ω) per log:</p>\
+         <table><tr><th>log</th><th>frames</th><th>before</th><th>after</th></tr>"
+    );
+    for l in gap["per_log"].as_array().into_iter().flatten() {
+        let _ = write!(
+            h,
+            "<tr><td>{}</td><td>{}</td><td>{}</td><td>{}</td></tr>",
+            esc(&crate::commands::diagnose::short_name(
+                l["name"].as_str().unwrap_or("")
+            )),
+            num(&l["frames"]),
+            triple(&l["before"]["rmse"]),
+            triple(&l["after"]["rmse"]),
+        );
+    }
+    h.push_str("</table>");
+    for (stem, caption) in figures.iter().filter(|f| f.0.starts_with("velocity_")) {
+        h.push_str(&inline_figure(dir, stem, caption)?);
+    }
     let names = ["v_x", "v_y", "ω"];
     let floor = report["noise_floor"]["rmse"]
         .as_array()
@@ -165,7 +208,7 @@ figure{{margin:1.5em 0}}figcaption{{font-size:14px;color:#555}}svg{{max-width:10
     let w = &report["where"];
     let _ = write!(
         h,
-        "<h2>Where: shape space and gait phase</h2><p>Largest gap in component <b>{}</b>; {} of {} shape cells identifiable (rcond-adaptive neighbourhoods). Peak of the phase-binned residual at phase {} of the cycle; harmonic amplitudes 1f {}, 2f {}, 3f {}.</p>",
+        "<h2 id=\"where\">Where: shape space and gait phase</h2><p>Largest gap in component <b>{}</b>; {} of {} shape cells identifiable (rcond-adaptive neighbourhoods). Peak of the phase-binned residual at phase {} of the cycle; harmonic amplitudes 1f {}, 2f {}, 3f {}.</p>",
         esc(w["component"].as_str().unwrap_or("")),
         num(&w["identifiable_cells"]),
         num(&w["cells"]),
@@ -195,21 +238,10 @@ figure{{margin:1.5em 0}}figcaption{{font-size:14px;color:#555}}svg{{max-width:10
         );
     }
     h.push_str("</table>");
-    for (stem, caption) in figures {
-        let svg = std::fs::read_to_string(dir.join(format!("{stem}.svg")))
-            .with_context(|| format!("cannot read figure {stem}.svg"))?;
-        let svg = svg.trim_start_matches(|c| c != '<');
-        let svg = svg
-            .strip_prefix("<?xml")
-            .map(|r| r.split_once("?>").map_or(r, |x| x.1))
-            .unwrap_or(svg);
-        let _ = write!(
-            h,
-            "<figure id=\"{stem}\">{svg}<figcaption>{} (also <code>{stem}.png</code>)</figcaption></figure>",
-            esc(caption)
-        );
+    for (stem, caption) in figures.iter().filter(|f| f.0.starts_with("where_")) {
+        h.push_str(&inline_figure(dir, stem, caption)?);
     }
-    h.push_str("<h2>Which effect: the ranking</h2><table><tr><th>effect</th><th>parameters [95 % CI]</th><th>CV RMSE</th><th>ΔBIC</th><th>candidate</th></tr>");
+    h.push_str("<h2 id=\"ranking\">Which effect: the ranking</h2><table><tr><th>effect</th><th>parameters [95 % CI]</th><th>CV RMSE</th><th>ΔBIC</th><th>candidate</th></tr>");
     for r in report["ranking"].as_array().into_iter().flatten() {
         let _ = write!(
             h,
@@ -226,6 +258,19 @@ figure{{margin:1.5em 0}}figcaption{{font-size:14px;color:#555}}svg{{max-width:10
         );
     }
     h.push_str("</table>");
+    let rest: Vec<&(String, String)> = figures
+        .iter()
+        .filter(|f| !f.0.starts_with("velocity_") && !f.0.starts_with("where_"))
+        .collect();
+    if !rest.is_empty() {
+        h.push_str(
+            "<h2 id=\"trajectories\">Held-out trajectories</h2><p>The body velocities integrated \
+             into the path of the base frame: measured, nominal model, and with the verdict.</p>",
+        );
+        for (stem, caption) in rest {
+            h.push_str(&inline_figure(dir, stem, caption)?);
+        }
+    }
     if let Some(s) = report["evidence"]["stretch_vs_curvature"].as_object() {
         let _ = write!(
             h,
@@ -241,7 +286,7 @@ figure{{margin:1.5em 0}}figcaption{{font-size:14px;color:#555}}svg{{max-width:10
     }
     let _ = write!(
         h,
-        "<h2>Method</h2><p>Noise floor from the marker noise (smoother residual) and a parametric bootstrap of the extraction; each effect fitted by bounded Levenberg–Marquardt on the floor-weighted body-velocity residual; leave-one-log-out cross-validation and ΔBIC with an effective sample size {} (autocorrelated frames). Full numbers in <code>diagnosis.json</code>.</p></body></html>",
+        "<h2 id=\"method\">Method</h2><p>Noise floor from the marker noise (smoother residual) and a parametric bootstrap of the extraction; each effect fitted by bounded Levenberg–Marquardt on the floor-weighted body-velocity residual; leave-one-log-out cross-validation and ΔBIC with an effective sample size {} (autocorrelated frames). Full numbers in <code>diagnosis.json</code>.</p></body></html>",
         num(&report["evidence"]["n_effective"])
     );
     Ok(h)

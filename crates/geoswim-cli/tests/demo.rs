@@ -38,23 +38,134 @@ fn links(html: &str) -> Vec<String> {
     out
 }
 
-/// The frames of a GIF as RGBA buffers, with the logical screen size.
+/// The frames of a GIF as RGBA buffers of the whole image, with the logical screen size.
+/// Frames after the first may cover only the part that changed (disposal "keep",
+/// transparent pixels showing the frame before), so they are composited as a viewer would.
 fn gif_frames(path: &Path) -> ((u16, u16), Vec<Vec<u8>>) {
     let mut options = gif::DecodeOptions::new();
     options.set_color_output(gif::ColorOutput::RGBA);
     let file = std::fs::File::open(path).expect("the GIF exists");
     let mut decoder = options.read_info(file).expect("a GIF header");
     let size = (decoder.width(), decoder.height());
+    let (w, h) = (usize::from(size.0), usize::from(size.1));
+    let mut canvas = vec![0u8; 4 * w * h];
     let mut frames = Vec::new();
     while let Some(frame) = decoder.read_next_frame().expect("a decodable frame") {
-        assert_eq!(
-            (frame.width, frame.height),
-            size,
-            "every frame covers the whole image"
+        if frames.is_empty() {
+            assert_eq!(
+                (frame.width, frame.height),
+                size,
+                "the first frame is whole"
+            );
+        } else {
+            assert_eq!(frame.dispose, gif::DisposalMethod::Keep);
+        }
+        let (fw, fl, ft) = (
+            usize::from(frame.width),
+            usize::from(frame.left),
+            usize::from(frame.top),
         );
-        frames.push(frame.buffer.to_vec());
+        assert!(
+            fl + fw <= w && ft + usize::from(frame.height) <= h,
+            "frame inside the image"
+        );
+        for (i, px) in frame.buffer.chunks_exact(4).enumerate() {
+            if px[3] == 0 {
+                continue;
+            }
+            let (x, y) = (fl + i % fw, ft + i / fw);
+            canvas[4 * (y * w + x)..4 * (y * w + x) + 4].copy_from_slice(px);
+        }
+        assert!(
+            canvas.chunks(4).all(|p| p[3] == 255),
+            "every pixel is painted"
+        );
+        frames.push(canvas.clone());
     }
     (size, frames)
+}
+
+/// A CSV file as a header and rows of numbers.
+fn read_csv(path: &Path) -> (Vec<String>, Vec<Vec<f64>>) {
+    let text = std::fs::read_to_string(path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+    let mut lines = text.lines();
+    let header = lines
+        .next()
+        .expect("a header")
+        .split(',')
+        .map(String::from)
+        .collect();
+    let rows = lines
+        .map(|l| {
+            l.split(',')
+                .map(|v| v.parse::<f64>().expect("a number"))
+                .collect()
+        })
+        .collect();
+    (header, rows)
+}
+
+/// The before/after body velocities: every held-out log's CSV gives back the RMSEs of
+/// diagnosis.json (per log, and pooled over the logs as `gap.before/after.rmse`), and its
+/// figure decodes.
+fn check_velocity_figures(dir: &Path) {
+    let report: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(dir.join("diagnosis.json")).expect("diagnosis.json"))
+            .expect("JSON");
+    let logs = report["gap"]["per_log"].as_array().expect("gap.per_log");
+    assert_eq!(logs.len(), 3, "one entry per held-out log");
+    let mut pooled = [[0.0f64; 3]; 2];
+    let mut frames = 0usize;
+    for (i, log) in logs.iter().enumerate() {
+        let stem = format!("velocity_{}", i + 1);
+        let (header, rows) = read_csv(&dir.join(format!("{stem}.csv")));
+        let col = |name: &str| header.iter().position(|h| h == name).expect(name);
+        assert_eq!(Some(rows.len() as u64), log["frames"].as_u64());
+        for (k, which) in ["nominal", "after"].iter().enumerate() {
+            let key = if *which == "nominal" {
+                "before"
+            } else {
+                "after"
+            };
+            for (c, comp) in ["vx", "vy", "omega"].iter().enumerate() {
+                let (m, p) = (
+                    col(&format!("{comp}_measured")),
+                    col(&format!("{comp}_{which}")),
+                );
+                let sse: f64 = rows.iter().map(|r| (r[m] - r[p]).powi(2)).sum();
+                let rmse = (sse / rows.len() as f64).sqrt();
+                let want = log[key]["rmse"][c].as_f64().expect("rmse");
+                assert!(
+                    (rmse - want).abs() < 1e-9,
+                    "{stem} {key} {comp}: {rmse} vs {want}"
+                );
+                pooled[k][c] += sse;
+            }
+        }
+        frames += rows.len();
+        let png = std::fs::read(dir.join(format!("{stem}.png"))).expect("velocity PNG");
+        let decoder = png::Decoder::new(std::io::Cursor::new(png));
+        let mut reader = decoder.read_info().expect("a PNG header");
+        let mut buf = vec![0; reader.output_buffer_size()];
+        let info = reader.next_frame(&mut buf).expect("PNG data");
+        assert!(info.width >= 800 && info.height >= 900, "{stem}: {info:?}");
+        let dark = buf.chunks(3).filter(|p| p.iter().all(|&v| v < 60)).count();
+        assert!(dark > 2000, "{stem}: only {dark} dark pixels");
+    }
+    for (k, key) in ["before", "after"].iter().enumerate() {
+        for c in 0..3 {
+            let rmse = (pooled[k][c] / frames as f64).sqrt();
+            let want = report["gap"][key]["rmse"][c].as_f64().expect("rmse");
+            assert!(
+                (rmse - want).abs() < 1e-9,
+                "pooled {key}[{c}]: {rmse} vs {want}"
+            );
+        }
+    }
+    // the verdict's model predicts the held-out logs far better than the nominal one
+    let after = report["gap"]["after"]["rmse"][0].as_f64().expect("rmse");
+    let before = report["gap"]["before"]["rmse"][0].as_f64().expect("rmse");
+    assert!(after < 0.5 * before, "v_x RMSE {before} -> {after}");
 }
 
 /// Not blank: a good share of dark (drawn) pixels and a spread of values.
@@ -141,6 +252,13 @@ fn quick_demo_runs_the_whole_story() {
     for png in files.iter().filter(|l| l.ends_with(".png")) {
         check_png(&dir.join(png));
     }
+    assert!(
+        files.iter().any(|l| l.starts_with("diagnosis/velocity_")),
+        "the index shows the before/after body velocities"
+    );
+    check_velocity_figures(&dir.join("diagnosis"));
+    let report = std::fs::read_to_string(dir.join("diagnosis/report.html")).expect("report");
+    assert!(report.contains("id=\"velocity_1\"") && report.contains("id=\"before-after\""));
     for gif in ["optimal/swim.gif", "optimal/race.gif"] {
         let (_, frames) = gif_frames(&dir.join(gif));
         assert_eq!(frames.len(), 5, "{gif}: the quick demo draws 5 frames");

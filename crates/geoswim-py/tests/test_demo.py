@@ -128,11 +128,55 @@ def test_animations_have_many_frames(demo_dir: pathlib.Path) -> None:
     for f in gifs:
         n = gif_frame_count((demo_dir / f).read_bytes())
         assert n > 1, f"{f}: {n} frames"
-        assert n == 73, f"{f}: {n} frames"
+        assert n == 121, f"{f}: {n} frames"
+        # one palette and only the changed pixels per frame keep the file small
+        size = (demo_dir / f).stat().st_size
+        assert size < 1_500_000, f"{f}: {size} bytes"
     # the frame data: one row per backbone point and frame
     rows = (demo_dir / "optimal" / "swim.csv").read_text().splitlines()
     assert rows[0].startswith("swimmer,frame,t,")
-    assert len(rows) - 1 >= 73 * 50
+    assert len(rows) - 1 >= 121 * 50
+
+
+def test_animation_frames_composite_to_whole_pictures(demo_dir: pathlib.Path) -> None:
+    """Decoded by an independent reader (Pillow, which applies the frames' disposal and
+    transparency), every frame is a full picture and the swimmer moves."""
+    image = pytest.importorskip("PIL.Image")
+    for f in ("optimal/swim.gif", "optimal/race.gif"):
+        with image.open(demo_dir / f) as im:
+            frames = []
+            for k in (0, im.n_frames // 2, im.n_frames - 1):
+                im.seek(k)
+                frames.append(np.asarray(im.convert("RGB"), dtype=float))
+        for a in frames:
+            assert a.std() > 10, f"{f}: a blank frame"
+            assert (a.sum(axis=2) < 150).sum() > 500, f"{f}: nothing dark drawn"
+        assert np.abs(frames[0] - frames[-1]).max() > 100, f"{f}: the swimmer does not move"
+
+
+def test_before_after_velocities_match_the_diagnosis(demo_dir: pathlib.Path) -> None:
+    """The before/after figure's data (velocity_N.csv) give back the per-log and pooled
+    RMSEs of diagnosis.json, and the index shows the held-out circle's figure."""
+    report = json.loads((demo_dir / "diagnosis" / "diagnosis.json").read_text(encoding="utf-8"))
+    logs = report["gap"]["per_log"]
+    assert len(logs) == 3
+    sse = {"before": np.zeros(3), "after": np.zeros(3)}
+    n = 0
+    for i, log in enumerate(logs, start=1):
+        data = np.genfromtxt(demo_dir / "diagnosis" / f"velocity_{i}.csv", delimiter=",", names=True)
+        assert len(data) == log["frames"]
+        for key, column in (("before", "nominal"), ("after", "after")):
+            err = np.array(
+                [data[f"{c}_measured"] - data[f"{c}_{column}"] for c in ("vx", "vy", "omega")]
+            )
+            rmse = np.sqrt((err**2).mean(axis=1))
+            np.testing.assert_allclose(rmse, log[key]["rmse"], rtol=0, atol=1e-9)
+            sse[key] += (err**2).sum(axis=1)
+        n += len(data)
+    for key in ("before", "after"):
+        np.testing.assert_allclose(np.sqrt(sse[key] / n), report["gap"][key]["rmse"], rtol=0, atol=1e-9)
+    circle = next(i for i, log in enumerate(logs, start=1) if log["name"].endswith("circle.mcap"))
+    assert f"diagnosis/velocity_{circle}.png" in _files(demo_dir)
 
 
 def test_logs_are_geoswim_mcap(demo_dir: pathlib.Path) -> None:

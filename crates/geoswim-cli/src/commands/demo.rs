@@ -66,6 +66,7 @@ struct Sizes {
     max_iterations: usize,
     periods_shown: usize,
     frames: usize,
+    frame_delay_ms: u32,
     frame_size: (u32, u32),
     lanes: usize,
     lawnmower_period_s: f64,
@@ -79,7 +80,8 @@ const FULL: Sizes = Sizes {
     coords_nodes: 31,
     max_iterations: 200,
     periods_shown: 4,
-    frames: 73,
+    frames: 121,
+    frame_delay_ms: 50,
     frame_size: (840, 660),
     lanes: 17,
     lawnmower_period_s: 30.0,
@@ -94,6 +96,7 @@ const QUICK: Sizes = Sizes {
     max_iterations: 15,
     periods_shown: 2,
     frames: 5,
+    frame_delay_ms: 80,
     frame_size: (420, 330),
     lanes: 9,
     lawnmower_period_s: 16.0,
@@ -142,6 +145,19 @@ fn figure(src: &str, alt: &str, caption: &str) -> String {
         a = esc(alt),
         c = caption
     )
+}
+
+/// "α₁ ∈ [lo, hi], α₂ ∈ [lo, hi]" of a field's `grid.range` (three significant digits).
+fn range_text(range: &Value) -> String {
+    let r = |k: usize| -> String {
+        let v = |i: usize| {
+            range[k][i]
+                .as_f64()
+                .map_or("?".into(), |x| format!("{x:.3}"))
+        };
+        format!("[{}, {}]", v(0), v(1))
+    };
+    format!("α₁ ∈ {}, α₂ ∈ {}", r(0), r(1))
 }
 
 fn link(href: &str, text: &str) -> String {
@@ -590,7 +606,7 @@ fn animate_optimal(dir: &Path, optimal: &Optimal, sizes: &Sizes) -> Result<()> {
         &tracks,
         "piecewise swimmer: the most efficient x gait",
         sizes.frame_size,
-        80,
+        sizes.frame_delay_ms,
         &dir.join("swim.gif"),
         None,
     )?;
@@ -639,7 +655,7 @@ fn animate_optimal(dir: &Path, optimal: &Optimal, sizes: &Sizes) -> Result<()> {
         &race,
         "race: the optimal gait against a circle",
         sizes.frame_size,
-        80,
+        sizes.frame_delay_ms,
         &dir.join("race.gif"),
         None,
     )?;
@@ -708,21 +724,22 @@ fn html_presets(
          velocities, <strong>ξ = −A(α) α̇</strong> (rows x, y, θ; columns the two shape \
          variables). The quiver plots show each row of −A as a vector field over the \
          {n}×{n} shape grid: moving the shape along an arrow pushes the body along that \
-         component. The <em>constraint curvature</em> DA = −(∂A₂/∂α₁ − ∂A₁/∂α₂) + [A₁, A₂] \
-         (heat maps, blue negative, red positive, black line = zero level) is how much a \
-         small loop encircling a shape moves the body: a gait gains displacement where it \
-         encloses DA of one sign. The metric ellipses are the shape changes of unit power \
-         cost; the shape-space plot draws the body at a few shapes.</p>"
+         component, and the colour is how strongly. The <em>constraint curvature</em> \
+         DA = −(∂A₂/∂α₁ − ∂A₁/∂α₂) + [A₁, A₂] (diverging map, blue negative, red positive, \
+         black line = zero level) is how much a small loop around a shape moves the body: a \
+         gait gains displacement where it encloses DA of one sign. The metric ellipses are \
+         the shape changes of unit power cost; the shape-space plot draws the body at a few \
+         shapes. All maps are colour-blind safe (viridis, RdBu).</p>"
     );
     for name in PRESETS {
         let field = &presets[name]["field"];
         let _ = write!(
             html,
-            "<h3>{name}</h3><p>Base frame {}, grid {}×{} over {}. Data: {}, {}, {}, {}.</p><div class=\"grid\">",
+            "<h3 id=\"preset-{name}\">{name}</h3><p>Base frame {}, grid {}×{} over {}. Data: {}, {}, {}, {}.</p><div class=\"grid\">",
             esc(field["base_frame"].as_str().unwrap_or("?")),
             n,
             n,
-            esc(&field["grid"]["range"][0].to_string()),
+            range_text(&field["grid"]["range"]),
             link(&format!("{name}/connection.npz"), "connection.npz"),
             link(&format!("{name}/connection.csv"), "connection.csv"),
             link(&format!("{name}/connection.json"), "connection.json"),
@@ -730,34 +747,83 @@ fn html_presets(
         );
         html.push_str(&figure(
             &format!("{name}/shape_space.png"),
-            &format!("{name}: small drawings of the body at a grid of shapes, coloured by curvature"),
-            "Shape space: the body at each shape (base frame, head = black dot), coloured by curvature.",
+            &format!(
+                "{name}: small drawings of the body at a grid of shapes, coloured by curvature"
+            ),
+            "<b>Shape space.</b> The body at each shape, in its base frame (head = black dot), \
+             coloured by curvature. Move right to change α₁, up to change α₂.",
         ));
-        for (row, sym) in [("x", "x"), ("y", "y"), ("theta", "θ")] {
+        html.push_str(&figure(
+            &format!("{name}/metric.png"),
+            &format!("{name}: unit-cost ellipses of the power metric over the shape plane"),
+            "<b>Power metric M(α).</b> Each ellipse holds the shape changes of unit cost: \
+             small ellipses mark expensive shapes, long axes the cheap directions.",
+        ));
+        html.push_str(&figure(
+            &format!("{name}/connection_x.png"),
+            &format!("{name}: quiver plot of the x row of minus A over the shape plane"),
+            "<b>−A<sub>x</sub>.</b> The shape direction that pushes the body forward; look for \
+             where the arrows are long (bright) and how they turn: a loop that runs along \
+             them on one side and against them on the other gains net x.",
+        ));
+        html.push_str(&figure(
+            &format!("{name}/ccf_x.png"),
+            &format!("{name}: heat map of the x constraint curvature with its zero contour"),
+            "<b>DA<sub>x</sub>.</b> Forward motion per enclosed shape area. The best forward \
+             gaits enclose one colour and follow the black zero line.",
+        ));
+        for (row, sym, what) in [("y", "y", "sideways"), ("theta", "θ", "turning")] {
             html.push_str(&figure(
                 &format!("{name}/connection_{row}.png"),
                 &format!("{name}: quiver plot of the {row} row of minus A over the shape plane"),
-                &format!("−A<sub>{sym}</sub>: shape direction that moves the body along {sym}."),
+                &format!("<b>−A<sub>{sym}</sub>.</b> The shape direction of {what} motion."),
             ));
-        }
-        for (row, sym) in [("x", "x"), ("y", "y"), ("theta", "θ")] {
             html.push_str(&figure(
                 &format!("{name}/ccf_{row}.png"),
                 &format!(
                     "{name}: heat map of the {row} constraint curvature with its zero contour"
                 ),
-                &format!("DA<sub>{sym}</sub> with its zero level (black)."),
+                &format!(
+                    "<b>DA<sub>{sym}</sub>.</b> Net {what} motion per enclosed area; a forward \
+                     gait should enclose as little net DA<sub>{sym}</sub> as it can."
+                ),
             ));
         }
-        html.push_str(&figure(
-            &format!("{name}/metric.png"),
-            &format!("{name}: unit-cost ellipses of the power metric over the shape plane"),
-            "Power metric M(α): unit-cost shape changes.",
-        ));
         html.push_str("</div>");
     }
     html.push_str("</section>");
     Ok(())
+}
+
+/// The verdict's parameters for reading: "b = 0.0485 (95 % CI 0.0483 to 0.0488); kind
+/// quadratic" (HTML-escaped).
+fn params_text(v: &Value) -> String {
+    let Some(obj) = v.as_object() else {
+        return "–".into();
+    };
+    let mut parts = Vec::new();
+    for (k, x) in obj {
+        if k.ends_with("_ci95") {
+            continue;
+        }
+        let text = match (x.as_str(), &obj.get(&format!("{k}_ci95"))) {
+            (Some(s), _) => format!("{} {}", esc(k), esc(s)),
+            (None, Some(ci)) => format!(
+                "{} = {} (95 % CI {} to {})",
+                esc(k),
+                num(x),
+                num(&ci[0]),
+                num(&ci[1])
+            ),
+            (None, None) => format!("{} = {}", esc(k), num(x)),
+        };
+        parts.push(text);
+    }
+    if parts.is_empty() {
+        "–".into()
+    } else {
+        parts.join("; ")
+    }
 }
 
 fn num(v: &Value) -> String {
@@ -795,34 +861,42 @@ fn html_optimal(html: &mut String, s: &Value) {
     html.push_str(&figure(
         "optimal/ccf_optimal_x.png",
         "heat map of the x constraint curvature in optimal coordinates with the optimal gait drawn over it",
-        "DA<sub>x</sub> in optimal coordinates with the optimal gait (arrow: direction of travel).",
-    ));
-    html.push_str(&figure(
-        "optimal/xy_trajectory.png",
-        "x-y trajectory of the base frame over a few periods with the body drawn after each period",
-        "x–y trajectory of the base frame over a few periods, with the body after each period.",
-    ));
-    html.push_str(&figure(
-        "optimal/displacement.png",
-        "x, y and theta of the body over time in the base frame and in optimal coordinates",
-        "Displacement traces x(t), y(t), θ(t): base frame and optimal coordinates.",
-    ));
-    html.push_str(&figure(
-        "optimal/swim.gif",
-        "animation of the piecewise swimmer executing the optimal gait, body coloured by curvature",
-        "The swimmer executing the gait: body coloured by curvature, trace of the base frame \
-         (frame data: <a href=\"optimal/swim.csv\">swim.csv</a>).",
-    ));
-    html.push_str(&figure(
-        "optimal/race.gif",
-        "animation racing the optimal gait against a circle gait in two lanes",
-        "A race: the optimal gait against a circle of similar amplitude \
-         (<a href=\"optimal/race.csv\">race.csv</a>).",
+        "<b>The gait on DA<sub>x</sub></b> in optimal coordinates (arrow: direction of travel). \
+         Look for the loop hugging the zero contour: it encloses as much DA<sub>x</sub> of one \
+         sign as its cost allows.",
     ));
     html.push_str(&figure(
         "optimal/ccf_optimal_y.png",
         "heat map of the y constraint curvature in optimal coordinates with the gait",
-        "DA<sub>y</sub> in optimal coordinates with the gait.",
+        "<b>The gait on DA<sub>y</sub>.</b> The same loop encloses red and blue about equally: \
+         little net sideways motion.",
+    ));
+    html.push_str(&figure(
+        "optimal/swim.gif",
+        "animation of the piecewise swimmer executing the optimal gait, body coloured by curvature",
+        "<b>The swimmer executing the gait</b>, body coloured by curvature, with the trace of \
+         its base frame and a grey ghost after each period (frame data: \
+         <a href=\"optimal/swim.csv\">swim.csv</a>).",
+    ));
+    html.push_str(&figure(
+        "optimal/race.gif",
+        "animation racing the optimal gait against a circle gait in two lanes",
+        "<b>A race</b> against a circle of similar amplitude: compare how far each gets per \
+         period for its cost (efficiencies in the legend; \
+         <a href=\"optimal/race.csv\">race.csv</a>).",
+    ));
+    html.push_str(&figure(
+        "optimal/xy_trajectory.png",
+        "x-y trajectory of the base frame over a few periods with the body drawn after each period",
+        "<b>x–y trajectory</b> of the base frame over a few periods, with the body after each \
+         period: a steady advance along x under a figure-eight wiggle.",
+    ));
+    html.push_str(&figure(
+        "optimal/displacement.png",
+        "x, y and theta of the body over time in the base frame and in optimal coordinates",
+        "<b>Displacement traces</b> x(t), y(t), θ(t). In the base frame (black) y and θ swing \
+         within each period; in optimal coordinates (orange) they stay near zero and x grows \
+         almost linearly, which is why DA in these coordinates predicts the net motion.",
     ));
     html.push_str("</div></section>");
 }
@@ -873,7 +947,7 @@ fn html_robot(
          <p>At each node of a grid the body velocity is regressed on the shape velocity over \
          the nearest samples of the lawnmower log (rcond-adaptive neighbourhoods, six-term \
          model ξ = J α̇ + ∂J (α̇ ⊗ δ), A = −J); nodes without enough independent samples are \
-         masked grey. {} of the nodes are supported, from {} samples; the largest relative \
+         hatched. {} of the nodes are supported, from {} samples; the largest relative \
          difference from the nominal model's A is {}. The fit predicts the held-out circle's \
          body velocity with relative RMS errors (x, y, θ) {}. Data: {}, {}.</p><div class=\"grid\">",
         empirical["supported"],
@@ -890,32 +964,35 @@ fn html_robot(
         (
             "empirical/empirical_A_x.png",
             "quiver plot of the empirical minus A x row",
-            "Empirical −A<sub>x</sub>.",
+            "<b>Empirical −A<sub>x</sub></b> from the lawnmower log; compare with the nominal \
+             model's beside it: differences are what the robot does that the model does not.",
         ),
         (
             "empirical/model_A_x.png",
             "quiver plot of the nominal model's minus A x row",
-            "Nominal model −A<sub>x</sub> on the same grid.",
+            "<b>Nominal model −A<sub>x</sub></b> on the same grid.",
         ),
         (
             "empirical/empirical_ccf_x.png",
             "heat map of the empirical x constraint curvature",
-            "Empirical DA<sub>x</sub>.",
+            "<b>Empirical DA<sub>x</sub></b> (hatched: nodes without enough independent samples).",
         ),
         (
             "empirical/support.png",
             "sequential heat map of the neighbourhood size with the sampled shape path",
-            "Support: neighbourhood size k over the sampled shapes.",
+            "<b>Support:</b> neighbourhood size k over the sampled shapes, with the lawnmower's \
+             shape path; the fit is trustworthy where the path is dense.",
         ),
         (
             "empirical/holdout_velocity_x.png",
             "measured and predicted body velocity x of the held-out circle log over time",
-            "Held-out circle: measured and predicted ξ<sub>x</sub>.",
+            "<b>Held-out circle:</b> measured ξ<sub>x</sub> and the empirical connection's \
+             prediction.",
         ),
         (
             "empirical/stderr_x.png",
             "sequential heat map of the standard error of the x row",
-            "Standard error of A<sub>x</sub>.",
+            "<b>Standard error of A<sub>x</sub></b>: small where the data pin A down.",
         ),
     ] {
         html.push_str(&figure(f, alt, cap));
@@ -933,7 +1010,7 @@ fn html_robot(
          <p class=\"{class}\" id=\"check\">{}</p>\
          <p>The full report: {} (data: {}).</p><div class=\"grid\">",
         esc(report["effect"].as_str().unwrap_or("?")),
-        esc(&report["parameters"].to_string()),
+        params_text(&report["parameters"]),
         num(&report["confidence"]),
         report["gap"]["shrink"]
             .as_f64()
@@ -942,21 +1019,57 @@ fn html_robot(
         link("diagnosis/report.html", "diagnosis/report.html"),
         link("diagnosis/diagnosis.json", "diagnosis.json"),
     );
+    let held = held_out_index(report, "circle.mcap");
+    let velocity = format!("diagnosis/velocity_{held}.png");
+    let trajectory = format!("diagnosis/trajectory_{held}.png");
     for (f, alt, cap) in [
         (
-            "diagnosis/where_connection.png",
-            "sequential heat map of where the empirical and nominal connections differ",
-            "Where the gap lies: |A<sub>emp</sub> − A<sub>nominal</sub>|.",
+            velocity.as_str(),
+            "body velocity components of the held-out circle log over time: measured, nominal model and with the effect found",
+            "<b>Before/after body velocities</b> of the held-out circle: v<sub>x</sub>, \
+             v<sub>y</sub>, ω measured (black), predicted by the nominal model (orange, before) \
+             and by the model with the elongation fitted without this log (blue, after). Look \
+             at v<sub>x</sub>: the nominal model gets the forward velocity wrong, the found \
+             effect lies on the measurement.",
         ),
         (
-            "diagnosis/trajectory_1.png",
+            trajectory.as_str(),
             "held-out trajectory measured, predicted by the nominal model and with the fitted effect",
-            "A held-out trajectory: measured, nominal, and with the effect found.",
+            "<b>The held-out circle's path</b>, integrated from the measured and predicted body \
+             velocities: the nominal model falls behind, the found effect keeps up.",
+        ),
+        (
+            "diagnosis/where_connection.png",
+            "sequential heat map of where the empirical and nominal connections differ, unidentifiable cells hatched",
+            "<b>Where the gap lies:</b> |A<sub>emp</sub> − A<sub>nominal</sub>| over the shape \
+             plane (hatched: not identifiable). The gap grows with the curvature, away from the \
+             straight shape at the centre, as an elongation λ = 1 + bκ² predicts.",
+        ),
+        (
+            "diagnosis/where_phase.png",
+            "residual of the nominal model binned by gait phase",
+            "<b>The nominal model's residual by gait phase:</b> a smooth, periodic curve, so the \
+             error is systematic, not noise.",
         ),
     ] {
         html.push_str(&figure(f, alt, cap));
     }
     html.push_str("</div></section>");
+}
+
+/// The 1-based number of the held-out fold whose log is named `file` (as in the diagnosis'
+/// figure names), or 1.
+fn held_out_index(report: &Value, file: &str) -> usize {
+    report["gap"]["per_log"]
+        .as_array()
+        .and_then(|logs| {
+            logs.iter().position(|l| {
+                l["name"]
+                    .as_str()
+                    .is_some_and(|n| crate::commands::diagnose::short_name(n) == file)
+            })
+        })
+        .map_or(1, |i| i + 1)
 }
 
 fn page(body: &str, verdict: &str, found: bool) -> String {
@@ -967,21 +1080,31 @@ fn page(body: &str, verdict: &str, found: bool) -> String {
          <title>geoswim demo</title><style>\
          body{{font-family:'DejaVu Sans',sans-serif;max-width:1280px;margin:auto;padding:0 1.2em 3em;line-height:1.5;color:#222}}\
          h1{{margin-bottom:0.2em}} h2{{margin-top:2.2em;border-bottom:1px solid #ccc}}\
-         .grid{{display:grid;grid-template-columns:repeat(auto-fill,minmax(340px,1fr));gap:1em}}\
-         figure{{margin:0}} img{{width:100%;height:auto;border:1px solid #ddd}}\
-         figcaption{{font-size:0.9em;color:#444}} code{{background:#f3f3f3;padding:0 0.2em}}\
+         .grid{{display:grid;grid-template-columns:repeat(auto-fill,minmax(520px,1fr));gap:1.4em 1.2em;align-items:start}}\
+         figure{{margin:0}} img{{width:100%;height:auto;border:1px solid #ddd;display:block}}\
+         figcaption{{font-size:0.92em;color:#333;margin-top:0.3em}} code{{background:#f3f3f3;padding:0 0.2em}}\
+         nav.toc{{background:#f7f7f7;border:1px solid #ddd;padding:0.4em 1.2em;margin:1em 0}}\
+         nav.toc ol{{margin:0.3em 0;padding-left:1.4em}} nav.toc li{{margin:0.15em 0}}\
          .ok{{background:#e6f4ea;padding:0.6em;border-left:4px solid #1b7f3b}}\
          .bad{{background:#fdecea;padding:0.6em;border-left:4px solid #b3261e}}\
-         nav a{{margin-right:1em}}</style></head><body>\
+         </style></head><body>\
          <h1>geoswim demo</h1>\
          <p>Geometric mechanics of drag-dominated swimmers, from built-in data, in one run of \
          <code>geoswim demo</code>. Convention throughout: <strong>ξ = −A(α) α̇</strong>, body \
          velocity ξ = (x, y, θ) in the base frame, shape α in rad per body length, lengths in \
          body lengths. Summary of the run: <a href=\"demo.json\">demo.json</a>.</p>\
          <p class=\"{class}\">{}</p>\
-         <nav><a href=\"#presets\">1. presets</a><a href=\"#optimal\">2. optimal gait</a>\
-         <a href=\"#robot\">3. robot</a><a href=\"#empirical\">4. empirical connection</a>\
-         <a href=\"#diagnosis\">5. diagnosis</a></nav>{body}</body></html>\n",
+         <nav class=\"toc\"><b>Contents</b><ol>\
+         <li><a href=\"#presets\">Three swimmers: connections, curvatures, metrics, shape spaces</a> \
+         (<a href=\"#preset-purcell\">purcell</a>, <a href=\"#preset-serpenoid\">serpenoid</a>, \
+         <a href=\"#preset-piecewise\">piecewise</a>)</li>\
+         <li><a href=\"#optimal\">The most efficient gait of the piecewise swimmer</a>: the loop \
+         on DA, the animation, a race, trajectories</li>\
+         <li><a href=\"#robot\">A synthetic soft-snake robot</a> with a withheld elongation</li>\
+         <li><a href=\"#empirical\">Its empirical connection</a> from the logs</li>\
+         <li><a href=\"#diagnosis\">The diagnosis</a>: before/after body velocities, where the gap \
+         lies, <a href=\"diagnosis/report.html\">the full report</a></li></ol></nav>\
+         {body}</body></html>\n",
         esc(verdict)
     )
 }

@@ -5,7 +5,7 @@ use std::path::{Path, PathBuf};
 use anyhow::{Context, Result};
 use clap::Args;
 use geoswim_core::SystemSpec;
-use geoswim_datadriven::diagnose::{DiagnoseSettings, diagnose_with_progress};
+use geoswim_datadriven::diagnose::{DiagnoseSettings, HeldOutVelocity, diagnose_with_progress};
 use geoswim_datadriven::rig::Rig;
 use geoswim_datadriven::trial::{Trial, TrialOptions, load_trial};
 use serde_json::Value;
@@ -18,7 +18,8 @@ use crate::system_args::SystemArgs;
 ///
 /// The system given is the nominal model; the logs are the robot's trials (one gait each;
 /// each is held out in turn). Prints the JSON of INTERFACES.md §7; DIR gets diagnosis.json,
-/// report.html (self-contained) and the figures as PNG and SVG.
+/// report.html (self-contained), the figures as PNG and SVG, and the body velocities behind
+/// the before/after figures (velocity_N.csv).
 #[derive(Debug, Args)]
 pub struct DiagnoseCommand {
     #[command(flatten)]
@@ -111,10 +112,132 @@ pub fn diagnose_to_dir(
         &out.join("diagnosis.json"),
         serde_json::to_string_pretty(&report)?.as_bytes(),
     )?;
-    let figures = draw(&report, out)?;
+    let mut figures = draw(&report, out)?;
+    figures.extend(draw_velocities(&report, &diagnosis.held_out, out)?);
     let html = crate::report::diagnosis_html(&report, out, &figures)?;
     write_atomic(&out.join("report.html"), html.as_bytes())?;
     Ok(report)
+}
+
+/// The file name of a fold's name (a log's path, possibly with " (first half)" after it).
+pub fn short_name(name: &str) -> String {
+    Path::new(name)
+        .file_name()
+        .map_or_else(|| name.to_string(), |f| f.to_string_lossy().into_owned())
+}
+
+/// Columns of `velocity_N.csv`.
+pub const VELOCITY_COLUMNS: [&str; 11] = [
+    "t",
+    "phase",
+    "vx_measured",
+    "vy_measured",
+    "omega_measured",
+    "vx_nominal",
+    "vy_nominal",
+    "omega_nominal",
+    "vx_after",
+    "vy_after",
+    "omega_after",
+];
+
+/// The body velocities of each held-out fold as `velocity_N.csv` (columns
+/// [`VELOCITY_COLUMNS`], v in body lengths per second, ω in rad/s) and the before/after
+/// figure `velocity_N.png`/`.svg` drawn from the same numbers: v_x, v_y and ω against time,
+/// measured, predicted by the nominal model, and predicted by the verdict's model fitted
+/// without that log. Returns the figures' stems and captions.
+fn draw_velocities(
+    report: &Value,
+    held_out: &[HeldOutVelocity],
+    dir: &Path,
+) -> Result<Vec<(String, String)>> {
+    let effect = report["effect"].as_str().unwrap_or("effect");
+    let after_label = match effect {
+        "none" | "unknown" => "nominal model (no effect found)".to_string(),
+        e => format!("with {e}"),
+    };
+    let mut out = Vec::new();
+    for (i, v) in held_out.iter().enumerate() {
+        let stem = format!("velocity_{}", i + 1);
+        let mut csv = csv::Writer::from_writer(Vec::new());
+        csv.write_record(VELOCITY_COLUMNS)?;
+        for k in 0..v.t.len() {
+            let row = [v.t[k], v.phase[k]]
+                .into_iter()
+                .chain(v.measured[k])
+                .chain(v.nominal[k])
+                .chain(v.after[k]);
+            csv.write_record(row.map(|x| format!("{x:.17e}")))?;
+        }
+        write_atomic(
+            &dir.join(format!("{stem}.csv")),
+            &csv.into_inner()
+                .context("cannot finish the body-velocity table")?,
+        )?;
+        let rms = |pred: &[[f64; 3]], c: usize| {
+            let n = v.t.len().max(1) as f64;
+            (v.measured
+                .iter()
+                .zip(pred)
+                .map(|(m, p)| (m[c] - p[c]).powi(2))
+                .sum::<f64>()
+                / n)
+                .sqrt()
+        };
+        let name = short_name(&v.name);
+        let panels: Vec<plot::LinePlot> = [
+            ("v_x", "v_x (body lengths / s)"),
+            ("v_y", "v_y (body lengths / s)"),
+            ("ω", "ω (rad / s)"),
+        ]
+        .iter()
+        .enumerate()
+        .map(|(c, (sym, axis))| {
+            let series = |label: &str, xi: &[[f64; 3]]| plot::Series {
+                points: v.t.iter().zip(xi).map(|(t, x)| [*t, x[c]]).collect(),
+                label: label.to_string(),
+                markers: false,
+            };
+            plot::LinePlot {
+                series: vec![
+                    series("measured", &v.measured),
+                    series("nominal model", &v.nominal),
+                    series(&after_label, &v.after),
+                ],
+                title: format!(
+                    "held-out {name}: {sym}, RMSE {} → {}",
+                    short_number(rms(&v.nominal, c)),
+                    short_number(rms(&v.after, c))
+                ),
+                x_label: "t (s)".into(),
+                y_label: (*axis).into(),
+                equal_aspect: false,
+            }
+        })
+        .collect();
+        for ext in ["png", "svg"] {
+            plot::stacked_line_plots(&panels, &dir.join(format!("{stem}.{ext}")))?;
+        }
+        out.push((
+            stem,
+            format!(
+                "Body velocity of the held-out log {name}: measured, predicted by the nominal \
+                 model (before) and by the model {after_label} fitted without this log (after); \
+                 the panel titles give the RMSE before → after"
+            ),
+        ));
+    }
+    Ok(out)
+}
+
+/// Three significant digits, plain or in scientific notation for very small or large values.
+fn short_number(v: f64) -> String {
+    if v != 0.0 && (v.abs() < 1e-3 || v.abs() >= 1e4) {
+        format!("{v:.2e}")
+    } else {
+        let digits = (2 - v.abs().log10().floor() as i32).clamp(0, 6) as usize;
+        format!("{v:.digits$}")
+    }
 }
 
 fn floats(v: &Value) -> Vec<f64> {
@@ -148,20 +271,22 @@ fn draw(report: &Value, dir: &Path) -> Result<Vec<(String, String)>> {
         other => other,
     }
     .to_string();
+    // the row's output unit: the body moves in body lengths along x, y and in rad about θ
+    let out_unit = if sym == "θ" { "rad" } else { "body lengths" };
     let (a1, a2) = (floats(&w["map"]["alpha1"]), floats(&w["map"]["alpha2"]));
     if a1.len() >= 2 && a2.len() >= 2 {
         for (key, stem, title, label) in [
             (
                 "connection_gap",
                 "where_connection",
-                format!("|A_emp − A_nominal| in the {sym} row (grey: not identifiable)"),
-                "|ΔA|",
+                format!("|A_emp − A_nominal|, {sym} row (hatched: not identifiable)"),
+                format!("|ΔA| ({out_unit} / (rad / body length))"),
             ),
             (
                 "ccf_gap",
                 "where_ccf",
-                format!("DA_emp − DA_nominal, component {sym}"),
-                "ΔDA",
+                format!("DA_emp − DA_nominal, {sym} (hatched: not identifiable)"),
+                format!("ΔDA ({out_unit} / (rad / body length)²)"),
             ),
         ] {
             let values = floats(&w["map"][key]);
@@ -175,7 +300,7 @@ fn draw(report: &Value, dir: &Path) -> Result<Vec<(String, String)>> {
                 title: &title,
                 x_label: "α₁ (rad / body length)",
                 y_label: "α₂ (rad / body length)",
-                colour_label: label,
+                colour_label: &label,
             };
             for ext in ["png", "svg"] {
                 let file = dir.join(format!("{stem}.{ext}"));
@@ -186,7 +311,19 @@ fn draw(report: &Value, dir: &Path) -> Result<Vec<(String, String)>> {
                     plot::heatmap(&heat, &file)?;
                 }
             }
-            out.push((stem.to_string(), title));
+            let caption = if key == "connection_gap" {
+                format!(
+                    "{title}. Each cell compares the connection fitted to the robot's data with \
+                     the nominal model's; bright cells are the shapes where the model is most \
+                     wrong, hatched cells had too few independent samples to tell"
+                )
+            } else {
+                format!(
+                    "{title}. The difference of the constraint curvatures: where loops of the \
+                     robot gain more (red) or less (blue) net motion than the model predicts"
+                )
+            };
+            out.push((stem.to_string(), caption));
         }
     }
     let bins = floats(&w["phase_bins"]);
@@ -205,13 +342,27 @@ fn draw(report: &Value, dir: &Path) -> Result<Vec<(String, String)>> {
             }],
             title: format!("residual of the nominal model by gait phase, component {sym}"),
             x_label: "gait phase (cycles)".into(),
-            y_label: format!("ξ_{sym} measured − predicted"),
+            y_label: format!(
+                "ξ_{sym} residual ({})",
+                if sym == "θ" {
+                    "rad / s"
+                } else {
+                    "body lengths / s"
+                }
+            ),
             equal_aspect: false,
         };
         for ext in ["png", "svg"] {
             plot::line_plot(&lp, &dir.join(format!("where_phase.{ext}")))?;
         }
-        out.push(("where_phase".into(), lp.title.clone()));
+        out.push((
+            "where_phase".into(),
+            format!(
+                "{}. The nominal model's error averaged in 32 bins of the gait phase: a smooth \
+                 curve well above the noise means a systematic, shape-dependent error",
+                lp.title
+            ),
+        ));
     }
     if let Some(trajs) = report["trajectories"].as_array() {
         for (i, t) in trajs.iter().enumerate().take(3) {
@@ -233,7 +384,10 @@ fn draw(report: &Value, dir: &Path) -> Result<Vec<(String, String)>> {
                         markers: false,
                     },
                 ],
-                title: format!("held-out trajectory: {}", t["name"].as_str().unwrap_or("")),
+                title: format!(
+                    "held-out trajectory: {}",
+                    short_name(t["name"].as_str().unwrap_or(""))
+                ),
                 x_label: "x (body lengths)".into(),
                 y_label: "y (body lengths)".into(),
                 equal_aspect: true,
@@ -242,7 +396,14 @@ fn draw(report: &Value, dir: &Path) -> Result<Vec<(String, String)>> {
             for ext in ["png", "svg"] {
                 plot::line_plot(&lp, &dir.join(format!("{stem}.{ext}")))?;
             }
-            out.push((stem, lp.title.clone()));
+            out.push((
+                stem,
+                format!(
+                    "{}: the base frame's path integrated from the measured body velocity, from \
+                     the nominal model's prediction and from the model with the verdict",
+                    lp.title
+                ),
+            ));
         }
     }
     Ok(out)

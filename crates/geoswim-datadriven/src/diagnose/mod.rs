@@ -298,11 +298,33 @@ fn stretch_regression(trials: &[Trial]) -> Option<Value> {
     }))
 }
 
+/// The body velocity of one held-out fold: measured, and predicted by the nominal model
+/// ("before") and by the verdict's model fitted without this fold ("after"), at the frames
+/// the diagnosis used (ξ̂ = −A(α; θ) α̇ from the measured shape path).
+#[derive(Debug, Clone, PartialEq)]
+pub struct HeldOutVelocity {
+    /// The fold's name (the log's path, or the log and a half of it).
+    pub name: String,
+    /// Frame times, seconds.
+    pub t: Vec<f64>,
+    /// Gait phase of each frame, fractions of a cycle in [0, 1).
+    pub phase: Vec<f64>,
+    /// Measured ξ = (v_x/L, v_y/L, ω): body lengths per second and rad/s.
+    pub measured: Vec<[f64; 3]>,
+    /// The nominal model's prediction, same units.
+    pub nominal: Vec<[f64; 3]>,
+    /// The verdict's model's held-out prediction (the nominal one when the verdict is
+    /// `none`), same units. Its RMSE against `measured` is `gap.per_log[i].after.rmse`.
+    pub after: Vec<[f64; 3]>,
+}
+
 /// The diagnosis.
 #[derive(Debug, Clone)]
 pub struct Diagnosis {
     /// The JSON of INTERFACES.md §7, with the evidence behind it.
     pub report: Value,
+    /// The body velocities behind `gap`, one per fold (for before/after figures).
+    pub held_out: Vec<HeldOutVelocity>,
 }
 
 /// Runs the diagnosis of `trials` against the nominal model `nominal`.
@@ -745,6 +767,12 @@ pub fn diagnose_with_progress(
             "after": {"rmse": cv_after, "displacement_per_cycle": err(&after_d), "gap_ratio": ratio(&cv_after)},
             "shrink": shrink,
             "explained_fraction_of_excess": explained,
+            "per_log": folds_frames.iter().enumerate().map(|(i, f)| json!({
+                "name": f.name,
+                "frames": f.len(),
+                "before": {"rmse": rmse(f, &pred0[i])},
+                "after": {"rmse": rmse(f, &after_preds[i])},
+            })).collect::<Vec<_>>(),
         },
         "partial": match (&chosen, effect_name.as_str()) {
             (Some(s), "unknown") => json!({"effects": s.model.effects.iter().map(|e| e.label()).collect::<Vec<_>>(), "parameters": params_json(s), "cv_rmse": s.cv_rmse}),
@@ -770,7 +798,19 @@ pub fn diagnose_with_progress(
         "units": "rmse in body lengths/s (v_x/L, v_y/L) and rad/s; displacement per cycle in body lengths and rad",
         "settings": {"bic_threshold": settings.bic_threshold, "none_ratio": settings.none_ratio, "explained_min": settings.explained_min, "bootstrap": settings.bootstrap},
     });
-    Ok(Diagnosis { report })
+    let held_out = folds_frames
+        .iter()
+        .enumerate()
+        .map(|(i, f)| HeldOutVelocity {
+            name: f.name.clone(),
+            t: f.t.clone(),
+            phase: f.phase.clone(),
+            measured: f.xi.clone(),
+            nominal: pred0[i].clone(),
+            after: after_preds[i].clone(),
+        })
+        .collect();
+    Ok(Diagnosis { report, held_out })
 }
 
 fn pred0_full(nominal: &SystemSpec, frames: &[Frames]) -> Result<Vec<Vec<[f64; 3]>>> {
