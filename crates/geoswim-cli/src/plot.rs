@@ -1754,13 +1754,60 @@ fn draw_line_plot_in<DB: DrawingBackend>(
     }
     let chart = axes(&body, &plot.x_label, &plot.y_label, x_range, y_range, true)?;
     let map = PixelMap::new(&chart, x_range, y_range);
+    let lines: Vec<Line<'_>> = plot
+        .series
+        .iter()
+        .enumerate()
+        .map(|(k, s)| Line {
+            points: &s.points,
+            label: &s.label,
+            colour: k,
+            dashed: false,
+            markers: s.markers,
+        })
+        .collect();
+    let ink = draw_lines(root, &map, &lines, segmentwise)?;
+    if legend {
+        draw_legend(root, map.rect, &line_legend(&lines), &ink)?;
+    }
+    Ok(())
+}
+
+/// A line as drawn by [`line_plot`] and [`styled_line_plot`].
+struct Line<'a> {
+    points: &'a [[f64; 2]],
+    label: &'a str,
+    /// Index into the Okabe–Ito palette.
+    colour: usize,
+    dashed: bool,
+    markers: bool,
+}
+
+/// Draws `lines` in the chart of `map`: each a 2 px line (dashed if asked, broken at
+/// non-finite points and at the plotting area's edge), dots on every point if asked, a filled
+/// circle on its first visible point and a filled square on its last. Returns the ink (pixel
+/// points along the lines) that a legend must not cover.
+fn draw_lines<DB: DrawingBackend>(
+    root: &DrawingArea<DB, Shift>,
+    map: &PixelMap,
+    lines: &[Line<'_>],
+    segmentwise: bool,
+) -> Result<Vec<[f64; 2]>> {
+    let finite = |p: &&[f64; 2]| p[0].is_finite() && p[1].is_finite();
     let mut ink = Vec::new();
-    for (k, series) in plot.series.iter().enumerate() {
-        let colour = palette(k);
-        let points: Vec<[f64; 2]> = series.points.iter().map(|&p| map.px(p)).collect();
+    for line in lines {
+        let colour = palette(line.colour);
+        let points: Vec<[f64; 2]> = line.points.iter().map(|&p| map.px(p)).collect();
         let runs = visible_runs(&points, map.rect);
         for run in &runs {
-            stroke(root, &int_path(run), colour, LINE_PX, segmentwise)?;
+            let path = int_path(run);
+            if line.dashed {
+                for dash in dashes(&path, SERIES_DASH) {
+                    stroke(root, &dash, colour, LINE_PX, segmentwise)?;
+                }
+            } else {
+                stroke(root, &path, colour, LINE_PX, segmentwise)?;
+            }
         }
         let visible: Vec<(i32, i32)> = points
             .iter()
@@ -1768,7 +1815,7 @@ fn draw_line_plot_in<DB: DrawingBackend>(
             .filter(|&&p| map.rect.contains(p))
             .map(|&p| round_px(p))
             .collect();
-        if series.markers {
+        if line.markers {
             for &p in &visible {
                 draw_glyph(root, Glyph::Circle, p, POINT_PX, colour)?;
             }
@@ -1789,35 +1836,40 @@ fn draw_line_plot_in<DB: DrawingBackend>(
                 .filter(|&&p| map.rect.contains(p)),
         );
     }
-    if legend && (plot.series.len() > 1 || plot.series.iter().any(|s| !s.label.is_empty())) {
-        let mut entries: Vec<LegendEntry> = plot
-            .series
-            .iter()
-            .enumerate()
-            .map(|(k, s)| LegendEntry {
-                label: entry_label(&s.label, "series", k),
-                colour: palette(k),
-                line_px: LINE_PX,
-                dashed: false,
-                arrow: false,
-                dots: s.markers,
-                glyph: Glyph::None,
-            })
-            .collect();
-        for (label, glyph) in [("start", Glyph::Circle), ("end", Glyph::Square)] {
-            entries.push(LegendEntry {
-                label: label.to_string(),
-                colour: MARKER_KEY,
-                line_px: 0,
-                dashed: false,
-                arrow: false,
-                dots: false,
-                glyph,
-            });
-        }
-        draw_legend(root, map.rect, &entries, &ink)?;
+    Ok(ink)
+}
+
+/// The legend of `lines`: one entry per line (unlabelled ones read "series 1", ...), then
+/// the start and end markers; none for a single unlabelled line.
+fn line_legend(lines: &[Line<'_>]) -> Vec<LegendEntry> {
+    if lines.len() <= 1 && lines.iter().all(|l| l.label.is_empty()) {
+        return Vec::new();
     }
-    Ok(())
+    let mut entries: Vec<LegendEntry> = lines
+        .iter()
+        .enumerate()
+        .map(|(k, l)| LegendEntry {
+            label: entry_label(l.label, "series", k),
+            colour: palette(l.colour),
+            line_px: LINE_PX,
+            dashed: l.dashed,
+            arrow: false,
+            dots: l.markers,
+            glyph: Glyph::None,
+        })
+        .collect();
+    for (label, glyph) in [("start", Glyph::Circle), ("end", Glyph::Square)] {
+        entries.push(LegendEntry {
+            label: label.to_string(),
+            colour: MARKER_KEY,
+            line_px: 0,
+            dashed: false,
+            arrow: false,
+            dots: false,
+            glyph,
+        });
+    }
+    entries
 }
 
 /// The ellipse `{d : dᵀ M d = 1}` of a 2×2 matrix, centred on the origin.
@@ -2875,38 +2927,18 @@ pub fn styled_line_plot(plot: &StyledLinePlot, path: &Path) -> Result<()> {
     )
 }
 
-/// The legend entries of a styled plot: one per series, then the start and end markers
-/// (none for a single unlabelled series).
-fn styled_legend_entries(plot: &StyledLinePlot) -> Vec<LegendEntry> {
-    if plot.series.len() <= 1 && plot.series.iter().all(|s| s.label.is_empty()) {
-        return Vec::new();
-    }
-    let mut entries: Vec<LegendEntry> = plot
-        .series
+/// The lines of a styled plot, in the form [`draw_lines`] takes.
+fn styled_lines(plot: &StyledLinePlot) -> Vec<Line<'_>> {
+    plot.series
         .iter()
-        .enumerate()
-        .map(|(k, s)| LegendEntry {
-            label: entry_label(&s.label, "series", k),
-            colour: palette(s.colour),
-            line_px: LINE_PX,
+        .map(|s| Line {
+            points: &s.points,
+            label: &s.label,
+            colour: s.colour,
             dashed: s.dashed,
-            arrow: false,
-            dots: s.markers,
-            glyph: Glyph::None,
+            markers: s.markers,
         })
-        .collect();
-    for (label, glyph) in [("start", Glyph::Circle), ("end", Glyph::Square)] {
-        entries.push(LegendEntry {
-            label: label.to_string(),
-            colour: MARKER_KEY,
-            line_px: 0,
-            dashed: false,
-            arrow: false,
-            dots: false,
-            glyph,
-        });
-    }
-    entries
+        .collect()
 }
 
 /// How far to extend a vertical range so that a legend box fits in a corner without
@@ -2975,7 +3007,8 @@ fn draw_styled_line_plot<DB: DrawingBackend>(
     let x_range = padded_range(all().map(|p| p[0]).chain(zero(plot.x_from_zero)));
     let mut y_range = padded_range(all().map(|p| p[1]).chain(zero(plot.y_from_zero)));
     let body = titled_body(root, &plot.title)?;
-    let entries = styled_legend_entries(plot);
+    let lines = styled_lines(plot);
+    let entries = line_legend(&lines);
     if !entries.is_empty() {
         // Room for the legend: the data's lines and markers in pixels of the plotting area
         // (v up from its bottom), and the box with its inset and a marker's clearance.
@@ -3002,48 +3035,7 @@ fn draw_styled_line_plot<DB: DrawingBackend>(
     }
     let chart = axes(&body, &plot.x_label, &plot.y_label, x_range, y_range, true)?;
     let map = PixelMap::new(&chart, x_range, y_range);
-    let mut ink = Vec::new();
-    for series in &plot.series {
-        let colour = palette(series.colour);
-        let points: Vec<[f64; 2]> = series.points.iter().map(|&p| map.px(p)).collect();
-        let runs = visible_runs(&points, map.rect);
-        for run in &runs {
-            let path = int_path(run);
-            if series.dashed {
-                for dash in dashes(&path, SERIES_DASH) {
-                    stroke(root, &dash, colour, LINE_PX, segmentwise)?;
-                }
-            } else {
-                stroke(root, &path, colour, LINE_PX, segmentwise)?;
-            }
-        }
-        let visible: Vec<(i32, i32)> = points
-            .iter()
-            .filter(finite)
-            .filter(|&&p| map.rect.contains(p))
-            .map(|&p| round_px(p))
-            .collect();
-        if series.markers {
-            for &p in &visible {
-                draw_glyph(root, Glyph::Circle, p, POINT_PX, colour)?;
-            }
-        }
-        if let Some(&last) = visible.last()
-            && visible.len() > 1
-        {
-            draw_glyph(root, Glyph::Square, last, SERIES_END_PX + 1, colour)?;
-        }
-        if let Some(&first) = visible.first() {
-            draw_glyph(root, Glyph::Circle, first, SERIES_END_PX, colour)?;
-        }
-        densify(&runs, &mut ink);
-        ink.extend(
-            points
-                .iter()
-                .filter(finite)
-                .filter(|&&p| map.rect.contains(p)),
-        );
-    }
+    let ink = draw_lines(root, &map, &lines, segmentwise)?;
     draw_legend(root, map.rect, &entries, &ink)
 }
 

@@ -345,7 +345,7 @@ fn draw(
             .iter()
             .map(|n| n.stderr[r][0].hypot(n.stderr[r][1]))
             .collect();
-        let title = format!("standard error of A_{sym} (grey: unsupported)");
+        let title = format!("standard error of A_{sym} (hatched: unsupported)");
         let heat = plot::HeatmapField {
             x: ax1,
             y: ax2,
@@ -438,7 +438,7 @@ fn draw(
         x: ax1,
         y: ax2,
         values: &k,
-        title: "support: neighbourhood size k (grey: unsupported)",
+        title: "support: neighbourhood size k (hatched: unsupported)",
         x_label: xl,
         y_label: yl,
         colour_label: "k",
