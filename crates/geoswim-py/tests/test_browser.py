@@ -63,6 +63,7 @@ def browser() -> Iterator[Any]:
     options.set_capability("goog:loggingPrefs", {"browser": "ALL"})
     driver = webdriver.Chrome(service=Service(executable_path=str(driver_bin)), options=options)
     driver.set_page_load_timeout(120)
+    driver.set_script_timeout(120)
     try:
         yield driver
     finally:
@@ -106,6 +107,8 @@ def check_page(driver: Any, page: Path) -> None:
     driver.execute_async_script(
         """
         const done = arguments[arguments.length - 1];
+        // lazy images load only when scrolled to: load them all, as a reader scrolling would
+        for (const i of document.images) { i.loading = "eager"; }
         const pending = Array.from(document.images).filter(i => !i.complete)
             .map(i => new Promise(r => { i.onload = r; i.onerror = r; }));
         Promise.all(pending).then(() => done(true));
