@@ -31,21 +31,40 @@ fn triple(v: &Value) -> String {
         .unwrap_or_else(|| "–".into())
 }
 
+/// The smallest and largest of the estimates without each log (`<name>_folds`).
+pub(crate) fn fold_range(v: &Value) -> Option<(f64, f64)> {
+    let xs: Vec<f64> = v.as_array()?.iter().filter_map(Value::as_f64).collect();
+    let lo = xs.iter().copied().reduce(f64::min)?;
+    let hi = xs.iter().copied().reduce(f64::max)?;
+    Some((lo, hi))
+}
+
 fn params(v: &Value) -> String {
     let Some(obj) = v.as_object() else {
         return "–".into();
     };
     let mut parts = Vec::new();
     for (k, x) in obj {
-        if k.ends_with("_ci95") {
+        if k.ends_with("_ci95") || k.ends_with("_folds") {
             continue;
         }
         let ci = obj
             .get(&format!("{k}_ci95"))
             .map(|c| format!(" [{}]", triple(c)))
             .unwrap_or_default();
+        let folds = obj
+            .get(&format!("{k}_folds"))
+            .and_then(fold_range)
+            .map(|(lo, hi)| {
+                format!(
+                    " (without each log: {} to {})",
+                    num(&lo.into()),
+                    num(&hi.into())
+                )
+            })
+            .unwrap_or_default();
         parts.push(format!(
-            "{k} = {}{ci}",
+            "{k} = {}{ci}{folds}",
             if x.is_string() {
                 esc(x.as_str().unwrap_or(""))
             } else {

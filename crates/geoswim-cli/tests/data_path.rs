@@ -150,6 +150,22 @@ fn synth_empirical_and_diagnose_write_what_the_interfaces_promise() {
         v["parameters"]
     );
     assert!(v["gap"]["shrink"].as_f64().unwrap_or(0.0) > 0.5);
+    // one estimate without each log, each finding the withheld b on the other logs alone
+    let folds = v["parameters"]["b_folds"].as_array().expect("b_folds");
+    assert_eq!(
+        folds.len(),
+        v["evidence"]["folds"].as_array().map_or(0, Vec::len)
+    );
+    for b in folds {
+        assert!(
+            (b.as_f64().unwrap_or(0.0) - 0.04).abs() < 0.006,
+            "{folds:?}"
+        );
+    }
+    assert!(
+        html_has_folds(&diag),
+        "the report states the estimates without each log"
+    );
     assert!(v["where"]["component"].is_string() && v["where"]["shape_cells"].is_array());
     let html = std::fs::read_to_string(diag.join("report.html")).expect("report");
     assert!(
@@ -221,4 +237,11 @@ fn head_drag_override_changes_the_connection() {
     ]);
     assert_eq!(o.status.code(), Some(1));
     assert!(String::from_utf8_lossy(&o.stderr).contains("head_drag"));
+}
+
+/// Whether the diagnosis report gives the range of the estimates without each log.
+fn html_has_folds(diag: &std::path::Path) -> bool {
+    std::fs::read_to_string(diag.join("report.html"))
+        .map(|h| h.contains("without each log"))
+        .unwrap_or(false)
 }

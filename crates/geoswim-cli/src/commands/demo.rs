@@ -803,13 +803,24 @@ fn params_text(v: &Value) -> String {
     };
     let mut parts = Vec::new();
     for (k, x) in obj {
-        if k.ends_with("_ci95") {
+        if k.ends_with("_ci95") || k.ends_with("_folds") {
             continue;
         }
+        let folds = obj
+            .get(&format!("{k}_folds"))
+            .and_then(crate::report::fold_range)
+            .map(|(lo, hi)| {
+                format!(
+                    "; without each log {} to {}",
+                    num(&lo.into()),
+                    num(&hi.into())
+                )
+            })
+            .unwrap_or_default();
         let text = match (x.as_str(), &obj.get(&format!("{k}_ci95"))) {
             (Some(s), _) => format!("{} {}", esc(k), esc(s)),
             (None, Some(ci)) => format!(
-                "{} = {} (95 % CI {} to {})",
+                "{} = {} (95 % CI {} to {}{folds})",
                 esc(k),
                 num(x),
                 num(&ci[0]),

@@ -236,6 +236,8 @@ struct Scored {
     delta_bic: f64,
     cv_rmse: [f64; 3],
     cv_pred: Vec<Vec<[f64; 3]>>,
+    /// The parameters fitted without each fold (in the order of the folds).
+    fold_params: Vec<Vec<f64>>,
 }
 
 /// The folds: leave one trial out, or the two halves of a single trial.
@@ -473,6 +475,7 @@ pub fn diagnose_with_progress(
         let p = full.params.len() as f64;
         let delta_bic = n_eff * (full.rss / rss0).ln() + p * n_eff.ln();
         let mut cv_pred = Vec::new();
+        let mut fold_params = Vec::new();
         for (i, held) in folds_frames.iter().enumerate() {
             let train: Vec<(&Frames, NoiseFloor)> = folds_frames
                 .iter()
@@ -500,10 +503,11 @@ pub fn diagnose_with_progress(
                 nominal,
                 &ModelChoice {
                     effects: effects.clone(),
-                    params: fold_fit.params,
+                    params: fold_fit.params.clone(),
                 },
                 held,
             )?);
+            fold_params.push(fold_fit.params);
         }
         let cv_rmse = pooled(&cv_pred);
         Ok(Scored {
@@ -516,6 +520,7 @@ pub fn diagnose_with_progress(
             delta_bic,
             cv_rmse,
             cv_pred,
+            fold_params,
         })
     };
     let mut singles = Vec::new();
@@ -666,6 +671,12 @@ pub fn diagnose_with_progress(
                 obj.insert(
                     format!("{name}_ci95"),
                     json!([s.model.params[k] - 1.96 * sd, s.model.params[k] + 1.96 * sd]),
+                );
+                // the estimate without each log: their spread shows what differs between
+                // logs (gait-dependent bias), which the statistical interval above does not
+                obj.insert(
+                    format!("{name}_folds"),
+                    json!(s.fold_params.iter().map(|q| q[k]).collect::<Vec<_>>()),
                 );
                 k += 1;
             }

@@ -22,7 +22,8 @@ class Diagnosis:
     Attributes:
         effect: ``none``, ``unknown``, or the library effect(s) (``elongation``,
             ``drag-ratio``, ``head-drag``, ``frame-offset``; two joined by ``+``).
-        parameters: the fitted parameters with 95 % intervals (``b_ci95`` ...).
+        parameters: the fitted parameters with 95 % intervals (``b_ci95`` ...) and
+            the estimates without each log in turn (``b_folds`` ...).
         confidence: the BIC weight of the verdict among the relevant alternatives.
         ranking: every effect with its cross-validated RMSE and delta BIC.
         where: component, shape cells (alpha1, alpha2, gap) and gait phase of the gap.
