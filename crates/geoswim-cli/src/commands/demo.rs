@@ -428,15 +428,7 @@ fn optimal_gait(dir: &Path, sizes: &Sizes) -> Result<Optimal> {
     let body = system.simulate(&gait, &many)?;
     let opt = geoswim_core::simulate_with(&coords, &gait, &many)?;
     let mut csv = csv::Writer::from_writer(Vec::new());
-    csv.write_record([
-        "t",
-        "x",
-        "y",
-        "theta",
-        "x_optimal",
-        "y_optimal",
-        "theta_optimal",
-    ])?;
+    csv.write_record(crate::commands::simulate::TRAJECTORY_COLUMNS)?;
     let (theta_b, theta_o) = (
         unwrap(body.trajectory.iter().map(|p| p[3])),
         unwrap(opt.trajectory.iter().map(|p| p[3])),

@@ -106,6 +106,17 @@ impl SimulateCommand {
     }
 }
 
+/// Columns of the trajectory CSVs (body and optimal coordinates, per sample time).
+pub const TRAJECTORY_COLUMNS: [&str; 7] = [
+    "t",
+    "x",
+    "y",
+    "theta",
+    "x_optimal",
+    "y_optimal",
+    "theta_optimal",
+];
+
 /// Writes `simulation.json` (`value`), `trajectory.csv`, `system.toml` and the plots (x–y
 /// trajectory, optimal-coordinate CCFs with the gait) of a simulated gait into `dir`.
 pub fn write_simulation(
@@ -123,15 +134,7 @@ pub fn write_simulation(
         serde_json::to_string_pretty(value)?.as_bytes(),
     )?;
     let mut csv = csv::Writer::from_writer(Vec::new());
-    csv.write_record([
-        "t",
-        "x",
-        "y",
-        "theta",
-        "x_optimal",
-        "y_optimal",
-        "theta_optimal",
-    ])?;
+    csv.write_record(TRAJECTORY_COLUMNS)?;
     for (b, o) in report
         .body
         .trajectory
