@@ -6,3 +6,4 @@ mod diagnosis;
 mod doc_commands;
 mod docs;
 mod field_files;
+mod independent;

@@ -39,15 +39,58 @@ pub(crate) fn fold_range(v: &Value) -> Option<(f64, f64)> {
     Some((lo, hi))
 }
 
+/// Keys that annotate a parameter (`b_ci95`, `b_folds`, `b_direct`, …) rather than name one.
+pub(crate) fn is_annotation(k: &str) -> bool {
+    [
+        "_ci95",
+        "_folds",
+        "_stderr",
+        "_source",
+        "_at_bound",
+        "_direct",
+        "_dynamic",
+        "_agreement_z",
+    ]
+    .iter()
+    .any(|s| k.ends_with(s))
+}
+
+/// "; direct 0.0300 ± 1e-5, dynamic 0.0299 ± 3e-4 (z = −0.4), reported: direct; at a bound".
+fn evidence_note(obj: &serde_json::Map<String, Value>, k: &str) -> String {
+    let mut out = String::new();
+    if let (Some(d), Some(y)) = (
+        obj.get(&format!("{k}_direct")),
+        obj.get(&format!("{k}_dynamic")),
+    ) {
+        out.push_str(&format!(
+            "; from the markers' stretch {} ± {}, from the motion {} ± {} (z = {}), reported: {}",
+            num(&d["value"]),
+            num(&d["stderr"]),
+            num(&y["value"]),
+            num(&y["stderr"]),
+            num(obj.get(&format!("{k}_agreement_z")).unwrap_or(&Value::Null)),
+            esc(obj
+                .get(&format!("{k}_source"))
+                .and_then(Value::as_str)
+                .unwrap_or("–"))
+        ));
+    }
+    if obj.get(&format!("{k}_at_bound")).and_then(Value::as_bool) == Some(true) {
+        out.push_str("; <strong>at a bound of its fit range</strong>");
+    }
+    out
+}
+
 fn params(v: &Value) -> String {
     let Some(obj) = v.as_object() else {
         return "–".into();
     };
     let mut parts = Vec::new();
     for (k, x) in obj {
-        if k.ends_with("_ci95") || k.ends_with("_folds") {
+        if is_annotation(k) {
             continue;
         }
+        let note = evidence_note(obj, k);
         let ci = obj
             .get(&format!("{k}_ci95"))
             .map(|c| format!(" [{}]", triple(c)))
@@ -64,7 +107,7 @@ fn params(v: &Value) -> String {
             })
             .unwrap_or_default();
         parts.push(format!(
-            "{k} = {}{ci}{folds}",
+            "{k} = {}{ci}{folds}{note}",
             if x.is_string() {
                 esc(x.as_str().unwrap_or(""))
             } else {
@@ -139,6 +182,10 @@ pub fn diagnosis_html(report: &Value, dir: &Path, figures: &[(String, String)]) 
             esc(e),
             params(&report["parameters"])
         ),
+    };
+    let verdict = match report["why"].as_str() {
+        Some(why) => format!("{verdict} Why: {}.", esc(why)),
+        None => verdict,
     };
     let mut h = String::new();
     let _ = write!(
@@ -293,7 +340,7 @@ figure{{margin:1.5em 0}}figcaption{{font-size:14px;color:#555}}svg{{max-width:10
     if let Some(s) = report["evidence"]["stretch_vs_curvature"].as_object() {
         let _ = write!(
             h,
-            "<h2>Direct evidence: stretch against curvature</h2><p>Measured actuator stretch λ − 1 regressed on κ² gives b = {} ± {} (R² {}); on |κ|, b = {} ± {} (R² {}), from {} samples.</p>",
+            "<h2>Direct evidence: stretch against curvature</h2><p>Measured actuator stretch λ − 1 regressed on κ² (one intercept per actuator, for calibration offsets) gives b = {} ± {} (R² {}); on |κ|, b = {} ± {} (R² {}), from {} frame–actuator samples; standard errors from a block bootstrap over one-second blocks, widened to the jackknife over logs and actuators. An elongation is reported only when this estimate changes the predictions and agrees with the fit to the motion.</p>",
             num(&s["quadratic"]["b"]),
             num(&s["quadratic"]["stderr"]),
             num(&s["quadratic"]["r2"]),
@@ -303,10 +350,27 @@ figure{{margin:1.5em 0}}figcaption{{font-size:14px;color:#555}}svg{{max-width:10
             num(&s["samples"])
         );
     }
+    if let Some(rows) = report["evidence"]["frames_per_log"].as_array() {
+        h.push_str("<h2>Frames</h2><p>Frames in each log, those usable (every actuator's markers seen, away from the smoother's edges), and those the velocity comparison used (evenly thinned).</p><table><tr><th>log</th><th>in the log</th><th>usable</th><th>in velocity fits</th></tr>");
+        for r in rows {
+            let _ = write!(
+                h,
+                "<tr><td>{}</td><td>{}</td><td>{}</td><td>{}</td></tr>",
+                esc(&crate::commands::diagnose::short_name(
+                    r["path"].as_str().unwrap_or("")
+                )),
+                num(&r["frames_in_log"]),
+                num(&r["usable_frames"]),
+                num(&r["frames_in_velocity_fits"])
+            );
+        }
+        h.push_str("</table>");
+    }
     let _ = write!(
         h,
-        "<h2 id=\"method\">Method</h2><p>Noise floor from the marker noise (smoother residual) and a parametric bootstrap of the extraction; each effect fitted by bounded Levenberg–Marquardt on the floor-weighted body-velocity residual; leave-one-log-out cross-validation and ΔBIC with an effective sample size {} (autocorrelated frames). Full numbers in <code>diagnosis.json</code>.</p></body></html>",
-        num(&report["evidence"]["n_effective"])
+        "<h2 id=\"method\">Method</h2><p>Each effect is fitted in the <em>position domain</em>: the model is integrated along the measured shape path over {} windows of {} s and compared with the measured change of pose, weighted by each window's noise (so that noise in the differentiated shape biases nothing). ΔBIC counts windows, not frames; cross-validation leaves one log out; intervals are the larger of a block bootstrap and the leave-one-log-out jackknife, clipped to the parameter's domain. <strong>Confidence</strong> is the BIC weight of the verdict among the effects that passed every test and the nominal model: the posterior probability of the verdict under equal prior odds, given these alternatives only. Full numbers in <code>diagnosis.json</code>.</p></body></html>",
+        num(&report["evidence"]["position_domain"]["windows"]),
+        num(&report["evidence"]["position_domain"]["window_s"])
     );
     Ok(h)
 }

@@ -795,7 +795,7 @@ fn params_text(v: &Value) -> String {
     };
     let mut parts = Vec::new();
     for (k, x) in obj {
-        if k.ends_with("_ci95") || k.ends_with("_folds") {
+        if crate::report::is_annotation(k) {
             continue;
         }
         let folds = obj

@@ -108,6 +108,13 @@ pub fn diagnose_to_dir(
     let report = diagnosis.report;
     std::fs::create_dir_all(out)
         .with_context(|| format!("cannot create output directory {}", out.display()))?;
+    // Close the loop: the nominal model with the fitted effect, usable as `--system FILE`.
+    if let Some(spec) = &diagnosis.corrected {
+        write_atomic(
+            &out.join("corrected_system.toml"),
+            spec.to_toml().as_bytes(),
+        )?;
+    }
     write_atomic(
         &out.join("diagnosis.json"),
         serde_json::to_string_pretty(&report)?.as_bytes(),

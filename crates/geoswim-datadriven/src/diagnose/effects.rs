@@ -119,32 +119,44 @@ pub struct Augmented {
     pub frame_map: Matrix3<f64>,
 }
 
+/// The nominal spec with the system effects of `effects` set to `params` (concatenated in
+/// order), and Ad_{h⁻¹} of the frame offset among them (identity without one).
+pub fn apply(
+    nominal: &SystemSpec,
+    effects: &[Effect],
+    params: &[f64],
+) -> Result<(SystemSpec, Matrix3<f64>)> {
+    let needed: usize = effects.iter().map(|e| e.n_params()).sum();
+    if needed != params.len() {
+        return Err(Error::invalid(
+            "effect parameters",
+            format!("{} values for {needed} parameters", params.len()),
+        ));
+    }
+    let mut spec = nominal.clone();
+    let mut frame_map = Matrix3::identity();
+    let mut k = 0;
+    for &e in effects {
+        let p = &params[k..k + e.n_params()];
+        k += e.n_params();
+        match e {
+            Effect::ElongationQuadratic => spec.elongation = Elongation::Quadratic { b: p[0] },
+            Effect::ElongationAbsolute => spec.elongation = Elongation::Absolute { b: p[0] },
+            Effect::DragRatio => spec.drag_ratio = p[0],
+            Effect::HeadDrag => spec.head_drag = p[0],
+            Effect::FrameOffset => {
+                let h = se2::pose(p[0], p[1], p[2]);
+                frame_map = se2::adjoint(&h.inverse());
+            }
+        }
+    }
+    Ok((spec, frame_map))
+}
+
 impl Augmented {
     /// The nominal spec with `effects` set to `params` (concatenated in order).
     pub fn new(nominal: &SystemSpec, effects: &[Effect], params: &[f64]) -> Result<Self> {
-        let mut spec = nominal.clone();
-        let mut frame_map = Matrix3::identity();
-        let mut k = 0;
-        for &e in effects {
-            let p = &params[k..k + e.n_params()];
-            k += e.n_params();
-            match e {
-                Effect::ElongationQuadratic => spec.elongation = Elongation::Quadratic { b: p[0] },
-                Effect::ElongationAbsolute => spec.elongation = Elongation::Absolute { b: p[0] },
-                Effect::DragRatio => spec.drag_ratio = p[0],
-                Effect::HeadDrag => spec.head_drag = p[0],
-                Effect::FrameOffset => {
-                    let h = se2::pose(p[0], p[1], p[2]);
-                    frame_map = se2::adjoint(&h.inverse());
-                }
-            }
-        }
-        if k != params.len() {
-            return Err(Error::invalid(
-                "effect parameters",
-                format!("{} values for {k} parameters", params.len()),
-            ));
-        }
+        let (spec, frame_map) = apply(nominal, effects, params)?;
         Ok(Augmented {
             system: System::new(spec)?,
             frame_map,

@@ -1,37 +1,43 @@
 //! The sim-to-real diagnosis (`geoswim diagnose`, INTERFACES.md §7).
 //!
-//! Given a nominal model and trials (measured α, α̇, ξ), it answers
-//! **where** the gap lies, **which** library effect causes it, and **how far**
-//! it shrinks. The design follows research note formats_and_diagnosis.md §D.3,
-//! simplified as follows (and so documented):
+//! Given a nominal model and trials (markers → measured α, pose, stretch), it answers
+//! **where** the gap lies, **which** library effect causes it, and **how far** it shrinks.
 //!
-//! 0. **Noise floor** per trial ([`floor`]): marker σ from the smoother's
-//!    residual, then a parametric bootstrap of the extraction → the RMS
-//!    body-velocity error that noise alone makes, per component, and its
-//!    autocorrelation time τ. Every residual is weighted by the floor, and
-//!    every gap is reported as a ratio to it.
-//! 1. **Fits**: each effect ([`effects`]) is fitted by bounded
-//!    Levenberg–Marquardt ([`fit`]) on the floor-weighted residual
-//!    e = (ξ_meas − ξ̂(θ)) / floor over all training frames, ξ̂ = −A(α; θ) α̇
-//!    from the *measured* shape path. Elongation starts from its direct
-//!    kinematic estimate (measured stretch λ − 1 regressed on κ² or |κ|).
-//! 2. **Scores**: leave-one-trial-out cross-validated RMSE (a single trial is
-//!    split into halves), and ΔBIC = n_eff ln(RSS_j / RSS₀) + p_j ln n_eff
-//!    with n_eff = n / τ. An effect is a candidate when ΔBIC < −`bic_threshold`
-//!    and its CV RMSE beats the nominal's.
-//! 3. **Verdict**: no candidate → `none` if the gap ratio G = RMSE₀ / floor is
-//!    below `none_ratio`, else `unknown`. Otherwise the candidate with the best
-//!    CV RMSE; a second effect joins if the pair passes the same test against
-//!    the single. If the chosen model explains less than `explained_min` of
-//!    the excess over the floor, the verdict is `unknown` (a structured gap no
-//!    library effect explains) and the partial explanation is still reported.
-//! 4. **Where**: component ratios, the empirical connection against the
-//!    nominal one on a grid (per-cell gap and identifiability), residual by
-//!    gait phase (32 bins, harmonics 1f–3f).
+//! 0. **Noise floor** per trial ([`floor`]): marker σ from the smoother's residual and a
+//!    parametric bootstrap of the extraction → the per-frame RMS body-velocity error noise alone
+//!    makes; the velocity-domain gap ratio G = RMSE₀ / floor.
+//! 1. **Position domain** ([`windows`]): the model integrated along the measured shape path over
+//!    short windows against the measured pose change, Δĝ = Π exp(−A(ᾱ) Δα) vs g(t₀)⁻¹g(t₁),
+//!    weighted by each window's noise. Differentiated shapes never enter a fit, so noise in α̇
+//!    biases nothing (errors in variables), and an effect below the per-frame floor that moves
+//!    the displacement per cycle accumulates over the window.
+//! 2. **Fits** ([`position`], [`score`]): each effect's window predictions at Chebyshev nodes of
+//!    its parameter, interpolated; bounded Levenberg–Marquardt; ΔBIC with N = 3 × windows (the
+//!    windows are independent, the frames are not); leave-one-log-out cross-validation;
+//!    standard errors = max(block bootstrap over consecutive windows, jackknife over logs).
+//! 3. **Direct evidence** ([`direct`]): the stretch the markers show against curvature. An
+//!    elongation is reported only when the model with the *direct* b changes the held-out
+//!    predictions beyond the threshold and the dynamic b agrees with it (|z| ≤ `agreement_z`);
+//!    the better-determined estimate is reported. Otherwise the dispute is listed.
+//! 4. **Verdict**: a candidate beats its base by ΔBIC < −`bic_threshold`, improves the pooled
+//!    held-out χ² by at least `bic_threshold` and improves at least half of the folds. The best
+//!    candidate by held-out χ²; a second effect joins when the pair beats the single the same way
+//!    and removes `pair_min_share` of what the single left. No candidate → `none` if G <
+//!    `none_ratio` and nothing is disputed, else `unknown`. A chosen model that explains less than
+//!    `explained_min` of the excess, leaves a held-out window RMS above `lack_of_fit_max` times
+//!    the noise, or needs a parameter at the end of its range → `unknown` (partial explanation
+//!    reported).
+//! 5. **Where** and **how far**: component ratios, the empirical connection against the nominal
+//!    one, residual by gait phase; held-out body velocities before and after (the verdict's
+//!    parameters fitted without each log), `gap.shrink` = 1 − RMSE_after / RMSE_before.
 
+pub mod direct;
 pub mod effects;
 pub mod fit;
 pub mod floor;
+pub mod position;
+pub mod score;
+pub mod windows;
 
 use rayon::prelude::*;
 use serde_json::{Value, json};
@@ -40,10 +46,10 @@ use geoswim_core::{SystemSpec, se2};
 
 use crate::empirical::{EmpiricalSettings, Samples, Support, fit_empirical};
 use crate::error::{Error, Result};
-use crate::rig::ShapeModel;
 use crate::trial::Trial;
 use effects::{ALL_EFFECTS, Augmented, Effect};
 use floor::NoiseFloor;
+use position::Surrogate;
 
 /// Settings of the diagnosis.
 #[derive(Debug, Clone, PartialEq)]
@@ -71,6 +77,17 @@ pub struct DiagnoseSettings {
     pub grid: usize,
     /// Levenberg–Marquardt iterations.
     pub max_iterations: usize,
+    /// How the position-domain windows are cut.
+    pub windows: windows::WindowSettings,
+    /// Block-bootstrap replicates of the parameter intervals.
+    pub interval_replicates: usize,
+    /// Largest |z| at which the direct and the dynamic estimate of a directly observable
+    /// effect count as agreeing.
+    pub agreement_z: f64,
+    /// Largest RMS of the verdict model's held-out weighted window residual, √(χ²_cv / N),
+    /// for the verdict to name an effect (above it, the effect explains part of a gap that
+    /// stays far above the noise: `unknown`).
+    pub lack_of_fit_max: f64,
 }
 
 impl Default for DiagnoseSettings {
@@ -87,6 +104,10 @@ impl Default for DiagnoseSettings {
             max_effects: 2,
             grid: 11,
             max_iterations: 30,
+            windows: windows::WindowSettings::default(),
+            interval_replicates: 200,
+            agreement_z: 3.0,
+            lack_of_fit_max: 3.0,
         }
     }
 }
@@ -170,23 +191,6 @@ fn predict(nominal: &SystemSpec, model: &ModelChoice, frames: &Frames) -> Result
         .collect()
 }
 
-fn weighted_residual(
-    nominal: &SystemSpec,
-    model: &ModelChoice,
-    data: &[(&Frames, NoiseFloor)],
-) -> Result<Vec<f64>> {
-    let mut r = Vec::new();
-    for (f, floor) in data {
-        let p = predict(nominal, model, f)?;
-        for (k, xi) in f.xi.iter().enumerate() {
-            for c in 0..3 {
-                r.push((xi[c] - p[k][c]) / floor.xi[c].max(1e-12));
-            }
-        }
-    }
-    Ok(r)
-}
-
 /// Per-component RMSE of a prediction (model units).
 fn rmse(frames: &Frames, pred: &[[f64; 3]]) -> [f64; 3] {
     let n = frames.len().max(1) as f64;
@@ -227,17 +231,28 @@ fn displacement_per_cycle(frames: &Frames, xi: &[[f64; 3]]) -> [f64; 3] {
     ]
 }
 
-/// What the diagnosis found about one candidate model.
-#[derive(Debug, Clone)]
-struct Scored {
-    model: ModelChoice,
-    fit_rss: f64,
-    covariance: Vec<f64>,
-    delta_bic: f64,
-    cv_rmse: [f64; 3],
-    cv_pred: Vec<Vec<[f64; 3]>>,
-    /// The parameters fitted without each fold (in the order of the folds).
-    fold_params: Vec<Vec<f64>>,
+/// The direct stretch estimate of an elongation law against its dynamic fit.
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
+struct ElongationCheck {
+    direct_b: f64,
+    direct_stderr: f64,
+    dynamic_b: f64,
+    dynamic_stderr: f64,
+    /// (dynamic − direct) / √(se_dyn² + se_dir²).
+    z: f64,
+    /// |z| ≤ the agreement threshold.
+    agree: bool,
+    /// The model with the direct b (no fit) improves the predictions beyond the threshold.
+    relevant: bool,
+    /// The markers' stretch follows this law better than the other.
+    same_kind: bool,
+    /// ΔBIC of the model with the direct b against the nominal.
+    delta_bic_direct: f64,
+}
+
+/// Σ of the per-fold χ².
+fn chi0_cv_total(per: &[f64]) -> f64 {
+    per.iter().sum()
 }
 
 /// The folds: leave one trial out, or the two halves of a single trial.
@@ -257,47 +272,6 @@ fn folds(frames: &[Frames]) -> Vec<Frames> {
         cycles: (f.cycles * (hi - lo) as f64 / f.len() as f64).max(1.0),
     };
     vec![part(0, h, "first half"), part(h, f.len(), "second half")]
-}
-
-/// Direct kinematic evidence of elongation: λ − 1 = b κ² (or b |κ|) through the origin.
-fn stretch_regression(trials: &[Trial]) -> Option<Value> {
-    let mut pts = Vec::new();
-    for t in trials {
-        if t.rig.shape_model != ShapeModel::PiecewiseCircleFit {
-            return None;
-        }
-        let m = &t.motion;
-        for k in 0..m.len() {
-            if !m.usable(k) {
-                continue;
-            }
-            for i in 0..m.n_actuators.min(m.n_shape) {
-                let (kappa, lam) = (m.alpha_at(k)[i], m.stretch[k * m.n_actuators + i]);
-                if kappa.is_finite() && lam.is_finite() {
-                    pts.push((kappa, lam - 1.0));
-                }
-            }
-        }
-    }
-    if pts.len() < 10 {
-        return None;
-    }
-    let fit = |f: &dyn Fn(f64) -> f64| {
-        let sxx: f64 = pts.iter().map(|(k, _)| f(*k).powi(2)).sum();
-        let sxy: f64 = pts.iter().map(|(k, y)| f(*k) * y).sum();
-        let b = sxy / sxx;
-        let rss: f64 = pts.iter().map(|(k, y)| (y - b * f(*k)).powi(2)).sum();
-        let tss: f64 = pts.iter().map(|(_, y)| y * y).sum();
-        let se = (rss / (pts.len() as f64 - 1.0) / sxx).sqrt();
-        (b, se, 1.0 - rss / tss.max(1e-300))
-    };
-    let (bq, sq, r2q) = fit(&|k| k * k);
-    let (ba, sa, r2a) = fit(&|k: f64| k.abs());
-    Some(json!({
-        "samples": pts.len(),
-        "quadratic": {"b": bq, "stderr": sq, "r2": r2q},
-        "absolute": {"b": ba, "stderr": sa, "r2": r2a},
-    }))
 }
 
 /// The body velocity of one held-out fold: measured, and predicted by the nominal model
@@ -325,6 +299,10 @@ pub struct HeldOutVelocity {
 pub struct Diagnosis {
     /// The JSON of INTERFACES.md §7, with the evidence behind it.
     pub report: Value,
+    /// The nominal model with the verdict's system effects at their reported parameters
+    /// (None for `none` and `unknown`). A frame offset is not a property of the system and is
+    /// not in it.
+    pub corrected: Option<SystemSpec>,
     /// The body velocities behind `gap`, one per fold (for before/after figures).
     pub held_out: Vec<HeldOutVelocity>,
 }
@@ -402,33 +380,10 @@ pub fn diagnose_with_progress(
         ));
     }
     let folds_frames = folds(&frames);
-    // Floors of the folds (halves share their trial's floor).
-    let fold_floor = |i: usize| {
-        if frames.len() >= 2 {
-            floors[i]
-        } else {
-            floors[0]
-        }
-    };
-    // Autocorrelation in thinned frames.
-    let stride_of =
-        |i: usize| (trials[i].motion.n_usable() as f64 / frames[i].len().max(1) as f64).max(1.0);
-    let tau = (0..frames.len())
-        .map(|i| (floors[i].tau_frames / stride_of(i)).max(1.0))
-        .sum::<f64>()
-        / frames.len() as f64;
-    let n_eff = 3.0 * total as f64 / tau;
-    let all: Vec<(&Frames, NoiseFloor)> = frames.iter().zip(floors.iter().copied()).collect();
-    let stretch = stretch_regression(trials);
-
     let nominal_model = ModelChoice {
         effects: vec![],
         params: vec![],
     };
-    let rss0: f64 = weighted_residual(nominal, &nominal_model, &all)?
-        .iter()
-        .map(|v| v * v)
-        .sum();
     let pred0: Vec<Vec<[f64; 3]>> = folds_frames
         .iter()
         .map(|f| predict(nominal, &nominal_model, f))
@@ -446,88 +401,6 @@ pub fn diagnose_with_progress(
         [0, 1, 2].map(|c| (se[c] / n).sqrt())
     };
     let cv0 = pooled(&pred0);
-
-    // Fit a model on all data and by folds.
-    let start_for = |e: Effect| -> Vec<f64> {
-        match (e, &stretch) {
-            (Effect::ElongationQuadratic, Some(s)) => {
-                vec![s["quadratic"]["b"].as_f64().unwrap_or(0.0).clamp(0.0, 0.4)]
-            }
-            (Effect::ElongationAbsolute, Some(s)) => {
-                vec![s["absolute"]["b"].as_f64().unwrap_or(0.0).clamp(0.0, 0.9)]
-            }
-            _ => e.nominal(nominal),
-        }
-    };
-    let score = |effects: Vec<Effect>, start: Vec<f64>| -> Result<Scored> {
-        let bounds: Vec<(f64, f64)> = effects.iter().flat_map(|e| e.bounds()).collect();
-        let eval = |p: &[f64]| {
-            weighted_residual(
-                nominal,
-                &ModelChoice {
-                    effects: effects.clone(),
-                    params: p.to_vec(),
-                },
-                &all,
-            )
-        };
-        let full = fit::levenberg_marquardt(eval, &start, &bounds, settings.max_iterations)?;
-        let p = full.params.len() as f64;
-        let delta_bic = n_eff * (full.rss / rss0).ln() + p * n_eff.ln();
-        let mut cv_pred = Vec::new();
-        let mut fold_params = Vec::new();
-        for (i, held) in folds_frames.iter().enumerate() {
-            let train: Vec<(&Frames, NoiseFloor)> = folds_frames
-                .iter()
-                .enumerate()
-                .filter(|(j, _)| *j != i)
-                .map(|(j, f)| (f, fold_floor(j)))
-                .collect();
-            let eval = |q: &[f64]| {
-                weighted_residual(
-                    nominal,
-                    &ModelChoice {
-                        effects: effects.clone(),
-                        params: q.to_vec(),
-                    },
-                    &train,
-                )
-            };
-            let fold_fit = fit::levenberg_marquardt(
-                eval,
-                &full.params,
-                &bounds,
-                settings.max_iterations.min(6),
-            )?;
-            cv_pred.push(predict(
-                nominal,
-                &ModelChoice {
-                    effects: effects.clone(),
-                    params: fold_fit.params.clone(),
-                },
-                held,
-            )?);
-            fold_params.push(fold_fit.params);
-        }
-        let cv_rmse = pooled(&cv_pred);
-        Ok(Scored {
-            model: ModelChoice {
-                effects,
-                params: full.params,
-            },
-            fit_rss: full.rss,
-            covariance: full.covariance,
-            delta_bic,
-            cv_rmse,
-            cv_pred,
-            fold_params,
-        })
-    };
-    let mut singles = Vec::new();
-    for e in ALL_EFFECTS {
-        progress(e.label());
-        singles.push(score(vec![e], start_for(e))?);
-    }
     let floor_mean = {
         let n: f64 = frames.iter().map(|f| f.len() as f64).sum();
         [0, 1, 2].map(|c| {
@@ -542,46 +415,161 @@ pub fn diagnose_with_progress(
     };
     let ratio =
         |r: &[f64; 3]| ((0..3).map(|c| (r[c] / floor_mean[c]).powi(2)).sum::<f64>() / 3.0).sqrt();
-    let excess = |r: &[f64; 3]| {
-        (0..3)
-            .map(|c| ((r[c] / floor_mean[c]).powi(2) - 1.0).max(0.0))
-            .sum::<f64>()
+
+    // The position domain: windows, the nominal prediction, the direct stretch evidence.
+    progress("windows");
+    let m = system0.n_shapes();
+    let mut windows = Vec::new();
+    let mut window_counts = Vec::new();
+    for (i, t) in trials.iter().enumerate() {
+        let w = windows::windows_of(t, i, &system0, &settings.windows)?;
+        window_counts.push(w.len());
+        windows.extend(w);
+    }
+    if windows.len() < 10 {
+        return Err(Error::data(
+            "logs",
+            format!(
+                "{} windows of {} s without a marker gap in all: too few to fit effects (need 10)",
+                windows.len(),
+                settings.windows.duration_s
+            ),
+        ));
+    }
+    let base = windows::predict_all(&Augmented::new(nominal, &[], &[])?, &windows, m)?;
+    let mut scorer = score::Scorer::new(&windows, &base, trials.len());
+    scorer.replicates = settings.interval_replicates;
+    scorer.seed = settings.seed;
+    scorer.max_iterations = settings.max_iterations;
+    let (chi0, chi0_per) = scorer.nominal();
+    let n_res = scorer.n();
+    let stretch = direct::stretch_evidence(trials, settings.seed);
+
+    // Surrogates of every effect that applies to the system.
+    let mut surrogates: Vec<Surrogate> = Vec::new();
+    let mut skipped: Vec<Value> = Vec::new();
+    for e in ALL_EFFECTS {
+        progress(e.label());
+        match Surrogate::build(e, nominal, &windows, m)? {
+            Some(s) => surrogates.push(s),
+            None => skipped.push(json!({
+                "effect": e.label(),
+                "why": format!("does not apply to the nominal system '{}'", system0.name()),
+            })),
+        }
+    }
+    let start_for = |e: Effect| -> Vec<f64> {
+        let p = match (e, &stretch) {
+            (Effect::ElongationQuadratic, Some(s)) => vec![s.quadratic.b],
+            (Effect::ElongationAbsolute, Some(s)) => vec![s.absolute.b],
+            _ => e.nominal(nominal),
+        };
+        p.iter()
+            .zip(position::search_range(e, nominal))
+            .map(|(v, (lo, hi))| v.clamp(lo, hi))
+            .collect()
     };
-    // A candidate must beat the base by ΔBIC and by CV RMSE, and explain a relevant part of
-    // the excess over the floor (so that a negligible parameter change is not "found").
-    let explained_of = |s: &Scored, base: &[f64; 3]| -> f64 { excess(base) - excess(&s.cv_rmse) };
-    let is_candidate = |s: &Scored, base_bic: f64, base_cv: &[f64; 3]| {
-        s.delta_bic - base_bic < -settings.bic_threshold
-            && combined(&s.cv_rmse) < combined(base_cv)
-            && explained_of(s, base_cv) >= settings.min_explained_excess
-    };
-    let mut order: Vec<usize> = (0..singles.len()).collect();
-    order.sort_by(|&a, &b| combined(&singles[a].cv_rmse).total_cmp(&combined(&singles[b].cv_rmse)));
-    let best_single = order
+    let singles: Vec<score::Candidate> = surrogates
         .iter()
-        .copied()
-        .find(|&i| is_candidate(&singles[i], 0.0, &cv0));
-    let mut chosen: Option<Scored> = best_single.map(|i| singles[i].clone());
+        .map(|s| {
+            let b = position::fit_bounds(&[s], nominal);
+            scorer.score(&[s], &b, &start_for(s.effect()))
+        })
+        .collect::<Result<_>>()?;
+
+    // Direct evidence against the dynamic fit, for the elongation laws.
+    let elongation_check = |c: &score::Candidate| -> Option<ElongationCheck> {
+        let e = c.effects[0];
+        let s = stretch.as_ref()?;
+        let law = match e {
+            Effect::ElongationQuadratic => &s.quadratic,
+            Effect::ElongationAbsolute => &s.absolute,
+            _ => return None,
+        };
+        let sur = surrogates.iter().find(|q| q.effect() == e)?;
+        let (chi_fixed, per_fixed) = scorer.fixed(&[sur], &[law.b]);
+        let bic_fixed = n_res * (chi_fixed.max(1e-300) / chi0.max(1e-300)).ln() + n_res.ln();
+        let folds_better = per_fixed
+            .iter()
+            .zip(&chi0_per)
+            .filter(|(a, b)| a < b)
+            .count();
+        let relevant = bic_fixed < -settings.bic_threshold
+            && chi0 - chi_fixed >= settings.bic_threshold
+            && 2 * folds_better >= per_fixed.len();
+        let z = (c.params[0] - law.b)
+            / (c.stderr[0].powi(2) + law.stderr.powi(2))
+                .sqrt()
+                .max(1e-300);
+        let same_kind = s.kind
+            == if e == Effect::ElongationQuadratic {
+                "quadratic"
+            } else {
+                "absolute"
+            };
+        Some(ElongationCheck {
+            direct_b: law.b,
+            direct_stderr: law.stderr,
+            dynamic_b: c.params[0],
+            dynamic_stderr: c.stderr[0],
+            z,
+            agree: z.abs() <= settings.agreement_z,
+            relevant,
+            same_kind,
+            delta_bic_direct: bic_fixed,
+        })
+    };
+    let checks: Vec<Option<ElongationCheck>> = singles.iter().map(elongation_check).collect();
+
+    let folds_improved = |c: &score::Candidate, base_per: &[f64]| {
+        c.cv_chi2_per_fold
+            .iter()
+            .zip(base_per)
+            .filter(|(a, b)| a < b)
+            .count()
+    };
+    // A candidate beats its base by ΔBIC, improves the held-out χ² by more than the threshold
+    // (a change of predictions beyond their noise) and on at least half of the folds.
+    let beats = |c: &score::Candidate, base_bic: f64, base_cv: f64, base_per: &[f64]| {
+        c.delta_bic - base_bic < -settings.bic_threshold
+            && base_cv - c.cv_chi2 >= settings.bic_threshold
+            && 2 * folds_improved(c, base_per) >= base_per.len()
+    };
+    let single_ok: Vec<bool> = singles
+        .iter()
+        .zip(&checks)
+        .map(|(c, chk)| {
+            beats(c, 0.0, chi0, &chi0_per)
+                && chk
+                    .as_ref()
+                    .is_none_or(|k| k.relevant && k.agree && k.same_kind)
+        })
+        .collect();
+    let mut order: Vec<usize> = (0..singles.len()).collect();
+    order.sort_by(|&a, &b| singles[a].cv_chi2.total_cmp(&singles[b].cv_chi2));
+    let best_single = order.iter().copied().find(|&i| single_ok[i]);
+    // The floor of χ²: one per residual component when the noise model is right.
+    let floor_chi = n_res;
+    let mut chosen: Option<score::Candidate> = best_single.map(|i| singles[i].clone());
     if let (Some(i), true) = (best_single, settings.max_effects >= 2) {
-        let mut best_pair: Option<Scored> = None;
+        let mut best_pair: Option<score::Candidate> = None;
         for &j in &order {
-            let (ei, ej) = (singles[i].model.effects[0], singles[j].model.effects[0]);
-            if j == i || ei.name() == ej.name() || !is_candidate(&singles[j], 0.0, &cv0) {
+            let (ei, ej) = (singles[i].effects[0], singles[j].effects[0]);
+            if j == i || ei.name() == ej.name() || !single_ok[j] {
                 continue;
             }
             progress("pair");
-            let mut start = singles[i].model.params.clone();
-            start.extend(&singles[j].model.params);
-            let pair = score(vec![ei, ej], start)?;
+            let (si, sj) = (&surrogates[i], &surrogates[j]);
+            let mut start = singles[i].params.clone();
+            start.extend(&singles[j].params);
+            let b = position::fit_bounds(&[si, sj], nominal);
+            let pair = scorer.score(&[si, sj], &b, &start)?;
             let base = &singles[i];
-            // The second effect must explain a further share of what the first left.
-            let left = excess(&base.cv_rmse);
-            let further = explained_of(&pair, &base.cv_rmse);
-            if is_candidate(&pair, base.delta_bic, &base.cv_rmse)
+            let left = (base.cv_chi2 - floor_chi).max(0.0);
+            let further = base.cv_chi2 - pair.cv_chi2;
+            if beats(&pair, base.delta_bic, base.cv_chi2, &base.cv_chi2_per_fold)
                 && further >= settings.pair_min_share * left
-                && best_pair
-                    .as_ref()
-                    .is_none_or(|b| combined(&pair.cv_rmse) < combined(&b.cv_rmse))
+                && best_pair.as_ref().is_none_or(|b| pair.cv_chi2 < b.cv_chi2)
             {
                 best_pair = Some(pair);
             }
@@ -591,11 +579,83 @@ pub fn diagnose_with_progress(
         }
     }
 
+    // Identifiability: how much of each fitted effect's signal (its change of the window
+    // predictions, in noise units) each other effect can reproduce on these gaits.
+    let mimicry: Vec<Value> = {
+        let mut out = Vec::new();
+        for (i, si) in singles.iter().enumerate() {
+            let pi = position::combined_prediction(&base, &[&surrogates[i]], &si.params);
+            let signal: f64 = windows
+                .iter()
+                .zip(pi.iter().zip(&base))
+                .map(|(w, (a, b))| {
+                    (0..3)
+                        .map(|c| ((a[c] - b[c]) / w.sigma[c]).powi(2))
+                        .sum::<f64>()
+                })
+                .sum();
+            if signal < 1.0 {
+                continue;
+            }
+            let pseudo: Vec<windows::Window> = windows
+                .iter()
+                .zip(&pi)
+                .map(|(w, p)| windows::Window {
+                    measured: *p,
+                    ..w.clone()
+                })
+                .collect();
+            let mut by = Vec::new();
+            for (j, sj) in surrogates.iter().enumerate() {
+                if j == i || sj.effect().name() == si.effects[0].name() {
+                    continue;
+                }
+                let b = position::fit_bounds(&[sj], nominal);
+                let f = position::fit_effects(
+                    &pseudo,
+                    &base,
+                    &[sj],
+                    &b,
+                    &start_for(sj.effect()),
+                    &|_| true,
+                    20,
+                )?;
+                by.push(json!({"effect": sj.effect().label(), "share": (1.0 - f.chi2 / signal).max(0.0), "parameters": f.params}));
+            }
+            out.push(
+                json!({"effect": si.effects[0].label(), "signal_chi2": signal, "mimicked_by": by}),
+            );
+        }
+        out
+    };
+
     // Verdict.
     let g0 = ratio(&cv0);
+    let excess0 = (chi0_cv_total(&chi0_per) - floor_chi).max(0.0);
+    let disputed: Vec<Value> = singles
+        .iter()
+        .zip(&checks)
+        .filter_map(|(c, chk)| {
+            let k = chk.as_ref()?;
+            (beats(c, 0.0, chi0, &chi0_per) && !(k.relevant && k.agree && k.same_kind)).then(|| {
+                json!({
+                    "effect": c.effects[0].label(),
+                    "why": if !k.relevant {
+                        "the dynamic fit finds it, but the stretch the markers show does not change the predictions"
+                    } else if !k.same_kind {
+                        "the markers' stretch follows the other elongation law"
+                    } else {
+                        "the stretch the markers show disagrees with the dynamic fit beyond their uncertainties"
+                    },
+                    "direct_b": k.direct_b, "dynamic_b": k.dynamic_b, "z": k.z,
+                })
+            })
+        })
+        .collect();
+    let mut why = String::new();
     let (effect_name, explained) = match &chosen {
         None => (
-            if g0 < settings.none_ratio {
+            if g0 < settings.none_ratio && disputed.is_empty() {
                 "none".to_string()
             } else {
                 "unknown".to_string()
@@ -603,18 +663,34 @@ pub fn diagnose_with_progress(
             0.0,
         ),
         Some(s) => {
-            let e0 = excess(&cv0);
-            let explained = if e0 > 0.0 {
-                1.0 - excess(&s.cv_rmse) / e0
+            let explained = if excess0 > 0.0 {
+                ((chi0_cv_total(&chi0_per) - s.cv_chi2) / excess0).min(1.0)
             } else {
                 1.0
             };
-            if explained < settings.explained_min {
+            // A credible explanation leaves the held-out windows near the noise (not a
+            // fraction of a large gap), with no parameter pinned at the end of its range.
+            let left_rms = (s.cv_chi2 / n_res).sqrt();
+            if explained < settings.explained_min
+                || left_rms > settings.lack_of_fit_max
+                || s.at_bound.iter().any(|b| *b)
+            {
+                why = if s.at_bound.iter().any(|b| *b) {
+                    "the best library effect needs a parameter at the end of its range".into()
+                } else if left_rms > settings.lack_of_fit_max {
+                    format!(
+                        "the best library effect leaves a held-out gap of {left_rms:.1}× the noise"
+                    )
+                } else {
+                    format!(
+                        "the best library effect explains only {:.0} % of the gap",
+                        100.0 * explained
+                    )
+                };
                 ("unknown".to_string(), explained)
             } else {
                 (
-                    s.model
-                        .effects
+                    s.effects
                         .iter()
                         .map(|e| e.name())
                         .collect::<Vec<_>>()
@@ -624,15 +700,24 @@ pub fn diagnose_with_progress(
             }
         }
     };
-    // Confidence: the BIC weight of the verdict among the relevant alternatives.
-    let relevant: Vec<f64> = singles
+    if why.is_empty() {
+        why = match (effect_name.as_str(), &chosen) {
+            ("none", _) => "no library effect changes the held-out predictions beyond their noise, and the gap is at the noise floor".into(),
+            ("unknown", None) if !disputed.is_empty() => "a fit finds an effect that the markers' direct evidence contradicts".into(),
+            ("unknown", None) => "no library effect explains the gap, which is above the noise floor".into(),
+            (name, _) => format!("{name} improves the held-out predictions beyond their noise (ΔBIC and leave-one-log-out cross-validation in the position domain) and agrees with the direct evidence where there is one"),
+        };
+    }
+    // Confidence: the BIC weight of the verdict among the eligible alternatives and the nominal.
+    let eligible: Vec<f64> = singles
         .iter()
-        .filter(|t| explained_of(t, &cv0) >= settings.min_explained_excess)
-        .map(|t| t.delta_bic)
+        .zip(&single_ok)
+        .filter(|(_, ok)| **ok)
+        .map(|(t, _)| t.delta_bic)
         .collect();
     let confidence = match (&chosen, effect_name.as_str()) {
         (Some(s), name) if name != "unknown" => {
-            let w: f64 = relevant
+            let w: f64 = eligible
                 .iter()
                 .chain([&0.0])
                 .map(|t| (-(t - s.delta_bic) / 2.0).clamp(-700.0, 700.0).exp())
@@ -640,7 +725,7 @@ pub fn diagnose_with_progress(
             1.0 / w.max(1.0)
         }
         (_, "none") => {
-            let w: f64 = relevant
+            let w: f64 = eligible
                 .iter()
                 .map(|t| (-t / 2.0).clamp(-700.0, 700.0).exp())
                 .sum();
@@ -649,10 +734,37 @@ pub fn diagnose_with_progress(
         _ => (1.0 - explained).clamp(0.0, 1.0),
     };
 
-    let params_json = |s: &Scored| -> Value {
+    // Reported parameters: for elongation the better-determined of the direct and dynamic
+    // estimates (they agree, or elongation would not be reported).
+    let check_of = |e: Effect| -> Option<&ElongationCheck> {
+        singles
+            .iter()
+            .position(|c| c.effects[0] == e)
+            .and_then(|i| checks[i].as_ref())
+    };
+    let reported_params = |s: &score::Candidate| -> (Vec<f64>, Vec<f64>, Vec<&'static str>) {
+        let mut p = s.params.clone();
+        let mut se = s.stderr.clone();
+        let mut src = vec!["dynamic"; p.len()];
+        let mut k = 0;
+        for e in &s.effects {
+            if let Some(c) = check_of(*e)
+                && c.agree
+                && c.direct_stderr < se[k]
+            {
+                p[k] = c.direct_b;
+                se[k] = c.direct_stderr;
+                src[k] = "direct";
+            }
+            k += e.n_params();
+        }
+        (p, se, src)
+    };
+    let params_json = |s: &score::Candidate| -> Value {
+        let (p, se, src) = reported_params(s);
         let mut obj = serde_json::Map::new();
         let mut k = 0;
-        for e in &s.model.effects {
+        for e in &s.effects {
             if matches!(e, Effect::ElongationQuadratic | Effect::ElongationAbsolute) {
                 obj.insert(
                     "kind".into(),
@@ -663,39 +775,89 @@ pub fn diagnose_with_progress(
                     }),
                 );
             }
-            for name in e.parameter_names() {
-                let p = s.model.params.len();
-                let var = s.covariance.get(k * p + k).copied().unwrap_or(f64::NAN) * (tau).max(1.0);
-                let sd = var.max(0.0).sqrt();
-                obj.insert((*name).into(), json!(s.model.params[k]));
-                obj.insert(
-                    format!("{name}_ci95"),
-                    json!([s.model.params[k] - 1.96 * sd, s.model.params[k] + 1.96 * sd]),
-                );
+            let domain = e.bounds();
+            for (q, name) in e.parameter_names().iter().enumerate() {
+                let (lo, hi) = domain[q];
+                let ci = [
+                    (p[k] - 1.96 * se[k]).clamp(lo, hi),
+                    (p[k] + 1.96 * se[k]).clamp(lo, hi),
+                ];
+                obj.insert((*name).into(), json!(p[k]));
+                obj.insert(format!("{name}_ci95"), json!(ci));
+                obj.insert(format!("{name}_stderr"), json!(se[k]));
+                obj.insert(format!("{name}_source"), json!(src[k]));
+                obj.insert(format!("{name}_at_bound"), json!(s.at_bound[k]));
                 // the estimate without each log: their spread shows what differs between
-                // logs (gait-dependent bias), which the statistical interval above does not
+                // logs (gait-dependent bias)
                 obj.insert(
                     format!("{name}_folds"),
-                    json!(s.fold_params.iter().map(|q| q[k]).collect::<Vec<_>>()),
+                    json!(s.fold_params.iter().map(|f| f[k]).collect::<Vec<_>>()),
                 );
+                if let Some(c) = check_of(*e) {
+                    obj.insert(
+                        format!("{name}_direct"),
+                        json!({"value": c.direct_b, "stderr": c.direct_stderr}),
+                    );
+                    obj.insert(
+                        format!("{name}_dynamic"),
+                        json!({"value": c.dynamic_b, "stderr": c.dynamic_stderr}),
+                    );
+                    obj.insert(format!("{name}_agreement_z"), json!(c.z));
+                }
                 k += 1;
             }
         }
         Value::Object(obj)
     };
+    // Velocity-domain held-out predictions of a candidate: its parameters fitted without
+    // each fold (the direct elongation estimate where it is reported).
+    let cv_velocity = |s: &score::Candidate| -> Result<Vec<Vec<[f64; 3]>>> {
+        let (p_rep, _, src) = reported_params(s);
+        folds_frames
+            .iter()
+            .enumerate()
+            .map(|(i, f)| {
+                let mut q = s
+                    .fold_params
+                    .get(i)
+                    .cloned()
+                    .unwrap_or_else(|| s.params.clone());
+                for j in 0..q.len() {
+                    if src[j] == "direct" {
+                        q[j] = p_rep[j];
+                    }
+                }
+                predict(
+                    nominal,
+                    &ModelChoice {
+                        effects: s.effects.clone(),
+                        params: q,
+                    },
+                    f,
+                )
+            })
+            .collect()
+    };
+    let single_cv_rmse: Vec<[f64; 3]> = singles
+        .iter()
+        .map(|s| cv_velocity(s).map(|p| pooled(&p)))
+        .collect::<Result<_>>()?;
     let ranking: Vec<Value> = order
         .iter()
         .map(|&i| {
             let s = &singles[i];
             json!({
-                "effect": s.model.effects[0].name(),
-                "label": s.model.effects[0].label(),
+                "effect": s.effects[0].name(),
+                "label": s.effects[0].label(),
                 "parameters": params_json(s),
-                "cv_rmse": s.cv_rmse,
-                "cv_rmse_combined": combined(&s.cv_rmse),
+                "cv_rmse": single_cv_rmse[i],
+                "cv_rmse_combined": combined(&single_cv_rmse[i]),
                 "delta_bic": s.delta_bic,
-                "weighted_rss": s.fit_rss,
-                "candidate": is_candidate(s, 0.0, &cv0),
+                "chi2": s.chi2,
+                "cv_chi2": s.cv_chi2,
+                "folds_improved": folds_improved(s, &chi0_per),
+                "candidate": single_ok[i],
+                "direct_evidence": checks[i],
             })
         })
         .collect();
@@ -713,9 +875,11 @@ pub fn diagnose_with_progress(
         trials,
     )?;
 
-    let after_model = chosen.as_ref().filter(|_| effect_name != "none");
+    let after_model = chosen
+        .as_ref()
+        .filter(|_| effect_name != "none" && effect_name != "unknown");
     let after_preds: Vec<Vec<[f64; 3]>> = match after_model {
-        Some(s) => s.cv_pred.clone(),
+        Some(s) => cv_velocity(s)?,
         None => pred0.clone(),
     };
     let cv_after = pooled(&after_preds);
@@ -769,6 +933,7 @@ pub fn diagnose_with_progress(
     };
     let report = json!({
         "effect": effect_name,
+        "why": why,
         "parameters": parameters,
         "confidence": confidence,
         "ranking": ranking,
@@ -786,7 +951,7 @@ pub fn diagnose_with_progress(
             })).collect::<Vec<_>>(),
         },
         "partial": match (&chosen, effect_name.as_str()) {
-            (Some(s), "unknown") => json!({"effects": s.model.effects.iter().map(|e| e.label()).collect::<Vec<_>>(), "parameters": params_json(s), "cv_rmse": s.cv_rmse}),
+            (Some(s), "unknown") => json!({"effects": s.effects.iter().map(|e| e.label()).collect::<Vec<_>>(), "parameters": params_json(s), "cv_chi2": s.cv_chi2, "explained_fraction_of_excess": explained}),
             _ => Value::Null,
         },
         "noise_floor": {
@@ -796,7 +961,20 @@ pub fn diagnose_with_progress(
         "evidence": {
             "stretch_vs_curvature": stretch,
             "n_frames": total,
-            "n_effective": n_eff,
+            "position_domain": {
+                "windows": windows.len(),
+                "window_s": settings.windows.duration_s,
+                "windows_per_log": window_counts,
+                "residual_components": n_res,
+                "nominal_chi2": chi0,
+                "nominal_chi2_per_fold": chi0_per,
+                "nominal_chi2_per_component": chi0 / n_res,
+                "verdict_cv_chi2": chosen.as_ref().map(|c| c.cv_chi2),
+            },
+            "skipped_effects": skipped,
+            "identifiability": mimicry,
+            "disputed": disputed,
+            "frames_per_log": trials.iter().zip(&frames).map(|(t, f)| json!({"path": t.path, "frames_in_log": t.motion.len(), "usable_frames": t.motion.n_usable(), "frames_in_velocity_fits": f.len()})).collect::<Vec<_>>(),
             "folds": folds_frames.iter().map(|f| json!({"name": f.name, "frames": f.len(), "cycles": f.cycles})).collect::<Vec<_>>(),
             "displacement_per_cycle": {
                 "measured": measured,
@@ -821,7 +999,18 @@ pub fn diagnose_with_progress(
             after: after_preds[i].clone(),
         })
         .collect();
-    Ok(Diagnosis { report, held_out })
+    let corrected = match after_model {
+        Some(s) => {
+            let (p, _, _) = reported_params(s);
+            Some(effects::apply(nominal, &s.effects, &p)?.0)
+        }
+        None => None,
+    };
+    Ok(Diagnosis {
+        report,
+        corrected,
+        held_out,
+    })
 }
 
 fn pred0_full(nominal: &SystemSpec, frames: &[Frames]) -> Result<Vec<Vec<[f64; 3]>>> {
@@ -911,8 +1100,12 @@ fn localise(
                 + (node.a[worst][1] - a[(worst, 1)]).powi(2))
             .sqrt();
             let se = node.stderr[worst][0].hypot(node.stderr[worst][1]);
-            cells.push((a1, a2, gap, se, node.rcond));
-            gap_map[i * emp.alpha2.len() + j] = gap;
+            // Only a difference beyond the estimate's uncertainty (2 se; the model is exact)
+            // is a place where the gap lies.
+            if gap > 2.0 * se {
+                cells.push((a1, a2, gap, se, node.rcond));
+                gap_map[i * emp.alpha2.len() + j] = gap;
+            }
             let dm = geoswim_core::constraint_curvature(&system, &[a1, a2])?;
             ccf_map[i * emp.alpha2.len() + j] = node.ccf()[worst] - dm[0][worst];
         }
@@ -923,6 +1116,7 @@ fn localise(
         "shape_cells": cells.iter().take(10).map(|c| json!([c.0, c.1, c.2])).collect::<Vec<_>>(),
         "shape_cells_detail": cells.iter().take(10).map(|c| json!({"alpha": [c.0, c.1], "gap": c.2, "stderr": c.3, "rcond": c.4})).collect::<Vec<_>>(),
         "identifiable_cells": identifiable,
+        "significant_cells": cells.len(),
         "cells": emp.nodes.len(),
         "phase": peak.map(|b| (b as f64 + 0.5) / bins as f64),
         "phase_bins": means,
