@@ -19,7 +19,61 @@ use crate::system::System;
 /// Step of the difference stencils, relative to max(1, |αₖ|).
 pub const DIFFERENCE_STEP: f64 = 1e-3;
 
+/// A value just beside the kink level `v` on the side `side` (±1): v ± 10⁻³⁰⁰
+/// for v = 0 (a normal number, so κ = α·mode keeps its sign), else v moved by
+/// four ulps. A evaluated there is its one-sided limit to rounding.
+pub fn beside(v: f64, side: f64) -> f64 {
+    if v == 0.0 {
+        side * 1e-300
+    } else {
+        v + side * 4.0 * f64::EPSILON * v.abs()
+    }
+}
+
+/// The kink planes (shape index, value) on which α lies exactly.
+pub fn kinks_at(alpha: &[f64], kinks: &[(usize, f64)]) -> Vec<(usize, f64)> {
+    let mut on: Vec<(usize, f64)> = kinks
+        .iter()
+        .copied()
+        .filter(|&(k, v)| alpha.get(k) == Some(&v))
+        .collect();
+    on.dedup_by_key(|p| p.0);
+    on
+}
+
+/// The value of a quantity `f` at α under the kink convention: off every kink
+/// plane, f(α); on the planes αₖ = vₖ (k in `on`, from [`kinks_at`]), the mean
+/// of the one-sided limits, f evaluated at the 2^|on| points nudged to either
+/// side of each plane ([`beside`]), which is the one-sided value (A is
+/// continuous up to each plane from either side).
+pub fn symmetric_mean<T>(
+    alpha: &[f64],
+    on: &[(usize, f64)],
+    f: &dyn Fn(&[f64]) -> Result<T>,
+    add: fn(T, T) -> T,
+    scale: fn(T, f64) -> T,
+) -> Result<T> {
+    if on.is_empty() {
+        return f(alpha);
+    }
+    let sides = 1usize << on.len();
+    let mut total: Option<T> = None;
+    for mask in 0..sides {
+        let mut a = alpha.to_vec();
+        for (bit, &(k, v)) in on.iter().enumerate() {
+            a[k] = beside(v, if mask & (1 << bit) != 0 { 1.0 } else { -1.0 });
+        }
+        let value = f(&a)?;
+        total = Some(match total {
+            None => value,
+            Some(t) => add(t, value),
+        });
+    }
+    Ok(scale(total.expect("at least one side"), 1.0 / sides as f64))
+}
+
 /// ∂A/∂αₖ at α for every k, by fourth-order differences of the exact A.
+/// On a kink plane αₖ = v the derivative is the forward one-sided one.
 pub fn connection_derivatives(system: &System, alpha: &[f64]) -> Result<Vec<Matrix3xX<f64>>> {
     system.check_shape(alpha)?;
     derivatives_of(
@@ -53,9 +107,17 @@ pub fn derivatives_of(
         let d = match crossing {
             None => (at(-2.0)? - at(2.0)? + (at(1.0)? - at(-1.0)?) * 8.0) / (12.0 * h),
             Some(v) => {
-                // one-sided, on the side of α (forward at the kink itself)
+                // one-sided, on the side of α (forward at the kink itself, where
+                // the base value is the forward limit, not the kink's mean value)
                 let s = if alpha[k] >= v { 1.0 } else { -1.0 };
-                (at(0.0)? * -25.0 + at(s)? * 48.0 - at(2.0 * s)? * 36.0 + at(3.0 * s)? * 16.0
+                let base = if alpha[k] == v {
+                    let mut a = alpha.to_vec();
+                    a[k] = beside(v, 1.0);
+                    f(&a)?
+                } else {
+                    at(0.0)?
+                };
+                (base * -25.0 + at(s)? * 48.0 - at(2.0 * s)? * 36.0 + at(3.0 * s)? * 16.0
                     - at(4.0 * s)? * 3.0)
                     * (s / (12.0 * h))
             }
@@ -82,8 +144,23 @@ pub fn curvature_from(a: &Matrix3xX<f64>, d: &[Matrix3xX<f64>]) -> Vec<Vector3<f
 
 /// The CCF at α: one twist per pair (i, j), i < j, in lexicographic order
 /// (a single entry for two shape variables).
+///
+/// On a kink plane (α exactly on one, [`System::kink_planes`]) the CCF is the
+/// mean of its one-sided limits, as A is there (the kink convention of
+/// [`crate::Elongation::stretch`]).
 pub fn constraint_curvature(system: &System, alpha: &[f64]) -> Result<Vec<Vector3<f64>>> {
-    let a = system.connection(alpha)?;
-    let d = connection_derivatives(system, alpha)?;
-    Ok(curvature_from(&a, &d))
+    system.check_shape(alpha)?;
+    let kinks = system.kink_planes();
+    let one = |a: &[f64]| -> Result<Vec<Vector3<f64>>> {
+        let c = system.connection(a)?;
+        let d = derivatives_of(&|x: &[f64]| system.connection(x), a, &kinks)?;
+        Ok(curvature_from(&c, &d))
+    };
+    symmetric_mean(
+        alpha,
+        &kinks_at(alpha, &kinks),
+        &one,
+        |a, b| a.into_iter().zip(b).map(|(x, y)| x + y).collect(),
+        |a, s| a.into_iter().map(|x| x * s).collect(),
+    )
 }

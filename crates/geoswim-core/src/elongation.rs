@@ -138,13 +138,28 @@ pub struct OutOfTable {
 }
 
 impl Elongation {
-    /// λ(κ) and dλ/dκ. For `absolute` at κ = 0 the right derivative b is returned.
+    /// λ(κ) and dλ/dκ.
+    ///
+    /// **Kink convention.** `absolute` is not differentiable at κ = 0: there
+    /// λ'(κ) = b·sign(κ) is taken with sign(0) = 0, the mean of the one-sided
+    /// limits ±b (also for κ = −0.0). The connection is affine in λ' at fixed λ
+    /// (A = ω_ξ⁻¹ ω_α, ω_α linear in ∂p/∂α and λ'), so on a kink plane of the
+    /// piecewise swimmer (αᵢ = 0) A is exactly the mean of its two one-sided
+    /// limits; the metric is the power of that mean velocity map (not the mean
+    /// of the one-sided metrics, which are quadratic in λ'). docs/physics.md §2.
     pub fn stretch(&self, kappa: f64) -> std::result::Result<(f64, f64), OutOfTable> {
         Ok(match self {
             Elongation::None => (1.0, 0.0),
             Elongation::Quadratic { b } => (1.0 + b * kappa * kappa, 2.0 * b * kappa),
             Elongation::Absolute { b } => {
-                (1.0 + b * kappa.abs(), if kappa < 0.0 { -b } else { *b })
+                let sign = if kappa > 0.0 {
+                    1.0
+                } else if kappa < 0.0 {
+                    -1.0
+                } else {
+                    0.0
+                };
+                (1.0 + b * kappa.abs(), b * sign)
             }
             Elongation::Tabulated(t) => t.eval(kappa).ok_or(OutOfTable {
                 lo: t.curvature[0],

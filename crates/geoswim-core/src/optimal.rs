@@ -203,14 +203,22 @@ impl OptimalCoordinates {
 
 impl OptimalCoordinates {
     /// The CCF in optimal coordinates, DA_opt = −(∂A_opt,2/∂α₁ − ∂A_opt,1/∂α₂) + [A_opt,1, A_opt,2].
+    /// On a kink plane of the system, the mean of the one-sided limits
+    /// ([`crate::ccf::symmetric_mean`]).
     pub fn ccf(&self, alpha: &[f64]) -> Result<Vector3<f64>> {
-        let a = self.connection(alpha)?;
-        let d = crate::ccf::derivatives_of(
-            &|x: &[f64]| self.connection(x),
+        let kinks = self.system.kink_planes();
+        let one = |x: &[f64]| -> Result<Vector3<f64>> {
+            let a = self.connection(x)?;
+            let d = crate::ccf::derivatives_of(&|y: &[f64]| self.connection(y), x, &kinks)?;
+            Ok(crate::ccf::curvature_from(&a, &d)[0])
+        };
+        crate::ccf::symmetric_mean(
             alpha,
-            &self.system.kink_planes(),
-        )?;
-        Ok(crate::ccf::curvature_from(&a, &d)[0])
+            &crate::ccf::kinks_at(alpha, &kinks),
+            &one,
+            |a, b| a + b,
+            |a, s| a * s,
+        )
     }
 
     /// DA_opt at the finite-element nodes (computed once, in parallel), as splines.

@@ -313,6 +313,10 @@ pub struct SweepConfig {
     /// Shape window of every optimisation (default `preset`).
     #[serde(default)]
     pub window: SweepWindow,
+    /// Lateral:longitudinal drag ratio r of every system, extensible and twin
+    /// (default: the presets' own, 2; the thesis's §3.1.2 millet bed is 1.8).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub drag_ratio: Option<f64>,
 }
 
 impl Default for SweepConfig {
@@ -327,6 +331,7 @@ impl Default for SweepConfig {
             direction: default_direction(),
             order: default_order(),
             window: SweepWindow::default(),
+            drag_ratio: None,
         }
     }
 }
@@ -388,6 +393,9 @@ impl SweepConfig {
             ));
         }
         self.direction.parse::<Direction>()?;
+        if let Some(r) = self.drag_ratio {
+            Error::check_positive("drag_ratio", r)?;
+        }
         self.window.validate()?;
         self.settings().validate()?;
         Ok(())
@@ -423,6 +431,16 @@ impl SweepConfig {
         }
         let n = self.steps - 1;
         Ok((0..=n).map(|i| b_max * i as f64 / n as f64).collect())
+    }
+
+    /// The inextensible preset `name` with the sweep's `drag_ratio` (if set):
+    /// the base of every system of its chain.
+    pub fn base_spec(&self, name: &str) -> Result<SystemSpec> {
+        let mut spec = SystemSpec::preset(name)?;
+        if let Some(r) = self.drag_ratio {
+            spec.drag_ratio = r;
+        }
+        Ok(spec)
     }
 
     /// Number of gait optimisations a sweep runs (two per row: system and twin).
@@ -466,24 +484,34 @@ pub struct SweepRow {
     pub twin_length: f64,
     /// The optimum of the inextensible twin of length `twin_length`.
     pub twin: SweepOptimum,
+    /// Drag ratio r of both systems of the row ([`SweepConfig::drag_ratio`],
+    /// else the preset's).
+    pub drag_ratio: f64,
 }
 
 impl SweepRow {
+    /// The preset of this row with its drag ratio.
+    fn base_spec(&self) -> Result<SystemSpec> {
+        let mut spec = SystemSpec::preset(&self.system)?;
+        spec.drag_ratio = self.drag_ratio;
+        Ok(spec)
+    }
+
     /// The extensible system of this row: the `system` preset with the row's
-    /// elongation kind at coefficient `b`.
+    /// drag ratio and elongation kind at coefficient `b`.
     pub fn extensible_system(&self) -> Result<System> {
         check_names(
             "elongations",
             std::slice::from_ref(&self.elongation),
             &SWEEP_ELONGATIONS,
         )?;
-        extensible_system(&SystemSpec::preset(&self.system)?, &self.elongation, self.b)
+        extensible_system(&self.base_spec()?, &self.elongation, self.b)
     }
 
     /// The RMS-length twin of this row: the inextensible `system` preset with
-    /// body length `twin_length`.
+    /// the row's drag ratio and body length `twin_length`.
     pub fn twin_system(&self) -> Result<System> {
-        let mut spec = SystemSpec::preset(&self.system)?;
+        let mut spec = self.base_spec()?;
         spec.length = self.twin_length;
         System::new(spec)
     }
@@ -585,7 +613,7 @@ fn run_chain(
     progress: Option<&(dyn Fn() + Sync)>,
 ) -> Result<Vec<SweepRow>> {
     let settings = config.settings();
-    let base = SystemSpec::preset(name)?;
+    let base = config.base_spec(name)?;
     let bs = config.b_values(kind)?;
     let tick = || {
         if let Some(p) = progress {
@@ -621,6 +649,7 @@ fn run_chain(
             extensible: ext.1,
             twin_length,
             twin,
+            drag_ratio: base.drag_ratio,
         });
     };
     let mut current = ext_at(0, None)?;

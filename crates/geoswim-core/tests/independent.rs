@@ -227,6 +227,25 @@ fn spectral_quadrature_agrees_with_fine_rk4_and_simpson() {
             d < 1e-9,
             "{name} {e} {alpha:?}: differ by {d}\n{fast}{slow}"
         );
+        // the reference program's values at these points (docs/references.md) against the
+        // independent discretisation itself, not only against geoswim
+        let at_reference_point = e == Elongation::None && alpha == [1.0, 0.5];
+        let reference = match name {
+            "serpenoid" if at_reference_point => Some([
+                [-0.00249549, 0.00056516],
+                [0.0251299, 0.0000177],
+                [-0.0000415, 0.1110305],
+            ]),
+            "piecewise" if at_reference_point => Some([
+                [0.00293754, 0.00098361],
+                [0.0204257, 0.0205517],
+                [-0.0925106, 0.0942875],
+            ]),
+            _ => None,
+        };
+        if let Some(r) = reference {
+            assert_close(&slow, &r, 6e-8, &format!("RK4 {name} A(1, 0.5)"));
+        }
     }
 }
 

@@ -92,3 +92,68 @@ fn optimal_coordinates_split_at_the_same_planes() {
     let body = system.simulate(&gait, &settings).expect("sim");
     assert!((sim.cost - body.cost).abs() < 1e-9);
 }
+
+/// The kink convention (docs/physics.md §8.1): λ'(0) = b·sign(0) = 0, so on a kink plane A is
+/// the mean of its one-sided limits, and at α = 0 of the piecewise swimmer A_x1 = A_x2 = 0 by
+/// the head–tail symmetry (the one-sided limits are ±0.025 for b = 0.2).
+#[test]
+fn on_a_kink_plane_a_and_the_ccf_are_the_means_of_their_one_sided_limits() {
+    use geoswim_core::ccf::beside;
+    let mut spec = SystemSpec::preset("piecewise").expect("preset");
+    spec.elongation = Elongation::Absolute { b: 0.2 };
+    let s = System::new(spec).expect("system");
+    let a0 = s.connection(&[0.0, 0.0]).expect("A");
+    assert!(a0[(0, 0)].abs() < 1e-15 && a0[(0, 1)].abs() < 1e-15, "{a0}");
+    let mut mean = a0.clone() * 0.0;
+    for (s1, s2) in [(1.0, 1.0), (1.0, -1.0), (-1.0, 1.0), (-1.0, -1.0)] {
+        let side = s
+            .connection(&[beside(0.0, s1), beside(0.0, s2)])
+            .expect("A");
+        // a one-sided limit: the value just off the plane, far from the mean in A_x
+        let near = s.connection(&[s1 * 1e-9, s2 * 1e-9]).expect("A");
+        assert!((&side - &near).abs().max() < 1e-9, "{side}{near}");
+        assert!(
+            (side[(0, 0)].abs() - 0.025).abs() < 1e-3,
+            "one-sided A_x1 = {}",
+            side[(0, 0)]
+        );
+        mean += side * 0.25;
+    }
+    assert!((&mean - &a0).abs().max() < 1e-15, "{mean}{a0}");
+    // the −0.0 of a grid line is the same plane
+    assert_eq!(s.connection(&[-0.0, 0.0]).expect("A"), a0);
+    // one plane (α₁ = 0) at α₂ = 0.7: A and the CCF are the two-sided means
+    let on = s.connection(&[0.0, 0.7]).expect("A");
+    let plus = s.connection(&[beside(0.0, 1.0), 0.7]).expect("A");
+    let minus = s.connection(&[beside(0.0, -1.0), 0.7]).expect("A");
+    assert!((&on - (&plus + &minus) * 0.5).abs().max() < 1e-15);
+    assert!(
+        (&plus - &minus).abs().max() > 1e-3,
+        "A jumps across the plane"
+    );
+    let ccf = |a: [f64; 2]| geoswim_core::constraint_curvature(&s, &a).expect("ccf")[0];
+    let (c_on, c_plus, c_minus) = (
+        ccf([0.0, 0.7]),
+        ccf([beside(0.0, 1.0), 0.7]),
+        ccf([beside(0.0, -1.0), 0.7]),
+    );
+    assert!(
+        (c_on - (c_plus + c_minus) * 0.5).norm() < 1e-12,
+        "{c_on} {c_plus} {c_minus}"
+    );
+    // the one-sided CCFs are those of shapes a little way off the plane (one-sided stencils)
+    let c_near = ccf([1e-6, 0.7]);
+    assert!(
+        (c_plus - c_near).norm() < 1e-4 * c_near.norm().max(1.0),
+        "{c_plus} {c_near}"
+    );
+    // the symmetric field: head–tail symmetry A_x1(α₁, α₂) = A_x2(−α₂, −α₁) holds on the planes too
+    for (a1, a2) in [(0.0, 0.7), (0.0, -1.3), (0.0, 0.0)] {
+        let p = s.connection(&[a1, a2]).expect("A");
+        let q = s.connection(&[-a2, -a1]).expect("A");
+        assert!(
+            (p[(0, 0)] - q[(0, 1)]).abs() < 1e-13,
+            "({a1}, {a2}): {p}{q}"
+        );
+    }
+}

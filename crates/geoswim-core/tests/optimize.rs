@@ -10,6 +10,8 @@ use geoswim_core::{
 };
 use rayon::prelude::*;
 
+mod common;
+
 /// Purcell over [−2π, 2π]² on 31 nodes, shared by the tests of this file.
 fn purcell() -> &'static OptimalCoordinates {
     static C: OnceLock<OptimalCoordinates> = OnceLock::new();
@@ -237,7 +239,11 @@ fn best_circle_or_ellipse(coords: &OptimalCoordinates, sizes: &[f64]) -> (f64, f
     (best, best_circle, gaits[k].clone())
 }
 
-fn check_optimum(coords: &OptimalCoordinates, sizes: &[f64], name: &str) -> f64 {
+fn check_optimum(
+    coords: &OptimalCoordinates,
+    sizes: &[f64],
+    name: &str,
+) -> geoswim_core::OptimalGait {
     let settings = OptimizeSettings::default();
     let result = optimize_gait(coords, "efficiency", "x", None, &settings).expect("optimise");
     assert_eq!(
@@ -306,20 +312,54 @@ fn check_optimum(coords: &OptimalCoordinates, sizes: &[f64], name: &str) -> f64 
     assert!(j.abs() > sur_best.abs());
     // the exact efficiency agrees with the surrogate to the cBVI's accuracy
     assert!((eff - j).abs() < 0.05 * j.abs(), "{eff} vs {j}");
-    eff
+    result
 }
 
 #[test]
 fn purcell_optimum_is_first_order_optimal_and_beats_circles_and_ellipses() {
     let sizes: Vec<f64> = (1..=12).map(|k| 0.25 * k as f64).collect();
-    let eff = check_optimum(purcell(), &sizes, "purcell");
-    assert!(eff.abs() > 0.105 && eff.abs() < 0.12, "{eff}");
+    let result = check_optimum(purcell(), &sizes, "purcell");
+    let eff = result.efficiency[0];
+    // Second method (docs/references.md): the returned gait through the lumped three-link
+    // model (A and M) by fixed-step RK4 and Simpson (tests/common.rs), conjugated into
+    // optimal coordinates by β(α₀): g_opt = β(α₀)⁻¹ g β(α₀) (PHYSICS.md §4).
+    let gait = &result.gait;
+    let (g, cost) = common::rk4_period(
+        &|a| common::lumped_purcell_a_and_m(a, 2.0),
+        &|t| {
+            let a = gait.sample(t).0;
+            [a[0], a[1]]
+        },
+        &|t| {
+            let r = gait.sample(t).1;
+            [r[0], r[1]]
+        },
+        4000,
+    );
+    let (beta, _) = purcell().beta(&gait.sample(0.0).0).expect("beta");
+    let body = geoswim_core::se2::pose(g[0], g[1], g[2]);
+    let opt = geoswim_core::se2::coordinates(&(beta.inverse() * body * beta));
+    let independent = opt.x / cost;
+    eprintln!("purcell optimum: efficiency {eff}, lumped + RK4 {independent}");
+    assert!(
+        (eff - independent).abs() < 1e-6 * independent.abs(),
+        "{eff} vs {independent}"
+    );
+    assert!(
+        (result.cost - cost).abs() < 1e-7 * cost,
+        "{} vs {cost}",
+        result.cost
+    );
+    // the sign: the default seed (a counter-clockwise circle about 0) moves Purcell in −x
+    // (DA_x(0) = −5/243 < 0, tests/headline.rs) and the optimiser keeps the seed's sense
+    assert!(eff < 0.0 && result.sense < 0.0, "{eff}");
+    assert!(eff > -0.12 && eff < -0.105, "{eff}");
 }
 
 #[test]
 fn serpenoid_optimum_is_first_order_optimal_and_beats_circles_and_ellipses() {
     let sizes: Vec<f64> = (1..=10).map(|k| 1.0 * k as f64).collect();
-    let eff = check_optimum(serpenoid(), &sizes, "serpenoid");
+    let eff = check_optimum(serpenoid(), &sizes, "serpenoid").efficiency[0];
     assert!(eff.abs() > 0.2, "{eff}");
 }
 

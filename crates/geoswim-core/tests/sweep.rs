@@ -65,6 +65,80 @@ fn small_sweep_rows_b0_limit_and_twin() {
     assert!((first.twin.efficiency - first.extensible.efficiency).abs() < 1e-6);
     // a stretching body is longer than 1 along its gait
     assert!(table.rows[2].twin_length > 1.0);
+    // Closed form (docs/references.md): an inextensible body of length L has A_x,y ∝ L,
+    // A_θ and the optimal gait unchanged and M ∝ L³, so its efficiency is the b = 0 one
+    // times L^−½ — with the same sign.
+    for r in &table.rows {
+        let expected = first.extensible.efficiency / r.twin_length.sqrt();
+        assert!(
+            (r.twin.efficiency - expected).abs() < 1e-4 * expected.abs(),
+            "b = {}: twin {} vs {expected} (L_rms {})",
+            r.b,
+            r.twin.efficiency,
+            r.twin_length
+        );
+        assert!(
+            (r.extensible.efficiency - r.extensible.displacement / r.extensible.cost).abs() < 1e-15
+        );
+        // every optimum of the chain moves the way the b = 0 optimum does
+        assert_eq!(
+            r.extensible.efficiency.signum(),
+            direct.efficiency[0].signum()
+        );
+        // the row rebuilds the systems it optimised
+        assert_eq!(r.drag_ratio, 2.0);
+        assert_eq!(r.twin_system().expect("twin").spec().length, r.twin_length);
+    }
+}
+
+#[test]
+fn drag_ratio_key_applies_to_every_system_of_the_sweep() {
+    let config = SweepConfig::from_toml_str(
+        "version = 1\nsystems = [\"piecewise\"]\nelongations = [\"quadratic\"]\nsteps = 1\ncoords_nodes = 11\norder = 1\ndrag_ratio = 1.8\n",
+    )
+    .expect("valid");
+    assert_eq!(config.drag_ratio, Some(1.8));
+    let table = run_sweep(&config, None).expect("sweep");
+    let row = &table.rows[0];
+    assert_eq!(row.drag_ratio, 1.8);
+    assert_eq!(
+        row.extensible_system().expect("system").spec().drag_ratio,
+        1.8
+    );
+    assert_eq!(row.twin_system().expect("twin").spec().drag_ratio, 1.8);
+    // the b = 0 row is the preset at r = 1.8 optimised directly
+    let mut spec = geoswim_core::SystemSpec::preset("piecewise").expect("preset");
+    spec.drag_ratio = 1.8;
+    let system = System::new(spec).expect("system");
+    let coords = OptimalCoordinates::new(&system, 11, &system.default_range()).expect("coords");
+    let settings = OptimizeSettings {
+        order: 1,
+        ..Default::default()
+    };
+    let direct = optimize_gait(&coords, "efficiency", "x", None, &settings).expect("optimum");
+    assert!(
+        (row.extensible.efficiency - direct.efficiency[0]).abs() < 1e-6,
+        "{} vs {}",
+        row.extensible.efficiency,
+        direct.efficiency[0]
+    );
+    // and differs from r = 2
+    let two = run_sweep(
+        &SweepConfig {
+            drag_ratio: None,
+            ..config.clone()
+        },
+        None,
+    )
+    .expect("sweep");
+    assert!((two.rows[0].extensible.efficiency - row.extensible.efficiency).abs() > 1e-3);
+    // a bad ratio names the key
+    for bad in ["0.0", "-1.0", "nan"] {
+        let e = SweepConfig::from_toml_str(&format!("version = 1\ndrag_ratio = {bad}\n"))
+            .expect_err(bad)
+            .to_string();
+        assert!(e.contains("drag_ratio"), "{bad}: {e}");
+    }
 }
 
 #[test]

@@ -3,8 +3,9 @@
 //! A configuration crosses the boundary as the dict of its sweep-file
 //! layout (the CLI's `"config"` object): `version`, `systems`,
 //! `elongations`, `b_max` (`quadratic`, `absolute`), `steps`,
-//! `coords_nodes`, `direction`, `order` and the optional `window`
-//! (`"preset"` when absent, `"thesis"` or `[lo, hi]`).
+//! `coords_nodes`, `direction`, `order`, the optional `window`
+//! (`"preset"` when absent, `"thesis"` or `[lo, hi]`) and the optional
+//! `drag_ratio` (the presets' when absent).
 
 use geoswim_core::{BMax, SweepConfig, SweepOptimum, SweepWindow, rms_length, run_sweep};
 use pyo3::exceptions::PyValueError;
@@ -40,6 +41,13 @@ pub fn config_from(d: &Bound<'_, PyDict>) -> PyResult<SweepConfig> {
         direction: item(d, "direction")?,
         order: item(d, "order")?,
         window: window_from(d)?,
+        drag_ratio: match d.get_item("drag_ratio")? {
+            Some(v) if !v.is_none() => Some(v.extract::<f64>().map_err(|e| {
+                let e: PyErr = e.into();
+                PyValueError::new_err(format!("sweep configuration 'drag_ratio': {e}"))
+            })?),
+            _ => None,
+        },
     })
 }
 
@@ -85,6 +93,9 @@ fn config_dict<'py>(py: Python<'py>, c: &SweepConfig) -> PyResult<Bound<'py, PyD
         SweepWindow::Preset => d.set_item("window", "preset")?,
         SweepWindow::Thesis => d.set_item("window", "thesis")?,
         SweepWindow::Fixed { lo, hi } => d.set_item("window", vec![lo, hi])?,
+    }
+    if let Some(r) = c.drag_ratio {
+        d.set_item("drag_ratio", r)?;
     }
     Ok(d)
 }

@@ -59,6 +59,8 @@ class SweepConfig:
         window: shape window of every optimisation: ``"preset"`` (each preset's
             own, the default), ``"thesis"`` (the thesis's sysplotter windows,
             growing with b) or ``(lo, hi)``.
+        drag_ratio: lateral:longitudinal drag ratio of every system, or None
+            for the presets' own (2); the thesis's §3.1.2 model uses 1.8.
     """
 
     systems: Tuple[str, ...] = tuple(_DEFAULT["systems"])
@@ -70,6 +72,7 @@ class SweepConfig:
     direction: str = str(_DEFAULT["direction"])
     order: int = int(_DEFAULT["order"])
     window: Union[str, Tuple[float, float]] = "preset"
+    drag_ratio: Optional[float] = None
     version: int = field(default=1, repr=False)
 
     def __post_init__(self) -> None:
@@ -96,6 +99,7 @@ class SweepConfig:
             direction=str(d.get("direction", _DEFAULT["direction"])),
             order=int(d.get("order", _DEFAULT["order"])),
             window=_window_from(d.get("window", "preset")),
+            drag_ratio=None if d.get("drag_ratio") is None else float(d["drag_ratio"]),
             version=int(d.get("version", 1)),
         )
 
@@ -122,7 +126,7 @@ class SweepConfig:
             "direction": self.direction,
             "order": self.order,
             "window": self.window if isinstance(self.window, str) else list(self.window),
-        }
+        } | ({} if self.drag_ratio is None else {"drag_ratio": self.drag_ratio})
 
     def b_values(self, kind: str) -> List[float]:
         """The b values of an elongation kind: ``b_max * i / (steps - 1)``, i = 0 .. steps - 1."""
