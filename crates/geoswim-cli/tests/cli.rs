@@ -53,6 +53,48 @@ fn connection_json_follows_the_interface_contract() {
     let m = &v["metric"];
     assert_eq!(m[0][1], m[1][0]);
     assert_eq!(v["ccf"].as_array().expect("array").len(), 3);
+    assert_eq!(v["kink"], false, "purcell has no kink planes");
+}
+
+/// docs/physics.md §8.1: on a kink plane of `absolute` elongation the JSON says so, and A is
+/// the symmetric mean of the one-sided limits (A_x1 = A_x2 = 0 at α = 0 by symmetry).
+#[test]
+fn connection_json_flags_shapes_on_a_kink_plane() {
+    let at = |shape: &str| -> serde_json::Value {
+        let o = geoswim(&[
+            "connection",
+            "--system",
+            "piecewise",
+            "--elongation",
+            "absolute:0.2",
+            &format!("--at={shape}"),
+            "--json",
+        ]);
+        assert!(o.status.success(), "{}", stderr(&o));
+        serde_json::from_slice(&o.stdout).expect("JSON")
+    };
+    let origin = at("0,0");
+    assert_eq!(origin["kink"], true);
+    for c in 0..2 {
+        let x = origin["local_connection"][0][c].as_f64().expect("number");
+        assert!(x.abs() < 1e-15, "A_x{} = {x}", c + 1);
+    }
+    assert_eq!(at("0,0.7")["kink"], true);
+    assert_eq!(at("-0.3,0")["kink"], true);
+    assert_eq!(at("0.5,0.7")["kink"], false);
+    // quadratic elongation is smooth: no kink planes
+    let o = geoswim(&[
+        "connection",
+        "--system",
+        "piecewise",
+        "--elongation",
+        "quadratic:0.2",
+        "--at",
+        "0,0",
+        "--json",
+    ]);
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout).expect("JSON");
+    assert_eq!(v["kink"], false);
 }
 
 #[test]
@@ -282,11 +324,17 @@ fn simulate_json_follows_the_interface_contract() {
         .iter()
         .map(|x| x.as_f64().expect("f"))
         .collect();
-    // PHYSICS.md: the radius-1 Purcell circle moves |g| = 0.051281
+    // The radius-1 Purcell circle, with signs: x = −0.0494990, y = +0.0134004, θ = 0 per
+    // cycle, from the lumped-link model + RK4 (crates/geoswim-core/tests/headline.rs,
+    // docs/references.md); |g| = 0.051281 is the reference program's (PHYSICS.md §4).
+    assert!((d[0] + 0.049_499_0).abs() < 2e-7, "x {d:?}");
+    assert!((d[1] - 0.013_400_4).abs() < 2e-7, "y {d:?}");
+    assert!(d[2].abs() < 1e-12, "θ {d:?}");
     assert!(
         ((d[0] * d[0] + d[1] * d[1]).sqrt() - 0.051281).abs() < 2e-6,
         "{d:?}"
     );
+    assert!((v["cost"].as_f64().expect("cost") - 0.512_235_4).abs() < 2e-7);
     let cost = v["cost"].as_f64().expect("cost");
     let ex = v["efficiency"]["x"].as_f64().expect("efficiency");
     assert!((ex - dopt[0] / cost).abs() < 1e-15);

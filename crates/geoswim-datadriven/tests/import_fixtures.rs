@@ -288,11 +288,13 @@ fn motive_start_time_is_lenient() {
     assert_eq!(iso("yesterday"), None);
 }
 
-/// A 10⁶-row Motive take streams through the reader (run with `--ignored`).
+/// A long Motive take (2·10⁵ rows, 6 MB) streams through the reader. (It was a 10⁶-row
+/// `#[ignore]`d test that never ran; this size runs in about a second in the default test
+/// profile and exercises the same streaming path.)
 #[test]
-#[ignore = "slow: writes and reads a 10^6-row file"]
-fn motive_million_rows_stream() {
+fn motive_long_take_streams() {
     use std::io::Write;
+    const ROWS: u64 = 200_000;
     let p = std::env::temp_dir().join(format!("geoswim-big-{}.csv", std::process::id()));
     {
         let mut w = std::io::BufWriter::new(std::fs::File::create(&p).expect("create"));
@@ -300,16 +302,18 @@ fn motive_million_rows_stream() {
         for l in text.lines().take(7) {
             writeln!(w, "{l}").expect("write");
         }
-        for f in 0..1_000_000u64 {
+        for f in 0..ROWS {
             let t = f as f64 / 100.0;
             writeln!(w, "{f},{t:.6},1.0,2.0,3.0,,,").expect("write");
         }
     }
-    let t0 = std::time::Instant::now();
     let r = read_recording(&p).expect("read");
-    eprintln!("10^6 rows in {:?}", t0.elapsed());
-    assert_eq!(r.n_frames(), 1_000_000);
-    assert!(!r.visible(999_999, 1));
+    assert_eq!(r.n_frames(), ROWS as usize);
+    assert!(r.visible(ROWS as usize - 1, 0) && !r.visible(ROWS as usize - 1, 1));
+    assert_eq!(
+        r.stamps_ns[ROWS as usize - 1],
+        (ROWS - 1) as i64 * 10_000_000
+    );
     std::fs::remove_file(&p).ok();
 }
 

@@ -1,7 +1,8 @@
 //! The MCAP reader against files it did not write: the Python-written fixtures of
 //! `tests/fixtures/make_mcap_fixtures.py` (values compared with the generator's JSON) and the
-//! real rosbag2 files in `/work/shared/fixtures/real/mcap/` (channel and message counts
-//! from that folder's README, and a few decoded values checked with mcap-ros2-support).
+//! real rosbag2 files vendored in `tests/fixtures/real/mcap/` at the repository root
+//! (channel and message counts from `tests/fixtures/real/README.md`, and a few decoded
+//! values checked with mcap-ros2-support). A missing fixture is a failure, not a skip.
 
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
@@ -217,7 +218,16 @@ fn markers_without_translation_is_a_schema_error_naming_channel_and_field() {
 
 // ----- real rosbag2 files ------------------------------------------------------------
 
-const REAL: &str = "/work/shared/fixtures/real/mcap";
+/// The vendored rosbag2 files (part of the repository, so their absence fails the test).
+fn real_dir() -> PathBuf {
+    let p = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../tests/fixtures/real/mcap");
+    assert!(
+        p.is_dir(),
+        "real rosbag2 fixtures not found at {} (they are part of the repository)",
+        p.display()
+    );
+    p
+}
 
 /// (file, [(topic, schema, messages)]) from the fixtures README.
 /// (topic, schema name, message count).
@@ -288,22 +298,11 @@ fn real_table() -> Vec<(&'static str, Vec<ChannelRow>)> {
     ]
 }
 
-fn real_available() -> bool {
-    if Path::new(REAL).is_dir() {
-        true
-    } else {
-        eprintln!("skipped: {REAL} is not present");
-        false
-    }
-}
-
 #[test]
 fn real_rosbag2_files_read_with_readme_counts() {
-    if !real_available() {
-        return;
-    }
+    let real = real_dir();
     for (file, channels) in real_table() {
-        let rec = read_log(&Path::new(REAL).join(file)).unwrap_or_else(|e| panic!("{file}: {e}"));
+        let rec = read_log(&real.join(file)).unwrap_or_else(|e| panic!("{file}: {e}"));
         assert!(rec.markers.is_none(), "{file}: no markers");
         assert!(rec.poses.is_empty() && rec.states.is_empty() && rec.rig.is_none());
         assert_eq!(
@@ -334,14 +333,12 @@ fn real_rosbag2_files_read_with_readme_counts() {
 /// decode every message; the `.srv` event schemas must fail clearly, not crash.
 #[test]
 fn real_rosbag2_messages_decode_with_the_dynamic_decoder() {
-    if !real_available() {
-        return;
-    }
+    let real = real_dir();
     let mut decoded = BTreeMap::<String, usize>::new();
     let mut strings = Vec::new();
     let mut int32s = Vec::new();
     for (file, _) in real_table() {
-        let bytes = std::fs::read(Path::new(REAL).join(file)).expect("read");
+        let bytes = std::fs::read(real.join(file)).expect("read");
         let mut types: BTreeMap<u16, Result<std::sync::Arc<CompiledType>, String>> =
             BTreeMap::new();
         for m in mcap::MessageStream::new(&bytes).expect("stream") {

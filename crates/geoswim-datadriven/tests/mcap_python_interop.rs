@@ -2,8 +2,9 @@
 //! install) to exactly the values geoswim meant to write.
 //!
 //! Python: `$GEOSWIM_PYTHON`, else `python3`. If `GEOSWIM_PYTHON` is unset and `python3`
-//! cannot import `mcap_ros2`, the test prints "skipped: set GEOSWIM_PYTHON" and passes; if
-//! `GEOSWIM_PYTHON` is set and the import fails, the test fails.
+//! cannot import `mcap_ros2`, the test prints "skipped: set GEOSWIM_PYTHON" and passes
+//! (except under `CI=true`, which `.ci/run` exports: there it fails); if `GEOSWIM_PYTHON`
+//! is set and the import fails, the test fails. (`scripts/test` sets `GEOSWIM_PYTHON`.)
 
 use std::collections::BTreeMap;
 use std::path::Path;
@@ -27,6 +28,8 @@ fn python() -> Option<String> {
         Some(py)
     } else if explicit {
         panic!("GEOSWIM_PYTHON={py} cannot import mcap and mcap_ros2");
+    } else if std::env::var("CI").as_deref() == Ok("true") {
+        panic!("CI=true: set GEOSWIM_PYTHON to a python with mcap + mcap-ros2-support");
     } else {
         eprintln!("skipped: set GEOSWIM_PYTHON to a python with mcap + mcap-ros2-support");
         None

@@ -361,13 +361,17 @@ impl PySystem {
     /// Returns a dict of new arrays: `alpha1`, `alpha2` (n, n) with indexing
     /// 'ij'; `A` (n, n, 3, m); `metric` (n, n, m, m); `ccf` (n, n, 3). Points
     /// are computed in parallel without the GIL, bit-identical to point
-    /// evaluations; Ctrl-C is honoured between chunks of points.
-    #[pyo3(signature = (n, ranges=None))]
+    /// evaluations; Ctrl-C is honoured between chunks of points. `progress`,
+    /// if given, is called as `progress(points_done, points_total)` after each
+    /// chunk (before the check for Ctrl-C); an exception it raises ends the
+    /// call.
+    #[pyo3(signature = (n, ranges=None, progress=None))]
     fn connection_grid<'py>(
         &self,
         py: Python<'py>,
         n: usize,
         ranges: Option<Vec<(f64, f64)>>,
+        progress: Option<Bound<'py, PyAny>>,
     ) -> PyResult<Bound<'py, PyDict>> {
         let m = self.inner.n_shapes();
         if m != 2 {
@@ -420,6 +424,9 @@ impl PySystem {
             connection.extend(field.connection);
             metric.extend(field.metric);
             ccf.extend(field.ccf);
+            if let Some(callback) = &progress {
+                callback.call1((ccf.len() / 3, n * n))?;
+            }
             py.check_signals()?;
         }
         let alpha1 = Array2::from_shape_fn((n, n), |(i, _)| axis1[i]);

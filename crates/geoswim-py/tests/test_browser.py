@@ -22,14 +22,13 @@ from typing import Any
 from urllib.parse import unquote, urlsplit
 
 import pytest
+from conftest import find_cli, unavailable
 
 CHROMIUM_FLAGS = ["--headless=new", "--no-sandbox", "--disable-gpu", "--disable-dev-shm-usage"]
 
 
 def _unavailable(why: str) -> None:
-    if os.environ.get("CI") == "true":
-        pytest.fail(f"{why} (CI=true: the browser test must run)")
-    pytest.skip(why)
+    unavailable(f"{why}; the browser test")
 
 
 def _find(names: list[str], fallbacks: list[str]) -> str | None:
@@ -140,7 +139,8 @@ def report_html(demo_dir: Path, tmp_path_factory: pytest.TempPathFactory) -> Pat
     found = sorted(demo_dir.glob("**/report.html"))
     if found:
         return found[0]
-    binary = os.environ["GEOSWIM_BIN"]  # demo_dir has checked it
+    binary = find_cli()
+    assert binary is not None  # demo_dir has found it
     work = tmp_path_factory.mktemp("report")
     robot = ["--system", "piecewise", "--elongation", "quadratic:0.05", "--noise-mm", "0.3"]
     runs = [

@@ -3,13 +3,13 @@
 from __future__ import annotations
 
 import json
-import os
 import subprocess
 from pathlib import Path
 
 import pytest
 
 import geoswim
+from conftest import find_cli, unavailable
 
 
 def _logs(tmp_path: Path) -> list[Path]:
@@ -35,9 +35,10 @@ def test_diagnose_finds_the_withheld_elongation_and_matches_the_cli(tmp_path: Pa
     assert d.parameters["kind"] == "quadratic"
     assert abs(d.parameters["b"] - 0.04) < 0.006
     assert d.to_dict()["gap"]["shrink"] == d.gap["shrink"]
-    exe = os.environ.get("GEOSWIM_BIN")
-    if not exe:
-        pytest.skip("GEOSWIM_BIN not set: no CLI to compare with")
+    exe = find_cli()
+    if exe is None:
+        unavailable("no geoswim CLI (GEOSWIM_BIN or a cargo build) to compare with")
+    assert exe is not None
     out = subprocess.run(
         [exe, "diagnose", "--system", "piecewise", "--data", *map(str, paths), "--out", str(tmp_path / "d"), "--json"],
         check=True,

@@ -4,6 +4,9 @@ from __future__ import annotations
 
 import os
 import pickle
+import shutil
+import subprocess
+import sys
 from pathlib import Path
 from typing import Any
 
@@ -12,6 +15,7 @@ import pytest
 
 import geoswim
 from geoswim import _geoswim
+from conftest import unavailable
 
 
 def test_hierarchy() -> None:
@@ -141,13 +145,47 @@ def test_directory_instead_of_a_file(tmp_path: Path) -> None:
         geoswim.System.from_toml(tmp_path)
 
 
-@pytest.mark.skipif(not hasattr(os, "geteuid") or os.geteuid() == 0, reason="root reads any file")
-def test_unreadable_file(tmp_path: Path) -> None:
-    path = tmp_path / "secret.toml"
-    path.write_text('version = 1\n[curvature]\ntype = "purcell"\n')
-    path.chmod(0)
-    with pytest.raises(PermissionError):
+_UNREADABLE_CHILD = """
+import sys
+import geoswim
+for path in sys.argv[1:]:
+    try:
         geoswim.System.from_toml(path)
+        print("loaded", path)
+    except OSError as e:
+        print(type(e).__name__, e.errno, e.filename)
+"""
+
+
+@pytest.mark.skipif(not hasattr(os, "geteuid"), reason="POSIX file permissions only")
+def test_unreadable_file(tmp_path: Path) -> None:
+    text = 'version = 1\n[curvature]\ntype = "purcell"\n'
+    secret, public = tmp_path / "secret.toml", tmp_path / "public.toml"
+    for p, mode in [(secret, 0), (public, 0o644)]:
+        p.write_text(text)
+        p.chmod(mode)
+    if os.geteuid() != 0:
+        with pytest.raises(PermissionError):
+            geoswim.System.from_toml(secret)
+        assert geoswim.System.from_toml(public).name == "purcell"
+        return
+    # Root reads any file (CAP_DAC_OVERRIDE): check in a child process run by setpriv
+    # (util-linux) without the two capabilities that bypass file modes, with the readable
+    # twin as the control (the child imports geoswim and reads files; only the mode differs).
+    setpriv = shutil.which("setpriv")
+    if setpriv is None:
+        unavailable("running as root and setpriv (util-linux) is missing: cannot drop CAP_DAC_OVERRIDE")
+    assert setpriv is not None
+    caps = "-dac_override,-dac_read_search"
+    done = subprocess.run(
+        [setpriv, f"--inh-caps={caps}", f"--bounding-set={caps}", sys.executable, "-c", _UNREADABLE_CHILD,
+         str(secret), str(public)],
+        capture_output=True, text=True, timeout=120,
+    )
+    assert done.returncode == 0, done.stderr
+    assert done.stdout.splitlines() == [f"PermissionError 13 {secret}", f"loaded {public}"], (
+        done.stdout + done.stderr
+    )
 
 
 # ----------------------------------------------------------------- ShapeError

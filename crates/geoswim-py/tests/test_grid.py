@@ -105,21 +105,38 @@ def test_concurrent_grids_release_the_gil(piecewise: geoswim.System) -> None:
 
 
 def test_ctrl_c_interrupts_a_long_grid(piecewise: geoswim.System) -> None:
-    """KeyboardInterrupt is honoured between chunks instead of after the whole grid."""
-    n = 151  # 22801 points: several seconds, 12 chunks
-    timer = threading.Timer(0.3, _thread.interrupt_main)
-    start = time.perf_counter()
-    timer.start()
-    try:
-        with pytest.raises(KeyboardInterrupt):
-            piecewise.connection_grid(n)
-    finally:
-        timer.cancel()
-    elapsed = time.perf_counter() - start
-    single = time.perf_counter()
-    piecewise.connection_grid(21)
-    per_point = (time.perf_counter() - single) / 21**2
-    assert elapsed < 0.3 + 0.5 * n * n * per_point, f"interrupt took {elapsed:.2f} s"
+    """KeyboardInterrupt is honoured between chunks instead of after the whole grid.
+
+    Deterministic (no timer): the first chunk's progress callback raises SIGINT's
+    flag (``_thread.interrupt_main``); the grid must stop there, after 1 of its 12
+    chunks, with KeyboardInterrupt."""
+    n = 151  # 22801 points, 13 rows (1963 points) per chunk: 12 chunks
+    calls: list[tuple[int, int]] = []
+
+    def interrupt_after_first_chunk(done: int, total: int) -> None:
+        calls.append((done, total))
+        if len(calls) == 1:
+            _thread.interrupt_main()
+
+    with pytest.raises(KeyboardInterrupt):
+        piecewise.connection_grid(n, progress=interrupt_after_first_chunk)
+    assert calls == [(13 * n, n * n)], calls
+
+
+def test_progress_reports_every_chunk_and_its_exception_ends_the_grid(
+    piecewise: geoswim.System,
+) -> None:
+    n = 60  # 34 rows (2040 points) per chunk: 2 chunks
+    calls: list[tuple[int, int]] = []
+    g = piecewise.connection_grid(n, progress=lambda done, total: calls.append((done, total)))
+    assert calls == [(34 * n, n * n), (n * n, n * n)]
+    np.testing.assert_array_equal(g.A, piecewise.connection_grid(n).A)
+
+    def fail(done: int, total: int) -> None:
+        raise RuntimeError(f"stop at {done}/{total}")
+
+    with pytest.raises(RuntimeError, match=f"stop at {34 * n}/{n * n}"):
+        piecewise.connection_grid(n, progress=fail)
 
 
 def test_n_must_be_an_integer(piecewise: geoswim.System) -> None:

@@ -87,6 +87,20 @@ def test_window() -> None:
     assert [r.window for r in rows] == [(-12.0, 12.0), (-16.0, 16.0)]
 
 
+def test_drag_ratio() -> None:
+    assert geoswim.SweepConfig().drag_ratio is None and "drag_ratio" not in geoswim.SweepConfig().to_dict()
+    c = geoswim.SweepConfig.from_toml_string("version = 1\ndrag_ratio = 1.8\n")
+    assert c.drag_ratio == 1.8 and c.to_dict()["drag_ratio"] == 1.8
+    assert geoswim.SweepConfig.from_dict(c.to_dict()) == c
+    with pytest.raises(geoswim.ConfigError, match="drag_ratio"):
+        geoswim.SweepConfig(drag_ratio=0.0)
+    # the ratio reaches the optimisations: r = 1.8 and r = 2 give different optima
+    small = dict(systems=("piecewise",), elongations=("quadratic",), steps=1, coords_nodes=7, order=1)
+    a = geoswim.sweep(geoswim.SweepConfig(**small, drag_ratio=1.8)).rows[0]  # type: ignore[arg-type]
+    b = geoswim.sweep(geoswim.SweepConfig(**small)).rows[0]  # type: ignore[arg-type]
+    assert abs(a.extensible.efficiency - b.extensible.efficiency) > 1e-3
+
+
 def test_chains_combine_to_the_serial_table(serial: geoswim.SweepTable) -> None:
     parts = [geoswim.sweep(c) for c in SMALL.chains()]
     random.Random(1).shuffle(parts)

@@ -219,6 +219,9 @@ pub fn point_json(fields: &Fields, alpha: &[f64]) -> Result<Value> {
         "metric": metric,
         "ccf": ccf_json,
         "total_length": total_length,
+        // on a kink plane of the elongation law: A, M and the CCF there are the
+        // symmetric values (the mean of the one-sided limits; docs/physics.md §2)
+        "kink": !geoswim_core::ccf::kinks_at(alpha, &system.kink_planes()).is_empty(),
     }))
 }
 

@@ -25,12 +25,13 @@ use crate::plot::{self, Curve, HeatmapField, StyledLinePlot, StyledSeries};
 /// .svg) to --out: displacement_vs_cost (thesis fig. 3.11), efficiency_vs_b
 /// and efficiency_vs_b_<system> (fig. 3.12, twins dashed) and
 /// ccf_<system>_<kind>_b<index> (fig. 3.10: the CCF in optimal coordinates
-/// with the optimal gait, at the first, middle and last b). Every row records
-/// its shape window (sweep.csv: window_lo, window_hi; sweep.json: "window").
+/// with the optimal gait, at five evenly spaced b from the first to the last).
+/// Every row records its shape window (sweep.csv: window_lo, window_hi;
+/// sweep.json: "window").
 #[derive(Debug, Args)]
 pub struct SweepCommand {
     /// A sweep file (version = 1; keys systems, elongations, b_max.quadratic,
-    /// b_max.absolute, steps, coords_nodes, direction, order, window; see
+    /// b_max.absolute, steps, coords_nodes, direction, order, window, drag_ratio; see
     /// docs/formats/sweep-toml.md); default: the full sweep.
     #[arg(long, value_name = "FILE.toml")]
     config: Option<PathBuf>,
@@ -141,9 +142,15 @@ fn chain<'a>(table: &'a SweepTable, system: &str, kind: &str) -> Vec<&'a SweepRo
         .collect()
 }
 
-/// Indices of the rows shown as CCF maps: the first, middle and last b.
+/// CCF maps drawn per (system, elongation kind): thesis fig. 3.10 shows five b.
+const CCF_MAPS: usize = 5;
+
+/// Indices of the rows shown as CCF maps: [`CCF_MAPS`] evenly spaced b from the
+/// first to the last, k (n − 1) / 4 for k = 0…4 (fewer when there are fewer rows).
 fn map_rows(n: usize) -> Vec<usize> {
-    let mut picks = vec![0, (n - 1) / 2, n - 1];
+    let mut picks: Vec<usize> = (0..CCF_MAPS)
+        .map(|k| k * (n - 1) / (CCF_MAPS - 1))
+        .collect();
     picks.dedup();
     picks
 }

@@ -288,13 +288,22 @@ class System:
         """Total physical length ``L * integral_0^1 lambda(kappa(alpha, u)) du``."""
         return self._inner.total_length(_as_shape(alpha))
 
-    def connection_grid(self, n: int, *, range: Optional[RangeLike] = None) -> ConnectionGrid:
+    def connection_grid(
+        self,
+        n: int,
+        *,
+        range: Optional[RangeLike] = None,
+        progress: Optional[Callable[[int, int], object]] = None,
+    ) -> ConnectionGrid:
         """A, M and the CCF on an n x n uniform grid (systems with m = 2 only).
 
         Args:
             n: points per axis (>= 2), ``lo + (hi - lo) * i / (n - 1)``.
             range: ``(lo, hi)`` for both axes, or ``[(lo1, hi1), (lo2, hi2)]``;
                 default :attr:`default_range`.
+            progress: called as ``progress(points_done, points_total)`` after
+                each chunk of rows (about 2048 points), before the check for
+                Ctrl-C; an exception it raises ends the call.
 
         Every point is computed independently (in parallel, without the GIL;
         Ctrl-C is honoured between chunks), so each value equals the point
@@ -309,7 +318,9 @@ class System:
                 f"connection_grid needs a system with 2 shape variables; "
                 f"{self.name!r} has {self.n_shapes} (evaluate point by point instead)"
             )
-        d = self._inner.connection_grid(operator.index(n), _as_ranges(range, self.n_shapes))
+        d = self._inner.connection_grid(
+            operator.index(n), _as_ranges(range, self.n_shapes), progress
+        )
         return ConnectionGrid(
             alpha1=d["alpha1"], alpha2=d["alpha2"], A=d["A"], metric=d["metric"], ccf=d["ccf"]
         )
