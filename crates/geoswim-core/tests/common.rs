@@ -132,9 +132,7 @@ pub fn rk4_period(
         let k2 = f(t + h / 2.0, add(g, k1, h / 2.0));
         let k3 = f(t + h / 2.0, add(g, k2, h / 2.0));
         let k4 = f(t + h, add(g, k3, h));
-        for i in 0..3 {
-            g[i] += h / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]);
-        }
+        g = [0, 1, 2].map(|i| g[i] + h / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]));
         cost += h / 6.0 * (xi(t).1 + 4.0 * xi(t + h / 2.0).1 + xi(t + h).1);
     }
     (g, cost)
