@@ -310,8 +310,9 @@ fn motive_long_take_streams() {
     let r = read_recording(&p).expect("read");
     assert_eq!(r.n_frames(), ROWS as usize);
     assert!(r.visible(ROWS as usize - 1, 0) && !r.visible(ROWS as usize - 1, 1));
+    // 100 Hz rows: the last stamp is (ROWS − 1) · 10 ms after the first
     assert_eq!(
-        r.stamps_ns[ROWS as usize - 1],
+        r.stamps_ns[ROWS as usize - 1] - r.stamps_ns[0],
         (ROWS - 1) as i64 * 10_000_000
     );
     std::fs::remove_file(&p).ok();
