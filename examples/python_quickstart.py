@@ -39,8 +39,10 @@ opt = geoswim.simulate(system, best.gait, coords=sim.coords)
 # %% One figure: the x row of A as a quiver, DA_x with both gaits, the trajectories
 fig, axes = plt.subplots(1, 3, figsize=(15, 4.5))
 ax = axes[0]
-ax.quiver(grid.alpha1, grid.alpha2, grid.A[:, :, 0, 0], grid.A[:, :, 0, 1])
-ax.set_title("local connection, x row: (A_x1, A_x2)")
+# -A, as `geoswim connection` plots it: the arrow is the shape velocity that moves the body
+# fastest along +x (xi_x = -A_x . alpha_dot)
+ax.quiver(grid.alpha1, grid.alpha2, -grid.A[:, :, 0, 0], -grid.A[:, :, 0, 1])
+ax.set_title("-A, x row: xi_x = -A_x . alpha_dot")
 ax = axes[1]
 ccf = sim.coords.grid(41, range=(-2.5, 2.5))
 mesh = ax.pcolormesh(ccf.alpha1, ccf.alpha2, ccf.ccf[:, :, 0], shading="auto", cmap="RdBu_r")
@@ -57,9 +59,9 @@ for r, label in ((sim, "circle"), (opt, "optimal")):
 ax.set_aspect("equal", adjustable="datalim")
 ax.legend()
 ax.set_title("x-y over one period (optimal coordinates)")
-for ax in axes[:2]:
-    ax.set_xlabel("alpha_1")
-    ax.set_ylabel("alpha_2")
+for ax in axes[:2]:  # Purcell's shape variables are joint angles
+    ax.set_xlabel("alpha_1 (rad)")
+    ax.set_ylabel("alpha_2 (rad)")
 fig.tight_layout()
 
 out = Path(sys.argv[1] if len(sys.argv) > 1 else os.environ.get("GEOSWIM_EXAMPLE_OUT", "."))

@@ -123,6 +123,17 @@ fn load(kind: &str, text: &str, scratch: &Path) -> Result<(), String> {
             assert!(m.frame(0)[1].iter().all(|v| v.is_nan()), "not seen = NaN");
             Ok(())
         }
+        "trc" | "wide-csv" => {
+            let path = file(if kind == "trc" { "doc.trc" } else { "doc.csv" });
+            let m = geoswim_datadriven::import::read_recording(&path).map_err(|e| e.to_string())?;
+            // the page's examples: two markers, the second not seen in the last frame
+            assert_eq!(m.n_markers(), 2, "{kind}");
+            assert!(
+                m.frame(m.n_frames() - 1)[1].iter().all(|v| v.is_nan()),
+                "{kind}"
+            );
+            Ok(())
+        }
         "sweep" => {
             let config =
                 geoswim_core::SweepConfig::from_toml_str(text).map_err(|e| e.to_string())?;

@@ -329,6 +329,7 @@ mod tests {
             frames,
             trace: Vec::new(),
             offset: [0.0, 0.0],
+            ghosts: Vec::new(),
         }];
         let scene = SwimScene {
             swimmers: &tracks,

@@ -69,6 +69,21 @@ pub fn write_atomic_with(path: &Path, write: impl FnOnce(&Path) -> Result<()>) -
     }
 }
 
+/// Refuses an output path whose extension names another format than MCAP (`o.csv`,
+/// `o.c3d`, `o.json`): geoswim logs are MCAP, and a `.csv` file holding MCAP bytes
+/// fools every tool that trusts the name. No extension, or `.mcap` in any case, passes.
+pub fn require_mcap_output(path: &Path, flag: &str) -> Result<()> {
+    match path.extension().and_then(|e| e.to_str()) {
+        Some(ext) if !ext.eq_ignore_ascii_case("mcap") => anyhow::bail!(
+            "{flag} {}: geoswim writes its logs as MCAP, not .{ext}; name the output \
+             {}.mcap",
+            path.display(),
+            path.with_extension("").display()
+        ),
+        _ => Ok(()),
+    }
+}
+
 /// Creates the directory that will hold the output file `path`, with its parents, if it does
 /// not exist yet (`--out results/run1.mcap` in a fresh folder). Nothing is created for a bare
 /// file name.

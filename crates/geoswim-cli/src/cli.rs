@@ -1,12 +1,13 @@
 //! The command tree. Doc comments are the `--help` texts.
 
-use clap::{Parser, Subcommand};
+use clap::{CommandFactory, FromArgMatches, Parser, Subcommand};
 
 use crate::commands::{
     animate::AnimateCommand, connection::ConnectionCommand, convert::ConvertCommand,
     coords::CoordsCommand, demo::DemoCommand, diagnose::DiagnoseCommand,
     empirical::EmpiricalCommand, man::ManCommand, optimize::OptimizeCommand,
-    simulate::SimulateCommand, sweep::SweepCommand, synth::SynthCommand,
+    shape_space::ShapeSpaceCommand, simulate::SimulateCommand, sweep::SweepCommand,
+    synth::SynthCommand,
 };
 
 /// geoswim: geometric mechanics of drag-dominated swimmers.
@@ -54,6 +55,12 @@ pub enum Command {
     ///   geoswim coords --system purcell --coords-nodes 41 --out out/purcell-coords
     #[command(verbatim_doc_comment)]
     Coords(CoordsCommand),
+    /// The shape-space icon figure: small bodies drawn at a grid of shapes.
+    ///
+    /// Example:
+    ///   geoswim shape-space --system purcell --out out/purcell-shapes
+    #[command(verbatim_doc_comment)]
+    ShapeSpace(ShapeSpaceCommand),
     /// Simulate a gait: displacement, BVI, corrected BVI, cost, efficiency.
     ///
     /// Examples:
@@ -75,7 +82,7 @@ pub enum Command {
     ///   geoswim sweep --config sweep.toml --steps 5 --out out/sweep-small --json
     #[command(verbatim_doc_comment)]
     Sweep(SweepCommand),
-    /// Convert a recording (Motive CSV, Vicon CSV, C3D, tidy CSV, foreign MCAP) to a geoswim log.
+    /// Convert a recording (Motive CSV, Vicon CSV, C3D, TRC, tidy or wide CSV, MCAP) to a geoswim log.
     ///
     /// Examples:
     ///   geoswim convert take.csv take.mcap --rig rig.toml
@@ -144,6 +151,7 @@ impl Command {
             Command::Demo(c) => c.run(),
             Command::Animate(c) => c.run(),
             Command::Coords(c) => c.run(),
+            Command::ShapeSpace(c) => c.run(),
             Command::Ccf(c) => c.run_ccf(),
             Command::Simulate(c) => c.run(),
             Command::Optimize(c) => c.run(),
@@ -151,4 +159,49 @@ impl Command {
             Command::Man(c) => c.run(),
         }
     }
+}
+
+/// The command tree as parsed: [`Cli::command`] with every option that takes a value
+/// accepting a leading minus (`--at -0.5,0.3`, `--center -1,0`, `--radius -1`, `--tilt -30`).
+///
+/// An option whose value is a comma list (value name with a `,`, e.g. `A1,A2`) takes any
+/// value starting with `-` (clap's `allow_hyphen_values`); every other option takes a
+/// value that reads as a negative number (`allow_negative_numbers`), so `--out --json`
+/// is still a usage error. The range is then checked where the value is used.
+pub fn command() -> clap::Command {
+    fn negative_values(cmd: clap::Command) -> clap::Command {
+        let cmd = cmd.mut_args(|a| {
+            if a.is_positional() || !a.get_action().takes_values() {
+                return a;
+            }
+            let list = a
+                .get_value_names()
+                .is_some_and(|names| names.iter().any(|n| n.as_str().contains(',')));
+            if list {
+                a.allow_hyphen_values(true)
+            } else {
+                a.allow_negative_numbers(true)
+            }
+        });
+        let names: Vec<String> = cmd
+            .get_subcommands()
+            .map(|s| s.get_name().to_string())
+            .collect();
+        names
+            .iter()
+            .fold(cmd, |cmd, name| cmd.mut_subcommand(name, negative_values))
+    }
+    negative_values(Cli::command())
+}
+
+/// Parses `args` (the program name first) with [`command`]; a usage error is returned,
+/// formatted as clap formats it.
+pub fn try_parse_from<I, T>(args: I) -> Result<Cli, clap::Error>
+where
+    I: IntoIterator<Item = T>,
+    T: Into<std::ffi::OsString> + Clone,
+{
+    let mut cmd = command();
+    let mut matches = cmd.try_get_matches_from_mut(args)?;
+    Cli::from_arg_matches_mut(&mut matches).map_err(|e| e.format(&mut cmd))
 }

@@ -160,7 +160,7 @@ pub fn hint(err: &anyhow::Error) -> Option<String> {
 }
 
 /// The candidate closest to `name` in edit distance, if it is at most 3 edits away.
-fn closest<'a>(name: &str, candidates: &[&'a str]) -> Option<&'a str> {
+pub fn closest<'a>(name: &str, candidates: &[&'a str]) -> Option<&'a str> {
     candidates
         .iter()
         .map(|c| (levenshtein(&name.to_lowercase(), c), *c))

@@ -81,6 +81,9 @@ impl GaitArgs {
         let gait = match self.gait.as_str() {
             "circle" => {
                 let radius = self.radius.context("--gait circle needs --radius R")?;
+                if radius <= 0.0 || radius.is_nan() {
+                    bail!("--radius {radius}: a circle's radius must be positive (R > 0)");
+                }
                 Gait::Circle { center, radius }
             }
             "ellipse" => {
@@ -101,6 +104,9 @@ impl GaitArgs {
             }
             "lawnmower" => {
                 let h = self.extent.context("--gait lawnmower needs --extent H")?;
+                if h <= 0.0 || h.is_nan() {
+                    bail!("--extent {h}: the lawnmower's half-width must be positive");
+                }
                 Gait::lawnmower(
                     [center[0] - h, center[1] - h],
                     [center[0] + h, center[1] + h],
@@ -154,11 +160,67 @@ impl GaitArgs {
                         g.version
                     );
                 }
+                check_tilt(&g.gait).with_context(|| format!("in gait file {file}"))?;
                 g.gait
             }
-            other => bail!("--gait '{other}' is not circle, ellipse, fourier or a .toml gait file"),
+            other => {
+                let hint = match crate::errors::closest(other, &GAIT_KINDS) {
+                    Some(k) => format!(" (did you mean '{k}'?)"),
+                    None => String::new(),
+                };
+                bail!(
+                    "--gait '{other}' is not {} or a .toml gait file{hint}",
+                    GAIT_KINDS.join(", ")
+                )
+            }
         };
         gait.validate()?;
         Ok(gait)
+    }
+}
+
+/// The gait kinds `--gait` names.
+pub const GAIT_KINDS: [&str; 5] = ["circle", "ellipse", "fourier", "lawnmower", "ellipse-sweep"];
+
+/// A gait file's ellipse `tilt` is in radians: |tilt| > 2π is refused as a likely
+/// value in degrees (`tilt = 45` means 45 rad, 7.2 turns; 45° is 0.785398).
+fn check_tilt(gait: &Gait) -> Result<()> {
+    if let Gait::Ellipse { tilt, .. } = gait
+        && tilt.abs() > std::f64::consts::TAU
+    {
+        bail!(
+            "ellipse tilt = {tilt} rad is more than a full turn: the gait file gives tilt in \
+             radians (did you mean {tilt}° = {:.6} rad?)",
+            tilt.to_radians()
+        );
+    }
+    Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn typos_find_the_kind() {
+        let closest = |w: &str| crate::errors::closest(w, &GAIT_KINDS);
+        assert_eq!(closest("cirlce"), Some("circle"));
+        assert_eq!(closest("elipse"), Some("ellipse"));
+        assert_eq!(closest("Lawnmover"), Some("lawnmower"));
+        assert_eq!(closest("spiral"), None);
+    }
+
+    #[test]
+    fn tilt_in_degrees_is_refused() {
+        let g = |tilt: f64| Gait::Ellipse {
+            center: [0.0, 0.0],
+            axes: [1.0, 0.5],
+            tilt,
+        };
+        let e = check_tilt(&g(45.0)).unwrap_err().to_string();
+        assert!(e.contains("radians") && e.contains("0.785398"), "{e}");
+        assert!(check_tilt(&g(-45.0)).is_err());
+        assert!(check_tilt(&g(std::f64::consts::FRAC_PI_4)).is_ok());
+        assert!(check_tilt(&g(-6.0)).is_ok());
     }
 }

@@ -26,13 +26,11 @@ pub mod system_args;
 
 use std::process::ExitCode;
 
-use clap::Parser;
-
 /// Parses the command line, runs it and prints any error as one short
 /// chain with a hint where one is known (never a backtrace; see [`errors::render`]).
 /// Usage errors exit from the parser with [`errors::EXIT_USAGE`].
 pub fn run_from_args() -> ExitCode {
-    let cli = cli::Cli::parse();
+    let cli = cli::try_parse_from(std::env::args_os()).unwrap_or_else(|e| e.exit());
     match cli.command.run() {
         Ok(()) => ExitCode::from(errors::EXIT_SUCCESS),
         Err(err) => {

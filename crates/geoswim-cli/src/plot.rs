@@ -21,6 +21,24 @@ use plotters::style::text_anchor::{HPos, Pos, VPos};
 mod swimmer;
 mod traces;
 
+/// Axis labels of a shape plane: joint angles of a link chain (Purcell, `links`) are in
+/// radians; curvature amplitudes of continuous bodies in radians per body length.
+pub fn shape_axis_labels(system: &geoswim_core::System) -> [&'static str; 2] {
+    if joint_angles(system) {
+        ["α₁ (rad)", "α₂ (rad)"]
+    } else {
+        ["α₁ (rad / body length)", "α₂ (rad / body length)"]
+    }
+}
+
+/// Whether the shape variables of `system` are joint angles (a chain of rigid links).
+pub fn joint_angles(system: &geoswim_core::System) -> bool {
+    matches!(
+        system.spec().curvature,
+        geoswim_core::CurvatureSpec::Links { .. } | geoswim_core::CurvatureSpec::Purcell {}
+    )
+}
+
 pub use swimmer::{
     ShapeSpaceField, SwimScene, SwimmerTrack, shape_space, swim_frame_rgb, swim_frame_svg,
 };

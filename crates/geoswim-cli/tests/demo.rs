@@ -213,13 +213,11 @@ fn quick_demo_runs_the_whole_story() {
     let e = summary["optimal_gait"]["efficiency"]
         .as_f64()
         .expect("efficiency");
-    assert!(e > 0.0 && e.is_finite(), "efficiency {e}");
-    assert_eq!(
-        summary["optimal_gait"]["efficiency_x"]
-            .as_f64()
-            .map(f64::abs),
-        Some(e)
-    );
+    assert!(e != 0.0 && e.is_finite(), "efficiency {e}");
+    // one sign everywhere: `efficiency` is the signed efficiency along x, `travel` its direction
+    assert_eq!(summary["optimal_gait"]["efficiency_x"].as_f64(), Some(e));
+    let travel = if e < 0.0 { "-x" } else { "+x" };
+    assert_eq!(summary["optimal_gait"]["travel"], travel);
     // every link of the index exists, relative to the folder
     let index = std::fs::read_to_string(dir.join("index.html")).expect("index.html");
     let files: Vec<String> = links(&index)

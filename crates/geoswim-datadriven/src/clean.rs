@@ -79,7 +79,9 @@ impl Default for CleanSettings {
 pub struct CleanReport {
     /// The axis map applied, as new = (…) of old, e.g. `x,-z,y`.
     pub axis_map: String,
-    /// Where the up axis came from: `declared`, `data`, `forced` or `default`.
+    /// Where the up axis came from: `declared` (the file or its format's convention),
+    /// `data` (the markers' plane), `assumed` (the importer's guess, nothing declared),
+    /// `forced` (`--up`) or `default` (z, nothing known).
     pub up_axis_source: String,
     /// Variance ratio λ_min/λ_mid of the marker positions (≪ 1: planar).
     pub planarity: f64,
@@ -107,6 +109,15 @@ pub fn clean(
     };
     rec.validate(&name)?;
     let mut report = CleanReport::default();
+    // the importer's warnings (`details["warning_*"]`: a departure from the format's
+    // standard, a renamed duplicate label, a short data section…) come first
+    report.warnings.extend(
+        rec.provenance
+            .details
+            .iter()
+            .filter(|(k, _)| k.starts_with("warning"))
+            .map(|(_, v)| v.clone()),
+    );
     let mut out = sort_and_dedup(rec, &name, &mut report)?;
     normalise_axes(&mut out, settings.up, &mut report);
     report.frame_flags = vec![0; out.n_frames()];
@@ -205,6 +216,24 @@ fn principal_normal(rec: &MarkerTrajectories) -> Option<([f64; 3], f64)> {
     Some(([v[0], v[1], v[2]], ratio))
 }
 
+/// How firmly a recording states its up axis, from `provenance.details["up_axis_source"]`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Declaration {
+    /// The file states it (a C3D's `POINT:Y_SCREEN`): only a near-flat layer of markers
+    /// (planarity below [`FLAT_EXPLICIT`]) overrides it.
+    Explicit,
+    /// The format's convention (Motive and OpenSim are Y-up): clear planarity overrides it.
+    Convention,
+    /// Nothing stated, the importer's guess (`assumed …`): reported as `assumed`, never `declared`.
+    Assumed,
+}
+
+/// Planarity λ_min/λ_mid below which the markers' plane overrides a conventional up axis.
+const FLAT: f64 = 0.05;
+/// Planarity below which it overrides an axis the file states: the markers lie within a
+/// layer ~3 % as thick as their spread (a swimmer on a table, not a person walking).
+const FLAT_EXPLICIT: f64 = 1e-3;
+
 fn normalise_axes(rec: &mut MarkerTrajectories, up: UpAxis, report: &mut CleanReport) {
     let declared = match rec.provenance.up_axis.as_str() {
         "x" => Some(UpAxis::X),
@@ -212,25 +241,71 @@ fn normalise_axes(rec: &mut MarkerTrajectories, up: UpAxis, report: &mut CleanRe
         "z" => Some(UpAxis::Z),
         _ => None,
     };
+    let how = match rec
+        .provenance
+        .details
+        .get("up_axis_source")
+        .map(String::as_str)
+    {
+        Some(s) if s.starts_with("assumed") => Declaration::Assumed,
+        Some(s) if s.starts_with("POINT:") || s.starts_with("declared") => Declaration::Explicit,
+        _ => Declaration::Convention,
+    };
     let data = principal_normal(rec);
     report.planarity = data.map_or(f64::NAN, |d| d.1);
-    let from_data = data.and_then(|(v, ratio)| {
-        let (k, c) = v
-            .iter()
-            .enumerate()
-            .map(|(k, c)| (k, c.abs()))
-            .fold((0, 0.0), |b, x| if x.1 > b.1 { x } else { b });
-        // Clearly planar and clearly along one axis.
-        (ratio < 0.05 && c > 0.95).then_some([UpAxis::X, UpAxis::Y, UpAxis::Z][k])
-    });
+    let normal = |limit: f64| {
+        data.and_then(|(v, ratio)| {
+            let (k, c) = v
+                .iter()
+                .enumerate()
+                .map(|(k, c)| (k, c.abs()))
+                .fold((0, 0.0), |b, x| if x.1 > b.1 { x } else { b });
+            // Clearly planar and clearly along one axis.
+            (ratio < limit && c > 0.95).then_some([UpAxis::X, UpAxis::Y, UpAxis::Z][k])
+        })
+    };
+    let from_data = normal(FLAT);
+    let overrides = if how == Declaration::Explicit {
+        normal(FLAT_EXPLICIT)
+    } else {
+        from_data
+    };
     let chosen = match up {
         UpAxis::Auto => match (declared, from_data) {
-            (Some(d), Some(f)) if d != f => {
+            (Some(d), Some(f)) if d != f && overrides.is_none() => {
                 report.warnings.push(format!(
-                    "the source declares {d:?} up but the markers lie in a plane normal to {f:?}; using {f:?}"
+                    "the source declares {d:?} up; the markers lie roughly in a plane normal to \
+                     {f:?} (planarity {:.3}), not flat enough to overrule the file: using {d:?}",
+                    report.planarity
                 ));
+                report.up_axis_source = "declared".into();
+                d
+            }
+            (Some(d), None) if how == Declaration::Assumed => {
+                report.warnings.push(format!(
+                    "up axis neither declared nor evident from the data; assuming {d:?} \
+                     (the format's usual lab frame)"
+                ));
+                report.up_axis_source = "assumed".into();
+                d
+            }
+            (Some(d), Some(f)) if d != f => {
+                report.warnings.push(if how == Declaration::Assumed {
+                    format!(
+                        "nothing declares the up axis; the markers lie in a plane normal to \
+                         {f:?}: using {f:?}"
+                    )
+                } else {
+                    format!(
+                        "the source declares {d:?} up but the markers lie in a plane normal to {f:?}; using {f:?}"
+                    )
+                });
                 report.up_axis_source = "data".into();
                 f
+            }
+            (Some(d), Some(_)) if how == Declaration::Assumed => {
+                report.up_axis_source = "data".into();
+                d
             }
             (Some(d), _) => {
                 report.up_axis_source = "declared".into();
@@ -392,6 +467,104 @@ mod tests {
             "{:?}",
             rep3.warnings
         );
+    }
+
+    /// A walker in a Y-up lab (BTS, POINT:Y_SCREEN = +Y): forward x, up y, a little lateral z.
+    /// The cloud is roughly planar with normal z (λ_min/λ_mid ≈ 0.01), which must not
+    /// overrule the file's own statement; a flat swimmer layer (≪ 1e-3) still does.
+    fn walker(lateral: f64) -> MarkerTrajectories {
+        let mut r = MarkerTrajectories::new(vec!["head".into(), "heel".into(), "hip".into()]);
+        r.provenance.up_axis = "y".into();
+        r.provenance
+            .details
+            .insert("up_axis_source".into(), "POINT:Y_SCREEN".into());
+        for k in 0..200 {
+            let t = k as f64 * 0.01;
+            let s = (7.0 * t).sin();
+            let frame = [
+                [1.2 * t, 1.70 + 0.02 * s, lateral * s],
+                [1.2 * t - 0.1 * s, 0.05 + 0.05 * s.abs(), -lateral],
+                [1.2 * t, 1.00 + 0.03 * s, lateral * (7.0 * t).cos()],
+            ];
+            r.push_frame(k * 10_000_000, k as u64 + 1, &frame)
+                .expect("frame");
+        }
+        r
+    }
+
+    #[test]
+    fn a_stated_y_up_survives_a_roughly_planar_walk() {
+        let (_, rep) = clean(&walker(0.08), &CleanSettings::default()).expect("clean");
+        assert!(
+            rep.planarity > FLAT_EXPLICIT && rep.planarity < FLAT,
+            "{}",
+            rep.planarity
+        );
+        assert_eq!(rep.axis_map, "x,-z,y", "Y up as the file says");
+        assert_eq!(rep.up_axis_source, "declared");
+        assert!(
+            rep.warnings.iter().any(|w| w.contains("not flat enough")),
+            "{:?}",
+            rep.warnings
+        );
+        // the same cloud with the up axis only a convention (Motive): the data wins
+        let mut conv = walker(0.08);
+        conv.provenance.details.remove("up_axis_source");
+        let (_, rep) = clean(&conv, &CleanSettings::default()).expect("clean");
+        assert_eq!(
+            (rep.axis_map.as_str(), rep.up_axis_source.as_str()),
+            ("x,y,z", "data")
+        );
+        // a flat layer overrides even a stated axis
+        let (_, rep) = clean(&walker(1e-5), &CleanSettings::default()).expect("clean");
+        assert!(rep.planarity < FLAT_EXPLICIT, "{}", rep.planarity);
+        assert_eq!(
+            (rep.axis_map.as_str(), rep.up_axis_source.as_str()),
+            ("x,y,z", "data")
+        );
+    }
+
+    #[test]
+    fn an_assumed_axis_is_never_reported_declared() {
+        // C3D without POINT:Y_SCREEN: z assumed. Planar data normal to z → "data".
+        let mut r = planar('z');
+        r.provenance
+            .details
+            .insert("up_axis_source".into(), "assumed (C3D lab frame)".into());
+        let (_, rep) = clean(&r, &CleanSettings::default()).expect("clean");
+        assert_eq!(rep.up_axis_source, "data");
+        // a cloud with no plane: "assumed", with a warning
+        let mut blob = MarkerTrajectories::new(vec!["a".into()]);
+        blob.provenance.up_axis = "z".into();
+        blob.provenance
+            .details
+            .insert("up_axis_source".into(), "assumed (C3D lab frame)".into());
+        for k in 0..60u64 {
+            let t = k as f64;
+            let p = [(1.3 * t).sin(), (2.1 * t).cos(), (0.7 * t).sin()];
+            blob.push_frame(k as i64 * 10_000_000, k, &[p])
+                .expect("frame");
+        }
+        let (_, rep) = clean(&blob, &CleanSettings::default()).expect("clean");
+        assert_eq!(rep.up_axis_source, "assumed");
+        assert!(
+            rep.warnings.iter().any(|w| w.contains("neither declared")),
+            "{:?}",
+            rep.warnings
+        );
+    }
+
+    #[test]
+    fn importer_warnings_reach_the_report() {
+        let mut r = planar('z');
+        r.provenance
+            .details
+            .insert("warning_x".into(), "a renamed label".into());
+        r.provenance
+            .details
+            .insert("note_y".into(), "not a warning".into());
+        let (_, rep) = clean(&r, &CleanSettings::default()).expect("clean");
+        assert_eq!(rep.warnings, vec!["a renamed label".to_string()]);
     }
 
     #[test]

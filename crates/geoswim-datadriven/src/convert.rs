@@ -59,14 +59,10 @@ pub fn convert(input: &Path, output: &Path, options: &ConvertOptions) -> Result<
     let (raw, log_rig) =
         if options.force_mcap || (options.import.format.is_none() && looks_like_mcap(input)?) {
             let log = read_log(input)?;
-            let channels: Vec<String> = log
-                .channels
-                .iter()
-                .map(|c| format!("{} [{}]", c.topic, c.schema_name))
-                .collect();
+            let why = log.why_no_markers();
             let markers = log.markers.ok_or_else(|| Error::Unsupported {
                 path: input.to_path_buf(),
-                message: format!("no marker channel (channels: {})", channels.join(", ")),
+                message: why,
             })?;
             (markers, log.rig)
         } else {

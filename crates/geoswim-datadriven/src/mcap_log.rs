@@ -99,6 +99,61 @@ pub struct Recording {
 // Reading
 // ---------------------------------------------------------------------------------------
 
+impl Recording {
+    /// Why this recording gives no markers, for an error message: a ROS 1 file
+    /// (`ros1` message encoding: not supported), a bag of TF transforms or poses only
+    /// (`geoswim` builds shape from markers), or simply no marker channel; the
+    /// channels are listed.
+    pub fn why_no_markers(&self) -> String {
+        let channels: Vec<String> = self
+            .channels
+            .iter()
+            .map(|c| format!("{} [{}]", c.topic, c.schema_name))
+            .collect();
+        let listing = if channels.is_empty() {
+            "no channels".to_string()
+        } else {
+            format!("channels: {}", channels.join(", "))
+        };
+        if self
+            .channels
+            .iter()
+            .any(|c| c.message_encoding == "ros1" || c.schema_encoding == "ros1msg")
+        {
+            return format!(
+                "ROS 1 encoding is not supported: this MCAP holds ROS 1 messages \
+                 (message encoding ros1); geoswim reads ROS 2 CDR — convert the bag to ROS 2 \
+                 first ({listing})"
+            );
+        }
+        let pose_schema = |c: &ChannelSummary| {
+            c.schema_name.ends_with("TFMessage") || c.schema_name.ends_with("PoseStamped")
+        };
+        if !self.poses.is_empty() {
+            let tf_only = self
+                .channels
+                .iter()
+                .filter(|c| c.message_count > 0 && pose_schema(c))
+                .all(|c| c.schema_name.ends_with("TFMessage"));
+            return format!(
+                "this bag holds only {} ({} tracks: {}) and no marker channel: geoswim \
+                 measures shape from markers (mocap4r2_msgs/msg/Markers, RigidBodies or \
+                 sensor_msgs/msg/PointCloud2); pose-only import is not supported yet \
+                 ({listing})",
+                if tf_only { "TF transforms" } else { "poses" },
+                self.poses.len(),
+                self.poses
+                    .iter()
+                    .take(6)
+                    .map(|p| p.name.as_str())
+                    .collect::<Vec<_>>()
+                    .join(", ")
+            );
+        }
+        format!("no marker channel ({listing})")
+    }
+}
+
 /// Read an MCAP file. See the [module documentation](self).
 pub fn read_log(path: &Path) -> Result<Recording> {
     let bytes = std::fs::read(path).map_err(|e| Error::io(path, e))?;

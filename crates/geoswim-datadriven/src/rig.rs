@@ -50,7 +50,9 @@ pub struct Actuator {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct Rig {
-    /// Format version, `"1"`.
+    /// Format version, `"1"`. A rig TOML file may write it `version = 1` (an integer,
+    /// as system and gait files do) or `version = "1"`.
+    #[serde(deserialize_with = "version_string")]
     pub version: String,
     /// How shape is measured.
     pub shape_model: ShapeModel,
@@ -58,6 +60,20 @@ pub struct Rig {
     pub body_length_m: f64,
     /// Actuators, tail first.
     pub actuators: Vec<Actuator>,
+}
+
+/// Reads `version` as a string or a whole number (`1` and `"1"` are the same version).
+fn version_string<'de, D: serde::Deserializer<'de>>(d: D) -> std::result::Result<String, D::Error> {
+    #[derive(Deserialize)]
+    #[serde(untagged)]
+    enum Version {
+        Int(i64),
+        Text(String),
+    }
+    Ok(match Version::deserialize(d)? {
+        Version::Int(v) => v.to_string(),
+        Version::Text(s) => s,
+    })
 }
 
 impl Rig {
@@ -293,6 +309,25 @@ mod tests {
         }
         let back = Rig::from_metadata(&rig.to_metadata()).expect("reads back");
         assert_eq!(back, rig);
+    }
+
+    #[test]
+    fn toml_version_is_an_integer_or_a_string() {
+        let body = "shape_model = \"piecewise-circle-fit\"\nbody_length_m = 0.22\n\
+                    [[actuators]]\nname = \"a1\"\nmarkers = [\"a\", \"b\", \"c\"]\n\
+                    marker_s = [-0.4, 0.0, 0.4]\n";
+        let dir = std::env::temp_dir().join(format!("geoswim-rig-version-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).expect("tmp");
+        for (version, ok) in [("1", true), ("\"1\"", true), ("2", false), ("1.5", false)] {
+            let p = dir.join("rig.toml");
+            std::fs::write(&p, format!("version = {version}\n{body}")).expect("write");
+            let r = Rig::from_toml_file(&p);
+            assert_eq!(r.is_ok(), ok, "version = {version}: {r:?}");
+            if let Ok(r) = r {
+                assert_eq!(r.version, "1");
+            }
+        }
+        std::fs::remove_dir_all(&dir).ok();
     }
 
     #[test]

@@ -62,6 +62,12 @@ fn is_mcap(path: &Path) -> Result<bool> {
 pub fn load_trial(path: &Path, options: &TrialOptions) -> Result<Trial> {
     let (markers, log_rig, states) = if is_mcap(path)? {
         let log = read_log(path)?;
+        if log.markers.is_none() && log.states.is_empty() {
+            return Err(Error::Unsupported {
+                path: path.to_path_buf(),
+                message: log.why_no_markers(),
+            });
+        }
         (log.markers, log.rig, log.states)
     } else {
         (

@@ -355,20 +355,22 @@ fn c3d_simi_all_invalid_units_missing() {
 }
 
 #[test]
-fn c3d_naturalpoint_malformed_is_refused() {
+fn c3d_naturalpoint_without_analog_group_reads_with_a_warning() {
     let Some(root) = root() else { return };
     let p = root.join("c3d/c3dorg_sample29_naturalpoint_Facial-Sing.c3d");
-    match read_recording(&p) {
-        Err(Error::Format { message, .. }) => assert!(message.contains("ANALOG"), "{message}"),
-        other => panic!("expected a Format error, got {other:?}"),
-    }
-    // the lenient switch reads the points (38 × 3000 @ 100 Hz by the header)
+    // no ANALOG group (ezc3d and py-c3d refuse the file): read without flags, the
+    // header sizing the frames (38 × 3000 @ 100 Hz), and the departure is a warning
+    let r = read_recording(&p).expect("read");
+    assert_eq!((r.n_markers(), r.n_frames()), (38, 3000));
+    let w = &r.provenance.details["warning_analog"];
+    assert!(w.contains("no ANALOG group"), "{w}");
+    // --lenient changes nothing here
     let opts = ImportOptions {
         lenient: true,
         ..ImportOptions::default()
     };
-    let r = read_recording_with(&p, &opts).expect("lenient read");
-    assert_eq!((r.n_markers(), r.n_frames()), (38, 3000));
+    let lenient = read_recording_with(&p, &opts).expect("lenient read");
+    assert_eq!(lenient, r);
 }
 
 #[test]

@@ -98,9 +98,10 @@ def test_summary_reports_what_was_found(demo_dir: pathlib.Path) -> None:
     assert d["found_withheld"] is True
     assert s["robot"]["withheld"] == {"effect": "elongation", "law": "quadratic", "b": WITHHELD_B}
     o = s["optimal_gait"]
-    assert o["efficiency"] > 0 and abs(o["efficiency_x"]) == pytest.approx(o["efficiency"])
+    assert o["efficiency"] == o["efficiency_x"]  # one sign: signed efficiency along x
+    assert o["travel"] == ("-x" if o["efficiency"] < 0 else "+x")
     # the optimal gait beats the circle of the Python/CLI contract checks by a wide margin
-    assert o["efficiency"] > 0.02
+    assert abs(o["efficiency"]) > 0.02
     assert s["empirical"]["supported"] > 100
     assert s["total_seconds"] < 600
     index = (demo_dir / "index.html").read_text(encoding="utf-8")

@@ -209,8 +209,9 @@ def test_outside_a_tabulated_curve() -> None:
 
 def test_grid_arguments() -> None:
     s = geoswim.System.preset("purcell")
-    with pytest.raises(ValueError, match="n >= 2"):
-        s.connection_grid(1)
+    for n in (1, 0, -3):  # a ConfigError, not the OverflowError of a negative usize
+        with pytest.raises(geoswim.ConfigError, match="n >= 2"):
+            s.connection_grid(n)
     with pytest.raises(ValueError, match="lo < hi"):
         s.connection_grid(3, range=(1.0, -1.0))
     with pytest.raises(ValueError, match="lo < hi"):
@@ -219,5 +220,3 @@ def test_grid_arguments() -> None:
         s.connection_grid(3, range=[(0.0, 1.0), (0.0, 1.0), (0.0, 1.0)])
     with pytest.raises(ValueError, match="range"):
         s.connection_grid(3, range=(0.0, 1.0, 2.0))  # type: ignore[arg-type]
-    with pytest.raises((OverflowError, ValueError, TypeError)):
-        s.connection_grid(-3)

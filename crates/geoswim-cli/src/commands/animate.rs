@@ -93,8 +93,12 @@ pub fn animation_tracks(
     let offsets = lane_offsets(&all);
     let fine = frame_times(periods, (periods * TRACE_PER_PERIOD).ceil() as usize + 1);
     let mut tracks = Vec::with_capacity(gaits.len());
+    let whole: Vec<f64> = (1..=(periods + 1e-9).floor() as usize)
+        .map(|p| p as f64)
+        .collect();
     for (((label, gait), frames), offset) in gaits.iter().zip(all).zip(offsets) {
         let poses = swim_poses(system, gait, &fine, &settings)?;
+        let ghosts = swim_frames(system, gait, &whole, &settings)?;
         tracks.push(SwimmerTrack {
             label: label.clone(),
             frames,
@@ -104,6 +108,7 @@ pub fn animation_tracks(
                 .map(|(&t, p)| (t, [p[0], p[1]]))
                 .collect(),
             offset,
+            ghosts,
         });
     }
     Ok(tracks)
@@ -210,5 +215,72 @@ impl AnimateCommand {
             eprintln!("wrote {} ({} frames)", self.out.display(), self.frames);
         }
         Ok(())
+    }
+}
+
+#[cfg(test)]
+#[allow(clippy::unwrap_used)]
+mod tests {
+    use super::*;
+    use crate::plot::{SwimScene, swim_frame_rgb};
+
+    /// `--periods 3 --frames 60`: no frame time falls on a whole period, yet the bodies at
+    /// t = 1, 2, 3 are there, at the poses the frames' own integration reaches.
+    #[test]
+    fn whole_period_bodies_are_drawn_between_frames() {
+        let system = System::preset("piecewise").unwrap();
+        let gait = Gait::circle([0.0, 0.0], 2.0);
+        let tracks =
+            animation_tracks(&system, &[("circle".into(), gait.clone())], 3.0, 60).unwrap();
+        let t = &tracks[0];
+        assert!(
+            t.frames
+                .iter()
+                .skip(1)
+                .all(|f| (f.t - f.t.round()).abs() > 1e-6 || f.t == 3.0)
+        );
+        let ts: Vec<f64> = t.ghosts.iter().map(|g| g.t).collect();
+        assert_eq!(ts, vec![1.0, 2.0, 3.0]);
+        let fine = swim_poses(
+            &system,
+            &gait,
+            &[0.5, 1.0, 2.0],
+            &SimulationSettings::default(),
+        )
+        .unwrap();
+        for (g, p) in t.ghosts.iter().zip(&fine[1..]) {
+            assert!((g.pose[0] - p[0]).abs() < 1e-6 && (g.pose[1] - p[1]).abs() < 1e-6);
+        }
+        // frame 30 (t ≈ 1.53) shows the t = 1 body; without ghosts it does not
+        let scene = SwimScene {
+            swimmers: &tracks,
+            title: "swim",
+            size: (400, 300),
+        };
+        let with = swim_frame_rgb(&scene, 30).unwrap();
+        let mut bare = tracks.clone();
+        bare[0].ghosts.clear();
+        let scene = SwimScene {
+            swimmers: &bare,
+            title: "swim",
+            size: (400, 300),
+        };
+        assert_ne!(
+            with,
+            swim_frame_rgb(&scene, 30).unwrap(),
+            "the ghost is drawn"
+        );
+        assert_eq!(
+            swim_frame_rgb(&scene, 0).unwrap(),
+            {
+                let scene = SwimScene {
+                    swimmers: &tracks,
+                    title: "swim",
+                    size: (400, 300),
+                };
+                swim_frame_rgb(&scene, 0).unwrap()
+            },
+            "no ghost before the first period ends"
+        );
     }
 }

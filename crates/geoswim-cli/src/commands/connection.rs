@@ -36,10 +36,15 @@ pub struct ConnectionCommand {
     #[command(flatten)]
     system: SystemArgs,
     /// Evaluate at one shape, e.g. --at 0.5,-0.3.
-    #[arg(long, value_name = "A1,A2", conflicts_with = "grid")]
+    #[arg(
+        long,
+        value_name = "A1,A2",
+        conflicts_with = "grid",
+        required_unless_present = "grid"
+    )]
     at: Option<String>,
     /// Evaluate on an N×N grid (with --out DIR).
-    #[arg(long, value_name = "N", required_unless_present = "at")]
+    #[arg(long, value_name = "N", value_parser = grid_size, required_unless_present = "at")]
     grid: Option<usize>,
     /// Grid range for every shape variable (default: the system's).
     #[arg(
@@ -60,6 +65,17 @@ pub struct ConnectionCommand {
     /// Directory for connection.npz, connection.csv, plots (PNG, SVG) and system.toml.
     #[arg(long, value_name = "DIR")]
     out: Option<PathBuf>,
+}
+
+/// Parses `--grid N`: an integer of at least 2 (a grid needs two nodes per axis).
+pub fn grid_size(text: &str) -> std::result::Result<usize, String> {
+    match text.trim().parse::<i64>() {
+        Ok(n) if n >= 2 => usize::try_from(n).map_err(|e| e.to_string()),
+        Ok(n) => Err(format!(
+            "{n} grid nodes per axis: the grid needs at least 2 (e.g. --grid 21)"
+        )),
+        Err(_) => Err(format!("'{text}' is not a whole number of grid nodes")),
+    }
 }
 
 impl ConnectionCommand {
@@ -374,8 +390,8 @@ pub fn write_field_of(
             u: &u,
             v: &v,
             title: &title,
-            x_label: "α₁ (rad / body length)",
-            y_label: "α₂ (rad / body length)",
+            x_label: plot::shape_axis_labels(system)[0],
+            y_label: plot::shape_axis_labels(system)[1],
             colour_label: "|A row|",
         };
         for ext in ["png", "svg"] {
@@ -390,8 +406,8 @@ pub fn write_field_of(
             y: ax2,
             values: &values,
             title: &title,
-            x_label: "α₁ (rad / body length)",
-            y_label: "α₂ (rad / body length)",
+            x_label: plot::shape_axis_labels(system)[0],
+            y_label: plot::shape_axis_labels(system)[1],
             colour_label: &format!("DA_{sym}"),
         };
         for ext in ["png", "svg"] {
@@ -405,8 +421,8 @@ pub fn write_field_of(
         y: ax2,
         metric: &field.metric,
         title: &format!("{}: power metric (unit-cost shape changes)", system.name()),
-        x_label: "α₁ (rad / body length)",
-        y_label: "α₂ (rad / body length)",
+        x_label: plot::shape_axis_labels(system)[0],
+        y_label: plot::shape_axis_labels(system)[1],
     };
     for ext in ["png", "svg"] {
         let name = format!("metric.{ext}");

@@ -9,7 +9,7 @@ use geoswim_datadriven::import::{Format, ImportOptions, LengthUnit};
 use geoswim_datadriven::mcap_log::LogCompression;
 use geoswim_datadriven::rig::Rig;
 
-/// Convert a recording (Motive CSV, Vicon CSV, C3D, tidy CSV or a foreign MCAP) to a geoswim log.
+/// Convert a recording (Motive CSV, Vicon CSV, C3D, TRC, tidy or wide CSV, foreign MCAP) to a geoswim log.
 ///
 /// Units become metres and the world z axis up (declared axis checked against the
 /// principal plane of the markers); frames are sorted, exact duplicates dropped; gaps stay
@@ -24,7 +24,7 @@ pub struct ConvertCommand {
     /// Output log.
     #[arg(value_name = "OUT.mcap")]
     output: PathBuf,
-    /// Input format: motive-csv, vicon-csv, c3d, tidy-csv or mcap (default: detected from content).
+    /// Input format: motive-csv, vicon-csv, c3d, trc, tidy-csv, wide-csv or mcap (default: detected from content).
     #[arg(long)]
     format: Option<String>,
     /// Length unit of the input, overriding what it declares: m, cm, mm or in.
@@ -50,6 +50,7 @@ pub struct ConvertCommand {
 impl ConvertCommand {
     /// Runs the command.
     pub fn run(&self) -> Result<()> {
+        crate::atomic::require_mcap_output(&self.output, "OUT")?;
         let compression = match self.compression.as_str() {
             "zstd" => LogCompression::Zstd,
             "lz4" => LogCompression::Lz4,

@@ -79,8 +79,8 @@ impl CoordsCommand {
                 y: &ax2,
                 values: &nodal[c],
                 title: &title,
-                x_label: "α₁ (rad / body length)",
-                y_label: "α₂ (rad / body length)",
+                x_label: plot::shape_axis_labels(&system)[0],
+                y_label: plot::shape_axis_labels(&system)[1],
                 colour_label: sym,
             };
             for ext in ["png", "svg"] {

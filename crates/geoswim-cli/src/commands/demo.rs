@@ -341,7 +341,7 @@ impl DemoCommand {
 }
 
 /// Small backbones at an n×n grid over the system's range: `shape_space.csv`, PNG, SVG.
-fn write_shape_space(system: &System, n: usize, dir: &Path) -> Result<()> {
+pub fn write_shape_space(system: &System, n: usize, dir: &Path) -> Result<()> {
     let range = system.default_range();
     let axis = |(lo, hi): (f64, f64)| -> Vec<f64> {
         // inset by half a cell so the drawings stay inside the range
@@ -377,8 +377,8 @@ fn write_shape_space(system: &System, n: usize, dir: &Path) -> Result<()> {
         y: &y,
         backbones: &bodies,
         title: &title,
-        x_label: "α₁ (rad / body length)",
-        y_label: "α₂ (rad / body length)",
+        x_label: plot::shape_axis_labels(system)[0],
+        y_label: plot::shape_axis_labels(system)[1],
         colour_label: "curvature κ (rad / body length)",
     };
     for ext in ["png", "svg"] {
@@ -434,10 +434,13 @@ fn optimal_gait(dir: &Path, sizes: &Sizes) -> Result<Optimal> {
         unwrap(opt.trajectory.iter().map(|p| p[3])),
     );
     for (k, (b, o)) in body.trajectory.iter().zip(&opt.trajectory).enumerate() {
+        let xi = crate::commands::simulate::body_velocity(&system, &gait, b[0])?;
         csv.write_record(
-            [b[0], b[1], b[2], theta_b[k], o[1], o[2], theta_o[k]]
-                .iter()
-                .map(|v| format!("{v:.17e}")),
+            [
+                b[0], b[1], b[2], theta_b[k], o[1], o[2], theta_o[k], xi[0], xi[1], xi[2],
+            ]
+            .iter()
+            .map(|v| format!("{v:.17e}")),
         )?;
     }
     write_atomic(
@@ -463,7 +466,8 @@ fn optimal_gait(dir: &Path, sizes: &Sizes) -> Result<Optimal> {
         "status": result.status.name(),
         "iterations": result.iterations,
         "efficiency_x": e.x,
-        "efficiency": e.x.abs(),
+        "efficiency": e.x,
+        "travel": if e.x < 0.0 { "-x" } else { "+x" },
         "displacement_optimal": [result.displacement_optimal.x, result.displacement_optimal.y, result.displacement_optimal.z],
         "displacement": [report.body.displacement.x, report.body.displacement.y, report.body.displacement.z],
         "cost": result.cost,
@@ -836,7 +840,17 @@ fn num(v: &Value) -> String {
     }
 }
 
+/// Words for the sign of the x displacement: (`+x`/`−x`, `grows`/`falls`).
+pub fn travel_words(efficiency_x: f64) -> (&'static str, &'static str) {
+    if efficiency_x < 0.0 {
+        ("−x", "falls")
+    } else {
+        ("+x", "grows")
+    }
+}
+
 fn html_optimal(html: &mut String, s: &Value) {
+    let (toward, x_moves) = travel_words(s["efficiency_x"].as_f64().unwrap_or(f64::NAN));
     let _ = write!(
         html,
         "<section id=\"optimal\"><h2>2. The most efficient gait of the piecewise swimmer</h2>\
@@ -844,7 +858,8 @@ fn html_optimal(html: &mut String, s: &Value) {
          maximise the <em>efficiency</em> along x: net displacement in minimum-perturbation \
          (optimal) coordinates per unit metric path length. Result: efficiency x = \
          <strong>{}</strong> body lengths per unit cost, net displacement per period \
-         (optimal coordinates) ({}, {}, {}), cost {} ({}, {} iterations). In optimal \
+         (optimal coordinates) ({}, {}, {}), cost {} ({}, {} iterations): the swimmer \
+         travels towards {toward}. In optimal \
          coordinates the constraint curvature DA<sub>x</sub> is what the loop encloses: it \
          hugs the region of one sign. Over a few periods the swimmer advances along a \
          wiggly path; the traces show the wiggle in the base frame and how the optimal \
@@ -893,14 +908,17 @@ fn html_optimal(html: &mut String, s: &Value) {
         "x-y trajectory of the base frame over a few periods with the body drawn after each period",
         "<b>x–y trajectory</b> of the base frame over a few periods, with the body after each \
          period: a steady advance along x under a figure-eight wiggle.",
-    ));
-    html.push_str(&figure(
-        "optimal/displacement.png",
-        "x, y and theta of the body over time in the base frame and in optimal coordinates",
-        "<b>Displacement traces</b> x(t), y(t), θ(t). In the base frame (black) y and θ swing \
-         within each period; in optimal coordinates (orange) they stay near zero and x grows \
+    ).replace("along x", &format!("towards {toward}")));
+    html.push_str(
+        &figure(
+            "optimal/displacement.png",
+            "x, y and theta of the body over time in the base frame and in optimal coordinates",
+            "<b>Displacement traces</b> x(t), y(t), θ(t). In the base frame (black) y and θ swing \
+         within each period; in optimal coordinates (orange) they stay near zero and x X_MOVES \
          almost linearly, which is why DA in these coordinates predicts the net motion.",
-    ));
+        )
+        .replace("X_MOVES", x_moves),
+    );
     html.push_str("</div></section>");
 }
 
@@ -1110,4 +1128,24 @@ fn page(body: &str, verdict: &str, found: bool) -> String {
          {body}</body></html>\n",
         esc(verdict)
     )
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn optimal_text_follows_the_sign_of_the_travel() {
+        for (e, toward, moves, not) in [
+            (-0.15, "−x", "x falls", "x grows"),
+            (0.15, "+x", "x grows", "x falls"),
+        ] {
+            let s = json!({"efficiency_x": e, "displacement_optimal": [e, 0.0, 0.0],
+                           "cost": 1.0, "status": "converged", "iterations": 3});
+            let mut html = String::new();
+            html_optimal(&mut html, &s);
+            assert!(html.contains(&format!("towards {toward}")), "{html}");
+            assert!(html.contains(moves) && !html.contains(not), "{e}: {html}");
+        }
+    }
 }

@@ -14,9 +14,9 @@ use crate::cli::Cli;
 /// with its help and examples, every argument with its help, default and possible values.
 #[derive(Debug, Args)]
 pub struct ManCommand {
-    /// Markdown file to write.
-    #[arg(long, value_name = "FILE", default_value = "docs/cli.md")]
-    out: PathBuf,
+    /// Markdown file to write (default: docs/cli.md, only inside a geoswim checkout).
+    #[arg(long, value_name = "FILE")]
+    out: Option<PathBuf>,
     /// Also write roff man pages (section 1) into this directory.
     #[arg(long, value_name = "DIR")]
     roff: Option<PathBuf>,
@@ -29,30 +29,54 @@ impl ManCommand {
     /// Runs the command.
     pub fn run(&self) -> Result<()> {
         let text = markdown(Cli::command());
+        let out = match &self.out {
+            Some(p) => p.clone(),
+            None => default_out(Path::new(""))?,
+        };
         if self.check {
-            let old = std::fs::read_to_string(&self.out)
-                .with_context(|| format!("cannot read {}", self.out.display()))?;
+            let old = std::fs::read_to_string(&out)
+                .with_context(|| format!("cannot read {}", out.display()))?;
             if old != text {
                 bail!(
                     "{} is stale: it differs from the command tree",
-                    self.out.display()
+                    out.display()
                 );
             }
-            eprintln!("{} is up to date", self.out.display());
+            eprintln!("{} is up to date", out.display());
             return Ok(());
         }
-        if let Some(parent) = self.out.parent().filter(|p| !p.as_os_str().is_empty()) {
+        if let Some(parent) = out.parent().filter(|p| !p.as_os_str().is_empty()) {
             std::fs::create_dir_all(parent)
                 .with_context(|| format!("cannot create directory {}", parent.display()))?;
         }
-        write_atomic(&self.out, text.as_bytes())?;
-        eprintln!("wrote {}", self.out.display());
+        write_atomic(&out, text.as_bytes())?;
+        eprintln!("wrote {}", out.display());
         if let Some(dir) = &self.roff {
             let pages = write_roff(Cli::command(), dir)?;
             eprintln!("wrote {} man pages to {}", pages, dir.display());
         }
         Ok(())
     }
+}
+
+/// The default `--out`: `docs/cli.md` of the geoswim checkout at `dir` (recognised by
+/// its `crates/geoswim-cli/Cargo.toml`); anywhere else an error asking for `--out FILE`,
+/// so that `geoswim man` never drops a `docs/` folder into an unrelated directory.
+pub fn default_out(dir: &Path) -> Result<PathBuf> {
+    if dir.join("crates/geoswim-cli/Cargo.toml").is_file() {
+        return Ok(dir.join("docs/cli.md"));
+    }
+    bail!(
+        "{} is not a geoswim checkout (no crates/geoswim-cli/Cargo.toml): give the file to \
+         write with --out FILE, e.g. geoswim man --out cli.md",
+        std::fs::canonicalize(if dir.as_os_str().is_empty() {
+            Path::new(".")
+        } else {
+            dir
+        })
+        .unwrap_or_else(|_| dir.to_path_buf())
+        .display()
+    )
 }
 
 /// Writes `geoswim.1` and one `geoswim-<sub>.1` per visible subcommand into `dir`;
@@ -306,7 +330,26 @@ mod tests {
                 }
             }
         }
-        assert!(md.contains("Default: `docs/cli.md`"), "defaults are listed");
+        assert!(md.contains("Default: `body`"), "defaults are listed");
         assert!(md.contains("Exit codes"), "exit codes are documented");
+    }
+
+    #[test]
+    fn default_out_only_inside_a_checkout() {
+        let dir = std::env::temp_dir().join(format!("geoswim-man-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).expect("tmp");
+        let e = default_out(&dir).unwrap_err().to_string();
+        assert!(
+            e.contains("--out FILE") && e.contains("not a geoswim checkout"),
+            "{e}"
+        );
+        assert!(!dir.join("docs").exists(), "nothing written");
+        std::fs::create_dir_all(dir.join("crates/geoswim-cli")).expect("tmp");
+        std::fs::write(dir.join("crates/geoswim-cli/Cargo.toml"), "").expect("write");
+        assert_eq!(
+            default_out(&dir).expect("checkout"),
+            dir.join("docs/cli.md")
+        );
+        std::fs::remove_dir_all(&dir).ok();
     }
 }

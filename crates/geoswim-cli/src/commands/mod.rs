@@ -9,6 +9,7 @@ pub mod diagnose;
 pub mod empirical;
 pub mod man;
 pub mod optimize;
+pub mod shape_space;
 pub mod simulate;
 pub mod sweep;
 pub mod synth;

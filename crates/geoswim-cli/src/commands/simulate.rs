@@ -4,7 +4,7 @@ use std::path::PathBuf;
 
 use anyhow::{Context, Result};
 use clap::Args;
-use geoswim_core::{GaitReport, SimulationSettings, analyze_gait};
+use geoswim_core::{GaitReport, SimulationSettings, System, analyze_gait};
 use serde_json::{Value, json};
 
 use rayon::prelude::*;
@@ -106,8 +106,10 @@ impl SimulateCommand {
     }
 }
 
-/// Columns of the trajectory CSVs (body and optimal coordinates, per sample time).
-pub const TRAJECTORY_COLUMNS: [&str; 7] = [
+/// Columns of the trajectory CSVs (body and optimal coordinates, per sample time), then
+/// the body velocity ξ(t) = −A(α(t)) α̇(t) in the base frame ([`body_velocity`]; body
+/// lengths and radians per period, t in periods).
+pub const TRAJECTORY_COLUMNS: [&str; 10] = [
     "t",
     "x",
     "y",
@@ -115,7 +117,26 @@ pub const TRAJECTORY_COLUMNS: [&str; 7] = [
     "x_optimal",
     "y_optimal",
     "theta_optimal",
+    "xi_x",
+    "xi_y",
+    "xi_theta",
 ];
+
+/// The body velocity ξ(t) = −A(α(t)) α̇(t) of `gait` at time `t` (periods), in the base
+/// frame of `system`: the rates of the pose g(t) = (x, y, θ) seen from the body,
+/// ẋ = cos θ ξ_x − sin θ ξ_y, ẏ = sin θ ξ_x + cos θ ξ_y, θ̇ = ξ_θ.
+pub fn body_velocity(
+    system: &geoswim_core::System,
+    gait: &geoswim_core::Gait,
+    t: f64,
+) -> Result<[f64; 3]> {
+    let (alpha, rate) = gait.sample(t);
+    let a = system
+        .connection(&alpha)
+        .with_context(|| format!("the local connection at t = {t} (α = {alpha:?})"))?;
+    let xi = -(a * nalgebra::DVector::from_vec(rate));
+    Ok([xi[0], xi[1], xi[2]])
+}
 
 /// Writes `simulation.json` (`value`), `trajectory.csv`, `system.toml` and the plots (x–y
 /// trajectory, optimal-coordinate CCFs with the gait) of a simulated gait into `dir`.
@@ -141,10 +162,13 @@ pub fn write_simulation(
         .iter()
         .zip(&report.optimal.trajectory)
     {
+        let xi = body_velocity(system, gait, b[0])?;
         csv.write_record(
-            [b[0], b[1], b[2], b[3], o[1], o[2], o[3]]
-                .iter()
-                .map(|v| format!("{v:.17e}")),
+            [
+                b[0], b[1], b[2], b[3], o[1], o[2], o[3], xi[0], xi[1], xi[2],
+            ]
+            .iter()
+            .map(|v| format!("{v:.17e}")),
         )?;
     }
     write_atomic(
@@ -152,17 +176,18 @@ pub fn write_simulation(
         &csv.into_inner().context("cannot finish the CSV table")?,
     )?;
     write_atomic(&dir.join("system.toml"), system.spec().to_toml().as_bytes())?;
-    write_plots(&system.name(), coords, gait, report, dir)
+    write_plots(system, coords, gait, report, dir)
 }
 
 /// The x–y trajectory and the optimal-coordinate CCF with the gait drawn on it.
 fn write_plots(
-    name: &str,
+    system: &System,
     coords: &geoswim_core::OptimalCoordinates,
     gait: &geoswim_core::Gait,
     report: &GaitReport,
     dir: &std::path::Path,
 ) -> Result<()> {
+    let name = system.name();
     let series = |traj: &[[f64; 4]], label: &str| plot::Series {
         points: traj.iter().map(|p| [p[1], p[2]]).collect(),
         label: label.to_string(),
@@ -211,8 +236,8 @@ fn write_plots(
             y: &ax2,
             values: &vals,
             title: &title,
-            x_label: "α₁ (rad / body length)",
-            y_label: "α₂ (rad / body length)",
+            x_label: plot::shape_axis_labels(system)[0],
+            y_label: plot::shape_axis_labels(system)[1],
             colour_label: &format!("DA_{sym}"),
         };
         for ext in ["png", "svg"] {

@@ -71,6 +71,7 @@ pub struct SynthCommand {
 impl SynthCommand {
     /// Runs the command.
     pub fn run(&self) -> Result<()> {
+        crate::atomic::require_mcap_output(&self.out, "--out")?;
         let system = self.system.system()?;
         let gait = self.gait.gait()?;
         let rig = match &self.rig {

@@ -281,6 +281,10 @@ pub struct SwimmerTrack {
     pub trace: Vec<(f64, [f64; 2])>,
     /// Added to every world point of this swimmer (to run two swimmers in separate lanes).
     pub offset: [f64; 2],
+    /// The body at each whole period t = 1, 2, … (grey once the animation reaches it),
+    /// computed on its own because the frame times rarely fall on whole periods; when
+    /// empty, the frames that do fall on whole periods are used.
+    pub ghosts: Vec<SwimFrame>,
 }
 
 /// The swimmers of an animation and how the frames look, for [`swim_frame_rgb`] and
@@ -431,10 +435,19 @@ fn draw_swim_frame<DB: DrawingBackend>(
     }
     // ghosts first, then traces, then the bodies on top
     for s in scene.swimmers {
-        for f in s.frames[..k]
-            .iter()
-            .filter(|f| f.t > 0.5 && (f.t - f.t.round()).abs() < 1e-9)
-        {
+        let now = s.frames[k].t;
+        let ghosts: Vec<&SwimFrame> = if s.ghosts.is_empty() {
+            s.frames[..k]
+                .iter()
+                .filter(|f| f.t > 0.5 && (f.t - f.t.round()).abs() < 1e-9)
+                .collect()
+        } else {
+            s.ghosts
+                .iter()
+                .filter(|g| g.t > 0.5 && g.t <= now + 1e-9)
+                .collect()
+        };
+        for f in ghosts {
             let px: Vec<(i32, i32)> = f
                 .backbone
                 .points
@@ -586,6 +599,7 @@ mod tests {
             frames,
             trace: Vec::new(),
             offset: [0.0, 0.0],
+            ghosts: Vec::new(),
         }];
         let scene = SwimScene {
             swimmers: &tracks,

@@ -21,24 +21,33 @@
 //!
 //! * parameters override the header (`POINT:USED`, `POINT:SCALE`, `POINT:RATE`,
 //!   `POINT:DATA_START`); a header/parameter disagreement is noted in `details`;
+//!   `POINT:DATA_START = 0` beside a valid header value (OptiTrack Motive exports) takes
+//!   the header's block, with a warning;
 //! * a point whose fourth word (residual and camera mask) is negative is
 //!   invalid → NaN; non-finite float coordinates → NaN;
-//! * `POINT:UNITS` `mm`/`cm`/`m`; if missing, metres are assumed and recorded as
-//!   `unknown (assumed m)` (the SIMI file's values look like metres) unless
+//! * `POINT:UNITS` `mm`/`cm`/`m`, also written once per point (`mm` × N, or one string
+//!   `mmmm…`, as NDI Optotrak writes it; a warning); if missing, metres are assumed and
+//!   recorded as `unknown (assumed m)` (the SIMI file's values look like metres) unless
 //!   [`ImportOptions::units`] says otherwise;
-//! * labels are trimmed; an empty label becomes `P<n>`; a duplicate gets `#2`, `#3`…;
+//! * labels are trimmed; an empty label becomes `P<n>`; a duplicate gets `#2`, `#3`…
+//!   (a warning per rename);
 //! * `frame_numbers` start at the header's first frame (Qualisys: 389); frame
-//!   `n` is at `(n − 1) / rate`;
+//!   `n` is at `(n − 1) / rate`, or at `n / rate` when the first frame is 0 (stamps never
+//!   negative);
 //! * `up_axis` is the axis named by `POINT:Y_SCREEN` (the screen's vertical,
-//!   `+Z` in Vicon files) when present, else `z` (the usual lab frame);
+//!   `+Z` in Vicon files, `+Y` in BTS files) when present (`up_axis_source` =
+//!   `POINT:Y_SCREEN`), else `z`, recorded as `assumed (C3D lab frame)`;
 //! * the parameter section must be well formed: every record must fit in the
 //!   section and the chain of records must end with a zero offset or an
-//!   end-of-section, and the `POINT` and `ANALOG` groups the standard requires
-//!   must exist (the NaturalPoint ARENA sample lacks `ANALOG`; ezc3d and py-c3d
-//!   reject it too). A file breaking that is an [`Error::Format`] naming the
-//!   byte offset. [`ImportOptions::lenient`] accepts a missing `ANALOG` group
-//!   (the header's analog word then sizes the frames). Any panic inside the reader is
-//!   caught and reported as an error.
+//!   end-of-section; the `POINT` group must exist. A file breaking that is an
+//!   [`Error::Format`] naming the byte offset. A missing `ANALOG` group (Motive, the
+//!   NaturalPoint ARENA sample; ezc3d and py-c3d reject those files) is a warning: the
+//!   header's analog word then sizes the frames;
+//! * a data section shorter than the header's frame count is read up to its last whole
+//!   frame, with a warning; a file with no points (`POINT:USED = 0`) is an
+//!   [`Error::Unsupported`];
+//! * warnings are `details["warning_*"]`, which cleaning passes on to the conversion
+//!   report. Any panic inside the reader is caught and reported as an error.
 
 use std::collections::BTreeMap;
 
@@ -67,6 +76,25 @@ pub fn parse_c3d_with(
             "the C3D reader panicked on this file (a bug: please report it)",
         )),
     }
+}
+
+/// The unit of a `POINT:UNITS` value: one entry (`mm`), several equal entries (one per
+/// point, `["mm", "mm", …]`), or one string repeating a unit (`"mmmmmm"`). Returns the
+/// unit and how many times it was written; `None` if the entries are not one known unit.
+fn one_unit(entries: &[String]) -> Option<(String, usize)> {
+    let first = entries.first()?;
+    if entries.iter().all(|e| e == first) && LengthUnit::parse(first).is_some() {
+        return Some((first.clone(), entries.len()));
+    }
+    if entries.len() == 1 {
+        for unit in ["mm", "cm", "m"] {
+            let n = first.len() / unit.len();
+            if n > 1 && first.len() % unit.len() == 0 && *first == unit.repeat(n) {
+                return Some((unit.to_string(), n));
+            }
+        }
+    }
+    None
 }
 
 /// Processor type of a C3D file: byte order and float format.
@@ -349,23 +377,31 @@ fn parse_inner(bytes: &[u8], name: &str, options: &ImportOptions) -> Result<Mark
         };
         params.insert((g.clone(), pname), p);
     }
-    for required in ["POINT", "ANALOG"] {
-        let present = groups.values().any(|g| g == required);
-        let excused = required == "ANALOG" && options.lenient;
-        if !present && !excused {
-            return Err(Error::format(
-                name,
-                format!("byte {param_off}"),
-                format!(
-                    "the parameter section has no {required} group, which the C3D standard \
-                     requires (groups: {}); set ImportOptions::lenient to read the points anyway",
-                    groups.values().cloned().collect::<Vec<_>>().join(",")
-                ),
-            ));
-        }
+    let group_list = groups.values().cloned().collect::<Vec<_>>().join(",");
+    if !groups.values().any(|g| g == "POINT") {
+        return Err(Error::format(
+            name,
+            format!("byte {param_off}"),
+            format!(
+                "the parameter section has no POINT group, which the C3D standard requires \
+                 (groups: {group_list}): there are no 3-D points to read"
+            ),
+        ));
     }
     let get = |g: &str, p: &str| params.get(&(g.to_string(), p.to_string()));
     let mut details: BTreeMap<String, String> = BTreeMap::new();
+    if !groups.values().any(|g| g == "ANALOG") {
+        // Motive and NaturalPoint ARENA write no ANALOG group when nothing analog was
+        // recorded; the header's analog word (byte 4) then sizes the frames.
+        details.insert(
+            "warning_analog".into(),
+            format!(
+                "no ANALOG group, which the C3D standard requires (groups: {group_list}; \
+                 written so by OptiTrack Motive and ARENA): the header's {hdr_analog_per_frame} \
+                 analog samples per frame were used to size the frames"
+            ),
+        );
+    }
     details.insert("processor".into(), proc.name().into());
     details.insert(
         "groups".into(),
@@ -385,6 +421,15 @@ fn parse_inner(bytes: &[u8], name: &str, options: &ImportOptions) -> Result<Mark
         }
         None => hdr_points,
     };
+    if used == 0 {
+        return Err(Error::Unsupported {
+            path: name.into(),
+            message: format!(
+                "the C3D file holds no 3-D points (POINT:USED = 0, header {hdr_points}): \
+                 nothing to import as markers (it may hold analog data only)"
+            ),
+        });
+    }
     let scale = get("POINT", "SCALE")
         .and_then(|p| p.floats(proc).first().copied())
         .unwrap_or(f64::from(hdr_scale));
@@ -399,10 +444,34 @@ fn parse_inner(bytes: &[u8], name: &str, options: &ImportOptions) -> Result<Mark
         ));
     }
     let is_float = scale < 0.0;
-    let data_start = get("POINT", "DATA_START")
+    let data_start = match get("POINT", "DATA_START")
         .and_then(|p| p.ints(proc).first().copied())
         .map(|v| (v as u16) as usize)
-        .unwrap_or(hdr_data_start);
+    {
+        Some(0) if hdr_data_start > param_block => {
+            details.insert(
+                "warning_data_start".into(),
+                format!(
+                    "POINT:DATA_START is 0 (an OptiTrack Motive export): used the header's \
+                     data start block {hdr_data_start}"
+                ),
+            );
+            hdr_data_start
+        }
+        Some(v) => {
+            if v != hdr_data_start {
+                details.insert(
+                    "note_data_start".into(),
+                    format!(
+                        "header data start block {hdr_data_start}, POINT:DATA_START {v}: used \
+                         the parameter"
+                    ),
+                );
+            }
+            v
+        }
+        None => hdr_data_start,
+    };
     if data_start == 0 {
         return Err(Error::format(name, "byte 16", "data start block is 0"));
     }
@@ -439,7 +508,23 @@ fn parse_inner(bytes: &[u8], name: &str, options: &ImportOptions) -> Result<Mark
     }
 
     // units
-    let file_units = get("POINT", "UNITS").map(|p| p.strings().join(""));
+    let file_units = get("POINT", "UNITS").map(|p| {
+        let entries: Vec<String> = p.strings().into_iter().filter(|u| !u.is_empty()).collect();
+        match one_unit(&entries) {
+            Some((unit, n)) if n > 1 => {
+                details.insert(
+                    "warning_units".into(),
+                    format!(
+                        "POINT:UNITS holds {n} entries (one per point, as Optotrak writes it), \
+                         all '{unit}': read as {unit}"
+                    ),
+                );
+                unit
+            }
+            Some((unit, _)) => unit,
+            None => entries.join(""),
+        }
+    });
     let (factor, units_text) = match (options.units, &file_units) {
         (Some(u), _) => {
             details.insert("units_override".into(), format!("file says {file_units:?}"));
@@ -492,8 +577,8 @@ fn parse_inner(bytes: &[u8], name: &str, options: &ImportOptions) -> Result<Mark
         }
         if cand != base {
             details.insert(
-                format!("note_label_{}", i + 1),
-                format!("duplicate '{base}' renamed '{cand}'"),
+                format!("warning_label_{:04}", i + 1),
+                format!("point {}: duplicate label '{base}' renamed '{cand}'", i + 1),
             );
         }
         unique.push(cand);
@@ -509,15 +594,27 @@ fn parse_inner(bytes: &[u8], name: &str, options: &ImportOptions) -> Result<Mark
     match need {
         Some(end) if end <= bytes.len() => {}
         _ => {
-            return Err(Error::format(
-                name,
-                format!("byte {data_off}"),
+            let whole = bytes.len().saturating_sub(data_off) / frame_bytes.max(1);
+            if whole == 0 || data_off >= bytes.len() {
+                return Err(Error::format(
+                    name,
+                    format!("byte {data_off}"),
+                    format!(
+                        "data section too short: {n_frames} frames of {frame_bytes} bytes from \
+                         byte {data_off} need more than the file's {} bytes, and not one whole \
+                         frame is there",
+                        bytes.len()
+                    ),
+                ));
+            }
+            details.insert(
+                "warning_frames".into(),
                 format!(
-                    "data section too short: {n_frames} frames of {frame_bytes} bytes from byte \
-                     {data_off} need more than the file's {} bytes",
-                    bytes.len()
+                    "the header announces {n_frames} frames but the data section holds only \
+                     {whole} whole frames of {frame_bytes} bytes: read those {whole}"
                 ),
-            ));
+            );
+            n_frames = whole;
         }
     }
     let mut out = MarkerTrajectories::new(unique);
@@ -525,6 +622,14 @@ fn parse_inner(bytes: &[u8], name: &str, options: &ImportOptions) -> Result<Mark
         let l = l.rsplit(':').next().unwrap_or(l);
         l.starts_with('*') || l.to_ascii_lowercase().starts_with("unlabel")
     });
+    // C3D counts frames from 1; a file whose first frame is 0 counts from 0 (stamps ≥ 0)
+    let frame_origin = first_frame.min(1);
+    if first_frame == 0 {
+        details.insert(
+            "note_first_frame".into(),
+            "first frame 0: frames counted from 0 (frame n at n / rate)".into(),
+        );
+    }
     let mut buf = vec![[f64::NAN; 3]; used];
     let mut n_invalid = 0usize;
     let mut n_nonfinite = 0usize;
@@ -562,7 +667,7 @@ fn parse_inner(bytes: &[u8], name: &str, options: &ImportOptions) -> Result<Mark
             };
         }
         let frame_number = first_frame + f as u64;
-        let stamp = seconds_to_ns((frame_number as f64 - 1.0) / rate);
+        let stamp = seconds_to_ns((frame_number - frame_origin) as f64 / rate);
         out.push_frame(stamp, frame_number, &buf)?;
     }
 

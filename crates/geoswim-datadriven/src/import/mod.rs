@@ -2,10 +2,14 @@
 //!
 //! | format | module | detected by |
 //! |---|---|---|
-//! | OptiTrack Motive CSV (1.21–1.25) | [`motive`] | first cell `Format Version` |
+//! | OptiTrack Motive CSV (1.21–1.27, with or without `Parent`/`ActiveID` rows) | [`motive`] | first cell `Format Version` |
 //! | Vicon Nexus CSV (`Trajectories` section) | [`vicon_csv`] | first cell `Trajectories` (or another Nexus section name) |
 //! | C3D (Intel, DEC, SGI/MIPS; int or float) | [`c3d`] | byte 1 is `0x50` and the name ends in `.c3d` |
+//! | OpenSim / Motion Analysis TRC | [`trc`] | first cell `PathFileType` |
 //! | tidy CSV (`time,marker,x,y,z[,valid][,frame]`) | [`tidy_csv`] | a header row holding `time` and `marker` |
+//! | wide CSV (`Time,<m>_X,<m>_Y,<m>_Z,…`) | [`wide_csv`] | a header row with a time column and an `_X,_Y,_Z` triple |
+//!
+//! MCAP logs are read by [`crate::mcap_log`] (detected by their magic bytes before these).
 //!
 //! Common rules of every importer:
 //!
@@ -31,7 +35,9 @@
 pub mod c3d;
 pub mod motive;
 pub mod tidy_csv;
+pub mod trc;
 pub mod vicon_csv;
+pub mod wide_csv;
 
 use std::fs::File;
 use std::io::{BufReader, Read};
@@ -51,17 +57,23 @@ pub enum Format {
     C3d,
     /// geoswim's tidy CSV: one row per (time, marker).
     TidyCsv,
+    /// OpenSim / Motion Analysis TRC.
+    Trc,
+    /// Wide CSV: `Time` and `<marker>_X/_Y/_Z` columns, one row per frame.
+    WideCsv,
 }
 
 impl Format {
     /// The name used in [`Provenance::source_format`](crate::Provenance):
-    /// `motive-csv`, `vicon-csv`, `c3d`, `tidy-csv`.
+    /// `motive-csv`, `vicon-csv`, `c3d`, `tidy-csv`, `trc`, `wide-csv`.
     pub fn name(self) -> &'static str {
         match self {
             Format::MotiveCsv => "motive-csv",
             Format::ViconCsv => "vicon-csv",
             Format::C3d => "c3d",
             Format::TidyCsv => "tidy-csv",
+            Format::Trc => "trc",
+            Format::WideCsv => "wide-csv",
         }
     }
 
@@ -72,9 +84,14 @@ impl Format {
             "vicon-csv" | "vicon" | "nexus" => Ok(Format::ViconCsv),
             "c3d" => Ok(Format::C3d),
             "tidy-csv" | "tidy" | "csv" => Ok(Format::TidyCsv),
+            "trc" | "opensim" => Ok(Format::Trc),
+            "wide-csv" | "wide" => Ok(Format::WideCsv),
             other => Err(Error::invalid(
                 "format",
-                format!("'{other}' is not one of motive-csv, vicon-csv, c3d, tidy-csv"),
+                format!(
+                    "'{other}' is not one of motive-csv, vicon-csv, c3d, tidy-csv, trc, \
+                     wide-csv, mcap"
+                ),
             )),
         }
     }
@@ -139,8 +156,11 @@ pub struct ImportOptions {
     /// Length unit of the file's coordinates, overriding what the file says
     /// (or assumes). Recorded in `provenance.details["units_override"]`.
     pub units: Option<LengthUnit>,
-    /// Accept files with known, harmless deviations from their standard
-    /// (today: a C3D file without the required `ANALOG` group). Off by default.
+    /// Accept files with known, harmless deviations from their standard that are
+    /// refused by default (today: a Motive CSV whose time column disagrees with
+    /// frame / rate by more than 0.5 ms; the frame number then decides, with a warning).
+    /// Deviations common in real exports (a C3D without `ANALOG` group, `DATA_START = 0`,
+    /// one `POINT:UNITS` per point, a short data section) are read without it, with warnings.
     pub lenient: bool,
 }
 
@@ -171,6 +191,8 @@ pub fn read_recording_with(path: &Path, options: &ImportOptions) -> Result<Marke
         Format::MotiveCsv => motive::read_motive_csv_from(open()?, &name, options),
         Format::ViconCsv => vicon_csv::read_vicon_csv_from(open()?, &name, options),
         Format::TidyCsv => tidy_csv::read_tidy_csv_from(open()?, &name, options),
+        Format::Trc => trc::read_trc_from(open()?, &name, options),
+        Format::WideCsv => wide_csv::read_wide_csv_from(open()?, &name, options),
         Format::C3d => {
             let bytes = std::fs::read(path).map_err(|e| Error::io(path, e))?;
             c3d::parse_c3d_with(&bytes, &name, options)
@@ -184,8 +206,11 @@ pub fn read_recording_with(path: &Path, options: &ImportOptions) -> Result<Marke
 /// Rules: C3D if byte 1 is `0x50` and the name ends in `.c3d` (any case);
 /// Motive if the first cell is `Format Version`; Vicon if the first cell is
 /// `Trajectories` (or another Nexus section: `Devices`, `Joints`, `Model Outputs`,
-/// `Segments`); tidy CSV if the first non-comment row holds the comma-separated
-/// columns `time` and `marker`. Anything else is an [`Error::Unsupported`].
+/// `Segments`); TRC if the first cell is `PathFileType`; tidy CSV if the first
+/// non-comment row holds the comma-separated columns `time` and `marker`; wide CSV if it
+/// holds a time column and a `<marker>_X,_Y,_Z` triple. A ROS 1 bag (`#ROSBAG`, `.bag`)
+/// and a `.mcap` without the MCAP magic get their own messages; anything else is an
+/// [`Error::Unsupported`] listing the formats.
 pub fn detect_format(path: &Path, head: &[u8]) -> Result<Format> {
     let is_c3d_ext = path
         .extension()
@@ -209,6 +234,9 @@ pub fn detect_format(path: &Path, head: &[u8]) -> Result<Format> {
     if vicon_csv::SECTION_NAMES.contains(&first_cell) {
         return Ok(Format::ViconCsv);
     }
+    if first_line.split('\t').next().map(str::trim) == Some("PathFileType") {
+        return Ok(Format::Trc);
+    }
     for line in text.lines() {
         let t = line.trim();
         if t.is_empty() || t.starts_with('#') {
@@ -221,7 +249,36 @@ pub fn detect_format(path: &Path, head: &[u8]) -> Result<Format> {
         if cells.iter().any(|c| c == "time") && cells.iter().any(|c| c == "marker") {
             return Ok(Format::TidyCsv);
         }
+        let raw: Vec<String> = t
+            .split(',')
+            .map(|c| c.trim().trim_matches('"').to_string())
+            .collect();
+        if wide_csv::is_wide_header(&raw) {
+            return Ok(Format::WideCsv);
+        }
         break;
+    }
+    let ext = path
+        .extension()
+        .and_then(|e| e.to_str())
+        .map(str::to_ascii_lowercase)
+        .unwrap_or_default();
+    if head.starts_with(b"#ROSBAG") || ext == "bag" {
+        return Err(Error::Unsupported {
+            path: path.into(),
+            message: "a ROS 1 bag: ROS 1 encoding is not supported (geoswim reads ROS 2 CDR \
+                      in MCAP; convert the bag to a ROS 2 MCAP first, e.g. with \
+                      `rosbags-convert`)"
+                .into(),
+        });
+    }
+    if ext == "mcap" {
+        return Err(Error::Unsupported {
+            path: path.into(),
+            message: "named .mcap but it does not start with the MCAP magic bytes \
+                      (0x89 'MCAP0' CR LF): not an MCAP log, or a damaged one"
+                .into(),
+        });
     }
     if is_c3d_ext {
         return Err(Error::Unsupported {
@@ -235,8 +292,10 @@ pub fn detect_format(path: &Path, head: &[u8]) -> Result<Format> {
     Err(Error::Unsupported {
         path: path.into(),
         message: format!(
-            "unrecognised format (first cell '{}'): expected a Motive CSV ('Format Version'), \
-             a Vicon CSV ('Trajectories'), a C3D file, or a tidy CSV (header time,marker,x,y,z)",
+            "unrecognised format (first cell '{}'): expected an MCAP log, a Motive CSV \
+             ('Format Version'), a Vicon CSV ('Trajectories'), a C3D file, an OpenSim TRC \
+             ('PathFileType'), a tidy CSV (header time,marker,x,y,z) or a wide CSV (header \
+             Time,<marker>_X,<marker>_Y,<marker>_Z)",
             first_cell.chars().take(40).collect::<String>()
         ),
     })

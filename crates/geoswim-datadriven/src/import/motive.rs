@@ -1,4 +1,4 @@
-//! OptiTrack Motive CSV export (Format Version 1.21 to 1.25).
+//! OptiTrack Motive CSV export (Format Version 1.21 to 1.27).
 //!
 //! Layout (1-based lines):
 //!
@@ -9,6 +9,11 @@
 //!    `Bone`, `Bone Marker`), **name**, **id**, **component** (`Position`,
 //!    `Rotation`, `Marker Quality`, …). Format 1.23+ labels the first three rows
 //!    `,Type` / `,Name` / `,ID`; format 1.21 has no labels (the rows start with `,,`);
+//!    Motive 2.x/3.x (format 1.25 and later) add labelled rows after `ID`, `,Parent,…`
+//!    (the parent asset of a rigid-body or skeleton marker) and, with active markers,
+//!    `,ActiveID,…`. Any labelled row other than Type/Name/ID is kept in
+//!    `details["extra_header_rows"]` and otherwise ignored; the component row is the one
+//!    unlabelled row (`,,Position,…`);
 //! 7. the axis row `Frame,Time (Seconds),X,Y,Z,…` (1.21: `Frame,Time,…`);
 //! 8. on: data. Occluded markers are empty cells.
 //!
@@ -222,6 +227,7 @@ fn read_take<R: Read>(
     let mut labels: Vec<String> = Vec::new();
     let mut bodies: Vec<BodyCols> = Vec::new();
     let mut any_unlabelled = false;
+    let mut renamed: Vec<String> = Vec::new();
     let mut c = 2;
     while c < n_cols {
         let kind = cell(type_row, c);
@@ -265,6 +271,9 @@ fn read_take<R: Read>(
             while labels.contains(&label) {
                 label = format!("{asset} ({kind}) #{id}.{k}");
                 k += 1;
+            }
+            if label != asset {
+                renamed.push(format!("'{asset}' ({kind}, column {}) → '{label}'", c + 1));
             }
             labels.push(label);
             marker_cols.push([c, c + 1, c + 2]);
@@ -397,6 +406,29 @@ fn read_take<R: Read>(
             }
         }
     }
+    let extra: Vec<String> = header_rows
+        .iter()
+        .filter_map(|r| {
+            let l = if r.cells.first().is_some_and(|c| c.is_empty()) {
+                r.cells.get(1).cloned().unwrap_or_default()
+            } else {
+                r.cells.first().cloned().unwrap_or_default()
+            };
+            (!l.is_empty() && !matches!(l.as_str(), "Type" | "Name" | "ID")).then_some(l)
+        })
+        .collect();
+    if !renamed.is_empty() {
+        details.insert(
+            "warning_duplicate_labels".into(),
+            format!(
+                "marker names used twice were renamed: {}",
+                renamed.join(", ")
+            ),
+        );
+    }
+    if !extra.is_empty() {
+        details.insert("extra_header_rows".into(), extra.join(","));
+    }
     details.insert(
         "layout".into(),
         if header_rows
@@ -439,6 +471,7 @@ fn read_take<R: Read>(
     out.nominal_rate_hz = rate;
     let mut frame_buf: Vec<[f64; 3]> = vec![[f64::NAN; 3]; marker_cols.len()];
     let mut time_offset: Option<f64> = None;
+    let mut time_disagreements = 0usize;
     while rdr
         .read_byte_record(&mut rec)
         .map_err(|e| csv_error(name, e))?
@@ -498,13 +531,16 @@ fn read_take<R: Read>(
                     if d.abs() <= TIME_TOLERANCE_S { 0.0 } else { d }
                 });
                 let expected = nominal + off;
-                if (t_file - expected).abs() > TIME_TOLERANCE_S {
+                if (t_file - expected).abs() > TIME_TOLERANCE_S && options.lenient {
+                    time_disagreements += 1;
+                } else if (t_file - expected).abs() > TIME_TOLERANCE_S {
                     return Err(Error::format(
                         name,
                         format!("line {line}, column 2 (Time)"),
                         format!(
                             "time {t_file} s disagrees with frame {frame} at {r} Hz \
-                             ({expected:.6} s) by more than 0.5 ms"
+                             ({expected:.6} s) by more than 0.5 ms (--lenient: trust the \
+                             frame numbers)"
                         ),
                     ));
                 }
@@ -534,6 +570,15 @@ fn read_take<R: Read>(
             }
         }
         out.push_frame(seconds_to_ns(stamp_s), frame, &frame_buf)?;
+    }
+    if time_disagreements > 0 {
+        details.insert(
+            "warning_time".into(),
+            format!(
+                "--lenient: the time column disagrees with frame / rate by more than 0.5 ms in \
+                 {time_disagreements} rows; the frame numbers were used"
+            ),
+        );
     }
     if let Some(total) = meta.get("Total Exported Frames")
         && total.parse::<usize>().ok() != Some(out.n_frames())
@@ -630,17 +675,16 @@ fn classify_header_rows<'a>(
                 }
             }
         }
-        let comps: Vec<&HeaderRow> = rows
-            .iter()
-            .filter(|r| !matches!(label(r).as_str(), "Type" | "Name" | "ID"))
-            .collect();
+        // Motive 1.25+ adds labelled rows (`,Parent,…`, `,ActiveID,…`): any labelled row
+        // other than Type/Name/ID is extra; the component row is the one without a label.
+        let comps: Vec<&HeaderRow> = rows.iter().filter(|r| label(r).is_empty()).collect();
         if comps.len() != 1 {
             return Err(Error::format(
                 name,
                 format!("line {}", axis_row.line),
                 format!(
-                    "expected one component row (Position/Rotation…) before the column header \
-                     row, found {} (rows: {})",
+                    "expected one unlabelled component row (Position/Rotation…) before the \
+                     column header row, found {} (rows: {})",
                     comps.len(),
                     found()
                 ),

@@ -22,7 +22,7 @@ import numpy as np
 import numpy.typing as npt
 
 from . import _geoswim
-from ._geoswim import ShapeError
+from ._geoswim import ConfigError, ShapeError
 
 __all__ = ["ConnectionGrid", "System"]
 
@@ -301,7 +301,8 @@ class System:
         evaluation at ``(alpha1[i, j], alpha2[i, j])`` bit for bit.
 
         Raises:
-            ValueError: m != 2, n < 2 or a bad range.
+            ConfigError: n < 2 (also a negative n).
+            ValueError: m != 2 or a bad range.
             GeoswimError subclasses: as :meth:`connection`, for the first failing point.
         """
         if self.n_shapes != 2:
@@ -309,7 +310,10 @@ class System:
                 f"connection_grid needs a system with 2 shape variables; "
                 f"{self.name!r} has {self.n_shapes} (evaluate point by point instead)"
             )
-        d = self._inner.connection_grid(operator.index(n), _as_ranges(range, self.n_shapes))
+        n = operator.index(n)
+        if n < 2:
+            raise ConfigError(f"connection_grid needs n >= 2 points per axis, got {n}")
+        d = self._inner.connection_grid(n, _as_ranges(range, self.n_shapes))
         return ConnectionGrid(
             alpha1=d["alpha1"], alpha2=d["alpha2"], A=d["A"], metric=d["metric"], ccf=d["ccf"]
         )
