@@ -287,24 +287,27 @@ fn simulate_writes_the_body_velocity_and_it_moves_the_pose() {
         .map(|l| l.split(',').map(|c| c.parse().expect("number")).collect())
         .collect();
     assert!(rows.len() > 20);
-    // independent check: central differences of the pose columns against R(θ) ξ
-    let scale = rows
-        .iter()
-        .map(|r| r[7].abs().max(r[9].abs()))
-        .fold(0.0, f64::max);
-    assert!(scale > 0.0);
-    for k in 1..rows.len() - 1 {
-        let (a, b, r) = (&rows[k - 1], &rows[k + 1], &rows[k]);
-        let h = b[0] - a[0];
-        let d = [(b[1] - a[1]) / h, (b[2] - a[2]) / h, (b[3] - a[3]) / h];
+    // independent check: the pose change over each step [t_k, t_{k+1}] (the samples are the
+    // Magnus step points, not uniform) against the trapezoid rule on the world velocity
+    // R(θ) ξ (ẋ = cos θ ξ_x − sin θ ξ_y, ẏ = sin θ ξ_x + cos θ ξ_y, θ̇ = ξ_θ). A wrong sign
+    // or frame is off by the whole step; the trapezoid's own error is O(h³).
+    let world = |r: &[f64]| {
         let (s, c) = r[3].sin_cos();
-        let want = [c * r[7] - s * r[8], s * r[7] + c * r[8], r[9]];
+        [c * r[7] - s * r[8], s * r[7] + c * r[8], r[9]]
+    };
+    let scale = rows.iter().map(|r| r[7].abs().max(r[9].abs())).fold(0.0, f64::max);
+    assert!(scale > 0.0);
+    for k in 0..rows.len() - 1 {
+        let (a, b) = (&rows[k], &rows[k + 1]);
+        let h = b[0] - a[0];
+        let (fa, fb) = (world(a), world(b));
         for i in 0..3 {
+            let moved = b[i + 1] - a[i + 1];
+            let trapezoid = h / 2.0 * (fa[i] + fb[i]);
             assert!(
-                (d[i] - want[i]).abs() < 2e-3 * scale,
-                "row {k} component {i}: finite difference {} vs R(θ)ξ {}",
-                d[i],
-                want[i]
+                (moved - trapezoid).abs() < 2e-2 * scale * h,
+                "rows {k}..{} component {i}: moved {moved} vs ∫R(θ)ξ {trapezoid}",
+                k + 1
             );
         }
     }

@@ -32,19 +32,19 @@ pub enum Coords {
 ///
 /// Convention: xi = -A(alpha) alpha_dot; `body_velocity_jacobian` is J = -A.
 #[derive(Debug, Args)]
+#[command(group(
+    clap::ArgGroup::new("point_or_grid")
+        .args(["at", "grid"])
+        .required(true)
+))]
 pub struct ConnectionCommand {
     #[command(flatten)]
     system: SystemArgs,
     /// Evaluate at one shape, e.g. --at 0.5,-0.3.
-    #[arg(
-        long,
-        value_name = "A1,A2",
-        conflicts_with = "grid",
-        required_unless_present = "grid"
-    )]
+    #[arg(long, value_name = "A1,A2", conflicts_with = "grid")]
     at: Option<String>,
     /// Evaluate on an N×N grid (with --out DIR).
-    #[arg(long, value_name = "N", value_parser = grid_size, required_unless_present = "at")]
+    #[arg(long, value_name = "N", value_parser = grid_size)]
     grid: Option<usize>,
     /// Grid range for every shape variable (default: the system's).
     #[arg(
