@@ -295,7 +295,10 @@ fn simulate_writes_the_body_velocity_and_it_moves_the_pose() {
         let (s, c) = r[3].sin_cos();
         [c * r[7] - s * r[8], s * r[7] + c * r[8], r[9]]
     };
-    let scale = rows.iter().map(|r| r[7].abs().max(r[9].abs())).fold(0.0, f64::max);
+    let scale = rows
+        .iter()
+        .map(|r| r[7].abs().max(r[9].abs()))
+        .fold(0.0, f64::max);
     assert!(scale > 0.0);
     for k in 0..rows.len() - 1 {
         let (a, b) = (&rows[k], &rows[k + 1]);

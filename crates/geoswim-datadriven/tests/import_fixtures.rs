@@ -107,10 +107,15 @@ fn c3d_big_endian_and_int_variants() {
 #[test]
 fn c3d_truncated_and_garbage_are_errors() {
     let bytes = std::fs::read(fixture("handmade_mips_float.c3d")).expect("read");
-    for cut in [0, 1, 100, 511, 600, 1100] {
+    // data from byte 1024, 32-byte frames: a cut before the first whole frame fails
+    for cut in [0, 1, 100, 511, 600, 1024, 1050] {
         let r = geoswim_datadriven::import::c3d::parse_c3d(&bytes[..cut], "cut");
         assert!(r.is_err(), "cut at {cut} must fail");
     }
+    // a cut inside the data section keeps the whole frames before it, with a warning
+    let r = geoswim_datadriven::import::c3d::parse_c3d(&bytes[..1100], "cut").expect("2 frames");
+    assert_eq!(r.n_frames(), 2);
+    assert!(r.provenance.details["warning_frames"].contains("only 2 whole frames"));
     let mut bad = bytes.clone();
     bad[512 + 3] = 99; // processor type
     match geoswim_datadriven::import::c3d::parse_c3d(&bad, "bad") {

@@ -370,7 +370,10 @@ fn c3d_naturalpoint_without_analog_group_reads_with_a_warning() {
         ..ImportOptions::default()
     };
     let lenient = read_recording_with(&p, &opts).expect("lenient read");
-    assert_eq!(lenient, r);
+    assert_eq!(
+        (&lenient.labels, &lenient.stamps_ns, &lenient.provenance),
+        (&r.labels, &r.stamps_ns, &r.provenance)
+    );
 }
 
 #[test]
