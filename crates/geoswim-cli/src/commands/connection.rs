@@ -32,6 +32,11 @@ pub enum Coords {
 ///
 /// Convention: xi = -A(alpha) alpha_dot; `body_velocity_jacobian` is J = -A.
 #[derive(Debug, Args)]
+#[command(group(
+    clap::ArgGroup::new("point_or_grid")
+        .args(["at", "grid"])
+        .required(true)
+))]
 pub struct ConnectionCommand {
     #[command(flatten)]
     system: SystemArgs,
@@ -39,7 +44,7 @@ pub struct ConnectionCommand {
     #[arg(long, value_name = "A1,A2", conflicts_with = "grid")]
     at: Option<String>,
     /// Evaluate on an N×N grid (with --out DIR).
-    #[arg(long, value_name = "N", required_unless_present = "at")]
+    #[arg(long, value_name = "N", value_parser = grid_size)]
     grid: Option<usize>,
     /// Grid range for every shape variable (default: the system's).
     #[arg(
@@ -60,6 +65,17 @@ pub struct ConnectionCommand {
     /// Directory for connection.npz, connection.csv, plots (PNG, SVG) and system.toml.
     #[arg(long, value_name = "DIR")]
     out: Option<PathBuf>,
+}
+
+/// Parses `--grid N`: an integer of at least 2 (a grid needs two nodes per axis).
+pub fn grid_size(text: &str) -> std::result::Result<usize, String> {
+    match text.trim().parse::<i64>() {
+        Ok(n) if n >= 2 => usize::try_from(n).map_err(|e| e.to_string()),
+        Ok(n) => Err(format!(
+            "{n} grid nodes per axis: the grid needs at least 2 (e.g. --grid 21)"
+        )),
+        Err(_) => Err(format!("'{text}' is not a whole number of grid nodes")),
+    }
 }
 
 impl ConnectionCommand {
@@ -377,8 +393,8 @@ pub fn write_field_of(
             u: &u,
             v: &v,
             title: &title,
-            x_label: "α₁ (rad / body length)",
-            y_label: "α₂ (rad / body length)",
+            x_label: plot::shape_axis_labels(system)[0],
+            y_label: plot::shape_axis_labels(system)[1],
             colour_label: "|A row|",
         };
         for ext in ["png", "svg"] {
@@ -393,8 +409,8 @@ pub fn write_field_of(
             y: ax2,
             values: &values,
             title: &title,
-            x_label: "α₁ (rad / body length)",
-            y_label: "α₂ (rad / body length)",
+            x_label: plot::shape_axis_labels(system)[0],
+            y_label: plot::shape_axis_labels(system)[1],
             colour_label: &format!("DA_{sym}"),
         };
         for ext in ["png", "svg"] {
@@ -408,8 +424,8 @@ pub fn write_field_of(
         y: ax2,
         metric: &field.metric,
         title: &format!("{}: power metric (unit-cost shape changes)", system.name()),
-        x_label: "α₁ (rad / body length)",
-        y_label: "α₂ (rad / body length)",
+        x_label: plot::shape_axis_labels(system)[0],
+        y_label: plot::shape_axis_labels(system)[1],
     };
     for ext in ["png", "svg"] {
         let name = format!("metric.{ext}");
