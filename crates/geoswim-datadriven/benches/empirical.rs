@@ -1,8 +1,13 @@
-//! The empirical connection at scale: 10⁶ samples on a 51 × 51 grid (issue target ≤ 2 s on 2 cores).
+//! The empirical connection at scale: 10⁶ samples on a 51 × 51 grid, kNN, smooth, and both
+//! (issue target ≤ 2 s on 2 cores for both). The samples are i.i.d. draws: one run each of
+//! 1 sample would be unrealistic, so they are left in one run (the serial-correlation sums then
+//! see neighbours in index order, the worst case for their cost).
 #![allow(missing_docs)]
 
 use criterion::{Criterion, criterion_group, criterion_main};
-use geoswim_datadriven::empirical::{EmpiricalSettings, Samples, fit_empirical};
+use geoswim_datadriven::empirical::{
+    EmpiricalSettings, Samples, SmoothSettings, fit_empirical, fit_empirical_smooth,
+};
 
 /// 10⁶ samples of a smooth known connection, α̇ in random directions.
 fn samples(n: usize) -> Samples {
@@ -39,6 +44,16 @@ fn bench(c: &mut Criterion) {
     g.sample_size(10);
     g.bench_function("knn_1e6_samples_51x51", |b| {
         b.iter(|| fit_empirical(&s, &settings).expect("fit"))
+    });
+    g.bench_function("smooth_1e6_samples_51x51", |b| {
+        b.iter(|| fit_empirical_smooth(&s, &settings, &SmoothSettings::default()).expect("fit"))
+    });
+    g.bench_function("knn_and_smooth_1e6_samples_51x51", |b| {
+        b.iter(|| {
+            let k = fit_empirical(&s, &settings).expect("fit");
+            let m = fit_empirical_smooth(&s, &settings, &SmoothSettings::default()).expect("fit");
+            (k, m)
+        })
     });
     g.finish();
 }

@@ -31,6 +31,9 @@ use rayon::prelude::*;
 use crate::error::{Error, Result};
 use crate::motion::Motion;
 
+mod smooth;
+pub use smooth::{SmoothConnection, SmoothSettings, SmoothValue, fit_empirical_smooth, fit_smooth};
+
 /// Shape-space samples of (α, α̇, ξ), ξ in body lengths per second and rad/s.
 #[derive(Debug, Clone, Default, PartialEq)]
 pub struct Samples {
@@ -40,6 +43,11 @@ pub struct Samples {
     pub alpha_dot: Vec<[f64; 2]>,
     /// Body velocities (v_x/L, v_y/L, ω).
     pub xi: Vec<[f64; 3]>,
+    /// Contiguous run of each sample: consecutive samples with the same run id are
+    /// consecutive frames of one log (serially correlated). Empty: one run.
+    pub segment: Vec<u32>,
+    /// Whether the next [`Samples::push`] starts a new run.
+    new_run: bool,
 }
 
 impl Samples {
@@ -47,6 +55,7 @@ impl Samples {
     pub fn from_motions<'a>(motions: impl IntoIterator<Item = &'a Motion>) -> Result<Self> {
         let mut s = Samples::default();
         for m in motions {
+            s.break_run();
             if m.n_shape != 2 {
                 return Err(Error::invalid(
                     "shape",
@@ -61,17 +70,48 @@ impl Samples {
                     let a = m.alpha_at(k);
                     let d = m.alpha_dot_at(k);
                     s.push([a[0], a[1]], [d[0], d[1]], m.body_velocity_model(k));
+                } else {
+                    s.break_run();
                 }
             }
         }
         Ok(s)
     }
 
-    /// Adds one sample.
+    /// Adds one sample, the frame after the previous one unless [`Samples::break_run`]
+    /// was called since.
     pub fn push(&mut self, alpha: [f64; 2], alpha_dot: [f64; 2], xi: [f64; 3]) {
+        if self.segment.len() != self.alpha.len() {
+            // Filled through the public fields: one run so far.
+            self.segment.resize(self.alpha.len(), 0);
+        }
+        let last = self.segment.last().copied();
+        let id = match last {
+            None => 0,
+            Some(l) if self.new_run => l + 1,
+            Some(l) => l,
+        };
+        self.new_run = false;
         self.alpha.push(alpha);
         self.alpha_dot.push(alpha_dot);
         self.xi.push(xi);
+        self.segment.push(id);
+    }
+
+    /// Ends the current run: the next sample is not the frame after the last one
+    /// (a gap, an unusable frame, another log).
+    pub fn break_run(&mut self) {
+        self.new_run = true;
+    }
+
+    /// The run id of sample `p` (0 if the runs were never recorded).
+    pub fn run_of(&self, p: usize) -> u32 {
+        self.segment.get(p).copied().unwrap_or(0)
+    }
+
+    /// Whether samples `p` and `p + 1` are consecutive frames of one run.
+    pub fn consecutive(&self, p: usize) -> bool {
+        p + 1 < self.len() && self.run_of(p) == self.run_of(p + 1)
     }
 
     /// Number of samples.
@@ -84,11 +124,14 @@ impl Samples {
         self.alpha.is_empty()
     }
 
-    fn check(&self) -> Result<()> {
-        if self.alpha_dot.len() != self.len() || self.xi.len() != self.len() {
+    pub(crate) fn check(&self) -> Result<()> {
+        if self.alpha_dot.len() != self.len()
+            || self.xi.len() != self.len()
+            || !(self.segment.is_empty() || self.segment.len() == self.len())
+        {
             return Err(Error::data(
                 "samples",
-                "alpha, alpha_dot and xi differ in length",
+                "alpha, alpha_dot, xi and segment differ in length",
             ));
         }
         for i in 0..self.len() {
@@ -150,10 +193,16 @@ pub struct EmpiricalSettings {
     /// regression, with α̇ scaled by its RMS and δ by the neighbourhood radius;
     /// a worse neighbourhood keeps growing (or, at its limits, is unsupported as singular).
     pub max_condition: f64,
+    /// Smallest effective number of independent samples n_eff = k / f (f the variance
+    /// inflation of serially correlated residuals, see [`NodeFit::inflation`]): once rcond ≥ τ,
+    /// the neighbourhood keeps growing until every component has n_eff ≥ this (or a limit is hit;
+    /// the standard errors then say how little the node knows).
+    pub min_effective: f64,
 }
 
 impl Default for EmpiricalSettings {
-    /// 21 × 21 nodes on the samples' bounding box, τ = 0.7, k from 6 to 4096, radius ≤ grid spacing, condition ≤ 1e4.
+    /// 21 × 21 nodes on the samples' bounding box, τ = 0.7, k from 6 to 4096, radius ≤ grid spacing,
+    /// condition ≤ 1e4, n_eff ≥ 24.
     fn default() -> Self {
         EmpiricalSettings {
             grid: 21,
@@ -164,12 +213,13 @@ impl Default for EmpiricalSettings {
             max_radius: None,
             neighbourhood: Neighbourhood::AdaptiveKnn,
             max_condition: 1e4,
+            min_effective: 24.0,
         }
     }
 }
 
 impl EmpiricalSettings {
-    fn validate(&self) -> Result<()> {
+    pub(crate) fn validate(&self) -> Result<()> {
         if self.grid < 2 {
             return Err(Error::invalid(
                 "grid",
@@ -195,6 +245,12 @@ impl EmpiricalSettings {
             return Err(Error::invalid(
                 "max_condition",
                 format!("must be ≥ 1, got {}", self.max_condition),
+            ));
+        }
+        if !(self.min_effective.is_finite() && self.min_effective >= 0.0) {
+            return Err(Error::invalid(
+                "min_effective",
+                format!("must be ≥ 0, got {}", self.min_effective),
             ));
         }
         if let Some(r) = self.max_radius
@@ -259,10 +315,17 @@ pub struct NodeFit {
     pub a: [[f64; 2]; 3],
     /// ∂A_ij/∂α_l as `gradient[i][j][l]`.
     pub gradient: [[[f64; 2]; 2]; 3],
-    /// Standard errors of A.
+    /// Standard errors of A, with the serial correlation of the residuals:
+    /// the least-squares standard error times √f (see `inflation`).
     pub stderr: [[f64; 2]; 3],
     /// Residual RMS per component.
     pub residual_rms: [f64; 3],
+    /// Effective number of independent samples per component, n_eff = k / f with
+    /// f = Σ_p Σ_q w(|p − q|) e_p e_q / Σ_p e_p² over pairs of residuals e of the same run
+    /// at most [`HAC_LAG`] frames apart (w = 1), f ≥ 1.
+    pub n_eff: [f64; 3],
+    /// Standard error of the constraint curvature [`NodeFit::ccf`] (delta method).
+    pub ccf_stderr: [f64; 3],
     /// Neighbourhood size.
     pub k: usize,
     /// Neighbourhood radius (distance of the farthest sample used).
@@ -280,6 +343,8 @@ impl NodeFit {
             gradient: [[[f64::NAN; 2]; 2]; 3],
             stderr: [[f64::NAN; 2]; 3],
             residual_rms: [f64::NAN; 3],
+            n_eff: [f64::NAN; 3],
+            ccf_stderr: [f64::NAN; 3],
             k,
             radius,
             rcond,
@@ -453,22 +518,101 @@ fn fit_node(
     }
     let dof = k as f64 - 6.0;
     let mut fit = NodeFit::unsupported(Support::Supported, k, radius, rcond);
+    let betas: [Vector6<f64>; 3] = [0, 1, 2].map(|i| cov * xty[i]);
+    // Residuals in sample order, for the serial correlation within runs.
+    let mut order: Vec<usize> = idx.to_vec();
+    order.sort_unstable();
+    let mut e = vec![[0.0; 3]; k];
+    for (q, &p) in order.iter().enumerate() {
+        let x = row(p);
+        for i in 0..3 {
+            e[q][i] = samples.xi[p][i] - betas[i].dot(&x);
+        }
+    }
+    let inflation = hac_inflation(samples, &order, &e);
+    let mut var = [[0.0; 2]; 3];
     for i in 0..3 {
-        let beta = cov * xty[i];
+        let beta = betas[i];
         let rss = (yty[i] - 2.0 * beta.dot(&xty[i]) + (xtx * beta).dot(&beta)).max(0.0);
         fit.residual_rms[i] = (rss / k as f64).sqrt();
-        let sigma2 = if dof > 0.0 { rss / dof } else { f64::NAN };
+        let sigma2 = if dof > 0.0 { rss / dof } else { f64::NAN } * inflation[i];
+        fit.n_eff[i] = k as f64 / inflation[i];
         // A = −J; the δ columns carry derivatives per unit scaled offset.
         for j in 0..2 {
             fit.a[i][j] = -beta[j];
-            fit.stderr[i][j] = (sigma2 * cov[(j, j)]).sqrt();
+            var[i][j] = sigma2 * cov[(j, j)];
+            fit.stderr[i][j] = var[i][j].sqrt();
         }
         fit.gradient[i][0][0] = -beta[2] / scale;
         fit.gradient[i][0][1] = -beta[3] / scale;
         fit.gradient[i][1][0] = -beta[4] / scale;
         fit.gradient[i][1][1] = -beta[5] / scale;
+        // −(∂A_i2/∂α₁ − ∂A_i1/∂α₂) = (β₄ − β₃)/scale.
+        let curl_var = sigma2 * (cov[(4, 4)] + cov[(3, 3)] - 2.0 * cov[(3, 4)]) / (scale * scale);
+        fit.ccf_stderr[i] = curl_var;
+    }
+    let bracket = bracket_variance(&fit.a, &var);
+    for i in 0..3 {
+        fit.ccf_stderr[i] = (fit.ccf_stderr[i] + bracket[i]).sqrt();
     }
     fit
+}
+
+/// Largest lag (frames) of the serial-correlation sums.
+pub const HAC_LAG: usize = 60;
+
+/// The variance inflation f_i = Σ_p Σ_q w(|p − q|) e_p e_q / Σ_p e_p² per component, over
+/// pairs of the same run at most [`HAC_LAG`] apart (uniform weights), floored at 1.
+/// `order` is sorted by sample index, `e[q]` the residual of sample `order[q]`.
+fn hac_inflation(samples: &Samples, order: &[usize], e: &[[f64; 3]]) -> [f64; 3] {
+    let mut s0 = [0.0; 3];
+    let mut s1 = [0.0; 3];
+    for a in 0..order.len() {
+        for i in 0..3 {
+            s0[i] += e[a][i] * e[a][i];
+        }
+        let run = samples.run_of(order[a]);
+        for b in a + 1..order.len() {
+            let lag = order[b] - order[a];
+            if lag > HAC_LAG || samples.run_of(order[b]) != run {
+                break;
+            }
+            // Uniform weights: the smoother's correlation is strong over its whole window,
+            // where Bartlett weights would undercount it.
+            let w = 1.0;
+            for i in 0..3 {
+                s1[i] += 2.0 * w * e[a][i] * e[b][i];
+            }
+        }
+    }
+    [0, 1, 2].map(|i| {
+        if s0[i] > 0.0 {
+            ((s0[i] + s1[i]) / s0[i]).max(1.0)
+        } else {
+            1.0
+        }
+    })
+}
+
+/// Delta-method variance of the bracket [A₁, A₂] = (a1y a2θ − a2y a1θ, a2x a1θ − a1x a2θ, 0)
+/// from independent entry variances `var[i][j]` of A.
+fn bracket_variance(a: &[[f64; 2]; 3], var: &[[f64; 2]; 3]) -> [f64; 3] {
+    let (a1, a2) = ([a[0][0], a[1][0], a[2][0]], [a[0][1], a[1][1], a[2][1]]);
+    let (v1, v2) = (
+        [var[0][0], var[1][0], var[2][0]],
+        [var[0][1], var[1][1], var[2][1]],
+    );
+    [
+        a2[2] * a2[2] * v1[1]
+            + a1[1] * a1[1] * v2[2]
+            + a1[2] * a1[2] * v2[1]
+            + a2[1] * a2[1] * v1[2],
+        a1[2] * a1[2] * v2[0]
+            + a2[0] * a2[0] * v1[2]
+            + a2[2] * a2[2] * v1[0]
+            + a1[0] * a1[0] * v2[2],
+        0.0,
+    ]
 }
 
 fn linspace(lo: f64, hi: f64, n: usize) -> Vec<f64> {
@@ -477,54 +621,86 @@ fn linspace(lo: f64, hi: f64, n: usize) -> Vec<f64> {
         .collect()
 }
 
-/// Fits the empirical connection to `samples` (in parallel over nodes).
+/// The samples' bounding box, an error if a shape variable does not vary.
+pub(crate) fn bounding_box(samples: &Samples) -> Result<[(f64, f64); 2]> {
+    let mut r = [(f64::INFINITY, f64::NEG_INFINITY); 2];
+    for a in &samples.alpha {
+        for i in 0..2 {
+            r[i].0 = r[i].0.min(a[i]);
+            r[i].1 = r[i].1.max(a[i]);
+        }
+    }
+    for (i, (lo, hi)) in r.iter().enumerate() {
+        if !(hi > lo) {
+            return Err(Error::data(
+                "samples",
+                format!(
+                    "shape variable {} does not vary (all samples at {lo}): no grid to fit",
+                    i + 1
+                ),
+            ));
+        }
+    }
+    Ok(r)
+}
+
+/// The query grid of a fit.
+pub(crate) struct Grid {
+    pub(crate) alpha1: Vec<f64>,
+    pub(crate) alpha2: Vec<f64>,
+    pub(crate) n: usize,
+    pub(crate) h: [f64; 2],
+    pub(crate) max_radius: f64,
+}
+
+impl Grid {
+    pub(crate) fn new(samples: &Samples, settings: &EmpiricalSettings) -> Result<Self> {
+        let range = match settings.range {
+            Some(r) => r,
+            None => bounding_box(samples)?,
+        };
+        let n = settings.grid;
+        let h = [
+            (range[0].1 - range[0].0) / (n - 1) as f64,
+            (range[1].1 - range[1].0) / (n - 1) as f64,
+        ];
+        Ok(Grid {
+            alpha1: linspace(range[0].0, range[0].1, n),
+            alpha2: linspace(range[1].0, range[1].1, n),
+            n,
+            h,
+            max_radius: settings.max_radius.unwrap_or(h[0].max(h[1])),
+        })
+    }
+
+    pub(crate) fn center(&self, q: usize) -> [f64; 2] {
+        [self.alpha1[q / self.n], self.alpha2[q % self.n]]
+    }
+
+    pub(crate) fn tree(&self, samples: &Samples) -> Result<ImmutableKdTree<f64, 2>> {
+        ImmutableKdTree::new_from_slice(&samples.alpha)
+            .map_err(|e| Error::data("samples", format!("cannot build the k-d tree: {e:?}")))
+    }
+}
+
+/// Fits the empirical connection to `samples` by the local (kNN or window) regression,
+/// in parallel over nodes. See [`fit_empirical_smooth`] for the smooth global estimator.
 pub fn fit_empirical(
     samples: &Samples,
     settings: &EmpiricalSettings,
 ) -> Result<EmpiricalConnection> {
     settings.validate()?;
     samples.check()?;
-    let range = match settings.range {
-        Some(r) => r,
-        None => {
-            let mut r = [(f64::INFINITY, f64::NEG_INFINITY); 2];
-            for a in &samples.alpha {
-                for i in 0..2 {
-                    r[i].0 = r[i].0.min(a[i]);
-                    r[i].1 = r[i].1.max(a[i]);
-                }
-            }
-            for (i, (lo, hi)) in r.iter().enumerate() {
-                if !(hi > lo) {
-                    return Err(Error::data(
-                        "samples",
-                        format!(
-                            "shape variable {} does not vary (all samples at {lo}): no grid to fit",
-                            i + 1
-                        ),
-                    ));
-                }
-            }
-            r
-        }
-    };
-    let n = settings.grid;
-    let alpha1 = linspace(range[0].0, range[0].1, n);
-    let alpha2 = linspace(range[1].0, range[1].1, n);
-    let h = [
-        (range[0].1 - range[0].0) / (n - 1) as f64,
-        (range[1].1 - range[1].0) / (n - 1) as f64,
-    ];
-    let max_radius = settings.max_radius.unwrap_or(h[0].max(h[1]));
-    let tree: ImmutableKdTree<f64, 2> = ImmutableKdTree::new_from_slice(&samples.alpha)
-        .map_err(|e| Error::data("samples", format!("cannot build the k-d tree: {e:?}")))?;
-    let nodes: Vec<NodeFit> = (0..n * n)
+    let grid = Grid::new(samples, settings)?;
+    let tree = grid.tree(samples)?;
+    let h = grid.h;
+    let nodes: Vec<NodeFit> = (0..grid.n * grid.n)
         .into_par_iter()
         .map(|q| {
-            let center = [alpha1[q / n], alpha2[q % n]];
+            let center = grid.center(q);
             match settings.neighbourhood {
                 Neighbourhood::AdaptiveKnn => {
-                    adaptive_node(&tree, samples, center, max_radius, settings)
+                    adaptive_node(&tree, samples, center, grid.max_radius, settings)
                 }
                 Neighbourhood::SquareWindow { factor } => window_node(
                     &tree,
@@ -537,8 +713,8 @@ pub fn fit_empirical(
         })
         .collect();
     Ok(EmpiricalConnection {
-        alpha1,
-        alpha2,
+        alpha1: grid.alpha1,
+        alpha2: grid.alpha2,
         nodes,
         settings: *settings,
         n_samples: samples.len(),
@@ -555,6 +731,7 @@ fn adaptive_node(
     let mut want = (4 * settings.k_min).min(settings.k_max);
     let mut next_try = settings.k_min;
     let mut singular = false;
+    let mut best: Option<NodeFit> = None;
     loop {
         next_try = next_try.max(settings.k_min);
         let Some(qty) = NonZeroUsize::new(want) else {
@@ -592,7 +769,15 @@ fn adaptive_node(
                         settings.max_condition,
                     );
                     if fit.support == Support::Supported {
-                        return fit;
+                        let n_eff = fit.n_eff.iter().fold(f64::INFINITY, |m, &v| m.min(v));
+                        if n_eff >= settings.min_effective {
+                            return fit;
+                        }
+                        // Conditioned but too few independent samples: grow towards the target.
+                        let grow = (settings.min_effective / n_eff.max(1.0)).clamp(1.25, 4.0);
+                        next_try = ((kk as f64 * grow).ceil() as usize).max(kk + 1);
+                        best = Some(fit);
+                        continue;
                     }
                     // Enough directions of α̇ but not enough spread in α: grow by a quarter.
                     singular = true;
@@ -601,6 +786,9 @@ fn adaptive_node(
             }
         }
         if exhausted {
+            if let Some(fit) = best {
+                return fit;
+            }
             let radius = within.last().map_or(f64::NAN, |w| w.1);
             let support = if within.len() < settings.k_min {
                 Support::TooFewSamples
@@ -806,6 +994,85 @@ mod tests {
             .expect_err("nan")
             .to_string();
         assert!(e.contains("sample 7"), "{e}");
+    }
+
+    #[test]
+    fn smooth_fit_recovers_a_polynomial_connection_exactly() {
+        // Cubic splines hold A's bilinear entries exactly: the fit is exact up to the tiny ridge.
+        let (s, a_of) = synthetic(20_000);
+        let (fit, model) = fit_empirical_smooth(
+            &s,
+            &EmpiricalSettings {
+                grid: 9,
+                ..Default::default()
+            },
+            &SmoothSettings::default(),
+        )
+        .expect("fit");
+        assert!(fit.n_supported() >= 70, "{}", fit.n_supported());
+        for (q, node) in fit.nodes.iter().enumerate() {
+            if node.support != Support::Supported {
+                continue;
+            }
+            let exact = a_of([fit.alpha1[q / 9], fit.alpha2[q % 9]]);
+            for r in 0..3 {
+                for k in 0..2 {
+                    assert!(
+                        (node.a[r][k] - exact[r][k]).abs() < 1e-6,
+                        "node {q} A[{r}][{k}] {} vs {}",
+                        node.a[r][k],
+                        exact[r][k]
+                    );
+                }
+            }
+            assert!(
+                (node.gradient[2][1][0] - 0.2).abs() < 1e-5,
+                "{:?}",
+                node.gradient
+            );
+        }
+        // The prediction is −A α̇ at any supported shape.
+        let (xi, sd) = model.predict([0.5, -0.3], [1.0, 2.0]);
+        let a = a_of([0.5, -0.3]);
+        for r in 0..3 {
+            assert!((xi[r] + a[r][0] + 2.0 * a[r][1]).abs() < 1e-6);
+            assert!(sd[r] < 1e-6);
+        }
+    }
+
+    #[test]
+    fn samples_record_runs() {
+        let mut s = Samples::default();
+        s.push([0.0; 2], [1.0, 0.0], [0.0; 3]);
+        s.push([0.1, 0.0], [1.0, 0.0], [0.0; 3]);
+        s.break_run();
+        s.push([0.2, 0.0], [1.0, 0.0], [0.0; 3]);
+        assert_eq!(s.segment, vec![0, 0, 1]);
+        assert!(s.consecutive(0) && !s.consecutive(1) && !s.consecutive(2));
+    }
+
+    #[test]
+    fn serially_correlated_residuals_inflate_the_variance() {
+        // Residuals constant over runs of 10 (perfectly correlated): f = 10; alternating: f = 1.
+        let mut s = Samples::default();
+        for i in 0..100 {
+            if i % 10 == 0 {
+                s.break_run();
+            }
+            s.push([i as f64, 0.0], [1.0, 0.0], [0.0; 3]);
+        }
+        let order: Vec<usize> = (0..100).collect();
+        let e: Vec<[f64; 3]> = (0..100)
+            .map(|i| {
+                let c = if (i / 10) % 2 == 0 { 1.0 } else { -1.0 };
+                let alt = if i % 2 == 0 { 1.0 } else { -1.0 };
+                [c, alt, 0.0]
+            })
+            .collect();
+        let f = hac_inflation(&s, &order, &e);
+        assert!((f[0] - 10.0).abs() < 1e-12, "{f:?}");
+        assert_eq!(f[1], 1.0);
+        assert_eq!(f[2], 1.0);
     }
 
     #[test]

@@ -263,6 +263,7 @@ fn settings_from_py(d: &Bound<'_, PyDict>) -> PyResult<EmpiricalSettings> {
         max_radius: get(d, "max_radius")?,
         neighbourhood,
         max_condition: get(d, "max_condition")?,
+        ..Default::default()
     })
 }
 
@@ -392,6 +393,9 @@ impl PyEmpiricalConnection {
                         .map(|r| [0, 1].map(|c| [g[[i, j, r, c, 0]], g[[i, j, r, c, 1]]])),
                     stderr: [0, 1, 2].map(|r| [se[[i, j, r, 0]], se[[i, j, r, 1]]]),
                     residual_rms: [0, 1, 2].map(|r| rr[[i, j, r]]),
+                    // Not part of the pickled state.
+                    n_eff: [f64::NAN; 3],
+                    ccf_stderr: [f64::NAN; 3],
                     k: usize::try_from(k[[i, j]])
                         .map_err(|e| PyValueError::new_err(e.to_string()))?,
                     radius: radius[[i, j]],
