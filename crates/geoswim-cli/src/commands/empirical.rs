@@ -6,7 +6,8 @@ use anyhow::{Context, Result, bail};
 use clap::Args;
 use geoswim_core::System;
 use geoswim_datadriven::empirical::{
-    EmpiricalConnection, EmpiricalSettings, Neighbourhood, Samples, Support, fit_empirical,
+    EmpiricalConnection, EmpiricalSettings, Neighbourhood, Samples, SmoothConnection,
+    SmoothSettings, Support, fit_empirical, fit_empirical_smooth,
 };
 use geoswim_datadriven::rig::Rig;
 use geoswim_datadriven::trial::{Trial, TrialOptions, load_trial};
@@ -17,12 +18,14 @@ use crate::npz::NpzWriter;
 use crate::plot;
 use crate::system_args::{SystemArgs, parse_list};
 
-/// Regress the local connection from motion-capture logs (rcond-adaptive kNN, PHYSICS.md §5).
+/// Regress the local connection from motion-capture logs (PHYSICS.md §5, docs/empirical.md).
 ///
-/// Each grid node gets A from the six-term regression of the body velocity on the shape
-/// velocity over its neighbourhood; nodes without enough independent samples are masked.
-/// With --system the model's A and CCF are drawn beside the empirical ones; with --holdout
-/// the fit predicts another log's body velocity.
+/// The default estimator (smooth) fits A(α) as tensor-product cubic splines with a roughness
+/// penalty chosen by blocked cross-validation; the rcond-adaptive kNN six-term regression is
+/// reported beside it (`*_knn` arrays). Nodes without enough independent samples are masked.
+/// Standard errors include the serial correlation of neighbouring frames. With --system the
+/// model's A and CCF are drawn beside the empirical ones; with --holdout the fit predicts
+/// another log's body velocity with ±2σ prediction intervals.
 #[derive(Debug, Args)]
 pub struct EmpiricalCommand {
     /// Logs to fit (geoswim MCAP, or any format `geoswim convert` reads).
@@ -43,8 +46,9 @@ pub struct EmpiricalCommand {
     /// Largest neighbourhood radius (default: the grid spacing).
     #[arg(long)]
     max_radius: Option<f64>,
-    /// knn (rcond-adaptive, default) or window (the reference program's fixed square window).
-    #[arg(long, default_value = "knn")]
+    /// smooth (penalised splines, default; kNN reported beside it), knn (rcond-adaptive) or
+    /// window (the reference program's fixed square window).
+    #[arg(long, default_value = "smooth")]
     method: String,
     /// Rig file overriding the logs' `geoswim.rig` records.
     #[arg(long, value_name = "FILE.toml")]
@@ -80,9 +84,9 @@ impl EmpiricalCommand {
             }
         };
         let neighbourhood = match self.method.as_str() {
-            "knn" => Neighbourhood::AdaptiveKnn,
+            "knn" | "smooth" => Neighbourhood::AdaptiveKnn,
             "window" => Neighbourhood::SquareWindow { factor: 0.9 },
-            other => bail!("--method takes knn or window, not '{other}'"),
+            other => bail!("--method takes smooth, knn or window, not '{other}'"),
         };
         Ok(EmpiricalSettings {
             grid: self.grid,
@@ -107,9 +111,10 @@ impl EmpiricalCommand {
             None => None,
         };
         let spinner = crate::progress::spinner("loading the logs and fitting the connection");
-        let summary = empirical_to_dir(
+        let summary = empirical_to_dir_with(
             &self.data,
             &settings,
+            self.method == "smooth",
             rig,
             system.as_ref(),
             self.holdout.as_deref(),
@@ -135,10 +140,24 @@ impl EmpiricalCommand {
 /// Fits the empirical connection to the logs `data` with `settings` and writes
 /// `empirical.npz`, `empirical.json` and the plots into `out`; with `system`, the model's
 /// fields and a comparison; with `holdout`, the prediction of that log's body velocity.
-/// `rig` overrides the logs' rig records. Returns the summary (`empirical.json`).
+/// `rig` overrides the logs' rig records. The smooth estimator gives the fields, the kNN one
+/// (`settings`) is reported beside it. Returns the summary (`empirical.json`).
 pub fn empirical_to_dir(
     data: &[PathBuf],
     settings: &EmpiricalSettings,
+    rig: Option<Rig>,
+    system: Option<&System>,
+    holdout_log: Option<&Path>,
+    out: &Path,
+) -> Result<Value> {
+    empirical_to_dir_with(data, settings, true, rig, system, holdout_log, out)
+}
+
+/// [`empirical_to_dir`], with the smooth estimator (`smooth`) or only the local one of `settings`.
+pub fn empirical_to_dir_with(
+    data: &[PathBuf],
+    settings: &EmpiricalSettings,
+    smooth: bool,
     rig: Option<Rig>,
     system: Option<&System>,
     holdout_log: Option<&Path>,
@@ -156,20 +175,51 @@ pub fn empirical_to_dir(
         .map(|p| load_trial(p, &options).with_context(|| format!("loading {}", p.display())))
         .collect::<Result<_>>()?;
     let samples = Samples::from_motions(trials.iter().map(|t| &t.motion))?;
-    let fit = fit_empirical(&samples, settings)?;
+    let local = fit_empirical(&samples, settings)?;
+    let smooth_fit = if smooth {
+        Some(fit_empirical_smooth(
+            &samples,
+            settings,
+            &SmoothSettings::default(),
+        )?)
+    } else {
+        None
+    };
+    let (fit, knn, model) = match &smooth_fit {
+        Some((grid, model)) => (grid, Some(&local), Some(model)),
+        None => (&local, None, None),
+    };
     std::fs::create_dir_all(out)
         .with_context(|| format!("cannot create output directory {}", out.display()))?;
-    let mut summary = summary_json(&fit, &trials);
-    write_npz(&fit, system, &out.join("empirical.npz"))?;
+    let mut summary = summary_json(fit, &trials);
+    summary["estimator"] = json!(if smooth {
+        "smooth"
+    } else {
+        summary["settings"]["method"].as_str().unwrap_or("knn")
+    });
+    if let (Some(k), Some(m)) = (knn, model) {
+        summary["smooth"] = json!({
+            "segments": m.settings.segments, "folds": m.settings.folds,
+            "block_frames": m.settings.block_frames, "blocks": m.n_blocks,
+            "lambda": m.lambda, "cv_mse": m.cv_mse, "residual_rms": m.residual_rms,
+            "variance_inflation": m.inflation,
+        });
+        summary["knn"] =
+            json!({"supported": k.n_supported(), "min_effective": k.settings.min_effective});
+    }
+    write_npz(fit, knn, system, &out.join("empirical.npz"))?;
     let mut files = vec!["empirical.npz".to_string(), "empirical.json".to_string()];
-    files.extend(draw(&fit, &samples, system, out)?);
+    files.extend(draw(fit, &samples, system, out)?);
     if let Some(s) = system {
-        summary["model_comparison"] = compare(&fit, s)?;
+        summary["model_comparison"] = compare(fit, s)?;
+        if let Some(k) = knn {
+            summary["model_comparison_knn"] = compare(k, s)?;
+        }
     }
     if let Some(h) = holdout_log {
         let trial = load_trial(h, &options)
             .with_context(|| format!("loading the held-out log {}", h.display()))?;
-        let (value, names) = holdout(&fit, &trial, out)?;
+        let (value, names) = holdout(fit, model, &trial, out)?;
         summary["holdout"] = value;
         files.extend(names);
     }
@@ -201,53 +251,76 @@ fn summary_json(fit: &EmpiricalConnection, trials: &[Trial]) -> Value {
     })
 }
 
-fn write_npz(fit: &EmpiricalConnection, system: Option<&System>, path: &Path) -> Result<()> {
+fn write_npz(
+    fit: &EmpiricalConnection,
+    knn: Option<&EmpiricalConnection>,
+    system: Option<&System>,
+    path: &Path,
+) -> Result<()> {
     let n1 = fit.alpha1.len();
     let n2 = fit.alpha2.len();
     let mut npz = NpzWriter::new();
     npz.add("alpha1", &[n1], &fit.alpha1)?;
     npz.add("alpha2", &[n2], &fit.alpha2)?;
-    let flat = |f: &dyn Fn(&geoswim_datadriven::empirical::NodeFit) -> Vec<f64>| -> Vec<f64> {
-        fit.nodes.iter().flat_map(f).collect()
-    };
-    npz.add(
-        "A",
-        &[n1, n2, 3, 2],
-        &flat(&|n| n.a.iter().flatten().copied().collect()),
-    )?;
-    npz.add_bool(
-        "supported",
-        &[n1, n2],
-        &fit.nodes
-            .iter()
-            .map(|n| n.support == Support::Supported)
-            .collect::<Vec<_>>(),
-    )?;
-    npz.add("k", &[n1, n2], &flat(&|n| vec![n.k as f64]))?;
-    npz.add("radius", &[n1, n2], &flat(&|n| vec![n.radius]))?;
-    npz.add("rcond", &[n1, n2], &flat(&|n| vec![n.rcond]))?;
-    npz.add(
-        "stderr",
-        &[n1, n2, 3, 2],
-        &flat(&|n| n.stderr.iter().flatten().copied().collect()),
-    )?;
-    npz.add(
-        "residual_rms",
-        &[n1, n2, 3],
-        &flat(&|n| n.residual_rms.to_vec()),
-    )?;
-    npz.add(
-        "gradient",
-        &[n1, n2, 3, 2, 2],
-        &flat(&|n| n.gradient.iter().flatten().flatten().copied().collect()),
-    )?;
-    npz.add("ccf", &[n1, n2, 3], &flat(&|n| n.ccf().to_vec()))?;
+    add_fields(&mut npz, fit, "")?;
+    if let Some(k) = knn {
+        add_fields(&mut npz, k, "_knn")?;
+    }
     if let Some(s) = system {
         let (a, d) = model_fields(fit, s)?;
         npz.add("A_model", &[n1, n2, 3, 2], &a)?;
         npz.add("ccf_model", &[n1, n2, 3], &d)?;
     }
     npz.write(path)
+}
+
+/// The per-node arrays of one estimator, names ending in `suffix`.
+fn add_fields(npz: &mut NpzWriter, fit: &EmpiricalConnection, suffix: &str) -> Result<()> {
+    let n1 = fit.alpha1.len();
+    let n2 = fit.alpha2.len();
+    let name = |s: &str| format!("{s}{suffix}");
+    let flat = |f: &dyn Fn(&geoswim_datadriven::empirical::NodeFit) -> Vec<f64>| -> Vec<f64> {
+        fit.nodes.iter().flat_map(f).collect()
+    };
+    npz.add(
+        &name("A"),
+        &[n1, n2, 3, 2],
+        &flat(&|n| n.a.iter().flatten().copied().collect()),
+    )?;
+    npz.add_bool(
+        &name("supported"),
+        &[n1, n2],
+        &fit.nodes
+            .iter()
+            .map(|n| n.support == Support::Supported)
+            .collect::<Vec<_>>(),
+    )?;
+    npz.add(&name("k"), &[n1, n2], &flat(&|n| vec![n.k as f64]))?;
+    npz.add(&name("radius"), &[n1, n2], &flat(&|n| vec![n.radius]))?;
+    npz.add(&name("rcond"), &[n1, n2], &flat(&|n| vec![n.rcond]))?;
+    npz.add(
+        &name("stderr"),
+        &[n1, n2, 3, 2],
+        &flat(&|n| n.stderr.iter().flatten().copied().collect()),
+    )?;
+    npz.add(
+        &name("residual_rms"),
+        &[n1, n2, 3],
+        &flat(&|n| n.residual_rms.to_vec()),
+    )?;
+    npz.add(
+        &name("gradient"),
+        &[n1, n2, 3, 2, 2],
+        &flat(&|n| n.gradient.iter().flatten().flatten().copied().collect()),
+    )?;
+    npz.add(&name("ccf"), &[n1, n2, 3], &flat(&|n| n.ccf().to_vec()))?;
+    npz.add(
+        &name("ccf_stderr"),
+        &[n1, n2, 3],
+        &flat(&|n| n.ccf_stderr.to_vec()),
+    )?;
+    npz.add(&name("n_eff"), &[n1, n2, 3], &flat(&|n| n.n_eff.to_vec()))?;
+    Ok(())
 }
 
 /// The model's A (N×N×3×2) and CCF (N×N×3) on the fit's nodes.
@@ -272,7 +345,14 @@ fn model_fields(fit: &EmpiricalConnection, system: &System) -> Result<(Vec<f64>,
 fn compare(fit: &EmpiricalConnection, system: &System) -> Result<Value> {
     let (a, _) = model_fields(fit, system)?;
     let max_a = a.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+    let mut row_max = [0.0f64; 3];
+    for (q, v) in a.iter().enumerate() {
+        let r = (q % 6) / 2;
+        row_max[r] = row_max[r].max(v.abs());
+    }
     let (mut max_err, mut se, mut n) = (0.0f64, 0.0, 0usize);
+    let mut rel: [Vec<f64>; 3] = Default::default();
+    let mut inside = [0usize; 3];
     for (q, node) in fit.nodes.iter().enumerate() {
         if node.support != Support::Supported {
             continue;
@@ -283,15 +363,33 @@ fn compare(fit: &EmpiricalConnection, system: &System) -> Result<Value> {
                 max_err = max_err.max(e.abs());
                 se += e * e;
                 n += 1;
+                rel[r].push(e.abs() / row_max[r]);
+                if e.abs() <= 2.0 * node.stderr[r][c] {
+                    inside[r] += 1;
+                }
             }
         }
     }
+    let median = |v: &mut Vec<f64>| -> f64 {
+        v.sort_by(f64::total_cmp);
+        if v.is_empty() {
+            f64::NAN
+        } else {
+            v[v.len() / 2]
+        }
+    };
+    let medians: Vec<f64> = rel.iter_mut().map(median).collect();
+    let coverage: Vec<f64> = (0..3)
+        .map(|r| inside[r] as f64 / rel[r].len().max(1) as f64)
+        .collect();
     Ok(json!({
         "system": system.name(),
         "max_abs_A_model": max_a,
         "max_error": max_err,
         "rms_error": if n > 0 { (se / n as f64).sqrt() } else { f64::NAN },
         "max_error_relative": max_err / max_a,
+        "median_error_relative_to_row_max": medians,
+        "coverage_2se": coverage,
     }))
 }
 
@@ -460,27 +558,70 @@ fn draw(
     Ok(files)
 }
 
-fn holdout(fit: &EmpiricalConnection, trial: &Trial, dir: &Path) -> Result<(Value, Vec<String>)> {
+/// The held-out log's body velocity against −A(α) α̇ with ±2σ prediction intervals,
+/// σ² = (standard error of the mean prediction)² + (residual RMS)², both inflated for nothing
+/// else; frames outside the support (or unusable) are gaps.
+fn holdout(
+    fit: &EmpiricalConnection,
+    smooth: Option<&SmoothConnection>,
+    trial: &Trial,
+    dir: &Path,
+) -> Result<(Value, Vec<String>)> {
     let m = &trial.motion;
     let times = m.times_s();
+    let gap = [f64::NAN, f64::NAN];
     let mut meas: [Vec<[f64; 2]>; 3] = Default::default();
     let mut pred: [Vec<[f64; 2]>; 3] = Default::default();
+    let mut lower: [Vec<[f64; 2]>; 3] = Default::default();
+    let mut upper: [Vec<[f64; 2]>; 3] = Default::default();
     let (mut se, mut ss, mut n) = ([0.0; 3], [0.0; 3], 0usize);
+    let mut covered = [0usize; 3];
     for k in 0..m.len() {
         if !m.usable(k) {
+            for c in 0..3 {
+                meas[c].push(gap);
+                pred[c].push(gap);
+                lower[c].push(gap);
+                upper[c].push(gap);
+            }
             continue;
         }
         let a = m.alpha_at(k);
         let d = m.alpha_dot_at(k);
-        let Some(p) = fit.predict([a[0], a[1]], [d[0], d[1]]) else {
-            continue;
-        };
         let y = m.body_velocity_model(k);
         for c in 0..3 {
             meas[c].push([times[k], y[c]]);
+        }
+        let inside = fit.predict([a[0], a[1]], [d[0], d[1]]);
+        let p = match (inside, smooth) {
+            (None, _) => None,
+            (Some(_), Some(s)) => Some(s.predict([a[0], a[1]], [d[0], d[1]])),
+            (Some(p), None) => {
+                // The local fit: the residual RMS of the nearest node as the spread.
+                let sd = fit
+                    .connection_at([a[0], a[1]])
+                    .map(|_| nearest_residual(fit, [a[0], a[1]]))
+                    .unwrap_or([f64::NAN; 3]);
+                Some((p, sd))
+            }
+        };
+        let Some((p, sd)) = p else {
+            for c in 0..3 {
+                pred[c].push(gap);
+                lower[c].push(gap);
+                upper[c].push(gap);
+            }
+            continue;
+        };
+        for c in 0..3 {
             pred[c].push([times[k], p[c]]);
+            lower[c].push([times[k], p[c] - 2.0 * sd[c]]);
+            upper[c].push([times[k], p[c] + 2.0 * sd[c]]);
             se[c] += (p[c] - y[c]).powi(2);
             ss[c] += y[c] * y[c];
+            if (p[c] - y[c]).abs() <= 2.0 * sd[c] {
+                covered[c] += 1;
+            }
         }
         n += 1;
     }
@@ -490,6 +631,7 @@ fn holdout(fit: &EmpiricalConnection, trial: &Trial, dir: &Path) -> Result<(Valu
             trial.path.display()
         );
     }
+    let coverage: Vec<f64> = covered.iter().map(|&c| c as f64 / n as f64).collect();
     let rmse: Vec<f64> = se.iter().map(|s| (s / n as f64).sqrt()).collect();
     let rel: Vec<f64> = (0..3).map(|c| (se[c] / ss[c]).sqrt()).collect();
     let mut files = Vec::new();
@@ -504,7 +646,17 @@ fn holdout(fit: &EmpiricalConnection, trial: &Trial, dir: &Path) -> Result<(Valu
                 },
                 plot::Series {
                     points: pred[c].clone(),
-                    label: "predicted −A(α) α̇".into(),
+                    label: "predicted −A(α) α̇ (gaps: outside the support)".into(),
+                    markers: false,
+                },
+                plot::Series {
+                    points: lower[c].clone(),
+                    label: "±2σ prediction interval".into(),
+                    markers: false,
+                },
+                plot::Series {
+                    points: upper[c].clone(),
+                    label: String::new(),
                     markers: false,
                 },
             ],
@@ -523,7 +675,19 @@ fn holdout(fit: &EmpiricalConnection, trial: &Trial, dir: &Path) -> Result<(Valu
         files.push(name);
     }
     Ok((
-        json!({"path": trial.path, "frames_predicted": n, "frames": m.len(), "rmse": rmse, "rmse_relative": rel}),
+        json!({"path": trial.path, "frames_predicted": n, "frames": m.len(), "rmse": rmse, "rmse_relative": rel,
+               "interval_coverage_2sigma": coverage}),
         files,
     ))
+}
+
+/// The residual RMS of the node nearest to α.
+fn nearest_residual(fit: &EmpiricalConnection, alpha: [f64; 2]) -> [f64; 3] {
+    let near = |axis: &[f64], x: f64| -> usize {
+        (0..axis.len())
+            .min_by(|&i, &j| (axis[i] - x).abs().total_cmp(&(axis[j] - x).abs()))
+            .unwrap_or(0)
+    };
+    fit.node(near(&fit.alpha1, alpha[0]), near(&fit.alpha2, alpha[1]))
+        .residual_rms
 }
