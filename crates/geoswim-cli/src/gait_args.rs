@@ -217,7 +217,7 @@ mod tests {
             axes: [1.0, 0.5],
             tilt,
         };
-        let e = check_tilt(&g(45.0)).unwrap_err().to_string();
+        let e = check_tilt(&g(45.0)).expect_err("degrees").to_string();
         assert!(e.contains("radians") && e.contains("0.785398"), "{e}");
         assert!(check_tilt(&g(-45.0)).is_err());
         assert!(check_tilt(&g(std::f64::consts::FRAC_PI_4)).is_ok());

@@ -43,7 +43,6 @@ pub fn config_from(d: &Bound<'_, PyDict>) -> PyResult<SweepConfig> {
         window: window_from(d)?,
         drag_ratio: match d.get_item("drag_ratio")? {
             Some(v) if !v.is_none() => Some(v.extract::<f64>().map_err(|e| {
-                let e: PyErr = e.into();
                 PyValueError::new_err(format!("sweep configuration 'drag_ratio': {e}"))
             })?),
             _ => None,

@@ -77,10 +77,8 @@ pub fn decode_all(ty: &CompiledType, msg: &[u8]) {
         let mut sink = Count::default();
         let r = plan.run(msg, &mut sink);
         std::hint::black_box(sink.0);
-        if generic.is_ok() {
-            if let Err(e) = &r {
-                panic!("decode_value accepts the message but a plan refuses it: {e}");
-            }
+        if let (Ok(_), Err(e)) = (&generic, &r) {
+            panic!("decode_value accepts the message but a plan refuses it: {e}");
         }
     }
     std::hint::black_box(&generic);
