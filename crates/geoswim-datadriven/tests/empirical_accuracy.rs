@@ -27,7 +27,7 @@ fn nominal() -> System {
 
 fn fixture(id: &str, log: &str) -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR"))
-        .join("../../tests/fixtures/independent")
+        .join("../../tests/fixtures/independent/data")
         .join(id)
         .join(log)
 }

@@ -338,7 +338,9 @@ mod tests {
     fn default_out_only_inside_a_checkout() {
         let dir = std::env::temp_dir().join(format!("geoswim-man-{}", std::process::id()));
         std::fs::create_dir_all(&dir).expect("tmp");
-        let e = default_out(&dir).expect_err("outside a checkout").to_string();
+        let e = default_out(&dir)
+            .expect_err("outside a checkout")
+            .to_string();
         assert!(
             e.contains("--out FILE") && e.contains("not a geoswim checkout"),
             "{e}"
