@@ -101,10 +101,11 @@ fn cdr_regressions_replay_with_their_fixed_outcome() {
             "schema_check_exponential.bin" => {
                 assert_eq!(got, CdrOutcome::Decoded, "{name}")
             }
-            // `uint8[0] x` is refused by the parser (it once made the plan refuse what
-            // decode_value accepted); the refusal names the zero-size array.
+            // `uint8[0] x` is refused (by the parser, or when the nested type is compiled; it
+            // once made the plan refuse what decode_value accepted); the refusal names the
+            // zero-size array.
             "zero_size_fixed_array.bin" => match &got {
-                CdrOutcome::SchemaRefused(m) => {
+                CdrOutcome::SchemaRefused(m) | CdrOutcome::CompileRefused(m) => {
                     assert!(
                         m.contains("[0]") && m.contains("positive size"),
                         "{name}: {m}"
