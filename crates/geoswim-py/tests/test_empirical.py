@@ -36,8 +36,9 @@ def fit(lawnmower: Path) -> geoswim.EmpiricalResult:
 
 def test_empirical_equals_cli_npz(tmp_path: Path, geoswim_cli: Any, lawnmower: Path,
                                   fit: geoswim.EmpiricalResult) -> None:
-    summary = geoswim_cli("empirical", "--data", str(lawnmower), "--grid", "9",
-                          "--out", str(tmp_path / "cli"), "--json")
+    # the CLI's default is the smooth fit; Python's empirical() is the kNN
+    summary = geoswim_cli("empirical", "--method", "knn", "--data", str(lawnmower),
+                          "--grid", "9", "--out", str(tmp_path / "cli"), "--json")
     npz = np.load(tmp_path / "cli" / "empirical.npz")
     arrays = fit.arrays()
     for key in NPZ_KEYS:

@@ -218,6 +218,8 @@ class EmpiricalResult:
         ``units``, ``logs``, ``samples``, ``grid``, ``settings``, ``supported``, ``unsupported``."""
         d = dict(self._native.summary())
         d["logs"] = [dict(log) for log in self.logs]
+        # Python's empirical() is the rcond-adaptive kNN (the CLI's `--method knn`)
+        d.setdefault("estimator", "knn")
         return d
 
     def arrays(self) -> Dict[str, Any]:
