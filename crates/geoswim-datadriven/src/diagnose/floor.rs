@@ -37,7 +37,8 @@ pub struct NoiseFloor {
     pub tau_frames: f64,
 }
 
-fn centre_weight(sg: &SavitzkyGolay) -> f64 {
+/// The smoother's weight w₀ on the centre sample.
+pub(crate) fn centre_weight(sg: &SavitzkyGolay) -> f64 {
     let n = 2 * sg.half_window + 1;
     let t: Vec<f64> = (0..n).map(|k| k as f64).collect();
     let mut delta = vec![0.0; n];

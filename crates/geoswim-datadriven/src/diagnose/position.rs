@@ -14,7 +14,6 @@
 //! ([`super::fit`]).
 
 use geoswim_core::{SystemSpec, se2};
-use nalgebra::Vector3;
 
 use super::effects::{Augmented, Effect};
 use super::fit;
@@ -290,15 +289,6 @@ pub fn fit_bounds(surrogates: &[&Surrogate], nominal: &SystemSpec) -> Vec<(f64, 
         .iter()
         .flat_map(|s| search_range(s.effect(), nominal))
         .collect()
-}
-
-/// Residual vector helper for callers holding a prediction (checks lengths).
-pub fn weighted(w: &Window, p: &[f64; 3]) -> Vector3<f64> {
-    Vector3::new(
-        (w.measured[0] - p[0]) / w.sigma[0],
-        (w.measured[1] - p[1]) / w.sigma[1],
-        (w.measured[2] - p[2]) / w.sigma[2],
-    )
 }
 
 #[cfg(test)]

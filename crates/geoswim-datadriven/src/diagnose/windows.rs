@@ -135,18 +135,12 @@ fn robust_var(v: &mut [f64]) -> f64 {
 /// and of the smoothed orientation alone.
 fn noise_of(trial: &Trial, nominal: &System, sg: &SavitzkyGolay) -> Result<([f64; 3], f64)> {
     let m = &trial.motion;
-    let w0 = {
-        let n = 2 * sg.half_window + 1;
-        let t: Vec<f64> = (0..n).map(|k| k as f64).collect();
-        let mut delta = vec![0.0; n];
-        delta[sg.half_window] = 1.0;
-        sg.apply(&t, &delta)[sg.half_window].value
-    };
+    let w0 = super::floor::centre_weight(sg);
     let Some(markers) = &trial.markers else {
         // A state log has no raw samples: no estimate of the noise of its poses (taken small).
         return Ok(([1e-8; 3], 1e-8));
     };
-    let extractor = ShapeExtractor::new(&trial.rig, markers, geoswim_core::BaseFrame::Center)?;
+    let extractor = ShapeExtractor::new(&trial.rig, markers, nominal.spec().base_frame)?;
     let raw = extractor.all_frames(markers);
     let l = m.body_length_m;
     let ns = m.n_shape;
