@@ -89,6 +89,29 @@ pub struct SynthSettings {
     pub marker_offset: [f64; 3],
     /// Physics outside the library.
     pub decoy: Decoy,
+    /// When set, dropout lengths are uniform on `[lo, hi]` frames instead of geometric with
+    /// mean `dropout_mean_frames` (a marker hidden for 1–30 frames, as real rigs are).
+    pub dropout_lengths: Option<(usize, usize)>,
+    /// Probability per frame that the recorder loses whole frames (every marker): those
+    /// frames are absent from the output and its `frame_numbers` skip them.
+    pub frame_loss_rate: f64,
+    /// Mean length of a whole-frame loss, frames (geometric).
+    pub frame_loss_mean_frames: f64,
+    /// Positions stored as `f32` (as most capture software writes them), then widened.
+    pub float32: bool,
+    /// Rig calibration errors: marker i really sits at `marker_s[i] + marker_s_error_m[i] /
+    /// body_length_m` along the backbone, while the rig file keeps the nominal `marker_s`.
+    /// Empty: no error; otherwise one entry per marker (metres).
+    pub marker_s_error_m: Vec<f64>,
+    /// Seconds at rest (shape held, body still) before the gait starts and after it ends.
+    pub rest_s: f64,
+    /// Seconds over which the gait speeds up from rest and slows down to rest (a cosine
+    /// ramp of the gait speed; 0: the gait starts at full speed).
+    pub ramp_s: f64,
+    /// Relative variation ε of the gait speed (0 ≤ ε < 1): the gait phase advances at
+    /// (1 + ε cos(2π m / P_v)) / T, P_v ≈ 1.7 T chosen so the recording still ends at the
+    /// gait's end.
+    pub speed_variation: f64,
 }
 
 impl SynthSettings {
@@ -109,6 +132,28 @@ impl SynthSettings {
             seed: 1,
             marker_offset: [0.0; 3],
             decoy: Decoy::None,
+            dropout_lengths: None,
+            frame_loss_rate: 0.0,
+            frame_loss_mean_frames: 2.0,
+            float32: false,
+            marker_s_error_m: Vec::new(),
+            rest_s: 0.0,
+            ramp_s: 0.0,
+            speed_variation: 0.0,
+        }
+    }
+
+    /// The clock of the gait: real time t ↦ gait time.
+    fn time_warp(&self) -> TimeWarp {
+        let motion = self.periods * self.period_s;
+        let n_var = (motion / (1.7 * self.period_s)).round().max(1.0);
+        TimeWarp {
+            period: self.period_s,
+            motion,
+            rest: self.rest_s,
+            ramp: self.ramp_s,
+            eps: self.speed_variation,
+            var_period: motion / n_var,
         }
     }
 
@@ -131,8 +176,60 @@ impl SynthSettings {
         pos("periods", self.periods)?;
         pos("rate_hz", self.rate_hz)?;
         pos("dropout_mean_frames", self.dropout_mean_frames)?;
+        pos("frame_loss_mean_frames", self.frame_loss_mean_frames)?;
         nonneg("noise_m", self.noise_m)?;
         nonneg("jitter_s", self.jitter_s)?;
+        nonneg("rest_s", self.rest_s)?;
+        nonneg("ramp_s", self.ramp_s)?;
+        if !(0.0..1.0).contains(&self.frame_loss_rate) {
+            return Err(Error::invalid(
+                "frame_loss_rate",
+                format!("must be in [0, 1), got {}", self.frame_loss_rate),
+            ));
+        }
+        if !(0.0..1.0).contains(&self.speed_variation) {
+            return Err(Error::invalid(
+                "speed_variation",
+                format!(
+                    "must be in [0, 1) (the gait must not stop or run backwards), got {}",
+                    self.speed_variation
+                ),
+            ));
+        }
+        if 2.0 * self.ramp_s > self.periods * self.period_s + self.ramp_s {
+            return Err(Error::invalid(
+                "ramp_s",
+                format!(
+                    "{} s ramps do not fit a {} s gait",
+                    self.ramp_s,
+                    self.periods * self.period_s
+                ),
+            ));
+        }
+        if let Some((lo, hi)) = self.dropout_lengths
+            && (lo == 0 || hi < lo)
+        {
+            return Err(Error::invalid(
+                "dropout_lengths",
+                format!("must be 1 ≤ lo ≤ hi, got [{lo}, {hi}]"),
+            ));
+        }
+        let n_markers: usize = self.rig.actuators.iter().map(|a| a.marker_s.len()).sum();
+        if !self.marker_s_error_m.is_empty() && self.marker_s_error_m.len() != n_markers {
+            return Err(Error::invalid(
+                "marker_s_error_m",
+                format!(
+                    "{} entries for a rig of {n_markers} markers",
+                    self.marker_s_error_m.len()
+                ),
+            ));
+        }
+        if let Some(e) = self.marker_s_error_m.iter().find(|e| !e.is_finite()) {
+            return Err(Error::invalid(
+                "marker_s_error_m",
+                format!("must be finite, got {e}"),
+            ));
+        }
         if !(0.0..1.0).contains(&self.dropout_rate) {
             return Err(Error::invalid(
                 "dropout_rate",
@@ -158,8 +255,64 @@ impl SynthSettings {
 pub struct SynthOutput {
     /// The markers as the recorder would give them (noise, gaps, jittered stamps).
     pub markers: MarkerTrajectories,
-    /// The true state at each frame's true instant (stamps are the true times).
+    /// The true state at each frame's true instant (stamps are the true times), for every
+    /// frame captured, including those lost by the recorder (join on `frame_number`).
     pub truth: Vec<SwimmerState>,
+}
+
+/// The gait clock: real time t (s) ↦ gait time u (periods) and du/dt.
+///
+/// With t′ = t − rest and a cosine ramp of length R, the motion time is
+/// m(t′) = (t′ − (R/π) sin(π t′/R)) / 2 on the ramp up (dm/dt = (1 − cos(π t′/R)) / 2),
+/// R/2 + (t′ − R) at full speed, and symmetrically on the ramp down; it runs from 0 to
+/// the gait's length P·T over a recording of 2·rest + R + P·T seconds. Then
+/// u = (m + ε (P_v / 2π) sin(2π m / P_v)) / T and du/dt = (dm/dt)(1 + ε cos(2π m / P_v)) / T.
+#[derive(Debug, Clone, Copy)]
+struct TimeWarp {
+    period: f64,
+    motion: f64,
+    rest: f64,
+    ramp: f64,
+    eps: f64,
+    var_period: f64,
+}
+
+impl TimeWarp {
+    /// Length of the recording, seconds.
+    fn duration(&self) -> f64 {
+        2.0 * self.rest + self.ramp + self.motion
+    }
+
+    /// (u, du/dt) at real time t.
+    fn phase(&self, t: f64) -> (f64, f64) {
+        let pi = std::f64::consts::PI;
+        let r = self.ramp;
+        let span = self.motion + r;
+        let tp = t - self.rest;
+        let (m, dm) = if tp <= 0.0 {
+            (0.0, 0.0)
+        } else if tp >= span {
+            (self.motion, 0.0)
+        } else if r > 0.0 && tp < r {
+            (
+                (tp - r / pi * (pi * tp / r).sin()) / 2.0,
+                (1.0 - (pi * tp / r).cos()) / 2.0,
+            )
+        } else if r > 0.0 && tp > span - r {
+            let q = span - tp;
+            (
+                self.motion - (q - r / pi * (pi * q / r).sin()) / 2.0,
+                (1.0 - (pi * q / r).cos()) / 2.0,
+            )
+        } else {
+            (tp - r / 2.0, 1.0)
+        };
+        let w = std::f64::consts::TAU / self.var_period;
+        (
+            (m + self.eps / w * (w * m).sin()) / self.period,
+            dm * (1.0 + self.eps * (w * m).cos()) / self.period,
+        )
+    }
 }
 
 /// Places points of the reference backbone in the system's base frame.
@@ -306,28 +459,39 @@ pub fn synthesize(system: &System, gait: &Gait, settings: &SynthSettings) -> Res
     }
     let renderer = BackboneRenderer::new(system);
     let scale = rig.body_length_m / system.spec().length;
-    let period = settings.period_s;
-    let n_frames = (settings.periods * period * settings.rate_hz).floor() as usize + 1;
+    let warp = settings.time_warp();
+    let n_frames = (warp.duration() * settings.rate_hz).floor() as usize + 1;
     let dt = 1.0 / settings.rate_hz;
     let labels = rig.marker_labels();
+    // Where the markers really are: the rig's marker_s plus the calibration error.
     let marker_u: Vec<f64> = rig
         .actuators
         .iter()
         .flat_map(|a| a.marker_s.iter().copied())
+        .enumerate()
+        .map(|(i, u)| {
+            u + settings.marker_s_error_m.get(i).copied().unwrap_or(0.0) / rig.body_length_m
+        })
         .collect();
     let extents = rig.actuator_extents();
+    // Shape and shape velocity (per second) at real time t.
+    let shape_at = |t: f64| -> (Vec<f64>, Vec<f64>) {
+        let (u, du) = warp.phase(t);
+        let (a, da) = gait.sample(u);
+        (a, da.iter().map(|d| d * du).collect())
+    };
 
     let xi_at = |t: f64| -> geoswim_core::Result<Vector3<f64>> {
-        let (a, da) = gait.sample(t / period);
+        let (a, da) = shape_at(t);
         let conn = system.connection(&a)?;
         let mut xi = Vector3::zeros();
         for i in 0..a.len() {
-            xi -= conn.column(i) * (da[i] / period);
+            xi -= conn.column(i) * da[i];
         }
         match settings.decoy {
             Decoy::None => {}
             Decoy::SpeedGain { k, reference } => {
-                let speed = da.iter().map(|d| (d / period).powi(2)).sum::<f64>().sqrt();
+                let speed = da.iter().map(|d| d.powi(2)).sum::<f64>().sqrt();
                 xi *= 1.0 + k * (speed / reference - 1.0);
             }
             Decoy::BodyDrift { velocity } => {
@@ -355,7 +519,8 @@ pub fn synthesize(system: &System, gait: &Gait, settings: &SynthSettings) -> Res
             let c = se2::coordinates(&g);
             theta_unwrapped += wrap(c.z - theta_unwrapped);
         }
-        let (alpha, dalpha) = gait.sample(t / period);
+        let (alpha, dalpha) = shape_at(t);
+        let (u_gait, _) = warp.phase(t);
         let frame_pose = renderer.base_frame(&alpha)?;
         let to_world = g * offset * frame_pose.inverse();
         for &u in &marker_u {
@@ -377,9 +542,9 @@ pub fn synthesize(system: &System, gait: &Gait, settings: &SynthSettings) -> Res
             pose: [scale * c.x, scale * c.y, theta_unwrapped],
             body_velocity: [scale * xi.x, scale * xi.y, xi.z],
             shape: alpha,
-            shape_velocity: dalpha.iter().map(|d| d / period).collect(),
+            shape_velocity: dalpha,
             arc_length,
-            gait_phase: (std::f64::consts::TAU * (t / period).rem_euclid(1.0)) as f32,
+            gait_phase: (std::f64::consts::TAU * u_gait.rem_euclid(1.0)) as f32,
             gait_id: 0,
             quality: 0,
         });
@@ -395,18 +560,43 @@ pub fn synthesize(system: &System, gait: &Gait, settings: &SynthSettings) -> Res
             }
         }
     }
+    if settings.float32 {
+        for p in positions.iter_mut() {
+            for c in p.iter_mut() {
+                *c = f64::from(*c as f32);
+            }
+        }
+    }
     if settings.dropout_rate > 0.0 {
         let p_end = 1.0 / settings.dropout_mean_frames.max(1.0);
         for m in 0..n_m {
-            let mut in_gap = false;
-            for k in 0..n_frames {
-                in_gap = if in_gap {
-                    rng.random::<f64>() >= p_end
-                } else {
-                    rng.random::<f64>() < settings.dropout_rate
-                };
-                if in_gap {
-                    positions[k * n_m + m] = [f64::NAN; 3];
+            match settings.dropout_lengths {
+                None => {
+                    let mut in_gap = false;
+                    for k in 0..n_frames {
+                        in_gap = if in_gap {
+                            rng.random::<f64>() >= p_end
+                        } else {
+                            rng.random::<f64>() < settings.dropout_rate
+                        };
+                        if in_gap {
+                            positions[k * n_m + m] = [f64::NAN; 3];
+                        }
+                    }
+                }
+                Some((lo, hi)) => {
+                    let mut k = 0;
+                    while k < n_frames {
+                        if rng.random::<f64>() < settings.dropout_rate {
+                            let len = rng.random_range(lo..=hi);
+                            for j in k..(k + len).min(n_frames) {
+                                positions[j * n_m + m] = [f64::NAN; 3];
+                            }
+                            k += len;
+                        } else {
+                            k += 1;
+                        }
+                    }
                 }
             }
         }
@@ -425,6 +615,33 @@ pub fn synthesize(system: &System, gait: &Gait, settings: &SynthSettings) -> Res
         };
         stamps_ns.push(((k as f64 * dt + jitter) * 1e9).round() as i64);
     }
+    // Whole-frame losses: the recorder never writes those frames (never the first or last).
+    let mut kept: Vec<bool> = vec![true; n_frames];
+    if settings.frame_loss_rate > 0.0 {
+        let p_end = 1.0 / settings.frame_loss_mean_frames.max(1.0);
+        let mut lost = false;
+        for keep in kept.iter_mut().take(n_frames.saturating_sub(1)).skip(1) {
+            lost = if lost {
+                rng.random::<f64>() >= p_end
+            } else {
+                rng.random::<f64>() < settings.frame_loss_rate
+            };
+            *keep = !lost;
+        }
+    }
+    let frame_numbers: Vec<u64> = (0..n_frames as u64).filter(|&k| kept[k as usize]).collect();
+    let stamps_ns: Vec<i64> = frame_numbers
+        .iter()
+        .map(|&k| stamps_ns[k as usize])
+        .collect();
+    let positions: Vec<[f64; 3]> = frame_numbers
+        .iter()
+        .flat_map(|&k| {
+            positions[k as usize * n_m..(k as usize + 1) * n_m]
+                .iter()
+                .copied()
+        })
+        .collect();
     let mut provenance = Provenance {
         source_format: "synth".into(),
         source_file: String::new(),
@@ -445,7 +662,7 @@ pub fn synthesize(system: &System, gait: &Gait, settings: &SynthSettings) -> Res
     let markers = MarkerTrajectories {
         labels,
         stamps_ns,
-        frame_numbers: (0..n_frames as u64).collect(),
+        frame_numbers,
         positions,
         labels_stable: true,
         nominal_rate_hz: Some(settings.rate_hz),
@@ -562,5 +779,153 @@ mod tests {
         assert!(dts.iter().all(|d| *d > 0.0));
         let mean_dt = dts.iter().sum::<f64>() / dts.len() as f64;
         assert!((mean_dt - 1.0 / 120.0).abs() < 1e-5);
+    }
+
+    #[test]
+    fn the_gait_clock_rests_ramps_and_varies_smoothly_and_ends_at_the_gaits_end() {
+        let mut settings = SynthSettings::new(Rig::piecewise_default(2, 0.22));
+        settings.period_s = 2.0;
+        settings.periods = 3.0;
+        settings.rest_s = 0.5;
+        settings.ramp_s = 0.8;
+        settings.speed_variation = 0.4;
+        let w = settings.time_warp();
+        assert!((w.duration() - (1.0 + 0.8 + 6.0)).abs() < 1e-12);
+        assert_eq!(w.phase(0.3), (0.0, 0.0));
+        let (u_end, du_end) = w.phase(w.duration());
+        assert!((u_end - 3.0).abs() < 1e-12 && du_end == 0.0, "{u_end}");
+        // du/dt is the derivative of u (central differences), and u never runs backwards.
+        let h = 1e-6;
+        let mut last = 0.0;
+        for k in 0..=780 {
+            let t = k as f64 * 0.01;
+            let (u, du) = w.phase(t);
+            let fd = (w.phase(t + h).0 - w.phase(t - h).0) / (2.0 * h);
+            assert!((du - fd).abs() < 1e-6, "t {t}: {du} vs {fd}");
+            assert!(u >= last - 1e-15 && du >= 0.0, "t {t}");
+            last = u;
+        }
+        // The speed really varies: between (1 − ε)/T and (1 + ε)/T at full speed.
+        let speeds: Vec<f64> = (150..650).map(|k| w.phase(k as f64 * 0.01).1).collect();
+        let (lo, hi) = speeds
+            .iter()
+            .fold((f64::MAX, f64::MIN), |(a, b), &v| (a.min(v), b.max(v)));
+        assert!(lo < 0.65 / 2.0 && hi > 1.35 / 2.0, "{lo} {hi}");
+    }
+
+    #[test]
+    fn resting_ramping_and_uneven_speed_leave_the_net_motion_of_the_gait_unchanged() {
+        // Drag-dominated motion is geometric: the displacement over a closed shape loop does not
+        // depend on how fast the loop is traversed, so the re-timed recording must end where the
+        // core's simulation of one period does.
+        let system = piecewise(0.05);
+        let gait = Gait::circle([0.5, -0.2], 2.0);
+        let mut settings = SynthSettings::new(Rig::piecewise_default(2, 1.0));
+        settings.periods = 1.0;
+        settings.rate_hz = 200.0;
+        settings.substeps = 4;
+        settings.rest_s = 0.3;
+        settings.ramp_s = 0.25;
+        settings.speed_variation = 0.5;
+        let out = synthesize(&system, &gait, &settings).expect("synth");
+        let last = out.truth.last().expect("frames");
+        let first = &out.truth[0];
+        let sim = system
+            .simulate(&gait, &Default::default())
+            .expect("simulate");
+        for k in 0..3 {
+            assert!(
+                (last.pose[k] - sim.displacement[k]).abs() < 1e-7,
+                "{k}: {:?} vs {}",
+                last.pose,
+                sim.displacement
+            );
+        }
+        // At rest at both ends: shape velocity and body velocity vanish.
+        for st in [first, last] {
+            assert!(st.shape_velocity.iter().all(|v| v.abs() < 1e-12));
+            assert!(st.body_velocity.iter().all(|v| v.abs() < 1e-12));
+        }
+        // 2 × 0.3 s rest + 0.25 s of ramps (each loses half its length) + 1 s of gait, 200 Hz.
+        assert!((370..=371).contains(&out.truth.len()), "{}", out.truth.len());
+    }
+
+    #[test]
+    fn lost_frames_skip_frame_numbers_and_positions_are_float32_when_asked() {
+        let system = piecewise(0.0);
+        let gait = Gait::circle([0.0, 0.0], 2.0);
+        let mut settings = SynthSettings::new(Rig::piecewise_default(2, 0.22));
+        let full = synthesize(&system, &gait, &settings).expect("full");
+        settings.frame_loss_rate = 0.02;
+        settings.frame_loss_mean_frames = 3.0;
+        settings.float32 = true;
+        let out = synthesize(&system, &gait, &settings).expect("lossy");
+        let m = &out.markers;
+        let n_m = m.labels.len();
+        assert_eq!(m.positions.len(), m.frame_numbers.len() * n_m);
+        assert_eq!(m.stamps_ns.len(), m.frame_numbers.len());
+        let lost = full.markers.frame_numbers.len() - m.frame_numbers.len();
+        // stationary lost fraction p / (p + 1/mean) = 0.02 / (0.02 + 1/3) ≈ 5.7 % of 481 frames
+        assert!((10..=50).contains(&lost), "lost {lost}");
+        assert!(m.frame_numbers.windows(2).any(|w| w[1] > w[0] + 1));
+        assert_eq!(m.frame_numbers[0], 0);
+        assert_eq!(*m.frame_numbers.last().expect("frames"), 480);
+        for (j, &k) in m.frame_numbers.iter().enumerate() {
+            assert_eq!(m.stamps_ns[j], full.markers.stamps_ns[k as usize]);
+            for i in 0..n_m {
+                let (a, b) = (
+                    m.positions[j * n_m + i],
+                    full.markers.positions[k as usize * n_m + i],
+                );
+                for c in 0..3 {
+                    assert_eq!(a[c], f64::from(b[c] as f32));
+                }
+            }
+        }
+        assert_eq!(out.truth.len(), 481);
+    }
+
+    #[test]
+    fn calibration_errors_move_the_markers_along_the_backbone_and_gaps_have_the_asked_lengths() {
+        let system = piecewise(0.0);
+        let gait = Gait::circle([0.0, 0.0], 1e-9);
+        let mut settings = SynthSettings::new(Rig::piecewise_default(2, 0.5));
+        settings.periods = 0.1;
+        let clean = synthesize(&system, &gait, &settings).expect("clean");
+        let n_m = clean.markers.labels.len();
+        settings.marker_s_error_m = (0..n_m).map(|i| 1e-3 * (i as f64 - 2.0)).collect();
+        let moved = synthesize(&system, &gait, &settings).expect("moved");
+        // A straight body along world x: marker i moves by its error along x.
+        for i in 0..n_m {
+            let dx = moved.markers.positions[i][0] - clean.markers.positions[i][0];
+            assert!((dx - 1e-3 * (i as f64 - 2.0)).abs() < 1e-9, "{i}: {dx}");
+        }
+        settings.marker_s_error_m = vec![0.0; n_m + 1];
+        assert!(synthesize(&system, &gait, &settings).is_err());
+        settings.marker_s_error_m.clear();
+        // Uniform gap lengths in [5, 9]: every run of missing frames (not cut by the log's end).
+        settings.periods = 20.0;
+        settings.dropout_rate = 0.01;
+        settings.dropout_lengths = Some((5, 9));
+        let gappy = synthesize(&system, &gait, &settings).expect("gappy");
+        let n_f = gappy.markers.frame_numbers.len();
+        let mut runs = Vec::new();
+        for i in 0..n_m {
+            let mut run = 0;
+            for k in 0..n_f {
+                if gappy.markers.positions[k * n_m + i][0].is_nan() {
+                    run += 1;
+                } else if run > 0 {
+                    runs.push(run);
+                    run = 0;
+                }
+            }
+        }
+        assert!(runs.len() > 20, "{} runs", runs.len());
+        // Two gaps can touch and merge into one run of up to 18 frames; none is shorter than 5.
+        assert!(runs.iter().all(|&r| (5..=18).contains(&r)), "{runs:?}");
+        assert!(runs.iter().filter(|&&r| r <= 9).count() * 10 >= runs.len() * 8);
+        settings.dropout_lengths = Some((0, 3));
+        assert!(synthesize(&system, &gait, &settings).is_err());
     }
 }
