@@ -31,6 +31,106 @@ pub enum Truth {
     Decoy(Decoy),
 }
 
+/// A recording artefact added to the standard recorder (0.2 % of marker frames start a
+/// dropout of mean 3 frames, markers 2 cm above the backbone, exact stamps, f64 positions).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Artefact {
+    /// The standard recorder only.
+    None,
+    /// Marker gaps of 1–30 frames (uniform), 0.3 % of frames start one.
+    LongGaps,
+    /// Whole frames lost (0.5 % start a loss of mean 2 frames): `frame_number` skips.
+    FrameLoss,
+    /// Capture-time jitter of 0.5 ms (σ) on the stamps.
+    Jitter,
+    /// Positions stored as float32.
+    Float32,
+    /// Markers 1 cm above the backbone.
+    MarkerHeight,
+    /// Rig calibration errors: every marker's `marker_s` off by up to ±2 mm (fixed per robot).
+    Calibration,
+    /// Each gait starts and ends at rest (1 s still, 1 s cosine ramps).
+    RestEnds,
+    /// The gait speed varies by ±40 % within a pass.
+    UnevenSpeed,
+    /// All of the above at once.
+    All,
+}
+
+impl Artefact {
+    /// Every artefact, one at a time (not `None`, not `All`).
+    pub const EACH: [Artefact; 8] = [
+        Artefact::LongGaps,
+        Artefact::FrameLoss,
+        Artefact::Jitter,
+        Artefact::Float32,
+        Artefact::MarkerHeight,
+        Artefact::Calibration,
+        Artefact::RestEnds,
+        Artefact::UnevenSpeed,
+    ];
+
+    /// A short name for tables.
+    pub fn name(self) -> &'static str {
+        match self {
+            Artefact::None => "",
+            Artefact::LongGaps => "gaps 1–30 frames",
+            Artefact::FrameLoss => "frame losses",
+            Artefact::Jitter => "stamp jitter",
+            Artefact::Float32 => "float32",
+            Artefact::MarkerHeight => "markers 1 cm up",
+            Artefact::Calibration => "marker_s ±2 mm",
+            Artefact::RestEnds => "rest at both ends",
+            Artefact::UnevenSpeed => "uneven speed",
+            Artefact::All => "all artefacts",
+        }
+    }
+
+    fn has(self, a: Artefact) -> bool {
+        self == a || (self == Artefact::All && a != Artefact::None)
+    }
+
+    /// Applies the artefact to a recorder; `robot_seed` fixes the calibration errors of a robot.
+    fn apply(self, s: &mut SynthSettings, robot_seed: u64) {
+        if self.has(Artefact::LongGaps) {
+            s.dropout_rate = 0.003;
+            s.dropout_lengths = Some((1, 30));
+        }
+        if self.has(Artefact::FrameLoss) {
+            s.frame_loss_rate = 0.005;
+            s.frame_loss_mean_frames = 2.0;
+        }
+        if self.has(Artefact::Jitter) {
+            s.jitter_s = 5e-4;
+        }
+        if self.has(Artefact::Float32) {
+            s.float32 = true;
+        }
+        if self.has(Artefact::MarkerHeight) {
+            s.marker_height_m = 0.01;
+        }
+        if self.has(Artefact::Calibration) {
+            let n: usize = s.rig.actuators.iter().map(|a| a.marker_s.len()).sum();
+            // a fixed pseudo-random pattern in [−2, 2] mm per robot (a Weyl sequence)
+            s.marker_s_error_m = (0..n)
+                .map(|i| {
+                    let x = ((robot_seed as f64 + 1.0) * 0.618_033_988_75
+                        + i as f64 * 0.414_213_562_37)
+                        .fract();
+                    (4.0 * x - 2.0) * 1e-3
+                })
+                .collect();
+        }
+        if self.has(Artefact::RestEnds) {
+            s.rest_s = 1.0;
+            s.ramp_s = 1.0;
+        }
+        if self.has(Artefact::UnevenSpeed) {
+            s.speed_variation = 0.4;
+        }
+    }
+}
+
 /// One scenario of the matrix.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Scenario {
@@ -42,6 +142,8 @@ pub struct Scenario {
     pub noise_mm: f64,
     /// Seed of the recorder.
     pub seed: u64,
+    /// What the recorder adds.
+    pub artefact: Artefact,
 }
 
 /// What the diagnosis said and how it scores.
@@ -55,7 +157,11 @@ pub struct Outcome {
     pub correct: bool,
     /// Relative parameter errors of the verdict's parameters against the truth (same effect only).
     pub parameter_errors: Vec<f64>,
-    /// Effect-induced RMSE of the truth over the noise floor (0 for null).
+    /// Whether each reported 95 % interval covers the true parameter (same effect only;
+    /// the frame offset's three components each).
+    pub covered: Vec<bool>,
+    /// Effect-induced RMSE of the nominal model over the oracle floor, the RMSE of the true
+    /// model on the same extracted velocities (0 for null).
     pub magnitude: f64,
     /// The diagnosis's held-out shrink.
     pub shrink: f64,
@@ -78,6 +184,7 @@ pub fn ci_scenarios() -> Vec<Scenario> {
         truth,
         noise_mm,
         seed,
+        artefact: Artefact::None,
     };
     vec![
         s("null 0.3 mm", Truth::Null, 0.3, 11),
@@ -130,14 +237,18 @@ pub fn ci_scenarios() -> Vec<Scenario> {
 pub fn full_scenarios() -> Vec<Scenario> {
     let mut v = Vec::new();
     let mut seed = 100;
-    let mut push = |name: String, truth: Truth, noise_mm: f64| {
+    let mut push_with = |name: String, truth: Truth, noise_mm: f64, artefact: Artefact| {
         seed += 1;
         v.push(Scenario {
             name,
             truth,
             noise_mm,
             seed,
+            artefact,
         });
+    };
+    let mut push = |name: String, truth: Truth, noise_mm: f64| {
+        push_with(name, truth, noise_mm, Artefact::None)
     };
     for noise in [0.2, 0.5] {
         for k in 0..5 {
@@ -212,6 +323,65 @@ pub fn full_scenarios() -> Vec<Scenario> {
             noise,
         );
     }
+    // The noise range of real rigs: 0.1 and 0.8 mm.
+    for noise in [0.1, 0.8] {
+        push_with(
+            format!("null {noise} mm"),
+            Truth::Null,
+            noise,
+            Artefact::None,
+        );
+        push_with(
+            format!("drag-ratio r = 1.8 ({noise} mm)"),
+            Truth::Effects(vec![(Effect::DragRatio, vec![1.8])]),
+            noise,
+            Artefact::None,
+        );
+        push_with(
+            format!("elongation b = 0.03 ({noise} mm)"),
+            Truth::Effects(vec![(Effect::ElongationQuadratic, vec![0.03])]),
+            noise,
+            Artefact::None,
+        );
+    }
+    // Recording artefacts: each alone on a null robot, and with one effect.
+    let effects: [(Effect, Vec<f64>); 8] = [
+        (Effect::DragRatio, vec![1.8]),
+        (Effect::ElongationQuadratic, vec![0.03]),
+        (Effect::HeadDrag, vec![0.15]),
+        (Effect::FrameOffset, vec![0.015, -0.015, 0.03]),
+        (Effect::ElongationAbsolute, vec![0.1]),
+        (Effect::DragRatio, vec![1.5]),
+        (Effect::HeadDrag, vec![0.4]),
+        (Effect::ElongationQuadratic, vec![0.01]),
+    ];
+    for (a, (e, p)) in Artefact::EACH.iter().zip(effects) {
+        push_with(format!("null | {}", a.name()), Truth::Null, 0.3, *a);
+        push_with(
+            format!("{} {:?} | {}", e.name(), p, a.name()),
+            Truth::Effects(vec![(e, p)]),
+            0.3,
+            *a,
+        );
+    }
+    push_with(
+        format!("null | {}", Artefact::All.name()),
+        Truth::Null,
+        0.3,
+        Artefact::All,
+    );
+    push_with(
+        format!("drag-ratio [1.8] | {}", Artefact::All.name()),
+        Truth::Effects(vec![(Effect::DragRatio, vec![1.8])]),
+        0.3,
+        Artefact::All,
+    );
+    push_with(
+        format!("elongation [0.03] | {}", Artefact::All.name()),
+        Truth::Effects(vec![(Effect::ElongationQuadratic, vec![0.03])]),
+        0.3,
+        Artefact::All,
+    );
     v
 }
 
@@ -279,6 +449,7 @@ pub fn generate(
         s.seed = scenario.seed * 10 + i as u64;
         s.marker_offset = offset;
         s.decoy = decoy;
+        scenario.artefact.apply(&mut s, scenario.seed);
         let out = synthesize(&system, gait, &s)?;
         let path = dir.join(format!("{name}.mcap"));
         write_log(
@@ -344,15 +515,9 @@ pub fn score(
     seconds: f64,
 ) -> Result<Outcome, Box<dyn std::error::Error>> {
     let verdict = report["effect"].as_str().unwrap_or("?").to_string();
-    let floor = {
-        let f: Vec<f64> = report["noise_floor"]["rmse"]
-            .as_array()
-            .map(|a| a.iter().filter_map(Value::as_f64).collect())
-            .unwrap_or_default();
-        (f.iter().map(|v| v * v).sum::<f64>() / f.len().max(1) as f64).sqrt()
-    };
     let nominal_model = Augmented::new(&nominal(), &[], &[])?;
     let rmse_nominal = rmse_of(trials, &nominal_model)?;
+    let mut covered = Vec::new();
     let (correct, parameter_errors, oracle) = match &scenario.truth {
         Truth::Null => (verdict == "none", vec![], rmse_nominal),
         Truth::Decoy(_) => (verdict == "unknown", vec![], f64::NAN),
@@ -371,6 +536,11 @@ pub fn score(
                         .iter()
                         .map(|n| report["parameters"][*n].as_f64().unwrap_or(f64::NAN))
                         .collect();
+                    for (n, truth_v) in e.parameter_names().iter().zip(p) {
+                        let ci = &report["parameters"][format!("{n}_ci95")];
+                        let (lo, hi) = (ci[0].as_f64(), ci[1].as_f64());
+                        covered.push(matches!((lo, hi), (Some(lo), Some(hi)) if lo <= *truth_v && *truth_v <= hi));
+                    }
                     if *e == Effect::FrameOffset {
                         let d: f64 = est
                             .iter()
@@ -391,8 +561,10 @@ pub fn score(
             (correct, errs, oracle)
         }
     };
+    // The scorer's own floor: what the true model leaves on these extracted velocities
+    // (noise and extraction error), never the diagnoser's estimate of it.
     let magnitude = if oracle.is_finite() {
-        (rmse_nominal.powi(2) - oracle.powi(2)).max(0.0).sqrt() / floor
+        (rmse_nominal.powi(2) - oracle.powi(2)).max(0.0).sqrt() / oracle
     } else {
         f64::NAN
     };
@@ -406,12 +578,42 @@ pub fn score(
         verdict,
         correct,
         parameter_errors,
+        covered,
         magnitude,
         shrink: report["gap"]["shrink"].as_f64().unwrap_or(f64::NAN),
         oracle_shrink,
         seconds,
         report,
     })
+}
+
+/// `name = value [lo, hi]` for each reported parameter (not the per-parameter details).
+fn compact_parameters(p: &Value) -> String {
+    const DETAILS: [&str; 8] = [
+        "_ci95",
+        "_stderr",
+        "_source",
+        "_at_bound",
+        "_folds",
+        "_direct",
+        "_dynamic",
+        "_agreement_z",
+    ];
+    let Some(obj) = p.as_object() else {
+        return String::new();
+    };
+    obj.iter()
+        .filter(|(k, _)| !DETAILS.iter().any(|d| k.ends_with(d)))
+        .map(|(k, v)| match (v.as_f64(), obj.get(&format!("{k}_ci95"))) {
+            (Some(x), Some(ci)) => format!(
+                "{k} = {x:.4} [{:.4}, {:.4}]",
+                ci[0].as_f64().unwrap_or(f64::NAN),
+                ci[1].as_f64().unwrap_or(f64::NAN)
+            ),
+            _ => format!("{k} = {v}"),
+        })
+        .collect::<Vec<_>>()
+        .join("; ")
 }
 
 /// The scorecard of a set of outcomes, as JSON and as a Markdown table.
@@ -465,6 +667,21 @@ pub fn scorecard(outcomes: &[Outcome]) -> (Value, String) {
         ratios[ratios.len() / 2]
     };
     let decoy_ok = frac(&decoys, &|o| o.verdict == "unknown");
+    let cover: Vec<bool> = singles
+        .iter()
+        .filter(|o| o.correct)
+        .flat_map(|o| o.covered.iter().copied())
+        .collect();
+    let coverage = if cover.is_empty() {
+        f64::NAN
+    } else {
+        cover.iter().filter(|c| **c).count() as f64 / cover.len() as f64
+    };
+    let artefact_rows: Vec<&Outcome> = outcomes
+        .iter()
+        .filter(|o| o.scenario.artefact != Artefact::None)
+        .collect();
+    let artefacts_ok = frac(&artefact_rows, &|o| o.correct);
     let card = json!({
         "scenarios": outcomes.len(),
         "false_positive_rate_null": fpr,
@@ -473,22 +690,31 @@ pub fn scorecard(outcomes: &[Outcome]) -> (Value, String) {
         "median_parameter_error_at_3x_floor": median_err,
         "median_shrink_over_oracle_shrink": median_ratio,
         "decoys_reported_unknown": decoy_ok,
+        "interval_coverage_single_effects": coverage,
+        "intervals_scored": cover.len(),
+        "artefact_scenarios_right": artefacts_ok,
+        "artefact_scenarios": artefact_rows.len(),
         "seconds_mean": outcomes.iter().map(|o| o.seconds).sum::<f64>() / outcomes.len().max(1) as f64,
     });
     let mut md = String::from(
-        "| scenario | truth magnitude (× floor) | verdict | correct | parameters | param. error | shrink | oracle shrink | s |\n|---|---|---|---|---|---|---|---|---|\n",
+        "| scenario | truth magnitude (× oracle floor) | verdict | correct | parameters | param. error | 95 % covers | shrink | oracle shrink | s |\n|---|---|---|---|---|---|---|---|---|---|\n",
     );
     for o in outcomes {
         md.push_str(&format!(
-            "| {} | {:.2} | {} | {} | {} | {} | {:.3} | {:.3} | {:.1} |\n",
+            "| {} | {:.2} | {} | {} | {} | {} | {} | {:.3} | {:.3} | {:.1} |\n",
             o.scenario.name,
             o.magnitude,
             o.verdict,
             if o.correct { "yes" } else { "**no**" },
-            o.report["parameters"],
+            compact_parameters(&o.report["parameters"]),
             o.parameter_errors
                 .iter()
                 .map(|e| format!("{:.1} %", 100.0 * e))
+                .collect::<Vec<_>>()
+                .join(", "),
+            o.covered
+                .iter()
+                .map(|c| if *c { "yes" } else { "**no**" })
                 .collect::<Vec<_>>()
                 .join(", "),
             o.shrink,

@@ -5,7 +5,9 @@ use geoswim_core::SystemSpec;
 use geoswim_datadriven::diagnose::{DiagnoseSettings, diagnose};
 use geoswim_datadriven::rig::Rig;
 use geoswim_datadriven::trial::{TrialOptions, load_trial, trial_from_markers};
-use geoswim_tests::diagnosis_benchmark::{Scenario, Truth, ci_scenarios, generate, run, scorecard};
+use geoswim_tests::diagnosis_benchmark::{
+    Artefact, Scenario, Truth, ci_scenarios, generate, run, scorecard,
+};
 
 #[test]
 fn withheld_effect_benchmark_ci_subset_meets_the_targets() {
@@ -59,6 +61,7 @@ fn two_logs(noise_mm: f64) -> (Vec<std::path::PathBuf>, std::path::PathBuf) {
         truth: Truth::Null,
         noise_mm,
         seed: 3,
+        artefact: Artefact::None,
     };
     (
         generate(&s, &dir).unwrap_or_else(|e| panic!("generate: {e}")),
