@@ -1,6 +1,6 @@
 //! The withheld-effect benchmark of `geoswim diagnose`, CI subset or full matrix.
 //!
-//! Usage: `cargo run --release -p geoswim-tests --example diagnosis_benchmark -- [--full] [--out FILE.md]`
+//! Usage: `cargo run --release -p geoswim-tests --example diagnosis_benchmark -- [--full] [--only SUBSTRING] [--out FILE.md]`
 //! (or `scripts/diagnosis-benchmark`). Prints the scorecard (JSON) and the table (Markdown).
 
 use geoswim_tests::diagnosis_benchmark::{ci_scenarios, full_scenarios, run, scorecard};
@@ -13,11 +13,19 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         .position(|a| a == "--out")
         .and_then(|i| args.get(i + 1))
         .cloned();
-    let scenarios = if full {
+    let only = args
+        .iter()
+        .position(|a| a == "--only")
+        .and_then(|i| args.get(i + 1))
+        .cloned();
+    let scenarios: Vec<_> = if full {
         full_scenarios()
     } else {
         ci_scenarios()
-    };
+    }
+    .into_iter()
+    .filter(|s| only.as_ref().is_none_or(|o| s.name.contains(o.as_str())))
+    .collect();
     let work = std::env::temp_dir().join(format!(
         "geoswim-diagnosis-benchmark-{}",
         std::process::id()
@@ -26,13 +34,14 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     for (i, s) in scenarios.iter().enumerate() {
         let o = run(s, &work)?;
         eprintln!(
-            "[{}/{}] {:40} → {:24} {} ({:.1} s)",
+            "[{}/{}] {:40} → {:24} {} ({:.1} s) {}",
             i + 1,
             scenarios.len(),
             s.name,
             o.verdict,
             if o.correct { "ok" } else { "WRONG" },
-            o.seconds
+            o.seconds,
+            o.report["why"].as_str().unwrap_or("")
         );
         outcomes.push(o);
     }

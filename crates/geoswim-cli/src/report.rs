@@ -167,6 +167,70 @@ fn inline_figure(dir: &Path, stem: &str, caption: &str) -> Result<String> {
     ))
 }
 
+/// The "close the loop" section: the nominal-optimal and the corrected-optimal gait on the
+/// corrected model (from `replan` of diagnosis.json), or why it was skipped.
+fn replan_section(r: &Value, dir: &Path) -> Result<String> {
+    let mut h = String::new();
+    if r.is_null() {
+        return Ok(h);
+    }
+    h.push_str("<h2 id=\"replan\">Closing the loop: re-planning the gait</h2>");
+    if let Some(why) = r["skipped"].as_str() {
+        let _ = write!(h, "<p>Not re-planned: {}.</p>", esc(why));
+        return Ok(h);
+    }
+    let objective = r["objective"].as_str().unwrap_or("efficiency");
+    let direction = r["direction"].as_str().unwrap_or("x");
+    let comp = match direction {
+        "y" => 1,
+        "theta" => 2,
+        _ => 0,
+    };
+    let row = |label: &str, p: &Value| {
+        format!(
+            "<tr><td>{label}</td><td>{}</td><td>{}</td><td>{}</td></tr>",
+            num(&p["displacement"][comp]),
+            num(&p["cost"]),
+            num(&p["efficiency"][comp])
+        )
+    };
+    let _ = write!(
+        h,
+        "<p>The gait of maximum {objective} along {direction} was optimised (as <code>geoswim optimize</code>) \
+         on the nominal model and on the corrected model (the nominal plus the diagnosed effect); \
+         each is simulated exactly in that model's minimum-perturbation coordinates. The nominal \
+         plan promises its first row; the robot, if the corrected model is right, does the second; \
+         re-planning gives the third.</p><table><tr><th>gait, model</th><th>displacement per \
+         cycle ({direction})</th><th>metric cost</th><th>efficiency ({direction})</th></tr>{}{}{}</table>\
+         <p>Re-planning changes the {objective} on the corrected model by <b>{}</b>. Gait files: \
+         <code>gait_nominal_optimal.toml</code>, <code>gait_corrected_optimal.toml</code> (use with \
+         <code>geoswim simulate --system corrected_system.toml --gait …</code>).</p>",
+        row(
+            "nominal-optimal gait, nominal model",
+            &r["nominal_optimal"]["on_nominal"]
+        ),
+        row(
+            "nominal-optimal gait, corrected model",
+            &r["nominal_optimal"]["on_corrected"]
+        ),
+        row(
+            "corrected-optimal gait, corrected model",
+            &r["corrected_optimal"]["on_corrected"]
+        ),
+        r["gain"]
+            .as_f64()
+            .map_or("n/a".to_string(), |g| format!("{:+.1} %", 100.0 * g)),
+    );
+    if dir.join("replan_gaits.svg").exists() {
+        h.push_str(&inline_figure(
+            dir,
+            "replan_gaits",
+            "The two gaits in shape space: planned on the nominal model and re-planned on the corrected one",
+        )?);
+    }
+    Ok(h)
+}
+
 /// The diagnosis page. `figures` are (stem, caption) of SVG files in `dir`: `velocity_*`
 /// go into the before/after section, `where_*` into the where section, the rest
 /// (trajectories) after the ranking.
@@ -198,7 +262,7 @@ figure{{margin:1.5em 0}}figcaption{{font-size:14px;color:#555}}svg{{max-width:10
 <h1>Sim-to-real diagnosis</h1>
 <p>Nominal model: <code>{system}</code>. Logs: {logs}. Convention ξ = −A(α) α̇; velocities in body lengths per second and rad/s.</p>
 <p class="verdict" id="verdict">Verdict: <b>{effect}</b> (confidence {conf}). {verdict}</p>
-<nav><a href="#shrink">how far the gap shrinks</a><a href="#before-after">before/after body velocities</a><a href="#where">where</a><a href="#ranking">which effect</a><a href="#trajectories">trajectories</a><a href="#method">method</a></nav>
+<nav><a href="#shrink">how far the gap shrinks</a><a href="#before-after">before/after body velocities</a><a href="#where">where</a><a href="#ranking">which effect</a><a href="#trajectories">trajectories</a>{replan_link}<a href="#method">method</a></nav>
 <h2 id="shrink">How far the gap shrinks (held-out gaits)</h2>
 <table><tr><th></th><th>RMSE (v<sub>x</sub>/L, v<sub>y</sub>/L, ω)</th><th>gap / noise floor</th><th>displacement-per-cycle error (x, y, θ)</th></tr>
 <tr><td>nominal</td><td>{b_rmse}</td><td>{b_g}</td><td>{b_d}</td></tr>
@@ -206,6 +270,11 @@ figure{{margin:1.5em 0}}figcaption{{font-size:14px;color:#555}}svg{{max-width:10
 <p>Shrink 1 − RMSE<sub>after</sub>/RMSE<sub>before</sub> = <b>{shrink}</b>; share of the excess over the noise floor explained: {expl}. Noise floor RMSE: {floor}.</p>
 "##,
         effect = esc(effect),
+        replan_link = if report["replan"].is_null() {
+            ""
+        } else {
+            "<a href=\"#replan\">re-planning</a>"
+        },
         system = esc(report["nominal"]["system"].as_str().unwrap_or("")),
         logs = report["evidence"]["folds"]
             .as_array()
@@ -350,6 +419,7 @@ figure{{margin:1.5em 0}}figcaption{{font-size:14px;color:#555}}svg{{max-width:10
             num(&s["samples"])
         );
     }
+    h.push_str(&replan_section(&report["replan"], dir)?);
     if let Some(rows) = report["evidence"]["frames_per_log"].as_array() {
         h.push_str("<h2>Frames</h2><p>Frames in each log, those usable (every actuator's markers seen, away from the smoother's edges), and those the velocity comparison used (evenly thinned).</p><table><tr><th>log</th><th>in the log</th><th>usable</th><th>in velocity fits</th></tr>");
         for r in rows {

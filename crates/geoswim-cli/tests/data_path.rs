@@ -130,6 +130,8 @@ fn synth_empirical_and_diagnose_write_what_the_interfaces_promise() {
         "--out",
         &s(&diag),
         "--json",
+        "--optimize-gait",
+        "efficiency:x",
     ]);
     ok(&o);
     let v: serde_json::Value = serde_json::from_slice(&o.stdout).expect("JSON");
@@ -175,6 +177,44 @@ fn synth_empirical_and_diagnose_write_what_the_interfaces_promise() {
         serde_json::from_str(&std::fs::read_to_string(diag.join("diagnosis.json")).expect("json"))
             .expect("parse");
     assert_eq!(saved, v);
+    // --optimize-gait: both gaits as gait files; the corrected-optimal gait simulated by
+    // `geoswim simulate` on corrected_system.toml (a second code path) moves as reported, and
+    // re-planning on the corrected model is no worse than the nominal plan on it.
+    let r = &v["replan"];
+    assert_eq!(r["objective"], "efficiency", "{r}");
+    let o = geoswim(&[
+        "simulate",
+        "--system",
+        &s(&diag.join("corrected_system.toml")),
+        "--gait",
+        &s(&diag.join("gait_corrected_optimal.toml")),
+        "--coords-nodes",
+        "31",
+        "--json",
+    ]);
+    ok(&o);
+    let sim: serde_json::Value = serde_json::from_slice(&o.stdout).expect("JSON");
+    let reported = r["corrected_optimal"]["on_corrected"]["efficiency"][0]
+        .as_f64()
+        .expect("efficiency");
+    let simulated = sim["efficiency"]["x"]
+        .as_f64()
+        .expect("simulated efficiency");
+    assert!(
+        (reported - simulated).abs() < 1e-6 * reported.abs() && reported.abs() > 0.05,
+        "{reported} vs {simulated}"
+    );
+    let before = r["nominal_optimal"]["on_corrected"]["efficiency"][0]
+        .as_f64()
+        .expect("efficiency");
+    assert!(
+        reported.abs() >= before.abs() - 1e-9,
+        "{reported} vs {before}"
+    );
+    let gain = r["gain"].as_f64().expect("gain");
+    assert!((gain - (reported / before - 1.0)).abs() < 1e-12, "{gain}");
+    assert!(diag.join("gait_nominal_optimal.toml").exists());
+    assert!(html.contains("id=\"replan\"") && html.contains("replan_gaits"));
     // bad input: a nominal model with three shape variables, and a missing log
     let o = geoswim(&[
         "diagnose",

@@ -847,7 +847,11 @@ mod tests {
             assert!(st.body_velocity.iter().all(|v| v.abs() < 1e-12));
         }
         // 2 × 0.3 s rest + 0.25 s of ramps (each loses half its length) + 1 s of gait, 200 Hz.
-        assert!((370..=371).contains(&out.truth.len()), "{}", out.truth.len());
+        assert!(
+            (370..=371).contains(&out.truth.len()),
+            "{}",
+            out.truth.len()
+        );
     }
 
     #[test]

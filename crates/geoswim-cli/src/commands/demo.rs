@@ -21,6 +21,7 @@ use geoswim_core::{
     analyze_gait, body_backbone, optimize_gait,
 };
 use geoswim_datadriven::diagnose::DiagnoseSettings;
+use geoswim_datadriven::diagnose::replan::ReplanSettings;
 use geoswim_datadriven::empirical::EmpiricalSettings;
 use geoswim_datadriven::rig::Rig;
 use geoswim_datadriven::synth::SynthSettings;
@@ -262,6 +263,7 @@ impl DemoCommand {
                 &log_paths,
                 None,
                 &DiagnoseSettings::default(),
+                Some(&ReplanSettings::default()),
                 &out.join("diagnosis"),
             )
         })?;

@@ -5,7 +5,10 @@ use std::path::{Path, PathBuf};
 use anyhow::{Context, Result};
 use clap::Args;
 use geoswim_core::SystemSpec;
-use geoswim_datadriven::diagnose::{DiagnoseSettings, HeldOutVelocity, diagnose_with_progress};
+use geoswim_datadriven::diagnose::replan::{Replan, ReplanSettings};
+use geoswim_datadriven::diagnose::{
+    DiagnoseSettings, HeldOutVelocity, attach_replan, diagnose_with_progress,
+};
 use geoswim_datadriven::rig::Rig;
 use geoswim_datadriven::trial::{Trial, TrialOptions, load_trial};
 use serde_json::Value;
@@ -45,6 +48,17 @@ pub struct DiagnoseCommand {
     /// Print the diagnosis as JSON on stdout.
     #[arg(long)]
     json: bool,
+    /// Close the loop: optimise the gait on the nominal and on the corrected model (as
+    /// `geoswim optimize`) and report what re-planning gains; OBJECTIVE is efficiency or
+    /// displacement, DIRECTION x, y or theta. Writes gait_nominal_optimal.toml and
+    /// gait_corrected_optimal.toml.
+    #[arg(
+        long,
+        value_name = "OBJECTIVE:DIRECTION",
+        num_args = 0..=1,
+        default_missing_value = "efficiency:x"
+    )]
+    optimize_gait: Option<String>,
 }
 
 impl DiagnoseCommand {
@@ -61,7 +75,18 @@ impl DiagnoseCommand {
             seed: self.seed,
             ..Default::default()
         };
-        let report = diagnose_to_dir(&spec, &self.data, rig, &settings, &self.out)?;
+        let replan = match &self.optimize_gait {
+            Some(s) => Some(parse_replan(s)?),
+            None => None,
+        };
+        let report = diagnose_to_dir(
+            &spec,
+            &self.data,
+            rig,
+            &settings,
+            replan.as_ref(),
+            &self.out,
+        )?;
         if self.json {
             crate::print_json(&report)?;
         } else {
@@ -72,19 +97,49 @@ impl DiagnoseCommand {
                 100.0 * report["gap"]["shrink"].as_f64().unwrap_or(0.0),
                 self.out.join("report.html").display()
             );
+            if let Some(g) = report["replan"]["gain"].as_f64() {
+                eprintln!(
+                    "re-planning the gait on the corrected model changes its {} by {:+.1} %",
+                    report["replan"]["objective"]
+                        .as_str()
+                        .unwrap_or("objective"),
+                    100.0 * g
+                );
+            }
         }
         Ok(())
     }
 }
 
+/// `OBJECTIVE[:DIRECTION]` of `--optimize-gait`.
+fn parse_replan(s: &str) -> Result<ReplanSettings> {
+    let (objective, direction) = s.split_once(':').unwrap_or((s, "x"));
+    let objective = objective
+        .trim()
+        .parse()
+        .with_context(|| format!("--optimize-gait {s}"))?;
+    let direction = direction
+        .trim()
+        .parse()
+        .with_context(|| format!("--optimize-gait {s}"))?;
+    Ok(ReplanSettings {
+        objective,
+        direction,
+        ..Default::default()
+    })
+}
+
 /// Diagnoses the logs `data` against the nominal model `spec` with `settings` and writes
 /// `diagnosis.json`, `report.html` and its figures into `out`; `rig` overrides the logs' rig
-/// records. Returns the report (INTERFACES.md §7).
+/// records. With `replan`, the gait is re-optimised on the corrected model
+/// ([`geoswim_datadriven::diagnose::replan`]) and both gaits are written as gait files.
+/// Returns the report (INTERFACES.md §7).
 pub fn diagnose_to_dir(
     spec: &SystemSpec,
     data: &[PathBuf],
     rig: Option<Rig>,
     settings: &DiagnoseSettings,
+    replan: Option<&ReplanSettings>,
     out: &Path,
 ) -> Result<Value> {
     let system = geoswim_core::System::new(spec.clone())?;
@@ -105,9 +160,32 @@ pub fn diagnose_to_dir(
     let diagnosis = diagnose_with_progress(spec, &trials, settings, &progress)
         .with_context(|| format!("diagnosing against '{}'", system.name()))?;
     bar.finish_and_clear();
+    let mut diagnosis = diagnosis;
+    let replanned = match replan {
+        Some(r) => {
+            let bar = crate::progress::bar(1, "re-planning the gait on the corrected model");
+            let done = attach_replan(spec, &mut diagnosis, r)
+                .context("re-planning the gait on the corrected model")?;
+            bar.finish_and_clear();
+            done
+        }
+        None => None,
+    };
     let report = diagnosis.report;
     std::fs::create_dir_all(out)
         .with_context(|| format!("cannot create output directory {}", out.display()))?;
+    if let Some(r) = &replanned {
+        for (name, gait) in [
+            ("gait_nominal_optimal.toml", &r.nominal_optimal.gait),
+            ("gait_corrected_optimal.toml", &r.corrected_optimal.gait),
+        ] {
+            write_atomic(
+                &out.join(name),
+                crate::commands::optimize::gait_toml(gait)?.as_bytes(),
+            )?;
+        }
+        draw_replan(r, out)?;
+    }
     // Close the loop: the nominal model with the fitted effect, usable as `--system FILE`.
     if let Some(spec) = &diagnosis.corrected {
         write_atomic(
@@ -124,6 +202,44 @@ pub fn diagnose_to_dir(
     let html = crate::report::diagnosis_html(&report, out, &figures)?;
     write_atomic(&out.join("report.html"), html.as_bytes())?;
     Ok(report)
+}
+
+/// `replan_gaits.{png,svg}`: the nominal-optimal and the corrected-optimal gait in shape space.
+fn draw_replan(r: &Replan, dir: &Path) -> Result<()> {
+    let curve = |g: &geoswim_core::Gait| -> Vec<[f64; 2]> {
+        (0..=200)
+            .map(|k| {
+                let (a, _) = g.sample(k as f64 / 200.0);
+                [a[0], a.get(1).copied().unwrap_or(0.0)]
+            })
+            .collect()
+    };
+    let plot = plot::LinePlot {
+        series: vec![
+            plot::Series {
+                points: curve(&r.nominal_optimal.gait),
+                label: "planned on the nominal model".into(),
+                markers: false,
+            },
+            plot::Series {
+                points: curve(&r.corrected_optimal.gait),
+                label: "re-planned on the corrected model".into(),
+                markers: false,
+            },
+        ],
+        title: format!(
+            "Gaits of maximum {} along {}",
+            r.settings.objective.name(),
+            r.settings.direction.name()
+        ),
+        x_label: "α₁ (rad / body length)".into(),
+        y_label: "α₂ (rad / body length)".into(),
+        equal_aspect: true,
+    };
+    for ext in ["png", "svg"] {
+        plot::line_plot(&plot, &dir.join(format!("replan_gaits.{ext}")))?;
+    }
+    Ok(())
 }
 
 /// The file name of a fold's name (a log's path, possibly with " (first half)" after it).

@@ -150,13 +150,16 @@ pub fn write_optimize(dir: &Path, value: &Value, gait: &Gait) -> Result<()> {
         &dir.join("optimize.json"),
         serde_json::to_string_pretty(value)?.as_bytes(),
     )?;
+    write_atomic(&dir.join("gait.toml"), gait_toml(gait)?.as_bytes())?;
+    Ok(())
+}
+
+/// A gait file (`version = 1`, `[gait]` table) holding `gait`.
+pub fn gait_toml(gait: &Gait) -> Result<String> {
     #[derive(serde::Serialize)]
     struct GaitFile<'a> {
         version: u32,
         gait: &'a Gait,
     }
-    let toml = toml::to_string(&GaitFile { version: 1, gait })
-        .context("cannot write the optimal gait as TOML")?;
-    write_atomic(&dir.join("gait.toml"), toml.as_bytes())?;
-    Ok(())
+    toml::to_string(&GaitFile { version: 1, gait }).context("cannot write the gait as TOML")
 }

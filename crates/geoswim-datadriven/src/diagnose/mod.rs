@@ -36,6 +36,7 @@ pub mod effects;
 pub mod fit;
 pub mod floor;
 pub mod position;
+pub mod replan;
 pub mod score;
 pub mod windows;
 
@@ -305,6 +306,26 @@ pub struct Diagnosis {
     pub corrected: Option<SystemSpec>,
     /// The body velocities behind `gap`, one per fold (for before/after figures).
     pub held_out: Vec<HeldOutVelocity>,
+}
+
+/// Closes the loop (issue: diagnosis, "close the loop"): when the diagnosis names a system
+/// effect, re-optimises the gait on its corrected model ([`replan::replan`]) and adds the
+/// result to the report as `replan`; for `none`, `unknown` or a frame offset alone (no
+/// corrected system) the report gets `replan: {"skipped": why}` and None is returned.
+pub fn attach_replan(
+    nominal: &SystemSpec,
+    diagnosis: &mut Diagnosis,
+    settings: &replan::ReplanSettings,
+) -> Result<Option<replan::Replan>> {
+    let Some(corrected) = &diagnosis.corrected else {
+        diagnosis.report["replan"] = json!({
+            "skipped": "no corrected system: the verdict names no effect of the system's physics"
+        });
+        return Ok(None);
+    };
+    let r = replan::replan(nominal, corrected, settings)?;
+    diagnosis.report["replan"] = r.to_json();
+    Ok(Some(r))
 }
 
 /// Runs the diagnosis of `trials` against the nominal model `nominal`.
