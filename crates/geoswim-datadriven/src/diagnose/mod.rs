@@ -31,6 +31,7 @@
 //!    one, residual by gait phase; held-out body velocities before and after (the verdict's
 //!    parameters fitted without each log), `gap.shrink` = 1 − RMSE_after / RMSE_before.
 
+pub mod calibrate;
 pub mod direct;
 pub mod effects;
 pub mod fit;
@@ -371,6 +372,11 @@ pub fn diagnose_with_progress(
             ));
         }
     }
+    // The rig's marker spans, calibrated so that the stretch at zero curvature is 1.
+    progress("rig calibration");
+    let calibrated = calibrate::self_calibrate(trials, nominal.base_frame)?;
+    let rig_calibration = calibrated.calibration;
+    let trials: &[Trial] = &calibrated.trials;
     progress("noise floor");
     let floors: Vec<NoiseFloor> = trials
         .iter()
@@ -993,6 +999,7 @@ pub fn diagnose_with_progress(
                 "verdict_cv_chi2": chosen.as_ref().map(|c| c.cv_chi2),
             },
             "skipped_effects": skipped,
+            "rig_calibration": rig_calibration,
             "identifiability": mimicry,
             "disputed": disputed,
             "frames_per_log": trials.iter().zip(&frames).map(|(t, f)| json!({"path": t.path, "frames_in_log": t.motion.len(), "usable_frames": t.motion.n_usable(), "frames_in_velocity_fits": f.len()})).collect::<Vec<_>>(),
