@@ -16,14 +16,29 @@
 //! and the motion is measured again from the same cleaned markers. The correction is exact to
 //! first order for any stretch law with λ(0) = 1; when no marker is off it changes nothing
 //! (cᵢ ≈ 0 within the regression's noise).
+//!
+//! The spans fix the shape; where each marker sits *within* the body still moves the measured
+//! pose (the rigid fit of the rebuilt backbone to the markers). The rebuilt backbone passes
+//! through the outermost markers of an actuator whatever their spacing, so the remaining
+//! calibration is: a shift δᵢ of each actuator's marker set along the body (its span kept) and
+//! an offset εᵢⱼ of each interior marker. They are found by minimising the markers' distance
+//! to the rebuilt backbone over a sample of frames,
+//!
+//!   min Σₖ rmsₖ²(δ, ε),
+//!
+//! by cyclic golden-section searches over ±5 mm per parameter (three sweeps). A common shift of
+//! every marker is a rigid displacement of the marker set for a straight body and is left to
+//! the frame-offset effect: the mean marker position is held at the rig file's.
 
 use serde::Serialize;
 
 use geoswim_core::BaseFrame;
 
 use crate::error::Result;
+use crate::markers::MarkerTrajectories;
 use crate::motion::{MotionSettings, extract_motion};
 use crate::rig::{Rig, ShapeModel};
+use crate::shape::ShapeExtractor;
 use crate::trial::Trial;
 
 /// What the self-calibration found and did.
@@ -31,6 +46,11 @@ use crate::trial::Trial;
 pub struct RigCalibration {
     /// 1 + cᵢ per actuator: the true marker span over the rig file's.
     pub span_scale: Vec<f64>,
+    /// The corrected `marker_s` per actuator (reference arc length, body lengths).
+    pub marker_s: Vec<Vec<f64>>,
+    /// RMS distance of the markers to the rebuilt backbone over the sample frames, metres,
+    /// with the rig file's positions and with the corrected ones.
+    pub fit_rms_m: [f64; 2],
     /// Whether the motion was measured again with the corrected rig.
     pub applied: bool,
     /// Why not, when it was not applied.
@@ -113,6 +133,8 @@ pub fn self_calibrate(trials: &[Trial], base_frame: BaseFrame) -> Result<Calibra
         trials: trials.to_vec(),
         calibration: RigCalibration {
             span_scale: scale,
+            marker_s: Vec::new(),
+            fit_rms_m: [f64::NAN; 2],
             applied: false,
             why_not: Some(why.to_string()),
         },
@@ -154,6 +176,24 @@ pub fn self_calibrate(trials: &[Trial], base_frame: BaseFrame) -> Result<Calibra
             scale,
         ));
     };
+    let samples: Vec<(&MarkerTrajectories, Vec<usize>)> = {
+        let total: usize = trials.iter().map(|t| t.motion.n_usable()).sum();
+        let stride = (total / 1500).max(1);
+        trials
+            .iter()
+            .map(|t| {
+                let m = &t.motion;
+                let ks = (0..m.len())
+                    .filter(|&k| m.usable(k))
+                    .step_by(stride)
+                    .collect();
+                (t.markers.as_ref().expect("checked above"), ks)
+            })
+            .collect()
+    };
+    let before = sample_rms(&rig, &samples, base_frame)?;
+    let rig = refine_positions(&rig, &samples, base_frame)?;
+    let after = sample_rms(&rig, &samples, base_frame)?;
     let settings = MotionSettings {
         base_frame,
         ..Default::default()
@@ -176,10 +216,122 @@ pub fn self_calibrate(trials: &[Trial], base_frame: BaseFrame) -> Result<Calibra
         trials: out,
         calibration: RigCalibration {
             span_scale: scale,
+            marker_s: rig.actuators.iter().map(|a| a.marker_s.clone()).collect(),
+            fit_rms_m: [before, after],
             applied: true,
             why_not: None,
         },
     })
+}
+
+/// RMS over the sample frames of the markers' distance to the rebuilt backbone, metres.
+fn sample_rms(
+    rig: &Rig,
+    samples: &[(&MarkerTrajectories, Vec<usize>)],
+    base_frame: BaseFrame,
+) -> Result<f64> {
+    use rayon::prelude::*;
+    let (mut sum, mut n) = (0.0, 0usize);
+    for (markers, ks) in samples {
+        let ex = ShapeExtractor::new(rig, markers, base_frame)?;
+        let (s, c) = ks
+            .par_iter()
+            .map(|&k| {
+                let f = ex.frame(markers, k);
+                if f.valid && f.fit_rms_m.is_finite() {
+                    (f.fit_rms_m * f.fit_rms_m, 1usize)
+                } else {
+                    (0.0, 0)
+                }
+            })
+            .reduce(|| (0.0, 0), |a, b| (a.0 + b.0, a.1 + b.1));
+        sum += s;
+        n += c;
+    }
+    Ok(if n == 0 {
+        f64::NAN
+    } else {
+        (sum / n as f64).sqrt()
+    })
+}
+
+/// The rig with the shifts δᵢ and interior offsets εᵢⱼ that minimise [`sample_rms`] (module
+/// docs); the mean marker position is kept.
+fn refine_positions(
+    rig: &Rig,
+    samples: &[(&MarkerTrajectories, Vec<usize>)],
+    base_frame: BaseFrame,
+) -> Result<Rig> {
+    // Parameters: one shift per actuator, one offset per interior marker.
+    let mut params: Vec<(usize, Option<usize>)> = Vec::new();
+    for (i, a) in rig.actuators.iter().enumerate() {
+        params.push((i, None));
+        for j in 1..a.marker_s.len().saturating_sub(1) {
+            params.push((i, Some(j)));
+        }
+    }
+    let n_markers: usize = rig.actuators.iter().map(|a| a.marker_s.len()).sum();
+    let apply = |x: &[f64]| -> Option<Rig> {
+        let mut r = rig.clone();
+        for (&(i, j), &v) in params.iter().zip(x) {
+            match j {
+                None => r.actuators[i].marker_s.iter_mut().for_each(|s| *s += v),
+                Some(j) => r.actuators[i].marker_s[j] += v,
+            }
+        }
+        // hold the mean marker position
+        let mean: f64 = r
+            .actuators
+            .iter()
+            .flat_map(|a| a.marker_s.iter())
+            .zip(rig.actuators.iter().flat_map(|a| a.marker_s.iter()))
+            .map(|(a, b)| a - b)
+            .sum::<f64>()
+            / n_markers as f64;
+        for a in r.actuators.iter_mut() {
+            a.marker_s.iter_mut().for_each(|s| *s -= mean);
+        }
+        r.validate("self-calibrated rig").ok().map(|_| r)
+    };
+    let cost = |x: &[f64]| -> Result<f64> {
+        match apply(x) {
+            Some(r) => sample_rms(&r, samples, base_frame),
+            None => Ok(f64::INFINITY),
+        }
+    };
+    let half = 5e-3 / rig.body_length_m;
+    let mut x = vec![0.0; params.len()];
+    let phi = 0.5 * (5f64.sqrt() - 1.0);
+    for _sweep in 0..8 {
+        for p in 0..x.len() {
+            let (mut a, mut b) = (-half, half);
+            let at = |x: &mut Vec<f64>, v: f64| -> Result<f64> {
+                x[p] = v;
+                cost(x)
+            };
+            let mut c = b - phi * (b - a);
+            let mut d = a + phi * (b - a);
+            let mut fc = at(&mut x, c)?;
+            let mut fd = at(&mut x, d)?;
+            for _ in 0..24 {
+                if fc < fd {
+                    b = d;
+                    d = c;
+                    fd = fc;
+                    c = b - phi * (b - a);
+                    fc = at(&mut x, c)?;
+                } else {
+                    a = c;
+                    c = d;
+                    fc = fd;
+                    d = a + phi * (b - a);
+                    fd = at(&mut x, d)?;
+                }
+            }
+            x[p] = 0.5 * (a + b);
+        }
+    }
+    Ok(apply(&x).unwrap_or_else(|| rig.clone()))
 }
 
 #[cfg(test)]
@@ -253,6 +405,38 @@ mod tests {
         }
         let after = shape_error(&cal.trials[0], &out.truth);
         assert!(after < 0.3 * before, "mean |Δα| {before} → {after}");
+        // The interior marker and the relative placement: the true positions relative to the
+        // mean marker position (which the calibration holds; the errors' mean is 2.5/6 mm).
+        let mean_err = s.marker_s_error_m.iter().sum::<f64>() / 6.0;
+        let nominal: Vec<f64> = rig
+            .actuators
+            .iter()
+            .flat_map(|a| a.marker_s.iter().copied())
+            .collect();
+        let found: Vec<f64> = cal.calibration.marker_s.iter().flatten().copied().collect();
+        for ((n, f), e) in nominal.iter().zip(&found).zip(&s.marker_s_error_m) {
+            let want = n + (e - mean_err) / 0.22;
+            assert!((f - want).abs() * 0.22 < 3e-4, "{found:?}: {f} vs {want}");
+        }
+        let [rms0, rms1] = cal.calibration.fit_rms_m;
+        // The fit is as close as with the true marker positions (the noise and the extraction
+        // set that floor), and much closer than with the rig file's.
+        let mut true_rig = rig.clone();
+        for (a, e) in true_rig
+            .actuators
+            .iter_mut()
+            .flat_map(|a| a.marker_s.iter_mut())
+            .zip(&s.marker_s_error_m)
+        {
+            *a += e / 0.22;
+        }
+        let m = cal.trials[0].markers.as_ref().expect("markers");
+        let ks: Vec<usize> = (0..m.n_frames()).collect();
+        let rms_true = sample_rms(&true_rig, &[(m, ks)], BaseFrame::Center).expect("rms");
+        assert!(
+            rms1 < 0.6 * rms0 && rms1 < 1.05 * rms_true,
+            "{rms0} → {rms1} (true positions: {rms_true})"
+        );
         // The slope of the stretch law is then unbiased (the truth is 0.03).
         let again = super::super::direct::stretch_evidence(&cal.trials, 1).expect("stretch");
         assert!(
