@@ -167,6 +167,37 @@ fn inline_figure(dir: &Path, stem: &str, caption: &str) -> Result<String> {
     ))
 }
 
+/// Rival effects that mimic the verdict on the recorded gaits, with the gaits that would
+/// separate them (`evidence.separating_gaits`).
+fn rivals_section(v: &Value) -> String {
+    let Some(rows) = v.as_array().filter(|a| !a.is_empty()) else {
+        return String::new();
+    };
+    let mut h = String::from(
+        "<h2 id=\"rivals\">Effects these gaits barely tell apart</h2><p>A rival effect, fitted to \
+         the verdict's predictions on the recorded gaits, reproduces the share below of their \
+         signal: on these gaits the two explanations are partly confounded. Recording the \
+         separating gait (a gait file written next to this page) makes their predictions differ \
+         most: the difference of the net displacement per cycle, √(Δx² + Δy² + (Δθ/2)²) in body \
+         lengths, over circles and ellipses inside the shape window.</p><table><tr><th>verdict</th>\
+         <th>rival</th><th>share of the signal</th><th>separating gait</th><th>difference per cycle \
+         (x, y, θ)</th></tr>",
+    );
+    for r in rows {
+        let _ = write!(
+            h,
+            "<tr><td>{}</td><td>{}</td><td>{}</td><td><code>{}</code></td><td>{}</td></tr>",
+            esc(r["effect"].as_str().unwrap_or("")),
+            esc(r["rival"].as_str().unwrap_or("")),
+            num(&r["share"]),
+            esc(r["file"].as_str().unwrap_or("")),
+            triple(&r["displacement_difference_per_cycle"])
+        );
+    }
+    h.push_str("</table>");
+    h
+}
+
 /// The "close the loop" section: the nominal-optimal and the corrected-optimal gait on the
 /// corrected model (from `replan` of diagnosis.json), or why it was skipped.
 fn replan_section(r: &Value, dir: &Path) -> Result<String> {
@@ -419,6 +450,7 @@ figure{{margin:1.5em 0}}figcaption{{font-size:14px;color:#555}}svg{{max-width:10
             num(&s["samples"])
         );
     }
+    h.push_str(&rivals_section(&report["evidence"]["separating_gaits"]));
     h.push_str(&replan_section(&report["replan"], dir)?);
     if let Some(rows) = report["evidence"]["frames_per_log"].as_array() {
         h.push_str("<h2>Frames</h2><p>Frames in each log, those usable (every actuator's markers seen, away from the smoother's edges), and those the velocity comparison used (evenly thinned).</p><table><tr><th>log</th><th>in the log</th><th>usable</th><th>in velocity fits</th></tr>");

@@ -214,6 +214,19 @@ fn synth_empirical_and_diagnose_write_what_the_interfaces_promise() {
     let gain = r["gain"].as_f64().expect("gain");
     assert!((gain - (reported / before - 1.0)).abs() < 1e-12, "{gain}");
     assert!(diag.join("gait_nominal_optimal.toml").exists());
+    // every separating gait the report names is a gait file the CLI can simulate
+    for x in v["evidence"]["separating_gaits"].as_array().expect("array") {
+        let file = diag.join(x["file"].as_str().expect("file"));
+        let o = geoswim(&[
+            "simulate",
+            "--system",
+            "piecewise",
+            "--gait",
+            &s(&file),
+            "--json",
+        ]);
+        ok(&o);
+    }
     assert!(html.contains("id=\"replan\"") && html.contains("replan_gaits"));
     // bad input: a nominal model with three shape variables, and a missing log
     let o = geoswim(&[

@@ -174,6 +174,13 @@ pub fn diagnose_to_dir(
     let report = diagnosis.report;
     std::fs::create_dir_all(out)
         .with_context(|| format!("cannot create output directory {}", out.display()))?;
+    // The gaits that would separate the verdict from the effects that mimic it.
+    for x in &diagnosis.separating {
+        write_atomic(
+            &out.join(format!("separating_gait_{}.toml", x.rival.label())),
+            crate::commands::optimize::gait_toml(&x.gait)?.as_bytes(),
+        )?;
+    }
     if let Some(r) = &replanned {
         for (name, gait) in [
             ("gait_nominal_optimal.toml", &r.nominal_optimal.gait),

@@ -26,9 +26,12 @@
 //!
 //!   min Σₖ rmsₖ²(δ, ε),
 //!
-//! by cyclic golden-section searches over ±5 mm per parameter (three sweeps). A common shift of
-//! every marker is a rigid displacement of the marker set for a straight body and is left to
-//! the frame-offset effect: the mean marker position is held at the rig file's.
+//! over about 600 frames, by cyclic golden-section searches over ±5 mm per parameter (three
+//! sweeps). A common shift of every marker slides each actuator's markers along its own arc: a
+//! rigid motion for a body of one curvature, so only weakly observable through the differences
+//! of curvature between actuators (on a circle gait with 0.1 mm noise, freeing it drifts by
+//! 1.4 mm). It is held: the mean marker position stays at the rig file's, and what is left of
+//! a common shift acts on the data as a small frame offset along the body.
 
 use serde::Serialize;
 
@@ -178,7 +181,7 @@ pub fn self_calibrate(trials: &[Trial], base_frame: BaseFrame) -> Result<Calibra
     };
     let samples: Vec<(&MarkerTrajectories, Vec<usize>)> = {
         let total: usize = trials.iter().map(|t| t.motion.n_usable()).sum();
-        let stride = (total / 1500).max(1);
+        let stride = (total / 600).max(1);
         trials
             .iter()
             .map(|t| {
@@ -302,7 +305,7 @@ fn refine_positions(
     let half = 5e-3 / rig.body_length_m;
     let mut x = vec![0.0; params.len()];
     let phi = 0.5 * (5f64.sqrt() - 1.0);
-    for _sweep in 0..8 {
+    for _sweep in 0..3 {
         for p in 0..x.len() {
             let (mut a, mut b) = (-half, half);
             let at = |x: &mut Vec<f64>, v: f64| -> Result<f64> {

@@ -39,6 +39,7 @@ pub mod floor;
 pub mod position;
 pub mod replan;
 pub mod score;
+pub mod separate;
 pub mod windows;
 
 use rayon::prelude::*;
@@ -307,7 +308,14 @@ pub struct Diagnosis {
     pub corrected: Option<SystemSpec>,
     /// The body velocities behind `gap`, one per fold (for before/after figures).
     pub held_out: Vec<HeldOutVelocity>,
+    /// For a single-effect verdict, a gait per rival effect that mimics it on the recorded
+    /// gaits (share ≥ [`RIVAL_SHARE`]): the excitation that would separate them.
+    pub separating: Vec<separate::Separation>,
 }
+
+/// A rival effect that reproduces at least this share of the verdict's signal on the recorded
+/// gaits is reported with a separating gait.
+pub const RIVAL_SHARE: f64 = 0.25;
 
 /// Closes the loop (issue: diagnosis, "close the loop"): when the diagnosis names a system
 /// effect, re-optimises the gait on its corrected model ([`replan::replan`]) and adds the
@@ -958,6 +966,58 @@ pub fn diagnose_with_progress(
         (Some(s), name) if name != "unknown" => params_json(s),
         _ => json!({}),
     };
+    // Rivals of a single-effect verdict and the gaits that would separate them.
+    let mut separating = Vec::new();
+    if let Some(s) = after_model.filter(|s| s.effects.len() == 1) {
+        let verdict_effect = s.effects[0];
+        let (p, _, _) = reported_params(s);
+        let verdict_model = Augmented::new(nominal, &[verdict_effect], &p)?;
+        let entry = mimicry
+            .iter()
+            .find(|e| e["effect"] == verdict_effect.label());
+        for by in entry
+            .and_then(|e| e["mimicked_by"].as_array())
+            .into_iter()
+            .flatten()
+        {
+            let share = by["share"].as_f64().unwrap_or(0.0);
+            let rival = ALL_EFFECTS.into_iter().find(|e| by["effect"] == e.label());
+            let params: Option<Vec<f64>> = by["parameters"]
+                .as_array()
+                .map(|a| a.iter().filter_map(Value::as_f64).collect());
+            let (Some(rival), Some(params)) = (rival, params) else {
+                continue;
+            };
+            if share < RIVAL_SHARE || params.len() != rival.n_params() {
+                continue;
+            }
+            let rival_model = Augmented::new(nominal, &[rival], &params)?;
+            let (gait, difference, separation) =
+                separate::separating_gait(&verdict_model, &rival_model, &system0.default_range())?;
+            separating.push(separate::Separation {
+                effect: verdict_effect,
+                rival,
+                share,
+                gait,
+                difference,
+                separation,
+            });
+        }
+    }
+    let separating_json: Vec<Value> = separating
+        .iter()
+        .map(|x| {
+            json!({
+                "effect": x.effect.label(),
+                "rival": x.rival.label(),
+                "share": x.share,
+                "gait": x.gait,
+                "displacement_difference_per_cycle": [x.difference.x, x.difference.y, x.difference.z],
+                "separation": x.separation,
+                "file": format!("separating_gait_{}.toml", x.rival.label()),
+            })
+        })
+        .collect();
     let report = json!({
         "effect": effect_name,
         "why": why,
@@ -1001,6 +1061,7 @@ pub fn diagnose_with_progress(
             "skipped_effects": skipped,
             "rig_calibration": rig_calibration,
             "identifiability": mimicry,
+            "separating_gaits": separating_json,
             "disputed": disputed,
             "frames_per_log": trials.iter().zip(&frames).map(|(t, f)| json!({"path": t.path, "frames_in_log": t.motion.len(), "usable_frames": t.motion.n_usable(), "frames_in_velocity_fits": f.len()})).collect::<Vec<_>>(),
             "folds": folds_frames.iter().map(|f| json!({"name": f.name, "frames": f.len(), "cycles": f.cycles})).collect::<Vec<_>>(),
@@ -1038,6 +1099,7 @@ pub fn diagnose_with_progress(
         report,
         corrected,
         held_out,
+        separating,
     })
 }
 
