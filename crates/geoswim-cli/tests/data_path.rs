@@ -298,3 +298,82 @@ fn html_has_folds(diag: &std::path::Path) -> bool {
         .map(|h| h.contains("without each log"))
         .unwrap_or(false)
 }
+
+#[test]
+fn synth_records_with_every_artefact_and_refuses_bad_ones() {
+    let d = temp_dir("artefacts");
+    let s = |x: &PathBuf| x.display().to_string();
+    let run = |extra: &[&str], out: &PathBuf| {
+        let mut args = vec![
+            "synth",
+            "--system",
+            "piecewise",
+            "--gait",
+            "circle",
+            "--radius",
+            "2",
+            "--periods",
+            "3",
+            "--noise-mm",
+            "0.2",
+            "--json",
+            "--out",
+        ];
+        let o = s(out);
+        args.push(&o);
+        args.extend_from_slice(extra);
+        geoswim(&args)
+    };
+    let plain = run(&[], &d.join("plain.mcap"));
+    ok(&plain);
+    let plain: serde_json::Value = serde_json::from_slice(&plain.stdout).expect("JSON");
+    let o = run(
+        &[
+            "--dropout-rate",
+            "0.01",
+            "--dropout-lengths",
+            "1,30",
+            "--frame-loss-rate",
+            "0.02",
+            "--float32",
+            "--marker-height-mm",
+            "10",
+            "--marker-s-error-mm",
+            "-2,0,1.5,1,0,2",
+            "--rest",
+            "1",
+            "--ramp",
+            "0.5",
+            "--speed-variation",
+            "0.3",
+        ],
+        &d.join("spoilt.mcap"),
+    );
+    ok(&o);
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout).expect("JSON");
+    // 3 s of gait + 2 × 1 s rest + 0.5 s of ramps at 120 Hz is 661 frames before the losses
+    let (n0, n1) = (
+        plain["frames"].as_u64().expect("frames"),
+        v["frames"].as_u64().expect("frames"),
+    );
+    assert_eq!(n0, 361, "{plain}");
+    assert!((560..661).contains(&n1), "{v}");
+    // the log reads back through the importer
+    ok(&geoswim(&[
+        "convert",
+        &s(&d.join("spoilt.mcap")),
+        &s(&d.join("again.mcap")),
+    ]));
+    for (bad, needle) in [
+        (vec!["--dropout-lengths", "0,3"], "--dropout-lengths"),
+        (vec!["--speed-variation", "1.2"], "speed_variation"),
+        (vec!["--marker-s-error-mm", "1,2"], "marker_s_error_m"),
+    ] {
+        let o = run(&bad, &d.join("bad.mcap"));
+        assert_ne!(o.status.code(), Some(0), "{bad:?}");
+        let e = String::from_utf8_lossy(&o.stderr);
+        assert!(e.contains(needle), "{bad:?}: {e}");
+        assert!(!d.join("bad.mcap").exists(), "{bad:?} wrote a file");
+    }
+    let _ = std::fs::remove_dir_all(&d);
+}

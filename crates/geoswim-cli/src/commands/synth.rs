@@ -48,9 +48,37 @@ pub struct SynthCommand {
     /// Mean dropout length, frames.
     #[arg(long, default_value_t = 3.0)]
     dropout_frames: f64,
+    /// Dropout lengths uniform between LO and HI frames (instead of geometric).
+    #[arg(long, value_name = "LO,HI")]
+    dropout_lengths: Option<String>,
+    /// Probability per frame that the recorder loses whole frames (frame numbers then skip).
+    #[arg(long, default_value_t = 0.0)]
+    frame_loss_rate: f64,
+    /// Mean length of a whole-frame loss, frames.
+    #[arg(long, default_value_t = 2.0)]
+    frame_loss_frames: f64,
     /// Time-stamp jitter (standard deviation), milliseconds.
     #[arg(long, default_value_t = 0.0)]
     jitter_ms: f64,
+    /// Store positions as float32, as most capture software does.
+    #[arg(long)]
+    float32: bool,
+    /// Height of the markers above the backbone, millimetres.
+    #[arg(long, default_value_t = 20.0)]
+    marker_height_mm: f64,
+    /// Rig calibration errors: each marker really sits this far (mm, one value per marker,
+    /// tail to head) from its marker_s along the backbone; the log's rig keeps marker_s.
+    #[arg(long, value_name = "MM,MM,...", allow_hyphen_values = true)]
+    marker_s_error_mm: Option<String>,
+    /// Seconds at rest before the gait starts and after it ends.
+    #[arg(long, default_value_t = 0.0)]
+    rest: f64,
+    /// Seconds over which the gait speeds up from rest and slows down to it (cosine ramps).
+    #[arg(long, default_value_t = 0.0)]
+    ramp: f64,
+    /// Relative variation of the gait speed within the recording (0 ≤ ε < 1).
+    #[arg(long, default_value_t = 0.0)]
+    speed_variation: f64,
     /// Up axis of the written markers: z (geoswim) or y (as Motive would record).
     #[arg(long, default_value = "z")]
     up: String,
@@ -86,6 +114,27 @@ impl SynthCommand {
         settings.dropout_rate = self.dropout_rate;
         settings.dropout_mean_frames = self.dropout_frames;
         settings.jitter_s = self.jitter_ms * 1e-3;
+        settings.frame_loss_rate = self.frame_loss_rate;
+        settings.frame_loss_mean_frames = self.frame_loss_frames;
+        settings.float32 = self.float32;
+        settings.marker_height_m = self.marker_height_mm * 1e-3;
+        settings.rest_s = self.rest;
+        settings.ramp_s = self.ramp;
+        settings.speed_variation = self.speed_variation;
+        if let Some(l) = &self.dropout_lengths {
+            let v = crate::system_args::parse_list(l, "--dropout-lengths")?;
+            let whole = |x: f64| x >= 1.0 && x.fract() == 0.0 && x < 1e6;
+            if v.len() != 2 || !whole(v[0]) || !whole(v[1]) || v[1] < v[0] {
+                bail!("--dropout-lengths expects LO,HI whole frames with 1 ≤ LO ≤ HI, got '{l}'");
+            }
+            settings.dropout_lengths = Some((v[0] as usize, v[1] as usize));
+        }
+        if let Some(e) = &self.marker_s_error_mm {
+            settings.marker_s_error_m = crate::system_args::parse_list(e, "--marker-s-error-mm")?
+                .iter()
+                .map(|v| v * 1e-3)
+                .collect();
+        }
         settings.seed = self.seed;
         settings.up_axis = match self.up.as_str() {
             "z" => UpAxis::Z,
