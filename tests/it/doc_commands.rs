@@ -7,7 +7,12 @@ use clap::Parser;
 use geoswim_cli::cli::Cli;
 
 /// Pages whose shell blocks are checked.
-const PAGES: &[&str] = &["README.md", "docs/tutorial.md", "docs/from-sysplotter.md"];
+const PAGES: &[&str] = &[
+    "README.md",
+    "docs/tutorial.md",
+    "docs/from-sysplotter.md",
+    "docs/max-displacement.md",
+];
 
 /// The `geoswim` invocations in the ```sh blocks of `text`: continuation lines joined,
 /// comments dropped, `cargo run … -- ARGS` taken as `geoswim ARGS`.
@@ -37,7 +42,7 @@ fn invocations(text: &str) -> Vec<Vec<String>> {
         }
         pending.push_str(code);
         let command = std::mem::take(&mut pending);
-        let words: Vec<String> = command.split_whitespace().map(str::to_string).collect();
+        let words = shell_words(&command);
         let args = if words.first().map(String::as_str) == Some("geoswim") {
             words[1..].to_vec()
         } else if words.first().map(String::as_str) == Some("cargo")
@@ -65,6 +70,35 @@ fn invocations(text: &str) -> Vec<Vec<String>> {
         }
     }
     out
+}
+
+/// Words of a shell command line: split at whitespace outside double quotes, the quotes removed.
+fn shell_words(command: &str) -> Vec<String> {
+    let mut words = Vec::new();
+    let mut word = String::new();
+    let (mut quoted, mut any) = (false, false);
+    for c in command.chars() {
+        match c {
+            '"' => {
+                quoted = !quoted;
+                any = true;
+            }
+            c if c.is_whitespace() && !quoted => {
+                if any {
+                    words.push(std::mem::take(&mut word));
+                    any = false;
+                }
+            }
+            c => {
+                word.push(c);
+                any = true;
+            }
+        }
+    }
+    if any {
+        words.push(word);
+    }
+    words
 }
 
 #[test]
@@ -105,6 +139,17 @@ fn the_extraction_sees_continuations_comments_and_cargo_run() {
         vec![
             vec!["synth", "--system", "piecewise", "--out", "a.mcap"],
             vec!["demo", "--out", "d"],
+        ]
+    );
+    assert_eq!(
+        shell_words("geoswim optimize --compare \"a b=c.toml\" --out d"),
+        vec![
+            "geoswim",
+            "optimize",
+            "--compare",
+            "a b=c.toml",
+            "--out",
+            "d"
         ]
     );
     // and a wrong flag is caught by the parser

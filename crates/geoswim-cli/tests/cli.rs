@@ -482,6 +482,83 @@ fn optimize_finds_a_converged_gait_that_beats_circles() {
 }
 
 #[test]
+fn optimize_unconstrained_displacement_beats_the_efficient_gait_and_draws_both() {
+    let dir = temp_dir("optimize-unconstrained");
+    let eff = dir.join("eff");
+    let free = dir.join("free");
+    let (eff_s, free_s) = (
+        eff.to_string_lossy().to_string(),
+        free.to_string_lossy().to_string(),
+    );
+    let o = geoswim(&[
+        "optimize", "--system", "purcell", "--order", "2", "--json", "--out", &eff_s,
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let ev: serde_json::Value = serde_json::from_slice(&o.stdout).expect("json");
+    assert_eq!(ev["unconstrained"], false);
+    assert!(ev["cost_budget"].is_null());
+    let compare = format!("maximum efficiency={}", eff.join("gait.toml").display());
+    let o = geoswim(&[
+        "optimize",
+        "--system",
+        "purcell",
+        "--order",
+        "2",
+        "--objective",
+        "displacement",
+        "--unconstrained",
+        "--json",
+        "--out",
+        &free_s,
+        "--compare",
+        &compare,
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let fv: serde_json::Value = serde_json::from_slice(&o.stdout).expect("json");
+    assert_eq!(fv["objective"], "displacement");
+    assert_eq!(fv["unconstrained"], true);
+    assert!(fv["cost_budget"].is_null());
+    assert_eq!(fv["convergence"]["status"], "converged");
+    let dx = |v: &serde_json::Value| v["displacement_optimal"][0].as_f64().expect("f");
+    let cost = |v: &serde_json::Value| v["cost"].as_f64().expect("f");
+    // same sense; farther but dearer, and less efficient (thesis fig. 2.4)
+    assert!(dx(&fv) * dx(&ev) > 0.0);
+    assert!(
+        dx(&fv).abs() > 1.1 * dx(&ev).abs(),
+        "{} vs {}",
+        dx(&fv),
+        dx(&ev)
+    );
+    assert!(cost(&fv) > cost(&ev));
+    assert!(dx(&fv).abs() / cost(&fv) < dx(&ev).abs() / cost(&ev));
+    for f in ["ccf.png", "ccf.svg", "gait.toml", "optimize.json"] {
+        assert!(free.join(f).is_file(), "missing {f}");
+    }
+    let svg = std::fs::read_to_string(free.join("ccf.svg")).expect("svg");
+    assert!(svg.contains("maximum efficiency") && svg.contains("no cost constraint"));
+    // the budget flags belong to the displacement objective
+    let bad = geoswim(&["optimize", "--system", "purcell", "--unconstrained"]);
+    assert_eq!(bad.status.code(), Some(1));
+    assert!(
+        stderr(&bad).contains("--objective displacement"),
+        "{}",
+        stderr(&bad)
+    );
+    let bad = geoswim(&[
+        "optimize",
+        "--system",
+        "purcell",
+        "--objective",
+        "displacement",
+        "--unconstrained",
+        "--cost-budget",
+        "1",
+    ]);
+    assert_ne!(bad.status.code(), Some(0));
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
 fn sweep_writes_the_table_and_figures() {
     let dir = temp_dir("sweep");
     std::fs::create_dir_all(&dir).expect("temp dir");

@@ -99,7 +99,7 @@ pub use gait::Gait;
 pub use grid::{ConnectionField, FieldContents, Parallelism, ShapeGrid};
 pub use optimal::OptimalCoordinates;
 pub use optimize::{
-    Direction, GaitOptimizer, HessianModel, Objective, OptimalGait, OptimizationStatus,
+    CostBudget, Direction, GaitOptimizer, HessianModel, Objective, OptimalGait, OptimizationStatus,
     OptimizeSettings, SurrogateEvaluation, optimize_gait,
 };
 pub use quadrature::QuadratureSettings;

@@ -23,14 +23,28 @@
 //!   exact power metric at the same nodes;
 //! * `efficiency`: J = D_dir / C (scale-free: small gaits move little,
 //!   large ones pay more than they gain);
-//! * `displacement`: J = D_dir subject to a metric-length budget C ≤ L
-//!   (`cost_budget`, default the seed's cost) and the domain bound below.
-//!   Without a budget the problem has no sensible answer inside the domain:
-//!   the winding-number weighted cBVI of a loop run n times is n times that of
-//!   the loop, so the optimiser fills the amplitude bound with the highest
-//!   harmonic (observed). The budget is kept by the linearised constraint
-//!   ∇Cᵀd ≤ L − C in the step and restored after it by scaling the harmonics
-//!   about the mean (f ← f·L/C(f)), so every iterate is feasible.
+//! * `displacement` with a budget ([`CostBudget::Seed`], the default, or
+//!   [`CostBudget::Length`]): J = D_dir subject to a metric-length budget
+//!   C ≤ L (the seed's cost, or L) and the domain bound below. The budget is
+//!   kept by the linearised constraint ∇Cᵀd ≤ L − C in the step and restored
+//!   after it by scaling the harmonics about the mean (f ← f·L/C(f)), so
+//!   every iterate is feasible;
+//! * `displacement` without a budget ([`CostBudget::Unconstrained`], the
+//!   thesis's maximum-displacement gait, Remaley 2018 fig. 2.4): J = D_dir
+//!   over simple closed curves inside the domain bound. Over all closed
+//!   curves the problem has no answer inside the domain — the
+//!   winding-number weighted cBVI of a loop run n times is n times that of
+//!   the loop, so the optimiser would fill the amplitude bound with the
+//!   highest harmonic — so a trial gait whose path crosses itself is refused
+//!   like a step outside the trust region (its polygon of
+//!   [`SIMPLE_CHECK_SAMPLES`] points is tested for crossings of
+//!   non-adjacent edges), and the seed must be simple. For a simple
+//!   counter-clockwise curve D_dir = ∬_inside DA_opt dα, whose first
+//!   variation ∮ DA_opt (α̇₂ δα₁ − α̇₁ δα₂) dt (below) vanishes for every
+//!   normal displacement only where DA_opt = 0 on the curve: the optimum
+//!   follows the zero contour of DA_opt that encloses the largest signed
+//!   integral (to the truncation of the curve to K harmonics), unless the
+//!   domain bound cuts it.
 //!
 //! All integrals over t use composite Gauss–Legendre quadrature (`panels`
 //! panels × 4 points).
@@ -314,13 +328,43 @@ pub struct OptimizeSettings {
     pub amplitude_fraction: f64,
     /// The Hessian model of the trust-region step.
     pub hessian: HessianModel,
-    /// `displacement` only: the metric length C the gait may use (default:
-    /// the seed's). Without a budget, winding n times round a loop would
-    /// multiply the displacement by n.
-    pub cost_budget: Option<f64>,
+    /// `displacement` only: the metric length C the gait may use
+    /// ([`CostBudget::Seed`] by default), or none (the maximum-displacement
+    /// gait over simple closed curves).
+    pub cost_budget: CostBudget,
     /// Simulation of the final gait in optimal coordinates.
     pub simulation: SimulationSettings,
 }
+
+/// The metric-length constraint of the `displacement` objective (ignored by
+/// `efficiency`, which is scale-free).
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub enum CostBudget {
+    /// C ≤ C(seed): the seed's metric length.
+    #[default]
+    Seed,
+    /// C ≤ L for the given L > 0.
+    Length(f64),
+    /// No cost constraint: maximise D_dir over simple closed curves inside
+    /// the domain bound (module docs); the optimum follows the zero contour
+    /// of DA_opt.
+    Unconstrained,
+}
+
+impl CostBudget {
+    /// `seed`, `none`, or the length as a number.
+    pub fn describe(&self) -> String {
+        match self {
+            CostBudget::Seed => "seed".into(),
+            CostBudget::Length(l) => format!("{l}"),
+            CostBudget::Unconstrained => "none".into(),
+        }
+    }
+}
+
+/// Points of the polygon on which an unconstrained `displacement` gait is
+/// checked for self-crossings.
+pub const SIMPLE_CHECK_SAMPLES: usize = 512;
 
 /// The Hessian model of the trust-region quadratic programme.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -346,7 +390,7 @@ impl Default for OptimizeSettings {
             panels: 64,
             amplitude_fraction: 1.0,
             hessian: HessianModel::Differences,
-            cost_budget: None,
+            cost_budget: CostBudget::Seed,
             simulation: SimulationSettings {
                 tolerance: 1e-8,
                 ..SimulationSettings::default()
@@ -374,7 +418,7 @@ impl OptimizeSettings {
         positive("optimize.gradient_tolerance", self.gradient_tolerance)?;
         positive("optimize.initial_radius", self.initial_radius)?;
         positive("optimize.min_radius", self.min_radius)?;
-        if let Some(b) = self.cost_budget {
+        if let CostBudget::Length(b) = self.cost_budget {
             positive("optimize.cost_budget", b)?;
         }
         if !(self.amplitude_fraction > 0.0 && self.amplitude_fraction <= 1.0) {
@@ -420,8 +464,12 @@ pub struct OptimalGait {
     pub direction: Direction,
     /// σ = ±1: the optimiser maximised σJ (the seed's sense of motion).
     pub sense: f64,
-    /// `displacement`: the metric length the gait was allowed (the seed's by default).
+    /// `displacement`: the metric length the gait was allowed (the seed's by
+    /// default); `None` for `efficiency` and for [`CostBudget::Unconstrained`].
     pub cost_budget: Option<f64>,
+    /// Whether this was the unconstrained maximum-displacement problem
+    /// ([`CostBudget::Unconstrained`]).
+    pub unconstrained: bool,
     /// How it ended.
     pub status: OptimizationStatus,
     /// Trust-region steps taken (accepted or not).
@@ -1086,10 +1134,24 @@ impl<'a> GaitOptimizer<'a> {
         let seed = seed.cloned().unwrap_or_else(|| self.default_seed());
         let p0 = self.seed_parameters(&seed)?;
         let first = self.evaluate_parameters(&p0)?;
-        let budget = match self.objective {
-            Objective::Displacement => Some(self.settings.cost_budget.unwrap_or(first.cost)),
-            Objective::Efficiency => None,
+        let budget = match (self.objective, self.settings.cost_budget) {
+            (Objective::Displacement, CostBudget::Seed) => Some(first.cost),
+            (Objective::Displacement, CostBudget::Length(l)) => Some(l),
+            (Objective::Displacement, CostBudget::Unconstrained) | (Objective::Efficiency, _) => {
+                None
+            }
         };
+        if self.simple_only()
+            && let Some((a, b)) = self_crossing(&seed, SIMPLE_CHECK_SAMPLES)
+        {
+            return Err(Error::invalid(
+                "seed",
+                format!(
+                    "the unconstrained displacement objective needs a simple closed seed; \
+                     the seed's path crosses itself between t = {a:.4} and t = {b:.4}"
+                ),
+            ));
+        }
         let Point {
             params: p0,
             eval: first,
@@ -1260,6 +1322,7 @@ impl<'a> GaitOptimizer<'a> {
             direction: self.direction,
             sense: sigma,
             cost_budget: budget,
+            unconstrained: self.simple_only(),
             status,
             iterations,
             evaluations,
@@ -1384,6 +1447,17 @@ impl<'a> GaitOptimizer<'a> {
     /// the harmonics scaled about the mean by f, f ← f·L/C(f), until C ≤ L.
     fn feasible(&self, p: Vec<f64>, budget: Option<f64>) -> Result<Point> {
         let p = self.restore_bound(p);
+        if self.simple_only()
+            && let Some((a, b)) = self_crossing(
+                &fourier_gait(&p, self.settings.order)?,
+                SIMPLE_CHECK_SAMPLES,
+            )
+        {
+            return Err(Error::invalid(
+                "gait",
+                format!("the trial gait crosses itself between t = {a:.4} and t = {b:.4}"),
+            ));
+        }
         let mut eval = self.evaluate_parameters(&p)?;
         let Some(limit) = budget else {
             return Ok(Point { params: p, eval });
@@ -1411,6 +1485,13 @@ impl<'a> GaitOptimizer<'a> {
                 eval.cost
             ),
         ))
+    }
+
+    /// Whether iterates must be simple closed curves: the unconstrained
+    /// `displacement` objective.
+    fn simple_only(&self) -> bool {
+        self.objective == Objective::Displacement
+            && self.settings.cost_budget == CostBudget::Unconstrained
     }
 
     /// Scales each shape variable's offset and harmonics so that its amplitude
@@ -1612,6 +1693,53 @@ impl<'a> GaitOptimizer<'a> {
             _ => None,
         }
     }
+}
+
+/// The first crossing of two non-adjacent edges of the closed polygon through
+/// `gait` at t = k/n, k < n, as the start times (t_a, t_b) of the two edges;
+/// `None` when the polygon is simple. Edges touching only at a shared vertex
+/// do not count; collinear overlaps do.
+pub fn self_crossing(gait: &Gait, n: usize) -> Option<(f64, f64)> {
+    let n = n.max(3);
+    let pts: Vec<[f64; 2]> = (0..n)
+        .map(|k| {
+            let (a, _) = gait.sample(k as f64 / n as f64);
+            [a[0], a.get(1).copied().unwrap_or(0.0)]
+        })
+        .collect();
+    let cross = |o: [f64; 2], a: [f64; 2], b: [f64; 2]| {
+        (a[0] - o[0]) * (b[1] - o[1]) - (a[1] - o[1]) * (b[0] - o[0])
+    };
+    // bounding boxes first: cheap rejection
+    for i in 0..n {
+        let (p1, p2) = (pts[i], pts[(i + 1) % n]);
+        for j in i + 2..n {
+            if i == 0 && j == n - 1 {
+                continue; // adjacent through the closing edge
+            }
+            let (q1, q2) = (pts[j], pts[(j + 1) % n]);
+            if p1[0].max(p2[0]) < q1[0].min(q2[0])
+                || q1[0].max(q2[0]) < p1[0].min(p2[0])
+                || p1[1].max(p2[1]) < q1[1].min(q2[1])
+                || q1[1].max(q2[1]) < p1[1].min(p2[1])
+            {
+                continue;
+            }
+            let (d1, d2) = (cross(q1, q2, p1), cross(q1, q2, p2));
+            let (d3, d4) = (cross(p1, p2, q1), cross(p1, p2, q2));
+            let proper = (d1 > 0.0) != (d2 > 0.0)
+                && (d3 > 0.0) != (d4 > 0.0)
+                && d1 != 0.0
+                && d2 != 0.0
+                && d3 != 0.0
+                && d4 != 0.0;
+            let collinear = d1 == 0.0 && d2 == 0.0;
+            if proper || collinear {
+                return Some((i as f64 / n as f64, j as f64 / n as f64));
+            }
+        }
+    }
+    None
 }
 
 fn max_abs(v: &[f64]) -> f64 {

@@ -1,6 +1,6 @@
 //! `optimize`: the gait of maximum efficiency or displacement ([`geoswim_core::optimize_gait`]).
 
-use geoswim_core::{HessianModel, OptimizeSettings, SimulationSettings, optimize_gait};
+use geoswim_core::{CostBudget, HessianModel, OptimizeSettings, SimulationSettings, optimize_gait};
 use numpy::IntoPyArray;
 use numpy::ndarray::Array1;
 use pyo3::exceptions::PyValueError;
@@ -18,7 +18,7 @@ use crate::system::interruptible;
 #[pyfunction]
 #[pyo3(signature = (coords, objective, direction, *, seed=None, order=None, max_iterations=None,
     gradient_tolerance=None, initial_radius=None, min_radius=None, panels=None,
-    amplitude_fraction=None, hessian=None, cost_budget=None, simulation_tolerance=None))]
+    amplitude_fraction=None, hessian=None, cost_budget=None, unconstrained=false, simulation_tolerance=None))]
 pub fn optimize<'py>(
     py: Python<'py>,
     coords: PyRef<'py, PyOptimalCoordinates>,
@@ -34,6 +34,7 @@ pub fn optimize<'py>(
     amplitude_fraction: Option<f64>,
     hessian: Option<String>,
     cost_budget: Option<f64>,
+    unconstrained: bool,
     simulation_tolerance: Option<f64>,
 ) -> PyResult<Bound<'py, PyDict>> {
     let mut s = OptimizeSettings::default();
@@ -69,7 +70,16 @@ pub fn optimize<'py>(
             }
         };
     }
-    s.cost_budget = cost_budget;
+    s.cost_budget = match (cost_budget, unconstrained) {
+        (Some(_), true) => {
+            return Err(PyValueError::new_err(
+                "cost_budget and unconstrained=True exclude each other",
+            ));
+        }
+        (Some(l), false) => CostBudget::Length(l),
+        (None, true) => CostBudget::Unconstrained,
+        (None, false) => CostBudget::Seed,
+    };
     if let Some(t) = simulation_tolerance {
         s.simulation = SimulationSettings {
             tolerance: t,
@@ -87,6 +97,7 @@ pub fn optimize<'py>(
     out.set_item("direction", r.direction.name())?;
     out.set_item("sense", r.sense)?;
     out.set_item("cost_budget", r.cost_budget)?;
+    out.set_item("unconstrained", r.unconstrained)?;
     out.set_item("status", r.status.name())?;
     out.set_item("iterations", r.iterations)?;
     out.set_item("evaluations", r.evaluations)?;

@@ -43,6 +43,40 @@ def test_displacement_objective_with_a_seed_equals_cli(geoswim_cli: CliRunner, t
     assert r.to_dict() == cli
 
 
+def test_unconstrained_displacement_equals_cli_and_beats_the_efficient_gait(
+    geoswim_cli: CliRunner, purcell: geoswim.System
+) -> None:
+    coords = geoswim.OptimalCoordinates(purcell, nodes=15)
+    free = geoswim.optimize(purcell, "displacement", unconstrained=True, coords=coords)
+    efficient = geoswim.optimize(purcell, "efficiency", coords=coords)
+    cli = geoswim_cli(
+        "optimize", "--system", "purcell", "--objective", "displacement", "--unconstrained",
+        "--coords-nodes", "15", "--json",
+    )
+    assert free.to_dict() == cli
+    assert free.unconstrained and free.cost_budget is None and not efficient.unconstrained
+    assert free.converged and efficient.converged
+    # farther than the efficient gait, in the same sense, at a higher cost and lower
+    # efficiency (thesis fig. 2.4; measured -0.1031 vs -0.0814, cost 1.157 vs 0.733)
+    dx, ex = free.displacement_optimal[0], efficient.displacement_optimal[0]
+    assert dx * ex > 0 and abs(dx) > 1.2 * abs(ex)
+    assert free.cost > 1.4 * efficient.cost
+    assert abs(free.efficiency["x"]) < 0.9 * abs(efficient.efficiency["x"])
+    # near the zero contour of DA_opt,x (to the 15-node spline the optimiser sees: measured
+    # 25 % of the field at the centre of the loop), while the efficient gait cuts through
+    # the well (measured 100 %)
+    ts = np.linspace(0.0, 1.0, 64, endpoint=False)
+
+    def largest_ccf(r: geoswim.OptimalGaitResult) -> float:
+        alpha, _ = r.gait.sample(ts)
+        return max(abs(float(coords.ccf(a)[0])) for a in alpha)
+
+    centre = abs(float(coords.ccf((0.0, 0.0))[0]))
+    assert largest_ccf(free) < 0.35 * centre < 0.5 * largest_ccf(efficient)
+    with pytest.raises(ValueError, match="exclude each other"):
+        geoswim.optimize(purcell, "displacement", unconstrained=True, cost_budget=1.0, coords=coords)
+
+
 def test_result_object(result: geoswim.OptimalGaitResult) -> None:
     assert result.objective == "efficiency" and result.direction == "x"
     assert result.status in ("converged", "stalled", "iteration-limit")
@@ -52,7 +86,7 @@ def test_result_object(result: geoswim.OptimalGaitResult) -> None:
     assert np.array_equal(result.efficiency.as_array(), result.displacement_optimal / result.cost)
     assert result.objective_value == result.efficiency["x"]
     assert result.history.ndim == 1 and result.history.size >= 1
-    assert result.sense in (1.0, -1.0) and result.cost_budget is None
+    assert result.sense in (1.0, -1.0) and result.cost_budget is None and not result.unconstrained
     # the optimum beats its seed's surrogate (the optimiser maximises sense * J)
     assert result.sense * result.surrogate_objective >= result.sense * result.history[0]
     assert json.loads(json.dumps(result.to_dict())) == result.to_dict()

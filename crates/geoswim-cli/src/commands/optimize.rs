@@ -2,15 +2,18 @@
 
 use std::path::{Path, PathBuf};
 
-use anyhow::{Context, Result};
+use anyhow::{Context, Result, bail};
 use clap::Args;
 use geoswim_core::{
-    Gait, OptimalCoordinates, OptimalGait, OptimizeSettings, System, optimize_gait,
+    CostBudget, Gait, Objective, OptimalCoordinates, OptimalGait, OptimizeSettings, System,
+    optimize_gait,
 };
+use rayon::prelude::*;
 use serde_json::{Value, json};
 
 use crate::atomic::write_atomic;
 use crate::coords_args::CoordsArgs;
+use crate::plot;
 use crate::system_args::SystemArgs;
 
 /// Find the gait of maximum efficiency (or displacement) along x, y or theta.
@@ -21,15 +24,28 @@ use crate::system_args::SystemArgs;
 /// length), with analytic gradients and trust-region steps solved by clarabel;
 /// the final gait is then simulated exactly. Not converging is reported as a
 /// status (converged / stalled / iteration-limit), not an error.
+///
+/// `--objective displacement` maximises the corrected BVI at a metric-length
+/// budget (the seed's, or --cost-budget); with --unconstrained it has no cost
+/// constraint and finds the maximum-displacement gait over simple closed
+/// curves, which follows the zero contour of the CCF (thesis fig. 2.4).
 #[derive(Debug, Args)]
 pub struct OptimizeCommand {
     #[command(flatten)]
     system: SystemArgs,
     #[command(flatten)]
     coords: CoordsArgs,
-    /// efficiency or displacement (the latter at the seed's metric length).
+    /// efficiency or displacement (the latter at the seed's metric length,
+    /// unless --cost-budget or --unconstrained).
     #[arg(long, default_value = "efficiency")]
     objective: String,
+    /// displacement only: the metric length the gait may use (default: the seed's).
+    #[arg(long, value_name = "L", conflicts_with = "unconstrained")]
+    cost_budget: Option<f64>,
+    /// displacement only: no cost constraint; maximise the displacement over
+    /// simple closed curves (the gait on the CCF's zero contour).
+    #[arg(long)]
+    unconstrained: bool,
     /// x, y or theta.
     #[arg(long, default_value = "x")]
     direction: String,
@@ -45,9 +61,16 @@ pub struct OptimizeCommand {
     /// Print the result as JSON on stdout.
     #[arg(long)]
     json: bool,
-    /// Directory for optimize.json and gait.toml (a gait file of the result).
+    /// Directory for optimize.json, gait.toml (a gait file of the result) and
+    /// ccf.png / ccf.svg (the gait over DA_opt of the direction, with its zero
+    /// contour, and every --compare gait).
     #[arg(long, value_name = "DIR")]
     out: Option<PathBuf>,
+    /// A gait file drawn next to the result in ccf.png / ccf.svg (repeatable),
+    /// e.g. the gait.toml of another run; LABEL=FILE.toml names it in the
+    /// legend (default: the path).
+    #[arg(long, value_name = "[LABEL=]FILE.toml", requires = "out")]
+    compare: Vec<String>,
 }
 
 impl OptimizeCommand {
@@ -73,9 +96,52 @@ impl OptimizeCommand {
             ),
             None => None,
         };
+        let objective: Objective = self.objective.parse()?;
+        if objective != Objective::Displacement
+            && (self.unconstrained || self.cost_budget.is_some())
+        {
+            bail!(
+                "--unconstrained and --cost-budget apply to --objective displacement only, \
+                 not to '{}'",
+                self.objective
+            );
+        }
+        let cost_budget = match (self.cost_budget, self.unconstrained) {
+            (Some(l), _) => CostBudget::Length(l),
+            (None, true) => CostBudget::Unconstrained,
+            (None, false) => CostBudget::Seed,
+        };
+        let compare = self
+            .compare
+            .iter()
+            .map(|arg| {
+                let (label, path) = match arg.split_once('=') {
+                    Some((label, path)) if !label.is_empty() => (label, path),
+                    _ => (arg.as_str(), arg.as_str()),
+                };
+                Ok((
+                    label.to_string(),
+                    crate::gait_args::GaitArgs {
+                        gait: path.to_string(),
+                        radius: None,
+                        center: None,
+                        axes: None,
+                        tilt: None,
+                        coeffs: None,
+                        extent: None,
+                        lanes: 9,
+                        diagonal_axes: None,
+                        loops: 8,
+                    }
+                    .gait()
+                    .with_context(|| format!("reading --compare {arg}"))?,
+                ))
+            })
+            .collect::<Result<Vec<_>>>()?;
         let settings = OptimizeSettings {
             order: self.order,
             max_iterations: self.max_iterations,
+            cost_budget,
             ..Default::default()
         };
         let bar = crate::progress::bar(
@@ -96,21 +162,96 @@ impl OptimizeCommand {
         if self.json {
             crate::print_json(&value)?;
         } else {
+            let c = result.direction.index();
             eprintln!(
-                "{}: {} ({} iterations), efficiency {} = {:.6}",
+                "{}: {} ({} iterations), efficiency {} = {:.6}, displacement {} = {:.6}, cost = {:.6}",
                 system.name(),
                 result.status.name(),
                 result.iterations,
                 result.direction.name(),
-                e[result.direction.index()]
+                e[c],
+                result.direction.name(),
+                result.displacement_optimal[c],
+                result.cost
             );
         }
         if let Some(dir) = &self.out {
             write_optimize(dir, &value, &result.gait)?;
+            plot_ccf(dir, &system, &coords, &result, &compare)?;
             eprintln!("wrote {}", dir.display());
         }
         Ok(())
     }
+}
+
+/// Grid points per axis of the CCF drawn under the gaits in ccf.png / ccf.svg.
+pub const CCF_PLOT_NODES: usize = 81;
+
+/// A label of the optimiser's result: its objective and constraint.
+fn result_label(result: &OptimalGait) -> String {
+    match (result.objective, result.cost_budget) {
+        (Objective::Efficiency, _) => "maximum efficiency".to_string(),
+        (Objective::Displacement, None) => "maximum displacement (no cost constraint)".to_string(),
+        (Objective::Displacement, Some(l)) => format!("maximum displacement, cost ≤ {l:.4}"),
+    }
+}
+
+/// Draws `ccf.png` and `ccf.svg` into `dir`: DA_opt of the result's direction
+/// on a [`CCF_PLOT_NODES`]² grid over the coordinates' domain (diverging map,
+/// zero contour), the optimal gait and the `compare` gaits (label, gait) on top.
+pub fn plot_ccf(
+    dir: &Path,
+    system: &System,
+    coords: &OptimalCoordinates,
+    result: &OptimalGait,
+    compare: &[(String, Gait)],
+) -> Result<()> {
+    let n = CCF_PLOT_NODES;
+    let dom = coords.domain();
+    let axis = |d: usize| -> Vec<f64> {
+        (0..n)
+            .map(|k| dom[d].0 + (dom[d].1 - dom[d].0) * k as f64 / (n - 1) as f64)
+            .collect()
+    };
+    let (x, y) = (axis(0), axis(1));
+    let c = result.direction.index();
+    let values = (0..n * n)
+        .into_par_iter()
+        .map(|k| coords.ccf(&[x[k / n], y[k % n]]).map(|v| v[c]))
+        .collect::<geoswim_core::Result<Vec<f64>>>()
+        .context("evaluating the CCF for ccf.png")?;
+    let curve = |label: String, gait: &Gait| plot::Curve {
+        points: (0..400)
+            .map(|k| {
+                let (a, _) = gait.sample(k as f64 / 400.0);
+                [a[0], a[1]]
+            })
+            .collect(),
+        label,
+        closed: true,
+    };
+    let mut curves = vec![curve(result_label(result), &result.gait)];
+    curves.extend(compare.iter().map(|(l, g)| curve(l.clone(), g)));
+    let title = format!(
+        "{}: DA_opt,{} (optimal coordinates) and gaits",
+        system.name(),
+        result.direction.name()
+    );
+    let colour_label = format!("DA_opt,{}", result.direction.name());
+    let labels = plot::shape_axis_labels(system);
+    let heat = plot::HeatmapField {
+        x: &x,
+        y: &y,
+        values: &values,
+        title: &title,
+        x_label: labels[0],
+        y_label: labels[1],
+        colour_label: &colour_label,
+    };
+    for ext in ["png", "svg"] {
+        plot::heatmap_with_paths(&heat, &curves, &dir.join(format!("ccf.{ext}")))?;
+    }
+    Ok(())
 }
 
 /// The JSON of INTERFACES.md §4 for an optimised gait.
@@ -121,6 +262,8 @@ pub fn optimize_json(system: &System, coords: &OptimalCoordinates, result: &Opti
         "system": system.name(),
         "objective": result.objective.name(),
         "direction": result.direction.name(),
+        "cost_budget": result.cost_budget,
+        "unconstrained": result.unconstrained,
         "convention": "xi = -A alpha_dot",
         "gait": result.gait,
         "displacement_optimal": [d.x, d.y, d.z],

@@ -166,6 +166,7 @@ def optimize(
     amplitude_fraction: Optional[float] = None,
     hessian: Optional[str] = None,
     cost_budget: Optional[float] = None,
+    unconstrained: bool = False,
     simulation_tolerance: Optional[float] = None,
 ) -> dict[str, Any]: ...
 def sweep(config: dict[str, Any]) -> list[dict[str, Any]]: ...

@@ -26,7 +26,8 @@ class OptimalGaitResult:
 
     Attributes:
         system: the system's name.
-        objective: ``efficiency`` (J = D_dir / C) or ``displacement`` (J = D_dir, C <= budget).
+        objective: ``efficiency`` (J = D_dir / C) or ``displacement`` (J = D_dir, C <= budget,
+            or no budget when ``unconstrained``).
         direction: ``x``, ``y`` or ``theta``.
         gait: the optimal gait, a Fourier series of the optimiser's order.
         displacement_optimal: (3,) exact net displacement in optimal coordinates (simulated).
@@ -37,7 +38,9 @@ class OptimalGaitResult:
         gradient_norm: final projected gradient norm chi.
         history: (k,) surrogate J of the seed and after every accepted step.
         sense: +1 or -1, the optimiser maximised sense * J (the seed's sense of motion).
-        cost_budget: the metric length allowed (``displacement`` only), else None.
+        cost_budget: the metric length allowed (``displacement`` with a budget), else None.
+        unconstrained: whether this is the maximum-displacement gait without a cost
+            constraint (simple closed curves; it follows the CCF's zero contour).
         surrogate_cbvi: (3,) the surrogate's corrected BVI ``iint DA_opt``;
         surrogate_cost, surrogate_objective: the surrogate's C and J.
         trajectory_optimal: (n, 4) (t, x, y, theta) of the final simulation.
@@ -58,6 +61,7 @@ class OptimalGaitResult:
     history: FloatArray
     sense: float
     cost_budget: Optional[float]
+    unconstrained: bool
     surrogate_cbvi: FloatArray
     surrogate_cost: float
     surrogate_objective: float
@@ -82,6 +86,8 @@ class OptimalGaitResult:
             "system": self.system,
             "objective": self.objective,
             "direction": self.direction,
+            "cost_budget": self.cost_budget,
+            "unconstrained": self.unconstrained,
             "convention": "xi = -A alpha_dot",
             "gait": self.gait.to_dict(),
             "displacement_optimal": _floats(self.displacement_optimal),
@@ -121,12 +127,15 @@ def optimize(
     amplitude_fraction: Optional[float] = None,
     hessian: Optional[str] = None,
     cost_budget: Optional[float] = None,
+    unconstrained: bool = False,
     simulation_tolerance: Optional[float] = None,
 ) -> OptimalGaitResult:
     """Optimise a gait over its Fourier coefficients, in optimal coordinates.
 
     Maximises ``J = D_dir / C`` (``efficiency``) or ``J = D_dir`` subject to
-    ``C <= cost_budget`` (``displacement``; default budget: the seed's cost),
+    ``C <= cost_budget`` (``displacement``; default budget: the seed's cost;
+    ``unconstrained=True``: no budget, the maximum-displacement gait over simple
+    closed curves, which follows the zero contour of ``DA_opt`` — thesis fig. 2.4),
     where on the soap-bubble surrogate ``D = iint DA_opt dalpha`` (the corrected
     BVI) and ``C = int sqrt(alpha_dot^T M alpha_dot) dt``; analytic gradients
     (soap-bubble variation ``dD = oint DA_opt (a2' da1 - a1' da2) dt``),
@@ -148,13 +157,16 @@ def optimize(
         max_iterations: trust-region steps at most.
         coords_nodes, coords_range, coords: the optimal coordinates (as :func:`simulate`).
         hessian: ``"differences"`` (default) or ``"bfgs"``.
+        cost_budget: ``displacement``: the metric length allowed (default: the seed's).
+        unconstrained: ``displacement`` without a cost budget (excludes ``cost_budget``).
 
     Runs without the GIL; Ctrl-C raises KeyboardInterrupt (the abandoned
     optimisation finishes in the background).
 
     Raises:
         ConfigError: unknown objective or direction, or an invalid setting.
-        ValueError: unknown hessian model, or ``coords`` of another system.
+        ValueError: unknown hessian model, ``coords`` of another system, or
+            ``cost_budget`` together with ``unconstrained=True``.
     """
     if not isinstance(system, System):
         raise TypeError(f"system must be a geoswim.System, got {type(system).__name__}")
@@ -175,6 +187,7 @@ def optimize(
         amplitude_fraction=amplitude_fraction,
         hessian=hessian,
         cost_budget=cost_budget,
+        unconstrained=bool(unconstrained),
         simulation_tolerance=simulation_tolerance,
     )
     return OptimalGaitResult(
@@ -192,6 +205,7 @@ def optimize(
         history=r["history"],
         sense=float(r["sense"]),
         cost_budget=None if r["cost_budget"] is None else float(r["cost_budget"]),
+        unconstrained=bool(r["unconstrained"]),
         surrogate_cbvi=r["surrogate_cbvi"],
         surrogate_cost=float(r["surrogate_cost"]),
         surrogate_objective=float(r["surrogate_objective"]),
