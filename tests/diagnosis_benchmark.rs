@@ -25,7 +25,7 @@ use serde_json::{Value, json};
 pub enum Truth {
     /// The nominal model itself.
     Null,
-    /// One or two library effects with their parameters (INTERFACES.md §7 names).
+    /// One or two library effects with their parameters (docs/interfaces.md §7 names).
     Effects(Vec<(Effect, Vec<f64>)>),
     /// Physics outside the library: the right answer is `unknown`.
     Decoy(Decoy),

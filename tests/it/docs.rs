@@ -5,6 +5,9 @@
 //! `<!-- check: KIND fails "TEXT" -->` it must fail with an error containing TEXT. KIND is
 //! `system`, `gait`, `coeffs`, `rig`, `rig-metadata`, `tidy-csv` or `sweep`. Every ```toml block of
 //! these pages must carry a check.
+//!
+//! And no file cites the shared contracts by their bare names: citations point into
+//! docs/physics.md and docs/interfaces.md, the repository's copies.
 
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
@@ -247,5 +250,83 @@ fn the_check_parser_finds_blocks_and_their_checks() {
     assert_eq!(
         b[1].check, None,
         "a check only applies to the block right after it"
+    );
+}
+
+/// Files that still cite the shared contracts by their bare names, to be fixed by the
+/// diagnosis rewrite: drop each from this list once it cites docs/physics.md or
+/// docs/interfaces.md.
+const CITATIONS_PENDING: &[&str] = &[
+    "crates/geoswim-datadriven/src/diagnose/",
+    "crates/geoswim-datadriven/src/synth.rs",
+    "crates/geoswim-cli/src/commands/diagnose.rs",
+];
+
+/// Every text file of the repository under `dir` (relative paths), without build output,
+/// version control, caches and the vendored third-party and independent fixtures.
+fn repository_files(root: &Path, dir: &Path, out: &mut Vec<(String, String)>) {
+    let Ok(entries) = std::fs::read_dir(dir) else {
+        return;
+    };
+    for entry in entries.flatten() {
+        let path = entry.path();
+        let rel = path
+            .strip_prefix(root)
+            .expect("inside the root")
+            .to_string_lossy()
+            .replace('\\', "/");
+        let name = entry.file_name().to_string_lossy().into_owned();
+        if path.is_dir() {
+            let skipped = name == "target"
+                || name == ".git"
+                || name == "__pycache__"
+                || name == "node_modules"
+                || name.starts_with(".venv")
+                || rel == "tests/fixtures"
+                || rel == "docs/figures";
+            if !skipped {
+                repository_files(root, &path, out);
+            }
+        } else if let Ok(text) = std::fs::read_to_string(&path) {
+            out.push((rel, text));
+        }
+    }
+}
+
+#[test]
+fn citations_of_the_contracts_point_into_docs() {
+    // the shared contracts' file names, spelt so that this file does not match itself
+    let needles = [concat!("PHYS", "ICS.md"), concat!("INTER", "FACES.md")];
+    let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("..");
+    let root = root.canonicalize().expect("repository root");
+    let mut files = Vec::new();
+    repository_files(&root, &root, &mut files);
+    assert!(
+        files
+            .iter()
+            .any(|(f, _)| f == "crates/geoswim-core/src/optimize.rs")
+            && files.iter().any(|(f, _)| f == "docs/physics.md"),
+        "the walk missed the sources: {} files",
+        files.len()
+    );
+    let mut bad = Vec::new();
+    for (file, text) in &files {
+        // the two copies say where they came from
+        if file == "docs/physics.md"
+            || file == "docs/interfaces.md"
+            || CITATIONS_PENDING.iter().any(|p| file.starts_with(p))
+        {
+            continue;
+        }
+        for (i, line) in text.lines().enumerate() {
+            if needles.iter().any(|n| line.contains(n)) {
+                bad.push(format!("{file}:{}: {}", i + 1, line.trim()));
+            }
+        }
+    }
+    assert!(
+        bad.is_empty(),
+        "cite docs/physics.md or docs/interfaces.md (with the section), not the shared files:\n{}",
+        bad.join("\n")
     );
 }

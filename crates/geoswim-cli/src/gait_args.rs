@@ -1,4 +1,4 @@
-//! `--gait circle|ellipse|fourier|FILE.toml` and its parameters (INTERFACES.md §3).
+//! `--gait circle|ellipse|fourier|FILE.toml` and its parameters (docs/interfaces.md §3).
 
 use std::path::Path;
 

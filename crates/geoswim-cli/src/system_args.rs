@@ -1,4 +1,4 @@
-//! `--system NAME|FILE.toml` and its overrides (INTERFACES.md §1).
+//! `--system NAME|FILE.toml` and its overrides (docs/interfaces.md §1).
 
 use std::path::Path;
 
@@ -27,7 +27,7 @@ pub struct SystemArgs {
     /// Override the body length L.
     #[arg(long, value_name = "L")]
     pub length: Option<f64>,
-    /// Override the isotropic head point drag c_head (PHYSICS.md §6).
+    /// Override the isotropic head point drag c_head (docs/physics.md §6).
     #[arg(long, value_name = "C")]
     pub head_drag: Option<f64>,
 }

@@ -326,7 +326,7 @@ fn simulate_json_follows_the_interface_contract() {
         .collect();
     // The radius-1 Purcell circle, with signs: x = −0.0494990, y = +0.0134004, θ = 0 per
     // cycle, from the lumped-link model + RK4 (crates/geoswim-core/tests/headline.rs,
-    // docs/references.md); |g| = 0.051281 is the reference program's (PHYSICS.md §4).
+    // docs/references.md); |g| = 0.051281 is the reference program's (docs/physics.md §4).
     assert!((d[0] + 0.049_499_0).abs() < 2e-7, "x {d:?}");
     assert!((d[1] - 0.013_400_4).abs() < 2e-7, "y {d:?}");
     assert!(d[2].abs() < 1e-12, "θ {d:?}");

@@ -69,7 +69,7 @@ fn synth_empirical_and_diagnose_write_what_the_interfaces_promise() {
         &s(&d.join("truth.csv")),
     ]));
     assert!(d.join("truth.csv").exists());
-    // empirical: INTERFACES.md §6 arrays and the plots
+    // empirical: docs/interfaces.md §6 arrays and the plots
     let emp = d.join("emp");
     let o = geoswim(&[
         "empirical",
@@ -118,7 +118,7 @@ fn synth_empirical_and_diagnose_write_what_the_interfaces_promise() {
     ] {
         assert!(emp.join(f).exists(), "{f}");
     }
-    // diagnose: INTERFACES.md §7 keys, diagnosis.json, report.html with inline figures
+    // diagnose: docs/interfaces.md §7 keys, diagnosis.json, report.html with inline figures
     let diag = d.join("diag");
     let o = geoswim(&[
         "diagnose",

@@ -2,7 +2,7 @@
 //! backbone is in the world and how curved it is (for animations, thesis §5.2.3).
 //!
 //! At time t (in periods) the shape is α(t) from the gait and the base frame's
-//! world pose g(t) solves ġ = g ξ̂, ξ = −A(α) α̇, g(0) = e (PHYSICS.md §4),
+//! world pose g(t) solves ġ = g ξ̂, ξ = −A(α) α̇, g(0) = e (docs/physics.md §4),
 //! integrated with the fourth-order Magnus steps of [`crate::reconstruction`].
 //! A backbone point at reference arc length u is, in the world,
 //!

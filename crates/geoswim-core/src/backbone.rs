@@ -1,4 +1,4 @@
-//! Backbone kinematics at the quadrature nodes (PHYSICS.md §2, thesis §2.2, eq. 3.4).
+//! Backbone kinematics at the quadrature nodes (docs/physics.md §2, thesis §2.2, eq. 3.4).
 //!
 //! For shape α, at reference position u (body lengths, origin u₀):
 //!

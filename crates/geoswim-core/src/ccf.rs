@@ -1,4 +1,4 @@
-//! The constraint curvature function (PHYSICS.md §4, thesis eq. 2.26).
+//! The constraint curvature function (docs/physics.md §4, thesis eq. 2.26).
 //!
 //! For each pair of shape variables (i, j), i < j:
 //!

@@ -1,5 +1,5 @@
 //! The local connection and the power metric of a drag-dominated backbone
-//! (PHYSICS.md §3, thesis §2.3–2.4).
+//! (docs/physics.md §3, thesis §2.3–2.4).
 //!
 //! Resistive-force drag: a point with velocity v (body frame) and tangent
 //! angle θ feels, per unit physical length, f = −D v with
@@ -28,7 +28,7 @@ pub struct Drag {
     pub coefficient: f64,
     /// Lateral : longitudinal drag ratio r.
     pub ratio: f64,
-    /// Isotropic point drag at the head tip (PHYSICS.md §6), F = −c_head · c · L · v_tip;
+    /// Isotropic point drag at the head tip (docs/physics.md §6), F = −c_head · c · L · v_tip;
     /// `head` = c_head (dimensionless, 0 for none).
     pub head: f64,
 }

@@ -1,4 +1,4 @@
-//! Curvature models: κ(α, u) = Σᵢ αᵢ κᵢ(u) (PHYSICS.md §2).
+//! Curvature models: κ(α, u) = Σᵢ αᵢ κᵢ(u) (docs/physics.md §2).
 //!
 //! A model only has to say what its modes κᵢ(u) are and what their integrals
 //! Kᵢ(u) = ∫_{u₀}^{u} κᵢ(v) dv are (the tangent angle is θ(α, u) = Σᵢ αᵢ Kᵢ(u));

@@ -1,4 +1,4 @@
-//! Curvature-coupled elongation λ(κ) (PHYSICS.md §2, thesis eq. 3.4–3.8).
+//! Curvature-coupled elongation λ(κ) (docs/physics.md §2, thesis eq. 3.4–3.8).
 //!
 //! λ multiplies the tangent, p' = λ R(θ) e₁, and weights the drag integral.
 //! Kinds: `none` (λ = 1), `quadratic:b` (λ = 1 + bκ²), `absolute:b`

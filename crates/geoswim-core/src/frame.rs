@@ -1,4 +1,4 @@
-//! Base frames and the exact change of frame (PHYSICS.md §2).
+//! Base frames and the exact change of frame (docs/physics.md §2).
 //!
 //! The connection is first computed in the computation frame h(u₀) (the
 //! midpoint tangent frame of a continuous backbone, the middle link of a

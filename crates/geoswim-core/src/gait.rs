@@ -1,4 +1,4 @@
-//! Gaits: closed, periodic shape paths α(t), t ∈ [0, 1) (PHYSICS.md §4).
+//! Gaits: closed, periodic shape paths α(t), t ∈ [0, 1) (docs/physics.md §4).
 //!
 //! * circle: α = c + R (cos 2πt, sin 2πt), counter-clockwise from angle 0;
 //! * ellipse: α = c + Rot(φ) (a cos 2πt, b sin 2πt);
@@ -74,7 +74,7 @@ pub enum Gait {
 }
 
 impl Gait {
-    /// The counter-clockwise circle of INTERFACES.md §3.
+    /// The counter-clockwise circle of docs/interfaces.md §3.
     pub fn circle(center: [f64; 2], radius: f64) -> Self {
         Gait::Circle { center, radius }
     }

@@ -7,7 +7,7 @@
 //! threads), the constraint curvature function, minimum-perturbation coordinates, gait
 //! simulation (displacement, BVI, cBVI, cost, efficiency) and gait optimisation. Use it to ask
 //! how a swimmer moves for a given shape change, or which shape change moves it best.
-//! Conventions are those of the project's PHYSICS.md; above all **ξ = −A(α) α̇**, rows
+//! Conventions are those of docs/physics.md (§1); above all **ξ = −A(α) α̇**, rows
 //! (x, y, θ), columns shape variables; lengths in body lengths.
 //!
 //! ```

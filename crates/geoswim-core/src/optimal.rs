@@ -1,4 +1,4 @@
-//! Minimum-perturbation ("optimal") coordinates (PHYSICS.md §4; Hatton &
+//! Minimum-perturbation ("optimal") coordinates (docs/physics.md §4; Hatton &
 //! Choset; the reference program's `optimize_coordinate_choice`).
 //!
 //! A shape-dependent change of body frame β(α) = (β_x, β_y, β_θ) ∈ SE(2),

@@ -1,4 +1,4 @@
-//! Optimal gaits (PHYSICS.md §4; Ramasamy & Hatton's "soap-bubble" optimiser):
+//! Optimal gaits (docs/physics.md §4; Ramasamy & Hatton's "soap-bubble" optimiser):
 //! maximise a gait's efficiency, or its displacement, along x, y or θ over
 //! the Fourier coefficients of the gait, in minimum-perturbation coordinates.
 //!

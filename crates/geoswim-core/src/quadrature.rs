@@ -1,6 +1,6 @@
 //! Composite Gauss–Legendre quadrature with spectral cumulative integration.
 //!
-//! The backbone integrals of PHYSICS.md §2–3 are nested: the position
+//! The backbone integrals of docs/physics.md §2–3 are nested: the position
 //! $p(u) = \int_{u_0}^{u} R(\theta)\,\lambda\,e_1\,dv$ must be known at every
 //! node of the outer drag integral $\int_{-1/2}^{1/2} J^\top D J\,\lambda\,du$.
 //! Each smooth piece of $[-\tfrac12, \tfrac12]$ is cut into panels; on each panel

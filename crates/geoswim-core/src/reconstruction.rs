@@ -1,4 +1,4 @@
-//! The reconstruction equation ġ = g ξ̂ on SE(2) (PHYSICS.md §4).
+//! The reconstruction equation ġ = g ξ̂ on SE(2) (docs/physics.md §4).
 //!
 //! ξ(t) depends only on time along a prescribed shape path, so a Magnus
 //! integrator is exact in its group structure: each step multiplies by

@@ -1,5 +1,5 @@
 //! Gait simulation: net displacement, body-velocity integral and cost
-//! (PHYSICS.md §4, thesis eq. 2.25–2.28).
+//! (docs/physics.md §4, thesis eq. 2.25–2.28).
 //!
 //! Over the gait's periods T:
 //!
@@ -307,7 +307,7 @@ impl System {
     }
 }
 
-/// Everything INTERFACES.md §3 reports about one gait.
+/// Everything docs/interfaces.md §3 reports about one gait.
 #[derive(Debug, Clone)]
 pub struct GaitReport {
     /// In the system's base frame.

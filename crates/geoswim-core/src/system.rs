@@ -139,7 +139,7 @@ pub struct SystemSpec {
     /// Base frame (default `center`).
     #[serde(default)]
     pub base_frame: BaseFrame,
-    /// Isotropic point drag at the head tip, c_head (PHYSICS.md §6; default 0).
+    /// Isotropic point drag at the head tip, c_head (docs/physics.md §6; default 0).
     #[serde(default, skip_serializing_if = "is_zero")]
     pub head_drag: f64,
     /// Default shape window (default: by curvature type).
@@ -151,7 +151,7 @@ pub struct SystemSpec {
 }
 
 impl SystemSpec {
-    /// The spec of a preset: `purcell`, `serpenoid` or `piecewise` (PHYSICS.md §2).
+    /// The spec of a preset: `purcell`, `serpenoid` or `piecewise` (docs/physics.md §2).
     pub fn preset(name: &str) -> Result<Self> {
         let (curvature, base_frame) = match name {
             "purcell" => (CurvatureSpec::Purcell {}, BaseFrame::Center),

@@ -9,7 +9,7 @@ use std::f64::consts::PI;
 
 #[test]
 fn small_counter_clockwise_circle_moves_the_body_by_area_times_ccf() {
-    // The operational definition of PHYSICS.md §4 pins every sign of DA.
+    // The operational definition of docs/physics.md §4 pins every sign of DA.
     let cases = [
         ("purcell", Elongation::None, [0.5, -0.3]),
         ("piecewise", Elongation::None, [1.0, 0.5]),

@@ -43,7 +43,7 @@ pub fn assert_close(a: &Matrix3xX<f64>, b: &[[f64; 2]; 3], tol: f64, what: &str)
 
 /// The three-link (Purcell) swimmer as lumped links, independent of geoswim's
 /// quadrature and frames: each link of length l = 1/3 drags at its midpoint with
-/// diag(l, r l, r l³/12) (PHYSICS.md §3). Returns (A, M) in the middle-link frame:
+/// diag(l, r l, r l³/12) (docs/physics.md §3). Returns (A, M) in the middle-link frame:
 /// with D = Σ Tᵀ drag T the 5×5 dissipation matrix of (ξ, α̇) (T the link's body
 /// velocity), A = D_ξξ⁻¹ D_ξα and M = D_αα − D_αξ D_ξξ⁻¹ D_ξα.
 pub fn lumped_purcell_a_and_m(

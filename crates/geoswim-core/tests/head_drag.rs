@@ -1,4 +1,4 @@
-//! The head point drag of PHYSICS.md §6 (F = −c_head · c · L · v_tip): the connection with it
+//! The head point drag of docs/physics.md §6 (F = −c_head · c · L · v_tip): the connection with it
 //! makes the net force and torque of the distributed drag plus the point force vanish,
 //! summed independently here from the sampled backbone.
 

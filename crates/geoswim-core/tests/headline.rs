@@ -5,7 +5,7 @@
 //!   lumped three-link model integrated by a fixed-step RK4 (`common.rs`), which
 //!   shares no code with geoswim's quadrature, frames or Magnus integrator;
 //! * the sign of the x motion of small circles against the closed form
-//!   DA_x(0) = −5/243 (small-loop identity, PHYSICS.md §4).
+//!   DA_x(0) = −5/243 (small-loop identity, docs/physics.md §4).
 mod common;
 use std::f64::consts::PI;
 
@@ -20,7 +20,7 @@ fn tight() -> SimulationSettings {
     }
 }
 
-/// The counter-clockwise circle of INTERFACES.md §3: α = c + R(cos 2πt, sin 2πt).
+/// The counter-clockwise circle of docs/interfaces.md §3: α = c + R(cos 2πt, sin 2πt).
 fn circle_paths(c: [f64; 2], radius: f64) -> (impl Fn(f64) -> [f64; 2], impl Fn(f64) -> [f64; 2]) {
     let w = 2.0 * PI;
     (
@@ -32,7 +32,7 @@ fn circle_paths(c: [f64; 2], radius: f64) -> (impl Fn(f64) -> [f64; 2], impl Fn(
 /// The radius-1 Purcell circle's net displacement (x, y, θ) and cost, pinned with their
 /// signs (crates/geoswim-cli/tests/cli.rs uses them too): the lumped-link model + RK4 of
 /// this file (2000 steps), docs/references.md. √(x² + y²) = 0.0512808, the reference
-/// program's 0.051281 (PHYSICS.md §4).
+/// program's 0.051281 (docs/physics.md §4).
 const PURCELL_R1_DISPLACEMENT: [f64; 3] = [-0.049_499_02, 0.013_400_37, 0.0];
 const PURCELL_R1_COST: f64 = 0.512_235_41;
 

@@ -322,7 +322,7 @@ fn purcell_optimum_is_first_order_optimal_and_beats_circles_and_ellipses() {
     let eff = result.efficiency[0];
     // Second method (docs/references.md): the returned gait through the lumped three-link
     // model (A and M) by fixed-step RK4 and Simpson (tests/common.rs), conjugated into
-    // optimal coordinates by β(α₀): g_opt = β(α₀)⁻¹ g β(α₀) (PHYSICS.md §4).
+    // optimal coordinates by β(α₀): g_opt = β(α₀)⁻¹ g β(α₀) (docs/physics.md §4).
     let gait = &result.gait;
     let (g, cost) = common::rk4_period(
         &|a| common::lumped_purcell_a_and_m(a, 2.0),

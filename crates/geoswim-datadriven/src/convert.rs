@@ -1,4 +1,4 @@
-//! Conversion of any supported recording to the geoswim log (INTERFACES.md §5):
+//! Conversion of any supported recording to the geoswim log (docs/interfaces.md §5):
 //! the one implementation behind `geoswim convert` and `geoswim.convert`.
 //!
 //! input (MCAP with markers, Motive/Vicon CSV, C3D, tidy CSV) → [`crate::clean`]

@@ -1,4 +1,4 @@
-//! The empirical local connection (thesis §4.2, PHYSICS.md §5).
+//! The empirical local connection (thesis §4.2, docs/physics.md §5).
 //!
 //! At a grid node α₀, every sample p near it (offset δ = α_p − α₀, shape
 //! velocity α̇_p, measured body velocity ξ_p in body lengths per second and

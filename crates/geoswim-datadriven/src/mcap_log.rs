@@ -1,4 +1,4 @@
-//! Reading ROS 2 MCAP motion-capture logs, and writing the geoswim log (INTERFACES.md §5).
+//! Reading ROS 2 MCAP motion-capture logs, and writing the geoswim log (docs/interfaces.md §5).
 //!
 //! [`read_log`] reads any MCAP file (chunks compressed with zstd, lz4 or not at all, with
 //! or without a summary) by a linear scan of its records, and decodes the channels whose

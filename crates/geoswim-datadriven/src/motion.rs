@@ -7,7 +7,7 @@
 //! Units: α in the model's units, α̇ per second; pose in metres and radians;
 //! body velocity in m/s and rad/s. [`Motion::body_velocity_model`] gives the
 //! model's units (body lengths per second, rad/s), the units of every
-//! comparison with a model (PHYSICS.md §5).
+//! comparison with a model (docs/physics.md §5).
 
 use geoswim_core::BaseFrame;
 

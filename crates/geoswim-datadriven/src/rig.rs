@@ -1,4 +1,4 @@
-//! The marker rig: which markers sit on which actuator, and where (INTERFACES.md §5).
+//! The marker rig: which markers sit on which actuator, and where (docs/interfaces.md §5).
 //!
 //! Stored in an MCAP log as the metadata record `geoswim.rig` (all values
 //! strings; `actuators` is a JSON list), or given as a `--rig FILE.toml` with
@@ -272,7 +272,7 @@ impl Rig {
         Ok(rig)
     }
 
-    /// The rig of INTERFACES.md §5 for an `n`-actuator piecewise snake: equal actuators
+    /// The rig of docs/interfaces.md §5 for an `n`-actuator piecewise snake: equal actuators
     /// tail to head, three markers each at 1/10, 1/2 and 9/10 of the actuator.
     pub fn piecewise_default(n_actuators: usize, body_length_m: f64) -> Self {
         let w = 1.0 / n_actuators as f64;

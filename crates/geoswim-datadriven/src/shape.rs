@@ -1,4 +1,4 @@
-//! From markers to shape and body pose (PHYSICS.md §2 and §5, "Shape and motion measured from markers").
+//! From markers to shape and body pose (docs/physics.md §2 and §5, "Shape and motion measured from markers").
 //!
 //! Per frame and actuator:
 //! - `piecewise-circle-fit`: a circle through the actuator's markers (Pratt's

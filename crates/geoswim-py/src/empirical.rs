@@ -1,4 +1,4 @@
-//! Trials and the empirical local connection (INTERFACES.md §6, PHYSICS.md §5),
+//! Trials and the empirical local connection (docs/interfaces.md §6, docs/physics.md §5),
 //! as `geoswim empirical` computes them.
 //!
 //! Every usable frame gives a sample (α, α̇, ξ) with ξ = (v_x/L, v_y/L, ω).
@@ -586,7 +586,7 @@ pub fn empirical<'py>(
 }
 
 /// `_geoswim.diagnose(system, sources, ...)`: the sim-to-real diagnosis of
-/// `geoswim diagnose` (INTERFACES.md §7) as its JSON text. The body frame measured
+/// `geoswim diagnose` (docs/interfaces.md §7) as its JSON text. The body frame measured
 /// is the nominal system's base frame.
 #[pyfunction]
 #[pyo3(signature = (system, sources, *, rig=None, bootstrap=2, max_effects=2, seed=1))]

@@ -1,6 +1,6 @@
 //! The native `Gait` class: a thin shell over [`geoswim_core::Gait`].
 //!
-//! A gait is a closed shape path α(t) with period 1 (PHYSICS.md §4). Its
+//! A gait is a closed shape path α(t) with period 1 (docs/physics.md §4). Its
 //! dictionary form ([`gait_dict`]) is the JSON object the CLI prints under
 //! `"gait"` (serde's form of the core enum: a `"type"` key in kebab-case and
 //! the variant's fields), with every float carried exactly.

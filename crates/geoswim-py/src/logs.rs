@@ -1,4 +1,4 @@
-//! Motion-capture logs (INTERFACES.md §5): reading, writing and converting
+//! Motion-capture logs (docs/interfaces.md §5): reading, writing and converting
 //! recordings, and the marker rig ([`geoswim_datadriven`]).
 //!
 //! Recordings cross the boundary as dicts of new arrays (the layout of

@@ -208,7 +208,7 @@ impl PySystem {
     /// `"absolute:B"` (λ = 1 + B|κ|); `base_frame` is `"center"`,
     /// `"com-mean"`, `"tail"` or `"head"`; `head_drag` is the coefficient
     /// c_head ≥ 0 of an isotropic point drag F = −c_head v at the head tip
-    /// (PHYSICS.md §6). Raises ConfigError.
+    /// (docs/physics.md §6). Raises ConfigError.
     #[staticmethod]
     #[pyo3(signature = (name, *, elongation=None, drag_ratio=None, drag_coefficient=None, base_frame=None, length=None, head_drag=None))]
     fn preset(

@@ -1,4 +1,4 @@
-"""geoswim.read_log / read_recording / write_log / convert and the Rig (INTERFACES.md section 5)."""
+"""geoswim.read_log / read_recording / write_log / convert and the Rig (docs/interfaces.md section 5)."""
 
 from __future__ import annotations
 

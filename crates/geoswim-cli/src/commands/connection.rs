@@ -1,4 +1,4 @@
-//! `geoswim connection` (INTERFACES.md §2).
+//! `geoswim connection` (docs/interfaces.md §2).
 
 use std::path::{Path, PathBuf};
 
@@ -209,7 +209,7 @@ impl Fields<'_> {
     }
 }
 
-/// The JSON object of one shape (INTERFACES.md §2).
+/// The JSON object of one shape (docs/interfaces.md §2).
 pub fn point_json(fields: &Fields, alpha: &[f64]) -> Result<Value> {
     let system = fields.system();
     let (a, metric_m, ccf, total_length) = fields

@@ -1,4 +1,4 @@
-//! `geoswim convert IN OUT.mcap`: any supported recording to the geoswim log of INTERFACES.md §5.
+//! `geoswim convert IN OUT.mcap`: any supported recording to the geoswim log of docs/interfaces.md §5.
 
 use std::path::PathBuf;
 

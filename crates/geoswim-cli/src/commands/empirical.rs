@@ -1,4 +1,4 @@
-//! `geoswim empirical` (INTERFACES.md §6): the local connection regressed from motion capture.
+//! `geoswim empirical` (docs/interfaces.md §6): the local connection regressed from motion capture.
 
 use std::path::{Path, PathBuf};
 
@@ -18,7 +18,7 @@ use crate::npz::NpzWriter;
 use crate::plot;
 use crate::system_args::{SystemArgs, parse_list};
 
-/// Regress the local connection from motion-capture logs (PHYSICS.md §5, docs/empirical.md).
+/// Regress the local connection from motion-capture logs (docs/physics.md §5, docs/empirical.md).
 ///
 /// The default estimator (smooth) fits A(α) as tensor-product cubic splines with a roughness
 /// penalty chosen by blocked cross-validation; the rcond-adaptive kNN six-term regression is

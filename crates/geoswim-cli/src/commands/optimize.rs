@@ -1,4 +1,4 @@
-//! `geoswim optimize` (INTERFACES.md §4).
+//! `geoswim optimize` (docs/interfaces.md §4).
 
 use std::path::{Path, PathBuf};
 
@@ -254,7 +254,7 @@ pub fn plot_ccf(
     Ok(())
 }
 
-/// The JSON of INTERFACES.md §4 for an optimised gait.
+/// The JSON of docs/interfaces.md §4 for an optimised gait.
 pub fn optimize_json(system: &System, coords: &OptimalCoordinates, result: &OptimalGait) -> Value {
     let d = result.displacement_optimal;
     let e = result.efficiency;

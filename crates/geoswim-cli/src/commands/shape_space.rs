@@ -10,7 +10,7 @@ use crate::system_args::SystemArgs;
 
 /// Small bodies at an N×N grid of shapes over the system's range, coloured by curvature.
 ///
-/// Each body is the backbone P(α, u) of PHYSICS.md at its shape α, drawn at that point of
+/// Each body is the backbone P(α, u) of docs/physics.md §2 at its shape α, drawn at that point of
 /// the (α1, α2) plane. Writes shape_space.png, shape_space.svg and shape_space.csv (the
 /// backbone points and curvature of every body).
 #[derive(Debug, Args)]

@@ -1,4 +1,4 @@
-//! `geoswim simulate` (INTERFACES.md §3).
+//! `geoswim simulate` (docs/interfaces.md §3).
 
 use std::path::PathBuf;
 
@@ -47,7 +47,7 @@ fn v3(v: &nalgebra::Vector3<f64>) -> Value {
     json!([v.x, v.y, v.z])
 }
 
-/// The JSON object of INTERFACES.md §3 for a report.
+/// The JSON object of docs/interfaces.md §3 for a report.
 pub fn report_json(system_name: &str, gait: &geoswim_core::Gait, r: &GaitReport) -> Value {
     json!({
         "system": system_name,

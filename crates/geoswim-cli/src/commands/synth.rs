@@ -16,7 +16,7 @@ use crate::system_args::SystemArgs;
 /// Simulate a system executing a gait and write the markers a mocap system would record.
 ///
 /// The log holds `/mocap/markers` (3 markers per actuator, stable names `a1:0`, …) and the
-/// `geoswim.rig` record (INTERFACES.md §5); never the truth. `--truth FILE.csv` writes the
+/// `geoswim.rig` record (docs/interfaces.md §5); never the truth. `--truth FILE.csv` writes the
 /// true state per frame elsewhere, for scoring.
 #[derive(Debug, Args)]
 pub struct SynthCommand {
@@ -24,7 +24,7 @@ pub struct SynthCommand {
     system: SystemArgs,
     #[command(flatten)]
     gait: GaitArgs,
-    /// Rig file (TOML, the fields of INTERFACES.md §5); default: 3 markers per actuator.
+    /// Rig file (TOML, the fields of docs/interfaces.md §5); default: 3 markers per actuator.
     #[arg(long, value_name = "FILE.toml")]
     rig: Option<PathBuf>,
     /// Body length of the robot, metres (with the default rig).

@@ -1,4 +1,4 @@
-"""The sim-to-real diagnosis (INTERFACES.md section 7): ``geoswim diagnose`` from Python."""
+"""The sim-to-real diagnosis (docs/interfaces.md section 7): ``geoswim diagnose`` from Python."""
 
 from __future__ import annotations
 
@@ -17,7 +17,7 @@ __all__ = ["Diagnosis", "diagnose"]
 
 @dataclass(frozen=True)
 class Diagnosis:
-    """What :func:`diagnose` found; :meth:`to_dict` is the JSON of INTERFACES.md section 7.
+    """What :func:`diagnose` found; :meth:`to_dict` is the JSON of docs/interfaces.md section 7.
 
     Attributes:
         effect: ``none``, ``unknown``, or the library effect(s) (``elongation``,

@@ -1,5 +1,5 @@
 """Measured motion (:func:`load_trial`) and the empirical local connection
-(:func:`empirical`, INTERFACES.md section 6, PHYSICS.md section 5), computed by
+(:func:`empirical`, docs/interfaces.md section 6, docs/physics.md section 5), computed by
 geoswim-datadriven exactly as ``geoswim empirical`` computes them.
 """
 

@@ -1,7 +1,7 @@
 """The public :class:`Gait`: closed periodic shape paths alpha(t), t in [0, 1).
 
 It wraps the native ``geoswim._geoswim.Gait`` (held as ``self._inner``); the
-paths and their exact rates come from geoswim-core (``gait.rs``, PHYSICS.md §4).
+paths and their exact rates come from geoswim-core (``gait.rs``, docs/physics.md §4).
 
 Every gait has period 1. ``to_dict()`` is the JSON object the CLI prints
 under ``"gait"`` (``{"type": "circle", "center": [...], "radius": R}``, ...),

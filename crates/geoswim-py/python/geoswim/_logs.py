@@ -1,4 +1,4 @@
-"""Motion-capture logs (INTERFACES.md section 5): :class:`Markers`, :class:`Rig`,
+"""Motion-capture logs (docs/interfaces.md section 5): :class:`Markers`, :class:`Rig`,
 :class:`Log`, and :func:`read_log`, :func:`read_recording`, :func:`write_log`,
 :func:`convert`.
 
@@ -71,7 +71,7 @@ class Actuator:
 @dataclass(frozen=True)
 class Rig:
     """The marker rig of a recording: which markers sit on which actuator, and where
-    (the ``geoswim.rig`` record, INTERFACES.md section 5).
+    (the ``geoswim.rig`` record, docs/interfaces.md section 5).
 
     Constructing one validates it (version ``"1"``, positive length, >= 1 actuator,
     >= 3 markers each for ``piecewise-circle-fit`` or 2 for ``link-angles``,

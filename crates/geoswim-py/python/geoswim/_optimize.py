@@ -22,7 +22,7 @@ DIRECTIONS = ("x", "y", "theta")
 
 @dataclass(frozen=True, eq=False)
 class OptimalGaitResult:
-    """What :func:`optimize` found (INTERFACES.md §4).
+    """What :func:`optimize` found (docs/interfaces.md §4).
 
     Attributes:
         system: the system's name.

@@ -19,7 +19,7 @@ CONVENTION = "xi = -A alpha_dot"
 
 @dataclass(frozen=True, eq=False)
 class SimulationResult:
-    """What :func:`simulate` found (INTERFACES.md §3; all vectors are (x, y, theta)).
+    """What :func:`simulate` found (docs/interfaces.md §3; all vectors are (x, y, theta)).
 
     Attributes:
         system: the system's name.

@@ -4,7 +4,7 @@ They wrap the native ``geoswim._geoswim.System`` (held as ``self._inner``):
 this layer converts inputs to float64 arrays, checks their dimensions and
 documents the equations; the numbers come from the Rust crate geoswim-core.
 
-Conventions (PHYSICS.md): the body velocity is ``xi = (x, y, theta) = -A(alpha) alpha_dot``;
+Conventions (docs/physics.md §1): the body velocity is ``xi = (x, y, theta) = -A(alpha) alpha_dot``;
 rows of ``A`` are (x, y, theta), columns are shape variables.
 
 Copy semantics: inputs are copied; every returned array is a new, owned,
@@ -149,7 +149,7 @@ class System:
             length: body length L (> 0, default 1).
             head_drag: coefficient c_head >= 0 of an isotropic point drag
                 ``F = -c_head v`` at the head tip, added to the Pfaffian
-                (PHYSICS.md section 6; default 0).
+                (docs/physics.md section 6; default 0).
 
         Raises:
             ConfigError: unknown preset or a parameter outside its domain.
