@@ -253,15 +253,6 @@ fn the_check_parser_finds_blocks_and_their_checks() {
     );
 }
 
-/// Files that still cite the shared contracts by their bare names, to be fixed by the
-/// diagnosis rewrite: drop each from this list once it cites docs/physics.md or
-/// docs/interfaces.md.
-const CITATIONS_PENDING: &[&str] = &[
-    "crates/geoswim-datadriven/src/diagnose/",
-    "crates/geoswim-datadriven/src/synth.rs",
-    "crates/geoswim-cli/src/commands/diagnose.rs",
-];
-
 /// Every text file of the repository under `dir` (relative paths), without build output,
 /// version control, caches and the vendored third-party and independent fixtures.
 fn repository_files(root: &Path, dir: &Path, out: &mut Vec<(String, String)>) {
@@ -312,10 +303,7 @@ fn citations_of_the_contracts_point_into_docs() {
     let mut bad = Vec::new();
     for (file, text) in &files {
         // the two copies say where they came from
-        if file == "docs/physics.md"
-            || file == "docs/interfaces.md"
-            || CITATIONS_PENDING.iter().any(|p| file.starts_with(p))
-        {
+        if file == "docs/physics.md" || file == "docs/interfaces.md" {
             continue;
         }
         for (i, line) in text.lines().enumerate() {

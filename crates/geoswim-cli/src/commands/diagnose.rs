@@ -1,4 +1,4 @@
-//! `geoswim diagnose` (INTERFACES.md §7): where the sim-to-real gap lies, which effect causes it.
+//! `geoswim diagnose` (docs/interfaces.md §7): where the sim-to-real gap lies, which effect causes it.
 
 use std::path::{Path, PathBuf};
 
@@ -20,7 +20,7 @@ use crate::system_args::SystemArgs;
 /// Diagnose the gap between a nominal model and what the robot did.
 ///
 /// The system given is the nominal model; the logs are the robot's trials (one gait each;
-/// each is held out in turn). Prints the JSON of INTERFACES.md §7; DIR gets diagnosis.json,
+/// each is held out in turn). Prints the JSON of docs/interfaces.md §7; DIR gets diagnosis.json,
 /// report.html (self-contained), the figures as PNG and SVG, and the body velocities behind
 /// the before/after figures (velocity_N.csv).
 #[derive(Debug, Args)]
@@ -133,7 +133,7 @@ fn parse_replan(s: &str) -> Result<ReplanSettings> {
 /// `diagnosis.json`, `report.html` and its figures into `out`; `rig` overrides the logs' rig
 /// records. With `replan`, the gait is re-optimised on the corrected model
 /// ([`geoswim_datadriven::diagnose::replan`]) and both gaits are written as gait files.
-/// Returns the report (INTERFACES.md §7).
+/// Returns the report (docs/interfaces.md §7).
 pub fn diagnose_to_dir(
     spec: &SystemSpec,
     data: &[PathBuf],

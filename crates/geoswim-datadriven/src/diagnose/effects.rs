@@ -2,7 +2,7 @@
 //!
 //! | effect | parameters | transformation |
 //! |---|---|---|
-//! | `elongation` (quadratic) | b | λ = 1 + b κ² (PHYSICS.md §2) |
+//! | `elongation` (quadratic) | b | λ = 1 + b κ² (docs/physics.md §2) |
 //! | `elongation` (absolute) | b | λ = 1 + b \|κ\| |
 //! | `drag-ratio` | r | lateral : longitudinal drag ratio r |
 //! | `head-drag` | c_head | isotropic point drag at the head tip, F = −c_head c L v_tip (§6) |
@@ -42,7 +42,7 @@ pub const ALL_EFFECTS: [Effect; 5] = [
 ];
 
 impl Effect {
-    /// The effect's name in INTERFACES.md §7.
+    /// The effect's name in docs/interfaces.md §7.
     pub fn name(self) -> &'static str {
         match self {
             Effect::ElongationQuadratic | Effect::ElongationAbsolute => "elongation",

@@ -1,4 +1,4 @@
-//! The sim-to-real diagnosis (`geoswim diagnose`, INTERFACES.md §7).
+//! The sim-to-real diagnosis (`geoswim diagnose`, docs/interfaces.md §7).
 //!
 //! Given a nominal model and trials (markers → measured α, pose, stretch), it answers
 //! **where** the gap lies, **which** library effect causes it, and **how far** it shrinks.
@@ -300,7 +300,7 @@ pub struct HeldOutVelocity {
 /// The diagnosis.
 #[derive(Debug, Clone)]
 pub struct Diagnosis {
-    /// The JSON of INTERFACES.md §7, with the evidence behind it.
+    /// The JSON of docs/interfaces.md §7, with the evidence behind it.
     pub report: Value,
     /// The nominal model with the verdict's system effects at their reported parameters
     /// (None for `none` and `unknown`). A frame offset is not a property of the system and is
