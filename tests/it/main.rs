@@ -7,3 +7,4 @@ mod doc_commands;
 mod docs;
 mod field_files;
 mod independent;
+mod lenient;

@@ -149,6 +149,14 @@ pub fn hint(err: &anyhow::Error) -> Option<String> {
             "the file ends inside a record: an interrupted recording or an incomplete copy".into(),
         );
     }
+    if text.contains("(--lenient") {
+        return Some(
+            "the recording departs from its format in a known, harmless way: add --lenient \
+             (on convert, empirical or diagnose) to read it anyway, with a warning \
+             (docs/formats/recordings.md)"
+                .into(),
+        );
+    }
     if text.contains("partly missing") {
         return Some(
             "a marker that was not seen has all of x, y, z empty or NaN (or valid = 0) \

@@ -22,6 +22,7 @@ pub mod npz;
 pub mod plot;
 pub mod progress;
 pub mod report;
+pub mod stretch_figures;
 pub mod system_args;
 
 use std::process::ExitCode;

@@ -18,6 +18,7 @@ use plotters::prelude::*;
 use plotters::style::colors::colormaps::ViridisRGB;
 use plotters::style::text_anchor::{HPos, Pos, VPos};
 
+mod stretched;
 mod swimmer;
 mod traces;
 
@@ -39,6 +40,7 @@ pub fn joint_angles(system: &geoswim_core::System) -> bool {
     )
 }
 
+pub use stretched::{StretchedFigure, stretched};
 pub use swimmer::{
     ShapeSpaceField, SwimScene, SwimmerTrack, shape_space, swim_frame_rgb, swim_frame_svg,
 };

@@ -66,6 +66,7 @@
 //! * [`simulate`] — displacement, BVI = ∫ξ dt and cost = ∫√(α̇ᵀMα̇) dt of a gait;
 //! * [`optimize`] — optimal gaits: maximise efficiency D/C or displacement over Fourier coefficients (soap-bubble gradient, trust-region QP with clarabel);
 //! * [`grid`] — fields over shape grids with rayon;
+//! * [`stretch`] — the metric-stretched shape space: a plane embedding Φ(α) with ∂Φᵀ∂Φ ≈ M(α) (stress majorisation over the grid graph);
 //! * [`animation`] — the world backbone of a swimmer executing a gait, frame by frame: g(t) · F(α)⁻¹ · P(α, u) and κ(α, u).
 
 pub mod animation;
@@ -85,6 +86,7 @@ pub mod reconstruction;
 pub mod se2;
 pub mod simulate;
 pub mod spline;
+pub mod stretch;
 pub mod sweep;
 pub mod system;
 
@@ -105,6 +107,9 @@ pub use optimize::{
 pub use quadrature::QuadratureSettings;
 pub use simulate::{
     ConnectionSource, GaitReport, Simulation, SimulationSettings, analyze_gait, simulate_with,
+};
+pub use stretch::{
+    StretchEmbedding, StretchQuality, StretchSettings, stretch_embedding, stretch_system,
 };
 pub use sweep::{
     BMax, SweepConfig, SweepOptimum, SweepRow, SweepTable, SweepWindow, rms_length, run_sweep,

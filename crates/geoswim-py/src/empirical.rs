@@ -89,11 +89,16 @@ fn load(source: &Source, options: &TrialOptions) -> DataResult<Trial> {
     }
 }
 
-fn trial_options(rig: Option<Rig>, base_frame: Option<&str>) -> PyResult<TrialOptions> {
+fn trial_options(
+    rig: Option<Rig>,
+    base_frame: Option<&str>,
+    lenient: bool,
+) -> PyResult<TrialOptions> {
     let mut options = TrialOptions {
         rig,
         ..Default::default()
     };
+    options.import.lenient = lenient;
     if let Some(f) = base_frame {
         options.motion.base_frame = f.parse::<BaseFrame>().map_err(core_err)?;
     }
@@ -153,18 +158,20 @@ fn trial_to_py<'py>(py: Python<'py>, t: &Trial) -> PyResult<Bound<'py, PyDict>> 
     Ok(d)
 }
 
-/// `_geoswim.load_trial(source, rig, base_frame)`: one recording (a path, or
-/// the dict of a log) taken to measured motion, as `geoswim empirical` loads it.
+/// `_geoswim.load_trial(source, rig, base_frame, lenient)`: one recording (a path, or
+/// the dict of a log) taken to measured motion, as `geoswim empirical` loads it
+/// (`lenient`: `--lenient`, see `ImportOptions::lenient`).
 #[pyfunction]
-#[pyo3(signature = (source, rig=None, base_frame=None))]
+#[pyo3(signature = (source, rig=None, base_frame=None, lenient=false))]
 pub fn load_trial<'py>(
     py: Python<'py>,
     source: &Bound<'py, PyAny>,
     rig: Option<&Bound<'py, PyDict>>,
     base_frame: Option<String>,
+    lenient: bool,
 ) -> PyResult<Bound<'py, PyDict>> {
     let src = self::source(source)?;
-    let options = trial_options(opt_rig(rig)?, base_frame.as_deref())?;
+    let options = trial_options(opt_rig(rig)?, base_frame.as_deref(), lenient)?;
     let trial = interruptible_data(py, move || load(&src, &options))?;
     trial_to_py(py, &trial)
 }
@@ -509,7 +516,7 @@ impl PyEmpiricalConnection {
 /// dicts) and the empirical connection fitted to their usable frames.
 /// Returns `(connection, [trial summary dicts])`.
 #[pyfunction]
-#[pyo3(signature = (sources, *, grid=21, range=None, rcond=0.7, k_min=6, max_radius=None, method="knn", rig=None, base_frame=None))]
+#[pyo3(signature = (sources, *, grid=21, range=None, rcond=0.7, k_min=6, max_radius=None, method="knn", rig=None, base_frame=None, lenient=false))]
 pub fn empirical<'py>(
     py: Python<'py>,
     sources: Vec<Bound<'py, PyAny>>,
@@ -521,6 +528,7 @@ pub fn empirical<'py>(
     method: &str,
     rig: Option<&Bound<'py, PyDict>>,
     base_frame: Option<String>,
+    lenient: bool,
 ) -> PyResult<Bound<'py, PyTuple>> {
     let neighbourhood = match method {
         "knn" => Neighbourhood::AdaptiveKnn,
@@ -544,7 +552,7 @@ pub fn empirical<'py>(
     if sources.is_empty() {
         return Err(PyValueError::new_err("empirical needs at least one log"));
     }
-    let options = trial_options(opt_rig(rig)?, base_frame.as_deref())?;
+    let options = trial_options(opt_rig(rig)?, base_frame.as_deref(), lenient)?;
     let (fit, logs) = interruptible_data(py, move || {
         let trials: Vec<Trial> = sources
             .iter()
@@ -589,7 +597,7 @@ pub fn empirical<'py>(
 /// `geoswim diagnose` (INTERFACES.md §7) as its JSON text. The body frame measured
 /// is the nominal system's base frame.
 #[pyfunction]
-#[pyo3(signature = (system, sources, *, rig=None, bootstrap=2, max_effects=2, seed=1))]
+#[pyo3(signature = (system, sources, *, rig=None, bootstrap=2, max_effects=2, seed=1, lenient=false))]
 pub fn diagnose<'py>(
     py: Python<'py>,
     system: &crate::system::PySystem,
@@ -598,13 +606,14 @@ pub fn diagnose<'py>(
     bootstrap: usize,
     max_effects: usize,
     seed: u64,
+    lenient: bool,
 ) -> PyResult<String> {
     let sources: Vec<Source> = sources.iter().map(source).collect::<PyResult<_>>()?;
     if sources.is_empty() {
         return Err(PyValueError::new_err("diagnose needs at least one log"));
     }
     let spec = system.inner().spec().clone();
-    let mut options = trial_options(opt_rig(rig)?, None)?;
+    let mut options = trial_options(opt_rig(rig)?, None, lenient)?;
     options.motion.base_frame = spec.base_frame;
     let settings = geoswim_datadriven::diagnose::DiagnoseSettings {
         bootstrap,

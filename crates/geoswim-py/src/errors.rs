@@ -105,8 +105,9 @@ fn io_err(source: &std::io::Error, action: &str, path: String, message: String) 
 /// `Io` → FileNotFoundError / PermissionError / OSError by kind (`.filename` is
 /// the file); `Format`, `Schema`, `Unsupported` → LogError; `Rig` → RigError;
 /// `Data` → DataError; `InvalidParameter` → ConfigError; `Core` → [`core_err`].
+/// A message naming the CLI flag `--lenient` names the keyword `lenient=True` instead.
 pub fn data_err(err: DataPathError) -> PyErr {
-    let message = err.to_string();
+    let message = err.to_string().replace("--lenient", "lenient=True");
     match err {
         DataPathError::Io { path, source } => {
             let action = format!("{source}");

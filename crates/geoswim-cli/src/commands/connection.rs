@@ -65,6 +65,11 @@ pub struct ConnectionCommand {
     /// Directory for connection.npz, connection.csv, plots (PNG, SVG) and system.toml.
     #[arg(long, value_name = "DIR")]
     out: Option<PathBuf>,
+    /// Also draw the fields, CCFs and metric ellipses in the metric-stretched shape space
+    /// (*_stretched.png/svg; docs/stretch.md) and write its node positions (stretch.csv, the
+    /// `stretch` array of connection.npz).
+    #[arg(long, requires = "grid")]
+    stretch: bool,
 }
 
 /// Parses `--grid N`: an integer of at least 2 (a grid needs two nodes per axis).
@@ -144,7 +149,7 @@ impl ConnectionCommand {
             }
             None => system.default_range(),
         };
-        let summary = write_field_of(&fields, n, &ranges, dir)?;
+        let summary = write_field_of_with(&fields, n, &ranges, dir, self.stretch)?;
         if self.json {
             crate::print_json(&summary)?;
         }
@@ -253,6 +258,17 @@ pub fn write_field_of(
     ranges: &[(f64, f64)],
     dir: &Path,
 ) -> Result<Value> {
+    write_field_of_with(fields, n, ranges, dir, false)
+}
+
+/// [`write_field_of`], with the stretched figures and embedding when `stretch`.
+pub fn write_field_of_with(
+    fields: &Fields,
+    n: usize,
+    ranges: &[(f64, f64)],
+    dir: &Path,
+    stretch: bool,
+) -> Result<Value> {
     let system = fields.system();
     let m = system.n_shapes();
     if m != 2 {
@@ -338,6 +354,14 @@ pub fn write_field_of(
     npz.add("A", &[n, n, 3, 2], &field.connection)?;
     npz.add("metric", &[n, n, 2, 2], &field.metric)?;
     npz.add("ccf", &[n, n, 3], &field.ccf)?;
+    let embedding = if stretch {
+        let e = crate::stretch_figures::embedding(system, ranges, n)?;
+        let flat: Vec<f64> = e.positions.iter().flat_map(|p| [p[0], p[1]]).collect();
+        npz.add("stretch", &[n, n, 2], &flat)?;
+        Some(e)
+    } else {
+        None
+    };
     npz.write(&dir.join("connection.npz"))?;
 
     let mut csv = csv::Writer::from_writer(Vec::new());
@@ -432,7 +456,26 @@ pub fn write_field_of(
         plot::metric_ellipses(&ellipses, &dir.join(&name))?;
         files.push(name);
     }
-    let summary = json!({
+    let mut stretch_json = Value::Null;
+    if let Some(e) = &embedding {
+        files.push(crate::stretch_figures::write_csv(e, dir)?);
+        let grid_fields = crate::stretch_figures::GridFields {
+            connection: &field.connection,
+            metric: &field.metric,
+            ccf: &field.ccf,
+            ccf_name: "DA",
+            ccf_stem: "ccf",
+        };
+        files.extend(crate::stretch_figures::draw_fields(
+            system,
+            e,
+            &grid_fields,
+            &[],
+            dir,
+        )?);
+        stretch_json = crate::stretch_figures::quality_json(e);
+    }
+    let mut summary = json!({
         "system": system.name(),
         "coords": fields.coords_name(),
         "base_frame": system.spec().base_frame.to_string(),
@@ -442,6 +485,10 @@ pub fn write_field_of(
         "arrays": {"alpha1": [n, n], "alpha2": [n, n], "A": [n, n, 3, 2], "metric": [n, n, 2, 2], "ccf": [n, n, 3]},
         "files": files,
     });
+    if embedding.is_some() {
+        summary["stretch"] = stretch_json;
+        summary["arrays"]["stretch"] = json!([n, n, 2]);
+    }
     write_atomic(
         &dir.join("connection.json"),
         serde_json::to_string_pretty(&summary)?.as_bytes(),

@@ -261,6 +261,7 @@ impl DemoCommand {
                 nominal.spec(),
                 &log_paths,
                 None,
+                &Default::default(),
                 &DiagnoseSettings::default(),
                 &out.join("diagnosis"),
             )

@@ -30,6 +30,11 @@ pub struct DiagnoseCommand {
     /// Rig file overriding the logs' `geoswim.rig` records.
     #[arg(long, value_name = "FILE.toml")]
     rig: Option<PathBuf>,
+    /// Accept known, harmless deviations of a recording from its format, as
+    /// `geoswim convert --lenient` does (a Motive CSV whose time column disagrees with
+    /// frame / rate: the frame numbers decide, with a warning).
+    #[arg(long)]
+    lenient: bool,
     /// Bootstrap replicates of the noise floor.
     #[arg(long, default_value_t = 2)]
     bootstrap: usize,
@@ -61,7 +66,11 @@ impl DiagnoseCommand {
             seed: self.seed,
             ..Default::default()
         };
-        let report = diagnose_to_dir(&spec, &self.data, rig, &settings, &self.out)?;
+        let import = geoswim_datadriven::import::ImportOptions {
+            lenient: self.lenient,
+            ..Default::default()
+        };
+        let report = diagnose_to_dir(&spec, &self.data, rig, &import, &settings, &self.out)?;
         if self.json {
             crate::print_json(&report)?;
         } else {
@@ -79,17 +88,20 @@ impl DiagnoseCommand {
 
 /// Diagnoses the logs `data` against the nominal model `spec` with `settings` and writes
 /// `diagnosis.json`, `report.html` and its figures into `out`; `rig` overrides the logs' rig
-/// records. Returns the report (INTERFACES.md §7).
+/// records; `import` reads non-MCAP recordings (e.g. `lenient`). Returns the report
+/// (INTERFACES.md §7).
 pub fn diagnose_to_dir(
     spec: &SystemSpec,
     data: &[PathBuf],
     rig: Option<Rig>,
+    import: &geoswim_datadriven::import::ImportOptions,
     settings: &DiagnoseSettings,
     out: &Path,
 ) -> Result<Value> {
     let system = geoswim_core::System::new(spec.clone())?;
     let mut options = TrialOptions {
         rig,
+        import: import.clone(),
         ..Default::default()
     };
     options.motion.base_frame = spec.base_frame;

@@ -9,6 +9,7 @@ use geoswim_datadriven::empirical::{
     EmpiricalConnection, EmpiricalSettings, Neighbourhood, Samples, SmoothConnection,
     SmoothSettings, Support, fit_empirical, fit_empirical_smooth,
 };
+use geoswim_datadriven::import::ImportOptions;
 use geoswim_datadriven::rig::Rig;
 use geoswim_datadriven::trial::{Trial, TrialOptions, load_trial};
 use serde_json::{Value, json};
@@ -53,6 +54,11 @@ pub struct EmpiricalCommand {
     /// Rig file overriding the logs' `geoswim.rig` records.
     #[arg(long, value_name = "FILE.toml")]
     rig: Option<PathBuf>,
+    /// Accept known, harmless deviations of a recording from its format, as
+    /// `geoswim convert --lenient` does (a Motive CSV whose time column disagrees with
+    /// frame / rate: the frame numbers decide, with a warning).
+    #[arg(long)]
+    lenient: bool,
     /// A model to compare with (its base frame is the body frame measured).
     #[arg(long, value_name = "NAME|FILE.toml")]
     system: Option<String>,
@@ -111,11 +117,16 @@ impl EmpiricalCommand {
             None => None,
         };
         let spinner = crate::progress::spinner("loading the logs and fitting the connection");
+        let import = ImportOptions {
+            lenient: self.lenient,
+            ..Default::default()
+        };
         let summary = empirical_to_dir_with(
             &self.data,
             &settings,
             self.method == "smooth",
             rig,
+            &import,
             system.as_ref(),
             self.holdout.as_deref(),
             &self.out,
@@ -150,21 +161,26 @@ pub fn empirical_to_dir(
     holdout_log: Option<&Path>,
     out: &Path,
 ) -> Result<Value> {
-    empirical_to_dir_with(data, settings, true, rig, system, holdout_log, out)
+    let import = ImportOptions::default();
+    empirical_to_dir_with(data, settings, true, rig, &import, system, holdout_log, out)
 }
 
-/// [`empirical_to_dir`], with the smooth estimator (`smooth`) or only the local one of `settings`.
+/// [`empirical_to_dir`], with the smooth estimator (`smooth`) or only the local one of
+/// `settings`, reading non-MCAP recordings with `import` (e.g. `lenient`).
+#[allow(clippy::too_many_arguments)]
 pub fn empirical_to_dir_with(
     data: &[PathBuf],
     settings: &EmpiricalSettings,
     smooth: bool,
     rig: Option<Rig>,
+    import: &ImportOptions,
     system: Option<&System>,
     holdout_log: Option<&Path>,
     out: &Path,
 ) -> Result<Value> {
     let mut options = TrialOptions {
         rig,
+        import: import.clone(),
         ..Default::default()
     };
     if let Some(s) = system {

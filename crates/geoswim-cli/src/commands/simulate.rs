@@ -41,6 +41,10 @@ pub struct SimulateCommand {
     /// Directory for simulation.json and trajectory.csv.
     #[arg(long, value_name = "DIR")]
     out: Option<PathBuf>,
+    /// Also draw the gait on the CCFs and metric ellipses in the metric-stretched shape space
+    /// (*_stretched.png/svg; docs/stretch.md) and write its node positions (stretch.csv).
+    #[arg(long, requires = "out")]
+    stretch: bool,
 }
 
 fn v3(v: &nalgebra::Vector3<f64>) -> Value {
@@ -99,7 +103,7 @@ impl SimulateCommand {
             );
         }
         if let Some(dir) = &self.out {
-            write_simulation(&system, &coords, &gait, &report, &value, dir)?;
+            write_simulation_with(&system, &coords, &gait, &report, &value, dir, self.stretch)?;
             eprintln!("wrote {}", dir.display());
         }
         Ok(())
@@ -148,6 +152,20 @@ pub fn write_simulation(
     value: &Value,
     dir: &std::path::Path,
 ) -> Result<()> {
+    write_simulation_with(system, coords, gait, report, value, dir, false)
+}
+
+/// [`write_simulation`], with the stretched figures and `stretch.csv` when `stretch`
+/// (`simulation.json` then also holds the embedding's isometry numbers under `stretch`).
+pub fn write_simulation_with(
+    system: &geoswim_core::System,
+    coords: &geoswim_core::OptimalCoordinates,
+    gait: &geoswim_core::Gait,
+    report: &GaitReport,
+    value: &Value,
+    dir: &std::path::Path,
+    stretch: bool,
+) -> Result<()> {
     std::fs::create_dir_all(dir)
         .with_context(|| format!("cannot create output directory {}", dir.display()))?;
     write_atomic(
@@ -176,17 +194,28 @@ pub fn write_simulation(
         &csv.into_inner().context("cannot finish the CSV table")?,
     )?;
     write_atomic(&dir.join("system.toml"), system.spec().to_toml().as_bytes())?;
-    write_plots(system, coords, gait, report, dir)
+    let stretch_json = write_plots(system, coords, gait, report, dir, stretch)?;
+    if let Some(s) = stretch_json {
+        let mut value = value.clone();
+        value["stretch"] = s;
+        write_atomic(
+            &dir.join("simulation.json"),
+            serde_json::to_string_pretty(&value)?.as_bytes(),
+        )?;
+    }
+    Ok(())
 }
 
-/// The x–y trajectory and the optimal-coordinate CCF with the gait drawn on it.
+/// The x–y trajectory and the optimal-coordinate CCF with the gait drawn on it; with
+/// `stretch`, also in the stretched shape space (returns its isometry numbers).
 fn write_plots(
     system: &System,
     coords: &geoswim_core::OptimalCoordinates,
     gait: &geoswim_core::Gait,
     report: &GaitReport,
     dir: &std::path::Path,
-) -> Result<()> {
+    stretch: bool,
+) -> Result<Option<Value>> {
     let name = system.name();
     let series = |traj: &[[f64; 4]], label: &str| plot::Series {
         points: traj.iter().map(|p| [p[1], p[2]]).collect(),
@@ -248,5 +277,28 @@ fn write_plots(
             )?;
         }
     }
-    Ok(())
+    if !stretch {
+        return Ok(None);
+    }
+    let e = crate::stretch_figures::embedding(system, &coords.domain(), n)?;
+    crate::stretch_figures::write_csv(&e, dir)?;
+    let metrics: Vec<geoswim_core::Result<nalgebra::DMatrix<f64>>> = (0..n * n)
+        .into_par_iter()
+        .map(|k| system.metric(&[ax1[k / n], ax2[k % n]]))
+        .collect();
+    let mut metric = Vec::with_capacity(4 * n * n);
+    for m in metrics {
+        let m = m?;
+        metric.extend([m[(0, 0)], m[(0, 1)], m[(1, 0)], m[(1, 1)]]);
+    }
+    let flat_ccf: Vec<f64> = ccf.iter().flat_map(|v| [v.x, v.y, v.z]).collect();
+    let fields = crate::stretch_figures::GridFields {
+        connection: &[],
+        metric: &metric,
+        ccf: &flat_ccf,
+        ccf_name: "DA_opt",
+        ccf_stem: "ccf_optimal",
+    };
+    crate::stretch_figures::draw_fields(system, &e, &fields, std::slice::from_ref(&path), dir)?;
+    Ok(Some(crate::stretch_figures::quality_json(&e)))
 }

@@ -52,6 +52,7 @@ def diagnose(
     bootstrap: int = 2,
     max_effects: int = 2,
     seed: int = 1,
+    lenient: bool = False,
 ) -> Diagnosis:
     """Diagnose the gap between the nominal ``system`` and what the robot did in ``logs``:
     ``geoswim diagnose --system S --data LOG ...`` (the same report).
@@ -60,7 +61,8 @@ def diagnose(
     theta, the predicted body velocity xi = -A(alpha; theta) alpha_dot along the measured
     shape path is fitted to the measured one (weighted by the noise floor), scored by
     leave-one-log-out RMSE and delta BIC; the verdict is the best effect that is
-    significant and relevant, or ``none`` / ``unknown``.
+    significant and relevant, or ``none`` / ``unknown``. ``lenient`` is ``--lenient``
+    (see :func:`load_trial`).
     """
     items: Sequence[LogLike]
     if isinstance(logs, (str, os.PathLike, Log)):
@@ -74,6 +76,7 @@ def diagnose(
         bootstrap=bootstrap,
         max_effects=max_effects,
         seed=seed,
+        lenient=lenient,
     )
     report: Dict[str, Any] = json.loads(text)
     return Diagnosis(

@@ -86,16 +86,20 @@ def load_trial(
     path: LogLike,
     rig: Optional[RigLike] = None,
     base_frame: str = "center",
+    lenient: bool = False,
 ) -> Trial:
     """Load one recording as ``geoswim empirical`` does (``--rig`` overrides the
     log's ``geoswim.rig`` record; ``base_frame`` is the body frame measured:
-    ``center`` or ``com-mean``; the others are not measured from markers).
+    ``center`` or ``com-mean``; the others are not measured from markers;
+    ``lenient`` accepts known, harmless deviations of a recording from its format,
+    like ``geoswim empirical --lenient``: a Motive CSV whose time column disagrees
+    with frame / rate is read by its frame numbers, with a warning).
 
     Raises:
         FileNotFoundError, PermissionError, OSError; LogError; RigError (no rig,
         or a bad one); DataError (a rig marker the recording lacks, too few frames).
     """
-    d = _geoswim.load_trial(_source(path), _rig_dict(rig), base_frame)
+    d = _geoswim.load_trial(_source(path), _rig_dict(rig), base_frame, lenient)
     return Trial(
         path=d["path"],
         rig=Rig._from_native(d["rig"]),
@@ -276,6 +280,7 @@ def empirical(
     method: str = "knn",
     rig: Optional[RigLike] = None,
     base_frame: Optional[str] = None,
+    lenient: bool = False,
 ) -> EmpiricalResult:
     """Regress the local connection from motion-capture logs: ``geoswim empirical
     --data LOG ... --grid N --rcond TAU`` (bit for bit the arrays of its ``empirical.npz``).
@@ -296,6 +301,7 @@ def empirical(
         rig: overrides the logs' ``geoswim.rig`` records.
         base_frame: body frame measured (``center`` by default; the CLI uses the
             ``--system``'s base frame).
+        lenient: ``--lenient`` (see :func:`load_trial`).
 
     Raises:
         DataError (too few usable samples), ConfigError (a bad setting), and the
@@ -316,5 +322,6 @@ def empirical(
         method=method,
         rig=_rig_dict(rig),
         base_frame=base_frame,
+        lenient=lenient,
     )
     return EmpiricalResult(native, [dict(s) for s in summaries])

@@ -222,6 +222,7 @@ def load_trial(
     source: Union[str, dict[str, Any]],
     rig: Optional[dict[str, Any]] = None,
     base_frame: Optional[str] = None,
+    lenient: bool = False,
 ) -> dict[str, Any]: ...
 
 class EmpiricalConnection:
@@ -246,6 +247,7 @@ def empirical(
     method: str = "knn",
     rig: Optional[dict[str, Any]] = None,
     base_frame: Optional[str] = None,
+    lenient: bool = False,
 ) -> tuple[EmpiricalConnection, list[dict[str, Any]]]: ...
 
 def diagnose(
@@ -256,4 +258,5 @@ def diagnose(
     bootstrap: int = 2,
     max_effects: int = 2,
     seed: int = 1,
+    lenient: bool = False,
 ) -> str: ...

@@ -430,7 +430,8 @@ def read_recording(
             (default: detected from the content).
         units: length unit of the file (``m``, ``cm``, ``mm``, ``in``), overriding
             what it declares.
-        lenient: accept known, harmless deviations (a C3D file without ``ANALOG``).
+        lenient: accept known, harmless deviations (a Motive CSV whose time column
+            disagrees with frame / rate: the frame numbers decide, with a warning).
 
     Raises:
         FileNotFoundError, PermissionError, OSError; LogError (naming the line or
