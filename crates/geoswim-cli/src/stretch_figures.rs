@@ -114,7 +114,7 @@ pub struct GridFields<'a> {
 }
 
 /// Draws the stretched figures (PNG and SVG) into `dir`: `connection_{x,y,theta}_stretched`
-/// (−A rows pushed forward by ∂Φ), `{ccf_stem}_{x,y,theta}_stretched` (the CCF per unit
+/// (the −A rows as 1-forms in stretched coordinates, ∂Φ⁻ᵀ(−A row)ᵀ), `{ccf_stem}_{x,y,theta}_stretched` (the CCF per unit
 /// stretched area, with `curves`) and `metric_stretched` (the mapped unit-cost ellipses, with
 /// `curves`). Returns the file names.
 pub fn draw_fields(
@@ -147,7 +147,7 @@ pub fn draw_fields(
                 embedding: e,
                 title: &title,
                 cells: None,
-                arrows: Some((&arrows, "metric norm of −A row")),
+                arrows: Some((&arrows, "|∂Φ⁻ᵀ (−A row)|")),
                 ellipses: &[],
                 curves: &[],
                 bodies: &[],
@@ -182,7 +182,7 @@ pub fn draw_fields(
         }
     }
     if f.metric.len() == 4 * nn {
-        let step = |n: usize| (n - 1).div_ceil(10).max(1);
+        let step = |n: usize| (n - 1).div_ceil(8).max(1);
         let (s1, s2) = (step(n1), step(n2));
         let ellipses: Vec<([f64; 2], [f64; 4])> = (0..n1)
             .filter(|i| i % s1 == 0)

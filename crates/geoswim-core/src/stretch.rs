@@ -223,13 +223,30 @@ impl StretchEmbedding {
         [gx, gy]
     }
 
-    /// Maps a tangent vector v at α: ∂Φ(α) v (e.g. a connection vector field).
+    /// Maps a tangent vector v at α: ∂Φ(α) v (a shape velocity α̇ ↦ ṡ).
     pub fn push_forward(&self, alpha: [f64; 2], v: [f64; 2]) -> [f64; 2] {
         let j = self.jacobian(alpha);
         [
             j[0][0] * v[0] + j[0][1] * v[1],
             j[1][0] * v[0] + j[1][1] * v[1],
         ]
+    }
+
+    /// The components in stretched coordinates of a 1-form w·dα at α (a row of the local
+    /// connection): w̃ = ∂Φ(α)⁻ᵀ w, so that w̃ · ṡ = w · α̇. Where Φ is an isometry, |w̃| is
+    /// the dual metric norm √(w M⁻¹ wᵀ): the body velocity per unit cost of the best
+    /// shape change. `None` where ∂Φ is singular.
+    pub fn covector(&self, alpha: [f64; 2], w: [f64; 2]) -> Option<[f64; 2]> {
+        let j = self.jacobian(alpha);
+        let det = j[0][0] * j[1][1] - j[0][1] * j[1][0];
+        if det.abs() <= 0.0 || !det.is_finite() {
+            return None;
+        }
+        // J⁻ᵀ = adj(J)ᵀ / det = [[j11, −j10], [−j01, j00]] / det
+        Some([
+            (j[1][1] * w[0] - j[1][0] * w[1]) / det,
+            (-j[0][1] * w[0] + j[0][0] * w[1]) / det,
+        ])
     }
 }
 
@@ -653,6 +670,17 @@ mod tests {
             let p = e.map(e.node_shape(3, 7));
             let k = 3 * 11 + 7;
             assert!((p[0] - e.positions[k][0]).abs() < 1e-12);
+            // a 1-form keeps its pairing with velocities: w̃ · (∂Φ v) = w · v, and for the
+            // constant metric |w̃| = √(w M⁻¹ wᵀ)
+            let (w, v) = ([0.3, -1.2], [0.7, 0.4]);
+            let wt = e.covector([0.1, 0.2], w).expect("regular");
+            let sv = e.push_forward([0.1, 0.2], v);
+            let pairing = wt[0] * sv[0] + wt[1] * sv[1];
+            assert!((pairing - (w[0] * v[0] + w[1] * v[1])).abs() < 1e-9);
+            let det = m[0][0] * m[1][1] - m[0][1] * m[1][0];
+            let dual =
+                (m[1][1] * w[0] * w[0] - 2.0 * m[0][1] * w[0] * w[1] + m[0][0] * w[1] * w[1]) / det;
+            assert!((wt[0].hypot(wt[1]) - dual.sqrt()).abs() < 1e-6);
         }
     }
 
@@ -785,6 +813,55 @@ mod preset_tests {
             assert!(
                 q.anisotropy_median >= 1.0 && q.stretch_min > 0.5,
                 "{name}: {q:?}"
+            );
+        }
+    }
+}
+
+#[cfg(test)]
+mod gait_length_tests {
+    use super::*;
+    use crate::{Gait, SimulationSettings};
+
+    /// In the stretched space a gait's drawn length is its cost: the perimeter of Φ(α(t))
+    /// against `simulate`'s cost ∫√(α̇ᵀMα̇) dt (an independent quadrature of the metric
+    /// along the gait), to the embedding's distortion.
+    #[test]
+    fn a_gait_drawn_in_the_stretched_space_is_as_long_as_its_cost() {
+        let system = System::preset("piecewise").expect("preset");
+        let e = stretch_system(
+            &system,
+            [(-5.0, 5.0), (-5.0, 5.0)],
+            &StretchSettings {
+                nodes: 21,
+                ..Default::default()
+            },
+        )
+        .expect("embedding");
+        for (centre, radius) in [([0.0, 0.0], 2.0), ([1.0, -1.0], 1.5)] {
+            let gait = Gait::circle(centre, radius);
+            let cost = system
+                .simulate(&gait, &SimulationSettings::default())
+                .expect("simulate")
+                .cost;
+            let n = 2000;
+            let pts: Vec<[f64; 2]> = (0..=n)
+                .map(|k| {
+                    let a = gait.sample(k as f64 / n as f64).0;
+                    e.map([a[0], a[1]])
+                })
+                .collect();
+            let length: f64 = pts
+                .windows(2)
+                .map(|w| (w[1][0] - w[0][0]).hypot(w[1][1] - w[0][1]))
+                .sum();
+            let rel = (length - cost).abs() / cost;
+            eprintln!(
+                "circle {centre:?} r {radius}: stretched length {length:.6}, cost {cost:.6}, rel {rel:.2e}"
+            );
+            assert!(
+                rel < 0.05,
+                "circle {centre:?} r {radius}: length {length}, cost {cost}"
             );
         }
     }

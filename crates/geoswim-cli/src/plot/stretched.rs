@@ -21,8 +21,6 @@ use super::{
 const MAX_LINES: usize = 21;
 /// Samples of a grid line per cell.
 const SAMPLES_PER_CELL: usize = 4;
-/// Ellipses per axis at most.
-const MAX_ELLIPSES: usize = 11;
 
 /// What a stretched figure shows.
 #[derive(Debug, Clone, Copy)]
@@ -35,9 +33,10 @@ pub struct StretchedFigure<'a> {
     /// on the deformed cells with the diverging map, symmetric about zero; and the label of
     /// their colour bar.
     pub cells: Option<(&'a [f64], &'a str)>,
-    /// A vector field in shape coordinates at the shapes given, pushed forward by ∂Φ and
-    /// drawn as arrows coloured by their stretched length (their metric norm); with the label
-    /// of the colour bar.
+    /// A 1-form (a row of the local connection) at the shapes given, drawn by its components
+    /// in stretched coordinates ∂Φ⁻ᵀ w (the direction of the shape change that gives the most
+    /// of it per unit cost) as arrows coloured by their length; with the label of the colour
+    /// bar.
     pub arrows: Option<(&'a [([f64; 2], [f64; 2])], &'a str)>,
     /// Metric tensors (row-major 2 × 2) at shapes, drawn as the images under ∂Φ of their
     /// unit-cost ellipses {d : dᵀ M d = 1}, all scaled by one factor (printed in the title
@@ -55,6 +54,25 @@ pub struct StretchedFigure<'a> {
 pub fn stretched(fig: &StretchedFigure, path: &Path) -> Result<()> {
     render(path, |root| draw(root, fig), |root| draw(root, fig))
         .map_err(|e| anyhow!("cannot draw the stretched figure: {e:#}"))
+}
+
+/// The median over the points of the distance to the nearest other point.
+fn median_nearest(points: &[[f64; 2]]) -> Option<f64> {
+    let mut gaps: Vec<f64> = points
+        .iter()
+        .enumerate()
+        .map(|(k, c)| {
+            points
+                .iter()
+                .enumerate()
+                .filter(|(l, _)| *l != k)
+                .map(|(_, d)| (c[0] - d[0]).hypot(c[1] - d[1]))
+                .fold(f64::INFINITY, f64::min)
+        })
+        .filter(|g| g.is_finite() && *g > 0.0)
+        .collect();
+    gaps.sort_by(f64::total_cmp);
+    gaps.get(gaps.len() / 2).copied()
 }
 
 fn grid_lines(e: &StretchEmbedding) -> (Vec<Vec<[f64; 2]>>, Vec<Vec<[f64; 2]>>) {
@@ -139,8 +157,6 @@ fn draw<DB: DrawingBackend>(root: &DrawingArea<DB, Shift>, fig: &StretchedFigure
         d.sort_by(f64::total_cmp);
         d.get(d.len() / 2).copied().unwrap_or(1.0)
     };
-    let every = |n: usize| (n - 1).div_ceil(MAX_ELLIPSES - 1).max(1);
-    let ellipse_step = every(n1.max(n2)) as f64;
     let unit_ellipses: Vec<Vec<[f64; 2]>> = fig
         .ellipses
         .iter()
@@ -183,8 +199,10 @@ fn draw<DB: DrawingBackend>(root: &DrawingArea<DB, Shift>, fig: &StretchedFigure
                     .fold(0.0, f64::max)
             })
             .fold(0.0, f64::max);
+        let centres: Vec<[f64; 2]> = fig.ellipses.iter().map(|(a, _)| e.map(*a)).collect();
+        let gap = median_nearest(&centres).unwrap_or(spacing);
         if largest > 0.0 {
-            0.45 * spacing * ellipse_step / largest
+            0.4 * gap / largest
         } else {
             1.0
         }
@@ -261,18 +279,6 @@ fn draw<DB: DrawingBackend>(root: &DrawingArea<DB, Shift>, fig: &StretchedFigure
             )))
             .map_err(drawing)?;
     }
-    // Label the shape axes at the window's edges: α₁ grows along the bottom line.
-    if let (Some(first), Some(last)) = (a2_lines.first(), a1_lines.last()) {
-        let mid = first[first.len() / 2];
-        let p = chart.backend_coord(&(mid[0], mid[1]));
-        root.draw(&Text::new("α₁ →", (p.0, p.1 + 6), font(super::TICK_PX)))
-            .map_err(drawing)?;
-        let mid = last[last.len() / 2];
-        let p = chart.backend_coord(&(mid[0], mid[1]));
-        root.draw(&Text::new("α₂ →", (p.0 + 6, p.1), font(super::TICK_PX)))
-            .map_err(drawing)?;
-    }
-
     // Ellipses.
     for (k, pts) in unit_ellipses.iter().enumerate() {
         let c = e.map(fig.ellipses[k].0);
@@ -301,17 +307,30 @@ fn draw<DB: DrawingBackend>(root: &DrawingArea<DB, Shift>, fig: &StretchedFigure
             .map_err(drawing)?;
     }
     if !unit_ellipses.is_empty() && fig.cells.is_none() && fig.arrows.is_none() {
-        let caption =
-            format!("unit-cost ellipses × {ellipse_scale:.3}; an isometry maps them to circles");
-        bar.draw(&Text::new(caption, (4, 40), font(super::TICK_PX * 0.75)))
+        let lines = [
+            "unit-cost".to_string(),
+            "ellipses".to_string(),
+            format!("× {ellipse_scale:.3}"),
+            String::new(),
+            "an isometry".to_string(),
+            "maps them".to_string(),
+            "to circles".to_string(),
+        ];
+        for (k, line) in lines.iter().enumerate() {
+            bar.draw(&Text::new(
+                line.clone(),
+                (6, 40 + 22 * k as i32),
+                font(super::TICK_PX),
+            ))
             .map_err(drawing)?;
+        }
     }
 
     // Arrows.
     if let Some((arrows, label)) = fig.arrows {
         let pushed: Vec<([f64; 2], [f64; 2])> = arrows
             .iter()
-            .map(|(a, v)| (e.map(*a), e.push_forward(*a, *v)))
+            .filter_map(|(a, w)| Some((e.map(*a), e.covector(*a, *w)?)))
             .collect();
         let top = pushed
             .iter()
@@ -346,21 +365,7 @@ fn draw<DB: DrawingBackend>(root: &DrawingArea<DB, Shift>, fig: &StretchedFigure
     // Bodies.
     if !fig.bodies.is_empty() {
         let centres: Vec<[f64; 2]> = fig.bodies.iter().map(|(a, _)| e.map(*a)).collect();
-        let mut gaps: Vec<f64> = centres
-            .iter()
-            .enumerate()
-            .map(|(k, c)| {
-                centres
-                    .iter()
-                    .enumerate()
-                    .filter(|(l, _)| *l != k)
-                    .map(|(_, d)| (c[0] - d[0]).hypot(c[1] - d[1]))
-                    .fold(f64::INFINITY, f64::min)
-            })
-            .filter(|g| g.is_finite())
-            .collect();
-        gaps.sort_by(f64::total_cmp);
-        let gap = gaps.get(gaps.len() / 2).copied().unwrap_or(spacing);
+        let gap = median_nearest(&centres).unwrap_or(spacing);
         let extent = fig
             .bodies
             .iter()
@@ -436,14 +441,33 @@ fn draw<DB: DrawingBackend>(root: &DrawingArea<DB, Shift>, fig: &StretchedFigure
                 .map_err(drawing)?;
         }
         if !c.label.is_empty() {
-            let y = 60 + 24 * k as i32;
-            bar.draw(&Text::new(
-                format!("— {}", c.label),
-                (4, y),
-                font(super::TICK_PX).color(&colour),
+            // legend in the top-left corner of the plotting area
+            let corner = chart.backend_coord(&(x_range.0, y_range.1));
+            let y = corner.1 + 10 + 24 * k as i32;
+            root.draw(&PathElement::new(
+                vec![(corner.0 + 10, y + 9), (corner.0 + 40, y + 9)],
+                colour.stroke_width(CURVE_PX),
+            ))
+            .map_err(drawing)?;
+            root.draw(&Text::new(
+                c.label.clone(),
+                (corner.0 + 46, y),
+                font(super::TICK_PX),
             ))
             .map_err(drawing)?;
         }
     }
+    // Label the shape axes at the window's edges: α₁ grows along the bottom line.
+    if let (Some(first), Some(last)) = (a2_lines.first(), a1_lines.last()) {
+        let mid = first[first.len() / 2];
+        let p = chart.backend_coord(&(mid[0], mid[1]));
+        root.draw(&Text::new("α₁ →", (p.0, p.1 + 6), font(super::TICK_PX)))
+            .map_err(drawing)?;
+        let mid = last[last.len() / 2];
+        let p = chart.backend_coord(&(mid[0], mid[1]));
+        root.draw(&Text::new("α₂ →", (p.0 + 6, p.1), font(super::TICK_PX)))
+            .map_err(drawing)?;
+    }
+
     Ok(())
 }
