@@ -8,3 +8,4 @@ mod docs;
 mod field_files;
 mod independent;
 mod lenient;
+mod stretch;
