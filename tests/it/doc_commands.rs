@@ -7,7 +7,12 @@ use clap::Parser;
 use geoswim_cli::cli::Cli;
 
 /// Pages whose shell blocks are checked.
-const PAGES: &[&str] = &["README.md", "docs/tutorial.md", "docs/from-sysplotter.md"];
+const PAGES: &[&str] = &[
+    "README.md",
+    "docs/tutorial.md",
+    "docs/from-sysplotter.md",
+    "docs/stretch.md",
+];
 
 /// The `geoswim` invocations in the ```sh blocks of `text`: continuation lines joined,
 /// comments dropped, `cargo run … -- ARGS` taken as `geoswim ARGS`.
