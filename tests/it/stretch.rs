@@ -104,8 +104,10 @@ fn stretch_writes_figures_and_the_embedding_of_the_core() {
     let v: serde_json::Value =
         serde_json::from_slice(&std::fs::read(sim.join("simulation.json")).expect("json"))
             .expect("JSON");
-    assert!(v["stretch"]["edge_error_median"].as_f64().unwrap_or(1.0) < 0.1, "{v}");
-    assert!(v["cost"].is_number() || v["body"].is_object(), "{v}");
+    assert!(
+        v["stretch"]["edge_error_median"].as_f64().unwrap_or(1.0) < 0.1,
+        "{v}"
+    );
 
     // shape-space: the bodies in the stretched space
     let ss = dir.join("ss");

@@ -22,6 +22,9 @@ const MAX_LINES: usize = 21;
 /// Samples of a grid line per cell.
 const SAMPLES_PER_CELL: usize = 4;
 
+/// A shape and a vector (or 1-form components) there.
+pub type ShapeVector = ([f64; 2], [f64; 2]);
+
 /// What a stretched figure shows.
 #[derive(Debug, Clone, Copy)]
 pub struct StretchedFigure<'a> {
@@ -37,7 +40,7 @@ pub struct StretchedFigure<'a> {
     /// in stretched coordinates ∂Φ⁻ᵀ w (the direction of the shape change that gives the most
     /// of it per unit cost) as arrows coloured by their length; with the label of the colour
     /// bar.
-    pub arrows: Option<(&'a [([f64; 2], [f64; 2])], &'a str)>,
+    pub arrows: Option<(&'a [ShapeVector], &'a str)>,
     /// Metric tensors (row-major 2 × 2) at shapes, drawn as the images under ∂Φ of their
     /// unit-cost ellipses {d : dᵀ M d = 1}, all scaled by one factor (printed in the title
     /// area's caption).
@@ -75,7 +78,10 @@ fn median_nearest(points: &[[f64; 2]]) -> Option<f64> {
     gaps.get(gaps.len() / 2).copied()
 }
 
-fn grid_lines(e: &StretchEmbedding) -> (Vec<Vec<[f64; 2]>>, Vec<Vec<[f64; 2]>>) {
+/// Polylines in the plane.
+type Lines = Vec<Vec<[f64; 2]>>;
+
+fn grid_lines(e: &StretchEmbedding) -> (Lines, Lines) {
     let [n1, n2] = e.nodes();
     let r = e.ranges();
     let step = |n: usize| (n - 1).div_ceil(MAX_LINES - 1).max(1);
