@@ -150,3 +150,26 @@ def test_empirical_errors(tmp_path: Path, lawnmower: Path) -> None:
         geoswim.empirical(lawnmower, method="kde")
     with pytest.raises(FileNotFoundError):
         geoswim.empirical([tmp_path / "missing.mcap"])
+
+
+def test_lenient_reads_a_motive_time_glitch() -> None:
+    """``lenient=True`` is ``--lenient`` on load_trial, empirical and diagnose: a Motive CSV whose
+    time column disagrees with frame / rate (line 11) is refused with a message naming the
+    keyword (not the CLI flag), and read with it (the next error is about the rig, not the time)."""
+    bad = (Path(__file__).resolve().parents[2]
+           / "geoswim-datadriven/tests/fixtures/import/motive_bad_time.csv")
+    rig = geoswim.Rig.piecewise_default(2, 0.2)
+    system = geoswim.System.preset("piecewise")
+    calls = [
+        lambda **kw: geoswim.load_trial(bad, rig=rig, **kw),
+        lambda **kw: geoswim.empirical([bad], rig=rig, **kw),
+        lambda **kw: geoswim.diagnose(system, [bad], rig=rig, **kw),
+    ]
+    for call in calls:
+        with pytest.raises(geoswim.LogError, match=r"line 11.*0\.5 ms.*lenient=True") as strict:
+            call()
+        assert "--lenient" not in str(strict.value)
+        with pytest.raises(geoswim.GeoswimError) as lenient:
+            call(lenient=True)
+        assert not isinstance(lenient.value, geoswim.LogError), lenient.value
+        assert "0.5 ms" not in str(lenient.value)
