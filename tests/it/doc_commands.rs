@@ -12,6 +12,7 @@ const PAGES: &[&str] = &[
     "docs/tutorial.md",
     "docs/from-sysplotter.md",
     "docs/max-displacement.md",
+    "docs/stretch.md",
 ];
 
 /// The `geoswim` invocations in the ```sh blocks of `text`: continuation lines joined,

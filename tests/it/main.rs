@@ -7,3 +7,5 @@ mod doc_commands;
 mod docs;
 mod field_files;
 mod independent;
+mod lenient;
+mod stretch;

@@ -262,6 +262,7 @@ impl DemoCommand {
                 nominal.spec(),
                 &log_paths,
                 None,
+                &Default::default(),
                 &DiagnoseSettings::default(),
                 Some(&ReplanSettings::default()),
                 &out.join("diagnosis"),

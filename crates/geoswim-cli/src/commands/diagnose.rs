@@ -33,6 +33,11 @@ pub struct DiagnoseCommand {
     /// Rig file overriding the logs' `geoswim.rig` records.
     #[arg(long, value_name = "FILE.toml")]
     rig: Option<PathBuf>,
+    /// Accept known, harmless deviations of a recording from its format, as
+    /// `geoswim convert --lenient` does (a Motive CSV whose time column disagrees with
+    /// frame / rate: the frame numbers decide, with a warning).
+    #[arg(long)]
+    lenient: bool,
     /// Bootstrap replicates of the noise floor.
     #[arg(long, default_value_t = 2)]
     bootstrap: usize,
@@ -75,6 +80,10 @@ impl DiagnoseCommand {
             seed: self.seed,
             ..Default::default()
         };
+        let import = geoswim_datadriven::import::ImportOptions {
+            lenient: self.lenient,
+            ..Default::default()
+        };
         let replan = match &self.optimize_gait {
             Some(s) => Some(parse_replan(s)?),
             None => None,
@@ -83,6 +92,7 @@ impl DiagnoseCommand {
             &spec,
             &self.data,
             rig,
+            &import,
             &settings,
             replan.as_ref(),
             &self.out,
@@ -131,13 +141,14 @@ fn parse_replan(s: &str) -> Result<ReplanSettings> {
 
 /// Diagnoses the logs `data` against the nominal model `spec` with `settings` and writes
 /// `diagnosis.json`, `report.html` and its figures into `out`; `rig` overrides the logs' rig
-/// records. With `replan`, the gait is re-optimised on the corrected model
-/// ([`geoswim_datadriven::diagnose::replan`]) and both gaits are written as gait files.
-/// Returns the report (docs/interfaces.md §7).
+/// records; `import` reads non-MCAP recordings (e.g. `lenient`). With `replan`, the gait is
+/// re-optimised on the corrected model ([`geoswim_datadriven::diagnose::replan`]) and both
+/// gaits are written as gait files. Returns the report (docs/interfaces.md §7).
 pub fn diagnose_to_dir(
     spec: &SystemSpec,
     data: &[PathBuf],
     rig: Option<Rig>,
+    import: &geoswim_datadriven::import::ImportOptions,
     settings: &DiagnoseSettings,
     replan: Option<&ReplanSettings>,
     out: &Path,
@@ -145,6 +156,7 @@ pub fn diagnose_to_dir(
     let system = geoswim_core::System::new(spec.clone())?;
     let mut options = TrialOptions {
         rig,
+        import: import.clone(),
         ..Default::default()
     };
     options.motion.base_frame = spec.base_frame;

@@ -223,6 +223,7 @@ def load_trial(
     source: Union[str, dict[str, Any]],
     rig: Optional[dict[str, Any]] = None,
     base_frame: Optional[str] = None,
+    lenient: bool = False,
 ) -> dict[str, Any]: ...
 
 class EmpiricalConnection:
@@ -247,6 +248,7 @@ def empirical(
     method: str = "knn",
     rig: Optional[dict[str, Any]] = None,
     base_frame: Optional[str] = None,
+    lenient: bool = False,
 ) -> tuple[EmpiricalConnection, list[dict[str, Any]]]: ...
 
 def diagnose(
@@ -257,4 +259,5 @@ def diagnose(
     bootstrap: int = 2,
     max_effects: int = 2,
     seed: int = 1,
+    lenient: bool = False,
 ) -> str: ...
