@@ -233,6 +233,59 @@ pub fn ci_scenarios() -> Vec<Scenario> {
     ]
 }
 
+/// One case of each kind the full matrix gets wrong, with the verdicts it may honestly give
+/// (asserted in CI at that level: never a wrong named effect).
+pub fn hard_scenarios() -> Vec<(Scenario, Vec<&'static str>)> {
+    let s = |name: &str, truth: Truth, noise_mm: f64, seed: u64, artefact: Artefact| Scenario {
+        name: name.into(),
+        truth,
+        noise_mm,
+        seed,
+        artefact,
+    };
+    vec![
+        // a pair: the right pair, or `unknown` (one effect alone leaves a gap)
+        (
+            s(
+                "pair: elongation + drag-ratio (0.5 mm)",
+                Truth::Effects(vec![
+                    (Effect::ElongationQuadratic, vec![0.03]),
+                    (Effect::DragRatio, vec![1.5]),
+                ]),
+                0.5,
+                31,
+                Artefact::None,
+            ),
+            vec!["elongation+drag-ratio", "drag-ratio+elongation", "unknown"],
+        ),
+        // a decoy whose gap is near the noise floor at 0.5 mm: `unknown` or `none`
+        (
+            s(
+                "decoy: speed-dependent drag (0.5 mm)",
+                Truth::Decoy(Decoy::SpeedGain {
+                    k: 0.3,
+                    reference: 15.0,
+                }),
+                0.5,
+                32,
+                Artefact::None,
+            ),
+            vec!["unknown", "none"],
+        ),
+        // a strong absolute elongation: found, or `unknown` (lack of fit), never another effect
+        (
+            s(
+                "elongation abs(κ) b = 0.1 (0.2 mm)",
+                Truth::Effects(vec![(Effect::ElongationAbsolute, vec![0.1])]),
+                0.2,
+                33,
+                Artefact::None,
+            ),
+            vec!["elongation", "unknown"],
+        ),
+    ]
+}
+
 /// The full matrix (offline benchmark).
 pub fn full_scenarios() -> Vec<Scenario> {
     let mut v = Vec::new();

@@ -6,7 +6,7 @@ use geoswim_datadriven::diagnose::{DiagnoseSettings, diagnose};
 use geoswim_datadriven::rig::Rig;
 use geoswim_datadriven::trial::{TrialOptions, load_trial, trial_from_markers};
 use geoswim_tests::diagnosis_benchmark::{
-    Artefact, Scenario, Truth, ci_scenarios, generate, run, scorecard,
+    Artefact, Scenario, Truth, ci_scenarios, generate, hard_scenarios, run, scorecard,
 };
 
 #[test]
@@ -49,6 +49,23 @@ fn withheld_effect_benchmark_ci_subset_meets_the_targets() {
         "{card}"
     );
     assert_eq!(card["decoys_reported_unknown"].as_f64(), Some(1.0));
+}
+
+#[test]
+fn the_hard_cases_never_name_a_wrong_effect() {
+    let work = std::env::temp_dir().join(format!("geoswim-diag-hard-{}", std::process::id()));
+    for (s, allowed) in hard_scenarios() {
+        let o = run(&s, &work).unwrap_or_else(|e| panic!("{}: {e}", s.name));
+        eprintln!("{}: {} ({})", s.name, o.verdict, o.report["why"]);
+        assert!(
+            allowed.contains(&o.verdict.as_str()),
+            "{}: verdict {} not in {allowed:?} ({})",
+            s.name,
+            o.verdict,
+            o.report["parameters"]
+        );
+    }
+    let _ = std::fs::remove_dir_all(&work);
 }
 
 fn two_logs(noise_mm: f64) -> (Vec<std::path::PathBuf>, std::path::PathBuf) {

@@ -580,6 +580,35 @@ pub fn diagnose_with_progress(
                     .is_none_or(|k| k.relevant && k.agree && k.same_kind)
         })
         .collect();
+    // A partner in a pair need not beat the nominal alone (a frame offset can be hidden by a
+    // large head drag until the head drag is modelled): the pair must beat the single. An
+    // elongation partner needs direct stretch evidence that changes the predictions with the
+    // same law, and the pair's b must agree with the direct estimate (alone, a fitted b also
+    // absorbs part of the other effect).
+    let partner_ok: Vec<bool> = checks
+        .iter()
+        .map(|chk| chk.as_ref().is_none_or(|k| k.relevant && k.same_kind))
+        .collect();
+    let pair_agrees = |pair: &score::Candidate| -> bool {
+        let mut k = 0;
+        for e in &pair.effects {
+            if let Some(c) = singles
+                .iter()
+                .position(|c| c.effects[0] == *e)
+                .and_then(|i| checks[i].as_ref())
+            {
+                let z = (pair.params[k] - c.direct_b)
+                    / (pair.stderr[k].powi(2) + c.direct_stderr.powi(2))
+                        .sqrt()
+                        .max(1e-300);
+                if z.abs() > settings.agreement_z {
+                    return false;
+                }
+            }
+            k += e.n_params();
+        }
+        true
+    };
     let mut order: Vec<usize> = (0..singles.len()).collect();
     order.sort_by(|&a, &b| singles[a].cv_chi2.total_cmp(&singles[b].cv_chi2));
     let best_single = order.iter().copied().find(|&i| single_ok[i]);
@@ -590,7 +619,7 @@ pub fn diagnose_with_progress(
         let mut best_pair: Option<score::Candidate> = None;
         for &j in &order {
             let (ei, ej) = (singles[i].effects[0], singles[j].effects[0]);
-            if j == i || ei.name() == ej.name() || !single_ok[j] {
+            if j == i || ei.name() == ej.name() || !partner_ok[j] {
                 continue;
             }
             progress("pair");
@@ -598,12 +627,44 @@ pub fn diagnose_with_progress(
             let mut start = singles[i].params.clone();
             start.extend(&singles[j].params);
             let b = position::fit_bounds(&[si, sj], nominal);
-            let pair = scorer.score(&[si, sj], &b, &start)?;
+            let mut pair = scorer.score(&[si, sj], &b, &start)?;
+            // Two system effects act together, not additively: the interaction
+            // δ = exact(p) − additive(p), evaluated with the exact model at the fitted
+            // parameters, is moved to the data side (the residual is linear in the
+            // prediction) and the pair refitted, to a fixed point (three passes).
+            if ei.edits_system() && ej.edits_system() {
+                for _ in 0..3 {
+                    let exact = windows::predict_all(
+                        &Augmented::new(nominal, &pair.effects, &pair.params)?,
+                        &windows,
+                        m,
+                    )?;
+                    let additive = position::combined_prediction(&base, &[si, sj], &pair.params);
+                    let shifted: Vec<windows::Window> = windows
+                        .iter()
+                        .zip(exact.iter().zip(&additive))
+                        .map(|(w, (e, a))| windows::Window {
+                            measured: [0, 1, 2].map(|c| w.measured[c] - (e[c] - a[c])),
+                            ..w.clone()
+                        })
+                        .collect();
+                    let mut sc = score::Scorer::new(&shifted, &base, trials.len());
+                    sc.replicates = settings.interval_replicates;
+                    sc.seed = settings.seed;
+                    sc.max_iterations = settings.max_iterations;
+                    let mut refit = sc.score(&[si, sj], &b, &pair.params)?;
+                    // ΔBIC against the nominal on the real data
+                    refit.delta_bic = n_res * (refit.chi2.max(1e-300) / chi0.max(1e-300)).ln()
+                        + refit.params.len() as f64 * n_res.ln();
+                    pair = refit;
+                }
+            }
             let base = &singles[i];
             let left = (base.cv_chi2 - floor_chi).max(0.0);
             let further = base.cv_chi2 - pair.cv_chi2;
             if beats(&pair, base.delta_bic, base.cv_chi2, &base.cv_chi2_per_fold)
                 && further >= settings.pair_min_share * left
+                && pair_agrees(&pair)
                 && best_pair.as_ref().is_none_or(|b| pair.cv_chi2 < b.cv_chi2)
             {
                 best_pair = Some(pair);
