@@ -32,6 +32,17 @@ pub fn shape_axis_labels(system: &geoswim_core::System) -> [&'static str; 2] {
     }
 }
 
+/// The gait's first two shape variables at n + 1 evenly spaced times of one period, t = 0 and
+/// t = 1 included (a closed curve for the shape-space figures).
+pub fn gait_points(gait: &geoswim_core::Gait, n: usize) -> Vec<[f64; 2]> {
+    (0..=n)
+        .map(|k| {
+            let (a, _) = gait.sample(k as f64 / n as f64);
+            [a[0], a.get(1).copied().unwrap_or(0.0)]
+        })
+        .collect()
+}
+
 /// Whether the shape variables of `system` are joint angles (a chain of rigid links).
 pub fn joint_angles(system: &geoswim_core::System) -> bool {
     matches!(

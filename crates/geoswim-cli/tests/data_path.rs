@@ -367,7 +367,7 @@ fn synth_records_with_every_artefact_and_refuses_bad_ones() {
     for (bad, needle) in [
         (vec!["--dropout-lengths", "0,3"], "--dropout-lengths"),
         (vec!["--speed-variation", "1.2"], "speed_variation"),
-        (vec!["--marker-s-error-mm", "1,2"], "marker_s_error_m"),
+        (vec!["--marker-s-error-mm", "1,2"], "the rig has 6 markers"),
     ] {
         let o = run(&bad, &d.join("bad.mcap"));
         assert_ne!(o.status.code(), Some(0), "{bad:?}");

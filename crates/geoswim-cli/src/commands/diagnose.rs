@@ -225,14 +225,7 @@ pub fn diagnose_to_dir(
 
 /// `replan_gaits.{png,svg}`: the nominal-optimal and the corrected-optimal gait in shape space.
 fn draw_replan(r: &Replan, dir: &Path) -> Result<()> {
-    let curve = |g: &geoswim_core::Gait| -> Vec<[f64; 2]> {
-        (0..=200)
-            .map(|k| {
-                let (a, _) = g.sample(k as f64 / 200.0);
-                [a[0], a.get(1).copied().unwrap_or(0.0)]
-            })
-            .collect()
-    };
+    let curve = |g: &geoswim_core::Gait| plot::gait_points(g, 200);
     let plot = plot::LinePlot {
         series: vec![
             plot::Series {

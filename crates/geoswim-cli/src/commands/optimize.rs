@@ -221,12 +221,7 @@ pub fn plot_ccf(
         .collect::<geoswim_core::Result<Vec<f64>>>()
         .context("evaluating the CCF for ccf.png")?;
     let curve = |label: String, gait: &Gait| plot::Curve {
-        points: (0..400)
-            .map(|k| {
-                let (a, _) = gait.sample(k as f64 / 400.0);
-                [a[0], a[1]]
-            })
-            .collect(),
+        points: plot::gait_points(gait, 400),
         label,
         closed: true,
     };

@@ -248,12 +248,7 @@ fn write_plots(
         ccf.push(v?);
     }
     let path = plot::Curve {
-        points: (0..=400)
-            .map(|k| {
-                let a = gait.sample(k as f64 / 400.0).0;
-                [a[0], a[1]]
-            })
-            .collect(),
+        points: plot::gait_points(gait, 400),
         label: "gait".into(),
         closed: true,
     };

@@ -130,10 +130,20 @@ impl SynthCommand {
             settings.dropout_lengths = Some((v[0] as usize, v[1] as usize));
         }
         if let Some(e) = &self.marker_s_error_mm {
-            settings.marker_s_error_m = crate::system_args::parse_list(e, "--marker-s-error-mm")?
+            let v = crate::system_args::parse_list(e, "--marker-s-error-mm")?;
+            let n: usize = settings
+                .rig
+                .actuators
                 .iter()
-                .map(|v| v * 1e-3)
-                .collect();
+                .map(|a| a.marker_s.len())
+                .sum();
+            if v.len() != n {
+                bail!(
+                    "--marker-s-error-mm has {} values; the rig has {n} markers (one value each, tail to head)",
+                    v.len()
+                );
+            }
+            settings.marker_s_error_m = v.iter().map(|x| x * 1e-3).collect();
         }
         settings.seed = self.seed;
         settings.up_axis = match self.up.as_str() {
