@@ -557,6 +557,14 @@ pub fn run(scenario: &Scenario, work: &Path) -> Result<Outcome, Box<dyn std::err
         .collect::<Result<_, _>>()?;
     let report = diagnose(&nominal(), &trials, &DiagnoseSettings::default())?.report;
     let seconds = t0.elapsed().as_secs_f64();
+    // GEOSWIM_BENCH_KEEP=1: the logs and the diagnosis stay in the scenario's directory.
+    if std::env::var_os("GEOSWIM_BENCH_KEEP").is_some() {
+        std::fs::write(
+            dir.join("diagnosis.json"),
+            serde_json::to_string_pretty(&report)?,
+        )?;
+        eprintln!("kept: {}", dir.display());
+    }
     score(scenario, &trials, report, seconds)
 }
 

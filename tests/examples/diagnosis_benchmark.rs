@@ -2,6 +2,8 @@
 //!
 //! Usage: `cargo run --release -p geoswim-tests --example diagnosis_benchmark -- [--full] [--only SUBSTRING] [--out FILE.md]`
 //! (or `scripts/diagnosis-benchmark`). Prints the scorecard (JSON) and the table (Markdown).
+//! With `GEOSWIM_BENCH_KEEP=1` each scenario's logs and `diagnosis.json` stay in the temporary
+//! directory it prints.
 
 use geoswim_tests::diagnosis_benchmark::{ci_scenarios, full_scenarios, run, scorecard};
 
@@ -45,7 +47,9 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         );
         outcomes.push(o);
     }
-    let _ = std::fs::remove_dir_all(&work);
+    if std::env::var("GEOSWIM_BENCH_KEEP").is_err() {
+        let _ = std::fs::remove_dir_all(&work);
+    }
     let (card, table) = scorecard(&outcomes);
     println!("{}", serde_json::to_string_pretty(&card)?);
     println!("{table}");

@@ -44,6 +44,14 @@ pub struct Actuator {
     pub markers: Vec<String>,
     /// Reference arc-length position of each marker on the backbone, body lengths, s ∈ [−1/2, 1/2].
     pub marker_s: Vec<f64>,
+    /// The actuator's reference extent [u₀, u₁] on the backbone, body lengths (where its
+    /// curvature, or its link, begins and ends). Optional: without it the boundaries lie midway
+    /// between neighbouring actuators' outer markers. The extent is the robot's, not the
+    /// markers': give it when the markers do not sit symmetrically about the boundaries (the
+    /// rig self-calibration writes it, so moving markers cannot move a boundary). Either every
+    /// actuator has one or none does; they tile [−½, ½] and hold their markers.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub extent: Option<[f64; 2]>,
 }
 
 /// The rig of a recording.
@@ -151,6 +159,18 @@ impl Rig {
                     format!("positions must lie in [-0.5, 0.5], got {:?}", a.marker_s),
                 ));
             }
+            if let Some([lo, hi]) = a.extent {
+                let inside = a.marker_s.iter().all(|s| (lo..=hi).contains(s));
+                if !(lo.is_finite() && hi.is_finite() && lo < hi && inside) {
+                    return Err(err(
+                        &format!("{field}.extent"),
+                        format!(
+                            "must be [lo, hi] with lo < hi holding the actuator's markers {:?}, got [{lo}, {hi}]",
+                            a.marker_s
+                        ),
+                    ));
+                }
+            }
             for m in &a.markers {
                 if !names.insert(m.clone()) {
                     return Err(err(
@@ -158,6 +178,28 @@ impl Rig {
                         format!("marker '{m}' is listed twice"),
                     ));
                 }
+            }
+        }
+        let given = self.actuators.iter().filter(|a| a.extent.is_some()).count();
+        if given > 0 {
+            if given < self.actuators.len() {
+                return Err(err(
+                    "actuators.extent",
+                    format!(
+                        "{given} of {} actuators give an extent: give it for every actuator or for none",
+                        self.actuators.len()
+                    ),
+                ));
+            }
+            let ext: Vec<[f64; 2]> = self.actuators.iter().filter_map(|a| a.extent).collect();
+            let tiles = (ext[0][0] + 0.5).abs() < 1e-9
+                && (ext[ext.len() - 1][1] - 0.5).abs() < 1e-9
+                && ext.windows(2).all(|w| (w[0][1] - w[1][0]).abs() < 1e-9);
+            if !tiles {
+                return Err(err(
+                    "actuators.extent",
+                    format!("the extents must tile [-0.5, 0.5] tail to head, got {ext:?}"),
+                ));
             }
         }
         Ok(())
@@ -180,9 +222,18 @@ impl Rig {
         }
     }
 
-    /// The reference extent [u₀, u₁] of each actuator on the backbone, body lengths:
-    /// boundaries midway between neighbouring actuators' outer markers, the ends at ±½.
+    /// The reference extent [u₀, u₁] of each actuator on the backbone, body lengths: the
+    /// actuators' own `extent` when the rig gives them; otherwise boundaries midway between
+    /// neighbouring actuators' outer markers, the ends at ±½.
     pub fn actuator_extents(&self) -> Vec<(f64, f64)> {
+        if let Some(ext) = self
+            .actuators
+            .iter()
+            .map(|a| a.extent.map(|[lo, hi]| (lo, hi)))
+            .collect::<Option<Vec<_>>>()
+        {
+            return ext;
+        }
         let n = self.actuators.len();
         (0..n)
             .map(|i| {
@@ -283,6 +334,7 @@ impl Rig {
                 Actuator {
                     markers: (0..3).map(|k| format!("{name}:{k}")).collect(),
                     marker_s: [0.1, 0.5, 0.9].iter().map(|f| s0 + f * w).collect(),
+                    extent: None,
                     name,
                 }
             })
@@ -348,5 +400,45 @@ mod tests {
                 .to_string()
                 .contains("listed twice")
         );
+    }
+
+    #[test]
+    fn extents_are_all_or_none_tile_the_body_and_hold_their_markers() {
+        let mut rig = Rig::piecewise_default(2, 0.22);
+        let near = |got: Vec<(f64, f64)>, want: [(f64, f64); 2]| {
+            got.iter()
+                .zip(want)
+                .all(|(a, b)| (a.0 - b.0).abs() < 1e-12 && (a.1 - b.1).abs() < 1e-12)
+        };
+        assert!(near(rig.actuator_extents(), [(-0.5, 0.0), (0.0, 0.5)]));
+        // markers off-centre move the midpoint rule's boundary, not a given extent
+        rig.actuators[1].marker_s[0] = 0.01;
+        assert!((rig.actuator_extents()[0].1 + 0.02).abs() < 1e-12);
+        rig.actuators[0].extent = Some([-0.5, 0.0]);
+        let e = rig.validate("x").expect_err("one of two").to_string();
+        assert!(
+            e.contains("actuators.extent") && e.contains("1 of 2"),
+            "{e}"
+        );
+        rig.actuators[1].extent = Some([0.0, 0.5]);
+        rig.validate("x").expect("valid");
+        assert_eq!(rig.actuator_extents(), vec![(-0.5, 0.0), (0.0, 0.5)]);
+        assert!(near(rig.actuator_extents(), [(-0.5, 0.0), (0.0, 0.5)]));
+        let back = Rig::from_metadata(&rig.to_metadata()).expect("reads back");
+        assert_eq!(back, rig);
+        rig.actuators[1].extent = Some([0.1, 0.5]);
+        let e = rig.validate("x").expect_err("gap").to_string();
+        assert!(
+            e.contains("actuators[1] (a2).extent"),
+            "a marker outside: {e}"
+        );
+        rig.actuators[0].extent = Some([-0.5, 0.02]);
+        rig.actuators[1].extent = Some([0.02, 0.5]);
+        let e = rig.validate("x").expect_err("marker outside").to_string();
+        assert!(e.contains("extent"), "{e}");
+        rig.actuators[0].extent = Some([-0.5, -0.01]);
+        rig.actuators[1].extent = Some([0.0, 0.5]);
+        let e = rig.validate("x").expect_err("does not tile").to_string();
+        assert!(e.contains("tile"), "{e}");
     }
 }

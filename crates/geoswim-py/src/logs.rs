@@ -7,7 +7,7 @@
 //! NaN where a marker was not seen, `labels_stable`, `rate_hz` (or None) and
 //! `provenance` (`source_format`, `source_file`, `source_units`, `up_axis`,
 //! `details`). A rig is the dict of its `geoswim.rig` fields, with
-//! `actuators` a list of `{"name", "markers", "marker_s"}` dicts.
+//! `actuators` a list of `{"name", "markers", "marker_s"}` dicts (and an optional `extent`).
 
 use std::collections::BTreeMap;
 use std::path::PathBuf;
@@ -127,6 +127,9 @@ pub fn rig_to_py<'py>(py: Python<'py>, rig: &Rig) -> PyResult<Bound<'py, PyDict>
         ad.set_item("name", &a.name)?;
         ad.set_item("markers", a.markers.clone())?;
         ad.set_item("marker_s", a.marker_s.clone())?;
+        if let Some(e) = a.extent {
+            ad.set_item("extent", e.to_vec())?;
+        }
         acts.append(ad)?;
     }
     d.set_item("actuators", acts)?;
@@ -200,11 +203,18 @@ pub fn rig_from_py(d: &Bound<'_, PyDict>) -> PyResult<Rig> {
         let a = a
             .cast::<PyDict>()
             .map_err(|_| rig_field_err(&field, "not a dict with name, markers, marker_s"))?;
-        rig_keys(a, &["name", "markers", "marker_s"], &field)?;
+        rig_keys(a, &["name", "markers", "marker_s", "extent"], &field)?;
+        let extent = match a.get_item("extent")? {
+            None => None,
+            Some(v) => Some(v.extract::<[f64; 2]>().map_err(|e| {
+                rig_field_err(&format!("{field}.extent"), format!("wrong type ({e})"))
+            })?),
+        };
         actuators.push(Actuator {
             name: rig_item(a, "name", &format!("{field}.name"))?,
             markers: rig_item(a, "markers", &format!("{field}.markers"))?,
             marker_s: rig_item(a, "marker_s", &format!("{field}.marker_s"))?,
+            extent,
         });
     }
     let rig = Rig {

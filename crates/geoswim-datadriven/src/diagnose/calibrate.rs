@@ -26,12 +26,14 @@
 //!
 //!   min Σₖ rmsₖ²(δ, ε),
 //!
-//! over about 600 frames, by cyclic golden-section searches over ±5 mm per parameter (three
-//! sweeps). A common shift of every marker slides each actuator's markers along its own arc: a
-//! rigid motion for a body of one curvature, so only weakly observable through the differences
-//! of curvature between actuators (on a circle gait with 0.1 mm noise, freeing it drifts by
-//! 1.4 mm). It is held: the mean marker position stays at the rig file's, and what is left of
-//! a common shift acts on the data as a small frame offset along the body.
+//! by Levenberg–Marquardt on the per-frame residuals rmsₖ (central differences, ±5 mm at most),
+//! over about 3000 frames. Where an actuator's curvature begins and ends belongs to the robot,
+//! not to its markers: the corrected rig writes the rig file's extents out (`extent`), so a
+//! shift of the markers cannot move a boundary. (Before the extents were pinned, a common
+//! shift of every marker moved the boundaries with it — an exact gauge of this fit for a body
+//! of one curvature — and what the fit could not see of it was left in the data as a small
+//! head drag: c = 0.0055 on a null robot with ±2 mm errors.) Tested against synth's true
+//! marker positions (to 0.05 mm).
 
 use serde::Serialize;
 
@@ -43,6 +45,9 @@ use crate::motion::{MotionSettings, extract_motion};
 use crate::rig::{Rig, ShapeModel};
 use crate::shape::ShapeExtractor;
 use crate::trial::Trial;
+
+/// Frames sampled (evenly over all logs) for the placement of the markers.
+const SAMPLE_FRAMES: usize = 3000;
 
 /// What the self-calibration found and did.
 #[derive(Debug, Clone, PartialEq, Serialize)]
@@ -72,7 +77,7 @@ pub struct Calibrated {
 /// The rig with each actuator's `marker_s` scaled about the centre of its outermost markers by
 /// `scale[i]`; None when a marker would leave [−½, ½] or the order would change.
 pub fn scaled_rig(rig: &Rig, scale: &[f64]) -> Option<Rig> {
-    let mut out = rig.clone();
+    let mut out = pinned_extents(rig);
     for (a, &k) in out.actuators.iter_mut().zip(scale) {
         if !(k.is_finite() && k > 0.5 && k < 2.0) {
             return None;
@@ -88,6 +93,16 @@ pub fn scaled_rig(rig: &Rig, scale: &[f64]) -> Option<Rig> {
     }
     out.validate("self-calibrated rig").ok()?;
     Some(out)
+}
+
+/// The rig with every actuator's extent written out (the rig file's, or the midpoint rule's):
+/// where a curvature begins and ends is the robot's, so moving markers must not move it.
+pub fn pinned_extents(rig: &Rig) -> Rig {
+    let mut out = rig.clone();
+    for (a, (lo, hi)) in out.actuators.iter_mut().zip(rig.actuator_extents()) {
+        a.extent = Some([lo, hi]);
+    }
+    out
 }
 
 /// The intercepts cᵢ of λ − 1 = cᵢ + b₁ᵢ |κ| + b₂ᵢ κ², per actuator, by least squares over the
@@ -181,7 +196,7 @@ pub fn self_calibrate(trials: &[Trial], base_frame: BaseFrame) -> Result<Calibra
     };
     let samples: Vec<(&MarkerTrajectories, Vec<usize>)> = {
         let total: usize = trials.iter().map(|t| t.motion.n_usable()).sum();
-        let stride = (total / 600).max(1);
+        let stride = (total / SAMPLE_FRAMES).max(1);
         trials
             .iter()
             .map(|t| {
@@ -233,24 +248,11 @@ fn sample_rms(
     samples: &[(&MarkerTrajectories, Vec<usize>)],
     base_frame: BaseFrame,
 ) -> Result<f64> {
-    use rayon::prelude::*;
-    let (mut sum, mut n) = (0.0, 0usize);
-    for (markers, ks) in samples {
-        let ex = ShapeExtractor::new(rig, markers, base_frame)?;
-        let (s, c) = ks
-            .par_iter()
-            .map(|&k| {
-                let f = ex.frame(markers, k);
-                if f.valid && f.fit_rms_m.is_finite() {
-                    (f.fit_rms_m * f.fit_rms_m, 1usize)
-                } else {
-                    (0.0, 0)
-                }
-            })
-            .reduce(|| (0.0, 0), |a, b| (a.0 + b.0, a.1 + b.1));
-        sum += s;
-        n += c;
-    }
+    let r = sample_residuals(rig, samples, base_frame)?;
+    let (sum, n) = r
+        .iter()
+        .filter(|v| v.is_finite())
+        .fold((0.0, 0usize), |(s, n), v| (s + v * v, n + 1));
     Ok(if n == 0 {
         f64::NAN
     } else {
@@ -258,8 +260,32 @@ fn sample_rms(
     })
 }
 
+/// Per sample frame, the RMS distance of its markers to the rebuilt backbone, metres (NaN
+/// where the frame cannot be measured).
+fn sample_residuals(
+    rig: &Rig,
+    samples: &[(&MarkerTrajectories, Vec<usize>)],
+    base_frame: BaseFrame,
+) -> Result<Vec<f64>> {
+    use rayon::prelude::*;
+    let mut out = Vec::new();
+    for (markers, ks) in samples {
+        let ex = ShapeExtractor::new(rig, markers, base_frame)?;
+        let r: Vec<f64> = ks
+            .par_iter()
+            .map(|&k| {
+                let f = ex.frame(markers, k);
+                if f.valid { f.fit_rms_m } else { f64::NAN }
+            })
+            .collect();
+        out.extend(r);
+    }
+    Ok(out)
+}
+
 /// The rig with the shifts δᵢ and interior offsets εᵢⱼ that minimise [`sample_rms`] (module
-/// docs); the mean marker position is kept.
+/// docs), by Levenberg–Marquardt on the per-frame fit residuals (central-difference Jacobian;
+/// the actuators' extents are pinned, so a common shift is a real parameter, not a gauge).
 fn refine_positions(
     rig: &Rig,
     samples: &[(&MarkerTrajectories, Vec<usize>)],
@@ -273,7 +299,6 @@ fn refine_positions(
             params.push((i, Some(j)));
         }
     }
-    let n_markers: usize = rig.actuators.iter().map(|a| a.marker_s.len()).sum();
     let apply = |x: &[f64]| -> Option<Rig> {
         let mut r = rig.clone();
         for (&(i, j), &v) in params.iter().zip(x) {
@@ -282,56 +307,78 @@ fn refine_positions(
                 Some(j) => r.actuators[i].marker_s[j] += v,
             }
         }
-        // hold the mean marker position
-        let mean: f64 = r
-            .actuators
-            .iter()
-            .flat_map(|a| a.marker_s.iter())
-            .zip(rig.actuators.iter().flat_map(|a| a.marker_s.iter()))
-            .map(|(a, b)| a - b)
-            .sum::<f64>()
-            / n_markers as f64;
-        for a in r.actuators.iter_mut() {
-            a.marker_s.iter_mut().for_each(|s| *s -= mean);
-        }
         r.validate("self-calibrated rig").ok().map(|_| r)
     };
-    let cost = |x: &[f64]| -> Result<f64> {
-        match apply(x) {
-            Some(r) => sample_rms(&r, samples, base_frame),
-            None => Ok(f64::INFINITY),
-        }
+    let base = sample_residuals(rig, samples, base_frame)?;
+    let keep: Vec<usize> = (0..base.len()).filter(|&k| base[k].is_finite()).collect();
+    if keep.len() < 4 * params.len() {
+        return Ok(rig.clone());
+    }
+    let residuals = |x: &[f64]| -> Result<Option<nalgebra::DVector<f64>>> {
+        let Some(r) = apply(x) else {
+            return Ok(None);
+        };
+        let v = sample_residuals(&r, samples, base_frame)?;
+        let out: Vec<f64> = keep.iter().map(|&k| v[k]).collect();
+        Ok(out
+            .iter()
+            .all(|v| v.is_finite())
+            .then(|| nalgebra::DVector::from_vec(out)))
     };
-    let half = 5e-3 / rig.body_length_m;
-    let mut x = vec![0.0; params.len()];
-    let phi = 0.5 * (5f64.sqrt() - 1.0);
-    for _sweep in 0..3 {
-        for p in 0..x.len() {
-            let (mut a, mut b) = (-half, half);
-            let at = |x: &mut Vec<f64>, v: f64| -> Result<f64> {
-                x[p] = v;
-                cost(x)
+    let cost = |r: &nalgebra::DVector<f64>| r.norm_squared();
+    let limit = 5e-3 / rig.body_length_m;
+    let h = 2e-5 / rig.body_length_m;
+    let p = params.len();
+    let mut x = vec![0.0; p];
+    let Some(mut r) = residuals(&x)? else {
+        return Ok(rig.clone());
+    };
+    let mut mu = 1e-3;
+    for _iter in 0..20 {
+        let mut jac = nalgebra::DMatrix::<f64>::zeros(r.len(), p);
+        for q in 0..p {
+            let (mut xp, mut xm) = (x.clone(), x.clone());
+            xp[q] += h;
+            xm[q] -= h;
+            let (Some(rp), Some(rm)) = (residuals(&xp)?, residuals(&xm)?) else {
+                return Ok(apply(&x).unwrap_or_else(|| rig.clone()));
             };
-            let mut c = b - phi * (b - a);
-            let mut d = a + phi * (b - a);
-            let mut fc = at(&mut x, c)?;
-            let mut fd = at(&mut x, d)?;
-            for _ in 0..24 {
-                if fc < fd {
-                    b = d;
-                    d = c;
-                    fd = fc;
-                    c = b - phi * (b - a);
-                    fc = at(&mut x, c)?;
-                } else {
-                    a = c;
-                    c = d;
-                    fc = fd;
-                    d = a + phi * (b - a);
-                    fd = at(&mut x, d)?;
-                }
+            jac.set_column(q, &((rp - rm) / (2.0 * h)));
+        }
+        let jtj = jac.transpose() * &jac;
+        let jtr = jac.transpose() * &r;
+        let mut improved = false;
+        for _ in 0..8 {
+            let mut a = jtj.clone();
+            for q in 0..p {
+                a[(q, q)] += mu * jtj[(q, q)].max(1e-30);
             }
-            x[p] = 0.5 * (a + b);
+            let Some(step) = a.lu().solve(&(-&jtr)) else {
+                mu *= 10.0;
+                continue;
+            };
+            let trial: Vec<f64> = x
+                .iter()
+                .zip(step.iter())
+                .map(|(a, d)| (a + d).clamp(-limit, limit))
+                .collect();
+            match residuals(&trial)? {
+                Some(rt) if cost(&rt) < cost(&r) => {
+                    let small = step.amax() < 1e-7 / rig.body_length_m;
+                    x = trial;
+                    r = rt;
+                    mu = (mu * 0.3).max(1e-9);
+                    improved = true;
+                    if small {
+                        return Ok(apply(&x).unwrap_or_else(|| rig.clone()));
+                    }
+                    break;
+                }
+                _ => mu *= 10.0,
+            }
+        }
+        if !improved {
+            break;
         }
     }
     Ok(apply(&x).unwrap_or_else(|| rig.clone()))
@@ -408,9 +455,8 @@ mod tests {
         }
         let after = shape_error(&cal.trials[0], &out.truth);
         assert!(after < 0.3 * before, "mean |Δα| {before} → {after}");
-        // The interior marker and the relative placement: the true positions relative to the
-        // mean marker position (which the calibration holds; the errors' mean is 2.5/6 mm).
-        let mean_err = s.marker_s_error_m.iter().sum::<f64>() / 6.0;
+        // Every marker where it really is (the extents pinned, a common shift is measured too;
+        // the errors' mean is 2.5/6 mm).
         let nominal: Vec<f64> = rig
             .actuators
             .iter()
@@ -418,13 +464,13 @@ mod tests {
             .collect();
         let found: Vec<f64> = cal.calibration.marker_s.iter().flatten().copied().collect();
         for ((n, f), e) in nominal.iter().zip(&found).zip(&s.marker_s_error_m) {
-            let want = n + (e - mean_err) / 0.22;
+            let want = n + e / 0.22;
             assert!((f - want).abs() * 0.22 < 3e-4, "{found:?}: {f} vs {want}");
         }
         let [rms0, rms1] = cal.calibration.fit_rms_m;
         // The fit is as close as with the true marker positions (the noise and the extraction
         // set that floor), and much closer than with the rig file's.
-        let mut true_rig = rig.clone();
+        let mut true_rig = pinned_extents(&rig);
         for (a, e) in true_rig
             .actuators
             .iter_mut()
@@ -447,5 +493,70 @@ mod tests {
             "{:?}",
             again.quadratic
         );
+    }
+}
+
+#[cfg(test)]
+mod extents {
+    use super::*;
+
+    /// With the true marker positions and the actuators' extents pinned, the extraction is
+    /// exact whatever the markers' placement: before the extents were pinned, markers off the
+    /// rig file moved the kink (the boundary was the midpoint of the neighbouring markers) and
+    /// the pose came out 0.2 mm and 4 mrad off, even for a common shift of 0.5 mm.
+    #[test]
+    fn markers_off_their_nominal_places_do_not_move_the_kink() {
+        use crate::synth::{SynthSettings, synthesize};
+        use crate::trial::{TrialOptions, trial_from_markers};
+        use geoswim_core::{Gait, System, SystemSpec};
+        let system = System::new(SystemSpec::preset("piecewise").expect("preset")).expect("system");
+        let rig = Rig::piecewise_default(2, 0.22);
+        let patterns = [
+            vec![0.0; 6],
+            vec![-0.57e-3, 1.09e-3, -1.26e-3, 0.4e-3, -1.94e-3, -0.29e-3],
+            vec![0.5e-3; 6],
+        ];
+        for errs in patterns {
+            let mut s = SynthSettings::new(rig.clone());
+            s.period_s = 2.0;
+            s.periods = 2.0;
+            s.noise_m = 0.0;
+            s.dropout_rate = 0.0;
+            s.marker_s_error_m = errs.clone();
+            let out = synthesize(&system, &Gait::circle([0.0, 0.0], 2.5), &s).expect("synth");
+            let mut true_rig = pinned_extents(&rig);
+            for (a, e) in true_rig
+                .actuators
+                .iter_mut()
+                .flat_map(|a| a.marker_s.iter_mut())
+                .zip(&errs)
+            {
+                *a += e / 0.22;
+            }
+            let trial = trial_from_markers(
+                std::path::Path::new("offset-markers.mcap"),
+                &out.markers,
+                &true_rig,
+                &TrialOptions::default(),
+            )
+            .expect("trial");
+            let m = &trial.motion;
+            let (mut pose_err, mut shape_err, mut n) = ([0.0f64; 3], 0.0f64, 0);
+            for k in (0..m.len()).filter(|&k| m.usable(k)) {
+                let t = &out.truth[m.frame_numbers[k] as usize];
+                for c in 0..3 {
+                    pose_err[c] = pose_err[c].max((m.pose[k][c] - t.pose[c]).abs());
+                }
+                for (a, b) in m.alpha_at(k).iter().zip(&t.shape) {
+                    shape_err = shape_err.max((a - b).abs());
+                }
+                n += 1;
+            }
+            assert!(n > 400, "{n} usable frames");
+            assert!(
+                pose_err[0] < 1e-6 && pose_err[1] < 1e-6 && pose_err[2] < 1e-5 && shape_err < 1e-4,
+                "{errs:?}: pose {pose_err:?}, shape {shape_err}"
+            );
+        }
     }
 }
