@@ -123,6 +123,53 @@ impl SavitzkyGolay {
     }
 }
 
+impl SavitzkyGolay {
+    /// The weights wⱼ of the smoothed *value* at sample `i`: [`apply`](Self::apply) gives
+    /// value(i) = Σⱼ wⱼ vⱼ over the finite samples j of its window (the filter is linear in the
+    /// values; the weights depend on the times and on which samples are missing:
+    /// w = e₀ᵀ (XᵀX)⁻¹ Xᵀ for the scaled polynomial design X). `valid[j]` says which samples
+    /// are finite. None where `apply` gives NaN (too few samples, a singular system).
+    pub fn value_weights(
+        &self,
+        times: &[f64],
+        valid: &[bool],
+        i: usize,
+    ) -> Option<Vec<(usize, f64)>> {
+        let n = times.len();
+        let (p, h) = (self.degree, self.half_window);
+        let lo = i.saturating_sub(h);
+        let hi = (i + h).min(n.checked_sub(1)?);
+        let tau_scale = ((times[hi] - times[lo]) * 0.5).max(1e-12);
+        let dim = p + 1;
+        let mut ata = vec![0.0; dim * dim];
+        let mut rows = Vec::new();
+        for j in (lo..=hi).filter(|&j| valid[j]) {
+            let x = (times[j] - times[i]) / tau_scale;
+            let mut pw = vec![1.0; dim];
+            for k in 1..dim {
+                pw[k] = pw[k - 1] * x;
+            }
+            for a in 0..dim {
+                for b in 0..dim {
+                    ata[a * dim + b] += pw[a] * pw[b];
+                }
+            }
+            rows.push((j, pw));
+        }
+        if rows.len() < p + 2 {
+            return None;
+        }
+        let mut e0 = vec![0.0; dim];
+        e0[0] = 1.0;
+        let z = solve_spd(&mut ata, &mut e0, dim)?;
+        Some(
+            rows.into_iter()
+                .map(|(j, pw)| (j, pw.iter().zip(&z).map(|(a, b)| a * b).sum()))
+                .collect(),
+        )
+    }
+}
+
 /// Solves the small symmetric positive definite system by Cholesky; None if it is singular.
 fn solve_spd(a: &mut [f64], b: &mut [f64], n: usize) -> Option<Vec<f64>> {
     for j in 0..n {
@@ -159,6 +206,36 @@ fn solve_spd(a: &mut [f64], b: &mut [f64], n: usize) -> Option<Vec<f64>> {
         y[i] = s / a[i * n + i];
     }
     Some(y)
+}
+
+#[cfg(test)]
+mod weight_tests {
+    use super::*;
+
+    #[test]
+    fn value_weights_reproduce_the_smoother_with_gaps_and_uneven_times() {
+        let sg = SavitzkyGolay::default();
+        let times: Vec<f64> = (0..60)
+            .map(|k| k as f64 / 120.0 + 1e-4 * ((k * 7 % 5) as f64))
+            .collect();
+        let mut values: Vec<f64> = times.iter().map(|t| (5.0 * t).sin() + t * t).collect();
+        for k in [10, 11, 30, 44] {
+            values[k] = f64::NAN;
+        }
+        let valid: Vec<bool> = values.iter().map(|v| v.is_finite()).collect();
+        let out = sg.apply(&times, &values);
+        for i in [0, 3, 9, 12, 25, 31, 59] {
+            let w = sg.value_weights(&times, &valid, i).expect("weights");
+            let v: f64 = w.iter().map(|&(j, wj)| wj * values[j]).sum();
+            assert!(
+                (v - out[i].value).abs() < 1e-12,
+                "{i}: {v} vs {}",
+                out[i].value
+            );
+            let total: f64 = w.iter().map(|p| p.1).sum();
+            assert!((total - 1.0).abs() < 1e-12, "weights sum to {total}");
+        }
+    }
 }
 
 /// Unwraps an angle sequence (NaN gaps allowed) so that steps between valid samples lie in (−π, π].

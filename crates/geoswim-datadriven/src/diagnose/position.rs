@@ -312,6 +312,7 @@ mod tests {
                     measured: [0.0; 3],
                     sigma: [1e-3; 3],
                     phase: 0.0,
+                    ends: [None, None],
                 }
             })
             .collect()
