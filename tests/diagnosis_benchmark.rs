@@ -522,6 +522,14 @@ pub fn generate(
 
 /// Combined RMSE (root mean square of the component RMSEs) of a model over the trials' usable frames.
 fn rmse_of(trials: &[Trial], model: &Augmented) -> Result<f64, Box<dyn std::error::Error>> {
+    rmse_with(trials, &|a, r| model.predict(a, r))
+}
+
+/// [`rmse_of`] for any prediction ξ(α, α̇).
+fn rmse_with(
+    trials: &[Trial],
+    predict: &dyn Fn(&[f64], &[f64]) -> geoswim_datadriven::Result<[f64; 3]>,
+) -> Result<f64, Box<dyn std::error::Error>> {
     let mut se = [0.0; 3];
     let mut n = 0.0;
     for t in trials {
@@ -530,7 +538,7 @@ fn rmse_of(trials: &[Trial], model: &Augmented) -> Result<f64, Box<dyn std::erro
             if !m.usable(k) {
                 continue;
             }
-            let p = model.predict(m.alpha_at(k), m.alpha_dot_at(k))?;
+            let p = predict(m.alpha_at(k), m.alpha_dot_at(k))?;
             let y = m.body_velocity_model(k);
             for c in 0..3 {
                 se[c] += (y[c] - p[c]).powi(2);
@@ -581,7 +589,30 @@ pub fn score(
     let mut covered = Vec::new();
     let (correct, parameter_errors, oracle) = match &scenario.truth {
         Truth::Null => (verdict == "none", vec![], rmse_nominal),
-        Truth::Decoy(_) => (verdict == "unknown", vec![], f64::NAN),
+        Truth::Decoy(d) => {
+            // The decoy's own prediction on the extracted shapes (the nominal model with the
+            // decoy's change of ξ, as synth applies it): the scorer's floor for a decoy.
+            let oracle = rmse_with(trials, &|alpha, rate| {
+                let mut xi = nominal_model.predict(alpha, rate)?;
+                match *d {
+                    Decoy::None => {}
+                    Decoy::SpeedGain { k, reference } => {
+                        let speed = rate.iter().map(|v| v * v).sum::<f64>().sqrt();
+                        xi.iter_mut()
+                            .for_each(|v| *v *= 1.0 + k * (speed / reference - 1.0));
+                    }
+                    Decoy::BodyDrift { velocity } => {
+                        xi[0] += velocity[0];
+                        xi[1] += velocity[1];
+                    }
+                }
+                Ok(xi)
+            })?;
+            let detectable = (rmse_nominal.powi(2) - oracle.powi(2)).max(0.0).sqrt() >= oracle;
+            // An undetectable decoy (below the scorer's floor) may honestly be `none`.
+            let ok = verdict == "unknown" || (!detectable && verdict == "none");
+            (ok, vec![], oracle)
+        }
         Truth::Effects(list) => {
             let mut names: Vec<&str> = list.iter().map(|(e, _)| e.name()).collect();
             names.sort_unstable();
@@ -727,7 +758,15 @@ pub fn scorecard(outcomes: &[Outcome]) -> (Value, String) {
     } else {
         ratios[ratios.len() / 2]
     };
-    let decoy_ok = frac(&decoys, &|o| o.verdict == "unknown");
+    // Decoys are scored, like single effects, where the scorer's floor says they can be seen
+    // (magnitude ≥ 1); below it `none` is as honest as `unknown`.
+    let seen: Vec<&Outcome> = decoys
+        .iter()
+        .copied()
+        .filter(|o| o.magnitude >= 1.0)
+        .collect();
+    let decoy_ok = frac(&seen, &|o| o.verdict == "unknown");
+    let decoy_all = frac(&decoys, &|o| o.verdict == "unknown");
     let cover: Vec<bool> = singles
         .iter()
         .filter(|o| o.correct)
@@ -751,6 +790,8 @@ pub fn scorecard(outcomes: &[Outcome]) -> (Value, String) {
         "median_parameter_error_at_3x_floor": median_err,
         "median_shrink_over_oracle_shrink": median_ratio,
         "decoys_reported_unknown": decoy_ok,
+        "decoys_at_1x_floor": seen.len(),
+        "decoys_reported_unknown_all": decoy_all,
         "interval_coverage_single_effects": coverage,
         "intervals_scored": cover.len(),
         "artefact_scenarios_right": artefacts_ok,

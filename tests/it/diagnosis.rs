@@ -140,3 +140,82 @@ fn mixed_rigs_short_logs_and_mismatched_models_are_clear_errors() {
     trials.clear();
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// Every rig (issue 12, item 9): a Purcell swimmer filmed by a link-angle rig (two markers per
+/// link) with a drag ratio of 1.6 instead of the nominal 2. The stretch laws do not apply to a
+/// chain of rigid links: they are skipped and listed, and the diagnosis names the drag ratio.
+#[test]
+fn a_link_angle_rig_is_diagnosed_with_the_effects_that_apply() {
+    use geoswim_core::{Gait, System};
+    use geoswim_datadriven::rig::{Actuator, ShapeModel};
+    use geoswim_datadriven::synth::{SynthSettings, synthesize};
+    let nominal = SystemSpec::preset("purcell").expect("preset");
+    let mut truth = nominal.clone();
+    truth.drag_ratio = 1.6;
+    let system = System::new(truth).expect("system");
+    let third = 1.0 / 3.0;
+    let rig = Rig {
+        version: "1".into(),
+        shape_model: ShapeModel::LinkAngles,
+        body_length_m: 0.3,
+        actuators: (0..3)
+            .map(|i| {
+                let s0 = -0.5 + i as f64 * third;
+                Actuator {
+                    name: format!("l{i}"),
+                    markers: vec![format!("l{i}:0"), format!("l{i}:1")],
+                    marker_s: vec![s0 + 0.2 * third, s0 + 0.8 * third],
+                    extent: None,
+                }
+            })
+            .collect(),
+    };
+    let gaits = [
+        (Gait::lawnmower([-1.0, -1.0], [1.0, 1.0], 9), 20.0, 1.0),
+        (Gait::circle([0.0, 0.0], 0.8), 1.0, 12.0),
+        (
+            Gait::Ellipse {
+                center: [0.1, 0.0],
+                axes: [1.0, 0.5],
+                tilt: 0.5,
+            },
+            1.2,
+            10.0,
+        ),
+    ];
+    let trials: Vec<_> = gaits
+        .iter()
+        .enumerate()
+        .map(|(i, (gait, period, periods))| {
+            let mut s = SynthSettings::new(rig.clone());
+            s.period_s = *period;
+            s.periods = *periods;
+            s.noise_m = 2e-4;
+            s.seed = 40 + i as u64;
+            let out = synthesize(&system, gait, &s).expect("synth");
+            trial_from_markers(
+                std::path::Path::new(&format!("purcell-{i}.mcap")),
+                &out.markers,
+                &rig,
+                &TrialOptions::default(),
+            )
+            .expect("trial")
+        })
+        .collect();
+    let report = diagnose(&nominal, &trials, &DiagnoseSettings::default())
+        .expect("a link-angle rig is diagnosed")
+        .report;
+    let skipped: Vec<&str> = report["evidence"]["skipped_effects"]
+        .as_array()
+        .expect("skipped list")
+        .iter()
+        .filter_map(|e| e["effect"].as_str())
+        .collect();
+    assert!(
+        skipped.iter().any(|e| e.contains("elongation")),
+        "{skipped:?}"
+    );
+    assert_eq!(report["effect"], "drag-ratio", "{}", report["why"]);
+    let r = report["parameters"]["r"].as_f64().expect("r");
+    assert!((r - 1.6).abs() < 0.05, "r = {r}");
+}
