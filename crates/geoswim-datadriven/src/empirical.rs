@@ -32,7 +32,10 @@ use crate::error::{Error, Result};
 use crate::motion::Motion;
 
 mod smooth;
-pub use smooth::{SmoothConnection, SmoothSettings, SmoothValue, fit_empirical_smooth, fit_smooth};
+pub use smooth::{
+    Domain, MIN_WINDOWS, SmoothConnection, SmoothSettings, SmoothValue, fit_empirical_smooth,
+    fit_smooth,
+};
 
 /// Shape-space samples of (α, α̇, ξ), ξ in body lengths per second and rad/s.
 #[derive(Debug, Clone, Default, PartialEq)]
@@ -46,6 +49,11 @@ pub struct Samples {
     /// Contiguous run of each sample: consecutive samples with the same run id are
     /// consecutive frames of one log (serially correlated). Empty: one run.
     pub segment: Vec<u32>,
+    /// Smoothed body pose of each sample (x/L, y/L, θ unwrapped), for the position-domain fit
+    /// ([`SmoothSettings::domain`]); empty (or shorter than the samples): not recorded.
+    pub pose: Vec<[f64; 3]>,
+    /// Time of each sample, seconds (any origin); recorded with `pose`.
+    pub time: Vec<f64>,
     /// Whether the next [`Samples::push`] starts a new run.
     new_run: bool,
 }
@@ -65,11 +73,20 @@ impl Samples {
                     ),
                 ));
             }
+            let times = m.times_s();
+            let l = m.body_length_m;
             for k in 0..m.len() {
-                if m.usable(k) {
+                let pose = m.pose[k];
+                if m.usable(k) && pose.iter().all(|v| v.is_finite()) {
                     let a = m.alpha_at(k);
                     let d = m.alpha_dot_at(k);
-                    s.push([a[0], a[1]], [d[0], d[1]], m.body_velocity_model(k));
+                    s.push_with_pose(
+                        [a[0], a[1]],
+                        [d[0], d[1]],
+                        m.body_velocity_model(k),
+                        [pose[0] / l, pose[1] / l, pose[2]],
+                        times[k],
+                    );
                 } else {
                     s.break_run();
                 }
@@ -96,6 +113,31 @@ impl Samples {
         self.alpha_dot.push(alpha_dot);
         self.xi.push(xi);
         self.segment.push(id);
+    }
+
+    /// Adds one sample with its smoothed body pose (x/L, y/L, θ) and time (seconds), which the
+    /// position-domain smooth fit needs (all samples must have them, or none).
+    pub fn push_with_pose(
+        &mut self,
+        alpha: [f64; 2],
+        alpha_dot: [f64; 2],
+        xi: [f64; 3],
+        pose: [f64; 3],
+        time: f64,
+    ) {
+        self.pose.resize(self.alpha.len(), [f64::NAN; 3]);
+        self.time.resize(self.alpha.len(), f64::NAN);
+        self.push(alpha, alpha_dot, xi);
+        self.pose.push(pose);
+        self.time.push(time);
+    }
+
+    /// Whether every sample has a finite pose and time (the position-domain fit is possible).
+    pub fn has_poses(&self) -> bool {
+        self.pose.len() == self.len()
+            && self.time.len() == self.len()
+            && self.pose.iter().all(|p| p.iter().all(|v| v.is_finite()))
+            && self.time.iter().all(|t| t.is_finite())
     }
 
     /// Ends the current run: the next sample is not the frame after the last one

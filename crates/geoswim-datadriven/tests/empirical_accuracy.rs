@@ -10,8 +10,8 @@ use std::path::PathBuf;
 
 use geoswim_core::{Gait, System};
 use geoswim_datadriven::empirical::{
-    EmpiricalConnection, EmpiricalSettings, Samples, SmoothSettings, Support, fit_empirical,
-    fit_empirical_smooth,
+    Domain, EmpiricalConnection, EmpiricalSettings, Samples, SmoothSettings, Support,
+    fit_empirical, fit_empirical_smooth,
 };
 use geoswim_datadriven::motion::{MotionSettings, extract_motion};
 use geoswim_datadriven::rig::Rig;
@@ -148,25 +148,19 @@ fn check(s: &Score, what: &str, coverage: f64, median: f64) {
     }
 }
 
-// Targets (issue 13): coverage ≥ 0.9 and median error ≤ 5 %: NOT met on the noisy logs.
-// Measured (docs/empirical.md): the smooth fit's median error is 0.6–14 % of the row maximum,
-// the kNN's 3–21 %; coverage of ±2 se is 0.25–0.85. A noise-free log is covered (≥ 0.8) and
-// exact (≤ 0.05 %), and the error grows with the marker noise (0.2 → 0.4 mm: 5 → 14 % in x)
-// while the CV picks ever stronger smoothing: what the intervals miss is a bias that comes with
-// the noise (errors in the regressors α, α̇ correlated with those in ξ), not the smoothing.
-// The asserted bounds are the measured levels with a margin, so a regression fails.
+// Targets (issue 13): coverage of ±2 se ≥ 0.9 per component and median error ≤ 5 % of the row
+// maximum, on the development logs, for the default (smooth, position-domain) estimator. The kNN
+// (thesis method, velocity domain) is asserted at its measured level with a margin, so a
+// regression fails; docs/empirical.md has both side by side.
 
 #[test]
 fn independent_null_scenarios_are_covered_and_accurate() {
     let system = nominal();
-    // (id, smooth coverage, smooth median, knn coverage, knn median)
-    for (id, sc, sm, kc, km) in [
-        ("1c4720ee", 0.5, 0.06, 0.6, 0.12),
-        ("f50a101a", 0.2, 0.16, 0.55, 0.25),
-    ] {
+    // (id, knn coverage, knn median)
+    for (id, kc, km) in [("1c4720ee", 0.6, 0.12), ("f50a101a", 0.55, 0.25)] {
         let samples = independent_samples(id, &system);
         let (knn, smooth) = both(&samples, &system, id);
-        check(&smooth, &format!("{id} smooth"), sc, sm);
+        check(&smooth, &format!("{id} smooth"), 0.9, 0.05);
         check(&knn, &format!("{id} knn"), kc, km);
     }
 }
@@ -189,14 +183,18 @@ fn synth_samples(lanes: usize, seed: u64, noise_m: f64) -> Samples {
 }
 
 #[test]
-fn synthetic_lawnmowers_of_two_densities_are_covered_and_accurate() {
+fn synthetic_lawnmowers_of_three_densities_are_covered_and_accurate() {
     let system = nominal();
-    for (lanes, seed, sc, sm, kc, km) in
-        [(9, 3, 0.5, 0.07, 0.7, 0.13), (17, 4, 0.7, 0.03, 0.7, 0.10)]
-    {
+    // (lanes, seed, smooth coverage, knn coverage, knn median); the sparse lawnmower's lanes are
+    // 2 grid spacings apart, so its supported nodes sit between lanes.
+    for (lanes, seed, sc, kc, km) in [
+        (5, 2, 0.85, 0.6, 0.2),
+        (9, 3, 0.85, 0.7, 0.13),
+        (17, 4, 0.9, 0.7, 0.10),
+    ] {
         let samples = synth_samples(lanes, seed, 2e-4);
         let (knn, smooth) = both(&samples, &system, &format!("synth {lanes} lanes"));
-        check(&smooth, &format!("synth {lanes} smooth"), sc, sm);
+        check(&smooth, &format!("synth {lanes} smooth"), sc, 0.05);
         check(&knn, &format!("synth {lanes} knn"), kc, km);
     }
 }
@@ -206,5 +204,38 @@ fn noise_free_synthetic_log_is_covered_and_exact_with_the_smooth_fit() {
     let system = nominal();
     let samples = synth_samples(9, 3, 0.0);
     let (_, smooth) = both(&samples, &system, "synth 9 lanes, noise-free");
-    check(&smooth, "noise-free smooth", 0.8, 0.002);
+    check(&smooth, "noise-free smooth", 0.8, 0.001);
+}
+
+#[test]
+fn the_velocity_domain_is_still_available_and_biased_on_noisy_logs() {
+    // The errors-in-variables bias of the per-frame regression (docs/empirical.md): on the
+    // 0.4 mm log its x error is several times the position domain's.
+    let system = nominal();
+    let samples = independent_samples("f50a101a", &system);
+    let velocity = SmoothSettings {
+        domain: Domain::Velocity,
+        ..Default::default()
+    };
+    let (v, vm) = fit_empirical_smooth(&samples, &settings(), &velocity).expect("velocity");
+    let (p, pm) =
+        fit_empirical_smooth(&samples, &settings(), &SmoothSettings::default()).expect("position");
+    assert_eq!(vm.domain, Domain::Velocity);
+    assert_eq!(pm.domain, Domain::Position);
+    assert!(pm.n_windows > 300, "{} windows", pm.n_windows);
+    let (sv, sp) = (score(&v, &system), score(&p, &system));
+    eprintln!("velocity domain {sv:?}\nposition domain {sp:?}");
+    assert!(sv.median[0] > 3.0 * sp.median[0], "{sv:?} vs {sp:?}");
+    // Without poses the position domain falls back to the velocity domain, and says so.
+    let mut bare = Samples::default();
+    for q in 0..samples.len() {
+        if q > 0 && !samples.consecutive(q - 1) {
+            bare.break_run();
+        }
+        bare.push(samples.alpha[q], samples.alpha_dot[q], samples.xi[q]);
+    }
+    let (_, bm) =
+        fit_empirical_smooth(&bare, &settings(), &SmoothSettings::default()).expect("bare");
+    assert_eq!(bm.domain, Domain::Velocity);
+    assert_eq!(bm.n_windows, 0);
 }

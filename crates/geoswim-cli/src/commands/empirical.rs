@@ -219,6 +219,8 @@ pub fn empirical_to_dir_with(
             "block_frames": m.settings.block_frames, "blocks": m.n_blocks,
             "lambda": m.lambda, "cv_mse": m.cv_mse, "residual_rms": m.residual_rms,
             "variance_inflation": m.inflation,
+            "domain": m.domain.as_str(), "windows": m.n_windows,
+            "window_s": m.settings.window_s, "fit_residual_rms": m.fit_residual_rms,
         });
         summary["knn"] =
             json!({"supported": k.n_supported(), "min_effective": k.settings.min_effective});

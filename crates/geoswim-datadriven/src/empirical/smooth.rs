@@ -15,6 +15,22 @@
 //! and the prediction error of each fold is computed from the normal equations of the others
 //! (per-fold XᵀX, Xᵀy, yᵀy are accumulated once).
 //!
+//! **Position domain (default).** Per-frame velocities put the differentiated, filtered α̇ in
+//! the regressor (errors in variables: the estimate is attenuated and shaped by the filter, a
+//! bias that grows with the noise). Over consecutive windows [t₀, t₁] of one run (0.2 s by
+//! default, the end of one the start of the next) the smoothed pose change is compared with the
+//! connection integrated along the smoothed shape path at a stride of a few frames instead,
+//!
+//!   z(g(t₀)⁻¹g(t₁)) = Σ_k ζ_k + c_w,   ζ_k = −A(ᾱ_k) Δα_k,   c_w = z(Π_k exp ζ_k) − Σ_k ζ_k,
+//!
+//! z = (x/L, y/L, θ) of a pose, ᾱ_k, Δα_k the midpoint and step of the path (midpoint rule: the
+//! shape noise telescopes and enters only at the window's ends). Σ_k ζ_k is linear in the
+//! coefficients, x_w = Σ_k x(ᾱ_k, Δα_k), so the same penalised least squares applies to
+//! y_w = z_w − c_w, with c_w (the exp-map and Lie-bracket terms, second order in the window)
+//! evaluated at the previous pass's estimate: a fixed point, converged in 2–3 passes (the
+//! true A is a fixed point exactly). Blocks for the cross-validation and the sandwich are
+//! consecutive windows spanning `block_frames` frames.
+//!
 //! **Uncertainty.** The coefficient covariance is the block sandwich
 //!
 //!   Cov ĉ_i = H⁻¹ (G/(G−1) Σ_blocks s_b s_bᵀ + f_i σ_i² λ_i P) H⁻¹,   H = XᵀX + λ_i P,
@@ -33,6 +49,31 @@ use rayon::prelude::*;
 use super::{EmpiricalConnection, EmpiricalSettings, NodeFit, Samples, Support, rcond_2x2};
 use crate::error::{Error, Result};
 
+/// What the smooth fit regresses.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Domain {
+    /// Per frame: ξ_p = −A(α_p) α̇_p, with α̇ and ξ differentiated from noisy, smoothed
+    /// positions. The differentiated α̇ is a regressor with errors (errors in variables):
+    /// biased towards zero and towards the smoother's shape, the more the noisier the log.
+    Velocity,
+    /// Over short windows of one run: the measured pose change g(t₀)⁻¹g(t₁) against the
+    /// connection integrated along the measured shape path (midpoint rule at `stride` frames),
+    /// log Δg ≈ −Σ_k A(ᾱ_k) Δα_k + c, c the Lie-bracket (and exp-map) correction evaluated at
+    /// the current estimate and iterated (see the module documentation). No differentiation:
+    /// the shape noise telescopes and enters only at the window's two ends.
+    Position,
+}
+
+impl Domain {
+    /// A short name for files.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            Domain::Velocity => "velocity",
+            Domain::Position => "position",
+        }
+    }
+}
+
 /// Settings of the smooth fit.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct SmoothSettings {
@@ -48,10 +89,25 @@ pub struct SmoothSettings {
     pub n_lambda: usize,
     /// Bounding-box range of the basis; None: the samples' bounding box.
     pub range: Option<[(f64, f64); 2]>,
+    /// The regression's domain. [`Domain::Position`] needs the samples' poses
+    /// ([`Samples::has_poses`]); without them (or with fewer than [`MIN_WINDOWS`] windows)
+    /// the fit falls back to [`Domain::Velocity`] and says so in [`SmoothConnection::domain`].
+    pub domain: Domain,
+    /// Window length of the position domain, seconds.
+    pub window_s: f64,
+    /// Integration stride of the position domain, frames.
+    pub stride: usize,
+    /// Passes of the position-domain fit (the bracket correction recomputed from the previous
+    /// pass; the first and the last choose λ by cross-validation).
+    pub passes: usize,
 }
 
+/// Fewest windows for a position-domain fit.
+pub const MIN_WINDOWS: usize = 40;
+
 impl Default for SmoothSettings {
-    /// 12 segments, 5 folds, blocks of 240 frames, λ over 10⁻⁶…10⁴ × tr(XᵀX)/tr(P) in 21 steps.
+    /// 12 segments, 5 folds, blocks of 240 frames, λ over 10⁻⁶…10⁴ × tr(XᵀX)/tr(P) in 21 steps,
+    /// position domain with 0.2 s windows at a stride of 2 frames, 3 passes.
     fn default() -> Self {
         SmoothSettings {
             segments: 12,
@@ -60,6 +116,10 @@ impl Default for SmoothSettings {
             log_lambda: (-6.0, 4.0),
             n_lambda: 21,
             range: None,
+            domain: Domain::Position,
+            window_s: 0.2,
+            stride: 2,
+            passes: 3,
         }
     }
 }
@@ -83,6 +143,21 @@ impl SmoothSettings {
         }
         if self.block_frames < 1 {
             return Err(Error::invalid("block_frames", "must be at least 1"));
+        }
+        if !(self.window_s.is_finite() && self.window_s > 0.0) {
+            return Err(Error::invalid(
+                "window_s",
+                format!("must be a positive duration, got {}", self.window_s),
+            ));
+        }
+        if self.stride < 1 || self.passes < 1 {
+            return Err(Error::invalid(
+                "stride",
+                format!(
+                    "need stride ≥ 1 and passes ≥ 1, got {} and {}",
+                    self.stride, self.passes
+                ),
+            ));
         }
         if self.n_lambda < 1
             || !(self.log_lambda.0.is_finite()
@@ -151,10 +226,19 @@ pub struct SmoothConnection {
     pub cv_mse: [f64; 3],
     /// The cross-validation curve: (λ, mean squared prediction error per component).
     pub cv_curve: Vec<(f64, [f64; 3])>,
-    /// Residual RMS per component of the final fit.
+    /// Per-frame velocity residual RMS per component of the final fit, e_p = ξ_p + A(α_p) α̇_p
+    /// (the noise of one predicted frame).
     pub residual_rms: [f64; 3],
-    /// Variance inflation of the serially correlated residuals, f = Σ_blocks (Σ e)² / Σ e².
+    /// Variance inflation of the serially correlated per-frame residuals,
+    /// f = Σ_blocks (Σ e)² / Σ e² (n_eff of a node = samples / f).
     pub inflation: [f64; 3],
+    /// The domain actually fitted (see [`SmoothSettings::domain`]).
+    pub domain: Domain,
+    /// Number of position-domain windows (0 in the velocity domain).
+    pub n_windows: usize,
+    /// RMS of the regression's own residuals per component (windows: body lengths and rad per
+    /// window; velocity: the same as `residual_rms`).
+    pub fit_residual_rms: [f64; 3],
     /// Number of covariance blocks.
     pub n_blocks: usize,
     /// Number of samples fitted.
@@ -276,6 +360,409 @@ fn to_matrix(v: &[f64], p: usize) -> DMatrix<f64> {
     m
 }
 
+/// The observations of a linear regression y_q = x_q · c_i + e_q,i shared by the three
+/// components: a sparse design row (indices strictly ascending) and the three responses.
+trait Observations: Sync {
+    /// Writes the design row of observation q into `row` (cleared first) and returns y_q.
+    fn row(&self, q: usize, row: &mut Vec<(usize, f64)>) -> [f64; 3];
+}
+
+/// Per-frame velocity observations: x_p = design_row(α_p, α̇_p), y_p = ξ_p.
+struct VelocityObs<'a> {
+    basis: [Basis; 2],
+    samples: &'a Samples,
+}
+
+impl Observations for VelocityObs<'_> {
+    fn row(&self, q: usize, row: &mut Vec<(usize, f64)>) -> [f64; 3] {
+        row.clear();
+        let (idx, val) = design_row(
+            &self.basis,
+            self.samples.alpha[q],
+            self.samples.alpha_dot[q],
+        );
+        row.extend(idx.iter().copied().zip(val));
+        self.samples.xi[q]
+    }
+}
+
+/// One position-domain window: the sample indices of its path (at the stride, ends included)
+/// and the measured pose change in its start frame (x/L, y/L, θ).
+#[derive(Debug, Clone)]
+struct Window {
+    frames: Vec<usize>,
+    measured: [f64; 3],
+}
+
+/// Position-domain observations: x_w = Σ_k design_row(ᾱ_k, Δα_k), y_w = z_w − c_w, with c_w
+/// the correction of the previous pass.
+struct PositionObs<'a> {
+    basis: [Basis; 2],
+    samples: &'a Samples,
+    windows: &'a [Window],
+    correction: &'a [[f64; 3]],
+}
+
+/// Midpoint and step of the shape path between samples a and b.
+fn step_of(samples: &Samples, a: usize, b: usize) -> ([f64; 2], [f64; 2]) {
+    let (p, q) = (samples.alpha[a], samples.alpha[b]);
+    (
+        [0.5 * (p[0] + q[0]), 0.5 * (p[1] + q[1])],
+        [q[0] - p[0], q[1] - p[1]],
+    )
+}
+
+impl Observations for PositionObs<'_> {
+    fn row(&self, q: usize, row: &mut Vec<(usize, f64)>) -> [f64; 3] {
+        row.clear();
+        let w = &self.windows[q];
+        for k in w.frames.windows(2) {
+            let (mid, d) = step_of(self.samples, k[0], k[1]);
+            let (idx, val) = design_row(&self.basis, mid, d);
+            row.extend(idx.iter().copied().zip(val));
+        }
+        row.sort_unstable_by_key(|e| e.0);
+        // Merge duplicate indices.
+        let mut out = 0;
+        for r in 0..row.len() {
+            if out > 0 && row[out - 1].0 == row[r].0 {
+                row[out - 1].1 += row[r].1;
+            } else {
+                row[out] = row[r];
+                out += 1;
+            }
+        }
+        row.truncate(out);
+        let c = self.correction[q];
+        [0, 1, 2].map(|i| w.measured[i] - c[i])
+    }
+}
+
+/// Cuts the runs of `samples` into consecutive windows of about `window_s` seconds (the end of
+/// one is the start of the next), the path at every `stride`-th sample, and groups them into
+/// blocks of about `block_frames` frames of one run. Returns (windows, blocks over windows).
+fn cut_windows(samples: &Samples, settings: &SmoothSettings) -> (Vec<Window>, Vec<(usize, usize)>) {
+    let mut windows = Vec::new();
+    let mut blk = Vec::new();
+    let n = samples.len();
+    let mut run_start = 0;
+    while run_start < n {
+        let mut run_end = run_start;
+        while samples.consecutive(run_end) {
+            run_end += 1;
+        }
+        // Windows of the run [run_start, run_end].
+        let mut block_start = windows.len();
+        let mut block_frames = 0usize;
+        let mut k = run_start;
+        loop {
+            let mut frames = vec![k];
+            let mut j = k;
+            while j + settings.stride <= run_end
+                && samples.time[j + settings.stride] - samples.time[k] <= settings.window_s + 1e-9
+            {
+                j += settings.stride;
+                frames.push(j);
+            }
+            if frames.len() < 3 || samples.time[j] - samples.time[k] < 0.75 * settings.window_s {
+                break;
+            }
+            let (p0, p1) = (samples.pose[k], samples.pose[j]);
+            let (s, c) = p0[2].sin_cos();
+            let (dx, dy) = (p1[0] - p0[0], p1[1] - p0[1]);
+            windows.push(Window {
+                frames,
+                measured: [c * dx + s * dy, -s * dx + c * dy, p1[2] - p0[2]],
+            });
+            block_frames += j - k;
+            if block_frames >= settings.block_frames {
+                blk.push((block_start, windows.len()));
+                block_start = windows.len();
+                block_frames = 0;
+            }
+            k = j;
+        }
+        if windows.len() > block_start {
+            blk.push((block_start, windows.len()));
+        }
+        run_start = run_end + 1;
+    }
+    (windows, blk)
+}
+
+/// The correction c_w = z(Π_k exp ζ_k) − Σ_k ζ_k of every window at coefficients `coef`,
+/// ζ_k = −A(ᾱ_k) Δα_k, z the (x, y, θ) coordinates of a pose (θ summed, not wrapped).
+fn corrections(
+    basis: &[Basis; 2],
+    samples: &Samples,
+    windows: &[Window],
+    coef: &[DVector<f64>; 3],
+) -> Vec<[f64; 3]> {
+    windows
+        .par_iter()
+        .map(|w| {
+            let (mut x, mut y, mut th) = (0.0f64, 0.0f64, 0.0f64);
+            let mut sum = [0.0; 3];
+            for k in w.frames.windows(2) {
+                let (mid, d) = step_of(samples, k[0], k[1]);
+                let (idx, val) = design_row(basis, mid, d);
+                let z = [0, 1, 2].map(|i| (0..32).map(|a| val[a] * coef[i][idx[a]]).sum::<f64>());
+                for i in 0..3 {
+                    sum[i] += z[i];
+                }
+                let step = geoswim_core::se2::exp(&nalgebra::Vector3::new(z[0], z[1], z[2]));
+                let (s, c) = th.sin_cos();
+                x += c * step.translation.x - s * step.translation.y;
+                y += s * step.translation.x + c * step.translation.y;
+                th += z[2];
+            }
+            [x - sum[0], y - sum[1], th - sum[2]]
+        })
+        .collect()
+}
+
+/// Per-fold normal equations of the observations, block b in fold b mod k (in parallel).
+fn accumulate(obs: &dyn Observations, blk: &[(usize, usize)], p: usize, k: usize) -> Vec<Normal> {
+    let chunk = blk
+        .len()
+        .div_ceil(rayon::current_num_threads().max(1) * 4)
+        .max(1);
+    blk.par_chunks(chunk)
+        .enumerate()
+        .map(|(ci, bs)| {
+            let mut acc: Vec<Normal> = (0..k).map(|_| Normal::new(p)).collect();
+            let mut row = Vec::with_capacity(64);
+            for (bi, &(s, e)) in bs.iter().enumerate() {
+                let f = &mut acc[(ci * chunk + bi) % k];
+                for q in s..e {
+                    let y = obs.row(q, &mut row);
+                    for (a, &(ia, va)) in row.iter().enumerate() {
+                        let base = ia * p;
+                        for &(ib, vb) in &row[a..] {
+                            f.xtx[base + ib] += va * vb;
+                        }
+                    }
+                    for i in 0..3 {
+                        for &(ia, va) in &row {
+                            f.xty[i][ia] += va * y[i];
+                        }
+                        f.yty[i] += y[i] * y[i];
+                    }
+                    f.count += 1;
+                }
+            }
+            acc
+        })
+        .reduce(
+            || (0..k).map(|_| Normal::new(p)).collect(),
+            |mut a, b| {
+                for (x, y) in a.iter_mut().zip(&b) {
+                    x.add(y);
+                }
+                a
+            },
+        )
+}
+
+fn sum_folds(folds: &[Normal], p: usize) -> Normal {
+    let mut total = Normal::new(p);
+    for f in folds {
+        total.add(f);
+    }
+    total
+}
+
+/// Blocked cross-validation over `lambdas`: the best index per component and the curve.
+#[allow(clippy::type_complexity)]
+fn cross_validate(
+    folds: &[Normal],
+    total: &Normal,
+    pen: &DMatrix<f64>,
+    lambdas: &[f64],
+    ridge: f64,
+) -> Result<([(f64, usize); 3], Vec<(f64, [f64; 3])>)> {
+    let p = pen.nrows();
+    let k = folds.len();
+    let xtx = to_matrix(&total.xtx, p);
+    let xtx_fold: Vec<DMatrix<f64>> = folds.iter().map(|f| to_matrix(&f.xtx, p)).collect();
+    let jobs: Vec<(usize, usize)> = (0..lambdas.len())
+        .flat_map(|l| (0..k).map(move |f| (l, f)))
+        .collect();
+    let errs: Vec<Option<[f64; 3]>> = jobs
+        .par_iter()
+        .map(|&(l, f)| {
+            let mut h = &xtx - &xtx_fold[f] + pen * lambdas[l];
+            for d in 0..p {
+                h[(d, d)] += ridge;
+            }
+            let ch = h.cholesky()?;
+            let g = &xtx_fold[f];
+            Some([0, 1, 2].map(|i| {
+                let rhs = DVector::from_iterator(
+                    p,
+                    total.xty[i]
+                        .iter()
+                        .zip(&folds[f].xty[i])
+                        .map(|(a, b)| a - b),
+                );
+                let c = ch.solve(&rhs);
+                let xy = DVector::from_column_slice(&folds[f].xty[i]);
+                folds[f].yty[i] - 2.0 * c.dot(&xy) + (g * &c).dot(&c)
+            }))
+        })
+        .collect();
+    let mut best = [(f64::INFINITY, 0usize); 3];
+    let mut curve = Vec::new();
+    for l in 0..lambdas.len() {
+        let mut sse = [0.0; 3];
+        let mut ok = true;
+        for f in 0..k {
+            match errs[l * k + f] {
+                Some(e) => (0..3).for_each(|i| sse[i] += e[i]),
+                None => ok = false,
+            }
+        }
+        if !ok {
+            continue;
+        }
+        let mse = sse.map(|e| e / total.count as f64);
+        curve.push((lambdas[l], mse));
+        for i in 0..3 {
+            if mse[i] < best[i].0 {
+                best[i] = (mse[i], l);
+            }
+        }
+    }
+    if best.iter().any(|b| !b.0.is_finite()) {
+        return Err(Error::data(
+            "samples",
+            "the smooth fit's normal equations are singular for every penalty",
+        ));
+    }
+    Ok((best, curve))
+}
+
+/// Coefficients per component and (if asked) the inverse Hessians.
+type Solution = (Vec<DVector<f64>>, Vec<DMatrix<f64>>);
+
+/// The penalised solutions ĉ_i = (XᵀX + λ_i P + ridge)⁻¹ Xᵀy_i and, if asked, the inverses.
+fn solve_all(
+    total: &Normal,
+    pen: &DMatrix<f64>,
+    lambda: [f64; 3],
+    ridge: f64,
+    inverse: bool,
+) -> Result<Solution> {
+    let p = pen.nrows();
+    let xtx = to_matrix(&total.xtx, p);
+    let mut coef = Vec::new();
+    let mut hinv = Vec::new();
+    for i in 0..3 {
+        let mut h = &xtx + pen * lambda[i];
+        for d in 0..p {
+            h[(d, d)] += ridge;
+        }
+        let ch = h.cholesky().ok_or_else(|| {
+            Error::data("samples", "the smooth fit's normal equations are singular")
+        })?;
+        coef.push(ch.solve(&DVector::from_column_slice(&total.xty[i])));
+        if inverse {
+            hinv.push(ch.inverse());
+        }
+    }
+    Ok((coef, hinv))
+}
+
+/// Residual statistics of the observations at `coef`: the block-score outer products
+/// Σ_b s_b s_bᵀ (if `scores`), Σ e² and Σ_b (Σ_{q∈b} e_q)², per component.
+#[allow(clippy::type_complexity)]
+fn residual_stats(
+    obs: &dyn Observations,
+    blk: &[(usize, usize)],
+    coef: &[DVector<f64>],
+    p: usize,
+    scores: bool,
+) -> ([Vec<f64>; 3], [f64; 3], [f64; 3]) {
+    let chunk = blk
+        .len()
+        .div_ceil(rayon::current_num_threads().max(1) * 4)
+        .max(1);
+    let pp = if scores { p * p } else { 0 };
+    blk.par_chunks(chunk)
+        .map(|bs| {
+            let mut omega: [Vec<f64>; 3] = [vec![0.0; pp], vec![0.0; pp], vec![0.0; pp]];
+            let mut ee = [0.0; 3];
+            let mut be = [0.0; 3];
+            let mut score = vec![[0.0; 3]; if scores { p } else { 0 }];
+            let mut touched: Vec<usize> = Vec::new();
+            let mut mark = vec![false; if scores { p } else { 0 }];
+            let mut row = Vec::with_capacity(64);
+            for &(s, e) in bs {
+                let mut bsum = [0.0; 3];
+                for q in s..e {
+                    let mut r = obs.row(q, &mut row);
+                    for &(ia, va) in &row {
+                        for (i, ri) in r.iter_mut().enumerate() {
+                            *ri -= va * coef[i][ia];
+                        }
+                    }
+                    for i in 0..3 {
+                        ee[i] += r[i] * r[i];
+                        bsum[i] += r[i];
+                    }
+                    if scores {
+                        for &(ia, va) in &row {
+                            if !mark[ia] {
+                                mark[ia] = true;
+                                touched.push(ia);
+                            }
+                            for i in 0..3 {
+                                score[ia][i] += va * r[i];
+                            }
+                        }
+                    }
+                }
+                for i in 0..3 {
+                    be[i] += bsum[i] * bsum[i];
+                }
+                if scores {
+                    for &u in &touched {
+                        for &v in &touched {
+                            for i in 0..3 {
+                                omega[i][u * p + v] += score[u][i] * score[v][i];
+                            }
+                        }
+                    }
+                    for &u in &touched {
+                        score[u] = [0.0; 3];
+                        mark[u] = false;
+                    }
+                    touched.clear();
+                }
+            }
+            (omega, ee, be)
+        })
+        .reduce(
+            || {
+                (
+                    [vec![0.0; pp], vec![0.0; pp], vec![0.0; pp]],
+                    [0.0; 3],
+                    [0.0; 3],
+                )
+            },
+            |mut a, b| {
+                for i in 0..3 {
+                    for (x, y) in a.0[i].iter_mut().zip(&b.0[i]) {
+                        *x += y;
+                    }
+                    a.1[i] += b.1[i];
+                    a.2[i] += b.2[i];
+                }
+                a
+            },
+        )
+}
+
 /// Fits the smooth empirical connection (see the module documentation).
 pub fn fit_smooth(samples: &Samples, settings: &SmoothSettings) -> Result<SmoothConnection> {
     settings.validate()?;
@@ -292,246 +779,138 @@ pub fn fit_smooth(samples: &Samples, settings: &SmoothSettings) -> Result<Smooth
     let n = basis[0].n();
     let p = 2 * n * n;
     let k = settings.folds;
-    let blk = blocks(samples, settings.block_frames);
-    // Per-fold normal equations, accumulated in parallel over chunks of blocks.
-    let chunk = blk
-        .len()
-        .div_ceil(rayon::current_num_threads().max(1) * 4)
-        .max(1);
-    let folds: Vec<Normal> = blk
-        .par_chunks(chunk)
-        .enumerate()
-        .map(|(ci, bs)| {
-            let mut acc: Vec<Normal> = (0..k).map(|_| Normal::new(p)).collect();
-            for (bi, &(s, e)) in bs.iter().enumerate() {
-                let f = &mut acc[(ci * chunk + bi) % k];
-                for q in s..e {
-                    let (idx, val) = design_row(&basis, samples.alpha[q], samples.alpha_dot[q]);
-                    for a in 0..32 {
-                        let row = idx[a] * p;
-                        let va = val[a];
-                        for b in a..32 {
-                            f.xtx[row + idx[b]] += va * val[b];
-                        }
-                    }
-                    for i in 0..3 {
-                        let y = samples.xi[q][i];
-                        for a in 0..32 {
-                            f.xty[i][idx[a]] += val[a] * y;
-                        }
-                        f.yty[i] += y * y;
-                    }
-                    f.count += 1;
-                }
-            }
-            acc
-        })
-        .reduce(
-            || (0..k).map(|_| Normal::new(p)).collect(),
-            |mut a, b| {
-                for (x, y) in a.iter_mut().zip(&b) {
-                    x.add(y);
-                }
-                a
-            },
-        );
-    let mut total = Normal::new(p);
-    for f in &folds {
-        total.add(f);
-    }
-    let xtx_fold: Vec<DMatrix<f64>> = folds.iter().map(|f| to_matrix(&f.xtx, p)).collect();
-    let xtx = to_matrix(&total.xtx, p);
     let pen = penalty(n);
-    let scale = xtx.trace() / pen.trace();
-    // A tiny ridge keeps coefficients without data (outside the support) determined.
-    let ridge = 1e-9 * xtx.trace() / p as f64;
-    let lambdas: Vec<f64> = (0..settings.n_lambda)
-        .map(|t| {
-            let (lo, hi) = settings.log_lambda;
-            let x = if settings.n_lambda == 1 {
-                hi
-            } else {
-                lo + (hi - lo) * t as f64 / (settings.n_lambda - 1) as f64
-            };
-            10f64.powf(x) * scale
-        })
-        .collect();
-    let solve = |h: &DMatrix<f64>, rhs: &[DVector<f64>]| -> Option<Vec<DVector<f64>>> {
-        let ch = h.clone().cholesky()?;
-        Some(rhs.iter().map(|r| ch.solve(r)).collect())
+    let frame_blocks = blocks(samples, settings.block_frames);
+    let velocity = VelocityObs { basis, samples };
+    // The position domain's windows (if possible).
+    let (windows, window_blocks) = if settings.domain == Domain::Position && samples.has_poses() {
+        cut_windows(samples, settings)
+    } else {
+        (Vec::new(), Vec::new())
     };
-    // Cross-validation error per (λ, component), in parallel over (λ, fold).
-    let jobs: Vec<(usize, usize)> = (0..lambdas.len())
-        .flat_map(|l| (0..k).map(move |f| (l, f)))
-        .collect();
-    let errs: Vec<Option<[f64; 3]>> = jobs
-        .par_iter()
-        .map(|&(l, f)| {
-            let mut h = &xtx - &xtx_fold[f] + &pen * lambdas[l];
-            for d in 0..p {
-                h[(d, d)] += ridge;
-            }
-            let rhs: Vec<DVector<f64>> = (0..3)
-                .map(|i| {
-                    DVector::from_iterator(
-                        p,
-                        total.xty[i]
-                            .iter()
-                            .zip(&folds[f].xty[i])
-                            .map(|(a, b)| a - b),
-                    )
-                })
-                .collect();
-            let c = solve(&h, &rhs)?;
-            let g = &xtx_fold[f];
-            Some([0, 1, 2].map(|i| {
-                let xy = DVector::from_column_slice(&folds[f].xty[i]);
-                folds[f].yty[i] - 2.0 * c[i].dot(&xy) + (g * &c[i]).dot(&c[i])
-            }))
-        })
-        .collect();
-    let mut best = [(f64::INFINITY, 0usize); 3];
-    let mut cv_curve = Vec::new();
-    for l in 0..lambdas.len() {
-        let mut sse = [0.0; 3];
-        let mut ok = true;
-        for f in 0..k {
-            match errs[l * k + f] {
-                Some(e) => (0..3).for_each(|i| sse[i] += e[i]),
-                None => ok = false,
-            }
+    let position = windows.len() >= MIN_WINDOWS && window_blocks.len() >= k;
+    let lambdas_for = |total: &Normal| -> (Vec<f64>, f64) {
+        let xtx_trace: f64 = (0..p).map(|d| total.xtx[d * p + d]).sum();
+        let scale = xtx_trace / pen.trace();
+        // A tiny ridge keeps coefficients without data (outside the support) determined.
+        let ridge = 1e-9 * xtx_trace / p as f64;
+        let lambdas = (0..settings.n_lambda)
+            .map(|t| {
+                let (lo, hi) = settings.log_lambda;
+                let x = if settings.n_lambda == 1 {
+                    hi
+                } else {
+                    lo + (hi - lo) * t as f64 / (settings.n_lambda - 1) as f64
+                };
+                10f64.powf(x) * scale
+            })
+            .collect();
+        (lambdas, ridge)
+    };
+    let mut correction = vec![[0.0; 3]; windows.len()];
+    let passes = if position { settings.passes } else { 1 };
+    let mut lambda = [0.0; 3];
+    type Curve = Vec<(f64, [f64; 3])>;
+    let mut fitted: Option<(Solution, [f64; 3], Curve)> = None;
+    for pass in 0..passes {
+        let pos = PositionObs {
+            basis,
+            samples,
+            windows: &windows,
+            correction: &correction,
+        };
+        let (obs, blk): (&dyn Observations, &[(usize, usize)]) = if position {
+            (&pos, &window_blocks)
+        } else {
+            (&velocity, &frame_blocks)
+        };
+        let folds = accumulate(obs, blk, p, k);
+        let total = sum_folds(&folds, p);
+        let (lambdas, ridge) = lambdas_for(&total);
+        let last = pass + 1 == passes;
+        let mut cv_mse = [0.0; 3];
+        let mut curve = Vec::new();
+        if pass == 0 || last {
+            let (best, c) = cross_validate(&folds, &total, &pen, &lambdas, ridge)?;
+            lambda = best.map(|b| lambdas[b.1]);
+            cv_mse = best.map(|b| b.0);
+            curve = c;
         }
-        if !ok {
-            continue;
-        }
-        cv_curve.push((lambdas[l], sse.map(|e| e / total.count as f64)));
-        for i in 0..3 {
-            let mse = sse[i] / total.count as f64;
-            if mse < best[i].0 {
-                best[i] = (mse, l);
-            }
+        let (coef, hinv) = solve_all(&total, &pen, lambda, ridge, last)?;
+        if last {
+            fitted = Some(((coef, hinv), cv_mse, curve));
+        } else {
+            let c3 = [coef[0].clone(), coef[1].clone(), coef[2].clone()];
+            correction = corrections(&basis, samples, &windows, &c3);
         }
     }
-    if best.iter().any(|b| !b.0.is_finite()) {
-        return Err(Error::data(
-            "samples",
-            "the smooth fit's normal equations are singular for every penalty",
-        ));
-    }
-    // Final fits and their inverse Hessians.
-    let mut coef: Vec<DVector<f64>> = Vec::new();
-    let mut hinv: Vec<DMatrix<f64>> = Vec::new();
-    for i in 0..3 {
-        let mut h = &xtx + &pen * lambdas[best[i].1];
-        for d in 0..p {
-            h[(d, d)] += ridge;
-        }
-        let ch = h.cholesky().ok_or_else(|| {
-            Error::data("samples", "the smooth fit's normal equations are singular")
-        })?;
-        coef.push(ch.solve(&DVector::from_column_slice(&total.xty[i])));
-        hinv.push(ch.inverse());
-    }
-    // Residual block scores s_b = Σ x_p e_p, their outer products (sparse), and f.
-    let acc = blk
-        .par_chunks(chunk)
-        .map(|bs| {
-            let mut omega: [Vec<f64>; 3] = [vec![0.0; p * p], vec![0.0; p * p], vec![0.0; p * p]];
-            let mut ee = [0.0; 3];
-            let mut be = [0.0; 3];
-            let mut score = vec![[0.0; 3]; p];
-            let mut touched: Vec<usize> = Vec::new();
-            let mut mark = vec![false; p];
-            for &(s, e) in bs {
-                let mut bsum = [0.0; 3];
-                for q in s..e {
-                    let (idx, val) = design_row(&basis, samples.alpha[q], samples.alpha_dot[q]);
-                    let mut r = samples.xi[q];
-                    for a in 0..32 {
-                        for (i, ri) in r.iter_mut().enumerate() {
-                            *ri -= val[a] * coef[i][idx[a]];
-                        }
-                    }
-                    for i in 0..3 {
-                        ee[i] += r[i] * r[i];
-                        bsum[i] += r[i];
-                    }
-                    for a in 0..32 {
-                        if !mark[idx[a]] {
-                            mark[idx[a]] = true;
-                            touched.push(idx[a]);
-                        }
-                        for i in 0..3 {
-                            score[idx[a]][i] += val[a] * r[i];
-                        }
-                    }
-                }
-                for i in 0..3 {
-                    be[i] += bsum[i] * bsum[i];
-                }
-                for &u in &touched {
-                    for &v in &touched {
-                        for i in 0..3 {
-                            omega[i][u * p + v] += score[u][i] * score[v][i];
-                        }
-                    }
-                }
-                for &u in &touched {
-                    score[u] = [0.0; 3];
-                    mark[u] = false;
-                }
-                touched.clear();
-            }
-            (omega, ee, be)
-        })
-        .reduce(
-            || {
-                (
-                    [vec![0.0; p * p], vec![0.0; p * p], vec![0.0; p * p]],
-                    [0.0; 3],
-                    [0.0; 3],
-                )
-            },
-            |mut a, b| {
-                for i in 0..3 {
-                    for (x, y) in a.0[i].iter_mut().zip(&b.0[i]) {
-                        *x += y;
-                    }
-                    a.1[i] += b.1[i];
-                    a.2[i] += b.2[i];
-                }
-                a
-            },
-        );
+    let Some(((coef, hinv), cv_mse, cv_curve)) = fitted else {
+        return Err(Error::data("samples", "the smooth fit made no pass"));
+    };
+    // Covariance from the regression's own residuals (block sandwich + Bayesian bias term).
+    let pos = PositionObs {
+        basis,
+        samples,
+        windows: &windows,
+        correction: &correction,
+    };
+    let (obs, blk): (&dyn Observations, &[(usize, usize)]) = if position {
+        (&pos, &window_blocks)
+    } else {
+        (&velocity, &frame_blocks)
+    };
+    let (omega, ee, be) = residual_stats(obs, blk, &coef, p, true);
+    let n_obs = if position {
+        windows.len()
+    } else {
+        samples.len()
+    } as f64;
     let g = blk.len() as f64;
     let small = if g > 1.0 { g / (g - 1.0) } else { 1.0 };
-    let nn = samples.len() as f64;
-    let inflation = [0, 1, 2].map(|i| {
-        if acc.1[i] > 0.0 {
-            (acc.2[i] / acc.1[i]).max(1.0)
-        } else {
-            1.0
-        }
-    });
+    let infl = |ee: [f64; 3], be: [f64; 3]| {
+        [0, 1, 2].map(|i| {
+            if ee[i] > 0.0 {
+                (be[i] / ee[i]).max(1.0)
+            } else {
+                1.0
+            }
+        })
+    };
+    let fit_inflation = infl(ee, be);
     let cov: Vec<DMatrix<f64>> = (0..3)
         .map(|i| {
             // Noise (block sandwich) plus the smoothing bias in the Bayesian sense (Wahba,
             // Nychka): the prior variance f σ² (λP)⁻ of the penalised directions.
-            let sigma2 = acc.1[i] / nn;
-            let omega = DMatrix::from_row_slice(p, p, &acc.0[i]) * small
-                + &pen * (lambdas[best[i].1] * inflation[i] * sigma2);
+            let sigma2 = ee[i] / n_obs;
+            let omega = DMatrix::from_row_slice(p, p, &omega[i]) * small
+                + &pen * (lambda[i] * fit_inflation[i] * sigma2);
             &hinv[i] * omega * &hinv[i]
         })
         .collect();
+    let fit_residual_rms = ee.map(|e| (e / n_obs).sqrt());
+    // Per-frame velocity residuals (prediction noise and n_eff).
+    let (residual_rms, inflation) = if position {
+        let (_, ve, vb) = residual_stats(&velocity, &frame_blocks, &coef, p, false);
+        (ve.map(|e| (e / samples.len() as f64).sqrt()), infl(ve, vb))
+    } else {
+        (fit_residual_rms, fit_inflation)
+    };
     Ok(SmoothConnection {
         basis,
         coef: [coef[0].clone(), coef[1].clone(), coef[2].clone()],
         cov: [cov[0].clone(), cov[1].clone(), cov[2].clone()],
-        lambda: [0, 1, 2].map(|i| lambdas[best[i].1]),
-        cv_mse: [0, 1, 2].map(|i| best[i].0),
+        lambda,
+        cv_mse,
         cv_curve,
-        residual_rms: [0, 1, 2].map(|i| (acc.1[i] / nn).sqrt()),
+        residual_rms,
         inflation,
+        domain: if position {
+            Domain::Position
+        } else {
+            Domain::Velocity
+        },
+        n_windows: if position { windows.len() } else { 0 },
+        fit_residual_rms,
         n_blocks: blk.len(),
         n_samples: samples.len(),
         settings: *settings,
