@@ -90,6 +90,14 @@ pub enum Error {
         /// The domain, one (lo, hi) per shape variable.
         domain: Vec<(f64, f64)>,
     },
+    /// A shape outside the support of a data-defined connection (no samples there).
+    #[error("shape {shape:?} is outside the support of the empirical connection ({support})")]
+    OutsideSupport {
+        /// Shape.
+        shape: Vec<f64>,
+        /// Where the support is, in words (its supported region and bounding box).
+        support: String,
+    },
     /// A failure at one instant of a gait.
     #[error("along the gait at t = {t:.6}: {source}")]
     AlongGait {

@@ -106,7 +106,8 @@ pub use optimize::{
 };
 pub use quadrature::QuadratureSettings;
 pub use simulate::{
-    ConnectionSource, GaitReport, Simulation, SimulationSettings, analyze_gait, simulate_with,
+    ConnectionSource, GaitReport, ShapeField, Simulation, SimulationSettings, analyze_gait,
+    simulate_with,
 };
 pub use stretch::{
     StretchEmbedding, StretchQuality, StretchSettings, stretch_embedding, stretch_system,

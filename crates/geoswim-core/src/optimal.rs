@@ -38,14 +38,16 @@ use rayon::prelude::*;
 use crate::error::{Error, Result};
 use crate::gait::Gait;
 use crate::se2;
-use crate::simulate::ConnectionSource;
+use crate::simulate::{ConnectionSource, ShapeField};
 use crate::spline::Spline2;
 use crate::system::System;
 
-/// Optimal coordinates of a system over a rectangular shape domain.
+/// Optimal coordinates of a system (or of any [`ShapeField`], e.g. a data-defined
+/// connection) over a rectangular shape domain.
 #[derive(Debug, Clone)]
 pub struct OptimalCoordinates {
-    system: System,
+    field: std::sync::Arc<dyn ShapeField>,
+    system: Option<System>,
     nodes: usize,
     lo: [f64; 2],
     h: [f64; 2],
@@ -63,6 +65,19 @@ const GAUSS2: [f64; 2] = [0.211_324_865_405_187_1, 0.788_675_134_594_812_9];
 impl OptimalCoordinates {
     /// Solves for β on an n×n finite-element grid over `ranges` (two shape variables).
     pub fn new(system: &System, n: usize, ranges: &[(f64, f64)]) -> Result<Self> {
+        let mut oc = Self::from_field(std::sync::Arc::new(system.clone()), n, ranges)?;
+        oc.system = Some(system.clone());
+        Ok(oc)
+    }
+
+    /// Solves for β of any shape field (its A at the Gauss points of the elements; every one
+    /// must lie where the field is defined, e.g. inside an empirical connection's support).
+    pub fn from_field(
+        field: std::sync::Arc<dyn ShapeField>,
+        n: usize,
+        ranges: &[(f64, f64)],
+    ) -> Result<Self> {
+        let system = &*field;
         if system.n_shapes() != 2 || ranges.len() != 2 {
             return Err(Error::invalid(
                 "coords",
@@ -108,7 +123,7 @@ impl OptimalCoordinates {
                 let (ci, cj) = (cell / (n - 1), cell % (n - 1));
                 let x = lo[0] + (ci as f64 + GAUSS2[q / 2]) * h[0];
                 let y = lo[1] + (cj as f64 + GAUSS2[q % 2]) * h[1];
-                system.connection(&[x, y])
+                ShapeField::connection(system, &[x, y])
             })
             .collect();
         let mut a_q = Vec::with_capacity(samples.len());
@@ -125,7 +140,8 @@ impl OptimalCoordinates {
         let (bx, by) = solve_translation(n, h, &a_q, &weights)?;
         let beta = [spline(&bx), spline(&by), theta_spline];
         Ok(Self {
-            system: system.clone(),
+            field: field.clone(),
+            system: None,
             nodes: n,
             lo,
             h,
@@ -136,9 +152,14 @@ impl OptimalCoordinates {
         })
     }
 
-    /// The system.
-    pub fn system(&self) -> &System {
-        &self.system
+    /// The physical system, if the coordinates were built on one ([`OptimalCoordinates::new`]).
+    pub fn system(&self) -> Option<&System> {
+        self.system.as_ref()
+    }
+
+    /// The field the coordinates were built on (the system, or a data-defined connection).
+    pub fn field(&self) -> &dyn ShapeField {
+        &*self.field
     }
 
     /// Nodes per axis of the finite-element grid.
@@ -162,7 +183,7 @@ impl OptimalCoordinates {
     }
 
     fn check_domain(&self, alpha: &[f64]) -> Result<()> {
-        self.system.check_shape(alpha)?;
+        self.field.check_shape(alpha)?;
         for d in 0..2 {
             let (a, b) = self.domain()[d];
             // room for the difference stencils of the CCF at the boundary
@@ -196,7 +217,7 @@ impl OptimalCoordinates {
     /// A_opt(α) = Ad_{β⁻¹} A − J_β, with the exact A.
     pub fn connection(&self, alpha: &[f64]) -> Result<Matrix3xX<f64>> {
         let (pose, j) = self.beta(alpha)?;
-        let a = self.system.connection(alpha)?;
+        let a = self.field.connection(alpha)?;
         Ok(se2::adjoint(&pose.inverse()) * a - j)
     }
 }
@@ -206,7 +227,7 @@ impl OptimalCoordinates {
     /// On a kink plane of the system, the mean of the one-sided limits
     /// ([`crate::ccf::symmetric_mean`]).
     pub fn ccf(&self, alpha: &[f64]) -> Result<Vector3<f64>> {
-        let kinks = self.system.kink_planes();
+        let kinks = self.field.kink_planes();
         let one = |x: &[f64]| -> Result<Vector3<f64>> {
             let a = self.connection(x)?;
             let d = crate::ccf::derivatives_of(&|y: &[f64]| self.connection(y), x, &kinks)?;
@@ -302,15 +323,15 @@ impl OptimalCoordinates {
 impl ConnectionSource for OptimalCoordinates {
     fn connection_and_metric(&self, alpha: &[f64]) -> Result<(Matrix3xX<f64>, DMatrix<f64>)> {
         let (pose, j) = self.beta(alpha)?;
-        let p = self.system.evaluate(alpha)?;
-        Ok((se2::adjoint(&pose.inverse()) * p.connection - j, p.metric))
+        let (a, m) = self.field.connection_and_metric(alpha)?;
+        Ok((se2::adjoint(&pose.inverse()) * a - j, m))
     }
     fn n_shapes(&self) -> usize {
         2
     }
     /// β is smooth, so A_opt jumps or kinks where the system's A does.
     fn kink_planes(&self) -> Vec<(usize, f64)> {
-        self.system.kink_planes()
+        self.field.kink_planes()
     }
 }
 

@@ -692,7 +692,7 @@ impl Fields {
                     dom[1].0 + (k % n) as f64 * h[1],
                 ];
                 let da = coords.ccf(&alpha)?;
-                let m = coords.system().metric(&alpha)?;
+                let m = coords.field().metric(&alpha)?;
                 Ok([
                     da[0],
                     da[1],

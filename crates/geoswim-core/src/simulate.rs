@@ -104,6 +104,41 @@ impl ConnectionSource for System {
     }
 }
 
+/// A field over shape space that gaits, optimal coordinates and the optimiser can run on: the
+/// physical [`System`], or a data-defined connection (an empirical fit). A and M come from
+/// [`ConnectionSource::connection_and_metric`]; the metric M is the cost metric of
+/// `cost = ∫ √(α̇ᵀ M α̇) dt` (a data-defined field must say which metric it uses).
+pub trait ShapeField: ConnectionSource + Send + std::fmt::Debug {
+    /// A at α.
+    fn connection(&self, alpha: &[f64]) -> Result<Matrix3xX<f64>> {
+        Ok(self.connection_and_metric(alpha)?.0)
+    }
+    /// M at α.
+    fn metric(&self, alpha: &[f64]) -> Result<DMatrix<f64>> {
+        Ok(self.connection_and_metric(alpha)?.1)
+    }
+    /// Err unless α is a shape where the field is defined (dimension, finite, inside its
+    /// domain or support).
+    fn check_shape(&self, alpha: &[f64]) -> Result<()>;
+    /// A name for reports.
+    fn field_name(&self) -> String;
+}
+
+impl ShapeField for System {
+    fn connection(&self, alpha: &[f64]) -> Result<Matrix3xX<f64>> {
+        System::connection(self, alpha)
+    }
+    fn metric(&self, alpha: &[f64]) -> Result<DMatrix<f64>> {
+        System::metric(self, alpha)
+    }
+    fn check_shape(&self, alpha: &[f64]) -> Result<()> {
+        System::check_shape(self, alpha)
+    }
+    fn field_name(&self) -> String {
+        self.name()
+    }
+}
+
 /// Samples per period of the search for plane crossings.
 const CROSSING_SAMPLES: usize = 4096;
 

@@ -31,7 +31,9 @@ use rayon::prelude::*;
 use crate::error::{Error, Result};
 use crate::motion::Motion;
 
+mod field;
 mod smooth;
+pub use field::EmpiricalField;
 pub use smooth::{
     Domain, MIN_WINDOWS, SmoothConnection, SmoothSettings, SmoothValue, fit_empirical_smooth,
     fit_smooth,

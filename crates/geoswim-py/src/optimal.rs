@@ -31,6 +31,16 @@ impl PyOptimalCoordinates {
     pub fn shared(&self) -> Arc<OptimalCoordinates> {
         Arc::clone(&self.inner)
     }
+
+    /// The physical system of the coordinates (a data-defined field has none).
+    pub fn core_system(&self) -> PyResult<geoswim_core::System> {
+        self.inner.system().cloned().ok_or_else(|| {
+            pyo3::exceptions::PyValueError::new_err(format!(
+                "these optimal coordinates belong to the data-defined field '{}', not to a system",
+                self.inner.field().field_name()
+            ))
+        })
+    }
 }
 
 fn v3<'py>(py: Python<'py>, v: &nalgebra::Vector3<f64>) -> Bound<'py, PyArray1<f64>> {
@@ -65,8 +75,8 @@ impl PyOptimalCoordinates {
 
     /// The system.
     #[getter]
-    fn system(&self) -> PySystem {
-        PySystem::from_core(self.inner.system().clone())
+    fn system(&self) -> PyResult<PySystem> {
+        Ok(PySystem::from_core(self.core_system()?))
     }
 
     /// Nodes per axis of the finite-element grid.
@@ -231,7 +241,7 @@ impl PyOptimalCoordinates {
     fn __reduce__<'py>(slf: &Bound<'py, Self>) -> PyResult<Bound<'py, PyTuple>> {
         let py = slf.py();
         let me = slf.get();
-        let system = Bound::new(py, PySystem::from_core(me.inner.system().clone()))?;
+        let system = Bound::new(py, PySystem::from_core(me.core_system()?))?;
         let args = PyTuple::new(
             py,
             [
@@ -246,7 +256,7 @@ impl PyOptimalCoordinates {
     fn __repr__(&self) -> String {
         format!(
             "<geoswim._geoswim.OptimalCoordinates '{}' ({n}×{n} nodes over {:?})>",
-            self.inner.system().name(),
+            self.inner.field().field_name(),
             self.ranges,
             n = self.inner.nodes()
         )

@@ -38,10 +38,10 @@ pub fn simulate<'py>(
     trajectory_samples: usize,
 ) -> PyResult<Bound<'py, PyDict>> {
     let coords = coords.shared();
-    if coords.system().spec() != system.inner().spec() {
+    if coords.system().map(|s| s.spec()) != Some(system.inner().spec()) {
         return Err(PyValueError::new_err(format!(
             "the optimal coordinates belong to another system ('{}', not '{}')",
-            coords.system().name(),
+            coords.field().field_name(),
             system.inner().name()
         )));
     }

@@ -102,7 +102,7 @@ impl ConnectionCommand {
         };
         let fields = match &optimal {
             None => Fields::Body(&system),
-            Some(oc) => Fields::Optimal(oc),
+            Some(oc) => Fields::Optimal(&system, oc),
         };
         if let Some(at) = &self.at {
             let alpha = parse_list(at, "--at")?;
@@ -181,20 +181,20 @@ pub enum Fields<'a> {
     /// Body coordinates (the system's base frame).
     Body(&'a System),
     /// Minimum-perturbation coordinates.
-    Optimal(&'a OptimalCoordinates),
+    Optimal(&'a System, &'a OptimalCoordinates),
 }
 
 impl Fields<'_> {
     fn system(&self) -> &System {
         match self {
             Fields::Body(s) => s,
-            Fields::Optimal(oc) => oc.system(),
+            Fields::Optimal(s, _) => s,
         }
     }
     fn coords_name(&self) -> &'static str {
         match self {
             Fields::Body(_) => "body",
-            Fields::Optimal(_) => "optimal",
+            Fields::Optimal(..) => "optimal",
         }
     }
     /// A, M and the CCFs (one per pair) at α.
@@ -205,9 +205,9 @@ impl Fields<'_> {
                 let ccf = constraint_curvature(s, alpha)?;
                 Ok((p.connection, p.metric, ccf, p.total_length))
             }
-            Fields::Optimal(oc) => {
+            Fields::Optimal(s, oc) => {
                 let a = oc.connection(alpha)?;
-                let p = oc.system().evaluate(alpha)?;
+                let p = s.evaluate(alpha)?;
                 Ok((a, p.metric, vec![oc.ccf(alpha)?], p.total_length))
             }
         }
@@ -292,7 +292,7 @@ pub fn write_field_of_with(
             Parallelism::Rayon,
             Some(&tick),
         ),
-        Fields::Optimal(_) => {
+        Fields::Optimal(..) => {
             let values: Vec<geoswim_core::Result<_>> = (0..grid.len())
                 .into_par_iter()
                 .map(|p| {

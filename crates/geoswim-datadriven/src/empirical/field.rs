@@ -1,0 +1,284 @@
+//! The empirical connection as a data-defined system: a [`geoswim_core::ShapeField`] that
+//! gaits, optimal coordinates, the CCF and the gait optimiser run on.
+//!
+//! A(α) is the smooth fit ([`SmoothConnection`]), defined only **inside the support**: α lies
+//! in a cell of the fit's grid whose four corner nodes are supported (within 5 % of a cell of a
+//! supported cell, room for the CCF's difference stencils at the support's edge). Elsewhere
+//! every evaluation is [`geoswim_core::Error::OutsideSupport`], naming the shape and the support.
+//!
+//! **Cost metric.** The data define the connection, not the power a gait costs. The metric M of
+//! `cost = ∫ √(α̇ᵀ M α̇) dt` is the metric of a physical model when one is given (the nominal
+//! model's power metric: the data correct A, the model prices the shape changes), else the
+//! identity (cost = shape-space path length, efficiency = displacement per radian of
+//! curvature change).
+
+use geoswim_core::{
+    ConnectionSource, Error as CoreError, Result as CoreResult, ShapeField, System,
+};
+use nalgebra::{DMatrix, Matrix3xX};
+
+use super::{EmpiricalConnection, SmoothConnection, Support};
+use crate::error::{Error, Result};
+
+/// Fraction of a cell by which the support extends past its supported cells.
+const EDGE_TOLERANCE: f64 = 0.05;
+
+/// A data-defined system: the smooth empirical connection inside its support, and a cost metric.
+#[derive(Debug, Clone)]
+pub struct EmpiricalField {
+    smooth: SmoothConnection,
+    alpha1: Vec<f64>,
+    alpha2: Vec<f64>,
+    supported: Vec<bool>,
+    metric: Option<System>,
+    name: String,
+}
+
+impl EmpiricalField {
+    /// The smooth fit `smooth` with the support of its grid `grid` ([`super::fit_empirical_smooth`]
+    /// returns both); `metric`: the physical model whose power metric prices the gaits (None:
+    /// the identity).
+    pub fn new(
+        smooth: SmoothConnection,
+        grid: &EmpiricalConnection,
+        metric: Option<System>,
+    ) -> Result<Self> {
+        let supported: Vec<bool> = grid
+            .nodes
+            .iter()
+            .map(|n| n.support == Support::Supported)
+            .collect();
+        Self::from_parts(
+            smooth,
+            grid.alpha1.clone(),
+            grid.alpha2.clone(),
+            supported,
+            metric,
+        )
+    }
+
+    /// From a support mask on the grid `alpha1` × `alpha2` (`supported[i * alpha2.len() + j]`).
+    pub fn from_parts(
+        smooth: SmoothConnection,
+        alpha1: Vec<f64>,
+        alpha2: Vec<f64>,
+        supported: Vec<bool>,
+        metric: Option<System>,
+    ) -> Result<Self> {
+        if alpha1.len() < 2 || alpha2.len() < 2 || supported.len() != alpha1.len() * alpha2.len() {
+            return Err(Error::data(
+                "support",
+                format!(
+                    "the support mask has {} entries for a {} × {} grid (need at least 2 × 2)",
+                    supported.len(),
+                    alpha1.len(),
+                    alpha2.len()
+                ),
+            ));
+        }
+        if let Some(m) = &metric
+            && m.n_shapes() != 2
+        {
+            return Err(Error::invalid(
+                "metric",
+                format!(
+                    "the metric's system has {} shape variables, the empirical connection 2",
+                    m.n_shapes()
+                ),
+            ));
+        }
+        let name = match &metric {
+            Some(m) => format!("empirical (metric of {})", m.name()),
+            None => "empirical (identity metric)".to_string(),
+        };
+        Ok(EmpiricalField {
+            smooth,
+            alpha1,
+            alpha2,
+            supported,
+            metric,
+            name,
+        })
+    }
+
+    /// The smooth fit.
+    pub fn smooth(&self) -> &SmoothConnection {
+        &self.smooth
+    }
+
+    /// The metric's system, if any.
+    pub fn metric_system(&self) -> Option<&System> {
+        self.metric.as_ref()
+    }
+
+    /// Number of supported nodes.
+    pub fn n_supported(&self) -> usize {
+        self.supported.iter().filter(|s| **s).count()
+    }
+
+    fn node(&self, i: usize, j: usize) -> bool {
+        self.supported[i * self.alpha2.len() + j]
+    }
+
+    fn cell_supported(&self, i: usize, j: usize) -> bool {
+        i + 1 < self.alpha1.len()
+            && j + 1 < self.alpha2.len()
+            && self.node(i, j)
+            && self.node(i + 1, j)
+            && self.node(i, j + 1)
+            && self.node(i + 1, j + 1)
+    }
+
+    /// Candidate cells along one axis for coordinate x (two near a grid line).
+    fn cells_of(axis: &[f64], x: f64) -> Vec<usize> {
+        let n = axis.len();
+        let h = (axis[n - 1] - axis[0]) / (n - 1) as f64;
+        let t = (x - axis[0]) / h;
+        if !(t >= -EDGE_TOLERANCE && t <= (n - 1) as f64 + EDGE_TOLERANCE) {
+            return Vec::new();
+        }
+        let c = (t.floor().max(0.0) as usize).min(n - 2);
+        let f = t - c as f64;
+        let mut out = vec![c];
+        if f < EDGE_TOLERANCE && c > 0 {
+            out.push(c - 1);
+        }
+        if f > 1.0 - EDGE_TOLERANCE && c + 2 < n {
+            out.push(c + 1);
+        }
+        out
+    }
+
+    /// Whether α is inside the support (see the module documentation).
+    pub fn inside(&self, alpha: [f64; 2]) -> bool {
+        let ci = Self::cells_of(&self.alpha1, alpha[0]);
+        let cj = Self::cells_of(&self.alpha2, alpha[1]);
+        ci.iter()
+            .any(|&i| cj.iter().any(|&j| self.cell_supported(i, j)))
+    }
+
+    /// The largest rectangle of supported cells, [(lo₁, hi₁), (lo₂, hi₂)] (None: no cell is
+    /// supported): the natural domain of optimal coordinates and gaits on the data.
+    pub fn supported_rectangle(&self) -> Option<[(f64, f64); 2]> {
+        let (n1, n2) = (self.alpha1.len() - 1, self.alpha2.len() - 1);
+        // prefix[i][j]: supported cells in [0, i) × [0, j).
+        let mut prefix = vec![vec![0usize; n2 + 1]; n1 + 1];
+        for i in 0..n1 {
+            for j in 0..n2 {
+                prefix[i + 1][j + 1] = prefix[i][j + 1] + prefix[i + 1][j] - prefix[i][j]
+                    + usize::from(self.cell_supported(i, j));
+            }
+        }
+        let mut best: Option<(usize, [usize; 4])> = None;
+        for i0 in 0..n1 {
+            for i1 in i0 + 1..=n1 {
+                for j0 in 0..n2 {
+                    for j1 in j0 + 1..=n2 {
+                        let area = (i1 - i0) * (j1 - j0);
+                        let count =
+                            prefix[i1][j1] + prefix[i0][j0] - prefix[i0][j1] - prefix[i1][j0];
+                        if count == area && best.is_none_or(|b| area > b.0) {
+                            best = Some((area, [i0, i1, j0, j1]));
+                        }
+                    }
+                }
+            }
+        }
+        best.map(|(_, [i0, i1, j0, j1])| {
+            [
+                (self.alpha1[i0], self.alpha1[i1]),
+                (self.alpha2[j0], self.alpha2[j1]),
+            ]
+        })
+    }
+
+    /// The support in words: supported nodes of the grid, their bounding box and the largest
+    /// supported rectangle.
+    pub fn describe_support(&self) -> String {
+        let (n1, n2) = (self.alpha1.len(), self.alpha2.len());
+        let grid = format!(
+            "{} of {} nodes of the {n1} × {n2} grid over [{:.3}, {:.3}] × [{:.3}, {:.3}] supported",
+            self.n_supported(),
+            n1 * n2,
+            self.alpha1[0],
+            self.alpha1[n1 - 1],
+            self.alpha2[0],
+            self.alpha2[n2 - 1]
+        );
+        let mut bb = [(f64::INFINITY, f64::NEG_INFINITY); 2];
+        for i in 0..n1 {
+            for j in 0..n2 {
+                if self.node(i, j) {
+                    bb[0] = (bb[0].0.min(self.alpha1[i]), bb[0].1.max(self.alpha1[i]));
+                    bb[1] = (bb[1].0.min(self.alpha2[j]), bb[1].1.max(self.alpha2[j]));
+                }
+            }
+        }
+        match self.supported_rectangle() {
+            Some(r) => format!(
+                "{grid}, spanning [{:.3}, {:.3}] × [{:.3}, {:.3}]; largest supported rectangle \
+                 [{:.3}, {:.3}] × [{:.3}, {:.3}]",
+                bb[0].0, bb[0].1, bb[1].0, bb[1].1, r[0].0, r[0].1, r[1].0, r[1].1
+            ),
+            None => format!("{grid}; no grid cell has four supported corners"),
+        }
+    }
+
+    fn a_at(&self, alpha: &[f64]) -> CoreResult<Matrix3xX<f64>> {
+        self.check_shape(alpha)?;
+        let v = self.smooth.eval([alpha[0], alpha[1]]);
+        let mut a = Matrix3xX::zeros(2);
+        for i in 0..3 {
+            for j in 0..2 {
+                a[(i, j)] = v.a[i][j];
+            }
+        }
+        Ok(a)
+    }
+}
+
+impl ConnectionSource for EmpiricalField {
+    fn connection_and_metric(&self, alpha: &[f64]) -> CoreResult<(Matrix3xX<f64>, DMatrix<f64>)> {
+        let a = self.a_at(alpha)?;
+        let m = match &self.metric {
+            Some(s) => s.metric(alpha)?,
+            None => DMatrix::identity(2, 2),
+        };
+        Ok((a, m))
+    }
+
+    fn n_shapes(&self) -> usize {
+        2
+    }
+}
+
+impl ShapeField for EmpiricalField {
+    fn connection(&self, alpha: &[f64]) -> CoreResult<Matrix3xX<f64>> {
+        self.a_at(alpha)
+    }
+
+    fn check_shape(&self, alpha: &[f64]) -> CoreResult<()> {
+        if alpha.len() != 2 {
+            return Err(CoreError::ShapeDimension {
+                expected: 2,
+                got: alpha.len(),
+            });
+        }
+        if !alpha.iter().all(|v| v.is_finite()) {
+            return Err(CoreError::NonFiniteShape {
+                shape: alpha.to_vec(),
+            });
+        }
+        if !self.inside([alpha[0], alpha[1]]) {
+            return Err(CoreError::OutsideSupport {
+                shape: alpha.to_vec(),
+                support: self.describe_support(),
+            });
+        }
+        Ok(())
+    }
+
+    fn field_name(&self) -> String {
+        self.name.clone()
+    }
+}
