@@ -18,6 +18,18 @@ pub struct CoordsArgs {
 }
 
 impl CoordsArgs {
+    /// The `--coords-range` for `n` shape variables (Err if not given or malformed).
+    pub fn ranges_of(&self, n: usize) -> Result<Vec<(f64, f64)>> {
+        let Some(r) = &self.coords_range else {
+            bail!("--coords-range is not given");
+        };
+        let v = parse_list(r, "--coords-range")?;
+        if v.len() != 2 {
+            bail!("--coords-range expects LO,HI, got {} numbers", v.len());
+        }
+        Ok(vec![(v[0], v[1]); n])
+    }
+
     /// The domain ranges.
     pub fn ranges(&self, system: &System) -> Result<Vec<(f64, f64)>> {
         Ok(match &self.coords_range {

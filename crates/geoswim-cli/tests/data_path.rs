@@ -377,3 +377,105 @@ fn synth_records_with_every_artefact_and_refuses_bad_ones() {
     }
     let _ = std::fs::remove_dir_all(&d);
 }
+
+#[test]
+fn an_empirical_npz_is_a_system_for_optimize() {
+    // A robot recorded on a dense lawnmower: the optimiser runs on its empirical connection
+    // (docs/empirical.md, "The empirical connection as a system"); the gait it finds, simulated
+    // on the true model, moves as the data promised; outside the support is a clear error.
+    let d = temp_dir("emp-system");
+    let lm = d.join("lm.mcap");
+    let s = |x: &PathBuf| x.display().to_string();
+    ok(&geoswim(&[
+        "synth",
+        "--system",
+        "piecewise",
+        "--gait",
+        "lawnmower",
+        "--extent",
+        "4",
+        "--lanes",
+        "17",
+        "--period",
+        "60",
+        "--periods",
+        "1",
+        "--noise-mm",
+        "0.2",
+        "--out",
+        &s(&lm),
+    ]));
+    let emp = d.join("emp");
+    ok(&geoswim(&[
+        "empirical",
+        "--data",
+        &s(&lm),
+        "--grid",
+        "21",
+        "--out",
+        &s(&emp),
+    ]));
+    let npz = s(&emp.join("empirical.npz"));
+    let opt = d.join("opt");
+    let o = geoswim(&[
+        "optimize",
+        "--system",
+        &npz,
+        "--metric",
+        "piecewise",
+        "--objective",
+        "efficiency",
+        "--direction",
+        "x",
+        "--json",
+        "--out",
+        &s(&opt),
+    ]);
+    ok(&o);
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout).expect("JSON");
+    assert!(
+        v["system"].as_str().unwrap_or("").starts_with("empirical"),
+        "{v}"
+    );
+    assert!(
+        v["support"].as_str().unwrap_or("").contains("supported"),
+        "{v}"
+    );
+    let claimed = v["efficiency"]["x"].as_f64().expect("efficiency");
+    assert!(opt.join("gait.toml").exists() && opt.join("ccf.png").exists());
+    // The same gait on the true model (the preset that made the log).
+    let o = geoswim(&[
+        "simulate",
+        "--system",
+        "piecewise",
+        "--gait",
+        &s(&opt.join("gait.toml")),
+        "--json",
+    ]);
+    ok(&o);
+    let t: serde_json::Value = serde_json::from_slice(&o.stdout).expect("JSON");
+    let actual = t["efficiency"]["x"].as_f64().expect("efficiency");
+    assert!(
+        claimed.abs() > 1e-3 && (actual / claimed - 1.0).abs() < 0.05,
+        "claimed {claimed}, on the true model {actual}"
+    );
+    // Outside the support: an error naming the shape and the support.
+    let o = geoswim(&[
+        "optimize",
+        "--system",
+        &npz,
+        "--coords-range",
+        "-9,9",
+        "--json",
+    ]);
+    assert!(!o.status.success());
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(
+        err.contains("outside the support") && err.contains("largest supported rectangle"),
+        "{err}"
+    );
+    // Overrides of a physical system do not apply.
+    let o = geoswim(&["optimize", "--system", &npz, "--drag-ratio", "3"]);
+    assert!(!o.status.success());
+    assert!(String::from_utf8_lossy(&o.stderr).contains("data-defined"));
+}

@@ -35,8 +35,8 @@ mod field;
 mod smooth;
 pub use field::EmpiricalField;
 pub use smooth::{
-    Domain, MIN_WINDOWS, SmoothConnection, SmoothSettings, SmoothValue, fit_empirical_smooth,
-    fit_smooth,
+    Domain, MIN_WINDOWS, SmoothConnection, SmoothParts, SmoothSettings, SmoothValue,
+    fit_empirical_smooth, fit_smooth,
 };
 
 /// Shape-space samples of (α, α̇, ξ), ξ in body lengths per second and rad/s.

@@ -116,3 +116,22 @@ fn outside_the_support_is_an_error_naming_the_shape_and_the_support() {
     assert!(field.check_shape(&[f64::NAN, 0.0]).is_err());
     assert!(field.check_shape(&[0.0]).is_err());
 }
+
+#[test]
+fn a_stored_smooth_fit_evaluates_and_predicts_as_the_original() {
+    let system = truth();
+    let field = field(&system);
+    let parts = field.smooth().to_parts();
+    let copy = geoswim_datadriven::empirical::SmoothConnection::from_parts(&parts).expect("parts");
+    for alpha in [[0.3, -0.7], [-2.0, 1.5], [3.1, 3.0]] {
+        assert_eq!(copy.eval(alpha), field.smooth().eval(alpha));
+        assert_eq!(
+            copy.predict(alpha, [0.4, -1.0]),
+            field.smooth().predict(alpha, [0.4, -1.0])
+        );
+    }
+    let mut bad = parts.clone();
+    bad.coef[1].pop();
+    let e = geoswim_datadriven::empirical::SmoothConnection::from_parts(&bad).expect_err("short");
+    assert!(e.to_string().contains("component 1"), "{e}");
+}

@@ -225,7 +225,7 @@ pub fn empirical_to_dir_with(
         summary["knn"] =
             json!({"supported": k.n_supported(), "min_effective": k.settings.min_effective});
     }
-    write_npz(fit, knn, system, &out.join("empirical.npz"))?;
+    write_npz(fit, knn, model, system, &out.join("empirical.npz"))?;
     let mut files = vec!["empirical.npz".to_string(), "empirical.json".to_string()];
     files.extend(draw(fit, &samples, system, out)?);
     if let Some(s) = system {
@@ -272,6 +272,7 @@ fn summary_json(fit: &EmpiricalConnection, trials: &[Trial]) -> Value {
 fn write_npz(
     fit: &EmpiricalConnection,
     knn: Option<&EmpiricalConnection>,
+    model: Option<&SmoothConnection>,
     system: Option<&System>,
     path: &Path,
 ) -> Result<()> {
@@ -283,6 +284,12 @@ fn write_npz(
     add_fields(&mut npz, fit, "")?;
     if let Some(k) = knn {
         add_fields(&mut npz, k, "_knn")?;
+    }
+    if let Some(m) = model {
+        // The smooth fit itself: `--system empirical.npz` evaluates it (empirical_system.rs).
+        for (name, shape, data) in crate::empirical_system::smooth_arrays(m) {
+            npz.add(name, &shape, &data)?;
+        }
     }
     if let Some(s) = system {
         let (a, d) = model_fields(fit, s)?;

@@ -71,13 +71,19 @@ pub struct OptimizeCommand {
     /// legend (default: the path).
     #[arg(long, value_name = "[LABEL=]FILE.toml", requires = "out")]
     compare: Vec<String>,
+    /// With --system empirical.npz (a data-defined system, written by `geoswim empirical`):
+    /// the system (NAME|FILE.toml) whose power metric prices the gaits; default the identity
+    /// (cost = shape-space path length). The coordinates' domain defaults to the largest
+    /// rectangle of the data's support.
+    #[arg(long, value_name = "NAME|FILE.toml")]
+    metric: Option<String>,
 }
 
 impl OptimizeCommand {
     /// Runs the command.
     pub fn run(&self) -> Result<()> {
-        let system = self.system.system()?;
-        let coords = self.coords.build(&system)?;
+        let (model, coords) = self.model_and_coords()?;
+        let name = model.name();
         let seed = match &self.seed {
             Some(path) => Some(
                 crate::gait_args::GaitArgs {
@@ -144,10 +150,7 @@ impl OptimizeCommand {
             cost_budget,
             ..Default::default()
         };
-        let bar = crate::progress::bar(
-            1,
-            &format!("optimising {} gait of {}", self.direction, system.name()),
-        );
+        let bar = crate::progress::bar(1, &format!("optimising {} gait of {name}", self.direction));
         let result = optimize_gait(
             &coords,
             &self.objective,
@@ -155,17 +158,20 @@ impl OptimizeCommand {
             seed.as_ref(),
             &settings,
         )
-        .with_context(|| format!("optimising a gait of '{}'", system.name()))?;
+        .with_context(|| format!("optimising a gait of '{name}'"))?;
         bar.finish_and_clear();
         let e = result.efficiency;
-        let value = optimize_json(&system, &coords, &result);
+        let mut value = optimize_json_named(&name, &coords, &result);
+        if let Model::Empirical(field) = &model {
+            value["support"] = serde_json::json!(field.describe_support());
+        }
         if self.json {
             crate::print_json(&value)?;
         } else {
             let c = result.direction.index();
             eprintln!(
                 "{}: {} ({} iterations), efficiency {} = {:.6}, displacement {} = {:.6}, cost = {:.6}",
-                system.name(),
+                name,
                 result.status.name(),
                 result.iterations,
                 result.direction.name(),
@@ -177,10 +183,86 @@ impl OptimizeCommand {
         }
         if let Some(dir) = &self.out {
             write_optimize(dir, &value, &result.gait)?;
-            plot_ccf(dir, &system, &coords, &result, &compare)?;
+            let labels = match &model {
+                Model::Physical(s) => plot::shape_axis_labels(s),
+                Model::Empirical(_) => ["α₁", "α₂"],
+            };
+            plot_ccf_named(dir, &name, labels, &coords, &result, &compare)?;
             eprintln!("wrote {}", dir.display());
         }
         Ok(())
+    }
+}
+
+/// A physical system or a data-defined one (`--system empirical.npz`); one per run.
+#[allow(clippy::large_enum_variant)]
+enum Model {
+    Physical(System),
+    Empirical(geoswim_datadriven::empirical::EmpiricalField),
+}
+
+impl Model {
+    fn name(&self) -> String {
+        match self {
+            Model::Physical(s) => s.name(),
+            Model::Empirical(f) => geoswim_core::ShapeField::field_name(f),
+        }
+    }
+}
+
+impl OptimizeCommand {
+    fn model_and_coords(&self) -> Result<(Model, OptimalCoordinates)> {
+        if !crate::empirical_system::is_empirical(&self.system.system) {
+            if self.metric.is_some() {
+                bail!("--metric applies to a data-defined system (--system empirical.npz) only");
+            }
+            let system = self.system.system()?;
+            let coords = self.coords.build(&system)?;
+            return Ok((Model::Physical(system), coords));
+        }
+        let path = Path::new(&self.system.system);
+        let a = &self.system;
+        if a.elongation.is_some()
+            || a.drag_ratio.is_some()
+            || a.drag_coefficient.is_some()
+            || a.base_frame.is_some()
+            || a.length.is_some()
+            || a.head_drag.is_some()
+        {
+            bail!(
+                "{}: the overrides (--elongation, --drag-ratio, …) apply to physical systems; \
+                 a data-defined system is what its data say",
+                path.display()
+            );
+        }
+        let metric = match &self.metric {
+            Some(m) => Some(SystemArgs::named(m).system()?),
+            None => None,
+        };
+        let field = crate::empirical_system::load_empirical(path, metric)?;
+        let ranges = match &self.coords.coords_range {
+            Some(_) => self.coords.ranges_of(2)?,
+            None => match field.supported_rectangle() {
+                Some(r) => r.to_vec(),
+                None => bail!(
+                    "{}: the empirical connection has no supported region to optimise in ({})",
+                    path.display(),
+                    field.describe_support()
+                ),
+            },
+        };
+        let coords = OptimalCoordinates::from_field(
+            std::sync::Arc::new(field.clone()),
+            self.coords.coords_nodes,
+            &ranges,
+        )
+        .with_context(|| {
+            format!(
+                "computing optimal coordinates of {} over {ranges:?}",
+                path.display()
+            )
+        })?;
+        Ok((Model::Empirical(field), coords))
     }
 }
 
@@ -202,6 +284,25 @@ fn result_label(result: &OptimalGait) -> String {
 pub fn plot_ccf(
     dir: &Path,
     system: &System,
+    coords: &OptimalCoordinates,
+    result: &OptimalGait,
+    compare: &[(String, Gait)],
+) -> Result<()> {
+    plot_ccf_named(
+        dir,
+        &system.name(),
+        plot::shape_axis_labels(system),
+        coords,
+        result,
+        compare,
+    )
+}
+
+/// [`plot_ccf`] for any field: its name and axis labels.
+pub fn plot_ccf_named(
+    dir: &Path,
+    name: &str,
+    labels: [&str; 2],
     coords: &OptimalCoordinates,
     result: &OptimalGait,
     compare: &[(String, Gait)],
@@ -228,12 +329,10 @@ pub fn plot_ccf(
     let mut curves = vec![curve(result_label(result), &result.gait)];
     curves.extend(compare.iter().map(|(l, g)| curve(l.clone(), g)));
     let title = format!(
-        "{}: DA_opt,{} (optimal coordinates) and gaits",
-        system.name(),
+        "{name}: DA_opt,{} (optimal coordinates) and gaits",
         result.direction.name()
     );
     let colour_label = format!("DA_opt,{}", result.direction.name());
-    let labels = plot::shape_axis_labels(system);
     let heat = plot::HeatmapField {
         x: &x,
         y: &y,
@@ -251,10 +350,15 @@ pub fn plot_ccf(
 
 /// The JSON of docs/interfaces.md §4 for an optimised gait.
 pub fn optimize_json(system: &System, coords: &OptimalCoordinates, result: &OptimalGait) -> Value {
+    optimize_json_named(&system.name(), coords, result)
+}
+
+/// [`optimize_json`] for any field, by name.
+pub fn optimize_json_named(name: &str, coords: &OptimalCoordinates, result: &OptimalGait) -> Value {
     let d = result.displacement_optimal;
     let e = result.efficiency;
     json!({
-        "system": system.name(),
+        "system": name,
         "objective": result.objective.name(),
         "direction": result.direction.name(),
         "cost_budget": result.cost_budget,

@@ -930,6 +930,111 @@ pub struct SmoothValue {
     pub curl_stderr: [f64; 3],
 }
 
+/// The stored form of a smooth fit (e.g. the `smooth_*` arrays of `empirical.npz`).
+#[derive(Debug, Clone, PartialEq)]
+pub struct SmoothParts {
+    /// Lower end of the basis range per axis.
+    pub lo: [f64; 2],
+    /// Segment width per axis.
+    pub h: [f64; 2],
+    /// Segments per axis.
+    pub segments: usize,
+    /// Coefficients per component (p = 2 (segments + 3)² each, `(j, a, b)` flattened).
+    pub coef: [Vec<f64>; 3],
+    /// Coefficient covariance per component (p × p, row-major).
+    pub cov: [Vec<f64>; 3],
+    /// Per-frame velocity residual RMS per component.
+    pub residual_rms: [f64; 3],
+}
+
+impl SmoothConnection {
+    /// The basis, coefficients, covariances and residual RMS.
+    pub fn to_parts(&self) -> SmoothParts {
+        SmoothParts {
+            lo: [self.basis[0].lo, self.basis[1].lo],
+            h: [self.basis[0].h, self.basis[1].h],
+            segments: self.basis[0].segments,
+            coef: [0, 1, 2].map(|i| self.coef[i].as_slice().to_vec()),
+            cov: [0, 1, 2].map(|i| self.cov[i].transpose().as_slice().to_vec()),
+            residual_rms: self.residual_rms,
+        }
+    }
+
+    /// A fit from its stored parts (evaluation and prediction only: the cross-validation
+    /// record is empty). Checks the sizes and that everything is finite.
+    pub fn from_parts(parts: &SmoothParts) -> Result<Self> {
+        let seg = parts.segments;
+        if !(1..=60).contains(&seg) {
+            return Err(Error::invalid(
+                "smooth segments",
+                format!("need 1 to 60, got {seg}"),
+            ));
+        }
+        let n = seg + 3;
+        let p = 2 * n * n;
+        for i in 0..2 {
+            if !(parts.lo[i].is_finite() && parts.h[i].is_finite() && parts.h[i] > 0.0) {
+                return Err(Error::invalid(
+                    "smooth basis",
+                    format!(
+                        "axis {}: need a finite lo and h > 0, got {} and {}",
+                        i + 1,
+                        parts.lo[i],
+                        parts.h[i]
+                    ),
+                ));
+            }
+        }
+        for i in 0..3 {
+            if parts.coef[i].len() != p || parts.cov[i].len() != p * p {
+                return Err(Error::invalid(
+                    "smooth coefficients",
+                    format!(
+                        "component {i}: {} coefficients and {} covariance entries, need {p} and {} for {seg} segments",
+                        parts.coef[i].len(),
+                        parts.cov[i].len(),
+                        p * p
+                    ),
+                ));
+            }
+            if !parts.coef[i]
+                .iter()
+                .chain(&parts.cov[i])
+                .all(|v| v.is_finite())
+            {
+                return Err(Error::invalid(
+                    "smooth coefficients",
+                    format!("component {i} has a value that is not finite"),
+                ));
+            }
+        }
+        let basis = [0, 1].map(|i| Basis {
+            lo: parts.lo[i],
+            h: parts.h[i],
+            segments: seg,
+        });
+        Ok(SmoothConnection {
+            basis,
+            coef: [0, 1, 2].map(|i| DVector::from_column_slice(&parts.coef[i])),
+            cov: [0, 1, 2].map(|i| DMatrix::from_row_slice(p, p, &parts.cov[i])),
+            lambda: [f64::NAN; 3],
+            cv_mse: [f64::NAN; 3],
+            cv_curve: Vec::new(),
+            residual_rms: parts.residual_rms,
+            inflation: [1.0; 3],
+            domain: Domain::Position,
+            n_windows: 0,
+            fit_residual_rms: [f64::NAN; 3],
+            n_blocks: 0,
+            n_samples: 0,
+            settings: SmoothSettings {
+                segments: seg,
+                ..Default::default()
+            },
+        })
+    }
+}
+
 impl SmoothConnection {
     /// A, its gradient and standard errors at α (defined everywhere; trust it only
     /// inside the support, see [`SmoothConnection::to_grid`]).
