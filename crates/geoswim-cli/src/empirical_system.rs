@@ -10,7 +10,7 @@ use std::io::Read;
 use std::path::Path;
 
 use anyhow::{Context, Result, anyhow, bail};
-use geoswim_core::System;
+use geoswim_core::{OptimalCoordinates, System};
 use geoswim_datadriven::empirical::{EmpiricalField, SmoothConnection, SmoothParts};
 
 /// Whether a `--system` value names an empirical archive.
@@ -199,4 +199,85 @@ pub fn smooth_arrays(fit: &SmoothConnection) -> Vec<(&'static str, Vec<usize>, V
         ("smooth_cov", vec![3, p, p], parts.cov.concat()),
         ("smooth_residual_rms", vec![3], parts.residual_rms.to_vec()),
     ]
+}
+
+/// A physical system or a data-defined one (`--system empirical.npz`); one per run.
+#[allow(clippy::large_enum_variant)]
+pub enum Model {
+    /// `--system NAME|FILE.toml` with its overrides.
+    Physical(System),
+    /// `--system empirical.npz`.
+    Empirical(EmpiricalField),
+}
+
+impl Model {
+    /// The name for reports.
+    pub fn name(&self) -> String {
+        match self {
+            Model::Physical(s) => s.name(),
+            Model::Empirical(f) => geoswim_core::ShapeField::field_name(f),
+        }
+    }
+}
+
+/// The model of `--system` and its optimal coordinates: a physical system on `--coords-range`
+/// (default its range), or an empirical archive (metric of `metric`, default the identity) on
+/// `--coords-range` (default the largest supported rectangle). `metric` with a physical
+/// system, or overrides with an archive, are errors.
+pub fn model_and_coords(
+    system: &crate::system_args::SystemArgs,
+    coords: &crate::coords_args::CoordsArgs,
+    metric: Option<&str>,
+) -> Result<(Model, OptimalCoordinates)> {
+    if !is_empirical(&system.system) {
+        if metric.is_some() {
+            bail!("--metric applies to a data-defined system (--system empirical.npz) only");
+        }
+        let s = system.system()?;
+        let c = coords.build(&s)?;
+        return Ok((Model::Physical(s), c));
+    }
+    let path = Path::new(&system.system);
+    let a = system;
+    if a.elongation.is_some()
+        || a.drag_ratio.is_some()
+        || a.drag_coefficient.is_some()
+        || a.base_frame.is_some()
+        || a.length.is_some()
+        || a.head_drag.is_some()
+    {
+        bail!(
+            "{}: the overrides (--elongation, --drag-ratio, …) apply to physical systems; \
+             a data-defined system is what its data say",
+            path.display()
+        );
+    }
+    let metric = match metric {
+        Some(m) => Some(crate::system_args::SystemArgs::named(m).system()?),
+        None => None,
+    };
+    let field = load_empirical(path, metric)?;
+    let ranges = match &coords.coords_range {
+        Some(_) => coords.ranges_of(2)?,
+        None => match field.supported_rectangle() {
+            Some(r) => r.to_vec(),
+            None => bail!(
+                "{}: the empirical connection has no supported region ({})",
+                path.display(),
+                field.describe_support()
+            ),
+        },
+    };
+    let c = OptimalCoordinates::from_field(
+        std::sync::Arc::new(field.clone()),
+        coords.coords_nodes,
+        &ranges,
+    )
+    .with_context(|| {
+        format!(
+            "computing optimal coordinates of {} over {ranges:?}",
+            path.display()
+        )
+    })?;
+    Ok((Model::Empirical(field), c))
 }

@@ -459,6 +459,25 @@ fn an_empirical_npz_is_a_system_for_optimize() {
         claimed.abs() > 1e-3 && (actual / claimed - 1.0).abs() < 0.05,
         "claimed {claimed}, on the true model {actual}"
     );
+    // simulate on the archive: the gait's efficiency on the data, as the optimiser reported.
+    let o = geoswim(&[
+        "simulate",
+        "--system",
+        &npz,
+        "--metric",
+        "piecewise",
+        "--gait",
+        &s(&opt.join("gait.toml")),
+        "--json",
+    ]);
+    ok(&o);
+    let e: serde_json::Value = serde_json::from_slice(&o.stdout).expect("JSON");
+    let on_data = e["efficiency"]["x"].as_f64().expect("efficiency");
+    assert!(
+        (on_data / claimed - 1.0).abs() < 0.01,
+        "{on_data} vs {claimed}"
+    );
+    assert!(e["support"].as_str().is_some(), "{e}");
     // Outside the support: an error naming the shape and the support.
     let o = geoswim(&[
         "optimize",

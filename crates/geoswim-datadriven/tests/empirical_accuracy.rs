@@ -185,16 +185,11 @@ fn synth_samples(lanes: usize, seed: u64, noise_m: f64) -> Samples {
 #[test]
 fn synthetic_lawnmowers_of_three_densities_are_covered_and_accurate() {
     let system = nominal();
-    // (lanes, seed, smooth coverage, knn coverage, knn median); the sparse lawnmower's lanes are
-    // 2 grid spacings apart, so its supported nodes sit between lanes.
-    for (lanes, seed, sc, kc, km) in [
-        (5, 2, 0.85, 0.6, 0.2),
-        (9, 3, 0.85, 0.7, 0.13),
-        (17, 4, 0.9, 0.7, 0.10),
-    ] {
+    // (lanes, seed, knn coverage, knn median): the smooth fit meets the targets on all three.
+    for (lanes, seed, kc, km) in [(5, 2, 0.6, 0.2), (9, 3, 0.7, 0.13), (17, 4, 0.7, 0.10)] {
         let samples = synth_samples(lanes, seed, 2e-4);
         let (knn, smooth) = both(&samples, &system, &format!("synth {lanes} lanes"));
-        check(&smooth, &format!("synth {lanes} smooth"), sc, 0.05);
+        check(&smooth, &format!("synth {lanes} smooth"), 0.9, 0.05);
         check(&knn, &format!("synth {lanes} knn"), kc, km);
     }
 }

@@ -194,75 +194,15 @@ impl OptimizeCommand {
     }
 }
 
-/// A physical system or a data-defined one (`--system empirical.npz`); one per run.
-#[allow(clippy::large_enum_variant)]
-enum Model {
-    Physical(System),
-    Empirical(geoswim_datadriven::empirical::EmpiricalField),
-}
-
-impl Model {
-    fn name(&self) -> String {
-        match self {
-            Model::Physical(s) => s.name(),
-            Model::Empirical(f) => geoswim_core::ShapeField::field_name(f),
-        }
-    }
-}
+use crate::empirical_system::Model;
 
 impl OptimizeCommand {
     fn model_and_coords(&self) -> Result<(Model, OptimalCoordinates)> {
-        if !crate::empirical_system::is_empirical(&self.system.system) {
-            if self.metric.is_some() {
-                bail!("--metric applies to a data-defined system (--system empirical.npz) only");
-            }
-            let system = self.system.system()?;
-            let coords = self.coords.build(&system)?;
-            return Ok((Model::Physical(system), coords));
-        }
-        let path = Path::new(&self.system.system);
-        let a = &self.system;
-        if a.elongation.is_some()
-            || a.drag_ratio.is_some()
-            || a.drag_coefficient.is_some()
-            || a.base_frame.is_some()
-            || a.length.is_some()
-            || a.head_drag.is_some()
-        {
-            bail!(
-                "{}: the overrides (--elongation, --drag-ratio, …) apply to physical systems; \
-                 a data-defined system is what its data say",
-                path.display()
-            );
-        }
-        let metric = match &self.metric {
-            Some(m) => Some(SystemArgs::named(m).system()?),
-            None => None,
-        };
-        let field = crate::empirical_system::load_empirical(path, metric)?;
-        let ranges = match &self.coords.coords_range {
-            Some(_) => self.coords.ranges_of(2)?,
-            None => match field.supported_rectangle() {
-                Some(r) => r.to_vec(),
-                None => bail!(
-                    "{}: the empirical connection has no supported region to optimise in ({})",
-                    path.display(),
-                    field.describe_support()
-                ),
-            },
-        };
-        let coords = OptimalCoordinates::from_field(
-            std::sync::Arc::new(field.clone()),
-            self.coords.coords_nodes,
-            &ranges,
+        crate::empirical_system::model_and_coords(
+            &self.system,
+            &self.coords,
+            self.metric.as_deref(),
         )
-        .with_context(|| {
-            format!(
-                "computing optimal coordinates of {} over {ranges:?}",
-                path.display()
-            )
-        })?;
-        Ok((Model::Empirical(field), coords))
     }
 }
 

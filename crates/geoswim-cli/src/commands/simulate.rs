@@ -2,7 +2,7 @@
 
 use std::path::PathBuf;
 
-use anyhow::{Context, Result};
+use anyhow::{Context, Result, bail};
 use clap::Args;
 use geoswim_core::{GaitReport, SimulationSettings, System, analyze_gait};
 use serde_json::{Value, json};
@@ -45,6 +45,12 @@ pub struct SimulateCommand {
     /// (*_stretched.png/svg; docs/stretch.md) and write its node positions (stretch.csv).
     #[arg(long, requires = "out")]
     stretch: bool,
+    /// With --system empirical.npz (a data-defined system, written by `geoswim empirical`):
+    /// the system (NAME|FILE.toml) whose power metric gives the cost; default the identity.
+    /// The coordinates' domain defaults to the largest rectangle of the data's support; the
+    /// archive's run writes simulation.json only.
+    #[arg(long, value_name = "NAME|FILE.toml")]
+    metric: Option<String>,
 }
 
 fn v3(v: &nalgebra::Vector3<f64>) -> Value {
@@ -75,6 +81,12 @@ pub fn report_json(system_name: &str, gait: &geoswim_core::Gait, r: &GaitReport)
 impl SimulateCommand {
     /// Runs the command.
     pub fn run(&self) -> Result<()> {
+        if crate::empirical_system::is_empirical(&self.system.system) {
+            return self.run_empirical();
+        }
+        if self.metric.is_some() {
+            bail!("--metric applies to a data-defined system (--system empirical.npz) only");
+        }
         let system = self.system.system()?;
         let gait = self.gait.gait()?;
         let coords = self.coords.build(&system)?;
@@ -104,6 +116,72 @@ impl SimulateCommand {
         }
         if let Some(dir) = &self.out {
             write_simulation_with(&system, &coords, &gait, &report, &value, dir, self.stretch)?;
+            eprintln!("wrote {}", dir.display());
+        }
+        Ok(())
+    }
+}
+
+impl SimulateCommand {
+    /// `--system empirical.npz`: the gait on the data-defined system (body and optimal
+    /// coordinates, cBVI, cost of `--metric`), simulation.json only.
+    fn run_empirical(&self) -> Result<()> {
+        if self.stretch {
+            bail!("--stretch needs a physical system, not an empirical archive");
+        }
+        let (model, coords) = crate::empirical_system::model_and_coords(
+            &self.system,
+            &self.coords,
+            self.metric.as_deref(),
+        )?;
+        let crate::empirical_system::Model::Empirical(field) = &model else {
+            bail!(
+                "--system {} is not an empirical archive",
+                self.system.system
+            );
+        };
+        let gait = self.gait.gait()?;
+        let settings = SimulationSettings {
+            tolerance: self.tolerance,
+            periods: self.periods,
+            ..Default::default()
+        };
+        let name = model.name();
+        let what = || format!("simulating the gait on '{name}' ({})", self.system.system);
+        let body = geoswim_core::simulate_with(field, &gait, &settings).with_context(what)?;
+        let optimal = geoswim_core::simulate_with(&coords, &gait, &settings).with_context(what)?;
+        let cbvi = coords.corrected_bvi(&gait).with_context(what)?;
+        let efficiency = if body.cost > 0.0 {
+            optimal.displacement / body.cost
+        } else {
+            nalgebra::Vector3::zeros()
+        };
+        let report = GaitReport {
+            body,
+            optimal,
+            cbvi,
+            efficiency,
+        };
+        let mut value = report_json(&name, &gait, &report);
+        value["coords"] = json!({"nodes": coords.nodes(), "domain": coords.domain(), "reference": coords.reference()});
+        value["periods"] = json!(self.periods);
+        value["support"] = json!(field.describe_support());
+        if self.json {
+            crate::print_json(&value)?;
+        } else {
+            let d = &report.body.displacement;
+            eprintln!(
+                "{name}: displacement ({:.6}, {:.6}, {:.6}), cost {:.6}, efficiency x {:.6}",
+                d.x, d.y, d.z, report.body.cost, report.efficiency.x
+            );
+        }
+        if let Some(dir) = &self.out {
+            std::fs::create_dir_all(dir)
+                .with_context(|| format!("cannot create output directory {}", dir.display()))?;
+            crate::atomic::write_atomic(
+                &dir.join("simulation.json"),
+                serde_json::to_string_pretty(&value)?.as_bytes(),
+            )?;
             eprintln!("wrote {}", dir.display());
         }
         Ok(())
