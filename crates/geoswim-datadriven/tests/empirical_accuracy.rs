@@ -107,6 +107,46 @@ fn score(fit: &EmpiricalConnection, system: &System) -> Score {
     s
 }
 
+/// The CCF per component: (coverage of ±2 ccf_stderr, median |DA − DA_true| / max |DA_true|).
+fn ccf_score(fit: &EmpiricalConnection, system: &System) -> ([f64; 3], [f64; 3]) {
+    let n2 = fit.alpha2.len();
+    let truth: Vec<_> = (0..fit.nodes.len())
+        .map(|q| {
+            geoswim_core::constraint_curvature(system, &[fit.alpha1[q / n2], fit.alpha2[q % n2]])
+                .expect("model ccf")[0]
+        })
+        .collect();
+    let mut max = [0.0f64; 3];
+    for t in &truth {
+        for r in 0..3 {
+            max[r] = max[r].max(t[r].abs());
+        }
+    }
+    let mut errs: [Vec<f64>; 3] = Default::default();
+    let mut inside = [0usize; 3];
+    for (q, node) in fit.nodes.iter().enumerate() {
+        if node.support != Support::Supported {
+            continue;
+        }
+        let d = node.ccf();
+        for r in 0..3 {
+            let e = (d[r] - truth[q][r]).abs();
+            errs[r].push(e / max[r]);
+            if e <= 2.0 * node.ccf_stderr[r] {
+                inside[r] += 1;
+            }
+        }
+    }
+    let mut cov = [0.0; 3];
+    let mut med = [0.0; 3];
+    for r in 0..3 {
+        cov[r] = inside[r] as f64 / errs[r].len().max(1) as f64;
+        errs[r].sort_by(f64::total_cmp);
+        med[r] = errs[r].get(errs[r].len() / 2).copied().unwrap_or(f64::NAN);
+    }
+    (cov, med)
+}
+
 fn settings() -> EmpiricalSettings {
     EmpiricalSettings {
         grid: 11,
@@ -114,6 +154,8 @@ fn settings() -> EmpiricalSettings {
     }
 }
 
+/// Both estimators' scores; the smooth fit's CCF score is checked here (coverage ≥ 0.9, median
+/// error ≤ 10 % of the largest |DA| in x and θ, ≤ 20 % in y).
 fn both(samples: &Samples, system: &System, what: &str) -> (Score, Score) {
     let knn = fit_empirical(samples, &settings()).expect("knn fit");
     let (smooth, sm) =
@@ -125,6 +167,17 @@ fn both(samples: &Samples, system: &System, what: &str) -> (Score, Score) {
         "  smooth {b:?} λ {:?} inflation {:?}",
         sm.lambda, sm.inflation
     );
+    let (kc, km) = ccf_score(&knn, system);
+    let (sc, smd) = ccf_score(&smooth, system);
+    eprintln!("  ccf coverage / median error: knn {kc:.2?} {km:.3?}, smooth {sc:.2?} {smd:.3?}");
+    for (r, lim) in [0.1, 0.2, 0.1].into_iter().enumerate() {
+        assert!(
+            sc[r] >= 0.9 && smd[r] <= lim,
+            "{what}: smooth CCF component {r}: coverage {:.2}, median error {:.3}",
+            sc[r],
+            smd[r]
+        );
+    }
     (a, b)
 }
 

@@ -360,6 +360,30 @@ fn to_matrix(v: &[f64], p: usize) -> DMatrix<f64> {
     m
 }
 
+/// Cholesky factor of a symmetric positive definite matrix (faer's blocked LLᵀ; None if not
+/// positive definite).
+struct Chol(faer::linalg::solvers::Llt<f64>);
+
+impl Chol {
+    fn new(h: &DMatrix<f64>) -> Option<Self> {
+        let m = faer::Mat::<f64>::from_fn(h.nrows(), h.ncols(), |i, j| h[(i, j)]);
+        m.llt(faer::Side::Lower).ok().map(Chol)
+    }
+
+    fn solve(&self, rhs: &DVector<f64>) -> DVector<f64> {
+        use faer::linalg::solvers::Solve;
+        let mut x = faer::Mat::<f64>::from_fn(rhs.len(), 1, |i, _| rhs[i]);
+        self.0.solve_in_place(x.as_mut());
+        DVector::from_fn(rhs.len(), |i, _| x[(i, 0)])
+    }
+
+    fn inverse(&self) -> DMatrix<f64> {
+        use faer::linalg::solvers::DenseSolveCore;
+        let inv = self.0.inverse();
+        DMatrix::from_fn(inv.nrows(), inv.ncols(), |i, j| inv[(i, j)])
+    }
+}
+
 /// The observations of a linear regression y_q = x_q · c_i + e_q,i shared by the three
 /// components: a sparse design row (indices strictly ascending) and the three responses.
 trait Observations: Sync {
@@ -522,7 +546,15 @@ fn corrections(
 }
 
 /// Per-fold normal equations of the observations, block b in fold b mod k (in parallel).
-fn accumulate(obs: &dyn Observations, blk: &[(usize, usize)], p: usize, k: usize) -> Vec<Normal> {
+/// With `xtx` false only Xᵀy and yᵀy are accumulated (XᵀX left zero: the design of a later
+/// pass of the position domain is the same, only its responses change).
+fn accumulate(
+    obs: &dyn Observations,
+    blk: &[(usize, usize)],
+    p: usize,
+    k: usize,
+    xtx: bool,
+) -> Vec<Normal> {
     let chunk = blk
         .len()
         .div_ceil(rayon::current_num_threads().max(1) * 4)
@@ -536,10 +568,12 @@ fn accumulate(obs: &dyn Observations, blk: &[(usize, usize)], p: usize, k: usize
                 let f = &mut acc[(ci * chunk + bi) % k];
                 for q in s..e {
                     let y = obs.row(q, &mut row);
-                    for (a, &(ia, va)) in row.iter().enumerate() {
-                        let base = ia * p;
-                        for &(ib, vb) in &row[a..] {
-                            f.xtx[base + ib] += va * vb;
+                    if xtx {
+                        for (a, &(ia, va)) in row.iter().enumerate() {
+                            let base = ia * p;
+                            for &(ib, vb) in &row[a..] {
+                                f.xtx[base + ib] += va * vb;
+                            }
                         }
                     }
                     for i in 0..3 {
@@ -595,7 +629,7 @@ fn cross_validate(
             for d in 0..p {
                 h[(d, d)] += ridge;
             }
-            let ch = h.cholesky()?;
+            let ch = Chol::new(&h)?;
             let g = &xtx_fold[f];
             Some([0, 1, 2].map(|i| {
                 let rhs = DVector::from_iterator(
@@ -662,7 +696,7 @@ fn solve_all(
         for d in 0..p {
             h[(d, d)] += ridge;
         }
-        let ch = h.cholesky().ok_or_else(|| {
+        let ch = Chol::new(&h).ok_or_else(|| {
             Error::data("samples", "the smooth fit's normal equations are singular")
         })?;
         coef.push(ch.solve(&DVector::from_column_slice(&total.xty[i])));
@@ -808,6 +842,7 @@ pub fn fit_smooth(samples: &Samples, settings: &SmoothSettings) -> Result<Smooth
         (lambdas, ridge)
     };
     let mut correction = vec![[0.0; 3]; windows.len()];
+    let mut design: Option<Vec<Vec<f64>>> = None;
     let passes = if position { settings.passes } else { 1 };
     let mut lambda = [0.0; 3];
     type Curve = Vec<(f64, [f64; 3])>;
@@ -824,13 +859,29 @@ pub fn fit_smooth(samples: &Samples, settings: &SmoothSettings) -> Result<Smooth
         } else {
             (&velocity, &frame_blocks)
         };
-        let folds = accumulate(obs, blk, p, k);
+        let mut folds = accumulate(obs, blk, p, k, design.is_none());
+        match &design {
+            // The design is that of the first pass: reuse its XᵀX.
+            Some(d) => {
+                for (f, x) in folds.iter_mut().zip(d) {
+                    f.xtx.clone_from(x);
+                }
+            }
+            None => design = Some(folds.iter().map(|f| f.xtx.clone()).collect()),
+        }
         let total = sum_folds(&folds, p);
         let (lambdas, ridge) = lambdas_for(&total);
         let last = pass + 1 == passes;
         let mut cv_mse = [0.0; 3];
         let mut curve = Vec::new();
         if pass == 0 || last {
+            // The first of several passes only needs a λ for its correction: a coarse search.
+            let candidates: Vec<f64> = if last {
+                lambdas
+            } else {
+                lambdas.iter().copied().step_by(4).collect()
+            };
+            let lambdas = candidates;
             let (best, c) = cross_validate(&folds, &total, &pen, &lambdas, ridge)?;
             lambda = best.map(|b| lambdas[b.1]);
             cv_mse = best.map(|b| b.0);
