@@ -498,3 +498,70 @@ fn an_empirical_npz_is_a_system_for_optimize() {
     assert!(!o.status.success());
     assert!(String::from_utf8_lossy(&o.stderr).contains("data-defined"));
 }
+
+#[test]
+fn a_poorly_excited_log_gets_advice_and_a_gait_that_covers_the_gap() {
+    // A circle of radius 1 over a 9 × 9 grid of [−3, 3]²: most nodes see no samples at all.
+    let d = temp_dir("advice");
+    let log = d.join("circle.mcap");
+    let s = |x: &PathBuf| x.display().to_string();
+    ok(&geoswim(&[
+        "synth",
+        "--system",
+        "piecewise",
+        "--gait",
+        "circle",
+        "--radius",
+        "1",
+        "--periods",
+        "8",
+        "--noise-mm",
+        "0.2",
+        "--out",
+        &s(&log),
+    ]));
+    let out = d.join("emp");
+    let o = geoswim(&[
+        "empirical",
+        "--data",
+        &s(&log),
+        "--grid",
+        "9",
+        "--range",
+        "-3,3",
+        "--out",
+        &s(&out),
+        "--json",
+    ]);
+    ok(&o);
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout).expect("JSON");
+    let advice = &v["advice"];
+    let message = advice["message"].as_str().unwrap_or("");
+    assert!(message.contains("too few samples"), "{v}");
+    assert!(
+        advice["unsupported"]["too_few_samples"]
+            .as_u64()
+            .unwrap_or(0)
+            > 40,
+        "{v}"
+    );
+    let region = &advice["missing_region"];
+    assert!(
+        region[0][0].as_f64() == Some(-3.0) && region[1][1].as_f64() == Some(3.0),
+        "{v}"
+    );
+    // The advised gait is a gait file the other commands read: a lawnmower over the region.
+    let gait = out.join("excitation_gait.toml");
+    let text = std::fs::read_to_string(&gait).expect("excitation_gait.toml");
+    assert!(text.contains("polygon"), "{text}");
+    ok(&geoswim(&[
+        "simulate",
+        "--system",
+        "piecewise",
+        "--gait",
+        &s(&gait),
+        "--coords-range",
+        "-3.5,3.5",
+        "--json",
+    ]));
+}
