@@ -10,8 +10,8 @@ use std::path::PathBuf;
 
 use geoswim_core::{Gait, System};
 use geoswim_datadriven::empirical::{
-    EmpiricalConnection, EmpiricalSettings, Samples, SmoothSettings, Support, fit_empirical,
-    fit_empirical_smooth,
+    Domain, EmpiricalConnection, EmpiricalSettings, Samples, SmoothSettings, Support,
+    fit_empirical, fit_empirical_smooth,
 };
 use geoswim_datadriven::motion::{MotionSettings, extract_motion};
 use geoswim_datadriven::rig::Rig;
@@ -107,6 +107,46 @@ fn score(fit: &EmpiricalConnection, system: &System) -> Score {
     s
 }
 
+/// The CCF per component: (coverage of ±2 ccf_stderr, median |DA − DA_true| / max |DA_true|).
+fn ccf_score(fit: &EmpiricalConnection, system: &System) -> ([f64; 3], [f64; 3]) {
+    let n2 = fit.alpha2.len();
+    let truth: Vec<_> = (0..fit.nodes.len())
+        .map(|q| {
+            geoswim_core::constraint_curvature(system, &[fit.alpha1[q / n2], fit.alpha2[q % n2]])
+                .expect("model ccf")[0]
+        })
+        .collect();
+    let mut max = [0.0f64; 3];
+    for t in &truth {
+        for r in 0..3 {
+            max[r] = max[r].max(t[r].abs());
+        }
+    }
+    let mut errs: [Vec<f64>; 3] = Default::default();
+    let mut inside = [0usize; 3];
+    for (q, node) in fit.nodes.iter().enumerate() {
+        if node.support != Support::Supported {
+            continue;
+        }
+        let d = node.ccf();
+        for r in 0..3 {
+            let e = (d[r] - truth[q][r]).abs();
+            errs[r].push(e / max[r]);
+            if e <= 2.0 * node.ccf_stderr[r] {
+                inside[r] += 1;
+            }
+        }
+    }
+    let mut cov = [0.0; 3];
+    let mut med = [0.0; 3];
+    for r in 0..3 {
+        cov[r] = inside[r] as f64 / errs[r].len().max(1) as f64;
+        errs[r].sort_by(f64::total_cmp);
+        med[r] = errs[r].get(errs[r].len() / 2).copied().unwrap_or(f64::NAN);
+    }
+    (cov, med)
+}
+
 fn settings() -> EmpiricalSettings {
     EmpiricalSettings {
         grid: 11,
@@ -114,6 +154,8 @@ fn settings() -> EmpiricalSettings {
     }
 }
 
+/// Both estimators' scores; the smooth fit's CCF score is checked here (coverage ≥ 0.9, median
+/// error ≤ 10 % of the largest |DA| in x and θ, ≤ 20 % in y).
 fn both(samples: &Samples, system: &System, what: &str) -> (Score, Score) {
     let knn = fit_empirical(samples, &settings()).expect("knn fit");
     let (smooth, sm) =
@@ -125,6 +167,17 @@ fn both(samples: &Samples, system: &System, what: &str) -> (Score, Score) {
         "  smooth {b:?} λ {:?} inflation {:?}",
         sm.lambda, sm.inflation
     );
+    let (kc, km) = ccf_score(&knn, system);
+    let (sc, smd) = ccf_score(&smooth, system);
+    eprintln!("  ccf coverage / median error: knn {kc:.2?} {km:.3?}, smooth {sc:.2?} {smd:.3?}");
+    for (r, lim) in [0.1, 0.2, 0.1].into_iter().enumerate() {
+        assert!(
+            sc[r] >= 0.9 && smd[r] <= lim,
+            "{what}: smooth CCF component {r}: coverage {:.2}, median error {:.3}",
+            sc[r],
+            smd[r]
+        );
+    }
     (a, b)
 }
 
@@ -148,25 +201,19 @@ fn check(s: &Score, what: &str, coverage: f64, median: f64) {
     }
 }
 
-// Targets (issue 13): coverage ≥ 0.9 and median error ≤ 5 %: NOT met on the noisy logs.
-// Measured (docs/empirical.md): the smooth fit's median error is 0.6–14 % of the row maximum,
-// the kNN's 3–21 %; coverage of ±2 se is 0.25–0.85. A noise-free log is covered (≥ 0.8) and
-// exact (≤ 0.05 %), and the error grows with the marker noise (0.2 → 0.4 mm: 5 → 14 % in x)
-// while the CV picks ever stronger smoothing: what the intervals miss is a bias that comes with
-// the noise (errors in the regressors α, α̇ correlated with those in ξ), not the smoothing.
-// The asserted bounds are the measured levels with a margin, so a regression fails.
+// Targets (issue 13): coverage of ±2 se ≥ 0.9 per component and median error ≤ 5 % of the row
+// maximum, on the development logs, for the default (smooth, position-domain) estimator. The kNN
+// (thesis method, velocity domain) is asserted at its measured level with a margin, so a
+// regression fails; docs/empirical.md has both side by side.
 
 #[test]
 fn independent_null_scenarios_are_covered_and_accurate() {
     let system = nominal();
-    // (id, smooth coverage, smooth median, knn coverage, knn median)
-    for (id, sc, sm, kc, km) in [
-        ("1c4720ee", 0.5, 0.06, 0.6, 0.12),
-        ("f50a101a", 0.2, 0.16, 0.55, 0.25),
-    ] {
+    // (id, knn coverage, knn median)
+    for (id, kc, km) in [("1c4720ee", 0.6, 0.12), ("f50a101a", 0.55, 0.25)] {
         let samples = independent_samples(id, &system);
         let (knn, smooth) = both(&samples, &system, id);
-        check(&smooth, &format!("{id} smooth"), sc, sm);
+        check(&smooth, &format!("{id} smooth"), 0.9, 0.05);
         check(&knn, &format!("{id} knn"), kc, km);
     }
 }
@@ -189,14 +236,13 @@ fn synth_samples(lanes: usize, seed: u64, noise_m: f64) -> Samples {
 }
 
 #[test]
-fn synthetic_lawnmowers_of_two_densities_are_covered_and_accurate() {
+fn synthetic_lawnmowers_of_three_densities_are_covered_and_accurate() {
     let system = nominal();
-    for (lanes, seed, sc, sm, kc, km) in
-        [(9, 3, 0.5, 0.07, 0.7, 0.13), (17, 4, 0.7, 0.03, 0.7, 0.10)]
-    {
+    // (lanes, seed, knn coverage, knn median): the smooth fit meets the targets on all three.
+    for (lanes, seed, kc, km) in [(5, 2, 0.6, 0.2), (9, 3, 0.7, 0.13), (17, 4, 0.7, 0.10)] {
         let samples = synth_samples(lanes, seed, 2e-4);
         let (knn, smooth) = both(&samples, &system, &format!("synth {lanes} lanes"));
-        check(&smooth, &format!("synth {lanes} smooth"), sc, sm);
+        check(&smooth, &format!("synth {lanes} smooth"), 0.9, 0.05);
         check(&knn, &format!("synth {lanes} knn"), kc, km);
     }
 }
@@ -206,5 +252,38 @@ fn noise_free_synthetic_log_is_covered_and_exact_with_the_smooth_fit() {
     let system = nominal();
     let samples = synth_samples(9, 3, 0.0);
     let (_, smooth) = both(&samples, &system, "synth 9 lanes, noise-free");
-    check(&smooth, "noise-free smooth", 0.8, 0.002);
+    check(&smooth, "noise-free smooth", 0.8, 0.001);
+}
+
+#[test]
+fn the_velocity_domain_is_still_available_and_biased_on_noisy_logs() {
+    // The errors-in-variables bias of the per-frame regression (docs/empirical.md): on the
+    // 0.4 mm log its x error is several times the position domain's.
+    let system = nominal();
+    let samples = independent_samples("f50a101a", &system);
+    let velocity = SmoothSettings {
+        domain: Domain::Velocity,
+        ..Default::default()
+    };
+    let (v, vm) = fit_empirical_smooth(&samples, &settings(), &velocity).expect("velocity");
+    let (p, pm) =
+        fit_empirical_smooth(&samples, &settings(), &SmoothSettings::default()).expect("position");
+    assert_eq!(vm.domain, Domain::Velocity);
+    assert_eq!(pm.domain, Domain::Position);
+    assert!(pm.n_windows > 300, "{} windows", pm.n_windows);
+    let (sv, sp) = (score(&v, &system), score(&p, &system));
+    eprintln!("velocity domain {sv:?}\nposition domain {sp:?}");
+    assert!(sv.median[0] > 3.0 * sp.median[0], "{sv:?} vs {sp:?}");
+    // Without poses the position domain falls back to the velocity domain, and says so.
+    let mut bare = Samples::default();
+    for q in 0..samples.len() {
+        if q > 0 && !samples.consecutive(q - 1) {
+            bare.break_run();
+        }
+        bare.push(samples.alpha[q], samples.alpha_dot[q], samples.xi[q]);
+    }
+    let (_, bm) =
+        fit_empirical_smooth(&bare, &settings(), &SmoothSettings::default()).expect("bare");
+    assert_eq!(bm.domain, Domain::Velocity);
+    assert_eq!(bm.n_windows, 0);
 }

@@ -71,13 +71,19 @@ pub struct OptimizeCommand {
     /// legend (default: the path).
     #[arg(long, value_name = "[LABEL=]FILE.toml", requires = "out")]
     compare: Vec<String>,
+    /// With --system empirical.npz (a data-defined system, written by `geoswim empirical`):
+    /// the system (NAME|FILE.toml) whose power metric prices the gaits; default the identity
+    /// (cost = shape-space path length). The coordinates' domain defaults to the largest
+    /// rectangle of the data's support.
+    #[arg(long, value_name = "NAME|FILE.toml")]
+    metric: Option<String>,
 }
 
 impl OptimizeCommand {
     /// Runs the command.
     pub fn run(&self) -> Result<()> {
-        let system = self.system.system()?;
-        let coords = self.coords.build(&system)?;
+        let (model, coords) = self.model_and_coords()?;
+        let name = model.name();
         let seed = match &self.seed {
             Some(path) => Some(
                 crate::gait_args::GaitArgs {
@@ -144,10 +150,7 @@ impl OptimizeCommand {
             cost_budget,
             ..Default::default()
         };
-        let bar = crate::progress::bar(
-            1,
-            &format!("optimising {} gait of {}", self.direction, system.name()),
-        );
+        let bar = crate::progress::bar(1, &format!("optimising {} gait of {name}", self.direction));
         let result = optimize_gait(
             &coords,
             &self.objective,
@@ -155,17 +158,20 @@ impl OptimizeCommand {
             seed.as_ref(),
             &settings,
         )
-        .with_context(|| format!("optimising a gait of '{}'", system.name()))?;
+        .with_context(|| format!("optimising a gait of '{name}'"))?;
         bar.finish_and_clear();
         let e = result.efficiency;
-        let value = optimize_json(&system, &coords, &result);
+        let mut value = optimize_json_named(&name, &coords, &result);
+        if let Model::Empirical(field) = &model {
+            value["support"] = serde_json::json!(field.describe_support());
+        }
         if self.json {
             crate::print_json(&value)?;
         } else {
             let c = result.direction.index();
             eprintln!(
                 "{}: {} ({} iterations), efficiency {} = {:.6}, displacement {} = {:.6}, cost = {:.6}",
-                system.name(),
+                name,
                 result.status.name(),
                 result.iterations,
                 result.direction.name(),
@@ -177,10 +183,26 @@ impl OptimizeCommand {
         }
         if let Some(dir) = &self.out {
             write_optimize(dir, &value, &result.gait)?;
-            plot_ccf(dir, &system, &coords, &result, &compare)?;
+            let labels = match &model {
+                Model::Physical(s) => plot::shape_axis_labels(s),
+                Model::Empirical(_) => ["α₁", "α₂"],
+            };
+            plot_ccf_named(dir, &name, labels, &coords, &result, &compare)?;
             eprintln!("wrote {}", dir.display());
         }
         Ok(())
+    }
+}
+
+use crate::empirical_system::Model;
+
+impl OptimizeCommand {
+    fn model_and_coords(&self) -> Result<(Model, OptimalCoordinates)> {
+        crate::empirical_system::model_and_coords(
+            &self.system,
+            &self.coords,
+            self.metric.as_deref(),
+        )
     }
 }
 
@@ -202,6 +224,25 @@ fn result_label(result: &OptimalGait) -> String {
 pub fn plot_ccf(
     dir: &Path,
     system: &System,
+    coords: &OptimalCoordinates,
+    result: &OptimalGait,
+    compare: &[(String, Gait)],
+) -> Result<()> {
+    plot_ccf_named(
+        dir,
+        &system.name(),
+        plot::shape_axis_labels(system),
+        coords,
+        result,
+        compare,
+    )
+}
+
+/// [`plot_ccf`] for any field: its name and axis labels.
+pub fn plot_ccf_named(
+    dir: &Path,
+    name: &str,
+    labels: [&str; 2],
     coords: &OptimalCoordinates,
     result: &OptimalGait,
     compare: &[(String, Gait)],
@@ -228,12 +269,10 @@ pub fn plot_ccf(
     let mut curves = vec![curve(result_label(result), &result.gait)];
     curves.extend(compare.iter().map(|(l, g)| curve(l.clone(), g)));
     let title = format!(
-        "{}: DA_opt,{} (optimal coordinates) and gaits",
-        system.name(),
+        "{name}: DA_opt,{} (optimal coordinates) and gaits",
         result.direction.name()
     );
     let colour_label = format!("DA_opt,{}", result.direction.name());
-    let labels = plot::shape_axis_labels(system);
     let heat = plot::HeatmapField {
         x: &x,
         y: &y,
@@ -251,10 +290,15 @@ pub fn plot_ccf(
 
 /// The JSON of docs/interfaces.md §4 for an optimised gait.
 pub fn optimize_json(system: &System, coords: &OptimalCoordinates, result: &OptimalGait) -> Value {
+    optimize_json_named(&system.name(), coords, result)
+}
+
+/// [`optimize_json`] for any field, by name.
+pub fn optimize_json_named(name: &str, coords: &OptimalCoordinates, result: &OptimalGait) -> Value {
     let d = result.displacement_optimal;
     let e = result.efficiency;
     json!({
-        "system": system.name(),
+        "system": name,
         "objective": result.objective.name(),
         "direction": result.direction.name(),
         "cost_budget": result.cost_budget,
