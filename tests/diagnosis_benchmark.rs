@@ -708,6 +708,34 @@ fn compact_parameters(p: &Value) -> String {
         .join("; ")
 }
 
+/// Detection power against magnitude: of the single-effect scenarios whose magnitude (in the
+/// scorer's floor) lies in each bin, the share whose verdict names the effect.
+fn power_curve(singles: &[&Outcome]) -> Vec<Value> {
+    const BINS: [(f64, f64); 6] = [
+        (0.0, 0.25),
+        (0.25, 0.5),
+        (0.5, 1.0),
+        (1.0, 2.0),
+        (2.0, 4.0),
+        (4.0, f64::INFINITY),
+    ];
+    BINS.iter()
+        .map(|&(lo, hi)| {
+            let in_bin: Vec<&&Outcome> = singles
+                .iter()
+                .filter(|o| o.magnitude >= lo && o.magnitude < hi)
+                .collect();
+            let found = in_bin.iter().filter(|o| o.correct).count();
+            json!({
+                "magnitude": [lo, if hi.is_finite() { json!(hi) } else { Value::Null }],
+                "scenarios": in_bin.len(),
+                "found": found,
+                "power": if in_bin.is_empty() { Value::Null } else { json!(found as f64 / in_bin.len() as f64) },
+            })
+        })
+        .collect()
+}
+
 /// The scorecard of a set of outcomes, as JSON and as a Markdown table.
 pub fn scorecard(outcomes: &[Outcome]) -> (Value, String) {
     let nulls: Vec<&Outcome> = outcomes
@@ -797,6 +825,7 @@ pub fn scorecard(outcomes: &[Outcome]) -> (Value, String) {
         "artefact_scenarios_right": artefacts_ok,
         "artefact_scenarios": artefact_rows.len(),
         "seconds_mean": outcomes.iter().map(|o| o.seconds).sum::<f64>() / outcomes.len().max(1) as f64,
+        "detection_power": power_curve(&singles),
     });
     let mut md = String::from(
         "| scenario | truth magnitude (× oracle floor) | verdict | correct | parameters | param. error | 95 % covers | shrink | oracle shrink | s |\n|---|---|---|---|---|---|---|---|---|---|\n",
@@ -822,6 +851,24 @@ pub fn scorecard(outcomes: &[Outcome]) -> (Value, String) {
             o.shrink,
             o.oracle_shrink,
             o.seconds
+        ));
+    }
+    md.push_str(
+        "\nDetection power (single effects): the share of scenarios in each magnitude bin whose verdict names the effect.\n\n| magnitude (× floor) | scenarios | found | power |\n|---|---|---|---|\n",
+    );
+    for b in card["detection_power"].as_array().into_iter().flatten() {
+        let lo = b["magnitude"][0].as_f64().unwrap_or(f64::NAN);
+        let range = match b["magnitude"][1].as_f64() {
+            Some(hi) => format!("{lo} – {hi}"),
+            None => format!("≥ {lo}"),
+        };
+        md.push_str(&format!(
+            "| {range} | {} | {} | {} |\n",
+            b["scenarios"],
+            b["found"],
+            b["power"]
+                .as_f64()
+                .map_or("–".to_string(), |p| format!("{:.0} %", 100.0 * p))
         ));
     }
     (card, md)
