@@ -6,7 +6,10 @@
 //!
 //! with the se(2) bracket of [`crate::se2::bracket`]. Sign: a small
 //! counter-clockwise circle of radius ε around α₀ in the (αᵢ, αⱼ) plane moves
-//! the body by πε² DA_ij(α₀) + o(ε²). The derivatives are fourth-order
+//! the body by πε² DA_ij(α₀) + o(ε²). The derivatives are exact, from the
+//! differentiated quadrature of [`crate::exact`], where the elongation law
+//! allows ([`System::exact_derivatives_supported`]); otherwise, and as the
+//! test oracle ([`constraint_curvature_by_differences`]), fourth-order
 //! differences of the exact A (not of a grid), one-sided where a kink of the
 //! elongation law crosses the stencil.
 
@@ -72,9 +75,21 @@ pub fn symmetric_mean<T>(
     Ok(scale(total.expect("at least one side"), 1.0 / sides as f64))
 }
 
+/// ∂A/∂αₖ at α for every k: exact ([`System::evaluate_with_derivatives`])
+/// where available, else [`connection_derivatives_by_differences`].
+pub fn connection_derivatives(system: &System, alpha: &[f64]) -> Result<Vec<Matrix3xX<f64>>> {
+    match system.evaluate_with_derivatives(alpha)? {
+        Some(jet) => Ok(jet.connection_derivatives),
+        None => connection_derivatives_by_differences(system, alpha),
+    }
+}
+
 /// ∂A/∂αₖ at α for every k, by fourth-order differences of the exact A.
 /// On a kink plane αₖ = v the derivative is the forward one-sided one.
-pub fn connection_derivatives(system: &System, alpha: &[f64]) -> Result<Vec<Matrix3xX<f64>>> {
+pub fn connection_derivatives_by_differences(
+    system: &System,
+    alpha: &[f64],
+) -> Result<Vec<Matrix3xX<f64>>> {
     system.check_shape(alpha)?;
     derivatives_of(
         &|a: &[f64]| system.connection(a),
@@ -143,12 +158,59 @@ pub fn curvature_from(a: &Matrix3xX<f64>, d: &[Matrix3xX<f64>]) -> Vec<Vector3<f
 }
 
 /// The CCF at α: one twist per pair (i, j), i < j, in lexicographic order
-/// (a single entry for two shape variables).
+/// (a single entry for two shape variables), from the exact derivatives of A
+/// where available ([`System::exact_derivatives_supported`]), else from
+/// differences ([`constraint_curvature_by_differences`]).
 ///
 /// On a kink plane (α exactly on one, [`System::kink_planes`]) the CCF is the
 /// mean of its one-sided limits, as A is there (the kink convention of
 /// [`crate::Elongation::stretch`]).
 pub fn constraint_curvature(system: &System, alpha: &[f64]) -> Result<Vec<Vector3<f64>>> {
+    Ok(connection_and_curvature(system, alpha)?.1)
+}
+
+/// [`System::evaluate`] at α (off kink planes) and the CCF there, sharing
+/// one pass of the quadrature when the derivatives are exact.
+pub fn connection_and_curvature(
+    system: &System,
+    alpha: &[f64],
+) -> Result<(Option<crate::ConnectionPoint>, Vec<Vector3<f64>>)> {
+    system.check_shape(alpha)?;
+    let kinks = system.kink_planes();
+    let on = kinks_at(alpha, &kinks);
+    if on.is_empty()
+        && let Some(jet) = system.evaluate_with_derivatives(alpha)?
+    {
+        let d = curvature_from(&jet.point.connection, &jet.connection_derivatives);
+        return Ok((Some(jet.point), d));
+    }
+    let one = |a: &[f64]| -> Result<Vec<Vector3<f64>>> {
+        if let Some(jet) = system.evaluate_with_derivatives(a)? {
+            return Ok(curvature_from(
+                &jet.point.connection,
+                &jet.connection_derivatives,
+            ));
+        }
+        let c = system.connection(a)?;
+        let d = derivatives_of(&|x: &[f64]| system.connection(x), a, &kinks)?;
+        Ok(curvature_from(&c, &d))
+    };
+    let d = symmetric_mean(
+        alpha,
+        &on,
+        &one,
+        |a, b| a.into_iter().zip(b).map(|(x, y)| x + y).collect(),
+        |a, s| a.into_iter().map(|x| x * s).collect(),
+    )?;
+    Ok((None, d))
+}
+
+/// The CCF at α from fourth-order differences of the exact A (the previous
+/// method, kept as the test oracle of the exact one).
+pub fn constraint_curvature_by_differences(
+    system: &System,
+    alpha: &[f64],
+) -> Result<Vec<Vector3<f64>>> {
     system.check_shape(alpha)?;
     let kinks = system.kink_planes();
     let one = |a: &[f64]| -> Result<Vec<Vector3<f64>>> {

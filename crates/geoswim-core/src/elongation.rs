@@ -168,6 +168,19 @@ impl Elongation {
         })
     }
 
+    /// λ″(κ) where λ is twice differentiable at κ and the second derivative
+    /// is known in closed form: 0 (none), 2b (quadratic), 0 (absolute, off
+    /// its kink κ = 0). `None` for tabulated laws (their exact derivatives
+    /// are not implemented; the CCF falls back to differences).
+    pub fn stretch_second_derivative(&self, kappa: f64) -> Option<f64> {
+        match self {
+            Elongation::None => Some(0.0),
+            Elongation::Quadratic { b } => Some(2.0 * b),
+            Elongation::Absolute { b } if *b == 0.0 || kappa != 0.0 => Some(0.0),
+            Elongation::Absolute { .. } | Elongation::Tabulated(_) => None,
+        }
+    }
+
     /// Curvature levels at which λ(κ) is not smooth.
     pub fn kink_levels(&self) -> Vec<f64> {
         match self {

@@ -5,7 +5,7 @@
 
 use rayon::prelude::*;
 
-use crate::ccf::constraint_curvature;
+use crate::ccf::connection_and_curvature;
 use crate::error::{Error, Result};
 use crate::system::System;
 
@@ -158,7 +158,17 @@ impl System {
         // crosses threads, and the order of the output is the grid's
         let one = |idx: usize, out: &mut [f64]| -> Result<()> {
             let alpha = grid.point(idx);
-            let point = self.evaluate(&alpha)?;
+            // with the CCF, one differentiated pass gives A, M and ∂A together
+            let (point, ccf) = if contents.ccf {
+                let (point, ccf) = connection_and_curvature(self, &alpha)?;
+                let point = match point {
+                    Some(p) => p,
+                    None => self.evaluate(&alpha)?,
+                };
+                (point, ccf)
+            } else {
+                (self.evaluate(&alpha)?, Vec::new())
+            };
             for r in 0..3 {
                 for c in 0..m {
                     out[r * m + c] = point.connection[(r, c)];
@@ -170,7 +180,7 @@ impl System {
                 }
             }
             if contents.ccf {
-                for (p, v) in constraint_curvature(self, &alpha)?.iter().enumerate() {
+                for (p, v) in ccf.iter().enumerate() {
                     out[n_a + n_m + 3 * p..n_a + n_m + 3 * p + 3].copy_from_slice(&[v.x, v.y, v.z]);
                 }
             }

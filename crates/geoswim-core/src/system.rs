@@ -31,6 +31,7 @@ use crate::connection::{self, ConnectionPoint, Drag};
 use crate::curvature::{CurvatureBasis, LinkChain, ModalBasis, Mode, PiecewiseConstant};
 use crate::elongation::Elongation;
 use crate::error::{Error, Result};
+use crate::exact::ConnectionJet;
 use crate::frame::BaseFrame;
 use crate::quadrature::{GaussLegendre, QuadratureSettings};
 
@@ -400,6 +401,29 @@ impl System {
         let kin = self.kinematics(alpha)?;
         let pose = frame.pose(&kin);
         connection::evaluate(&kin, &self.drag(), pose)
+    }
+
+    /// True when [`System::evaluate_with_derivatives`] can differentiate the
+    /// quadrature exactly: λ(κ) twice differentiable along the body (no or
+    /// quadratic elongation; `absolute` on a piecewise-constant basis).
+    pub fn exact_derivatives_supported(&self) -> bool {
+        match &self.spec.elongation {
+            Elongation::None | Elongation::Quadratic { .. } => true,
+            Elongation::Absolute { b } => *b == 0.0 || self.basis.is_piecewise_constant(),
+            Elongation::Tabulated(_) => false,
+        }
+    }
+
+    /// A, M and their exact shape derivatives ∂A/∂αₖ, ∂M/∂αₖ in one pass
+    /// ([`crate::exact`]); `Ok(None)` where they are not available (see
+    /// [`System::exact_derivatives_supported`], or a node exactly on the kink
+    /// of `absolute` elongation, i.e. α on a kink plane).
+    pub fn evaluate_with_derivatives(&self, alpha: &[f64]) -> Result<Option<ConnectionJet>> {
+        self.check_shape(alpha)?;
+        if !self.exact_derivatives_supported() {
+            return Ok(None);
+        }
+        crate::exact::jet(&self.model(), alpha, &self.drag(), self.spec.base_frame)
     }
 
     /// The local connection A(α) (3×m, rows x, y, θ); ξ = −A α̇.

@@ -1,0 +1,305 @@
+//! Exact shape derivatives of the connection and the metric, in the same pass
+//! as A and M (docs/physics.md §3–4).
+//!
+//! Forward differentiation of the quadrature by hand. At every node the
+//! backbone's second shape derivatives are integrated alongside P and ∂P/∂α
+//! (same spectral cumulative rule):
+//!
+//! ∂²P/∂αᵢ∂αₖ = L ∫_{u₀}^{u} [(λ′κₖKᵢ + λ′κᵢKₖ) R(θ)e₂ − λKᵢKₖ R(θ)e₁ + λ″κᵢκₖ R(θ)e₁] dv.
+//!
+//! The dissipation matrix 𝓜 = ∫ Jᵀ D J λ L c du then has
+//!
+//! ∂ₖ𝓜 = ∫ [λ′κₖ JᵀDJ + λ (∂ₖJᵀ D J + Jᵀ D ∂ₖJ + Kₖ Jᵀ D′ J)] L c du (+ head point term),
+//!
+//! with D′ = dD/dθ = (1 − r)[[−sin 2θ, cos 2θ], [cos 2θ, sin 2θ]] and ∂ₖJ the
+//! rows (0, 0, −∂ₖP_y, ∂ₖ∂P_x/∂α) and (0, 0, ∂ₖP_x, ∂ₖ∂P_y/∂α). From A = ω_ξ⁻¹ω_α
+//! and M = M_αα − ω_αᵀA:
+//!
+//! ∂ₖA = ω_ξ⁻¹(∂ₖω_α − ∂ₖω_ξ A),   ∂ₖM = ∂ₖM_αα − ∂ₖω_αᵀA − ω_αᵀ∂ₖA,
+//!
+//! and in the base frame F(α), A_F = Ad_{F⁻¹}A − J_F with ζₖ = F⁻¹∂ₖF (column k of J_F):
+//!
+//! ∂ₖA_F = −ad_{ζₖ} Ad_{F⁻¹} A + Ad_{F⁻¹} ∂ₖA − ∂ₖJ_F,
+//!
+//! ∂ₖ(J_F)ᵢ = (R(θ_F)ᵀ ∂ₖ∂ᵢp_F + ∂ₖθ_F (dR(θ_F)ᵀ/dθ) ∂ᵢp_F, 0).
+//!
+//! Exact (to rounding and the quadrature's own error) wherever λ is twice
+//! differentiable along the body: no elongation, quadratic elongation, and
+//! `absolute` elongation on piecewise-constant bases off the kink planes.
+//! For the other laws [`System::exact_derivatives_supported`] is false and
+//! [`crate::ccf`] uses fourth-order differences of the exact A.
+
+use nalgebra::{DMatrix, Matrix3, Matrix3xX, Vector3};
+
+use crate::backbone::{BackboneModel, Kinematics};
+use crate::connection::{ConnectionPoint, Drag, connection_and_metric, dissipation_matrix};
+use crate::error::{Error, Result};
+use crate::frame::BaseFrame;
+use crate::se2;
+
+/// A, M and their exact shape derivatives at one shape.
+#[derive(Debug, Clone)]
+pub struct ConnectionJet {
+    /// A, M, frame, as [`crate::System::evaluate`] gives them (bit-identical).
+    pub point: ConnectionPoint,
+    /// ∂A/∂αₖ (3×m, base frame), k = 0..m.
+    pub connection_derivatives: Vec<Matrix3xX<f64>>,
+    /// ∂M/∂αₖ (m×m), k = 0..m.
+    pub metric_derivatives: Vec<DMatrix<f64>>,
+}
+
+/// Index of the symmetric pair (i, k) in row-major upper-triangular order.
+fn pair(m: usize, i: usize, k: usize) -> usize {
+    let (i, k) = if i <= k { (i, k) } else { (k, i) };
+    i * m - i * (i + 1) / 2 + k
+}
+
+/// The ad matrix of a twist ζ: ad_ζ η = [ζ, η].
+fn ad(z: &Vector3<f64>) -> Matrix3<f64> {
+    Matrix3::from_columns(&[
+        se2::bracket(z, &Vector3::x()),
+        se2::bracket(z, &Vector3::y()),
+        se2::bracket(z, &Vector3::z()),
+    ])
+}
+
+/// The jet at α: `Ok(None)` when λ″ is not available at some node (a
+/// tabulated law, or a node exactly on the kink of `absolute`).
+pub(crate) fn jet(
+    model: &BackboneModel<'_>,
+    alpha: &[f64],
+    drag: &Drag,
+    frame: BaseFrame,
+) -> Result<Option<ConnectionJet>> {
+    let kin: Kinematics = model.kinematics(alpha)?;
+    let table = &kin.table;
+    let m = table.m;
+    let n = table.rule.len();
+    let l = kin.length;
+    let np = m * (m + 1) / 2;
+    // second derivatives of P at the nodes: n × np × 2
+    let mut integrand = vec![0.0; n * 2 * np];
+    let mut ddlam = vec![0.0; n];
+    let mut dlam = vec![0.0; n];
+    for j in 0..n {
+        let modes = &table.modes[j * m..(j + 1) * m];
+        let k_int = &table.mode_integrals[j * m..(j + 1) * m];
+        let kappa: f64 = alpha.iter().zip(modes).map(|(a, k)| a * k).sum();
+        let Some(d2) = model.elongation.stretch_second_derivative(kappa) else {
+            return Ok(None);
+        };
+        let d1 = model
+            .elongation
+            .stretch(kappa)
+            .map(|(_, d)| d)
+            .map_err(|o| Error::ElongationOutOfRange {
+                shape: alpha.to_vec(),
+                kappa,
+                lo: o.lo,
+                hi: o.hi,
+            })?;
+        dlam[j] = d1;
+        ddlam[j] = d2;
+        let lam = kin.stretch[j];
+        let (s, c) = kin.theta[j].sin_cos();
+        let row = &mut integrand[j * 2 * np..(j + 1) * 2 * np];
+        for i in 0..m {
+            for k in i..m {
+                let t = d1 * (modes[k] * k_int[i] + modes[i] * k_int[k]);
+                let r = d2 * modes[i] * modes[k] - lam * k_int[i] * k_int[k];
+                let p = pair(m, i, k);
+                row[2 * p] = l * (-t * s + r * c);
+                row[2 * p + 1] = l * (t * c + r * s);
+            }
+        }
+    }
+    let mut hess = vec![0.0; n * 2 * np];
+    let (hess_head, hess_tail) = table.rule.cumulative(&integrand, 2 * np, &mut hess);
+
+    // 𝓜 exactly as the value path computes it, then its derivatives
+    let full = dissipation_matrix(&kin, drag);
+    let dim = 3 + m;
+    let mut dfull: Vec<DMatrix<f64>> = (0..m).map(|_| DMatrix::zeros(dim, dim)).collect();
+    let r = drag.ratio;
+    let mut jac = vec![0.0; 2 * dim];
+    let mut dj = vec![0.0; 2 * dim]; // D J
+    let mut dpj = vec![0.0; 2 * dim]; // D′ J
+    let mut djk = vec![0.0; 2 * dim]; // ∂ₖJ
+    for j in 0..n {
+        let w0 = table.rule.w[j] * l * drag.coefficient;
+        let lam = kin.stretch[j];
+        let (s, c) = kin.theta[j].sin_cos();
+        let d11 = c * c + r * s * s;
+        let d22 = s * s + r * c * c;
+        let d12 = (1.0 - r) * c * s;
+        let (s2, c2) = (2.0 * s * c, c * c - s * s);
+        let e11 = -(1.0 - r) * s2;
+        let e12 = (1.0 - r) * c2;
+        let e22 = (1.0 - r) * s2;
+        let (px, py) = (kin.position[2 * j], kin.position[2 * j + 1]);
+        jac[0] = 1.0;
+        jac[1] = 0.0;
+        jac[2] = -py;
+        jac[dim] = 0.0;
+        jac[dim + 1] = 1.0;
+        jac[dim + 2] = px;
+        for i in 0..m {
+            jac[3 + i] = kin.position_gradient[2 * (j * m + i)];
+            jac[dim + 3 + i] = kin.position_gradient[2 * (j * m + i) + 1];
+        }
+        for a in 0..dim {
+            dj[a] = d11 * jac[a] + d12 * jac[dim + a];
+            dj[dim + a] = d12 * jac[a] + d22 * jac[dim + a];
+            dpj[a] = e11 * jac[a] + e12 * jac[dim + a];
+            dpj[dim + a] = e12 * jac[a] + e22 * jac[dim + a];
+        }
+        let modes = &table.modes[j * m..(j + 1) * m];
+        let k_int = &table.mode_integrals[j * m..(j + 1) * m];
+        for k in 0..m {
+            djk.iter_mut().for_each(|v| *v = 0.0);
+            djk[2] = -kin.position_gradient[2 * (j * m + k) + 1];
+            djk[dim + 2] = kin.position_gradient[2 * (j * m + k)];
+            for i in 0..m {
+                let p = pair(m, i, k);
+                djk[3 + i] = hess[j * 2 * np + 2 * p];
+                djk[dim + 3 + i] = hess[j * 2 * np + 2 * p + 1];
+            }
+            let fa = w0 * dlam[j] * modes[k];
+            let fb = w0 * lam;
+            let kk = k_int[k];
+            let target = &mut dfull[k];
+            for a in 0..dim {
+                for b in a..dim {
+                    let x = jac[a] * dj[b] + jac[dim + a] * dj[dim + b];
+                    let y = jac[a] * dpj[b] + jac[dim + a] * dpj[dim + b];
+                    let z = djk[a] * dj[b]
+                        + djk[dim + a] * dj[dim + b]
+                        + dj[a] * djk[b]
+                        + dj[dim + a] * djk[dim + b];
+                    target[(a, b)] += fa * x + fb * (z + kk * y);
+                }
+            }
+        }
+    }
+    if drag.head != 0.0 {
+        let weight = drag.head * drag.coefficient * l;
+        jac.iter_mut().for_each(|v| *v = 0.0);
+        jac[0] = 1.0;
+        jac[2] = -kin.head[1];
+        jac[dim + 1] = 1.0;
+        jac[dim + 2] = kin.head[0];
+        for i in 0..m {
+            jac[3 + i] = kin.head[2 + 2 * i];
+            jac[dim + 3 + i] = kin.head[3 + 2 * i];
+        }
+        for (k, target) in dfull.iter_mut().enumerate() {
+            djk.iter_mut().for_each(|v| *v = 0.0);
+            djk[2] = -kin.head[3 + 2 * k];
+            djk[dim + 2] = kin.head[2 + 2 * k];
+            for i in 0..m {
+                let p = pair(m, i, k);
+                djk[3 + i] = hess_head[2 * p];
+                djk[dim + 3 + i] = hess_head[2 * p + 1];
+            }
+            for a in 0..dim {
+                for b in a..dim {
+                    target[(a, b)] += weight
+                        * (djk[a] * jac[b]
+                            + djk[dim + a] * jac[dim + b]
+                            + jac[a] * djk[b]
+                            + jac[dim + a] * djk[dim + b]);
+                }
+            }
+        }
+    }
+    for d in &mut dfull {
+        for a in 0..dim {
+            for b in 0..a {
+                d[(a, b)] = d[(b, a)];
+            }
+        }
+    }
+
+    let (a_mid, metric) = connection_and_metric(&full, l, alpha)?;
+    let omega_xi: Matrix3<f64> = full.fixed_view::<3, 3>(0, 0).into_owned();
+    let omega_alpha = full.view((0, 3), (3, m)).into_owned();
+    let chol = omega_xi.cholesky().ok_or_else(|| Error::SingularPfaffian {
+        shape: alpha.to_vec(),
+        rcond: 0.0,
+    })?;
+    let pose = frame.pose(&kin);
+    let ad_inv = se2::adjoint(&pose.pose.inverse());
+    // base-frame position gradient and its derivatives, for ∂J_F
+    let (th_f, grad_f, hess_f): (f64, Vec<[f64; 3]>, Vec<[f64; 2]>) = match frame {
+        BaseFrame::Center => (0.0, vec![[0.0; 3]; m], vec![[0.0; 2]; np]),
+        BaseFrame::ComMean => {
+            let w = &table.rule.w;
+            let mut th = 0.0;
+            let mut grad = vec![[0.0; 3]; m];
+            let mut h = vec![[0.0; 2]; np];
+            for j in 0..n {
+                th += w[j] * kin.theta[j];
+                for i in 0..m {
+                    grad[i][0] += w[j] * kin.position_gradient[2 * (j * m + i)];
+                    grad[i][1] += w[j] * kin.position_gradient[2 * (j * m + i) + 1];
+                    grad[i][2] += w[j] * table.mode_integrals[j * m + i];
+                }
+                for (p, hp) in h.iter_mut().enumerate() {
+                    hp[0] += w[j] * hess[j * 2 * np + 2 * p];
+                    hp[1] += w[j] * hess[j * 2 * np + 2 * p + 1];
+                }
+            }
+            (th, grad, h)
+        }
+        BaseFrame::Tail | BaseFrame::Head => {
+            let (end, k_end, h_end) = if frame == BaseFrame::Head {
+                (&kin.head, &table.head_integrals, &hess_head)
+            } else {
+                (&kin.tail, &table.tail_integrals, &hess_tail)
+            };
+            let th: f64 = alpha.iter().zip(k_end).map(|(a, k)| a * k).sum();
+            let grad = (0..m)
+                .map(|i| [end[2 + 2 * i], end[3 + 2 * i], k_end[i]])
+                .collect();
+            let h = (0..np).map(|p| [h_end[2 * p], h_end[2 * p + 1]]).collect();
+            (th, grad, h)
+        }
+    };
+    let (sf, cf) = th_f.sin_cos();
+    let mut connection_derivatives = Vec::with_capacity(m);
+    let mut metric_derivatives = Vec::with_capacity(m);
+    for (k, d) in dfull.iter().enumerate() {
+        let d_xi: Matrix3<f64> = d.fixed_view::<3, 3>(0, 0).into_owned();
+        let d_alpha = d.view((0, 3), (3, m)).into_owned();
+        let da_mid = chol.solve(&(&d_alpha - d_xi * &a_mid));
+        let mut dm = d.view((3, 3), (m, m))
+            - d_alpha.transpose() * &a_mid
+            - omega_alpha.transpose() * &da_mid;
+        let sym = 0.5 * (&dm + dm.transpose());
+        dm.copy_from(&sym);
+        metric_derivatives.push(dm);
+        let zeta: Vector3<f64> = pose.jacobian.column(k).into_owned();
+        let mut dj_f = Matrix3xX::zeros(m);
+        for i in 0..m {
+            let [hx, hy] = hess_f[pair(m, i, k)];
+            let [gx, gy, _] = grad_f[i];
+            let dth = grad_f[k][2];
+            dj_f[(0, i)] = cf * hx + sf * hy + dth * (-sf * gx + cf * gy);
+            dj_f[(1, i)] = -sf * hx + cf * hy + dth * (-cf * gx - sf * gy);
+        }
+        connection_derivatives.push(-ad(&zeta) * ad_inv * &a_mid + ad_inv * da_mid - dj_f);
+    }
+    let connection = crate::frame::change_frame(&a_mid, &pose);
+    Ok(Some(ConnectionJet {
+        point: ConnectionPoint {
+            shape: alpha.to_vec(),
+            connection,
+            connection_computation_frame: a_mid,
+            metric,
+            frame: pose,
+            total_length: kin.total_length(),
+        },
+        connection_derivatives,
+        metric_derivatives,
+    }))
+}
