@@ -102,6 +102,10 @@ pub struct Kinematics<'a> {
     pub theta: Vec<f64>,
     /// Stretch λ(u_j).
     pub stretch: Vec<f64>,
+    /// dλ/dκ at u_j.
+    pub stretch_slope: Vec<f64>,
+    /// (sin θ, cos θ) at u_j, interleaved.
+    pub sin_cos: Vec<f64>,
     /// Position P(u_j) in the computation frame (physical units), interleaved x, y.
     pub position: Vec<f64>,
     /// ∂P/∂αᵢ at u_j, row-major n×m×2.
@@ -160,6 +164,8 @@ impl<'a> BackboneModel<'a> {
         let l = self.length;
         let mut theta = vec![0.0; n];
         let mut stretch = vec![0.0; n];
+        let mut stretch_slope = vec![0.0; n];
+        let mut sin_cos = vec![0.0; 2 * n];
         let dim = 2 + 2 * m;
         let mut integrand = vec![0.0; n * dim];
         for j in 0..n {
@@ -185,7 +191,10 @@ impl<'a> BackboneModel<'a> {
             }
             theta[j] = th;
             stretch[j] = lam;
+            stretch_slope[j] = dlam;
             let (s, c) = th.sin_cos();
+            sin_cos[2 * j] = s;
+            sin_cos[2 * j + 1] = c;
             let row = &mut integrand[j * dim..(j + 1) * dim];
             row[0] = l * lam * c;
             row[1] = l * lam * s;
@@ -209,6 +218,8 @@ impl<'a> BackboneModel<'a> {
             alpha: alpha.to_vec(),
             theta,
             stretch,
+            stretch_slope,
+            sin_cos,
             position,
             position_gradient,
             head,

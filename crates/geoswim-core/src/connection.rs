@@ -74,7 +74,7 @@ pub fn dissipation_matrix(kin: &Kinematics, drag: &Drag) -> DMatrix<f64> {
     let r = drag.ratio;
     for j in 0..n {
         let weight = table.rule.w[j] * kin.stretch[j] * kin.length * drag.coefficient;
-        let (s, c) = kin.theta[j].sin_cos();
+        let (s, c) = (kin.sin_cos[2 * j], kin.sin_cos[2 * j + 1]);
         let d11 = c * c + r * s * s;
         let d22 = s * s + r * c * c;
         let d12 = (1.0 - r) * c * s;

@@ -32,7 +32,7 @@
 use nalgebra::{DMatrix, Matrix3, Matrix3xX, Vector3};
 
 use crate::backbone::{BackboneModel, Kinematics};
-use crate::connection::{ConnectionPoint, Drag, connection_and_metric, dissipation_matrix};
+use crate::connection::{ConnectionPoint, Drag, connection_and_metric};
 use crate::error::{Error, Result};
 use crate::frame::BaseFrame;
 use crate::se2;
@@ -79,8 +79,6 @@ pub(crate) fn jet(
     let np = m * (m + 1) / 2;
     // second derivatives of P at the nodes: n × np × 2
     let mut integrand = vec![0.0; n * 2 * np];
-    let mut ddlam = vec![0.0; n];
-    let mut dlam = vec![0.0; n];
     for j in 0..n {
         let modes = &table.modes[j * m..(j + 1) * m];
         let k_int = &table.mode_integrals[j * m..(j + 1) * m];
@@ -88,20 +86,9 @@ pub(crate) fn jet(
         let Some(d2) = model.elongation.stretch_second_derivative(kappa) else {
             return Ok(None);
         };
-        let d1 = model
-            .elongation
-            .stretch(kappa)
-            .map(|(_, d)| d)
-            .map_err(|o| Error::ElongationOutOfRange {
-                shape: alpha.to_vec(),
-                kappa,
-                lo: o.lo,
-                hi: o.hi,
-            })?;
-        dlam[j] = d1;
-        ddlam[j] = d2;
+        let d1 = kin.stretch_slope[j];
         let lam = kin.stretch[j];
-        let (s, c) = kin.theta[j].sin_cos();
+        let (s, c) = (kin.sin_cos[2 * j], kin.sin_cos[2 * j + 1]);
         let row = &mut integrand[j * 2 * np..(j + 1) * 2 * np];
         for i in 0..m {
             for k in i..m {
@@ -116,26 +103,28 @@ pub(crate) fn jet(
     let mut hess = vec![0.0; n * 2 * np];
     let (hess_head, hess_tail) = table.rule.cumulative(&integrand, 2 * np, &mut hess);
 
-    // 𝓜 exactly as the value path computes it, then its derivatives
-    let full = dissipation_matrix(&kin, drag);
+    // 𝓜 by exactly the operations of the value path (bit-identical A, M),
+    // fused with its derivatives; upper triangles, row-major dim×dim
     let dim = 3 + m;
-    let mut dfull: Vec<DMatrix<f64>> = (0..m).map(|_| DMatrix::zeros(dim, dim)).collect();
+    let mut full_u = vec![0.0; dim * dim];
+    let mut dfull_u = vec![0.0; m * dim * dim];
+    let mut xs = vec![0.0; dim * dim];
+    let mut ys = vec![0.0; dim * dim];
     let r = drag.ratio;
     let mut jac = vec![0.0; 2 * dim];
-    let mut dj = vec![0.0; 2 * dim]; // D J
-    let mut dpj = vec![0.0; 2 * dim]; // D′ J
+    let mut djac = vec![0.0; 2 * dim]; // weight · D J
+    let mut dpj = vec![0.0; 2 * dim]; // weight · D′ J
     let mut djk = vec![0.0; 2 * dim]; // ∂ₖJ
     for j in 0..n {
-        let w0 = table.rule.w[j] * l * drag.coefficient;
-        let lam = kin.stretch[j];
-        let (s, c) = kin.theta[j].sin_cos();
+        let weight = table.rule.w[j] * kin.stretch[j] * kin.length * drag.coefficient;
+        let (s, c) = (kin.sin_cos[2 * j], kin.sin_cos[2 * j + 1]);
         let d11 = c * c + r * s * s;
         let d22 = s * s + r * c * c;
         let d12 = (1.0 - r) * c * s;
         let (s2, c2) = (2.0 * s * c, c * c - s * s);
-        let e11 = -(1.0 - r) * s2;
-        let e12 = (1.0 - r) * c2;
-        let e22 = (1.0 - r) * s2;
+        let e11 = -(1.0 - r) * s2 * weight;
+        let e12 = (1.0 - r) * c2 * weight;
+        let e22 = (1.0 - r) * s2 * weight;
         let (px, py) = (kin.position[2 * j], kin.position[2 * j + 1]);
         jac[0] = 1.0;
         jac[1] = 0.0;
@@ -147,16 +136,24 @@ pub(crate) fn jet(
             jac[3 + i] = kin.position_gradient[2 * (j * m + i)];
             jac[dim + 3 + i] = kin.position_gradient[2 * (j * m + i) + 1];
         }
+        for k in 0..dim {
+            djac[k] = weight * (d11 * jac[k] + d12 * jac[dim + k]);
+            djac[dim + k] = weight * (d12 * jac[k] + d22 * jac[dim + k]);
+            dpj[k] = e11 * jac[k] + e12 * jac[dim + k];
+            dpj[dim + k] = e12 * jac[k] + e22 * jac[dim + k];
+        }
         for a in 0..dim {
-            dj[a] = d11 * jac[a] + d12 * jac[dim + a];
-            dj[dim + a] = d12 * jac[a] + d22 * jac[dim + a];
-            dpj[a] = e11 * jac[a] + e12 * jac[dim + a];
-            dpj[dim + a] = e12 * jac[a] + e22 * jac[dim + a];
+            for b in a..dim {
+                let x = jac[a] * djac[b] + jac[dim + a] * djac[dim + b];
+                full_u[a * dim + b] += x;
+                xs[a * dim + b] = x;
+                ys[a * dim + b] = jac[a] * dpj[b] + jac[dim + a] * dpj[dim + b];
+            }
         }
         let modes = &table.modes[j * m..(j + 1) * m];
         let k_int = &table.mode_integrals[j * m..(j + 1) * m];
+        let slope = kin.stretch_slope[j] / kin.stretch[j];
         for k in 0..m {
-            djk.iter_mut().for_each(|v| *v = 0.0);
             djk[2] = -kin.position_gradient[2 * (j * m + k) + 1];
             djk[dim + 2] = kin.position_gradient[2 * (j * m + k)];
             for i in 0..m {
@@ -164,24 +161,25 @@ pub(crate) fn jet(
                 djk[3 + i] = hess[j * 2 * np + 2 * p];
                 djk[dim + 3 + i] = hess[j * 2 * np + 2 * p + 1];
             }
-            let fa = w0 * dlam[j] * modes[k];
-            let fb = w0 * lam;
+            let fa = slope * modes[k];
             let kk = k_int[k];
-            let target = &mut dfull[k];
+            let target = &mut dfull_u[k * dim * dim..(k + 1) * dim * dim];
             for a in 0..dim {
                 for b in a..dim {
-                    let x = jac[a] * dj[b] + jac[dim + a] * dj[dim + b];
-                    let y = jac[a] * dpj[b] + jac[dim + a] * dpj[dim + b];
-                    let z = djk[a] * dj[b]
-                        + djk[dim + a] * dj[dim + b]
-                        + dj[a] * djk[b]
-                        + dj[dim + a] * djk[dim + b];
-                    target[(a, b)] += fa * x + fb * (z + kk * y);
+                    let mut v = fa * xs[a * dim + b] + kk * ys[a * dim + b];
+                    if b >= 2 {
+                        v += djk[a] * djac[b]
+                            + djk[dim + a] * djac[dim + b]
+                            + djac[a] * djk[b]
+                            + djac[dim + a] * djk[dim + b];
+                    }
+                    target[a * dim + b] += v;
                 }
             }
         }
     }
     if drag.head != 0.0 {
+        // as in the value path: 𝓜 += c_head c L Jᵀ J at the head tip
         let weight = drag.head * drag.coefficient * l;
         jac.iter_mut().for_each(|v| *v = 0.0);
         jac[0] = 1.0;
@@ -192,7 +190,12 @@ pub(crate) fn jet(
             jac[3 + i] = kin.head[2 + 2 * i];
             jac[dim + 3 + i] = kin.head[3 + 2 * i];
         }
-        for (k, target) in dfull.iter_mut().enumerate() {
+        for a in 0..dim {
+            for b in a..dim {
+                full_u[a * dim + b] += weight * (jac[a] * jac[b] + jac[dim + a] * jac[dim + b]);
+            }
+        }
+        for k in 0..m {
             djk.iter_mut().for_each(|v| *v = 0.0);
             djk[2] = -kin.head[3 + 2 * k];
             djk[dim + 2] = kin.head[2 + 2 * k];
@@ -201,9 +204,10 @@ pub(crate) fn jet(
                 djk[3 + i] = hess_head[2 * p];
                 djk[dim + 3 + i] = hess_head[2 * p + 1];
             }
+            let target = &mut dfull_u[k * dim * dim..(k + 1) * dim * dim];
             for a in 0..dim {
                 for b in a..dim {
-                    target[(a, b)] += weight
+                    target[a * dim + b] += weight
                         * (djk[a] * jac[b]
                             + djk[dim + a] * jac[dim + b]
                             + jac[a] * djk[b]
@@ -212,13 +216,11 @@ pub(crate) fn jet(
             }
         }
     }
-    for d in &mut dfull {
-        for a in 0..dim {
-            for b in 0..a {
-                d[(a, b)] = d[(b, a)];
-            }
-        }
-    }
+    let symmetric = |u: &[f64]| DMatrix::from_fn(dim, dim, |a, b| u[a.min(b) * dim + a.max(b)]);
+    let full = symmetric(&full_u);
+    let dfull: Vec<DMatrix<f64>> = (0..m)
+        .map(|k| symmetric(&dfull_u[k * dim * dim..(k + 1) * dim * dim]))
+        .collect();
 
     let (a_mid, metric) = connection_and_metric(&full, l, alpha)?;
     let omega_xi: Matrix3<f64> = full.fixed_view::<3, 3>(0, 0).into_owned();
