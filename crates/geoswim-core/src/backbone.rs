@@ -130,6 +130,34 @@ pub struct BackboneModel<'a> {
     pub static_table: &'a NodeTable,
     /// Quadrature settings (for shape-dependent tables).
     pub settings: &'a QuadratureSettings,
+    /// Coarser static tables with the largest curvature scale at which each
+    /// was tested to reproduce the static table ([`CoarseRules`]).
+    pub coarse: &'a CoarseRules,
+}
+
+/// A ladder of coarser static rules for smooth bases, chosen per shape by
+/// the curvature scale κ̂(α) = max_j |κ(α, u_j)| over the nodes of the
+/// system's own rule (the largest curvature of the body at α), with
+/// thresholds set by a convergence test against the system's own rule
+/// ([`crate::System`] builds it lazily, on first use).
+#[derive(Debug, Clone, Default)]
+pub struct CoarseRules {
+    /// Shape variables m.
+    pub m: usize,
+    /// κᵢ(u_j) at the nodes of the system's own rule, row-major n×m.
+    pub modes: Vec<f64>,
+    /// (largest κ̂ tested, table), coarsest first.
+    pub levels: Vec<(f64, NodeTable)>,
+}
+
+impl CoarseRules {
+    /// κ̂(α) = max_j |Σᵢ αᵢ κᵢ(u_j)|.
+    pub fn scale(&self, alpha: &[f64]) -> f64 {
+        self.modes
+            .chunks_exact(self.m.max(1))
+            .map(|row| row.iter().zip(alpha).map(|(k, a)| k * a).sum::<f64>().abs())
+            .fold(0.0, f64::max)
+    }
 }
 
 impl<'a> BackboneModel<'a> {
@@ -142,6 +170,12 @@ impl<'a> BackboneModel<'a> {
     /// The node table for shape α.
     pub fn table_for(&self, alpha: &[f64]) -> TableRef<'a> {
         if !self.has_moving_breakpoints() {
+            if !self.coarse.levels.is_empty() {
+                let k = self.coarse.scale(alpha);
+                if let Some((_, t)) = self.coarse.levels.iter().find(|(top, _)| k <= *top) {
+                    return TableRef::Shared(t);
+                }
+            }
             return TableRef::Shared(self.static_table);
         }
         let mut extra = Vec::new();

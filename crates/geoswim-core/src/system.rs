@@ -21,12 +21,12 @@
 
 use std::f64::consts::PI;
 use std::path::Path;
-use std::sync::Arc;
+use std::sync::{Arc, OnceLock};
 
 use nalgebra::{DMatrix, Matrix3xX};
 use serde::{Deserialize, Serialize};
 
-use crate::backbone::{BackboneModel, Kinematics, NodeTable};
+use crate::backbone::{BackboneModel, CoarseRules, Kinematics, NodeTable};
 use crate::connection::{self, ConnectionPoint, Drag};
 use crate::curvature::{CurvatureBasis, LinkChain, ModalBasis, Mode, PiecewiseConstant};
 use crate::elongation::Elongation;
@@ -263,7 +263,16 @@ pub struct System {
     spec: SystemSpec,
     basis: Arc<dyn CurvatureBasis>,
     table: Arc<NodeTable>,
+    coarse: Arc<OnceLock<CoarseRules>>,
 }
+
+/// Relative agreement (of A and M with the system's own rule) a coarser rule
+/// must reach at every tested shape up to its curvature scale.
+pub const COARSE_RULE_TOLERANCE: f64 = 1e-13;
+
+/// Panels per unit length of the coarser rules tried (those below the
+/// system's own `panels_per_length`).
+const COARSE_PANELS: [usize; 3] = [2, 4, 6];
 
 impl System {
     /// Builds a system from a validated spec.
@@ -272,7 +281,12 @@ impl System {
         let basis = spec.curvature.build()?;
         let gauss = Arc::new(GaussLegendre::new(spec.quadrature.nodes));
         let table = Arc::new(NodeTable::new(basis.as_ref(), &[], &spec.quadrature, gauss));
-        Ok(Self { spec, basis, table })
+        Ok(Self {
+            spec,
+            basis,
+            table,
+            coarse: Arc::default(),
+        })
     }
 
     /// A preset by name.
@@ -291,7 +305,12 @@ impl System {
         spec.validate()?;
         let gauss = Arc::new(GaussLegendre::new(spec.quadrature.nodes));
         let table = Arc::new(NodeTable::new(basis.as_ref(), &[], &spec.quadrature, gauss));
-        Ok(Self { spec, basis, table })
+        Ok(Self {
+            spec,
+            basis,
+            table,
+            coarse: Arc::default(),
+        })
     }
 
     /// The definition.
@@ -382,7 +401,133 @@ impl System {
             length: self.spec.length,
             static_table: &self.table,
             settings: &self.spec.quadrature,
+            coarse: self.coarse.get_or_init(|| self.calibrate_coarse_rules()),
         }
+    }
+
+    /// The ladder of coarser rules and the curvature scale up to which each
+    /// one passed the convergence test: at shapes s·d (directions d = ±eᵢ and
+    /// the window's corner directions, scaled to κ̂(d) = 1; scales s from
+    /// κ̂_window/8 to 2 κ̂_window in steps of 2^¼) A and M on the coarse rule
+    /// agree with the system's own rule to [`COARSE_RULE_TOLERANCE`]
+    /// (relative to max|A|, max|M| there). A level is trusted up to the last
+    /// scale before its first failure. Only for smooth bases whose pieces do
+    /// not move with α; elsewhere (and beyond 2 κ̂_window) the system's rule
+    /// is used.
+    fn calibrate_coarse_rules(&self) -> CoarseRules {
+        let basis = self.basis.as_ref();
+        let settings = &self.spec.quadrature;
+        let none = CoarseRules::default();
+        let moving =
+            !basis.is_piecewise_constant() && !self.spec.elongation.kink_levels().is_empty();
+        if basis.is_piecewise_constant() || moving {
+            return none;
+        }
+        let m = self.n_shapes();
+        let ladder = CoarseRules {
+            m,
+            modes: self.table.modes.clone(),
+            levels: Vec::new(),
+        };
+        let range = self.default_range();
+        // the largest κ̂ over the window's corners
+        let window = (0..(1usize << m.min(12)))
+            .map(|mask| {
+                let corner: Vec<f64> = range
+                    .iter()
+                    .enumerate()
+                    .map(|(i, (lo, hi))| if mask & (1 << i) != 0 { *lo } else { *hi })
+                    .collect();
+                ladder.scale(&corner)
+            })
+            .fold(0.0, f64::max);
+        if !(window.is_finite() && window > 0.0) {
+            return none;
+        }
+        let mut dirs: Vec<Vec<f64>> = Vec::new();
+        for i in 0..m {
+            for sign in [1.0, -1.0] {
+                let mut d = vec![0.0; m];
+                d[i] = sign;
+                dirs.push(d);
+            }
+        }
+        if m <= 4 {
+            for mask in 0..(1usize << m) {
+                dirs.push(
+                    (0..m)
+                        .map(|i| if mask & (1 << i) != 0 { -1.0 } else { 1.0 })
+                        .collect(),
+                );
+            }
+        }
+        dirs.retain(|d| ladder.scale(d) > 0.0);
+        for d in &mut dirs {
+            let k = ladder.scale(d);
+            d.iter_mut().for_each(|v| *v /= k);
+        }
+        let scales: Vec<f64> = (0..17)
+            .map(|i| window / 8.0 * 2f64.powf(0.25 * i as f64))
+            .collect();
+        let gauss = self.table.rule.rule.clone();
+        let drag = self.drag();
+        let frame = self.spec.base_frame;
+        let evaluate = |table: &NodeTable, alpha: &[f64]| -> Option<ConnectionPoint> {
+            let model = BackboneModel {
+                basis,
+                elongation: &self.spec.elongation,
+                length: self.spec.length,
+                static_table: table,
+                settings,
+                coarse: &none,
+            };
+            let kin = model.kinematics(alpha).ok()?;
+            connection::evaluate(&kin, &drag, frame.pose(&kin)).ok()
+        };
+        // the system's own rule at every test shape (None: not evaluable)
+        let reference: Vec<Vec<Option<ConnectionPoint>>> = scales
+            .iter()
+            .map(|s| {
+                dirs.iter()
+                    .map(|d| {
+                        let a: Vec<f64> = d.iter().map(|v| v * s).collect();
+                        evaluate(&self.table, &a)
+                    })
+                    .collect()
+            })
+            .collect();
+        let mut levels = Vec::new();
+        for p in COARSE_PANELS {
+            if p >= settings.panels_per_length {
+                break;
+            }
+            let coarse_settings = QuadratureSettings {
+                nodes: settings.nodes,
+                panels_per_length: p,
+            };
+            let table = NodeTable::new(basis, &[], &coarse_settings, gauss.clone());
+            let mut top = 0.0;
+            'scales: for (s, refs) in scales.iter().zip(&reference) {
+                for (d, r) in dirs.iter().zip(refs) {
+                    let a: Vec<f64> = d.iter().map(|v| v * s).collect();
+                    let (Some(r), Some(c)) = (r, evaluate(&table, &a)) else {
+                        break 'scales;
+                    };
+                    let ea = (&c.connection - &r.connection).abs().max()
+                        / r.connection.abs().max().max(f64::MIN_POSITIVE);
+                    let em = (&c.metric - &r.metric).abs().max()
+                        / r.metric.abs().max().max(f64::MIN_POSITIVE);
+                    if !(ea <= COARSE_RULE_TOLERANCE && em <= COARSE_RULE_TOLERANCE) {
+                        break 'scales;
+                    }
+                }
+                top = *s;
+            }
+            if top > 0.0 {
+                levels.push((top, table));
+            }
+        }
+        CoarseRules { levels, ..ladder }
     }
 
     /// The backbone sampled at the quadrature nodes.
@@ -401,6 +546,27 @@ impl System {
         let kin = self.kinematics(alpha)?;
         let pose = frame.pose(&kin);
         connection::evaluate(&kin, &self.drag(), pose)
+    }
+
+    /// The coarser quadrature rules this system uses below the curvature
+    /// scale κ̂(α) = max_j |κ(α, u_j)| each passed its convergence test at:
+    /// (largest κ̂, number of nodes), coarsest first; beyond the last one, and
+    /// for bases without a ladder, the rule of `quadrature` (its node count
+    /// is [`System::quadrature_nodes`] at any large shape).
+    pub fn quadrature_levels(&self) -> Vec<(f64, usize)> {
+        let model = self.model();
+        model
+            .coarse
+            .levels
+            .iter()
+            .map(|(k, t)| (*k, t.rule.len()))
+            .collect()
+    }
+
+    /// Number of quadrature nodes used at shape α.
+    pub fn quadrature_nodes(&self, alpha: &[f64]) -> Result<usize> {
+        self.check_shape(alpha)?;
+        Ok(self.model().table_for(alpha).rule.len())
     }
 
     /// True when [`System::evaluate_with_derivatives`] can differentiate the
