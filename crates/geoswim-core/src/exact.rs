@@ -142,12 +142,25 @@ pub(crate) fn jet(
             dpj[k] = e11 * jac[k] + e12 * jac[dim + k];
             dpj[dim + k] = e12 * jac[k] + e22 * jac[dim + k];
         }
-        for a in 0..dim {
-            for b in a..dim {
-                let x = jac[a] * djac[b] + jac[dim + a] * djac[dim + b];
-                full_u[a * dim + b] += x;
-                xs[a * dim + b] = x;
-                ys[a * dim + b] = jac[a] * dpj[b] + jac[dim + a] * dpj[dim + b];
+        {
+            let (j0, j1) = jac.split_at(dim);
+            let (w0, w1) = djac.split_at(dim);
+            let (p0, p1) = dpj.split_at(dim);
+            for a in 0..dim {
+                let (ja0, ja1) = (j0[a], j1[a]);
+                let row = a * dim;
+                let (fr, xr, yr) = (
+                    &mut full_u[row + a..row + dim],
+                    &mut xs[row + a..row + dim],
+                    &mut ys[row + a..row + dim],
+                );
+                for (b, ((fv, xv), yv)) in fr.iter_mut().zip(xr).zip(yr).enumerate() {
+                    let b = a + b;
+                    let x = ja0 * w0[b] + ja1 * w1[b];
+                    *fv += x;
+                    *xv = x;
+                    *yv = ja0 * p0[b] + ja1 * p1[b];
+                }
             }
         }
         let modes = &table.modes[j * m..(j + 1) * m];
@@ -164,16 +177,22 @@ pub(crate) fn jet(
             let fa = slope * modes[k];
             let kk = k_int[k];
             let target = &mut dfull_u[k * dim * dim..(k + 1) * dim * dim];
+            let (k0, k1) = djk.split_at(dim);
+            let (w0, w1) = djac.split_at(dim);
             for a in 0..dim {
-                for b in a..dim {
-                    let mut v = fa * xs[a * dim + b] + kk * ys[a * dim + b];
-                    if b >= 2 {
-                        v += djk[a] * djac[b]
-                            + djk[dim + a] * djac[dim + b]
-                            + djac[a] * djk[b]
-                            + djac[dim + a] * djk[dim + b];
-                    }
-                    target[a * dim + b] += v;
+                let (ka0, ka1, wa0, wa1) = (k0[a], k1[a], w0[a], w1[a]);
+                let row = a * dim;
+                let (tr, xr, yr) = (
+                    &mut target[row + a..row + dim],
+                    &xs[row + a..row + dim],
+                    &ys[row + a..row + dim],
+                );
+                for (b, ((tv, xv), yv)) in tr.iter_mut().zip(xr).zip(yr).enumerate() {
+                    let b = a + b;
+                    // ∂ₖJ vanishes in columns 0, 1, so these terms need b ≥ 2
+                    // (with a ≤ b); they are computed anyway (zeros), branch-free
+                    *tv +=
+                        fa * xv + kk * yv + (ka0 * w0[b] + ka1 * w1[b] + wa0 * k0[b] + wa1 * k1[b]);
                 }
             }
         }

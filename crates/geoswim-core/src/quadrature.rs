@@ -289,6 +289,8 @@ impl CompositeRule {
         let gw = &self.rule.weights;
         let mut start = vec![0.0; dim];
         let mut head = vec![0.0; dim];
+        let mut total = vec![0.0; dim];
+        let mut acc = vec![0.0; dim];
         for (pi, panel) in self.panels.iter().enumerate() {
             if pi == self.first_left_panel {
                 head.copy_from_slice(&start);
@@ -296,29 +298,41 @@ impl CompositeRule {
             }
             let h = panel.b - panel.a;
             let base = panel.first_node;
-            for c in 0..dim {
-                let mut total = 0.0;
-                for k in 0..q {
-                    total += gw[k] * f[(base + k) * dim + c];
+            let rows = &f[base * dim..(base + q) * dim];
+            // component-contiguous sweeps (vectorisable); per component the
+            // sums run over k in order, as a scalar loop would
+            total.iter_mut().for_each(|t| *t = 0.0);
+            for (k, row) in rows.chunks_exact(dim).enumerate() {
+                let wk = gw[k];
+                for (t, v) in total.iter_mut().zip(row) {
+                    *t += wk * v;
                 }
-                total *= h;
-                for j in 0..q {
-                    let mut acc = 0.0;
-                    for k in 0..q {
-                        acc += s[j * q + k] * f[(base + k) * dim + c];
+            }
+            total.iter_mut().for_each(|t| *t *= h);
+            for j in 0..q {
+                acc.iter_mut().for_each(|a| *a = 0.0);
+                for (k, row) in rows.chunks_exact(dim).enumerate() {
+                    let sjk = s[j * q + k];
+                    for (a, v) in acc.iter_mut().zip(row) {
+                        *a += sjk * v;
                     }
-                    acc *= h;
-                    out[(base + j) * dim + c] = if panel.leftward {
+                }
+                let target = &mut out[(base + j) * dim..(base + j + 1) * dim];
+                for c in 0..dim {
+                    let a = acc[c] * h;
+                    target[c] = if panel.leftward {
                         // start holds F(b); F(x_j) = F(b) - ∫_{x_j}^{b} f
-                        start[c] - (total - acc)
+                        start[c] - (total[c] - a)
                     } else {
-                        start[c] + acc
+                        start[c] + a
                     };
                 }
+            }
+            for c in 0..dim {
                 if panel.leftward {
-                    start[c] -= total;
+                    start[c] -= total[c];
                 } else {
-                    start[c] += total;
+                    start[c] += total[c];
                 }
             }
         }
