@@ -1,6 +1,6 @@
-//! The geoswim side of `scripts/peer-sysplotter`: the serpenoid preset in
-//! sysplotter's `sysf_serpenoid_lowRe` frame (com-mean), A at one shape and
-//! on an n×n grid over [−12, 12]², timed on one thread.
+//! The geoswim side of `scripts/peer-sysplotter`: the serpenoid preset in the
+//! center frame (the script sets `sysf_serpenoid_lowRe` to it too), A at one
+//! shape and on an n×n grid over [−12, 12]², timed on one thread.
 //!
 //! Usage: `peer_timing A1 A2 N` → lines `point_seconds`, `grid_seconds`, `A` (row-major 3×2),
 //! `grid_A` (n² × 6, row-major per point, first axis slowest).
@@ -14,7 +14,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     }
     let alpha = [args[0].parse::<f64>()?, args[1].parse::<f64>()?];
     let n: usize = args[2].parse()?;
-    let system = System::preset("serpenoid")?.modified(|s| s.base_frame = BaseFrame::ComMean)?;
+    let system = System::preset("serpenoid")?.modified(|s| s.base_frame = BaseFrame::Center)?;
     let _ = system.connection(&alpha)?; // build the lazy rule ladder outside the timing
     let reps = 2000;
     let t = Instant::now();

@@ -70,6 +70,69 @@ pub struct ConnectionCommand {
     /// `stretch` array of connection.npz).
     #[arg(long, requires = "grid")]
     stretch: bool,
+    /// Arrows per axis in the quiver figures: an evenly spaced sub-grid of the nodes
+    /// (ends included; every node if the grid is smaller). The data files keep every node.
+    #[arg(long, value_name = "N", default_value_t = 21, value_parser = clap::value_parser!(u32).range(2..))]
+    arrows: u32,
+    /// Figure formats to write with --grid: png, svg, all (both) or none.
+    #[arg(long, value_enum, default_value_t = PlotFormats::All)]
+    plots: PlotFormats,
+}
+
+/// Which figure files a grid command writes.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub enum PlotFormats {
+    /// PNG only.
+    Png,
+    /// SVG only.
+    Svg,
+    /// PNG and SVG.
+    All,
+    /// No figures (data files only).
+    None,
+}
+
+impl PlotFormats {
+    /// The file extensions to write.
+    pub fn extensions(self) -> &'static [&'static str] {
+        match self {
+            PlotFormats::Png => &["png"],
+            PlotFormats::Svg => &["svg"],
+            PlotFormats::All => &["png", "svg"],
+            PlotFormats::None => &[],
+        }
+    }
+}
+
+/// What the grid figures show and in which formats.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct FigureOptions {
+    /// Quiver arrows per axis (a sub-grid of the nodes).
+    pub arrows: usize,
+    /// Formats.
+    pub plots: PlotFormats,
+}
+
+impl Default for FigureOptions {
+    fn default() -> Self {
+        Self {
+            arrows: 21,
+            plots: PlotFormats::All,
+        }
+    }
+}
+
+/// At most `max` evenly spaced indices of `0..n`, both ends included
+/// (index k·(n−1)/(max−1), rounded); all of them when n ≤ max.
+pub fn arrow_indices(n: usize, max: usize) -> Vec<usize> {
+    if n <= max || max < 2 {
+        return (0..n).collect();
+    }
+    let mut picks: Vec<usize> = (0..max)
+        .map(|k| ((k * (n - 1)) as f64 / (max - 1) as f64).round() as usize)
+        .collect();
+    picks.dedup();
+    picks
 }
 
 /// Parses `--grid N`: an integer of at least 2 (a grid needs two nodes per axis).
@@ -149,7 +212,11 @@ impl ConnectionCommand {
             }
             None => system.default_range(),
         };
-        let summary = write_field_of_with(&fields, n, &ranges, dir, self.stretch)?;
+        let figures = FigureOptions {
+            arrows: self.arrows as usize,
+            plots: self.plots,
+        };
+        let summary = write_field_of_with(&fields, n, &ranges, dir, self.stretch, figures)?;
         if self.json {
             crate::print_json(&summary)?;
         }
@@ -258,16 +325,18 @@ pub fn write_field_of(
     ranges: &[(f64, f64)],
     dir: &Path,
 ) -> Result<Value> {
-    write_field_of_with(fields, n, ranges, dir, false)
+    write_field_of_with(fields, n, ranges, dir, false, FigureOptions::default())
 }
 
-/// [`write_field_of`], with the stretched figures and embedding when `stretch`.
+/// [`write_field_of`], with the stretched figures and embedding when `stretch`,
+/// and the figures of `figures`.
 pub fn write_field_of_with(
     fields: &Fields,
     n: usize,
     ranges: &[(f64, f64)],
     dir: &Path,
     stretch: bool,
+    figures: FigureOptions,
 ) -> Result<Value> {
     let system = fields.system();
     let m = system.n_shapes();
@@ -400,20 +469,37 @@ pub fn write_field_of_with(
     ];
     let rows = ["x", "y", "theta"];
     let symbols = ["x", "y", "θ"];
+    let exts = figures.plots.extensions();
+    // the quiver's sub-grid (the data files above keep every node)
+    let (pick1, pick2) = (
+        arrow_indices(ax1.len(), figures.arrows),
+        arrow_indices(ax2.len(), figures.arrows),
+    );
+    let sub1: Vec<f64> = pick1.iter().map(|&i| ax1[i]).collect();
+    let sub2: Vec<f64> = pick2.iter().map(|&j| ax2[j]).collect();
+    let sub_points: Vec<usize> = pick1
+        .iter()
+        .flat_map(|&i| pick2.iter().map(move |&j| i * ax2.len() + j))
+        .collect();
     for (r, (row, sym)) in rows.iter().zip(symbols).enumerate() {
-        let u: Vec<f64> = (0..grid.len())
-            .map(|p| -field.connection[6 * p + 2 * r])
+        if exts.is_empty() {
+            break;
+        }
+        let u: Vec<f64> = sub_points
+            .iter()
+            .map(|&p| -field.connection[6 * p + 2 * r])
             .collect();
-        let v: Vec<f64> = (0..grid.len())
-            .map(|p| -field.connection[6 * p + 2 * r + 1])
+        let v: Vec<f64> = sub_points
+            .iter()
+            .map(|&p| -field.connection[6 * p + 2 * r + 1])
             .collect();
         let title = format!(
             "{}: −A_{sym} row (ξ_{sym} = −A_{sym} · dα/dt)",
             system.name()
         );
         let quiver = plot::QuiverField {
-            x: ax1,
-            y: ax2,
+            x: &sub1,
+            y: &sub2,
             u: &u,
             v: &v,
             title: &title,
@@ -421,7 +507,7 @@ pub fn write_field_of_with(
             y_label: plot::shape_axis_labels(system)[1],
             colour_label: "|A row|",
         };
-        for ext in ["png", "svg"] {
+        for ext in exts {
             let name = format!("connection_{row}.{ext}");
             plot::quiver(&quiver, &dir.join(&name))?;
             files.push(name);
@@ -437,7 +523,7 @@ pub fn write_field_of_with(
             y_label: plot::shape_axis_labels(system)[1],
             colour_label: &format!("DA_{sym}"),
         };
-        for ext in ["png", "svg"] {
+        for ext in exts {
             let name = format!("ccf_{row}.{ext}");
             plot::heatmap(&heat, &dir.join(&name))?;
             files.push(name);
@@ -451,7 +537,7 @@ pub fn write_field_of_with(
         x_label: plot::shape_axis_labels(system)[0],
         y_label: plot::shape_axis_labels(system)[1],
     };
-    for ext in ["png", "svg"] {
+    for ext in exts {
         let name = format!("metric.{ext}");
         plot::metric_ellipses(&ellipses, &dir.join(&name))?;
         files.push(name);
@@ -494,4 +580,24 @@ pub fn write_field_of_with(
         serde_json::to_string_pretty(&summary)?.as_bytes(),
     )?;
     Ok(summary)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn arrow_sub_grid_is_evenly_spaced_with_both_ends() {
+        let p = arrow_indices(101, 21);
+        assert_eq!(p, (0..21).map(|k| 5 * k).collect::<Vec<_>>());
+        let q = arrow_indices(100, 21);
+        assert_eq!((q.len(), q[0], q[20]), (21, 0, 99));
+        assert!(
+            q.windows(2).all(|w| (4..=5).contains(&(w[1] - w[0]))),
+            "{q:?}"
+        );
+        assert_eq!(arrow_indices(15, 21), (0..15).collect::<Vec<_>>());
+        assert_eq!(PlotFormats::None.extensions(), &[] as &[&str]);
+        assert_eq!(PlotFormats::All.extensions(), &["png", "svg"]);
+    }
 }
