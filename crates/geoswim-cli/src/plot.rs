@@ -18,6 +18,7 @@ use plotters::prelude::*;
 use plotters::style::colors::colormaps::ViridisRGB;
 use plotters::style::text_anchor::{HPos, Pos, VPos};
 
+pub mod resample;
 mod stretched;
 mod swimmer;
 mod traces;

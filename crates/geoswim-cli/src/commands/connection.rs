@@ -122,6 +122,11 @@ impl Default for FigureOptions {
     }
 }
 
+/// Points per axis of the CCF heat maps' bilinear shading in PNG figures.
+pub const HEAT_PNG: usize = 241;
+/// The same for SVG figures (one rectangle per point: ~190 kB at 43²).
+pub const HEAT_SVG: usize = 43;
+
 /// At most `max` evenly spaced indices of `0..n`, both ends included
 /// (index k·(n−1)/(max−1), rounded); all of them when n ≤ max.
 pub fn arrow_indices(n: usize, max: usize) -> Vec<usize> {
@@ -514,16 +519,21 @@ pub fn write_field_of_with(
         }
         let values: Vec<f64> = (0..grid.len()).map(|p| field.ccf[3 * p + r]).collect();
         let title = format!("{}: constraint curvature DA_{sym}", system.name());
-        let heat = plot::HeatmapField {
-            x: ax1,
-            y: ax2,
-            values: &values,
-            title: &title,
-            x_label: plot::shape_axis_labels(system)[0],
-            y_label: plot::shape_axis_labels(system)[1],
-            colour_label: &format!("DA_{sym}"),
-        };
         for ext in exts {
+            // interpolated shading: bilinear on HEAT_PNG² points for PNG (smooth at
+            // the figure's pixel scale), HEAT_SVG² for SVG (file size); the data
+            // files keep the nodes
+            let shade = if *ext == "svg" { HEAT_SVG } else { HEAT_PNG };
+            let (sx, sy, sv) = plot::resample::bilinear(ax1, ax2, &values, shade);
+            let heat = plot::HeatmapField {
+                x: &sx,
+                y: &sy,
+                values: &sv,
+                title: &title,
+                x_label: plot::shape_axis_labels(system)[0],
+                y_label: plot::shape_axis_labels(system)[1],
+                colour_label: &format!("DA_{sym}"),
+            };
             let name = format!("ccf_{row}.{ext}");
             plot::heatmap(&heat, &dir.join(&name))?;
             files.push(name);
