@@ -525,11 +525,11 @@ fn rmse_of(trials: &[Trial], model: &Augmented) -> Result<f64, Box<dyn std::erro
     rmse_with(trials, &|a, r| model.predict(a, r))
 }
 
+/// A prediction ξ(α, α̇).
+type Predict<'a> = &'a dyn Fn(&[f64], &[f64]) -> geoswim_datadriven::Result<[f64; 3]>;
+
 /// [`rmse_of`] for any prediction ξ(α, α̇).
-fn rmse_with(
-    trials: &[Trial],
-    predict: &dyn Fn(&[f64], &[f64]) -> geoswim_datadriven::Result<[f64; 3]>,
-) -> Result<f64, Box<dyn std::error::Error>> {
+fn rmse_with(trials: &[Trial], predict: Predict) -> Result<f64, Box<dyn std::error::Error>> {
     let mut se = [0.0; 3];
     let mut n = 0.0;
     for t in trials {
