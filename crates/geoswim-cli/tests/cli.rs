@@ -1,23 +1,12 @@
 //! The `geoswim` binary end to end: JSON contract, files, errors and exit codes.
-use std::path::PathBuf;
-use std::process::{Command, Output};
+mod common;
 
-fn geoswim(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_geoswim"))
-        .args(args)
-        .env("RUST_BACKTRACE", "0")
-        .output()
-        .expect("the geoswim binary runs")
-}
+use std::path::PathBuf;
+
+use common::{geoswim, json, stderr};
 
 fn temp_dir(name: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("geoswim-cli-test-{}-{name}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&d);
-    d
-}
-
-fn stderr(o: &Output) -> String {
-    String::from_utf8_lossy(&o.stderr).into_owned()
+    common::fresh_dir("geoswim-cli-test", name, false)
 }
 
 #[test]
@@ -30,8 +19,7 @@ fn connection_json_follows_the_interface_contract() {
         "0.5,-0.3",
         "--json",
     ]);
-    assert!(o.status.success(), "{}", stderr(&o));
-    let v: serde_json::Value = serde_json::from_slice(&o.stdout).expect("JSON on stdout");
+    let v = json(&o);
     assert_eq!(v["system"], "purcell");
     assert_eq!(v["coords"], "body");
     assert_eq!(v["convention"], "xi = -A alpha_dot");
@@ -154,8 +142,7 @@ fn grid_writes_npz_csv_plots_and_the_effective_system() {
         &out,
         "--json",
     ]);
-    assert!(o.status.success(), "{}", stderr(&o));
-    let summary: serde_json::Value = serde_json::from_slice(&o.stdout).expect("json");
+    let summary = json(&o);
     assert_eq!(summary["arrays"]["A"], serde_json::json!([9, 9, 3, 2]));
     for f in summary["files"].as_array().expect("files") {
         let p = dir.join(f.as_str().expect("name"));
@@ -301,8 +288,7 @@ fn simulate_json_follows_the_interface_contract() {
     let o = geoswim(&[
         "simulate", "--system", "purcell", "--gait", "circle", "--radius", "1", "--json",
     ]);
-    assert!(o.status.success(), "{}", stderr(&o));
-    let v: serde_json::Value = serde_json::from_slice(&o.stdout).expect("json");
+    let v = json(&o);
     for key in [
         "displacement",
         "displacement_optimal",
@@ -356,8 +342,7 @@ fn simulate_json_follows_the_interface_contract() {
         &f.to_string_lossy(),
         "--json",
     ]);
-    assert!(o2.status.success(), "{}", stderr(&o2));
-    let v2: serde_json::Value = serde_json::from_slice(&o2.stdout).expect("json");
+    let v2 = json(&o2);
     assert_eq!(v2["displacement"], v["displacement"]);
     let e = geoswim(&[
         "simulate", "--system", "purcell", "--gait", "ellipse", "--axes", "1,0.5", "--tilt", "45",
@@ -388,8 +373,7 @@ fn optimal_coordinates_from_the_command_line() {
         "optimal",
         "--json",
     ]);
-    assert!(o.status.success(), "{}", stderr(&o));
-    let v: serde_json::Value = serde_json::from_slice(&o.stdout).expect("json");
+    let v = json(&o);
     assert_eq!(v["coords"], "optimal");
     // the rotational CCF does not depend on the frame
     let body = geoswim(&["ccf", "--system", "purcell", "--at", "0.5,-0.3", "--json"]);
@@ -418,8 +402,7 @@ fn optimal_coordinates_from_the_command_line() {
         &out,
         "--json",
     ]);
-    assert!(c.status.success(), "{}", stderr(&c));
-    let s: serde_json::Value = serde_json::from_slice(&c.stdout).expect("json");
+    let s = json(&c);
     for row in ["x", "y", "theta"] {
         let (b, o) = (
             s["mean_square_connection"]["body"][row]
@@ -451,8 +434,7 @@ fn optimize_finds_a_converged_gait_that_beats_circles() {
         "--out",
         &out,
     ]);
-    assert!(o.status.success(), "{}", stderr(&o));
-    let v: serde_json::Value = serde_json::from_slice(&o.stdout).expect("json");
+    let v = json(&o);
     assert_eq!(v["convergence"]["status"], "converged");
     let best = v["efficiency"]["x"].as_f64().expect("f").abs();
     for r in ["0.75", "1.25", "1.75"] {
@@ -493,8 +475,7 @@ fn optimize_unconstrained_displacement_beats_the_efficient_gait_and_draws_both()
     let o = geoswim(&[
         "optimize", "--system", "purcell", "--order", "2", "--json", "--out", &eff_s,
     ]);
-    assert!(o.status.success(), "{}", stderr(&o));
-    let ev: serde_json::Value = serde_json::from_slice(&o.stdout).expect("json");
+    let ev = json(&o);
     assert_eq!(ev["unconstrained"], false);
     assert!(ev["cost_budget"].is_null());
     let compare = format!("maximum efficiency={}", eff.join("gait.toml").display());
@@ -513,8 +494,7 @@ fn optimize_unconstrained_displacement_beats_the_efficient_gait_and_draws_both()
         "--compare",
         &compare,
     ]);
-    assert!(o.status.success(), "{}", stderr(&o));
-    let fv: serde_json::Value = serde_json::from_slice(&o.stdout).expect("json");
+    let fv = json(&o);
     assert_eq!(fv["objective"], "displacement");
     assert_eq!(fv["unconstrained"], true);
     assert!(fv["cost_budget"].is_null());
@@ -558,21 +538,27 @@ fn optimize_unconstrained_displacement_beats_the_efficient_gait_and_draws_both()
     let _ = std::fs::remove_dir_all(&dir);
 }
 
-#[test]
-fn sweep_writes_the_table_and_figures() {
-    let dir = temp_dir("sweep");
+/// A fresh directory for a sweep test with `sweep.toml` holding `toml`: (dir, config, out).
+fn sweep_setup(name: &str, toml: &str) -> (PathBuf, PathBuf, PathBuf) {
+    let dir = temp_dir(name);
     std::fs::create_dir_all(&dir).expect("temp dir");
     let config = dir.join("sweep.toml");
-    std::fs::write(
-        &config,
-        "version = 1\nsystems = [\"piecewise\"]\nelongations = [\"absolute\"]\ncoords_nodes = 15\n",
-    )
-    .expect("config file");
+    std::fs::write(&config, toml).expect("config file");
     let out = dir.join("out");
-    let (config_s, out_s) = (
-        config.to_string_lossy().to_string(),
-        out.to_string_lossy().to_string(),
+    (dir, config, out)
+}
+
+fn text(p: &std::path::Path) -> String {
+    p.to_string_lossy().to_string()
+}
+
+#[test]
+fn sweep_writes_the_table_and_figures() {
+    let (dir, config, out) = sweep_setup(
+        "sweep",
+        "version = 1\nsystems = [\"piecewise\"]\nelongations = [\"absolute\"]\ncoords_nodes = 15\n",
     );
+    let (config_s, out_s) = (text(&config), text(&out));
     let o = geoswim(&[
         "sweep", "--config", &config_s, "--steps", "2", "--out", &out_s, "--json",
     ]);
@@ -627,19 +613,11 @@ fn sweep_writes_the_table_and_figures() {
 
 #[test]
 fn sweep_window_flag_sets_and_records_the_window() {
-    let dir = temp_dir("sweep_window");
-    std::fs::create_dir_all(&dir).expect("temp dir");
-    let config = dir.join("sweep.toml");
-    std::fs::write(
-        &config,
+    let (dir, config, out) = sweep_setup(
+        "sweep_window",
         "version = 1\nsystems = [\"piecewise\"]\nelongations = [\"quadratic\"]\ncoords_nodes = 11\nwindow = [-7, 7]\n",
-    )
-    .expect("config file");
-    let out = dir.join("out");
-    let (config_s, out_s) = (
-        config.to_string_lossy().to_string(),
-        out.to_string_lossy().to_string(),
     );
+    let (config_s, out_s) = (text(&config), text(&out));
     let windows = |args: &[&str]| -> Vec<(f64, f64)> {
         let mut all = vec![
             "sweep", "--config", &config_s, "--steps", "2", "--out", &out_s,

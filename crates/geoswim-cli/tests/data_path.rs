@@ -1,24 +1,12 @@
 //! The data-path commands end to end: synth → empirical and diagnose, their files and errors.
-use std::path::PathBuf;
-use std::process::{Command, Output};
+mod common;
 
-fn geoswim(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_geoswim"))
-        .args(args)
-        .env("RUST_BACKTRACE", "0")
-        .output()
-        .expect("the geoswim binary runs")
-}
+use std::path::PathBuf;
+
+use common::{geoswim, ok};
 
 fn temp_dir(name: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("geoswim-data-test-{}-{name}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&d);
-    std::fs::create_dir_all(&d).expect("temp dir");
-    d
-}
-
-fn ok(o: &Output) {
-    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    common::fresh_dir("geoswim-data-test", name, true)
 }
 
 #[test]

@@ -1,25 +1,14 @@
 //! `geoswim demo` (small configuration) and `geoswim animate` end to end: the files the index
 //! links, the summary's findings, and animations that decode with the requested frames.
 //! The full demo configuration is checked by crates/geoswim-py/tests/test_demo.py.
-use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
+mod common;
 
-fn geoswim(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_geoswim"))
-        .args(args)
-        .env("RUST_BACKTRACE", "0")
-        .output()
-        .expect("the geoswim binary runs")
-}
+use std::path::{Path, PathBuf};
+
+use common::{geoswim, ok};
 
 fn temp_dir(name: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("geoswim-demo-test-{}-{name}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&d);
-    d
-}
-
-fn ok(o: &Output) {
-    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    common::fresh_dir("geoswim-demo-test", name, false)
 }
 
 /// The values of every `href="…"` and `src="…"` attribute of an HTML page.

@@ -1,30 +1,13 @@
 //! A newcomer's first hour (issue 16): negative numbers, typos, wrong file names and the
 //! real vendors' layouts, through the `geoswim` binary.
+mod common;
+
 use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
 
-fn geoswim(args: &[&str]) -> Output {
-    geoswim_in(args, None)
-}
-
-fn geoswim_in(args: &[&str], dir: Option<&Path>) -> Output {
-    let mut c = Command::new(env!("CARGO_BIN_EXE_geoswim"));
-    c.args(args).env("RUST_BACKTRACE", "0");
-    if let Some(d) = dir {
-        c.current_dir(d);
-    }
-    c.output().expect("the geoswim binary runs")
-}
+use common::{geoswim, geoswim_in, json, stderr};
 
 fn temp_dir(name: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("geoswim-newcomer-{}-{name}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&d);
-    std::fs::create_dir_all(&d).expect("tmp");
-    d
-}
-
-fn stderr(o: &Output) -> String {
-    String::from_utf8_lossy(&o.stderr).into_owned()
+    common::fresh_dir("geoswim-newcomer", name, true)
 }
 
 fn vendor(name: &str) -> String {
@@ -33,11 +16,6 @@ fn vendor(name: &str) -> String {
         .join(name)
         .display()
         .to_string()
-}
-
-fn json(o: &Output) -> serde_json::Value {
-    assert!(o.status.success(), "{}", stderr(o));
-    serde_json::from_slice(&o.stdout).expect("JSON on stdout")
 }
 
 #[test]
