@@ -4,7 +4,7 @@
 use super::accumulate::{FrameAcc, MarkerAcc};
 use super::{
     MarkerFields, S_FRAME, S_ID_TYPE, S_INDEX, S_MARKER_INDEX, S_MARKERS, S_NAME, S_NSEC, S_SEC,
-    S_X, S_Y, S_Z, layout_of, marker_wants,
+    S_X, S_Y, S_Z, marker_plan,
 };
 use crate::cdr::{CompiledType, Plan, Sink};
 
@@ -75,16 +75,7 @@ impl<'a> Sink<'a> for MarkersSink<'a, '_> {
 
 impl MarkersDec {
     pub(crate) fn new(ty: &CompiledType) -> Self {
-        let mut wants: Vec<(String, u16)> = vec![
-            ("header.stamp.sec".into(), S_SEC),
-            ("header.stamp.nanosec".into(), S_NSEC),
-            ("frame_number".into(), S_FRAME),
-            ("markers[]".into(), S_MARKERS),
-        ];
-        wants.extend(marker_wants("markers[]."));
-        let w: Vec<(&str, u16)> = wants.iter().map(|(p, s)| (p.as_str(), *s)).collect();
-        let plan = Plan::compile(ty, &w);
-        let layout = layout_of(&plan, "markers[].");
+        let (plan, layout) = marker_plan(ty, &[("markers[]", S_MARKERS)], "markers[].");
         MarkersDec {
             plan,
             acc: MarkerAcc::new(layout),

@@ -1,7 +1,7 @@
 //! One decoder per message layout, and what they share: `header.stamp` and pose lookups
 //! on a decoded [`Value`], and the field slots of the Markers and RigidBodies plans.
 
-use crate::cdr::{Plan, Value};
+use crate::cdr::{CompiledType, Plan, Value};
 
 pub(crate) mod accumulate;
 pub(crate) mod markers;
@@ -101,4 +101,28 @@ pub(crate) fn layout_of(plan: &Plan, prefix: &str) -> &'static str {
     } else {
         "oldest (translation only)"
     }
+}
+
+/// Compile the plan of a marker-bearing message: `header.stamp`, `frame_number`, the
+/// message's own `fields`, then the marker fields under `markers` (e.g. `markers[].`);
+/// returns the plan and the `Marker` layout it found.
+pub(crate) fn marker_plan(
+    ty: &CompiledType,
+    fields: &[(&str, u16)],
+    markers: &str,
+) -> (Plan, &'static str) {
+    let mut wants: Vec<(String, u16)> = [
+        ("header.stamp.sec", S_SEC),
+        ("header.stamp.nanosec", S_NSEC),
+        ("frame_number", S_FRAME),
+    ]
+    .iter()
+    .chain(fields)
+    .map(|(p, s)| (p.to_string(), *s))
+    .collect();
+    wants.extend(marker_wants(markers));
+    let w: Vec<(&str, u16)> = wants.iter().map(|(p, s)| (p.as_str(), *s)).collect();
+    let plan = Plan::compile(ty, &w);
+    let layout = layout_of(&plan, markers);
+    (plan, layout)
 }

@@ -6,8 +6,7 @@ use std::collections::BTreeMap;
 use super::accumulate::{FrameAcc, MarkerAcc};
 use super::{
     MarkerFields, S_BODIES, S_BODY_NAME, S_FRAME, S_ID_TYPE, S_INDEX, S_MARKER_INDEX, S_MARKERS,
-    S_NAME, S_NSEC, S_PX, S_PY, S_PZ, S_QW, S_QX, S_QY, S_QZ, S_SEC, S_X, S_Y, S_Z, layout_of,
-    marker_wants,
+    S_NAME, S_NSEC, S_PX, S_PY, S_PZ, S_QW, S_QX, S_QY, S_QZ, S_SEC, S_X, S_Y, S_Z, marker_plan,
 };
 use crate::cdr::{CompiledType, Plan, Sink};
 use crate::mcap_log::PoseTrack;
@@ -86,25 +85,22 @@ impl<'a> Sink<'a> for BodiesSink<'a> {
 
 impl RigidBodiesDec {
     pub(crate) fn new(ty: &CompiledType) -> Self {
-        let mut wants: Vec<(String, u16)> = vec![
-            ("header.stamp.sec".into(), S_SEC),
-            ("header.stamp.nanosec".into(), S_NSEC),
-            ("frame_number".into(), S_FRAME),
-            ("rigidbodies[]".into(), S_BODIES),
-            ("rigidbodies[].rigid_body_name".into(), S_BODY_NAME),
-            ("rigidbodies[].markers[]".into(), S_MARKERS),
-            ("rigidbodies[].pose.position.x".into(), S_PX),
-            ("rigidbodies[].pose.position.y".into(), S_PY),
-            ("rigidbodies[].pose.position.z".into(), S_PZ),
-            ("rigidbodies[].pose.orientation.x".into(), S_QX),
-            ("rigidbodies[].pose.orientation.y".into(), S_QY),
-            ("rigidbodies[].pose.orientation.z".into(), S_QZ),
-            ("rigidbodies[].pose.orientation.w".into(), S_QW),
-        ];
-        wants.extend(marker_wants("rigidbodies[].markers[]."));
-        let w: Vec<(&str, u16)> = wants.iter().map(|(p, s)| (p.as_str(), *s)).collect();
-        let plan = Plan::compile(ty, &w);
-        let layout = layout_of(&plan, "rigidbodies[].markers[].");
+        let (plan, layout) = marker_plan(
+            ty,
+            &[
+                ("rigidbodies[]", S_BODIES),
+                ("rigidbodies[].rigid_body_name", S_BODY_NAME),
+                ("rigidbodies[].markers[]", S_MARKERS),
+                ("rigidbodies[].pose.position.x", S_PX),
+                ("rigidbodies[].pose.position.y", S_PY),
+                ("rigidbodies[].pose.position.z", S_PZ),
+                ("rigidbodies[].pose.orientation.x", S_QX),
+                ("rigidbodies[].pose.orientation.y", S_QY),
+                ("rigidbodies[].pose.orientation.z", S_QZ),
+                ("rigidbodies[].pose.orientation.w", S_QW),
+            ],
+            "rigidbodies[].markers[].",
+        );
         RigidBodiesDec {
             plan,
             acc: MarkerAcc::new(layout),
