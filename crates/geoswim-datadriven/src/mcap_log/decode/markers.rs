@@ -2,10 +2,7 @@
 //! a compiled [`Plan`] streams the fields into a [`Sink`], without building a [`crate::cdr::Value`].
 
 use super::accumulate::{FrameAcc, MarkerAcc};
-use super::{
-    MarkerFields, S_FRAME, S_ID_TYPE, S_INDEX, S_MARKER_INDEX, S_MARKERS, S_NAME, S_NSEC, S_SEC,
-    S_X, S_Y, S_Z, marker_plan,
-};
+use super::{MarkerFields, S_FRAME, S_MARKERS, S_NAME, S_NSEC, S_SEC, marker_plan};
 use crate::cdr::{CompiledType, Plan, Sink};
 
 /// Fast decoder of `mocap4r2_msgs/msg/Markers`.
@@ -32,22 +29,14 @@ impl<'a> Sink<'a> for MarkersSink<'a, '_> {
             S_SEC => self.sec = value,
             S_NSEC => self.nsec = value,
             S_FRAME => self.frame = Some(value),
-            S_ID_TYPE => self.cur.id_type = Some(value),
-            S_MARKER_INDEX | S_INDEX => self.cur.index = Some(value),
-            S_X => self.cur.xyz[0] = value as f64,
-            S_Y => self.cur.xyz[1] = value as f64,
-            S_Z => self.cur.xyz[2] = value as f64,
-            _ => {}
+            _ => {
+                self.cur.int(slot, value);
+            }
         }
     }
     #[inline]
     fn float(&mut self, slot: u16, value: f64) {
-        match slot {
-            S_X => self.cur.xyz[0] = value,
-            S_Y => self.cur.xyz[1] = value,
-            S_Z => self.cur.xyz[2] = value,
-            _ => {}
-        }
+        self.cur.float(slot, value);
     }
     #[inline]
     fn string(&mut self, slot: u16, value: &'a [u8]) {

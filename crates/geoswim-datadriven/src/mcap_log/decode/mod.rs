@@ -55,6 +55,32 @@ pub(crate) struct MarkerFields<'a> {
     pub(crate) xyz: [f64; 3],
 }
 
+impl MarkerFields<'_> {
+    /// Store an integer field of the marker (`id_type`, `marker_index` or `index`, or an
+    /// integer coordinate); false when `slot` is not a marker field.
+    #[inline]
+    pub(crate) fn int(&mut self, slot: u16, value: i64) -> bool {
+        match slot {
+            S_ID_TYPE => self.id_type = Some(value),
+            S_MARKER_INDEX | S_INDEX => self.index = Some(value),
+            _ => return self.float(slot, value as f64),
+        }
+        true
+    }
+
+    /// Store a coordinate of the marker (`translation.x/y/z`); false when `slot` is none.
+    #[inline]
+    pub(crate) fn float(&mut self, slot: u16, value: f64) -> bool {
+        match slot {
+            S_X => self.xyz[0] = value,
+            S_Y => self.xyz[1] = value,
+            S_Z => self.xyz[2] = value,
+            _ => return false,
+        }
+        true
+    }
+}
+
 // Slots shared by the Markers and RigidBodies plans.
 pub(crate) const S_SEC: u16 = 0;
 pub(crate) const S_NSEC: u16 = 1;

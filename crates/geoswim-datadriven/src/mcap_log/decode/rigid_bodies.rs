@@ -5,8 +5,8 @@ use std::collections::BTreeMap;
 
 use super::accumulate::{FrameAcc, MarkerAcc};
 use super::{
-    MarkerFields, S_BODIES, S_BODY_NAME, S_FRAME, S_ID_TYPE, S_INDEX, S_MARKER_INDEX, S_MARKERS,
-    S_NAME, S_NSEC, S_PX, S_PY, S_PZ, S_QW, S_QX, S_QY, S_QZ, S_SEC, S_X, S_Y, S_Z, marker_plan,
+    MarkerFields, S_BODIES, S_BODY_NAME, S_FRAME, S_MARKERS, S_NAME, S_NSEC, S_PX, S_PY, S_PZ,
+    S_QW, S_QX, S_QY, S_QZ, S_SEC, marker_plan,
 };
 use crate::cdr::{CompiledType, Plan, Sink};
 use crate::mcap_log::PoseTrack;
@@ -41,18 +41,16 @@ impl<'a> Sink<'a> for BodiesSink<'a> {
             S_SEC => self.sec = value,
             S_NSEC => self.nsec = value,
             S_FRAME => self.frame = Some(value),
-            S_ID_TYPE => self.cur.id_type = Some(value),
-            S_MARKER_INDEX | S_INDEX => self.cur.index = Some(value),
-            _ => self.float(slot, value as f64),
+            _ => {
+                if !self.cur.int(slot, value) {
+                    self.float(slot, value as f64);
+                }
+            }
         }
     }
     fn float(&mut self, slot: u16, value: f64) {
-        match slot {
-            S_X => self.cur.xyz[0] = value,
-            S_Y => self.cur.xyz[1] = value,
-            S_Z => self.cur.xyz[2] = value,
-            S_PX..=S_QW => self.pose[(slot - S_PX) as usize] = value,
-            _ => {}
+        if !self.cur.float(slot, value) && (S_PX..=S_QW).contains(&slot) {
+            self.pose[(slot - S_PX) as usize] = value;
         }
     }
     fn string(&mut self, slot: u16, value: &'a [u8]) {
