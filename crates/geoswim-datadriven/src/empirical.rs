@@ -31,8 +31,10 @@ use rayon::prelude::*;
 use crate::error::{Error, Result};
 use crate::motion::Motion;
 
+mod advice;
 mod field;
 mod smooth;
+pub use advice::{POOR_SUPPORT, excitation_advice};
 pub use field::EmpiricalField;
 pub use smooth::{
     Domain, MIN_WINDOWS, SmoothConnection, SmoothParts, SmoothSettings, SmoothValue,

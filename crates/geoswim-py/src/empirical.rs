@@ -499,6 +499,11 @@ impl PyEmpiricalConnection {
         u.set_item("low_rcond", count(Support::LowRcond))?;
         u.set_item("singular", count(Support::Singular))?;
         d.set_item("unsupported", u)?;
+        if let Some((advice, _)) = geoswim_datadriven::empirical::excitation_advice(f) {
+            let text = serde_json::to_string(&advice)
+                .map_err(|e| pyo3::exceptions::PyValueError::new_err(e.to_string()))?;
+            d.set_item("advice", py.import("json")?.call_method1("loads", (text,))?)?;
+        }
         Ok(d)
     }
 
