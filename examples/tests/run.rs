@@ -50,7 +50,7 @@ fn connection_csv_matches_the_library_at_every_row() {
         }
     }
     // the straight shape is a point of the symmetric 5-point grid: DA_x there is the
-    // reference program's Purcell value −0.0205761 (crates/geoswim-core/tests/reference_values.rs)
+    // reference program's Purcell value −0.0205761 (crates/geoswim-core/tests/it/reference_values.rs)
     let origin = rows
         .iter()
         .find(|r| r[0].abs() < 1e-12 && r[1].abs() < 1e-12)

@@ -86,7 +86,7 @@ def test_fourier_and_gait_files_equal_cli(geoswim_cli: CliRunner, tmp_path: Path
 
 
 def test_serpenoid_reference_program_circle() -> None:
-    """crates/geoswim-core/tests/simulation.rs: the reference program's radius-6 circle
+    """crates/geoswim-core/tests/it/simulation.rs: the reference program's radius-6 circle
     (clockwise from (-6, 0)) moves the center frame by x = +0.1647 per cycle."""
     s = geoswim.System.preset("serpenoid", base_frame="center")
     theirs = geoswim.Gait.fourier([0.0, 0.0], [[-6.0], [0.0]], [[0.0], [6.0]])

@@ -21,7 +21,7 @@ from geoswim import _geoswim
 TWO_PI = 2.0 * np.pi
 
 # Purcell swimmer, A(0.5, -0.3): rows x, y, theta (reference program, 7 decimals; reproduced
-# by the lumped-link model in crates/geoswim-core/tests/headline.rs, docs/references.md).
+# by the lumped-link model in crates/geoswim-core/tests/it/headline.rs, docs/references.md).
 PURCELL_A_05_M03 = np.array(
     [
         [0.0309951, 0.0258181],

@@ -1,0 +1,66 @@
+//! The per-shape coarse quadrature rules: accurate against an independent,
+//! finer rule (more Gauss nodes per panel, so none of its rules coincide),
+//! fewer nodes where the body is nearly straight, the system's own rule
+//! beyond the tested curvature.
+use crate::common;
+use common::*;
+use geoswim_core::{Elongation, QuadratureSettings, System, constraint_curvature};
+
+#[test]
+fn coarse_rules_agree_with_a_finer_independent_rule_over_the_window() {
+    for e in [Elongation::None, Elongation::Quadratic { b: 0.02 }] {
+        let s = preset_with("serpenoid", |s| s.elongation = e.clone());
+        let fine = preset_with("serpenoid", |s| {
+            s.elongation = e.clone();
+            s.quadrature = QuadratureSettings {
+                nodes: 20,
+                panels_per_length: 16,
+            };
+        });
+        let levels = s.quadrature_levels();
+        assert!(!levels.is_empty(), "{e:?}: no coarse rules");
+        let mut rng = Rng(7);
+        let mut nodes = 0;
+        for k in 0..60 {
+            // random shapes, and the window's corners
+            let alpha = if k < 4 {
+                [12.0 * [1.0, -1.0][k % 2], 12.0 * [1.0, -1.0][k / 2]]
+            } else {
+                [rng.uniform(-12.0, 12.0), rng.uniform(-12.0, 12.0)]
+            };
+            nodes += s.quadrature_nodes(&alpha).expect("nodes");
+            let (a, b) = (
+                s.evaluate(&alpha).expect("A"),
+                fine.evaluate(&alpha).expect("A"),
+            );
+            let ea = max_abs_diff(&a.connection, &b.connection) / b.connection.abs().max();
+            let em = (&a.metric - &b.metric).abs().max() / b.metric.abs().max();
+            assert!(
+                ea < 1e-12 && em < 1e-12,
+                "{e:?} {alpha:?}: A {ea:e}, M {em:e}"
+            );
+            let (c, d) = (
+                constraint_curvature(&s, &alpha).expect("ccf")[0],
+                constraint_curvature(&fine, &alpha).expect("ccf")[0],
+            );
+            assert!(
+                (c - d).amax() < 1e-11 * d.amax().max(1e-3),
+                "{e:?} {alpha:?}: CCF {c:?} vs {d:?}"
+            );
+        }
+        let own = s.quadrature_nodes(&[1e3, 1e3]).expect("nodes");
+        assert_eq!(
+            own, 112,
+            "far outside the tested curvature: the system's rule"
+        );
+        assert!(nodes < 60 * own * 3 / 4, "{e:?}: mean {} nodes", nodes / 60);
+    }
+}
+
+#[test]
+fn piecewise_constant_bases_keep_their_rule() {
+    for name in ["purcell", "piecewise"] {
+        let s = System::preset(name).expect("preset");
+        assert!(s.quadrature_levels().is_empty(), "{name}");
+    }
+}
