@@ -11,19 +11,16 @@
 //! naming the file, field, shape or time stamp, and a `hint:` line where the
 //! fix is known.
 
-pub mod animation;
-pub mod atomic;
+// Figures, reports and archives live in geoswim-output (shared with Python); re-exported
+// under their old paths.
+pub use geoswim_output::{animation, atomic, npz, plot, report, stretch_figures};
 pub mod cli;
 pub mod commands;
 pub mod coords_args;
 pub mod empirical_system;
 pub mod errors;
 pub mod gait_args;
-pub mod npz;
-pub mod plot;
 pub mod progress;
-pub mod report;
-pub mod stretch_figures;
 pub mod system_args;
 
 use std::process::ExitCode;

@@ -17,7 +17,7 @@ use geoswim_datadriven::empirical::{
 use geoswim_datadriven::markers::MarkerTrajectories;
 use geoswim_datadriven::rig::Rig;
 use geoswim_datadriven::trial::{Trial, TrialOptions, load_trial as dd_load_trial};
-use geoswim_datadriven::{Error, Result as DataResult};
+use geoswim_datadriven::Result as DataResult;
 use numpy::ndarray::{Array1, Array2, Array3, Array4, Array5};
 use numpy::{
     AllowTypeChange, IntoPyArray, PyArray2, PyArrayLike2, PyReadonlyArray1, PyReadonlyArray2,
@@ -612,7 +612,7 @@ pub fn diagnose<'py>(
     max_effects: usize,
     seed: u64,
     lenient: bool,
-) -> PyResult<String> {
+) -> PyResult<PyDiagnosis> {
     let sources: Vec<Source> = sources.iter().map(source).collect::<PyResult<_>>()?;
     if sources.is_empty() {
         return Err(PyValueError::new_err("diagnose needs at least one log"));
@@ -632,7 +632,33 @@ pub fn diagnose<'py>(
             .map(|s| load(s, &options))
             .collect::<DataResult<_>>()?;
         let d = geoswim_datadriven::diagnose::diagnose(&spec, &trials, &settings)?;
-        serde_json::to_string(&d.report)
-            .map_err(|e| Error::data("diagnosis", format!("cannot serialise the report: {e}")))
+        Ok(PyDiagnosis { inner: Arc::new(d) })
     })
+}
+
+/// `_geoswim.Diagnosis`: the whole result of [`diagnose`] — the report of docs/interfaces.md
+/// §7 and what its files are drawn from (held-out velocities, separating gaits, the
+/// corrected system) — so that Python writes the same directory as `geoswim diagnose --out`.
+#[pyclass(name = "Diagnosis", module = "geoswim._geoswim", frozen)]
+pub struct PyDiagnosis {
+    inner: Arc<geoswim_datadriven::diagnose::Diagnosis>,
+}
+
+#[pymethods]
+impl PyDiagnosis {
+    /// The report as JSON text (the `--json` output of `geoswim diagnose`).
+    fn json(&self) -> PyResult<String> {
+        serde_json::to_string(&self.inner.report).map_err(|e| {
+            crate::errors::GeoswimError::new_err(format!("cannot serialise the report: {e}"))
+        })
+    }
+
+    /// Writes `diagnosis.json`, `report.html`, the figures (PNG and SVG), `velocity_N.csv`,
+    /// the separating gaits and `corrected_system.toml` into `dir` (created if missing),
+    /// exactly as `geoswim diagnose --out DIR` does ([`geoswim_output::diagnosis`]).
+    fn write_report(&self, py: Python<'_>, dir: PathBuf) -> PyResult<()> {
+        let inner = Arc::clone(&self.inner);
+        py.detach(move || geoswim_output::diagnosis::write_diagnosis(&inner, None, &dir))
+            .map_err(crate::errors::output_err)
+    }
 }

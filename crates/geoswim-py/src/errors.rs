@@ -248,3 +248,16 @@ pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(pyo3::wrap_pyfunction!(py_sample_error, m)?)?;
     Ok(())
 }
+
+/// An error of writing files (geoswim-output's `anyhow` chain): `OSError` when its root
+/// cause is one (with the whole chain, which names the file, as its message), else
+/// `GeoswimError`.
+pub fn output_err(err: anyhow::Error) -> PyErr {
+    let message = format!("{err:#}");
+    match err.root_cause().downcast_ref::<std::io::Error>() {
+        Some(io) if io.kind() == ErrorKind::NotFound => PyFileNotFoundError::new_err(message),
+        Some(io) if io.kind() == ErrorKind::PermissionDenied => PyPermissionError::new_err(message),
+        Some(_) => PyOSError::new_err(message),
+        None => GeoswimError::new_err(message),
+    }
+}

@@ -57,6 +57,7 @@ fn _geoswim(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(sweep::sweep_b_values, m)?)?;
     m.add_function(wrap_pyfunction!(sweep::py_rms_length, m)?)?;
     m.add_class::<empirical::PyEmpiricalConnection>()?;
+    m.add_class::<empirical::PyDiagnosis>()?;
     m.add_function(wrap_pyfunction!(logs::read_log, m)?)?;
     m.add_function(wrap_pyfunction!(logs::read_recording, m)?)?;
     m.add_function(wrap_pyfunction!(logs::write_log, m)?)?;

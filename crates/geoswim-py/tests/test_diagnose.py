@@ -47,6 +47,29 @@ def test_diagnose_finds_the_withheld_elongation_and_matches_the_cli(tmp_path: Pa
     )
     cli = json.loads(out.stdout)
     assert cli == d.to_dict()
+    # The report from Python is the CLI's, file for file and byte for byte.
+    written = d.write_report(tmp_path / "py")
+    cli_files = sorted(p.name for p in (tmp_path / "d").iterdir())
+    assert written == cli_files
+    assert {"diagnosis.json", "report.html", "velocity_0.csv", "velocity_0.png"} <= set(written)
+    for name in cli_files:
+        ours, theirs = (tmp_path / "py" / name).read_bytes(), (tmp_path / "d" / name).read_bytes()
+        assert ours == theirs, f"{name} differs between Python and the CLI"
+    html = (tmp_path / "py" / "report.html").read_text()
+    assert "elongation" in html and "<svg" in html
+
+
+def test_write_report_needs_a_computed_diagnosis_and_names_a_bad_directory(tmp_path: Path) -> None:
+    d = geoswim.diagnose(geoswim.System.preset("piecewise"), _logs(tmp_path))
+    blocker = tmp_path / "a-file"
+    blocker.write_text("not a directory")
+    with pytest.raises(OSError, match="a-file"):
+        d.write_report(blocker / "out")
+    hand_made = geoswim.Diagnosis(
+        effect="none", parameters={}, confidence=1.0, ranking=[], where={}, gap={}, report={}
+    )
+    with pytest.raises(ValueError, match="geoswim.diagnose"):
+        hand_made.write_report(tmp_path / "x")
 
 
 def test_diagnose_errors_are_mapped(tmp_path: Path) -> None:

@@ -1090,7 +1090,7 @@ fn held_out_index(report: &Value, file: &str) -> usize {
             logs.iter().position(|l| {
                 l["name"]
                     .as_str()
-                    .is_some_and(|n| crate::commands::diagnose::short_name(n) == file)
+                    .is_some_and(|n| geoswim_output::diagnosis::short_name(n) == file)
             })
         })
         .map_or(1, |i| i + 1)

@@ -336,12 +336,4 @@ pub fn write_optimize(dir: &Path, value: &Value, gait: &Gait) -> Result<()> {
     Ok(())
 }
 
-/// A gait file (`version = 1`, `[gait]` table) holding `gait`.
-pub fn gait_toml(gait: &Gait) -> Result<String> {
-    #[derive(serde::Serialize)]
-    struct GaitFile<'a> {
-        version: u32,
-        gait: &'a Gait,
-    }
-    toml::to_string(&GaitFile { version: 1, gait }).context("cannot write the gait as TOML")
-}
+pub use geoswim_output::gait_file::gait_toml;

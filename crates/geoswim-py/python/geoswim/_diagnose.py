@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import json
 import os
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Any, Dict, List, Optional, Sequence, Union
 
 from . import _geoswim
@@ -37,11 +37,28 @@ class Diagnosis:
     where: Dict[str, Any]
     gap: Dict[str, Any]
     report: Dict[str, Any]
+    _inner: Optional[_geoswim.Diagnosis] = field(default=None, repr=False, compare=False)
 
     def to_dict(self) -> Dict[str, Any]:
         """The whole report (the ``--json`` output of ``geoswim diagnose``)."""
         copy: Dict[str, Any] = json.loads(json.dumps(self.report))
         return copy
+
+    def write_report(self, directory: Union[str, "os.PathLike[str]"]) -> List[str]:
+        """Write what ``geoswim diagnose --out DIR`` writes into ``directory`` (created if
+        missing): ``diagnosis.json``, the self-contained ``report.html``, its figures as PNG
+        and SVG, ``velocity_N.csv``, the separating gaits and ``corrected_system.toml``.
+        The same Rust code writes both, so the files are the CLI's. Returns the names
+        written, sorted. Every file is written atomically.
+        """
+        if self._inner is None:
+            raise ValueError(
+                "write_report needs the Diagnosis returned by geoswim.diagnose "
+                "(this one was built by hand)"
+            )
+        path = os.fspath(directory)
+        self._inner.write_report(path)
+        return sorted(os.listdir(path))
 
 
 def diagnose(
@@ -69,7 +86,7 @@ def diagnose(
         items = [logs]
     else:
         items = list(logs)
-    text = _geoswim.diagnose(
+    inner = _geoswim.diagnose(
         system._inner,
         [_source(x) for x in items],
         rig=_rig_dict(rig),
@@ -78,7 +95,7 @@ def diagnose(
         seed=seed,
         lenient=lenient,
     )
-    report: Dict[str, Any] = json.loads(text)
+    report: Dict[str, Any] = json.loads(inner.json())
     return Diagnosis(
         effect=str(report["effect"]),
         parameters=dict(report["parameters"]),
@@ -87,4 +104,5 @@ def diagnose(
         where=dict(report["where"]),
         gap=dict(report["gap"]),
         report=report,
+        _inner=inner,
     )

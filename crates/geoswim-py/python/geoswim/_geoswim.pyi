@@ -251,6 +251,10 @@ def empirical(
     lenient: bool = False,
 ) -> tuple[EmpiricalConnection, list[dict[str, Any]]]: ...
 
+class Diagnosis:
+    def json(self) -> str: ...
+    def write_report(self, dir: str) -> None: ...
+
 def diagnose(
     system: System,
     sources: list[Union[str, dict[str, Any]]],
@@ -260,4 +264,4 @@ def diagnose(
     max_effects: int = 2,
     seed: int = 1,
     lenient: bool = False,
-) -> str: ...
+) -> Diagnosis: ...

@@ -32,7 +32,7 @@ fn triple(v: &Value) -> String {
 }
 
 /// The smallest and largest of the estimates without each log (`<name>_folds`).
-pub(crate) fn fold_range(v: &Value) -> Option<(f64, f64)> {
+pub fn fold_range(v: &Value) -> Option<(f64, f64)> {
     let xs: Vec<f64> = v.as_array()?.iter().filter_map(Value::as_f64).collect();
     let lo = xs.iter().copied().reduce(f64::min)?;
     let hi = xs.iter().copied().reduce(f64::max)?;
@@ -40,7 +40,7 @@ pub(crate) fn fold_range(v: &Value) -> Option<(f64, f64)> {
 }
 
 /// Keys that annotate a parameter (`b_ci95`, `b_folds`, `b_direct`, …) rather than name one.
-pub(crate) fn is_annotation(k: &str) -> bool {
+pub fn is_annotation(k: &str) -> bool {
     [
         "_ci95",
         "_folds",
@@ -334,7 +334,7 @@ figure{{margin:1.5em 0}}figcaption{{font-size:14px;color:#555}}svg{{max-width:10
         let _ = write!(
             h,
             "<tr><td>{}</td><td>{}</td><td>{}</td><td>{}</td></tr>",
-            esc(&crate::commands::diagnose::short_name(
+            esc(&crate::diagnosis::short_name(
                 l["name"].as_str().unwrap_or("")
             )),
             num(&l["frames"]),
@@ -458,7 +458,7 @@ figure{{margin:1.5em 0}}figcaption{{font-size:14px;color:#555}}svg{{max-width:10
             let _ = write!(
                 h,
                 "<tr><td>{}</td><td>{}</td><td>{}</td><td>{}</td></tr>",
-                esc(&crate::commands::diagnose::short_name(
+                esc(&crate::diagnosis::short_name(
                     r["path"].as_str().unwrap_or("")
                 )),
                 num(&r["frames_in_log"]),
