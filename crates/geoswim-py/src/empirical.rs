@@ -11,13 +11,13 @@ use std::path::PathBuf;
 use std::sync::Arc;
 
 use geoswim_core::BaseFrame;
+use geoswim_datadriven::Result as DataResult;
 use geoswim_datadriven::empirical::{
     EmpiricalConnection, EmpiricalSettings, Neighbourhood, NodeFit, Samples, Support, fit_empirical,
 };
 use geoswim_datadriven::markers::MarkerTrajectories;
 use geoswim_datadriven::rig::Rig;
 use geoswim_datadriven::trial::{Trial, TrialOptions, load_trial as dd_load_trial};
-use geoswim_datadriven::Result as DataResult;
 use numpy::ndarray::{Array1, Array2, Array3, Array4, Array5};
 use numpy::{
     AllowTypeChange, IntoPyArray, PyArray2, PyArrayLike2, PyReadonlyArray1, PyReadonlyArray2,

@@ -1,7 +1,7 @@
 //! Snapshot tests (insta) of what a user reads: every `--help` text, and the error
 //! messages of representative bad inputs, so that a change to either shows up in review.
 //!
-//! Snapshots live in `tests/snapshots/`. After an intended change of a help text or message:
+//! Snapshots live in `tests/it/snapshots/`. After an intended change of a help text or message:
 //! `INSTA_UPDATE=always cargo test -p geoswim-cli --test it snapshots`, review the `.snap`
 //! diffs (`git diff`), commit them. Under `CI=true` insta never writes snapshots: a
 //! missing or different one fails.

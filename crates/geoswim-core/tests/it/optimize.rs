@@ -321,7 +321,7 @@ fn purcell_optimum_is_first_order_optimal_and_beats_circles_and_ellipses() {
     let result = check_optimum(purcell(), &sizes, "purcell");
     let eff = result.efficiency[0];
     // Second method (docs/references.md): the returned gait through the lumped three-link
-    // model (A and M) by fixed-step RK4 and Simpson (tests/common.rs), conjugated into
+    // model (A and M) by fixed-step RK4 and Simpson (tests/it/common.rs), conjugated into
     // optimal coordinates by β(α₀): g_opt = β(α₀)⁻¹ g β(α₀) (docs/physics.md §4).
     let gait = &result.gait;
     let (g, cost) = common::rk4_period(
@@ -351,7 +351,7 @@ fn purcell_optimum_is_first_order_optimal_and_beats_circles_and_ellipses() {
         result.cost
     );
     // the sign: the default seed (a counter-clockwise circle about 0) moves Purcell in −x
-    // (DA_x(0) = −5/243 < 0, tests/headline.rs) and the optimiser keeps the seed's sense
+    // (DA_x(0) = −5/243 < 0, tests/it/headline.rs) and the optimiser keeps the seed's sense
     assert!(eff < 0.0 && result.sense < 0.0, "{eff}");
     assert!(eff > -0.12 && eff < -0.105, "{eff}");
 }
