@@ -51,7 +51,7 @@ def test_diagnose_finds_the_withheld_elongation_and_matches_the_cli(tmp_path: Pa
     written = d.write_report(tmp_path / "py")
     cli_files = sorted(p.name for p in (tmp_path / "d").iterdir())
     assert written == cli_files
-    assert {"diagnosis.json", "report.html", "velocity_0.csv", "velocity_0.png"} <= set(written)
+    assert {"diagnosis.json", "report.html", "velocity_1.csv", "velocity_1.png", "where_connection.svg"} <= set(written)
     for name in cli_files:
         ours, theirs = (tmp_path / "py" / name).read_bytes(), (tmp_path / "d" / name).read_bytes()
         assert ours == theirs, f"{name} differs between Python and the CLI"
