@@ -82,6 +82,7 @@ pub mod gait;
 pub mod grid;
 pub mod optimal;
 pub mod optimize;
+pub mod optimize_body;
 pub mod quadrature;
 pub mod reconstruction;
 pub mod se2;
@@ -101,11 +102,12 @@ pub use exact::ConnectionJet;
 pub use frame::BaseFrame;
 pub use gait::Gait;
 pub use grid::{ConnectionField, FieldContents, Parallelism, ShapeGrid};
-pub use optimal::OptimalCoordinates;
+pub use optimal::{OptimalCoordinates, optimal_coordinates_note};
 pub use optimize::{
     CostBudget, Direction, GaitOptimizer, HessianModel, Objective, OptimalGait, OptimizationStatus,
     OptimizeSettings, SurrogateEvaluation, optimize_gait,
 };
+pub use optimize_body::{BodyGaitOptimizer, BodyOptimalGait, optimize_gait_body};
 pub use quadrature::QuadratureSettings;
 pub use simulate::{
     ConnectionSource, GaitReport, ShapeField, Simulation, SimulationSettings, analyze_gait,

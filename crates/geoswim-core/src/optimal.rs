@@ -60,6 +60,19 @@ pub struct OptimalCoordinates {
     ccf_splines: std::sync::OnceLock<[Spline2; 3]>,
 }
 
+/// Why a shape space of `m` shape variables has no minimum-perturbation coordinates here (the
+/// text the CLI's and Python's m ≠ 2 results carry as `optimal_note`): the construction of this
+/// module (two Poisson-type problems on a rectangle of the plane) is implemented for m = 2
+/// only; for any other m every reported value is in the system's base frame.
+pub fn optimal_coordinates_note(m: usize) -> String {
+    format!(
+        "minimum-perturbation (optimal) coordinates are implemented for 2 shape variables; \
+         this system has {m}, so displacement, BVI, cost and efficiency are in the system's \
+         base frame and the optimal-coordinate values (displacement_optimal, bvi_optimal, \
+         cbvi) are null"
+    )
+}
+
 const GAUSS2: [f64; 2] = [0.211_324_865_405_187_1, 0.788_675_134_594_812_9];
 
 impl OptimalCoordinates {

@@ -278,6 +278,20 @@ fn one_pass(
     })
 }
 
+/// One period of `gait` on `source` with exactly `steps` fourth-order Magnus steps (split at
+/// the kink-plane crossings, as [`simulate_with`]), no step doubling: (g(1), BVI, cost). A
+/// smooth function of the gait's coefficients (fixed nodes), which the body-frame optimiser
+/// ([`crate::optimize_body`]) differentiates by differences.
+pub(crate) fn fixed_steps(
+    source: &dyn ConnectionSource,
+    gait: &Gait,
+    steps: usize,
+) -> Result<(Isometry2<f64>, Vector3<f64>, f64)> {
+    let crossings = crossing_times(gait, &source.kink_planes());
+    let p = one_pass(source, gait, steps.max(1), 1, &crossings)?;
+    Ok((p.pose, p.bvi, p.cost))
+}
+
 /// Simulates `gait` with the connection and metric of `source`.
 pub fn simulate_with(
     source: &dyn ConnectionSource,

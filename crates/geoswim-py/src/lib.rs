@@ -50,6 +50,7 @@ fn _geoswim(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<optimal::PyOptimalCoordinates>()?;
     m.add_function(wrap_pyfunction!(simulate::simulate, m)?)?;
     m.add_function(wrap_pyfunction!(optimize::optimize, m)?)?;
+    m.add_function(wrap_pyfunction!(optimize::optimize_body, m)?)?;
     m.add_function(wrap_pyfunction!(sweep::sweep, m)?)?;
     m.add_function(wrap_pyfunction!(sweep::sweep_config_default, m)?)?;
     m.add_function(wrap_pyfunction!(sweep::sweep_config_from_toml, m)?)?;

@@ -25,18 +25,59 @@ pub(crate) fn trajectory<'py>(py: Python<'py>, t: &[[f64; 4]]) -> Bound<'py, PyA
 /// Simulates `gait` on `system` (and in the optimal coordinates `coords` of
 /// the same system). Returns a dict of arrays (see `geoswim.SimulationResult`).
 #[pyfunction]
-#[pyo3(signature = (system, gait, coords, *, periods, tolerance, min_steps, max_steps, trajectory_samples))]
+#[pyo3(signature = (system, gait, coords=None, *, periods, tolerance, min_steps, max_steps, trajectory_samples))]
 pub fn simulate<'py>(
     py: Python<'py>,
     system: PyRef<'py, PySystem>,
     gait: PyRef<'py, PyGait>,
-    coords: PyRef<'py, PyOptimalCoordinates>,
+    coords: Option<PyRef<'py, PyOptimalCoordinates>>,
     periods: usize,
     tolerance: f64,
     min_steps: usize,
     max_steps: usize,
     trajectory_samples: usize,
 ) -> PyResult<Bound<'py, PyDict>> {
+    let Some(coords) = coords else {
+        // m ≠ 2 (or no coordinates wanted): the base frame only, optimal values None
+        if !(tolerance.is_finite() && tolerance > 0.0) {
+            return Err(PyValueError::new_err(format!(
+                "tolerance must be finite and > 0, got {tolerance}"
+            )));
+        }
+        let settings = SimulationSettings {
+            tolerance,
+            min_steps,
+            max_steps,
+            periods,
+            trajectory_samples,
+        };
+        let m = system.inner().n_shapes();
+        let system = system.inner().clone();
+        let gait = gait.inner().clone();
+        let r = interruptible(py, move || system.simulate(&gait, &settings))?;
+        let efficiency = if r.cost > 0.0 {
+            r.displacement / r.cost
+        } else {
+            nalgebra::Vector3::zeros()
+        };
+        let out = PyDict::new(py);
+        out.set_item("displacement", v3(py, &r.displacement))?;
+        out.set_item("displacement_optimal", py.None())?;
+        out.set_item("bvi", v3(py, &r.bvi))?;
+        out.set_item("bvi_optimal", py.None())?;
+        out.set_item("cbvi", py.None())?;
+        out.set_item("cost", r.cost)?;
+        out.set_item("cost_optimal", py.None())?;
+        out.set_item("efficiency", v3(py, &efficiency))?;
+        out.set_item("efficiency_frame", "body")?;
+        out.set_item("optimal_note", geoswim_core::optimal_coordinates_note(m))?;
+        out.set_item("trajectory", trajectory(py, &r.trajectory))?;
+        out.set_item("trajectory_optimal", py.None())?;
+        out.set_item("steps_per_period", r.steps_per_period)?;
+        out.set_item("error_estimate", r.error_estimate)?;
+        out.set_item("converged", r.converged)?;
+        return Ok(out);
+    };
     let coords = coords.shared();
     if coords.system().map(|s| s.spec()) != Some(system.inner().spec()) {
         return Err(PyValueError::new_err(format!(

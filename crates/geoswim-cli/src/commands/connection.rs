@@ -183,6 +183,7 @@ impl ConnectionCommand {
                     "base_frame",
                     "convention",
                     "ccf",
+                    "ccf_pairs",
                 ];
                 if let Value::Object(map) = &mut value {
                     map.retain(|k, _| keep.contains(&k.as_str()));
@@ -297,11 +298,22 @@ pub fn point_json(fields: &Fields, alpha: &[f64]) -> Result<Value> {
     } else {
         json!(ccf.iter().map(|v| vec![v.x, v.y, v.z]).collect::<Vec<_>>())
     };
+    // m ≠ 2: every pair's CCF named by its (1-based) shape variables
+    let ccf_pairs = (ccf.len() != 1).then(|| {
+        let pairs = crate::commands::connection_nd::pairs(alpha.len());
+        json!(
+            pairs
+                .iter()
+                .zip(&ccf)
+                .map(|(&(i, j), v)| json!({"pair": [i + 1, j + 1], "ccf": [v.x, v.y, v.z]}))
+                .collect::<Vec<_>>()
+        )
+    });
     let m = metric_m.nrows();
     let metric: Vec<Vec<f64>> = (0..m)
         .map(|r| (0..m).map(|c| metric_m[(r, c)]).collect())
         .collect();
-    Ok(json!({
+    let mut value = json!({
         "system": system.name(),
         "shape": alpha,
         "coords": fields.coords_name(),
@@ -315,7 +327,11 @@ pub fn point_json(fields: &Fields, alpha: &[f64]) -> Result<Value> {
         // on a kink plane of the elongation law: A, M and the CCF there are the
         // symmetric values (the mean of the one-sided limits; docs/physics.md §2)
         "kink": !geoswim_core::ccf::kinks_at(alpha, &system.kink_planes()).is_empty(),
-    }))
+    });
+    if let Some(pairs) = ccf_pairs {
+        value["ccf_pairs"] = pairs;
+    }
+    Ok(value)
 }
 
 /// Evaluates the N×N field of the system's body connection and writes its files.
@@ -346,10 +362,14 @@ pub fn write_field_of_with(
     let system = fields.system();
     let m = system.n_shapes();
     if m != 2 {
-        bail!(
-            "--grid writes 2-D fields; system '{}' has {m} shape variables",
-            system.name()
-        );
+        // an m-D grid in body coordinates (issue 18; commands/connection_nd.rs)
+        if stretch {
+            bail!(
+                "--stretch draws two shape variables; '{}' has {m}",
+                system.name()
+            );
+        }
+        return crate::commands::connection_nd::write_field_nd(system, n, ranges, dir, figures);
     }
     let grid = ShapeGrid::uniform_ranges(n, ranges)?;
     std::fs::create_dir_all(dir)

@@ -2,6 +2,7 @@
 
 pub mod animate;
 pub mod connection;
+pub mod connection_nd;
 pub mod convert;
 pub mod coords;
 pub mod demo;

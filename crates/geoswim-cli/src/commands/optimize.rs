@@ -82,41 +82,16 @@ pub struct OptimizeCommand {
 impl OptimizeCommand {
     /// Runs the command.
     pub fn run(&self) -> Result<()> {
-        let (model, coords) = self.model_and_coords()?;
-        let name = model.name();
-        let seed = match &self.seed {
-            Some(path) => Some(
-                crate::gait_args::GaitArgs {
-                    gait: path.clone(),
-                    radius: None,
-                    center: None,
-                    axes: None,
-                    tilt: None,
-                    coeffs: None,
-                    extent: None,
-                    lanes: 9,
-                    diagonal_axes: None,
-                    loops: 8,
-                }
-                .gait()?,
-            ),
-            None => None,
-        };
-        let objective: Objective = self.objective.parse()?;
-        if objective != Objective::Displacement
-            && (self.unconstrained || self.cost_budget.is_some())
-        {
-            bail!(
-                "--unconstrained and --cost-budget apply to --objective displacement only, \
-                 not to '{}'",
-                self.objective
-            );
+        if !crate::empirical_system::is_empirical(&self.system.system) && self.metric.is_none() {
+            let system = self.system.system()?;
+            if system.n_shapes() != 2 {
+                return self.run_body_frame(&system);
+            }
         }
-        let cost_budget = match (self.cost_budget, self.unconstrained) {
-            (Some(l), _) => CostBudget::Length(l),
-            (None, true) => CostBudget::Unconstrained,
-            (None, false) => CostBudget::Seed,
-        };
+        let (model, coords) = self.model_and_coords()?;
+        let seed = self.seed_gait()?;
+        let objective: Objective = self.objective.parse()?;
+        let cost_budget = self.cost_budget_of(objective)?;
         let compare = self
             .compare
             .iter()
@@ -150,6 +125,120 @@ impl OptimizeCommand {
             cost_budget,
             ..Default::default()
         };
+        self.run_optimal(model, coords, seed, settings, compare)
+    }
+
+    fn seed_gait(&self) -> Result<Option<Gait>> {
+        Ok(match &self.seed {
+            Some(path) => Some(
+                crate::gait_args::GaitArgs {
+                    gait: path.clone(),
+                    radius: None,
+                    center: None,
+                    axes: None,
+                    tilt: None,
+                    coeffs: None,
+                    extent: None,
+                    lanes: 9,
+                    diagonal_axes: None,
+                    loops: 8,
+                }
+                .gait()?,
+            ),
+            None => None,
+        })
+    }
+
+    fn cost_budget_of(&self, objective: Objective) -> Result<CostBudget> {
+        if objective != Objective::Displacement
+            && (self.unconstrained || self.cost_budget.is_some())
+        {
+            bail!(
+                "--unconstrained and --cost-budget apply to --objective displacement only, \
+                 not to '{}'",
+                self.objective
+            );
+        }
+        Ok(match (self.cost_budget, self.unconstrained) {
+            (Some(l), _) => CostBudget::Length(l),
+            (None, true) => CostBudget::Unconstrained,
+            (None, false) => CostBudget::Seed,
+        })
+    }
+
+    /// A system with m ≠ 2 shape variables: the base-frame optimiser
+    /// ([`geoswim_core::optimize_body`]) over the box `--coords-range` (default the system's
+    /// window); JSON [`optimize_body_json`]; `--out` writes optimize.json, gait.toml and the
+    /// gait's projections on the coordinate planes.
+    fn run_body_frame(&self, system: &System) -> Result<()> {
+        if !self.compare.is_empty() {
+            bail!(
+                "--compare draws gaits over the optimal-coordinate CCF, which needs 2 shape \
+                 variables; '{}' has {}",
+                system.name(),
+                system.n_shapes()
+            );
+        }
+        let seed = self.seed_gait()?;
+        let objective: Objective = self.objective.parse()?;
+        let direction: geoswim_core::Direction = self.direction.parse()?;
+        let cost_budget = self.cost_budget_of(objective)?;
+        let settings = OptimizeSettings {
+            order: self.order,
+            max_iterations: self.max_iterations,
+            cost_budget,
+            ..Default::default()
+        };
+        let ranges = self.coords.ranges(system)?;
+        let name = system.name();
+        let bar = crate::progress::bar(
+            1,
+            &format!("optimising {} gait of {name} (base frame)", self.direction),
+        );
+        let result = geoswim_core::optimize_gait_body(
+            system,
+            &ranges,
+            objective,
+            direction,
+            &settings,
+            seed.as_ref(),
+        )
+        .with_context(|| format!("optimising a gait of '{name}'"))?;
+        bar.finish_and_clear();
+        let value = optimize_body_json(system, &ranges, &result);
+        if self.json {
+            crate::print_json(&value)?;
+        } else {
+            let c = result.direction.index();
+            eprintln!(
+                "{name} ({} shape variables, base frame): {} ({} iterations), efficiency {} = {:.6}, displacement {} = {:.6}, cost = {:.6}",
+                system.n_shapes(),
+                result.status.name(),
+                result.iterations,
+                result.direction.name(),
+                result.efficiency[c],
+                result.direction.name(),
+                result.displacement[c],
+                result.cost
+            );
+        }
+        if let Some(dir) = &self.out {
+            write_optimize(dir, &value, &result.gait)?;
+            crate::commands::simulate::write_gait_projections(system, &result.gait, dir)?;
+            eprintln!("wrote {}", dir.display());
+        }
+        Ok(())
+    }
+
+    fn run_optimal(
+        &self,
+        model: Model,
+        coords: OptimalCoordinates,
+        seed: Option<Gait>,
+        settings: OptimizeSettings,
+        compare: Vec<(String, Gait)>,
+    ) -> Result<()> {
+        let name = model.name();
         let bar = crate::progress::bar(1, &format!("optimising {} gait of {name}", self.direction));
         let result = optimize_gait(
             &coords,
@@ -321,6 +410,48 @@ pub fn optimize_json_named(name: &str, coords: &OptimalCoordinates, result: &Opt
             "objective": result.surrogate.objective,
         },
         "coords": {"nodes": coords.nodes(), "domain": coords.domain()},
+    })
+}
+
+/// The JSON of `geoswim optimize` for m ≠ 2 shape variables (docs/interfaces.md §9): the keys
+/// of §4 where they apply, every value in the system's base frame (`"frame": "body"`);
+/// `displacement_optimal`, `surrogate` and `coords` are `null` and `optimal_note` says why.
+pub fn optimize_body_json(
+    system: &System,
+    ranges: &[(f64, f64)],
+    result: &geoswim_core::BodyOptimalGait,
+) -> Value {
+    let d = result.displacement;
+    let e = result.efficiency;
+    json!({
+        "system": system.name(),
+        "objective": result.objective.name(),
+        "direction": result.direction.name(),
+        "cost_budget": result.cost_budget,
+        "unconstrained": false,
+        "convention": "xi = -A alpha_dot",
+        "frame": "body",
+        "shape_variables": system.n_shapes(),
+        "gait": result.gait,
+        "displacement": [d.x, d.y, d.z],
+        "displacement_optimal": null,
+        "cost": result.cost,
+        "efficiency": {"x": e.x, "y": e.y, "theta": e.z},
+        "convergence": {
+            "status": result.status.name(),
+            "iterations": result.iterations,
+            "evaluations": result.evaluations,
+            "gradient_norm": result.gradient_norm,
+            "relative_gradient": result.relative_gradient,
+            "bound_active": result.bound_active,
+            "objective_history": result.history,
+        },
+        "fixed_steps": {"steps": result.steps, "objective": result.objective_fixed_steps},
+        "surrogate": null,
+        "optimal": null,
+        "optimal_note": geoswim_core::optimal_coordinates_note(system.n_shapes()),
+        "domain": ranges,
+        "coords": null,
     })
 }
 

@@ -89,12 +89,15 @@ impl SimulateCommand {
         }
         let system = self.system.system()?;
         let gait = self.gait.gait()?;
-        let coords = self.coords.build(&system)?;
         let settings = SimulationSettings {
             tolerance: self.tolerance,
             periods: self.periods,
             ..Default::default()
         };
+        if system.n_shapes() != 2 {
+            return self.run_body_frame(&system, &gait, &settings);
+        }
+        let coords = self.coords.build(&system)?;
         let report = analyze_gait(&system, &coords, &gait, &settings)
             .with_context(|| format!("simulating the gait on '{}'", system.name()))?;
         let mut value = report_json(&system.name(), &gait, &report);
@@ -120,6 +123,186 @@ impl SimulateCommand {
         }
         Ok(())
     }
+}
+
+/// The JSON object of docs/interfaces.md §3 for a shape space of m ≠ 2 dimensions: every value
+/// in the system's base frame; the keys of the optimal coordinates are `null` and
+/// `"optimal_note"` says why; `efficiency` is `displacement / cost` (`"efficiency_frame":
+/// "body"`).
+pub fn body_report_json(
+    system: &System,
+    gait: &geoswim_core::Gait,
+    body: &geoswim_core::Simulation,
+) -> Value {
+    let m = system.n_shapes();
+    let e = if body.cost > 0.0 {
+        body.displacement / body.cost
+    } else {
+        nalgebra::Vector3::zeros()
+    };
+    json!({
+        "system": system.name(),
+        "gait": gait,
+        "convention": "xi = -A alpha_dot",
+        "shape_variables": m,
+        "displacement": v3(&body.displacement),
+        "displacement_optimal": null,
+        "bvi": v3(&body.bvi),
+        "bvi_optimal": null,
+        "cbvi": null,
+        "cost": body.cost,
+        "efficiency": {"x": e.x, "y": e.y, "theta": e.z},
+        "efficiency_frame": "body",
+        "optimal": null,
+        "optimal_note": geoswim_core::optimal_coordinates_note(m),
+        "integration": {
+            "steps_per_period": body.steps_per_period,
+            "error_estimate": body.error_estimate,
+            "converged": body.converged,
+        },
+        "coords": null,
+    })
+}
+
+impl SimulateCommand {
+    /// A system with m ≠ 2 shape variables: the body frame only ([`body_report_json`]);
+    /// `--out` writes simulation.json, trajectory.csv (`t, x, y, theta, xi_x, xi_y,
+    /// xi_theta, alpha1 … alpham`), system.toml, the x–y trajectory and the gait's projection
+    /// on every coordinate plane (`gait_alpha<i><j>.png/svg`).
+    fn run_body_frame(
+        &self,
+        system: &System,
+        gait: &geoswim_core::Gait,
+        settings: &SimulationSettings,
+    ) -> Result<()> {
+        if self.stretch {
+            bail!(
+                "--stretch draws two shape variables; '{}' has {}",
+                system.name(),
+                system.n_shapes()
+            );
+        }
+        let body = system
+            .simulate(gait, settings)
+            .with_context(|| format!("simulating the gait on '{}'", system.name()))?;
+        let mut value = body_report_json(system, gait, &body);
+        value["periods"] = json!(self.periods);
+        if self.json {
+            crate::print_json(&value)?;
+        } else {
+            let d = &body.displacement;
+            eprintln!(
+                "{} ({} shape variables, base frame): displacement ({:.6}, {:.6}, {:.6}), cost {:.6}, efficiency x {:.6}",
+                system.name(),
+                system.n_shapes(),
+                d.x,
+                d.y,
+                d.z,
+                body.cost,
+                value["efficiency"]["x"].as_f64().unwrap_or(f64::NAN)
+            );
+        }
+        if let Some(dir) = &self.out {
+            write_body_simulation(system, gait, &body, &value, dir)?;
+            eprintln!("wrote {}", dir.display());
+        }
+        Ok(())
+    }
+}
+
+/// `simulate --out DIR` for m ≠ 2 ([`SimulateCommand`]'s body-frame run).
+pub fn write_body_simulation(
+    system: &System,
+    gait: &geoswim_core::Gait,
+    body: &geoswim_core::Simulation,
+    value: &Value,
+    dir: &std::path::Path,
+) -> Result<()> {
+    std::fs::create_dir_all(dir)
+        .with_context(|| format!("cannot create output directory {}", dir.display()))?;
+    write_atomic(
+        &dir.join("simulation.json"),
+        serde_json::to_string_pretty(value)?.as_bytes(),
+    )?;
+    let m = system.n_shapes();
+    let mut header: Vec<String> = ["t", "x", "y", "theta", "xi_x", "xi_y", "xi_theta"]
+        .iter()
+        .map(|s| s.to_string())
+        .collect();
+    header.extend((1..=m).map(|i| format!("alpha{i}")));
+    let mut csv = csv::Writer::from_writer(Vec::new());
+    csv.write_record(&header)?;
+    for b in &body.trajectory {
+        let xi = body_velocity(system, gait, b[0])?;
+        let (alpha, _) = gait.sample(b[0]);
+        let row: Vec<f64> = [b[0], b[1], b[2], b[3], xi[0], xi[1], xi[2]]
+            .into_iter()
+            .chain(alpha)
+            .collect();
+        csv.write_record(row.iter().map(|v| format!("{v:.17e}")))?;
+    }
+    write_atomic(
+        &dir.join("trajectory.csv"),
+        &csv.into_inner().context("cannot finish the CSV table")?,
+    )?;
+    write_atomic(&dir.join("system.toml"), system.spec().to_toml().as_bytes())?;
+    let name = system.name();
+    let trajectory = plot::LinePlot {
+        series: vec![plot::Series {
+            points: body.trajectory.iter().map(|p| [p[1], p[2]]).collect(),
+            label: "base frame".into(),
+            markers: false,
+        }],
+        title: format!("{name}: body-frame position over the gait"),
+        x_label: "x (body lengths)".into(),
+        y_label: "y (body lengths)".into(),
+        equal_aspect: true,
+    };
+    for ext in ["png", "svg"] {
+        plot::line_plot(&trajectory, &dir.join(format!("trajectory.{ext}")))?;
+    }
+    write_gait_projections(system, gait, dir)?;
+    Ok(())
+}
+
+/// The gait's projection on every coordinate plane (αᵢ, αⱼ), i < j, as
+/// `gait_alpha<i><j>.png/svg` (1-based indices).
+pub fn write_gait_projections(
+    system: &System,
+    gait: &geoswim_core::Gait,
+    dir: &std::path::Path,
+) -> Result<()> {
+    let m = system.n_shapes();
+    let unit = if plot::joint_angles(system) {
+        "rad"
+    } else {
+        "rad / body length"
+    };
+    let samples: Vec<Vec<f64>> = (0..=400).map(|k| gait.sample(k as f64 / 400.0).0).collect();
+    for i in 0..m {
+        for j in i + 1..m {
+            let p = plot::LinePlot {
+                series: vec![plot::Series {
+                    points: samples.iter().map(|a| [a[i], a[j]]).collect(),
+                    label: "gait".into(),
+                    markers: false,
+                }],
+                title: format!(
+                    "{}: the gait projected on (α{}, α{})",
+                    system.name(),
+                    i + 1,
+                    j + 1
+                ),
+                x_label: format!("α{} ({unit})", i + 1),
+                y_label: format!("α{} ({unit})", j + 1),
+                equal_aspect: true,
+            };
+            for ext in ["png", "svg"] {
+                plot::line_plot(&p, &dir.join(format!("gait_alpha{}{}.{ext}", i + 1, j + 1)))?;
+            }
+        }
+    }
+    Ok(())
 }
 
 impl SimulateCommand {

@@ -56,7 +56,7 @@ from ._logs import (
     write_log,
 )
 from ._optimal import OptimalCoordinates, OptimalCoordinatesGrid
-from ._optimize import DIRECTIONS, OBJECTIVES, OptimalGaitResult, optimize
+from ._optimize import DIRECTIONS, OBJECTIVES, BodyOptimalGaitResult, OptimalGaitResult, optimize
 from ._results import Efficiency
 from ._simulate import SimulationResult, simulate
 from ._sweep import SweepConfig, SweepOptimum, SweepRow, SweepTable, rms_length, sweep
@@ -68,6 +68,7 @@ __all__ = [
     "OBJECTIVES",
     "PRESETS",
     "Actuator",
+    "BodyOptimalGaitResult",
     "ConfigError",
     "ConnectionGrid",
     "DataError",

@@ -143,7 +143,7 @@ class OptimalCoordinates:
 def simulate(
     system: System,
     gait: Gait,
-    coords: OptimalCoordinates,
+    coords: Optional[OptimalCoordinates] = None,
     *,
     periods: int,
     tolerance: float,
@@ -167,6 +167,22 @@ def optimize(
     hessian: Optional[str] = None,
     cost_budget: Optional[float] = None,
     unconstrained: bool = False,
+    simulation_tolerance: Optional[float] = None,
+) -> dict[str, Any]: ...
+def optimize_body(
+    system: System,
+    objective: str,
+    direction: str,
+    *,
+    seed: Optional[Gait] = None,
+    range: Optional[list[tuple[float, float]]] = None,
+    order: Optional[int] = None,
+    max_iterations: Optional[int] = None,
+    gradient_tolerance: Optional[float] = None,
+    initial_radius: Optional[float] = None,
+    panels: Optional[int] = None,
+    amplitude_fraction: Optional[float] = None,
+    cost_budget: Optional[float] = None,
     simulation_tolerance: Optional[float] = None,
 ) -> dict[str, Any]: ...
 def sweep(config: dict[str, Any]) -> list[dict[str, Any]]: ...

@@ -4,15 +4,15 @@ from __future__ import annotations
 
 import operator
 from dataclasses import dataclass
-from typing import Any, Dict, Optional
+from typing import Any, Dict, Optional, Tuple, Union
 
 from . import _geoswim
 from ._gait import Gait
 from ._optimal import OptimalCoordinates, _coords_for
 from ._results import Efficiency, _floats, _pairs
-from ._system import FloatArray, RangeLike, System
+from ._system import FloatArray, RangeLike, System, _as_ranges
 
-__all__ = ["OBJECTIVES", "DIRECTIONS", "OptimalGaitResult", "optimize"]
+__all__ = ["OBJECTIVES", "DIRECTIONS", "BodyOptimalGaitResult", "OptimalGaitResult", "optimize"]
 
 OBJECTIVES = ("efficiency", "displacement")
 """Objectives :func:`optimize` knows."""
@@ -109,6 +109,162 @@ class OptimalGaitResult:
         }
 
 
+@dataclass(frozen=True, eq=False)
+class BodyOptimalGaitResult:
+    """What :func:`optimize` found for a system of m != 2 shape variables (docs/interfaces.md §9):
+    the gait maximising the exact net displacement of one period in the system's base frame
+    (``efficiency``: per unit metric cost; ``displacement``: at the seed's cost or
+    ``cost_budget``), quasi-Newton steps on a fixed-step objective with difference gradients.
+
+    Attributes:
+        system, objective, direction, gait, cost, efficiency, status, iterations,
+        evaluations, gradient_norm, history, sense, cost_budget: as :class:`OptimalGaitResult`,
+            but in the base frame.
+        displacement: (3,) exact net displacement in the base frame (simulated).
+        relative_gradient: ``|grad J| * W / |J|``, the quantity of the convergence test.
+        bound_active: whether the amplitude bound holds with equality at the end.
+        steps, objective_fixed_steps: the optimiser's fixed Magnus steps and its J there.
+        trajectory: (n, 4) (t, x, y, theta) of the final simulation.
+        domain: the box the gait was kept in, one (lo, hi) per shape variable.
+        shape_variables: m.
+        optimal_note: why no optimal-coordinate values are reported.
+    """
+
+    system: str
+    objective: str
+    direction: str
+    gait: Gait
+    displacement: FloatArray
+    cost: float
+    efficiency: Efficiency
+    status: str
+    iterations: int
+    evaluations: int
+    gradient_norm: float
+    relative_gradient: float
+    bound_active: bool
+    history: FloatArray
+    sense: float
+    cost_budget: Optional[float]
+    steps: int
+    objective_fixed_steps: float
+    trajectory: FloatArray
+    domain: Tuple[Tuple[float, float], ...]
+    shape_variables: int
+    optimal_note: str
+    frame: str = "body"
+
+    @property
+    def converged(self) -> bool:
+        """Whether the optimiser reached a first-order optimum."""
+        return self.status == "converged"
+
+    @property
+    def objective_value(self) -> float:
+        """The exact objective: ``efficiency[direction]`` or ``displacement[direction]``."""
+        if self.objective == "efficiency":
+            return self.efficiency[self.direction]
+        return float(self.displacement[DIRECTIONS.index(self.direction)])
+
+    def to_dict(self) -> Dict[str, Any]:
+        """The JSON object of ``geoswim optimize --json`` for m != 2 (same keys, same numbers)."""
+        return {
+            "system": self.system,
+            "objective": self.objective,
+            "direction": self.direction,
+            "cost_budget": self.cost_budget,
+            "unconstrained": False,
+            "convention": "xi = -A alpha_dot",
+            "frame": "body",
+            "shape_variables": self.shape_variables,
+            "gait": self.gait.to_dict(),
+            "displacement": _floats(self.displacement),
+            "displacement_optimal": None,
+            "cost": self.cost,
+            "efficiency": self.efficiency.to_dict(),
+            "convergence": {
+                "status": self.status,
+                "iterations": self.iterations,
+                "evaluations": self.evaluations,
+                "gradient_norm": self.gradient_norm,
+                "relative_gradient": self.relative_gradient,
+                "bound_active": self.bound_active,
+                "objective_history": _floats(self.history),
+            },
+            "fixed_steps": {"steps": self.steps, "objective": self.objective_fixed_steps},
+            "surrogate": None,
+            "optimal": None,
+            "optimal_note": self.optimal_note,
+            "domain": _pairs(self.domain),
+            "coords": None,
+        }
+
+
+def _optimize_body(
+    system: System,
+    objective: str,
+    direction: str,
+    seed: Optional[Gait],
+    order: int,
+    max_iterations: int,
+    coords_range: Optional[RangeLike],
+    gradient_tolerance: Optional[float],
+    initial_radius: Optional[float],
+    panels: Optional[int],
+    amplitude_fraction: Optional[float],
+    cost_budget: Optional[float],
+    simulation_tolerance: Optional[float],
+) -> BodyOptimalGaitResult:
+    m = system.n_shapes
+    given = _as_ranges(coords_range, m)
+    box = [(float(a), float(b)) for a, b in system.default_range] if given is None else given
+    r = _geoswim.optimize_body(
+        system._inner,
+        str(objective),
+        str(direction),
+        seed=None if seed is None else seed._inner,
+        range=box,
+        order=operator.index(order),
+        max_iterations=operator.index(max_iterations),
+        gradient_tolerance=gradient_tolerance,
+        initial_radius=initial_radius,
+        panels=None if panels is None else operator.index(panels),
+        amplitude_fraction=amplitude_fraction,
+        cost_budget=cost_budget,
+        simulation_tolerance=simulation_tolerance,
+    )
+    note = (
+        "minimum-perturbation (optimal) coordinates are implemented for 2 shape variables; "
+        f"this system has {m}, so displacement, BVI, cost and efficiency are in the system's "
+        "base frame and the optimal-coordinate values (displacement_optimal, bvi_optimal, "
+        "cbvi) are null"
+    )
+    return BodyOptimalGaitResult(
+        system=system.name,
+        objective=str(r["objective"]),
+        direction=str(r["direction"]),
+        gait=Gait._from_native(r["gait"]),
+        displacement=r["displacement"],
+        cost=float(r["cost"]),
+        efficiency=Efficiency._from_array(r["efficiency"]),
+        status=str(r["status"]),
+        iterations=int(r["iterations"]),
+        evaluations=int(r["evaluations"]),
+        gradient_norm=float(r["gradient_norm"]),
+        relative_gradient=float(r["relative_gradient"]),
+        bound_active=bool(r["bound_active"]),
+        history=r["history"],
+        sense=float(r["sense"]),
+        cost_budget=None if r["cost_budget"] is None else float(r["cost_budget"]),
+        steps=int(r["steps"]),
+        objective_fixed_steps=float(r["objective_fixed_steps"]),
+        trajectory=r["trajectory"],
+        domain=tuple(box),
+        shape_variables=m,
+        optimal_note=note,
+    )
+
+
 def optimize(
     system: System,
     objective: str = "efficiency",
@@ -129,8 +285,14 @@ def optimize(
     cost_budget: Optional[float] = None,
     unconstrained: bool = False,
     simulation_tolerance: Optional[float] = None,
-) -> OptimalGaitResult:
+) -> Union[OptimalGaitResult, BodyOptimalGaitResult]:
     """Optimise a gait over its Fourier coefficients, in optimal coordinates.
+
+    For a system of m != 2 shape variables (e.g. a four-link chain) the optimiser works in
+    the system's base frame instead, on the exact net displacement of one period, and returns
+    a :class:`BodyOptimalGaitResult` (the box is ``coords_range`` for every shape variable,
+    default the system's window; ``coords``, ``coords_nodes``, ``hessian``, ``min_radius`` and
+    ``unconstrained=True`` do not apply: the last and a given ``coords`` raise ValueError).
 
     Maximises ``J = D_dir / C`` (``efficiency``) or ``J = D_dir`` subject to
     ``C <= cost_budget`` (``displacement``; default budget: the seed's cost;
@@ -172,6 +334,17 @@ def optimize(
         raise TypeError(f"system must be a geoswim.System, got {type(system).__name__}")
     if seed is not None and not isinstance(seed, Gait):
         raise TypeError(f"seed must be a geoswim.Gait or None, got {type(seed).__name__}")
+    if system.n_shapes != 2:
+        if coords is not None or unconstrained:
+            raise ValueError(
+                "optimal coordinates and the unconstrained problem are implemented for 2 shape "
+                f"variables; '{system.name}' has {system.n_shapes}"
+            )
+        return _optimize_body(
+            system, objective, direction, seed, order, max_iterations, coords_range,
+            gradient_tolerance, initial_radius, panels, amplitude_fraction, cost_budget,
+            simulation_tolerance,
+        )
     oc = _coords_for(system, coords, coords_nodes, coords_range)
     r = _geoswim.optimize(
         oc._inner,

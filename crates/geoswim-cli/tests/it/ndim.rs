@@ -1,0 +1,409 @@
+//! Shape spaces of more than two dimensions from the command line (issue 18): the four-link
+//! chain (3 shape variables) of examples/systems/ through every command, against the
+//! independent lumped-link model of geoswim-core's tests (the same file, included).
+use crate::common;
+
+use std::path::{Path, PathBuf};
+
+use common::{geoswim, json, ok, stderr};
+
+#[path = "../../../geoswim-core/tests/it/lumped_chain.rs"]
+mod lumped_chain;
+
+fn example(name: &str) -> String {
+    Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("../../examples/systems")
+        .join(name)
+        .to_string_lossy()
+        .into_owned()
+}
+
+fn temp_dir(name: &str) -> PathBuf {
+    common::fresh_dir("geoswim-cli-ndim", name, false)
+}
+
+fn vec3(v: &serde_json::Value) -> [f64; 3] {
+    [0, 1, 2].map(|i| v[i].as_f64().expect("number"))
+}
+
+/// The gait of examples/systems/four_link_gait.toml.
+fn four_link_path(t: f64) -> (Vec<f64>, Vec<f64>) {
+    lumped_chain::fourier_path(
+        &[0.0, 0.0, 0.0],
+        &[vec![0.8, 0.0], vec![0.0, 0.1], vec![-0.8, 0.0]],
+        &[vec![0.0, 0.1], vec![0.8, 0.0], vec![0.0, 0.0]],
+        t,
+    )
+}
+
+/// Issue 18's "done when", from the CLI: `simulate` of the four-link chain on a 3-D Fourier
+/// gait file agrees with the lumped links integrated by RK4 to 1e-6, in the base frame, and the
+/// JSON says that the optimal-coordinate values are not defined here.
+#[test]
+fn simulate_four_link_chain_matches_the_lumped_model() {
+    let dir = temp_dir("simulate");
+    let d = dir.to_string_lossy().into_owned();
+    let o = geoswim(&[
+        "simulate",
+        "--system",
+        &example("four_link.toml"),
+        "--gait",
+        &example("four_link_gait.toml"),
+        "--json",
+        "--out",
+        &d,
+    ]);
+    let v = json(&o);
+    let (g, cost) = lumped_chain::lumped_chain_rk4(&four_link_path, 2.0, 2000);
+    let disp = vec3(&v["displacement"]);
+    eprintln!(
+        "CLI {disp:?} cost {}; lumped + RK4 {g:?} cost {cost}",
+        v["cost"]
+    );
+    for i in 0..3 {
+        assert!(
+            (disp[i] - g[i]).abs() < 1e-6,
+            "component {i}: {} vs {}",
+            disp[i],
+            g[i]
+        );
+    }
+    let c = v["cost"].as_f64().expect("cost");
+    assert!((c - cost).abs() < 1e-6 * cost);
+    assert_eq!(v["shape_variables"], 3);
+    assert!(
+        v["displacement_optimal"].is_null() && v["cbvi"].is_null() && v["bvi_optimal"].is_null()
+    );
+    assert!(v["optimal"].is_null() && v["coords"].is_null());
+    assert_eq!(v["efficiency_frame"], "body");
+    let note = v["optimal_note"].as_str().expect("note");
+    assert!(
+        note.contains("2 shape variables") && note.contains("has 3"),
+        "{note}"
+    );
+    let ex = v["efficiency"]["x"].as_f64().expect("efficiency");
+    assert!((ex - disp[0] / c).abs() < 1e-15);
+    assert_eq!(v["integration"]["converged"], true);
+    // files
+    let csv = std::fs::read_to_string(dir.join("trajectory.csv")).expect("trajectory.csv");
+    assert!(
+        csv.starts_with("t,x,y,theta,xi_x,xi_y,xi_theta,alpha1,alpha2,alpha3\n"),
+        "{}",
+        &csv[..80]
+    );
+    assert_eq!(csv.lines().count(), 1 + 101);
+    for f in [
+        "simulation.json",
+        "system.toml",
+        "trajectory.png",
+        "gait_alpha12.png",
+        "gait_alpha13.svg",
+        "gait_alpha23.png",
+    ] {
+        assert!(dir.join(f).is_file(), "{f}");
+    }
+    // --stretch is 2-D only, and says so
+    let o = geoswim(&[
+        "simulate",
+        "--system",
+        &example("four_link.toml"),
+        "--gait",
+        &example("four_link_gait.toml"),
+        "--out",
+        &d,
+        "--stretch",
+    ]);
+    assert_eq!(o.status.code(), Some(1));
+    assert!(stderr(&o).contains("has 3"), "{}", stderr(&o));
+}
+
+/// The m = 2 contract is unchanged: no m-D keys in the JSON of a two-variable system.
+#[test]
+fn two_dimensional_simulate_json_is_unchanged() {
+    let v = json(&geoswim(&[
+        "simulate", "--system", "purcell", "--gait", "circle", "--radius", "1", "--json",
+    ]));
+    for key in [
+        "optimal_note",
+        "efficiency_frame",
+        "shape_variables",
+        "optimal",
+    ] {
+        assert!(v.get(key).is_none(), "{key}");
+    }
+    assert!(v["displacement_optimal"].is_array() && v["coords"]["nodes"] == 31);
+}
+
+/// `optimize` for m = 3: the base-frame optimiser beats its seed, converges, says which frame
+/// it used, and its gait file simulates to the reported displacement; the motion is the lumped
+/// model's.
+#[test]
+fn optimize_four_link_chain_in_the_base_frame() {
+    let dir = temp_dir("optimize");
+    let d = dir.to_string_lossy().into_owned();
+    let v = json(&geoswim(&[
+        "optimize",
+        "--system",
+        &example("four_link.toml"),
+        "--coords-range=-1.5,1.5",
+        "--order",
+        "1",
+        "--json",
+        "--out",
+        &d,
+    ]));
+    assert_eq!(v["frame"], "body");
+    assert_eq!(v["shape_variables"], 3);
+    assert!(v["displacement_optimal"].is_null() && v["surrogate"].is_null());
+    assert_eq!(v["convergence"]["status"], "converged", "{v}");
+    let history = v["convergence"]["objective_history"]
+        .as_array()
+        .expect("history");
+    let (first, last) = (
+        history[0].as_f64().expect("J"),
+        history.last().expect("J").as_f64().expect("J"),
+    );
+    let e = v["efficiency"]["x"].as_f64().expect("efficiency");
+    assert!(
+        e > first + 1e-3 && (e - last).abs() < 1e-6 * e,
+        "{first} → {last}, exact {e}"
+    );
+    for f in [
+        "optimize.json",
+        "gait.toml",
+        "gait_alpha12.png",
+        "gait_alpha23.svg",
+    ] {
+        assert!(dir.join(f).is_file(), "{f}");
+    }
+    let gait = dir.join("gait.toml").to_string_lossy().into_owned();
+    let s = json(&geoswim(&[
+        "simulate",
+        "--system",
+        &example("four_link.toml"),
+        "--gait",
+        &gait,
+        "--json",
+    ]));
+    let (a, b) = (vec3(&v["displacement"]), vec3(&s["displacement"]));
+    for i in 0..3 {
+        assert!(
+            (a[i] - b[i]).abs() < 1e-8,
+            "component {i}: {} vs {}",
+            a[i],
+            b[i]
+        );
+    }
+    // the optimum against the lumped model
+    let g = &v["gait"];
+    let coeffs = |key: &str| -> Vec<Vec<f64>> {
+        g[key]
+            .as_array()
+            .expect("coefficients")
+            .iter()
+            .map(|r| {
+                r.as_array()
+                    .expect("row")
+                    .iter()
+                    .map(|x| x.as_f64().expect("x"))
+                    .collect()
+            })
+            .collect()
+    };
+    let mean: Vec<f64> = g["mean"]
+        .as_array()
+        .expect("mean")
+        .iter()
+        .map(|x| x.as_f64().expect("x"))
+        .collect();
+    let (cos, sin) = (coeffs("cos"), coeffs("sin"));
+    let (lumped, _) = lumped_chain::lumped_chain_rk4(
+        &|t| lumped_chain::fourier_path(&mean, &cos, &sin, t),
+        2.0,
+        2000,
+    );
+    for i in 0..3 {
+        assert!((a[i] - lumped[i]).abs() < 1e-6, "component {i}");
+    }
+    // what is 2-D only says so
+    let o = geoswim(&[
+        "optimize",
+        "--system",
+        &example("four_link.toml"),
+        "--objective",
+        "displacement",
+        "--unconstrained",
+    ]);
+    assert_eq!(o.status.code(), Some(1));
+    assert!(stderr(&o).contains("has 3"), "{}", stderr(&o));
+}
+
+/// `connection --at` and `ccf --at` for m = 3: A is 3 × 3, M 3 × 3, and the CCF has one twist
+/// per pair, named; A is the lumped model's.
+#[test]
+fn connection_and_ccf_at_a_point_name_every_pair() {
+    let v = json(&geoswim(&[
+        "connection",
+        "--system",
+        &example("four_link.toml"),
+        "--at=0.3,-0.2,0.5",
+        "--json",
+    ]));
+    let (a, m) = lumped_chain::lumped_chain_a_and_m(&[0.3, -0.2, 0.5], 2.0);
+    for r in 0..3 {
+        for c in 0..3 {
+            let x = v["local_connection"][r][c].as_f64().expect("A");
+            assert!((x - a[(r, c)]).abs() < 1e-12, "A[{r}][{c}]");
+            let y = v["metric"][r][c].as_f64().expect("M");
+            assert!((y - m[(r, c)]).abs() < 1e-12, "M[{r}][{c}]");
+        }
+    }
+    let c = json(&geoswim(&[
+        "ccf",
+        "--system",
+        &example("four_link.toml"),
+        "--at=0.3,-0.2,0.5",
+        "--json",
+    ]));
+    let pairs = c["ccf_pairs"].as_array().expect("pairs");
+    assert_eq!(pairs.len(), 3);
+    for (k, p) in [[1, 2], [1, 3], [2, 3]].iter().enumerate() {
+        assert_eq!(pairs[k]["pair"], serde_json::json!(p));
+        assert_eq!(pairs[k]["ccf"], c["ccf"][k]);
+        assert_eq!(pairs[k]["ccf"], v["ccf_pairs"][k]["ccf"]);
+    }
+    // optimal coordinates are 2-D only, and the error says so
+    let o = geoswim(&[
+        "connection",
+        "--system",
+        &example("four_link.toml"),
+        "--at=0.3,-0.2,0.5",
+        "--coords",
+        "optimal",
+        "--json",
+    ]);
+    assert_eq!(o.status.code(), Some(1));
+    let e = stderr(&o);
+    assert!(
+        e.contains("2 shape variables") && e.contains("has 3"),
+        "{e}"
+    );
+}
+
+/// `connection --grid N` for m = 3: the N³ grid (NPZ arrays of the documented shapes, CSV, JSON)
+/// and the CCF slice figures per pair; its values are the point evaluation's.
+#[test]
+fn connection_grid_of_three_shape_variables() {
+    let dir = temp_dir("grid");
+    let d = dir.to_string_lossy().into_owned();
+    let v = json(&geoswim(&[
+        "connection",
+        "--system",
+        &example("four_link.toml"),
+        "--grid",
+        "5",
+        "--range=-1,1",
+        "--plots",
+        "png",
+        "--json",
+        "--out",
+        &d,
+    ]));
+    assert_eq!(v["shape_variables"], 3);
+    assert_eq!(v["grid"]["points"], 125);
+    assert_eq!(v["arrays"]["A"], serde_json::json!([5, 5, 5, 3, 3]));
+    assert_eq!(v["arrays"]["ccf"], serde_json::json!([5, 5, 5, 3, 3]));
+    assert_eq!(v["ccf_pairs"], serde_json::json!([[1, 2], [1, 3], [2, 3]]));
+    for f in [
+        "connection.npz",
+        "connection.csv",
+        "connection.json",
+        "system.toml",
+        "ccf_x_12.png",
+        "ccf_theta_23.png",
+    ] {
+        assert!(dir.join(f).is_file(), "{f}");
+    }
+    // a row of the CSV against `connection --at` at its point (C order: point 1·25 + 3·5 + 2)
+    let csv = std::fs::read_to_string(dir.join("connection.csv")).expect("csv");
+    let header: Vec<&str> = csv.lines().next().expect("header").split(',').collect();
+    assert_eq!(header.len(), 3 + 9 + 9 + 9);
+    assert_eq!(header[3], "A_x1");
+    assert_eq!(header[21], "ccf_x_12");
+    let row: Vec<f64> = csv
+        .lines()
+        .nth(1 + 25 + 3 * 5 + 2)
+        .expect("row")
+        .split(',')
+        .map(|x| x.parse().expect("number"))
+        .collect();
+    assert_eq!(&row[..3], &[-0.5, 0.5, 0.0]);
+    let p = json(&geoswim(&[
+        "connection",
+        "--system",
+        &example("four_link.toml"),
+        "--at=-0.5,0.5,0",
+        "--json",
+    ]));
+    for r in 0..3 {
+        for c in 0..3 {
+            assert_eq!(
+                row[3 + 3 * r + c],
+                p["local_connection"][r][c].as_f64().expect("A")
+            );
+        }
+    }
+    for k in 0..3 {
+        for r in 0..3 {
+            assert_eq!(row[21 + 3 * k + r], p["ccf"][k][r].as_f64().expect("ccf"));
+        }
+    }
+}
+
+/// The other commands for m = 3: `animate` works (the backbone and its trace need no shape
+/// plane); `coords` and `shape-space` refuse with an error naming the dimension.
+#[test]
+fn other_commands_work_or_name_the_dimension() {
+    let dir = temp_dir("others");
+    std::fs::create_dir_all(&dir).expect("dir");
+    let gif = dir.join("swim.gif").to_string_lossy().into_owned();
+    ok(&geoswim(&[
+        "animate",
+        "--system",
+        &example("four_link.toml"),
+        "--gait",
+        &example("four_link_gait.toml"),
+        "--frames",
+        "6",
+        "--size",
+        "160,120",
+        "--out",
+        &gif,
+    ]));
+    assert!(Path::new(&gif).is_file());
+    let out = dir.join("c").to_string_lossy().into_owned();
+    for args in [
+        vec![
+            "coords",
+            "--system",
+            &example("four_link.toml"),
+            "--out",
+            &out,
+        ],
+        vec![
+            "shape-space",
+            "--system",
+            &example("four_link.toml"),
+            "--out",
+            &out,
+        ],
+    ] {
+        let o = geoswim(&args);
+        assert_eq!(o.status.code(), Some(1), "{args:?}");
+        let e = stderr(&o);
+        assert!(
+            e.contains("2 shape variables") && e.contains('3'),
+            "{args:?}: {e}"
+        );
+    }
+}
