@@ -49,13 +49,13 @@ def test_four_link_simulation_equals_cli(geoswim_cli: CliRunner, four_link: geos
 
 
 def test_four_link_optimises_in_the_base_frame(geoswim_cli: CliRunner, four_link: geoswim.System) -> None:
-    r = geoswim.optimize(four_link, "efficiency", "x", order=1, coords_range=(-1.5, 1.5))
+    r = geoswim.optimize(four_link, "efficiency", "x", order=1, coords_range=(-3.0, 3.0))
     assert isinstance(r, geoswim.BodyOptimalGaitResult)
     assert r.converged and r.frame == "body" and not r.bound_active
-    assert r.objective_value > float(r.history[0]) + 1e-3
+    assert abs(r.objective_value) > abs(float(r.history[0])) + 1e-3 and r.sense * r.objective_value > 0
     np.testing.assert_allclose(r.objective_value, r.objective_fixed_steps, rtol=1e-6)
     cli = geoswim_cli(
-        "optimize", "--system", str(FOUR_LINK), "--coords-range=-1.5,1.5", "--order", "1", "--json"
+        "optimize", "--system", str(FOUR_LINK), "--coords-range=-3,3", "--order", "1", "--json"
     )
     assert r.to_dict() == cli
     with pytest.raises(ValueError, match="has 3"):

@@ -145,7 +145,7 @@ fn optimize_four_link_chain_in_the_base_frame() {
         "optimize",
         "--system",
         &example("four_link.toml"),
-        "--coords-range=-1.5,1.5",
+        "--coords-range=-3,3",
         "--order",
         "1",
         "--json",
@@ -165,7 +165,7 @@ fn optimize_four_link_chain_in_the_base_frame() {
     );
     let e = v["efficiency"]["x"].as_f64().expect("efficiency");
     assert!(
-        e > first + 1e-3 && (e - last).abs() < 1e-6 * e,
+        e.abs() > first.abs() + 1e-3 && (e - last).abs() < 1e-6 * e.abs(),
         "{first} → {last}, exact {e}"
     );
     for f in [
