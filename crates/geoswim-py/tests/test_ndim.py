@@ -31,26 +31,28 @@ def gait() -> geoswim.Gait:
 
 def test_four_link_simulates_in_the_base_frame(four_link: geoswim.System) -> None:
     assert four_link.n_shapes == 3
-    r = geoswim.simulate(four_link, gait())
-    assert r.displacement.shape == (3,) and r.converged
-    assert r.displacement_optimal is None and r.cbvi is None and r.coords is None
-    assert r.efficiency_frame == "body" and r.shape_variables == 3
-    assert r.optimal_note is not None and "has 3" in r.optimal_note
+    r = geoswim.simulate_body(four_link, gait())
+    assert r.displacement.shape == (3,) and r.converged and r.shape_variables == 3
+    assert "has 3" in r.optimal_note
     assert math.isclose(r.efficiency["x"], float(r.displacement[0]) / r.cost, rel_tol=1e-15)
     d = r.to_dict()
-    assert d["displacement_optimal"] is None and d["optimal"] is None
-    with pytest.raises(ValueError, match="2 shape variables"):
-        geoswim.simulate(four_link, gait(), coords=geoswim.OptimalCoordinates(geoswim.System.preset("purcell"), nodes=5))
+    assert d["displacement_optimal"] is None and d["optimal"] is None and d["efficiency_frame"] == "body"
+    with pytest.raises(ValueError, match="simulate_body"):
+        geoswim.simulate(four_link, gait())
+    # for m = 2 the base-frame numbers are simulate's
+    purcell = geoswim.System.preset("purcell")
+    circle = geoswim.Gait.circle(radius=1.0, center=(0.0, 0.0))
+    both, body = geoswim.simulate(purcell, circle), geoswim.simulate_body(purcell, circle)
+    assert np.array_equal(both.displacement, body.displacement) and both.cost == body.cost
 
 
 def test_four_link_simulation_equals_cli(geoswim_cli: CliRunner, four_link: geoswim.System) -> None:
     cli = geoswim_cli("simulate", "--system", str(FOUR_LINK), "--gait", str(GAIT_FILE), "--json")
-    assert geoswim.simulate(four_link, gait()).to_dict() == cli
+    assert geoswim.simulate_body(four_link, gait()).to_dict() == cli
 
 
 def test_four_link_optimises_in_the_base_frame(geoswim_cli: CliRunner, four_link: geoswim.System) -> None:
-    r = geoswim.optimize(four_link, "efficiency", "x", order=1, coords_range=(-3.0, 3.0))
-    assert isinstance(r, geoswim.BodyOptimalGaitResult)
+    r = geoswim.optimize_body(four_link, "efficiency", "x", order=1, coords_range=(-3.0, 3.0))
     assert r.converged and r.frame == "body" and not r.bound_active
     assert abs(r.objective_value) > abs(float(r.history[0])) + 1e-3 and r.sense * r.objective_value > 0
     np.testing.assert_allclose(r.objective_value, r.objective_fixed_steps, rtol=1e-6)
@@ -58,5 +60,5 @@ def test_four_link_optimises_in_the_base_frame(geoswim_cli: CliRunner, four_link
         "optimize", "--system", str(FOUR_LINK), "--coords-range=-3,3", "--order", "1", "--json"
     )
     assert r.to_dict() == cli
-    with pytest.raises(ValueError, match="has 3"):
-        geoswim.optimize(four_link, "displacement", "x", unconstrained=True)
+    with pytest.raises(ValueError, match="optimize_body"):
+        geoswim.optimize(four_link, "efficiency", "x")

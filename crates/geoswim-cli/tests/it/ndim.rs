@@ -407,3 +407,43 @@ fn other_commands_work_or_name_the_dimension() {
         );
     }
 }
+
+/// The data path for m = 3: `synth` records the four-link chain (link-angle rig); the
+/// empirical connection and the diagnosis are two-dimensional and refuse it, naming the
+/// dimension.
+#[test]
+fn synth_records_three_shape_variables_and_the_data_path_names_the_dimension() {
+    let dir = temp_dir("data");
+    std::fs::create_dir_all(&dir).expect("dir");
+    let log = dir.join("four.mcap").to_string_lossy().into_owned();
+    ok(&geoswim(&[
+        "synth",
+        "--system",
+        &example("four_link.toml"),
+        "--gait",
+        &example("four_link_gait.toml"),
+        "--period",
+        "5",
+        "--periods",
+        "1",
+        "--out",
+        &log,
+    ]));
+    let out = dir.join("emp").to_string_lossy().into_owned();
+    let o = geoswim(&["empirical", "--data", &log, "--grid", "5", "--out", &out]);
+    assert_eq!(o.status.code(), Some(1));
+    let e = stderr(&o);
+    assert!(e.contains("2 shape variables") && e.contains("has 3"), "{e}");
+    let o = geoswim(&[
+        "diagnose",
+        "--system",
+        &example("four_link.toml"),
+        "--data",
+        &log,
+        "--out",
+        &out,
+    ]);
+    assert_eq!(o.status.code(), Some(1));
+    let e = stderr(&o);
+    assert!(e.contains("2 shape variables") && e.contains("has 3"), "{e}");
+}

@@ -56,9 +56,9 @@ from ._logs import (
     write_log,
 )
 from ._optimal import OptimalCoordinates, OptimalCoordinatesGrid
-from ._optimize import DIRECTIONS, OBJECTIVES, BodyOptimalGaitResult, OptimalGaitResult, optimize
+from ._optimize import DIRECTIONS, OBJECTIVES, BodyOptimalGaitResult, OptimalGaitResult, optimize, optimize_body
 from ._results import Efficiency
-from ._simulate import SimulationResult, simulate
+from ._simulate import BodySimulationResult, SimulationResult, simulate, simulate_body
 from ._sweep import SweepConfig, SweepOptimum, SweepRow, SweepTable, rms_length, sweep
 from ._synth import SynthResult, synth
 from ._system import ConnectionGrid, System
@@ -69,6 +69,7 @@ __all__ = [
     "PRESETS",
     "Actuator",
     "BodyOptimalGaitResult",
+    "BodySimulationResult",
     "ConfigError",
     "ConnectionGrid",
     "DataError",
@@ -104,10 +105,12 @@ __all__ = [
     "empirical",
     "load_trial",
     "optimize",
+    "optimize_body",
     "read_log",
     "read_recording",
     "rms_length",
     "simulate",
+    "simulate_body",
     "sweep",
     "synth",
     "write_log",

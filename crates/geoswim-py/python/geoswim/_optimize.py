@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import operator
 from dataclasses import dataclass
-from typing import Any, Dict, Optional, Tuple, Union
+from typing import Any, Dict, Optional, Tuple
 
 from . import _geoswim
 from ._gait import Gait
@@ -12,7 +12,7 @@ from ._optimal import OptimalCoordinates, _coords_for
 from ._results import Efficiency, _floats, _pairs
 from ._system import FloatArray, RangeLike, System, _as_ranges
 
-__all__ = ["OBJECTIVES", "DIRECTIONS", "BodyOptimalGaitResult", "OptimalGaitResult", "optimize"]
+__all__ = ["OBJECTIVES", "DIRECTIONS", "BodyOptimalGaitResult", "OptimalGaitResult", "optimize", "optimize_body"]
 
 OBJECTIVES = ("efficiency", "displacement")
 """Objectives :func:`optimize` knows."""
@@ -200,21 +200,38 @@ class BodyOptimalGaitResult:
         }
 
 
-def _optimize_body(
+def optimize_body(
     system: System,
-    objective: str,
-    direction: str,
-    seed: Optional[Gait],
-    order: int,
-    max_iterations: int,
-    coords_range: Optional[RangeLike],
-    gradient_tolerance: Optional[float],
-    initial_radius: Optional[float],
-    panels: Optional[int],
-    amplitude_fraction: Optional[float],
-    cost_budget: Optional[float],
-    simulation_tolerance: Optional[float],
+    objective: str = "efficiency",
+    direction: str = "x",
+    *,
+    seed: Optional[Gait] = None,
+    order: int = 4,
+    max_iterations: int = 200,
+    coords_range: Optional[RangeLike] = None,
+    gradient_tolerance: Optional[float] = None,
+    initial_radius: Optional[float] = None,
+    panels: Optional[int] = None,
+    amplitude_fraction: Optional[float] = None,
+    cost_budget: Optional[float] = None,
+    simulation_tolerance: Optional[float] = None,
 ) -> BodyOptimalGaitResult:
+    """Optimise a gait of a system with any number m >= 2 of shape variables in its base
+    frame: the exact net displacement of one period per unit cost (``efficiency``), or at the
+    seed's cost or ``cost_budget`` (``displacement``), over Fourier gaits of order ``order``
+    inside the box ``coords_range`` (one (lo, hi) for every shape variable, or one per
+    variable; default the system's window). Quasi-Newton steps on a fixed-step objective with
+    difference gradients (docs/physics.md §8.2). For m != 2 its
+    :meth:`BodyOptimalGaitResult.to_dict` is the JSON of ``geoswim optimize``.
+
+    Raises:
+        ConfigError: m = 1, unknown objective or direction, an invalid setting, or a seed
+            outside the box.
+    """
+    if not isinstance(system, System):
+        raise TypeError(f"system must be a geoswim.System, got {type(system).__name__}")
+    if seed is not None and not isinstance(seed, Gait):
+        raise TypeError(f"seed must be a geoswim.Gait or None, got {type(seed).__name__}")
     m = system.n_shapes
     given = _as_ranges(coords_range, m)
     box = [(float(a), float(b)) for a, b in system.default_range] if given is None else given
@@ -285,14 +302,11 @@ def optimize(
     cost_budget: Optional[float] = None,
     unconstrained: bool = False,
     simulation_tolerance: Optional[float] = None,
-) -> Union[OptimalGaitResult, BodyOptimalGaitResult]:
+) -> OptimalGaitResult:
     """Optimise a gait over its Fourier coefficients, in optimal coordinates.
 
-    For a system of m != 2 shape variables (e.g. a four-link chain) the optimiser works in
-    the system's base frame instead, on the exact net displacement of one period, and returns
-    a :class:`BodyOptimalGaitResult` (the box is ``coords_range`` for every shape variable,
-    default the system's window; ``coords``, ``coords_nodes``, ``hessian``, ``min_radius`` and
-    ``unconstrained=True`` do not apply: the last and a given ``coords`` raise ValueError).
+    Two shape variables; for any other number (e.g. a four-link chain) use
+    :func:`optimize_body`, which works in the system's base frame.
 
     Maximises ``J = D_dir / C`` (``efficiency``) or ``J = D_dir`` subject to
     ``C <= cost_budget`` (``displacement``; default budget: the seed's cost;
@@ -335,15 +349,9 @@ def optimize(
     if seed is not None and not isinstance(seed, Gait):
         raise TypeError(f"seed must be a geoswim.Gait or None, got {type(seed).__name__}")
     if system.n_shapes != 2:
-        if coords is not None or unconstrained:
-            raise ValueError(
-                "optimal coordinates and the unconstrained problem are implemented for 2 shape "
-                f"variables; '{system.name}' has {system.n_shapes}"
-            )
-        return _optimize_body(
-            system, objective, direction, seed, order, max_iterations, coords_range,
-            gradient_tolerance, initial_radius, panels, amplitude_fraction, cost_budget,
-            simulation_tolerance,
+        raise ValueError(
+            f"optimal coordinates are implemented for 2 shape variables; '{system.name}' has "
+            f"{system.n_shapes}: geoswim.optimize_body optimises it in its base frame"
         )
     oc = _coords_for(system, coords, coords_nodes, coords_range)
     r = _geoswim.optimize(

@@ -12,7 +12,7 @@ from ._optimal import OptimalCoordinates, _coords_for
 from ._results import Efficiency, _floats, _pairs
 from ._system import FloatArray, RangeLike, System
 
-__all__ = ["SimulationResult", "simulate"]
+__all__ = ["BodySimulationResult", "SimulationResult", "simulate", "simulate_body"]
 
 CONVENTION = "xi = -A alpha_dot"
 
@@ -26,77 +26,41 @@ class SimulationResult:
         gait: the gait simulated.
         displacement: (3,) net g(T) from g(0) = identity, ``g_dot = g xi^``,
             ``xi = -A(alpha) alpha_dot``, in the system's base frame.
-        displacement_optimal: (3,) the same in minimum-perturbation coordinates
-            (``None`` when the system has m != 2 shape variables: see ``optimal_note``).
+        displacement_optimal: (3,) the same in minimum-perturbation coordinates.
         bvi: (3,) body-velocity integral ``int xi dt = -oint A dalpha``.
-        bvi_optimal: (3,) the same with A_opt (``None`` for m != 2).
-        cbvi: (3,) corrected BVI ``iint DA_opt dalpha`` over the enclosed region
-            (``None`` for m != 2).
+        bvi_optimal: (3,) the same with A_opt.
+        cbvi: (3,) corrected BVI ``iint DA_opt dalpha`` over the enclosed region.
         cost: metric path length ``int sqrt(alpha_dot^T M alpha_dot) dt``.
-        efficiency: ``displacement_optimal / cost`` per component; for m != 2
-            ``displacement / cost`` (base frame, ``efficiency_frame == "body"``).
+        efficiency: ``displacement_optimal / cost`` per component.
         trajectory: (n, 4) columns (t, x, y, theta) of g(t) in the base frame,
             ``trajectory_samples`` points per period plus t = T.
-        trajectory_optimal: (n, 4) the same in optimal coordinates (``None`` for m != 2).
+        trajectory_optimal: (n, 4) the same in optimal coordinates.
         periods: periods simulated (T).
         steps_per_period, error_estimate, converged: the integration (step
             doubling until successive results agree to the tolerance;
             Richardson estimate of the remaining error).
-        coords: the optimal coordinates used (``None`` for m != 2).
-        efficiency_frame: ``"optimal"`` (m = 2) or ``"body"`` (m != 2).
-        optimal_note: for m != 2, why the optimal-coordinate values are ``None``.
-        shape_variables: m.
+        coords: the optimal coordinates used.
     """
 
     system: str
     gait: Gait
     displacement: FloatArray
-    displacement_optimal: Optional[FloatArray]
+    displacement_optimal: FloatArray
     bvi: FloatArray
-    bvi_optimal: Optional[FloatArray]
-    cbvi: Optional[FloatArray]
+    bvi_optimal: FloatArray
+    cbvi: FloatArray
     cost: float
     efficiency: Efficiency
     trajectory: FloatArray
-    trajectory_optimal: Optional[FloatArray]
+    trajectory_optimal: FloatArray
     periods: int
     steps_per_period: int
     error_estimate: float
     converged: bool
-    coords: Optional[OptimalCoordinates]
-    efficiency_frame: str = "optimal"
-    optimal_note: Optional[str] = None
-    shape_variables: int = 2
+    coords: OptimalCoordinates
 
     def to_dict(self) -> Dict[str, Any]:
         """The JSON object of ``geoswim simulate --json`` (same keys, same numbers)."""
-        if self.coords is None:
-            return {
-                "system": self.system,
-                "gait": self.gait.to_dict(),
-                "convention": CONVENTION,
-                "shape_variables": self.shape_variables,
-                "displacement": _floats(self.displacement),
-                "displacement_optimal": None,
-                "bvi": _floats(self.bvi),
-                "bvi_optimal": None,
-                "cbvi": None,
-                "cost": self.cost,
-                "efficiency": self.efficiency.to_dict(),
-                "efficiency_frame": "body",
-                "optimal": None,
-                "optimal_note": self.optimal_note,
-                "integration": {
-                    "steps_per_period": self.steps_per_period,
-                    "error_estimate": self.error_estimate,
-                    "converged": self.converged,
-                },
-                "coords": None,
-                "periods": self.periods,
-            }
-        assert self.displacement_optimal is not None
-        assert self.bvi_optimal is not None
-        assert self.cbvi is not None
         return {
             "system": self.system,
             "gait": self.gait.to_dict(),
@@ -147,8 +111,7 @@ def simulate(
     reproduces bit for bit.
 
     Args:
-        system: the swimmer (any number m of shape variables; the optimal
-            coordinates only for m = 2, else every value is in the base frame).
+        system: the swimmer (two shape variables for the optimal coordinates).
         gait: the shape path.
         periods: number of periods T.
         tolerance: target absolute accuracy of displacement, BVI and cost.
@@ -165,52 +128,21 @@ def simulate(
     Raises:
         ShapeError: the gait's dimension is not the system's.
         ConfigError: invalid gait or settings.
-        ValueError: ``coords`` of another system, or a bad tolerance.
+        ValueError: ``coords`` of another system, a bad tolerance, or a system of m != 2
+            shape variables (use :func:`simulate_body`).
         SingularError, StretchError: along the gait (the message gives t).
     """
     if not isinstance(system, System):
         raise TypeError(f"system must be a geoswim.System, got {type(system).__name__}")
     if not isinstance(gait, Gait):
         raise TypeError(f"gait must be a geoswim.Gait, got {type(gait).__name__}")
-    periods = operator.index(periods)
     if system.n_shapes != 2:
-        if coords is not None:
-            raise ValueError(
-                f"optimal coordinates are implemented for 2 shape variables; "
-                f"'{system.name}' has {system.n_shapes} (pass coords=None)"
-            )
-        r = _geoswim.simulate(
-            system._inner,
-            gait._inner,
-            None,
-            periods=periods,
-            tolerance=float(tolerance),
-            min_steps=operator.index(min_steps),
-            max_steps=operator.index(max_steps),
-            trajectory_samples=operator.index(trajectory_samples),
-        )
-        return SimulationResult(
-            system=system.name,
-            gait=gait,
-            displacement=r["displacement"],
-            displacement_optimal=None,
-            bvi=r["bvi"],
-            bvi_optimal=None,
-            cbvi=None,
-            cost=float(r["cost"]),
-            efficiency=Efficiency._from_array(r["efficiency"]),
-            trajectory=r["trajectory"],
-            trajectory_optimal=None,
-            periods=periods,
-            steps_per_period=int(r["steps_per_period"]),
-            error_estimate=float(r["error_estimate"]),
-            converged=bool(r["converged"]),
-            coords=None,
-            efficiency_frame="body",
-            optimal_note=str(r["optimal_note"]),
-            shape_variables=system.n_shapes,
+        raise ValueError(
+            f"optimal coordinates are implemented for 2 shape variables; '{system.name}' has "
+            f"{system.n_shapes}: geoswim.simulate_body simulates it in its base frame"
         )
     oc = _coords_for(system, coords, coords_nodes, coords_range)
+    periods = operator.index(periods)
     r = _geoswim.simulate(
         system._inner,
         gait._inner,
@@ -238,4 +170,118 @@ def simulate(
         error_estimate=float(r["error_estimate"]),
         converged=bool(r["converged"]),
         coords=oc,
+    )
+
+
+@dataclass(frozen=True, eq=False)
+class BodySimulationResult:
+    """What :func:`simulate_body` found: a gait of a system with any number m of shape
+    variables, in the system's base frame only (docs/interfaces.md §9; all vectors are
+    (x, y, theta)).
+
+    Attributes:
+        system: the system's name.
+        gait: the gait simulated.
+        displacement: (3,) net g(T) from g(0) = identity, ``g_dot = g xi^``,
+            ``xi = -A(alpha) alpha_dot``, in the system's base frame.
+        bvi: (3,) body-velocity integral ``int xi dt = -oint A dalpha``.
+        cost: metric path length ``int sqrt(alpha_dot^T M alpha_dot) dt``.
+        efficiency: ``displacement / cost`` per component (base frame).
+        trajectory: (n, 4) columns (t, x, y, theta) of g(t) in the base frame.
+        periods, steps_per_period, error_estimate, converged: as :class:`SimulationResult`.
+        shape_variables: m.
+        optimal_note: why no optimal-coordinate values are reported (for m = 2 use
+            :func:`simulate`, which also gives them).
+    """
+
+    system: str
+    gait: Gait
+    displacement: FloatArray
+    bvi: FloatArray
+    cost: float
+    efficiency: Efficiency
+    trajectory: FloatArray
+    periods: int
+    steps_per_period: int
+    error_estimate: float
+    converged: bool
+    shape_variables: int
+    optimal_note: str
+
+    def to_dict(self) -> Dict[str, Any]:
+        """The JSON object of ``geoswim simulate --json`` for m != 2 (same keys, same numbers)."""
+        return {
+            "system": self.system,
+            "gait": self.gait.to_dict(),
+            "convention": CONVENTION,
+            "shape_variables": self.shape_variables,
+            "displacement": _floats(self.displacement),
+            "displacement_optimal": None,
+            "bvi": _floats(self.bvi),
+            "bvi_optimal": None,
+            "cbvi": None,
+            "cost": self.cost,
+            "efficiency": self.efficiency.to_dict(),
+            "efficiency_frame": "body",
+            "optimal": None,
+            "optimal_note": self.optimal_note,
+            "integration": {
+                "steps_per_period": self.steps_per_period,
+                "error_estimate": self.error_estimate,
+                "converged": self.converged,
+            },
+            "coords": None,
+            "periods": self.periods,
+        }
+
+
+def simulate_body(
+    system: System,
+    gait: Gait,
+    periods: int = 1,
+    tolerance: float = 1e-10,
+    *,
+    trajectory_samples: int = 100,
+    min_steps: int = 32,
+    max_steps: int = 1 << 16,
+) -> BodySimulationResult:
+    """Simulate a gait in the system's base frame only, for any number m of shape variables
+    (e.g. a four-link chain, m = 3): displacement g(T), BVI, cost and ``displacement / cost``,
+    by the integration of :func:`simulate` (whose base-frame numbers it reproduces for m = 2).
+    For m != 2 its :meth:`BodySimulationResult.to_dict` is the JSON of ``geoswim simulate``.
+
+    Raises:
+        ShapeError: the gait's dimension is not the system's.
+        ConfigError: invalid gait or settings.
+        ValueError: a bad tolerance.
+    """
+    if not isinstance(system, System):
+        raise TypeError(f"system must be a geoswim.System, got {type(system).__name__}")
+    if not isinstance(gait, Gait):
+        raise TypeError(f"gait must be a geoswim.Gait, got {type(gait).__name__}")
+    periods = operator.index(periods)
+    r = _geoswim.simulate(
+        system._inner,
+        gait._inner,
+        None,
+        periods=periods,
+        tolerance=float(tolerance),
+        min_steps=operator.index(min_steps),
+        max_steps=operator.index(max_steps),
+        trajectory_samples=operator.index(trajectory_samples),
+    )
+    return BodySimulationResult(
+        system=system.name,
+        gait=gait,
+        displacement=r["displacement"],
+        bvi=r["bvi"],
+        cost=float(r["cost"]),
+        efficiency=Efficiency._from_array(r["efficiency"]),
+        trajectory=r["trajectory"],
+        periods=periods,
+        steps_per_period=int(r["steps_per_period"]),
+        error_estimate=float(r["error_estimate"]),
+        converged=bool(r["converged"]),
+        shape_variables=system.n_shapes,
+        optimal_note=str(r["optimal_note"]),
     )
