@@ -325,7 +325,7 @@ impl<'a> BodyGaitOptimizer<'a> {
         let mut s = 1.0;
         for _ in 0..50 {
             let (_, c) = self.fixed_step_motion(&self.scaled(p, s))?;
-            if !(c > 0.0) {
+            if c.is_nan() || c <= 0.0 {
                 return Err(Error::invalid(
                     "optimize",
                     "a gait of zero cost cannot be scaled to the cost budget",

@@ -433,7 +433,10 @@ fn synth_records_three_shape_variables_and_the_data_path_names_the_dimension() {
     let o = geoswim(&["empirical", "--data", &log, "--grid", "5", "--out", &out]);
     assert_eq!(o.status.code(), Some(1));
     let e = stderr(&o);
-    assert!(e.contains("2 shape variables") && e.contains("has 3"), "{e}");
+    assert!(
+        e.contains("2 shape variables") && e.contains("has 3"),
+        "{e}"
+    );
     let o = geoswim(&[
         "diagnose",
         "--system",
@@ -445,5 +448,8 @@ fn synth_records_three_shape_variables_and_the_data_path_names_the_dimension() {
     ]);
     assert_eq!(o.status.code(), Some(1));
     let e = stderr(&o);
-    assert!(e.contains("2 shape variables") && e.contains("has 3"), "{e}");
+    assert!(
+        e.contains("2 shape variables") && e.contains("has 3"),
+        "{e}"
+    );
 }

@@ -333,3 +333,91 @@ fn small_loop_identity_holds_in_every_coordinate_plane_of_the_four_link_chain() 
         );
     }
 }
+
+/// The other example systems: the five-link chain on a 4-D Fourier gait against the lumped
+/// links, and the three-mode serpenoid, whose first two modes are the serpenoid preset.
+#[test]
+fn five_link_and_three_mode_examples() {
+    let s = System::from_toml_file(&example("five_link.toml")).expect("five-link");
+    assert_eq!(s.n_shapes(), 4);
+    let mean = vec![0.1, 0.0, -0.1, 0.0];
+    let cos = vec![vec![0.7], vec![0.0], vec![-0.7], vec![0.0]];
+    let sin = vec![vec![0.0], vec![0.7], vec![0.0], vec![-0.7]];
+    let gait = Gait::Fourier {
+        mean: mean.clone(),
+        cos: cos.clone(),
+        sin: sin.clone(),
+    };
+    let settings = SimulationSettings {
+        tolerance: 1e-11,
+        ..SimulationSettings::default()
+    };
+    let r = s.simulate(&gait, &settings).expect("simulate");
+    let (g, cost) = lumped_chain_rk4(&|t| fourier_path(&mean, &cos, &sin, t), 2.0, 2000);
+    eprintln!("five links: geoswim {:?}, lumped {g:?}", r.displacement);
+    for i in 0..3 {
+        assert!((r.displacement[i] - g[i]).abs() < 1e-6, "component {i}");
+    }
+    assert!((r.cost - cost).abs() < 1e-6 * cost);
+    assert!(r.displacement.xy().norm() > 1e-2);
+    let s3 = System::from_toml_file(&example("serpenoid3.toml")).expect("serpenoid3");
+    assert_eq!(s3.n_shapes(), 3);
+    let a3 = s3.connection(&[1.0, 0.5, 0.0]).expect("A");
+    let a2 = System::preset("serpenoid")
+        .expect("preset")
+        .connection(&[1.0, 0.5])
+        .expect("A");
+    assert!((a3.columns(0, 2).into_owned() - a2).abs().max() < 1e-13);
+}
+
+/// `displacement` for m = 3: the gait is held to the seed's metric length and moves further
+/// than the seed along x.
+#[test]
+fn four_link_displacement_at_the_seed_cost() {
+    use geoswim_core::{BodyGaitOptimizer, Direction, Objective, OptimizeSettings};
+    let s = chain(4);
+    let settings = OptimizeSettings {
+        order: 1,
+        panels: 32,
+        max_iterations: 40,
+        ..OptimizeSettings::default()
+    };
+    let opt = BodyGaitOptimizer::new(
+        &s,
+        &[(-3.0, 3.0); 3],
+        Objective::Displacement,
+        Direction::X,
+        &settings,
+    )
+    .expect("optimiser");
+    let seed = opt.default_seed();
+    let seed_run = s
+        .simulate(&seed, &SimulationSettings::default())
+        .expect("seed");
+    let best = opt.run(None).expect("optimise");
+    eprintln!(
+        "seed x {} cost {}; optimum x {} cost {} ({}, {} steps)",
+        seed_run.displacement.x,
+        seed_run.cost,
+        best.displacement.x,
+        best.cost,
+        best.status,
+        best.iterations
+    );
+    let budget = best.cost_budget.expect("budget");
+    assert!(
+        (budget - seed_run.cost).abs() < 1e-6 * budget,
+        "the seed's cost"
+    );
+    assert!(
+        (best.cost - budget).abs() < 1e-6 * budget,
+        "{} vs {budget}",
+        best.cost
+    );
+    assert!(
+        best.sense * best.displacement.x > best.sense * seed_run.displacement.x * 1.2,
+        "{} vs seed {}",
+        best.displacement.x,
+        seed_run.displacement.x
+    );
+}
