@@ -368,6 +368,16 @@ fn five_link_and_three_mode_examples() {
         .connection(&[1.0, 0.5])
         .expect("A");
     assert!((a3.columns(0, 2).into_owned() - a2).abs().max() < 1e-13);
+    // three constant-curvature segments bent alike are the two-segment preset bent alike: the
+    // same arc, moving the same way along the diagonal (A₃·(1, 1, 1) = A₂·(1, 1))
+    let p3 = System::from_toml_file(&example("piecewise3.toml")).expect("piecewise3");
+    assert_eq!(p3.n_shapes(), 3);
+    let p2 = System::preset("piecewise").expect("preset");
+    for k in [0.5, -1.5, 3.0] {
+        let v3 = p3.connection(&[k, k, k]).expect("A") * nalgebra::DVector::from_vec(vec![1.0; 3]);
+        let v2 = p2.connection(&[k, k]).expect("A") * nalgebra::DVector::from_vec(vec![1.0; 2]);
+        assert!((v3 - v2).abs().max() < 1e-12, "κ = {k}: {v3} vs {v2}");
+    }
 }
 
 /// `displacement` for m = 3: the gait is held to the seed's metric length and moves further
