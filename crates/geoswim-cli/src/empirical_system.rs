@@ -211,6 +211,14 @@ pub enum Model {
 }
 
 impl Model {
+    /// The axis labels of the figures.
+    pub fn axis_labels(&self) -> [&'static str; 2] {
+        match self {
+            Model::Physical(s) => crate::plot::shape_axis_labels(s),
+            Model::Empirical(_) => ["α₁", "α₂"],
+        }
+    }
+
     /// The name for reports.
     pub fn name(&self) -> String {
         match self {
@@ -220,23 +228,12 @@ impl Model {
     }
 }
 
-/// The model of `--system` and its optimal coordinates: a physical system on `--coords-range`
-/// (default its range), or an empirical archive (metric of `metric`, default the identity) on
-/// `--coords-range` (default the largest supported rectangle). `metric` with a physical
-/// system, or overrides with an archive, are errors.
-pub fn model_and_coords(
+/// The data-defined system of `--system empirical.npz`, with the cost metric of `metric`
+/// (default the identity). Overrides of a physical system are errors.
+pub fn load_field(
     system: &crate::system_args::SystemArgs,
-    coords: &crate::coords_args::CoordsArgs,
     metric: Option<&str>,
-) -> Result<(Model, OptimalCoordinates)> {
-    if !is_empirical(&system.system) {
-        if metric.is_some() {
-            bail!("--metric applies to a data-defined system (--system empirical.npz) only");
-        }
-        let s = system.system()?;
-        let c = coords.build(&s)?;
-        return Ok((Model::Physical(s), c));
-    }
+) -> Result<EmpiricalField> {
     let path = Path::new(&system.system);
     let a = system;
     if a.elongation.is_some()
@@ -256,7 +253,16 @@ pub fn model_and_coords(
         Some(m) => Some(crate::system_args::SystemArgs::named(m).system()?),
         None => None,
     };
-    let field = load_empirical(path, metric)?;
+    load_empirical(path, metric)
+}
+
+/// The optimal coordinates of an empirical field over `--coords-range` (default the largest
+/// supported rectangle); `path` names the archive in errors.
+pub fn coords_of_field(
+    field: &EmpiricalField,
+    path: &Path,
+    coords: &crate::coords_args::CoordsArgs,
+) -> Result<OptimalCoordinates> {
     let ranges = match &coords.coords_range {
         Some(_) => coords.ranges_of(2)?,
         None => match field.supported_rectangle() {
@@ -268,7 +274,7 @@ pub fn model_and_coords(
             ),
         },
     };
-    let c = OptimalCoordinates::from_field(
+    OptimalCoordinates::from_field(
         std::sync::Arc::new(field.clone()),
         coords.coords_nodes,
         &ranges,
@@ -278,6 +284,27 @@ pub fn model_and_coords(
             "computing optimal coordinates of {} over {ranges:?}",
             path.display()
         )
-    })?;
+    })
+}
+
+/// The model of `--system` and its optimal coordinates: a physical system on `--coords-range`
+/// (default its range), or an empirical archive (metric of `metric`, default the identity) on
+/// `--coords-range` (default the largest supported rectangle). `metric` with a physical
+/// system, or overrides with an archive, are errors.
+pub fn model_and_coords(
+    system: &crate::system_args::SystemArgs,
+    coords: &crate::coords_args::CoordsArgs,
+    metric: Option<&str>,
+) -> Result<(Model, OptimalCoordinates)> {
+    if !is_empirical(&system.system) {
+        if metric.is_some() {
+            bail!("--metric applies to a data-defined system (--system empirical.npz) only");
+        }
+        let s = system.system()?;
+        let c = coords.build(&s)?;
+        return Ok((Model::Physical(s), c));
+    }
+    let field = load_field(system, metric)?;
+    let c = coords_of_field(&field, Path::new(&system.system), coords)?;
     Ok((Model::Empirical(field), c))
 }

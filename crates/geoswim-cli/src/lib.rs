@@ -16,6 +16,7 @@ pub mod atomic;
 pub mod cli;
 pub mod commands;
 pub mod coords_args;
+pub mod empirical_fields;
 pub mod empirical_system;
 pub mod errors;
 pub mod gait_args;

@@ -12,6 +12,22 @@ use geoswim_datadriven::empirical::{EmpiricalSettings, SmoothSettings, fit_empir
 mod scale_samples;
 use scale_samples::run_samples;
 
+/// CPU seconds (user + system, all threads) of this process so far: /proc/self/stat fields
+/// 14–15 in USER_HZ = 100 ticks per second (NaN where /proc is unavailable). CPU time is what
+/// a loaded machine does not inflate; wall time is.
+fn cpu_seconds() -> f64 {
+    std::fs::read_to_string("/proc/self/stat")
+        .ok()
+        .and_then(|s| {
+            // the command name (field 2) may hold spaces: count from its closing parenthesis
+            let rest = &s[s.rfind(')')? + 2..];
+            let f: Vec<&str> = rest.split_whitespace().collect();
+            let ticks = f.get(11)?.parse::<f64>().ok()? + f.get(12)?.parse::<f64>().ok()?;
+            Some(ticks / 100.0)
+        })
+        .unwrap_or(f64::NAN)
+}
+
 fn main() {
     let n = std::env::args()
         .nth(1)
@@ -24,15 +40,15 @@ fn main() {
         grid: 51,
         ..Default::default()
     };
-    let t = Instant::now();
+    let (t, c0) = (Instant::now(), cpu_seconds());
     let smooth = fit_smooth(&run, &SmoothSettings::default()).expect("smooth fit");
-    let t_fit = t.elapsed().as_secs_f64();
+    let (t_fit, c1) = (t.elapsed().as_secs_f64(), cpu_seconds());
     let t = Instant::now();
     let g = smooth.to_grid(&run, &grid).expect("grid");
-    let t_grid = t.elapsed().as_secs_f64();
+    let (t_grid, c2) = (t.elapsed().as_secs_f64(), cpu_seconds());
     let t = Instant::now();
     let k = fit_empirical(&run, &grid).expect("knn");
-    let t_knn = t.elapsed().as_secs_f64();
+    let (t_knn, c3) = (t.elapsed().as_secs_f64(), cpu_seconds());
     println!(
         "smooth fit ({} domain, {} windows) {t_fit:.3} s, on the 51 × 51 grid {t_grid:.3} s \
          ({} supported), kNN {t_knn:.3} s ({} supported); smooth total {:.3} s, both {:.3} s",
@@ -42,5 +58,14 @@ fn main() {
         k.n_supported(),
         t_fit + t_grid,
         t_fit + t_grid + t_knn
+    );
+    println!(
+        "CPU seconds (all threads): smooth fit {:.2}, grid {:.2}, kNN {:.2}; smooth total {:.2}, \
+         both {:.2}; wall on an idle 2-core machine ≳ CPU / 2",
+        c1 - c0,
+        c2 - c1,
+        c3 - c2,
+        c2 - c0,
+        c3 - c0
     );
 }

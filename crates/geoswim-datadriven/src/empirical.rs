@@ -22,8 +22,6 @@
 //! **Grid compression.** By default the grid spans the bounding box of the
 //! samples (the thesis found the worst errors at the edges of the support).
 
-use std::num::NonZeroUsize;
-
 use kiddo::{ImmutableKdTree, SquaredEuclidean};
 use nalgebra::{Matrix6, Vector6};
 use rayon::prelude::*;
@@ -35,7 +33,7 @@ mod advice;
 mod field;
 mod smooth;
 pub use advice::{POOR_SUPPORT, excitation_advice};
-pub use field::EmpiricalField;
+pub use field::{EmpiricalField, EmpiricalValue};
 pub use smooth::{
     Domain, MIN_WINDOWS, SmoothConnection, SmoothParts, SmoothSettings, SmoothValue,
     fit_empirical_smooth, fit_smooth,
@@ -498,6 +496,25 @@ fn rcond_2x2(g: [f64; 3]) -> f64 {
     ((a * c - b * b).abs() / (n1 * n1)).min(1.0)
 }
 
+/// Orders `v` by (squared distance, index) far enough that `v[..end]` holds its `end` smallest
+/// entries sorted, given that `v[..done]` already does; returns the new sorted length
+/// min(end, len). (A selection of the next part and a sort of it only: the neighbourhoods
+/// grow from the nearest sample and most stop long before the radius.)
+pub(crate) fn sort_prefix(v: &mut [(f64, usize)], done: usize, end: usize) -> usize {
+    let end = end.min(v.len());
+    if end <= done {
+        return done.min(v.len());
+    }
+    let by = |a: &(f64, usize), b: &(f64, usize)| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1));
+    let rest = &mut v[done..];
+    let k = end - done;
+    if k < rest.len() {
+        rest.select_nth_unstable_by(k - 1, by);
+    }
+    rest[..k].sort_unstable_by(by);
+    end
+}
+
 /// Fits the regression to the samples `idx` around `center`.
 fn fit_node(
     samples: &Samples,
@@ -778,21 +795,30 @@ fn adaptive_node(
     let mut next_try = settings.k_min;
     let mut singular = false;
     let mut best: Option<NodeFit> = None;
+    // The samples within the radius, nearest first (ties by index), at most k_max of them: one
+    // radius query instead of growing nearest-n queries (the same neighbourhoods).
+    let mut near: Vec<(f64, usize)> = tree
+        .query(&center)
+        .within::<SquaredEuclidean<f64>>(max_radius * max_radius)
+        .execute()
+        .iter()
+        .map(|r| (r.distance, r.item as usize))
+        .filter(|&(d2, _)| d2.sqrt() <= max_radius)
+        .collect();
+    let mut sorted = 0;
     loop {
         next_try = next_try.max(settings.k_min);
-        let Some(qty) = NonZeroUsize::new(want) else {
+        if want == 0 {
             return NodeFit::unsupported(Support::TooFewSamples, 0, f64::NAN, f64::NAN);
-        };
-        let found = tree
-            .query(&center)
-            .nearest_n::<SquaredEuclidean<f64>>(qty)
-            .execute();
-        let within: Vec<(usize, f64)> = found
+        }
+        // The batch of the `want` nearest samples, those within the radius.
+        sorted = sort_prefix(&mut near, sorted, want);
+        let within: Vec<(usize, f64)> = near
             .iter()
-            .map(|r| (r.item as usize, r.distance.sqrt()))
-            .take_while(|&(_, d)| d <= max_radius)
+            .take(want)
+            .map(|&(d2, p)| (p, d2.sqrt()))
             .collect();
-        let exhausted = within.len() < found.len() || found.len() < want || want >= settings.k_max;
+        let exhausted = within.len() < want || want >= settings.k_max;
         // Grow k one sample at a time through this batch (the batch restarts from the nearest).
         let mut g = [0.0; 3];
         let mut last_rcond = 0.0;

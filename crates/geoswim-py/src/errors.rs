@@ -141,7 +141,8 @@ pub fn core_err(err: Error) -> PyErr {
         }
         Error::ShapeDimension { .. }
         | Error::NonFiniteShape { .. }
-        | Error::OutsideDomain { .. } => ShapeError::new_err(message),
+        | Error::OutsideDomain { .. }
+        | Error::OutsideSupport { .. } => ShapeError::new_err(message),
         Error::SingularPfaffian { .. } => SingularError::new_err(message),
         Error::NonPositiveStretch { .. } | Error::ElongationOutOfRange { .. } => {
             StretchError::new_err(message)

@@ -20,6 +20,8 @@
 //! * [`synth`] — the simulated robot and recorder behind `geoswim.synth`;
 //! * [`empirical`] — trials and the empirical connection (native
 //!   `EmpiricalConnection` class);
+//! * [`field`] — the empirical connection as a data-defined system (native
+//!   `EmpiricalField` class, `simulate_field`);
 //! * [`errors`] — the exception hierarchy, [`errors::core_err`] and
 //!   [`errors::data_err`], the mappings from [`geoswim_core::Error`] and
 //!   [`geoswim_datadriven::Error`].
@@ -28,6 +30,7 @@
 
 pub mod empirical;
 pub mod errors;
+pub mod field;
 pub mod gait;
 pub mod logs;
 pub mod optimal;
@@ -57,6 +60,8 @@ fn _geoswim(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(sweep::sweep_b_values, m)?)?;
     m.add_function(wrap_pyfunction!(sweep::py_rms_length, m)?)?;
     m.add_class::<empirical::PyEmpiricalConnection>()?;
+    m.add_class::<field::PyEmpiricalField>()?;
+    m.add_function(wrap_pyfunction!(field::simulate_field, m)?)?;
     m.add_function(wrap_pyfunction!(logs::read_log, m)?)?;
     m.add_function(wrap_pyfunction!(logs::read_recording, m)?)?;
     m.add_function(wrap_pyfunction!(logs::write_log, m)?)?;

@@ -32,6 +32,11 @@ impl PyOptimalCoordinates {
         Arc::clone(&self.inner)
     }
 
+    /// Wraps solved coordinates (`ranges` as given, for pickling).
+    pub(crate) fn from_shared(inner: Arc<OptimalCoordinates>, ranges: Vec<(f64, f64)>) -> Self {
+        Self { inner, ranges }
+    }
+
     /// The physical system of the coordinates (a data-defined field has none).
     pub fn core_system(&self) -> PyResult<geoswim_core::System> {
         self.inner.system().cloned().ok_or_else(|| {

@@ -3,7 +3,7 @@
 //! ξ = −A(α) α̇, ġ = g ξ̂ from g(0) = e; BVI = ∫ ξ dt; cost = ∫ √(α̇ᵀ M α̇) dt;
 //! cBVI = ∬ DA_opt dα; efficiency = displacement_optimal / cost.
 
-use geoswim_core::{SimulationSettings, analyze_gait};
+use geoswim_core::{GaitReport, SimulationSettings, analyze_gait};
 use numpy::ndarray::{Array1, Array2};
 use numpy::{IntoPyArray, PyArray1, PyArray2};
 use pyo3::exceptions::PyValueError;
@@ -60,6 +60,11 @@ pub fn simulate<'py>(
     let system = system.inner().clone();
     let gait = gait.inner().clone();
     let r = interruptible(py, move || analyze_gait(&system, &coords, &gait, &settings))?;
+    report_dict(py, &r)
+}
+
+/// The dict of [`simulate`] for a report.
+pub(crate) fn report_dict<'py>(py: Python<'py>, r: &GaitReport) -> PyResult<Bound<'py, PyDict>> {
     let out = PyDict::new(py);
     out.set_item("displacement", v3(py, &r.body.displacement))?;
     out.set_item("displacement_optimal", v3(py, &r.optimal.displacement))?;

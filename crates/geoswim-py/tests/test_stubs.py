@@ -31,7 +31,7 @@ def _runtime(obj: object) -> Signature:
     )
 
 
-@pytest.mark.parametrize("cls_name", ["Gait", "OptimalCoordinates", "EmpiricalConnection"])
+@pytest.mark.parametrize("cls_name", ["Gait", "OptimalCoordinates", "EmpiricalConnection", "EmpiricalField"])
 def test_class_stub_matches_runtime(cls_name: str) -> None:
     (cls,) = [n for n in _stub().body if isinstance(n, ast.ClassDef) and n.name == cls_name]
     stub: Dict[str, ast.FunctionDef] = {f.name: f for f in cls.body if isinstance(f, ast.FunctionDef)}

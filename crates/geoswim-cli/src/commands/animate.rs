@@ -48,6 +48,11 @@ pub struct AnimateCommand {
     /// Print a summary as JSON on stdout.
     #[arg(long)]
     json: bool,
+    /// With --system empirical.npz (a data-defined system, written by `geoswim empirical`):
+    /// the system (NAME|FILE.toml) whose body is drawn; the data give how it moves. Required
+    /// with an archive.
+    #[arg(long, value_name = "NAME|FILE.toml")]
+    metric: Option<String>,
 }
 
 /// A short name of a gait for legends.
@@ -172,7 +177,6 @@ pub fn write_animation(
 impl AnimateCommand {
     /// Runs the command.
     pub fn run(&self) -> Result<()> {
-        let system = self.system.system()?;
         let gait = self.gait.gait()?;
         let mut gaits = vec![(gait_label(&gait), gait)];
         if let Some(file) = &self.race {
@@ -199,8 +203,33 @@ impl AnimateCommand {
                 self.size
             );
         }
-        let tracks = animation_tracks(&system, &gaits, self.periods, self.frames)?;
-        let title = format!("{} swimming ({} periods)", system.name(), self.periods);
+        let (tracks, name) = if crate::empirical_system::is_empirical(&self.system.system) {
+            let Some(body) = self.metric.as_deref() else {
+                bail!(
+                    "{}: animating a data-defined system needs --metric NAME|FILE.toml, the \
+                     body to draw (the data say how it moves, not what it looks like)",
+                    self.system.system
+                );
+            };
+            let field = crate::empirical_system::load_field(&self.system, Some(body))?;
+            let body = crate::system_args::SystemArgs::named(body).system()?;
+            let tracks = crate::empirical_fields::animation_tracks(
+                &field,
+                &body,
+                &gaits,
+                self.periods,
+                self.frames,
+            )?;
+            (tracks, geoswim_core::ShapeField::field_name(&field))
+        } else {
+            if self.metric.is_some() {
+                bail!("--metric applies to a data-defined system (--system empirical.npz) only");
+            }
+            let system = self.system.system()?;
+            let tracks = animation_tracks(&system, &gaits, self.periods, self.frames)?;
+            (tracks, system.name())
+        };
+        let title = format!("{name} swimming ({} periods)", self.periods);
         let summary = write_animation(
             &tracks,
             &title,

@@ -77,7 +77,14 @@ pub struct ConnectionCommand {
     /// Figure formats to write with --grid: png, svg, all (both) or none.
     #[arg(long, value_enum, default_value_t = PlotFormats::All)]
     plots: PlotFormats,
+    /// With --system empirical.npz (a data-defined system, written by `geoswim empirical`):
+    /// the system (NAME|FILE.toml) whose power metric is M; default the identity. The grid's
+    /// range defaults to the largest rectangle of the data's support.
+    #[arg(long, value_name = "NAME|FILE.toml")]
+    metric: Option<String>,
 }
+
+mod empirical;
 
 /// Which figure files a grid command writes.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
@@ -163,6 +170,12 @@ impl ConnectionCommand {
     }
 
     fn run_with(&self, ccf_only: bool) -> Result<()> {
+        if crate::empirical_system::is_empirical(&self.system.system) {
+            return self.run_empirical(ccf_only);
+        }
+        if self.metric.is_some() {
+            bail!("--metric applies to a data-defined system (--system empirical.npz) only");
+        }
         let system = self.system.system()?;
         let optimal = match self.coords {
             Coords::Body => None,

@@ -29,13 +29,23 @@ pub struct CoordsCommand {
     /// Directory for coords.npz, coords.json and the β plots.
     #[arg(long, value_name = "DIR")]
     out: PathBuf,
+    /// With --system empirical.npz (a data-defined system, written by `geoswim empirical`):
+    /// the system (NAME|FILE.toml) whose power metric is the cost metric; default the identity.
+    /// The domain defaults to the largest rectangle of the data's support.
+    #[arg(long, value_name = "NAME|FILE.toml")]
+    metric: Option<String>,
 }
 
 impl CoordsCommand {
     /// Runs the command.
     pub fn run(&self) -> Result<()> {
-        let system = self.system.system()?;
-        let oc = self.coords.build(&system)?;
+        let (model, oc) = crate::empirical_system::model_and_coords(
+            &self.system,
+            &self.coords,
+            self.metric.as_deref(),
+        )?;
+        let name = model.name();
+        let labels = model.axis_labels();
         let n = oc.nodes();
         let grid = geoswim_core::ShapeGrid::uniform_ranges(n, &oc.domain())?;
         let (ax1, ax2) = (grid.axes()[0].clone(), grid.axes()[1].clone());
@@ -44,7 +54,7 @@ impl CoordsCommand {
         let mut opt = [0.0; 3];
         for a1 in &ax1 {
             for a2 in &ax2 {
-                let b = system.connection(&[*a1, *a2])?;
+                let b = oc.field().connection(&[*a1, *a2])?;
                 let o = oc.connection(&[*a1, *a2])?;
                 for r in 0..3 {
                     body[r] += b.row(r).norm_squared() / (n * n) as f64;
@@ -73,14 +83,14 @@ impl CoordsCommand {
             .iter()
             .enumerate()
         {
-            let title = format!("{}: optimal-coordinate frame {sym}", system.name());
+            let title = format!("{name}: optimal-coordinate frame {sym}");
             let heat = plot::HeatmapField {
                 x: &ax1,
                 y: &ax2,
                 values: &nodal[c],
                 title: &title,
-                x_label: plot::shape_axis_labels(&system)[0],
-                y_label: plot::shape_axis_labels(&system)[1],
+                x_label: labels[0],
+                y_label: labels[1],
                 colour_label: sym,
             };
             for ext in ["png", "svg"] {
@@ -89,8 +99,8 @@ impl CoordsCommand {
                 files.push(f);
             }
         }
-        let summary = json!({
-            "system": system.name(),
+        let mut summary = json!({
+            "system": name,
             "nodes": n,
             "domain": oc.domain(),
             "reference": oc.reference(),
@@ -102,6 +112,10 @@ impl CoordsCommand {
             "arrays": {"alpha1": [n, n], "alpha2": [n, n], "beta": [n, n, 3]},
             "files": files,
         });
+        if let crate::empirical_system::Model::Empirical(field) = &model {
+            summary["support"] = json!(field.describe_support());
+            summary["archive"] = json!(self.system.system);
+        }
         write_atomic(
             &self.out.join("coords.json"),
             serde_json::to_string_pretty(&summary)?.as_bytes(),

@@ -5,5 +5,6 @@ mod cli;
 mod common;
 mod data_path;
 mod demo;
+mod empirical_system;
 mod newcomer;
 mod snapshots;

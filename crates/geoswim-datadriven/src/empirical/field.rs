@@ -23,6 +23,20 @@ use crate::error::{Error, Result};
 /// Fraction of a cell by which the support extends past its supported cells.
 const EDGE_TOLERANCE: f64 = 0.05;
 
+/// A, the CCF and their standard errors at one shape inside the support
+/// ([`EmpiricalField::value`]).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct EmpiricalValue {
+    /// A (3 × 2), ξ = −A α̇.
+    pub a: [[f64; 2]; 3],
+    /// Standard errors of A (the fit's block sandwich).
+    pub a_stderr: [[f64; 2]; 3],
+    /// DA = −(∂A₂/∂α₁ − ∂A₁/∂α₂) + [A₁, A₂] from the fitted derivatives.
+    pub ccf: [f64; 3],
+    /// Standard error of DA: the curl's exactly, the bracket's by the delta method.
+    pub ccf_stderr: [f64; 3],
+}
+
 /// A data-defined system: the smooth empirical connection inside its support, and a cost metric.
 #[derive(Debug, Clone)]
 pub struct EmpiricalField {
@@ -222,6 +236,31 @@ impl EmpiricalField {
             ),
             None => format!("{grid}; no grid cell has four supported corners"),
         }
+    }
+
+    /// A, DA and their standard errors at α (Err [`CoreError::OutsideSupport`] outside the
+    /// support): DA = −(∂A₂/∂α₁ − ∂A₁/∂α₂) + [A₁, A₂], [a, b] = (a_y b_θ − b_y a_θ,
+    /// b_x a_θ − a_x b_θ, 0), with the spline's exact derivatives; se(DA)² = se(curl)² +
+    /// Σ (∂[A₁, A₂]/∂A_ij)² se(A_ij)².
+    pub fn value(&self, alpha: [f64; 2]) -> CoreResult<EmpiricalValue> {
+        self.check_shape(&alpha)?;
+        let v = self.smooth.eval(alpha);
+        let mut fit = super::NodeFit::unsupported(super::Support::Supported, 0, 0.0, 0.0);
+        fit.a = v.a;
+        fit.gradient = v.gradient;
+        let var = v.stderr.map(|r| r.map(|s| s * s));
+        let br = super::bracket_variance(&v.a, &var);
+        Ok(EmpiricalValue {
+            a: v.a,
+            a_stderr: v.stderr,
+            ccf: fit.ccf(),
+            ccf_stderr: [0, 1, 2].map(|i| (v.curl_stderr[i].powi(2) + br[i]).sqrt()),
+        })
+    }
+
+    /// The grid of the support mask, (α₁ nodes, α₂ nodes).
+    pub fn grid(&self) -> (&[f64], &[f64]) {
+        (&self.alpha1, &self.alpha2)
     }
 
     fn a_at(&self, alpha: &[f64]) -> CoreResult<Matrix3xX<f64>> {

@@ -281,8 +281,13 @@ struct Normal {
 
 impl Normal {
     fn new(p: usize) -> Self {
+        Self::with_xtx(p, true)
+    }
+
+    /// With `xtx` false XᵀX is left empty (a pass that only forms Xᵀy).
+    fn with_xtx(p: usize, xtx: bool) -> Self {
         Normal {
-            xtx: vec![0.0; p * p],
+            xtx: if xtx { vec![0.0; p * p] } else { Vec::new() },
             xty: [vec![0.0; p], vec![0.0; p], vec![0.0; p]],
             yty: [0.0; 3],
             count: 0,
@@ -437,26 +442,58 @@ fn step_of(samples: &Samples, a: usize, b: usize) -> ([f64; 2], [f64; 2]) {
 }
 
 impl Observations for PositionObs<'_> {
+    /// x_w = Σ_k design_row(ᾱ_k, Δα_k), summed on the dense patch of coefficients the window's
+    /// steps touch (their 4 × 4 supports), emitted in ascending index order j·n² + a·n + b.
     fn row(&self, q: usize, row: &mut Vec<(usize, f64)>) -> [f64; 3] {
         row.clear();
         let w = &self.windows[q];
+        let n = self.basis[0].n();
+        let first = |axis: usize, x: f64| {
+            let b = &self.basis[axis];
+            let t = (x - b.lo) / b.h;
+            (t.floor().max(0.0) as usize).min(b.segments - 1)
+        };
+        let (mut lo, mut hi) = ([usize::MAX; 2], [0usize; 2]);
         for k in w.frames.windows(2) {
-            let (mid, d) = step_of(self.samples, k[0], k[1]);
-            let (idx, val) = design_row(&self.basis, mid, d);
-            row.extend(idx.iter().copied().zip(val));
-        }
-        row.sort_unstable_by_key(|e| e.0);
-        // Merge duplicate indices.
-        let mut out = 0;
-        for r in 0..row.len() {
-            if out > 0 && row[out - 1].0 == row[r].0 {
-                row[out - 1].1 += row[r].1;
-            } else {
-                row[out] = row[r];
-                out += 1;
+            let (mid, _) = step_of(self.samples, k[0], k[1]);
+            for axis in 0..2 {
+                let s = first(axis, mid[axis]);
+                lo[axis] = lo[axis].min(s);
+                hi[axis] = hi[axis].max(s);
             }
         }
-        row.truncate(out);
+        if lo[0] == usize::MAX {
+            let c = self.correction[q];
+            return [0, 1, 2].map(|i| w.measured[i] - c[i]);
+        }
+        let (na, nb) = (hi[0] - lo[0] + 4, hi[1] - lo[1] + 4);
+        let mut patch = vec![0.0; 2 * na * nb];
+        let mut touched = vec![false; 2 * na * nb];
+        for k in w.frames.windows(2) {
+            let (mid, d) = step_of(self.samples, k[0], k[1]);
+            let (s1, b1, _) = self.basis[0].eval(mid[0]);
+            let (s2, b2, _) = self.basis[1].eval(mid[1]);
+            let (o1, o2) = (s1 - lo[0], s2 - lo[1]);
+            for (j, &dj) in d.iter().enumerate() {
+                for (a, &ba) in b1.iter().enumerate() {
+                    let base = (j * na + o1 + a) * nb + o2;
+                    for (b, &bb) in b2.iter().enumerate() {
+                        patch[base + b] += -dj * ba * bb;
+                        touched[base + b] = true;
+                    }
+                }
+            }
+        }
+        for j in 0..2 {
+            for a in 0..na {
+                for b in 0..nb {
+                    let e = (j * na + a) * nb + b;
+                    if touched[e] {
+                        row.push((j * n * n + (lo[0] + a) * n + lo[1] + b, patch[e]));
+                    }
+                }
+            }
+        }
         let c = self.correction[q];
         [0, 1, 2].map(|i| w.measured[i] - c[i])
     }
@@ -562,7 +599,7 @@ fn accumulate(
     blk.par_chunks(chunk)
         .enumerate()
         .map(|(ci, bs)| {
-            let mut acc: Vec<Normal> = (0..k).map(|_| Normal::new(p)).collect();
+            let mut acc: Vec<Normal> = (0..k).map(|_| Normal::with_xtx(p, xtx)).collect();
             let mut row = Vec::with_capacity(64);
             for (bi, &(s, e)) in bs.iter().enumerate() {
                 let f = &mut acc[(ci * chunk + bi) % k];
@@ -588,7 +625,7 @@ fn accumulate(
             acc
         })
         .reduce(
-            || (0..k).map(|_| Normal::new(p)).collect(),
+            || (0..k).map(|_| Normal::with_xtx(p, xtx)).collect(),
             |mut a, b| {
                 for (x, y) in a.iter_mut().zip(&b) {
                     x.add(y);
@@ -1177,11 +1214,16 @@ impl SmoothConnection {
                     .iter()
                     .map(|r| (r.distance, r.item as usize))
                     .collect();
-                near.sort_by(|a, b| a.0.total_cmp(&b.0));
                 let k_min = settings.k_min.max(6);
                 let mut g = [0.0; 3];
                 let mut best = (0.0f64, 0usize, 0.0f64);
-                for (n, &(d2, p)) in near.iter().enumerate() {
+                // Nearest first, sorted in growing chunks (most nodes stop early).
+                let mut sorted = 0;
+                for n in 0..near.len() {
+                    if n == sorted {
+                        sorted = super::sort_prefix(&mut near, sorted, (2 * sorted).max(64));
+                    }
+                    let (d2, p) = near[n];
                     let [v1, v2] = samples.alpha_dot[p];
                     g[0] += v1 * v1;
                     g[1] += v1 * v2;

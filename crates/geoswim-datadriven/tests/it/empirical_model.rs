@@ -135,3 +135,46 @@ fn a_stored_smooth_fit_evaluates_and_predicts_as_the_original() {
     let e = geoswim_datadriven::empirical::SmoothConnection::from_parts(&bad).expect_err("short");
     assert!(e.to_string().contains("component 1"), "{e}");
 }
+
+#[test]
+fn the_fields_ccf_is_the_curvature_of_its_connection_and_covers_the_truth() {
+    // EmpiricalField::value's DA (the spline's exact derivatives) against a second method:
+    // fourth-order central differences of the field's own A, assembled by core's
+    // curvature_from; and against the true model's CCF within its standard errors.
+    let system = truth();
+    let field = field(&system);
+    let mut covered = 0;
+    let shapes = [
+        [0.5, -0.5],
+        [-1.5, 1.0],
+        [2.0, 2.5],
+        [-2.5, -2.0],
+        [1.0, 0.0],
+    ];
+    for alpha in shapes {
+        let v = field.value(alpha).expect("inside");
+        let a = field.connection(&alpha).expect("A");
+        let d = geoswim_core::ccf::derivatives_of(&|x: &[f64]| field.connection(x), &alpha, &[])
+            .expect("differences");
+        let by_differences = geoswim_core::ccf::curvature_from(&a, &d)[0];
+        let truth = geoswim_core::constraint_curvature(&system, &alpha).expect("true CCF")[0];
+        for i in 0..3 {
+            assert!(
+                (v.ccf[i] - by_differences[i]).abs() < 1e-6 * (1.0 + v.ccf[i].abs()),
+                "at {alpha:?}, component {i}: {} vs differences {}",
+                v.ccf[i],
+                by_differences[i]
+            );
+            assert!(v.ccf_stderr[i].is_finite() && v.ccf_stderr[i] >= 0.0);
+            covered += usize::from((v.ccf[i] - truth[i]).abs() <= 2.0 * v.ccf_stderr[i]);
+            for j in 0..2 {
+                assert_eq!(v.a[i][j], a[(i, j)]);
+                assert!(v.a_stderr[i][j] > 0.0);
+            }
+        }
+    }
+    // θ's DA has no bracket term and y's is small: most of the 15 entries cover the truth.
+    assert!(covered >= 12, "{covered} of 15 CCF entries within ±2 se");
+    let e = field.value([9.0, 0.0]).expect_err("outside");
+    assert!(e.to_string().contains("outside the support"), "{e}");
+}

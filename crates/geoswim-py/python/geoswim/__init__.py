@@ -42,6 +42,7 @@ from ._geoswim import (
 )
 from ._diagnose import Diagnosis, diagnose
 from ._empirical import EmpiricalResult, Trial, empirical, load_trial
+from ._empirical_system import EmpiricalSystem
 from ._gait import Gait
 from ._logs import (
     Actuator,
@@ -73,6 +74,7 @@ __all__ = [
     "DataError",
     "Efficiency",
     "EmpiricalResult",
+    "EmpiricalSystem",
     "Gait",
     "GeoswimError",
     "Log",

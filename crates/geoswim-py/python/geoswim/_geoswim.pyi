@@ -226,6 +226,46 @@ def load_trial(
     lenient: bool = False,
 ) -> dict[str, Any]: ...
 
+class EmpiricalField:
+    @staticmethod
+    def from_parts(
+        alpha1: list[float],
+        alpha2: list[float],
+        supported: list[bool],
+        basis: list[float],
+        coef: list[float],
+        cov: list[float],
+        residual_rms: list[float],
+        metric: Optional[System] = None,
+    ) -> EmpiricalField: ...
+    @property
+    def name(self) -> str: ...
+    @property
+    def metric_system(self) -> Optional[System]: ...
+    @property
+    def support(self) -> str: ...
+    @property
+    def supported_rectangle(self) -> Optional[list[tuple[float, float]]]: ...
+    def inside(self, alpha: npt.ArrayLike) -> bool: ...
+    def connection(self, alpha: npt.ArrayLike) -> npt.NDArray[np.float64]: ...
+    def metric(self, alpha: npt.ArrayLike) -> npt.NDArray[np.float64]: ...
+    def value(self, alpha: npt.ArrayLike) -> dict[str, npt.NDArray[np.float64]]: ...
+    def optimal_coordinates(
+        self, nodes: int = 31, ranges: Optional[list[tuple[float, float]]] = None
+    ) -> OptimalCoordinates: ...
+
+def simulate_field(
+    field: EmpiricalField,
+    gait: Gait,
+    coords: OptimalCoordinates,
+    *,
+    periods: int,
+    tolerance: float,
+    min_steps: int,
+    max_steps: int,
+    trajectory_samples: int,
+) -> dict[str, Any]: ...
+
 class EmpiricalConnection:
     def arrays(self) -> dict[str, Any]: ...
     @staticmethod

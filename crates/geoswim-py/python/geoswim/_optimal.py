@@ -13,11 +13,12 @@ from __future__ import annotations
 
 import operator
 from dataclasses import dataclass
-from typing import Callable, Dict, Optional, Tuple
+from typing import Callable, Dict, Optional, Tuple, Union
 
 import numpy.typing as npt
 
 from . import _geoswim
+from ._empirical_system import EmpiricalSystem
 from ._gait import Gait
 from ._system import FloatArray, RangeLike, System, _as_ranges, _as_shape
 
@@ -60,22 +61,39 @@ class OptimalCoordinates:
         ConfigError: the system does not have 2 shape variables, nodes < 3, or a bad range.
     """
 
-    __slots__ = ("_inner",)
+    __slots__ = ("_inner", "_field")
     _inner: _geoswim.OptimalCoordinates
+    _field: Optional[EmpiricalSystem]
 
-    def __init__(self, system: System, nodes: int = 31, range: Optional[RangeLike] = None) -> None:
+    def __init__(
+        self,
+        system: Union[System, EmpiricalSystem],
+        nodes: int = 31,
+        range: Optional[RangeLike] = None,
+    ) -> None:
+        if isinstance(system, EmpiricalSystem):
+            # a data-defined system: default domain the largest supported rectangle
+            inner = system._inner.optimal_coordinates(operator.index(nodes), _as_ranges(range, 2))
+            object.__setattr__(self, "_inner", inner)
+            object.__setattr__(self, "_field", system)
+            return
         if not isinstance(system, System):
-            raise TypeError(f"system must be a geoswim.System, got {type(system).__name__}")
+            raise TypeError(
+                f"system must be a geoswim.System or EmpiricalSystem, got {type(system).__name__}"
+            )
         inner = _geoswim.OptimalCoordinates(
             system._inner, operator.index(nodes), _as_ranges(range, system.n_shapes)
         )
         object.__setattr__(self, "_inner", inner)
+        object.__setattr__(self, "_field", None)
 
     # ------------------------------------------------------------------- properties
 
     @property
-    def system(self) -> System:
+    def system(self) -> Union[System, EmpiricalSystem]:
         """The system the coordinates belong to."""
+        if self._field is not None:
+            return self._field
         return System._from_native(self._inner.system)
 
     @property
@@ -152,7 +170,10 @@ class OptimalCoordinates:
 
     def __reduce__(
         self,
-    ) -> Tuple[Callable[..., OptimalCoordinates], Tuple[System, int, Tuple[Tuple[float, float], ...]]]:
+    ) -> Tuple[
+        Callable[..., OptimalCoordinates],
+        Tuple[Union[System, EmpiricalSystem], int, Tuple[Tuple[float, float], ...]],
+    ]:
         return (OptimalCoordinates, (self.system, self.nodes, self.range))
 
     def __setattr__(self, name: str, value: object) -> None:
@@ -163,7 +184,7 @@ class OptimalCoordinates:
 
 
 def _coords_for(
-    system: System,
+    system: Union[System, EmpiricalSystem],
     coords: Optional[OptimalCoordinates],
     coords_nodes: int,
     coords_range: Optional[RangeLike],
@@ -173,6 +194,10 @@ def _coords_for(
         return OptimalCoordinates(system, coords_nodes, coords_range)
     if not isinstance(coords, OptimalCoordinates):
         raise TypeError(f"coords must be a geoswim.OptimalCoordinates, got {type(coords).__name__}")
+    if isinstance(system, EmpiricalSystem) or coords._field is not None:
+        if coords._field is not system:
+            raise ValueError("coords belong to another system than the one given")
+        return coords
     if coords.system != system:
         raise ValueError("coords belong to another system than the one given")
     return coords

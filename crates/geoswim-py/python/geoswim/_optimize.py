@@ -4,9 +4,10 @@ from __future__ import annotations
 
 import operator
 from dataclasses import dataclass
-from typing import Any, Dict, Optional
+from typing import Any, Dict, Optional, Union
 
 from . import _geoswim
+from ._empirical_system import EmpiricalSystem
 from ._gait import Gait
 from ._optimal import OptimalCoordinates, _coords_for
 from ._results import Efficiency, _floats, _pairs
@@ -110,7 +111,7 @@ class OptimalGaitResult:
 
 
 def optimize(
-    system: System,
+    system: Union[System, EmpiricalSystem],
     objective: str = "efficiency",
     direction: str = "x",
     *,
@@ -168,8 +169,10 @@ def optimize(
         ValueError: unknown hessian model, ``coords`` of another system, or
             ``cost_budget`` together with ``unconstrained=True``.
     """
-    if not isinstance(system, System):
-        raise TypeError(f"system must be a geoswim.System, got {type(system).__name__}")
+    if not isinstance(system, (System, EmpiricalSystem)):
+        raise TypeError(
+            f"system must be a geoswim.System or EmpiricalSystem, got {type(system).__name__}"
+        )
     if seed is not None and not isinstance(seed, Gait):
         raise TypeError(f"seed must be a geoswim.Gait or None, got {type(seed).__name__}")
     oc = _coords_for(system, coords, coords_nodes, coords_range)

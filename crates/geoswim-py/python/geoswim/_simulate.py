@@ -4,9 +4,10 @@ from __future__ import annotations
 
 import operator
 from dataclasses import dataclass
-from typing import Any, Dict, Optional
+from typing import Any, Dict, Optional, Union
 
 from . import _geoswim
+from ._empirical_system import EmpiricalSystem
 from ._gait import Gait
 from ._optimal import OptimalCoordinates, _coords_for
 from ._results import Efficiency, _floats, _pairs
@@ -87,7 +88,7 @@ class SimulationResult:
 
 
 def simulate(
-    system: System,
+    system: Union[System, EmpiricalSystem],
     gait: Gait,
     periods: int = 1,
     tolerance: float = 1e-10,
@@ -131,22 +132,26 @@ def simulate(
         ValueError: ``coords`` of another system, or a bad tolerance.
         SingularError, StretchError: along the gait (the message gives t).
     """
-    if not isinstance(system, System):
-        raise TypeError(f"system must be a geoswim.System, got {type(system).__name__}")
+    if not isinstance(system, (System, EmpiricalSystem)):
+        raise TypeError(
+            f"system must be a geoswim.System or EmpiricalSystem, got {type(system).__name__}"
+        )
     if not isinstance(gait, Gait):
         raise TypeError(f"gait must be a geoswim.Gait, got {type(gait).__name__}")
     oc = _coords_for(system, coords, coords_nodes, coords_range)
     periods = operator.index(periods)
-    r = _geoswim.simulate(
-        system._inner,
-        gait._inner,
-        oc._inner,
-        periods=periods,
-        tolerance=float(tolerance),
-        min_steps=operator.index(min_steps),
-        max_steps=operator.index(max_steps),
-        trajectory_samples=operator.index(trajectory_samples),
-    )
+    tol, lo, hi = float(tolerance), operator.index(min_steps), operator.index(max_steps)
+    samples = operator.index(trajectory_samples)
+    if isinstance(system, EmpiricalSystem):
+        r = _geoswim.simulate_field(
+            system._inner, gait._inner, oc._inner, periods=periods, tolerance=tol,
+            min_steps=lo, max_steps=hi, trajectory_samples=samples,
+        )
+    else:
+        r = _geoswim.simulate(
+            system._inner, gait._inner, oc._inner, periods=periods, tolerance=tol,
+            min_steps=lo, max_steps=hi, trajectory_samples=samples,
+        )
     return SimulationResult(
         system=system.name,
         gait=gait,

@@ -16,13 +16,16 @@ from __future__ import annotations
 import operator
 import os
 from dataclasses import dataclass
-from typing import Any, Callable, Dict, List, Optional, Sequence, Tuple, Union
+from typing import TYPE_CHECKING, Any, Callable, Dict, List, Optional, Sequence, Tuple, Union
 
 import numpy as np
 import numpy.typing as npt
 
 from . import _geoswim
 from ._geoswim import ConfigError, ShapeError
+
+if TYPE_CHECKING:
+    from ._empirical_system import EmpiricalSystem
 
 __all__ = ["ConnectionGrid", "System"]
 
@@ -221,6 +224,31 @@ class System:
                 head_drag=head_drag,
             )
         )
+
+    @staticmethod
+    def from_empirical(
+        path: StrPath, metric: Optional[Union[str, System]] = None
+    ) -> "EmpiricalSystem":
+        """The empirical connection of ``geoswim empirical --out DIR`` (``DIR/empirical.npz``)
+        as a data-defined system (docs/empirical.md): the smooth fit inside its support.
+
+        Args:
+            path: the ``empirical.npz`` archive.
+            metric: the system (or preset name) whose power metric prices the gaits; default
+                the identity (cost = shape-space path length).
+
+        Returns:
+            An :class:`EmpiricalSystem`, accepted by :class:`OptimalCoordinates`,
+            :func:`simulate` and :func:`optimize` like a System.
+
+        Raises:
+            FileNotFoundError: no such file.
+            ConfigError: not an archive of ``geoswim empirical``, or an unknown metric preset.
+        """
+        from ._empirical_system import EmpiricalSystem
+
+        m = System.preset(metric) if isinstance(metric, str) else metric
+        return EmpiricalSystem.from_npz(path, m)
 
     # ------------------------------------------------------------------- properties
 
