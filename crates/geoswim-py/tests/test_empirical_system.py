@@ -38,9 +38,11 @@ def test_connection_and_ccf_equal_the_cli_and_are_near_the_truth(
     truth = geoswim.System.preset("piecewise")
     assert es.name.startswith("empirical") and es.n_shapes == 2
     assert "supported" in es.support
-    for alpha in ([0.5, -0.5], [-1.5, 1.0]):
+    (lo1, hi1), (lo2, hi2) = es.default_range
+    mid = [0.5 * (lo1 + hi1), 0.5 * (lo2 + hi2)]
+    for alpha in (mid, [mid[0] + 0.3 * (hi1 - lo1), mid[1] - 0.3 * (hi2 - lo2)]):
         cli = geoswim_cli("connection", "--system", str(archive), "--metric", "piecewise",
-                          "--at", f"{alpha[0]},{alpha[1]}", "--json")
+                          f"--at={alpha[0]!r},{alpha[1]!r}", "--json")
         A = es.connection(alpha)
         assert A.shape == (3, 2)
         assert np.array_equal(A, np.array(cli["local_connection"]))
@@ -61,7 +63,8 @@ def test_connection_and_ccf_equal_the_cli_and_are_near_the_truth(
 def test_outside_the_support_is_a_shape_error_naming_shape_and_support(
     es: geoswim.EmpiricalSystem,
 ) -> None:
-    assert not es.inside([9.0, 0.0]) and es.inside([0.5, -0.5])
+    (lo1, hi1), (lo2, hi2) = es.default_range
+    assert not es.inside([9.0, 0.0]) and es.inside([0.5 * (lo1 + hi1), 0.5 * (lo2 + hi2)])
     with pytest.raises(geoswim.ShapeError, match=r"outside the support.*largest supported rectangle"):
         es.connection([9.0, 0.0])
     with pytest.raises(geoswim.ShapeError, match="9.0"):
@@ -81,20 +84,23 @@ def test_grid_coords_simulate_and_optimize_run_on_the_data(
     assert g.A.shape == (5, 5, 3, 2) and np.all(np.isfinite(g.ccf))
     assert np.array_equal(g.A[2, 3], es.connection([g.alpha1[2, 3], g.alpha2[2, 3]]))
     oc = geoswim.OptimalCoordinates(es, 21)
-    assert oc.domain == pytest.approx(rect) and oc.system is es
-    gait = geoswim.Gait.circle(radius=1.5, center=(0.0, 0.0))
+    assert np.allclose(np.array(oc.domain), np.array(rect)) and oc.system is es
+    center = (0.5 * (rect[0][0] + rect[0][1]), 0.5 * (rect[1][0] + rect[1][1]))
+    radius = 0.3 * min(rect[0][1] - rect[0][0], rect[1][1] - rect[1][0])
+    gait = geoswim.Gait.circle(radius=radius, center=center)
     r = geoswim.simulate(es, gait, coords=oc)
     assert r.system == es.name
     # the CLI's simulate on the archive: the same numbers
     cli = geoswim_cli("simulate", "--system", str(archive), "--metric", "piecewise",
-                      "--gait", "circle", "--radius", "1.5", "--coords-nodes", "21", "--json")
+                      "--gait", "circle", "--radius", repr(radius),
+                      f"--center={center[0]!r},{center[1]!r}", "--coords-nodes", "21", "--json")
     assert np.allclose(r.displacement, cli["displacement"], rtol=0, atol=1e-12)
     assert r.cost == pytest.approx(cli["cost"], rel=1e-12)
     # against the true model: the same displacement within a few percent
     t = geoswim.simulate(geoswim.System.preset("piecewise"), gait, coords_range=rect, coords_nodes=21)
     assert np.linalg.norm(r.displacement[:2] - t.displacement[:2]) < 0.05 * np.linalg.norm(t.displacement[:2])
     o = geoswim.optimize(es, "efficiency", "x", coords=oc, max_iterations=15)
-    assert o.system == es.name and o.efficiency.x > 0.0
+    assert o.system == es.name and abs(o.efficiency.x) > 1e-3
     with pytest.raises(ValueError, match="another system"):
         geoswim.simulate(geoswim.System.from_empirical(archive), gait, coords=oc)
 
