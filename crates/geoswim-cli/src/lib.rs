@@ -17,6 +17,7 @@ pub use geoswim_output::{animation, atomic, npz, plot, report, stretch_figures};
 pub mod cli;
 pub mod commands;
 pub mod coords_args;
+pub mod empirical_fields;
 pub mod empirical_system;
 pub mod errors;
 pub mod gait_args;
