@@ -64,14 +64,86 @@ impl ConnectionPoint {
 
 /// The full dissipation matrix 𝓜 ((3+m)×(3+m)) of the sampled backbone.
 pub fn dissipation_matrix(kin: &Kinematics, drag: &Drag) -> DMatrix<f64> {
-    let table = &kin.table;
-    let m = table.m;
-    let n = table.rule.len();
+    let dim = 3 + kin.table.m;
+    let mut full_u = vec![0.0; dim * dim];
+    node_sums(kin, drag, None, &mut full_u, &mut []);
+    head_drag(kin, drag, &mut full_u);
+    DMatrix::from_fn(dim, dim, |a, b| full_u[a.min(b) * dim + a.max(b)])
+}
+
+/// The head point's term 𝓜 += c_head c L Jᵀ J (v_tip = J_ξ(P_head) ξ + ∂P_head/∂α α̇,
+/// isotropic drag) on the upper triangle `full_u` (row-major (3+m)²).
+pub(crate) fn head_drag(kin: &Kinematics, drag: &Drag, full_u: &mut [f64]) {
+    if drag.head == 0.0 {
+        return;
+    }
+    let m = kin.table.m;
     let dim = 3 + m;
-    let mut full = DMatrix::<f64>::zeros(dim, dim);
+    let weight = drag.head * drag.coefficient * kin.length;
+    let (px, py) = (kin.head[0], kin.head[1]);
     let mut jac = vec![0.0; 2 * dim];
-    let mut djac = vec![0.0; 2 * dim];
+    jac[0] = 1.0;
+    jac[2] = -py;
+    jac[dim + 1] = 1.0;
+    jac[dim + 2] = px;
+    for i in 0..m {
+        jac[3 + i] = kin.head[2 + 2 * i];
+        jac[dim + 3 + i] = kin.head[3 + 2 * i];
+    }
+    for a in 0..dim {
+        for b in a..dim {
+            full_u[a * dim + b] += weight * (jac[a] * jac[b] + jac[dim + a] * jac[dim + b]);
+        }
+    }
+}
+
+/// Index of the symmetric pair (i, k) in row-major upper-triangular order.
+pub(crate) fn pair(m: usize, i: usize, k: usize) -> usize {
+    let (i, k) = if i <= k { (i, k) } else { (k, i) };
+    i * m - i * (i + 1) / 2 + k
+}
+
+/// The node sums of the dissipation matrix, 𝓜 = Σ_j Jⱼᵀ Wⱼ Jⱼ with
+/// Wⱼ = wⱼ λⱼ L c D(θⱼ), into the upper triangle `full_u` (row-major (3+m)²,
+/// zeroed by the caller), and with `hess` (∂²P/∂αᵢ∂αₖ at the nodes, n × pairs × 2)
+/// their shape derivatives (crate::exact)
+///
+/// ∂ₖ𝓜 = Σ_j [λ′κₖ/λ · JᵀWJ + Kₖ JᵀW′J + ∂ₖJᵀWJ + JᵀW∂ₖJ]
+///
+/// into `dfull_u` (m blocks like `full_u`). Fixed-size, unrolled code for m ≤ 4,
+/// the same operations in the same order as the general loop (so A and M do
+/// not depend on which one ran).
+pub(crate) fn node_sums(
+    kin: &Kinematics,
+    drag: &Drag,
+    hess: Option<&[f64]>,
+    full_u: &mut [f64],
+    dfull_u: &mut [f64],
+) {
+    match kin.table.m {
+        1 => node_sums_fixed::<1, 4>(kin, drag, hess, full_u, dfull_u),
+        2 => node_sums_fixed::<2, 5>(kin, drag, hess, full_u, dfull_u),
+        3 => node_sums_fixed::<3, 6>(kin, drag, hess, full_u, dfull_u),
+        4 => node_sums_fixed::<4, 7>(kin, drag, hess, full_u, dfull_u),
+        _ => node_sums_general(kin, drag, hess, full_u, dfull_u),
+    }
+}
+
+/// [`node_sums`] for m = M shape variables, D = 3 + M.
+fn node_sums_fixed<const M: usize, const D: usize>(
+    kin: &Kinematics,
+    drag: &Drag,
+    hess: Option<&[f64]>,
+    full_u: &mut [f64],
+    dfull_u: &mut [f64],
+) {
+    debug_assert_eq!(D, 3 + M);
+    let table = &kin.table;
+    let n = table.rule.len();
+    let np = M * (M + 1) / 2;
     let r = drag.ratio;
+    let mut full = [[0.0; D]; D];
+    let mut dfull = [[[0.0; D]; D]; M];
     for j in 0..n {
         let weight = table.rule.w[j] * kin.stretch[j] * kin.length * drag.coefficient;
         let (s, c) = (kin.sin_cos[2 * j], kin.sin_cos[2 * j + 1]);
@@ -79,7 +151,120 @@ pub fn dissipation_matrix(kin: &Kinematics, drag: &Drag) -> DMatrix<f64> {
         let d22 = s * s + r * c * c;
         let d12 = (1.0 - r) * c * s;
         let (px, py) = (kin.position[2 * j], kin.position[2 * j + 1]);
-        // row 0 = x-velocity, row 1 = y-velocity of the point
+        let grad = &kin.position_gradient[2 * M * j..2 * M * (j + 1)];
+        let mut j0 = [0.0; D];
+        let mut j1 = [0.0; D];
+        j0[0] = 1.0;
+        j0[2] = -py;
+        j1[1] = 1.0;
+        j1[2] = px;
+        for i in 0..M {
+            j0[3 + i] = grad[2 * i];
+            j1[3 + i] = grad[2 * i + 1];
+        }
+        let mut w0 = [0.0; D];
+        let mut w1 = [0.0; D];
+        for k in 0..D {
+            w0[k] = weight * (d11 * j0[k] + d12 * j1[k]);
+            w1[k] = weight * (d12 * j0[k] + d22 * j1[k]);
+        }
+        let Some(hess) = hess else {
+            for a in 0..D {
+                for b in a..D {
+                    full[a][b] += j0[a] * w0[b] + j1[a] * w1[b];
+                }
+            }
+            continue;
+        };
+        let (s2, c2) = (2.0 * s * c, c * c - s * s);
+        let e11 = -(1.0 - r) * s2 * weight;
+        let e12 = (1.0 - r) * c2 * weight;
+        let e22 = (1.0 - r) * s2 * weight;
+        let mut p0 = [0.0; D];
+        let mut p1 = [0.0; D];
+        for k in 0..D {
+            p0[k] = e11 * j0[k] + e12 * j1[k];
+            p1[k] = e12 * j0[k] + e22 * j1[k];
+        }
+        let modes = &table.modes[j * M..(j + 1) * M];
+        let k_int = &table.mode_integrals[j * M..(j + 1) * M];
+        let slope = kin.stretch_slope[j] / kin.stretch[j];
+        let h = &hess[j * 2 * np..(j + 1) * 2 * np];
+        // ∂ₖJ: rows (0, 0, −∂ₖP_y, ∂ₖ∂P_x/∂α), (0, 0, ∂ₖP_x, ∂ₖ∂P_y/∂α)
+        let mut k0 = [[0.0; D]; M];
+        let mut k1 = [[0.0; D]; M];
+        let mut fa = [0.0; M];
+        for k in 0..M {
+            k0[k][2] = -grad[2 * k + 1];
+            k1[k][2] = grad[2 * k];
+            for i in 0..M {
+                let p = pair(M, i, k);
+                k0[k][3 + i] = h[2 * p];
+                k1[k][3 + i] = h[2 * p + 1];
+            }
+            fa[k] = slope * modes[k];
+        }
+        for a in 0..D {
+            for b in a..D {
+                let x = j0[a] * w0[b] + j1[a] * w1[b];
+                full[a][b] += x;
+                let y = j0[a] * p0[b] + j1[a] * p1[b];
+                for k in 0..M {
+                    // ∂ₖJ vanishes in columns 0, 1, so these terms need b ≥ 2
+                    // (with a ≤ b); they are computed anyway (zeros), branch-free
+                    dfull[k][a][b] += fa[k] * x
+                        + k_int[k] * y
+                        + (k0[k][a] * w0[b]
+                            + k1[k][a] * w1[b]
+                            + w0[a] * k0[k][b]
+                            + w1[a] * k1[k][b]);
+                }
+            }
+        }
+    }
+    for a in 0..D {
+        full_u[a * D..(a + 1) * D].copy_from_slice(&full[a]);
+    }
+    if hess.is_some() {
+        for k in 0..M {
+            for a in 0..D {
+                dfull_u[(k * D + a) * D..(k * D + a + 1) * D].copy_from_slice(&dfull[k][a]);
+            }
+        }
+    }
+}
+
+/// [`node_sums`] for any m.
+fn node_sums_general(
+    kin: &Kinematics,
+    drag: &Drag,
+    hess: Option<&[f64]>,
+    full_u: &mut [f64],
+    dfull_u: &mut [f64],
+) {
+    let table = &kin.table;
+    let m = table.m;
+    let n = table.rule.len();
+    let np = m * (m + 1) / 2;
+    let dim = 3 + m;
+    let r = drag.ratio;
+    let mut xs = vec![0.0; dim * dim];
+    let mut ys = vec![0.0; dim * dim];
+    let mut jac = vec![0.0; 2 * dim];
+    let mut djac = vec![0.0; 2 * dim]; // weight · D J
+    let mut dpj = vec![0.0; 2 * dim]; // weight · D′ J
+    let mut djk = vec![0.0; 2 * dim]; // ∂ₖJ
+    for j in 0..n {
+        let weight = table.rule.w[j] * kin.stretch[j] * kin.length * drag.coefficient;
+        let (s, c) = (kin.sin_cos[2 * j], kin.sin_cos[2 * j + 1]);
+        let d11 = c * c + r * s * s;
+        let d22 = s * s + r * c * c;
+        let d12 = (1.0 - r) * c * s;
+        let (s2, c2) = (2.0 * s * c, c * c - s * s);
+        let e11 = -(1.0 - r) * s2 * weight;
+        let e12 = (1.0 - r) * c2 * weight;
+        let e22 = (1.0 - r) * s2 * weight;
+        let (px, py) = (kin.position[2 * j], kin.position[2 * j + 1]);
         jac[0] = 1.0;
         jac[1] = 0.0;
         jac[2] = -py;
@@ -93,38 +278,64 @@ pub fn dissipation_matrix(kin: &Kinematics, drag: &Drag) -> DMatrix<f64> {
         for k in 0..dim {
             djac[k] = weight * (d11 * jac[k] + d12 * jac[dim + k]);
             djac[dim + k] = weight * (d12 * jac[k] + d22 * jac[dim + k]);
+            dpj[k] = e11 * jac[k] + e12 * jac[dim + k];
+            dpj[dim + k] = e12 * jac[k] + e22 * jac[dim + k];
         }
-        for a in 0..dim {
-            for b in a..dim {
-                full[(a, b)] += jac[a] * djac[b] + jac[dim + a] * djac[dim + b];
+        {
+            let (j0, j1) = jac.split_at(dim);
+            let (w0, w1) = djac.split_at(dim);
+            let (p0, p1) = dpj.split_at(dim);
+            for a in 0..dim {
+                let (ja0, ja1) = (j0[a], j1[a]);
+                let row = a * dim;
+                let (fr, xr, yr) = (
+                    &mut full_u[row + a..row + dim],
+                    &mut xs[row + a..row + dim],
+                    &mut ys[row + a..row + dim],
+                );
+                for (b, ((fv, xv), yv)) in fr.iter_mut().zip(xr).zip(yr).enumerate() {
+                    let b = a + b;
+                    let x = ja0 * w0[b] + ja1 * w1[b];
+                    *fv += x;
+                    *xv = x;
+                    *yv = ja0 * p0[b] + ja1 * p1[b];
+                }
+            }
+        }
+        let Some(hess) = hess else { continue };
+        let modes = &table.modes[j * m..(j + 1) * m];
+        let k_int = &table.mode_integrals[j * m..(j + 1) * m];
+        let slope = kin.stretch_slope[j] / kin.stretch[j];
+        for k in 0..m {
+            djk[2] = -kin.position_gradient[2 * (j * m + k) + 1];
+            djk[dim + 2] = kin.position_gradient[2 * (j * m + k)];
+            for i in 0..m {
+                let p = pair(m, i, k);
+                djk[3 + i] = hess[j * 2 * np + 2 * p];
+                djk[dim + 3 + i] = hess[j * 2 * np + 2 * p + 1];
+            }
+            let fa = slope * modes[k];
+            let kk = k_int[k];
+            let target = &mut dfull_u[k * dim * dim..(k + 1) * dim * dim];
+            let (k0, k1) = djk.split_at(dim);
+            let (w0, w1) = djac.split_at(dim);
+            for a in 0..dim {
+                let (ka0, ka1, wa0, wa1) = (k0[a], k1[a], w0[a], w1[a]);
+                let row = a * dim;
+                let (tr, xr, yr) = (
+                    &mut target[row + a..row + dim],
+                    &xs[row + a..row + dim],
+                    &ys[row + a..row + dim],
+                );
+                for (b, ((tv, xv), yv)) in tr.iter_mut().zip(xr).zip(yr).enumerate() {
+                    let b = a + b;
+                    // ∂ₖJ vanishes in columns 0, 1 (see node_sums_fixed)
+                    *tv +=
+                        fa * xv + kk * yv + (ka0 * w0[b] + ka1 * w1[b] + wa0 * k0[b] + wa1 * k1[b]);
+                }
             }
         }
     }
-    if drag.head != 0.0 {
-        // v_tip = J_ξ(P_head) ξ + ∂P_head/∂α α̇; isotropic: 𝓜 += c_head c L Jᵀ J.
-        let weight = drag.head * drag.coefficient * kin.length;
-        let (px, py) = (kin.head[0], kin.head[1]);
-        jac.iter_mut().for_each(|v| *v = 0.0);
-        jac[0] = 1.0;
-        jac[2] = -py;
-        jac[dim + 1] = 1.0;
-        jac[dim + 2] = px;
-        for i in 0..m {
-            jac[3 + i] = kin.head[2 + 2 * i];
-            jac[dim + 3 + i] = kin.head[3 + 2 * i];
-        }
-        for a in 0..dim {
-            for b in a..dim {
-                full[(a, b)] += weight * (jac[a] * jac[b] + jac[dim + a] * jac[dim + b]);
-            }
-        }
-    }
-    for a in 0..dim {
-        for b in 0..a {
-            full[(a, b)] = full[(b, a)];
-        }
-    }
-    full
 }
 
 /// A (computation frame) and M from the dissipation matrix.

@@ -32,7 +32,7 @@
 use nalgebra::{DMatrix, Matrix3, Matrix3xX, Vector3};
 
 use crate::backbone::{BackboneModel, Kinematics};
-use crate::connection::{ConnectionPoint, Drag, connection_and_metric};
+use crate::connection::{ConnectionPoint, Drag, connection_and_metric, head_drag, node_sums, pair};
 use crate::error::{Error, Result};
 use crate::frame::BaseFrame;
 use crate::se2;
@@ -46,12 +46,6 @@ pub struct ConnectionJet {
     pub connection_derivatives: Vec<Matrix3xX<f64>>,
     /// ∂M/∂αₖ (m×m), k = 0..m.
     pub metric_derivatives: Vec<DMatrix<f64>>,
-}
-
-/// Index of the symmetric pair (i, k) in row-major upper-triangular order.
-fn pair(m: usize, i: usize, k: usize) -> usize {
-    let (i, k) = if i <= k { (i, k) } else { (k, i) };
-    i * m - i * (i + 1) / 2 + k
 }
 
 /// The ad matrix of a twist ζ: ad_ζ η = [ζ, η].
@@ -108,99 +102,13 @@ pub(crate) fn jet(
     let dim = 3 + m;
     let mut full_u = vec![0.0; dim * dim];
     let mut dfull_u = vec![0.0; m * dim * dim];
-    let mut xs = vec![0.0; dim * dim];
-    let mut ys = vec![0.0; dim * dim];
-    let r = drag.ratio;
-    let mut jac = vec![0.0; 2 * dim];
-    let mut djac = vec![0.0; 2 * dim]; // weight · D J
-    let mut dpj = vec![0.0; 2 * dim]; // weight · D′ J
-    let mut djk = vec![0.0; 2 * dim]; // ∂ₖJ
-    for j in 0..n {
-        let weight = table.rule.w[j] * kin.stretch[j] * kin.length * drag.coefficient;
-        let (s, c) = (kin.sin_cos[2 * j], kin.sin_cos[2 * j + 1]);
-        let d11 = c * c + r * s * s;
-        let d22 = s * s + r * c * c;
-        let d12 = (1.0 - r) * c * s;
-        let (s2, c2) = (2.0 * s * c, c * c - s * s);
-        let e11 = -(1.0 - r) * s2 * weight;
-        let e12 = (1.0 - r) * c2 * weight;
-        let e22 = (1.0 - r) * s2 * weight;
-        let (px, py) = (kin.position[2 * j], kin.position[2 * j + 1]);
-        jac[0] = 1.0;
-        jac[1] = 0.0;
-        jac[2] = -py;
-        jac[dim] = 0.0;
-        jac[dim + 1] = 1.0;
-        jac[dim + 2] = px;
-        for i in 0..m {
-            jac[3 + i] = kin.position_gradient[2 * (j * m + i)];
-            jac[dim + 3 + i] = kin.position_gradient[2 * (j * m + i) + 1];
-        }
-        for k in 0..dim {
-            djac[k] = weight * (d11 * jac[k] + d12 * jac[dim + k]);
-            djac[dim + k] = weight * (d12 * jac[k] + d22 * jac[dim + k]);
-            dpj[k] = e11 * jac[k] + e12 * jac[dim + k];
-            dpj[dim + k] = e12 * jac[k] + e22 * jac[dim + k];
-        }
-        {
-            let (j0, j1) = jac.split_at(dim);
-            let (w0, w1) = djac.split_at(dim);
-            let (p0, p1) = dpj.split_at(dim);
-            for a in 0..dim {
-                let (ja0, ja1) = (j0[a], j1[a]);
-                let row = a * dim;
-                let (fr, xr, yr) = (
-                    &mut full_u[row + a..row + dim],
-                    &mut xs[row + a..row + dim],
-                    &mut ys[row + a..row + dim],
-                );
-                for (b, ((fv, xv), yv)) in fr.iter_mut().zip(xr).zip(yr).enumerate() {
-                    let b = a + b;
-                    let x = ja0 * w0[b] + ja1 * w1[b];
-                    *fv += x;
-                    *xv = x;
-                    *yv = ja0 * p0[b] + ja1 * p1[b];
-                }
-            }
-        }
-        let modes = &table.modes[j * m..(j + 1) * m];
-        let k_int = &table.mode_integrals[j * m..(j + 1) * m];
-        let slope = kin.stretch_slope[j] / kin.stretch[j];
-        for k in 0..m {
-            djk[2] = -kin.position_gradient[2 * (j * m + k) + 1];
-            djk[dim + 2] = kin.position_gradient[2 * (j * m + k)];
-            for i in 0..m {
-                let p = pair(m, i, k);
-                djk[3 + i] = hess[j * 2 * np + 2 * p];
-                djk[dim + 3 + i] = hess[j * 2 * np + 2 * p + 1];
-            }
-            let fa = slope * modes[k];
-            let kk = k_int[k];
-            let target = &mut dfull_u[k * dim * dim..(k + 1) * dim * dim];
-            let (k0, k1) = djk.split_at(dim);
-            let (w0, w1) = djac.split_at(dim);
-            for a in 0..dim {
-                let (ka0, ka1, wa0, wa1) = (k0[a], k1[a], w0[a], w1[a]);
-                let row = a * dim;
-                let (tr, xr, yr) = (
-                    &mut target[row + a..row + dim],
-                    &xs[row + a..row + dim],
-                    &ys[row + a..row + dim],
-                );
-                for (b, ((tv, xv), yv)) in tr.iter_mut().zip(xr).zip(yr).enumerate() {
-                    let b = a + b;
-                    // ∂ₖJ vanishes in columns 0, 1, so these terms need b ≥ 2
-                    // (with a ≤ b); they are computed anyway (zeros), branch-free
-                    *tv +=
-                        fa * xv + kk * yv + (ka0 * w0[b] + ka1 * w1[b] + wa0 * k0[b] + wa1 * k1[b]);
-                }
-            }
-        }
-    }
+    node_sums(&kin, drag, Some(&hess), &mut full_u, &mut dfull_u);
+    head_drag(&kin, drag, &mut full_u);
     if drag.head != 0.0 {
-        // as in the value path: 𝓜 += c_head c L Jᵀ J at the head tip
+        // ∂ₖ of the head point's c_head c L Jᵀ J
         let weight = drag.head * drag.coefficient * l;
-        jac.iter_mut().for_each(|v| *v = 0.0);
+        let mut jac = vec![0.0; 2 * dim];
+        let mut djk = vec![0.0; 2 * dim];
         jac[0] = 1.0;
         jac[2] = -kin.head[1];
         jac[dim + 1] = 1.0;
@@ -208,11 +116,6 @@ pub(crate) fn jet(
         for i in 0..m {
             jac[3 + i] = kin.head[2 + 2 * i];
             jac[dim + 3 + i] = kin.head[3 + 2 * i];
-        }
-        for a in 0..dim {
-            for b in a..dim {
-                full_u[a * dim + b] += weight * (jac[a] * jac[b] + jac[dim + a] * jac[dim + b]);
-            }
         }
         for k in 0..m {
             djk.iter_mut().for_each(|v| *v = 0.0);

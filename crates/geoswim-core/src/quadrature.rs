@@ -283,52 +283,106 @@ impl CompositeRule {
     /// Cumulative integral F(u_j) = ∫_{origin}^{u_j} f for `dim` interleaved
     /// components: `f[j*dim + c]` is component c of the integrand at node j.
     /// Returns the values at the nodes and the values at the two ends (+½, −½).
+    ///
+    /// On each panel of width h, F(x_j) = F(a) + h Σ_k S_jk f_k (rightward) or
+    /// F(b) − (h Σ_k w_k f_k − h Σ_k S_jk f_k) (leftward). The components are
+    /// swept in blocks of 4, 2 and 1 of fixed width (unrolled, vectorised);
+    /// per component the sums run over k in order, so the result does not
+    /// depend on the blocking.
     pub fn cumulative(&self, f: &[f64], dim: usize, out: &mut [f64]) -> (Vec<f64>, Vec<f64>) {
+        let mut head = vec![0.0; dim];
+        let mut tail = vec![0.0; dim];
+        let mut c0 = 0;
+        while c0 < dim {
+            let left = dim - c0;
+            let width = if left >= 4 {
+                self.sweep::<4>(f, dim, c0, out, &mut head, &mut tail);
+                4
+            } else if left >= 2 {
+                self.sweep::<2>(f, dim, c0, out, &mut head, &mut tail);
+                2
+            } else {
+                self.sweep::<1>(f, dim, c0, out, &mut head, &mut tail);
+                1
+            };
+            c0 += width;
+        }
+        (head, tail)
+    }
+
+    /// [`CompositeRule::cumulative`] of the components c0..c0+W.
+    fn sweep<const W: usize>(
+        &self,
+        f: &[f64],
+        dim: usize,
+        c0: usize,
+        out: &mut [f64],
+        head: &mut [f64],
+        tail: &mut [f64],
+    ) {
         let q = self.rule.len();
         let s = &self.rule.cumulative;
         let gw = &self.rule.weights;
-        let mut start = vec![0.0; dim];
-        let mut head = vec![0.0; dim];
-        let mut total = vec![0.0; dim];
-        let mut acc = vec![0.0; dim];
+        let mut block = vec![[0.0; W]; q];
+        let mut start = [0.0; W];
+        let mut head_v = [0.0; W];
         for (pi, panel) in self.panels.iter().enumerate() {
             if pi == self.first_left_panel {
-                head.copy_from_slice(&start);
-                start.iter_mut().for_each(|x| *x = 0.0);
+                head_v = start;
+                start = [0.0; W];
             }
             let h = panel.b - panel.a;
             let base = panel.first_node;
-            let rows = &f[base * dim..(base + q) * dim];
-            // component-contiguous sweeps (vectorisable); per component the
-            // sums run over k in order, as a scalar loop would
-            total.iter_mut().for_each(|t| *t = 0.0);
-            for (k, row) in rows.chunks_exact(dim).enumerate() {
-                let wk = gw[k];
-                for (t, v) in total.iter_mut().zip(row) {
-                    *t += wk * v;
+            for (k, b) in block.iter_mut().enumerate() {
+                b.copy_from_slice(&f[(base + k) * dim + c0..(base + k) * dim + c0 + W]);
+            }
+            let mut total = [0.0; W];
+            for (b, &wk) in block.iter().zip(gw) {
+                for c in 0..W {
+                    total[c] += wk * b[c];
                 }
             }
-            total.iter_mut().for_each(|t| *t *= h);
-            for j in 0..q {
-                acc.iter_mut().for_each(|a| *a = 0.0);
-                for (k, row) in rows.chunks_exact(dim).enumerate() {
-                    let sjk = s[j * q + k];
-                    for (a, v) in acc.iter_mut().zip(row) {
-                        *a += sjk * v;
+            for t in &mut total {
+                *t *= h;
+            }
+            let mut put = |j: usize, acc: &[f64; W]| {
+                let target = &mut out[(base + j) * dim + c0..(base + j) * dim + c0 + W];
+                if panel.leftward {
+                    // start holds F(b); F(x_j) = F(b) - ∫_{x_j}^{b} f
+                    for c in 0..W {
+                        target[c] = start[c] - (total[c] - acc[c] * h);
+                    }
+                } else {
+                    for c in 0..W {
+                        target[c] = start[c] + acc[c] * h;
                     }
                 }
-                let target = &mut out[(base + j) * dim..(base + j + 1) * dim];
-                for c in 0..dim {
-                    let a = acc[c] * h;
-                    target[c] = if panel.leftward {
-                        // start holds F(b); F(x_j) = F(b) - ∫_{x_j}^{b} f
-                        start[c] - (total[c] - a)
-                    } else {
-                        start[c] + a
-                    };
+            };
+            // two nodes at a time (each block row loaded once for both)
+            let mut j = 0;
+            while j + 1 < q {
+                let (mut acc0, mut acc1) = ([0.0; W], [0.0; W]);
+                let (s0, s1) = (&s[j * q..(j + 1) * q], &s[(j + 1) * q..(j + 2) * q]);
+                for ((b, &a0), &a1) in block.iter().zip(s0).zip(s1) {
+                    for c in 0..W {
+                        acc0[c] += a0 * b[c];
+                        acc1[c] += a1 * b[c];
+                    }
                 }
+                put(j, &acc0);
+                put(j + 1, &acc1);
+                j += 2;
             }
-            for c in 0..dim {
+            if j < q {
+                let mut acc = [0.0; W];
+                for (b, &sjk) in block.iter().zip(&s[j * q..(j + 1) * q]) {
+                    for c in 0..W {
+                        acc[c] += sjk * b[c];
+                    }
+                }
+                put(j, &acc);
+            }
+            for c in 0..W {
                 if panel.leftward {
                     start[c] -= total[c];
                 } else {
@@ -337,10 +391,11 @@ impl CompositeRule {
             }
         }
         if self.first_left_panel == self.panels.len() {
-            head.copy_from_slice(&start);
-            start.iter_mut().for_each(|x| *x = 0.0);
+            head_v = start;
+            start = [0.0; W];
         }
-        (head, start)
+        head[c0..c0 + W].copy_from_slice(&head_v);
+        tail[c0..c0 + W].copy_from_slice(&start);
     }
 }
 

@@ -270,9 +270,25 @@ pub struct System {
 /// must reach at every tested shape up to its curvature scale.
 pub const COARSE_RULE_TOLERANCE: f64 = 1e-13;
 
-/// Panels per unit length of the coarser rules tried (those below the
-/// system's own `panels_per_length`).
-const COARSE_PANELS: [usize; 3] = [2, 4, 6];
+/// The coarser rules tried, (Gauss nodes per panel, panels per unit length),
+/// cheapest first: one panel per half body (two for the serpenoid's pieces
+/// either side of its origin) with 8 to 26 nodes, then 14-node panels at 4
+/// and 6 per length. Only those with fewer nodes than the system's own rule
+/// (on the same pieces) are kept.
+const COARSE_RULES: [(usize, usize); 12] = [
+    (8, 2),
+    (10, 2),
+    (12, 2),
+    (14, 2),
+    (16, 2),
+    (18, 2),
+    (20, 2),
+    (22, 2),
+    (24, 2),
+    (26, 2),
+    (14, 4),
+    (14, 6),
+];
 
 impl System {
     /// Builds a system from a validated spec.
@@ -496,16 +512,27 @@ impl System {
                     .collect()
             })
             .collect();
-        let mut levels = Vec::new();
-        for p in COARSE_PANELS {
-            if p >= settings.panels_per_length {
-                break;
-            }
+        let mut levels: Vec<(f64, NodeTable)> = Vec::new();
+        let own_nodes = self.table.rule.len();
+        let last_scale = scales[scales.len() - 1];
+        for (q, p) in COARSE_RULES {
             let coarse_settings = QuadratureSettings {
-                nodes: settings.nodes,
+                nodes: q,
                 panels_per_length: p,
             };
-            let table = NodeTable::new(basis, &[], &coarse_settings, gauss.clone());
+            let rule = if q == gauss.len() {
+                gauss.clone()
+            } else {
+                Arc::new(GaussLegendre::new(q))
+            };
+            let table = NodeTable::new(basis, &[], &coarse_settings, rule);
+            if table.rule.len() >= own_nodes
+                || levels
+                    .last()
+                    .is_some_and(|(_, t)| t.rule.len() >= table.rule.len())
+            {
+                continue;
+            }
             let mut top = 0.0;
             'scales: for (s, refs) in scales.iter().zip(&reference) {
                 for (d, r) in dirs.iter().zip(refs) {
@@ -523,8 +550,13 @@ impl System {
                 }
                 top = *s;
             }
-            if top > 0.0 {
+            // a level is worth keeping only if it reaches further than the
+            // cheaper ones; once one covers every tested scale, stop
+            if top > levels.last().map_or(0.0, |(t, _)| *t) {
                 levels.push((top, table));
+                if top >= last_scale {
+                    break;
+                }
             }
         }
         CoarseRules { levels, ..ladder }
