@@ -109,6 +109,11 @@ const CURVE_PX: u32 = 3;
 const CASING_PX: u32 = 7;
 /// Dash and gap lengths (pixels) of the zero contour when paths are drawn over a heat map.
 const CONTOUR_DASH: (f64, f64) = (10.0, 6.0);
+/// The labelled contour levels of heat maps: line colour, label size (em, pixels) and the
+/// most labels per level.
+const LEVEL_LINE: RGBColor = RGBColor(60, 60, 60);
+const CONTOUR_LABEL_PX: f64 = 14.0;
+const CONTOUR_LABELS_PER_LEVEL: usize = 2;
 /// Width of the lines of line plots.
 const LINE_PX: u32 = 2;
 /// Direction arrowheads on paths: length and half width (pixels), position along the path.
@@ -209,8 +214,11 @@ pub fn quiver(field: &QuiverField, path: &Path) -> Result<()> {
 /// Each grid point is drawn as a filled cell reaching halfway to its neighbours, coloured
 /// with a diverging blue–white–red map (ColorBrewer RdBu, colour-blind safe) whose limits are
 /// symmetric, ±max|value|, so that white is exactly zero. The zero contour (linear marching
-/// squares between grid points) is drawn in black and marked on the colour bar. Cells whose
-/// value is not finite are grey and take no part in the contour.
+/// squares between grid points) is drawn in black and marked on the colour bar. About eight
+/// further contour levels (multiples of a step of 1, 2, 2.5 or 5 × 10ᵏ within the data's
+/// range) are drawn as thin grey lines, each labelled with its value on its longest pieces
+/// (as a filled-contour plot would be). Cells whose value is not finite are grey and take
+/// no part in the contours.
 pub fn heatmap(field: &HeatmapField, path: &Path) -> Result<()> {
     heatmap_with_paths(field, &[], path)
 }
@@ -248,7 +256,8 @@ pub fn heatmap_with_paths(field: &HeatmapField, paths: &[Curve], path: &Path) ->
 ///
 /// As [`heatmap`], but coloured with the sequential viridis map (perceptually uniform and
 /// colour-blind safe, dark to light) from the smallest to the largest finite value, and
-/// without a zero contour: a diverging map would suggest a sign and a meaningful middle.
+/// without a zero contour (a diverging map would suggest a sign and a meaningful middle); the
+/// labelled contour levels are drawn as in [`heatmap`].
 pub fn heatmap_sequential(field: &HeatmapField, path: &Path) -> Result<()> {
     heatmap_scaled(field, &[], ColourScale::Sequential, path)
 }
@@ -910,6 +919,136 @@ fn zero_contour(x: &[f64], y: &[f64], value: impl Fn(usize, usize) -> f64) -> Ve
     segments
 }
 
+/// Labelled contour levels of a heat map: multiples of a "nice" step (1, 2, 2.5 or 5 × 10ᵏ)
+/// chosen so that about eight levels fall strictly inside `(lo, hi)`; without zero when
+/// `skip_zero` (the diverging maps draw the zero contour on their own).
+fn contour_levels(lo: f64, hi: f64, skip_zero: bool) -> Vec<f64> {
+    let span = hi - lo;
+    if !(span.is_finite() && span > 0.0) {
+        return Vec::new();
+    }
+    let raw = span / 8.0;
+    let base = 10f64.powf(raw.log10().floor());
+    let step = [1.0, 2.0, 2.5, 5.0, 10.0]
+        .iter()
+        .map(|m| m * base)
+        .find(|s| *s >= raw)
+        .unwrap_or(10.0 * base);
+    let first = (lo / step).floor() as i64 + 1;
+    let last = (hi / step).ceil() as i64 - 1;
+    (first..=last)
+        .filter(|&k| !(skip_zero && k == 0))
+        .map(|k| k as f64 * step)
+        .filter(|v| *v > lo && *v < hi)
+        .collect()
+}
+
+/// Pixel length of a polyline.
+fn pixel_length(path: &[(i32, i32)]) -> f64 {
+    path.windows(2)
+        .map(|w| f64::from(w[1].0 - w[0].0).hypot(f64::from(w[1].1 - w[0].1)))
+        .sum()
+}
+
+/// Contour lines of `f` at `levels` (thin, dark grey) with their values
+/// written on them in a white box, near the middle of every long enough piece of line
+/// (at most [`CONTOUR_LABELS_PER_LEVEL`] per level, none overlapping another label or
+/// leaving the plot).
+fn draw_level_contours<DB: DrawingBackend>(
+    root: &DrawingArea<DB, Shift>,
+    map: &PixelMap,
+    f: &HeatmapField,
+    levels: &[f64],
+    segmentwise: bool,
+) -> Result<()> {
+    let ny = f.y.len();
+    let span = match (levels.first(), levels.last()) {
+        (Some(a), Some(b)) if b > a => (*a, *b),
+        _ => (0.0, 1.0),
+    };
+    let style = font(CONTOUR_LABEL_PX);
+    let mut placed: Vec<Rect> = Vec::new();
+    let mut labels = Vec::new();
+    for &level in levels {
+        let segments = zero_contour(f.x, f.y, |i, j| f.values[i * ny + j] - level);
+        let pixel_segments: Vec<[(i32, i32); 2]> = segments
+            .iter()
+            .map(|&[a, b]| [round_px(map.px([a.0, a.1])), round_px(map.px([b.0, b.1]))])
+            .collect();
+        let mut chains = chain_segments(&pixel_segments);
+        for chain in &chains {
+            stroke(root, chain, LEVEL_LINE, 1, segmentwise)?;
+        }
+        // labels on the longest pieces first
+        chains.sort_by(|a, b| pixel_length(b).total_cmp(&pixel_length(a)));
+        let text = tick_label(level, span);
+        let (w, h) = root
+            .estimate_text_size(&text, &style)
+            .map_err(drawing)
+            .map(|(w, h)| (f64::from(w) + 6.0, f64::from(h) + 2.0))?;
+        let mut count = 0;
+        for chain in &chains {
+            let length = pixel_length(chain);
+            if count >= CONTOUR_LABELS_PER_LEVEL || length < 4.0 * w {
+                break;
+            }
+            // the first of these points along the chain (by arc length) where the
+            // label fits inside the plot and clear of the other labels
+            let spot = [0.5, 0.3, 0.7, 0.15, 0.85].iter().find_map(|&frac| {
+                let mut left = frac * length;
+                let mut at = chain[0];
+                for s in chain.windows(2) {
+                    let d = f64::from(s[1].0 - s[0].0).hypot(f64::from(s[1].1 - s[0].1));
+                    if d >= left {
+                        at = s[0];
+                        break;
+                    }
+                    left -= d;
+                }
+                let (cx, cy) = (f64::from(at.0), f64::from(at.1));
+                let rect = Rect {
+                    x0: cx - 0.5 * w,
+                    y0: cy - 0.5 * h,
+                    x1: cx + 0.5 * w,
+                    y1: cy + 0.5 * h,
+                };
+                let inside = rect.x0 > map.rect.x0 + 2.0
+                    && rect.x1 < map.rect.x1 - 2.0
+                    && rect.y0 > map.rect.y0 + 2.0
+                    && rect.y1 < map.rect.y1 - 2.0;
+                let overlaps = placed.iter().any(|p| {
+                    rect.x0 < p.x1 + 4.0
+                        && p.x0 < rect.x1 + 4.0
+                        && rect.y0 < p.y1 + 4.0
+                        && p.y0 < rect.y1 + 4.0
+                });
+                (inside && !overlaps).then_some(rect)
+            });
+            if let Some(rect) = spot {
+                placed.push(rect);
+                labels.push((rect, text.clone()));
+                count += 1;
+            }
+        }
+    }
+    // after every line, so that no line crosses a label
+    for (rect, text) in labels {
+        let corner = |x: f64, y: f64| (x.round() as i32, y.round() as i32);
+        root.draw(&Rectangle::new(
+            [corner(rect.x0, rect.y0), corner(rect.x1, rect.y1)],
+            WHITE.mix(0.85).filled(),
+        ))
+        .map_err(drawing)?;
+        root.draw(&Text::new(
+            text,
+            corner(0.5 * (rect.x0 + rect.x1), 0.5 * (rect.y0 + rect.y1)),
+            style.clone().pos(Pos::new(HPos::Center, VPos::Center)),
+        ))
+        .map_err(drawing)?;
+    }
+    Ok(())
+}
+
 /// The heat-map figure on any backend.
 ///
 /// `curves` are drawn over the cells; `segmentwise` selects the bitmap-safe way of stroking
@@ -1015,6 +1154,11 @@ fn draw_heatmap<DB: DrawingBackend>(
             }
         }
     }
+    let levels = match scale {
+        ColourScale::Diverging => contour_levels(lo, hi, true),
+        ColourScale::Sequential => contour_levels(lo, hi, false),
+    };
+    draw_level_contours(root, &map, f, &levels, segmentwise)?;
     chart
         .draw_series(std::iter::once(Rectangle::new(
             [(x_edges[0], y_edges[0]), (x_edges[nx], y_edges[ny])],
@@ -2276,6 +2420,66 @@ mod tests {
         let svg = std::fs::read_to_string(dir.join("h.svg")).unwrap();
         assert!(svg.contains("<polyline") || svg.contains("<path"));
         no_leftovers(&dir, 2);
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
+
+    #[test]
+    fn contour_levels_are_nice_multiples_inside_the_range() {
+        assert_eq!(
+            contour_levels(-0.0027, 0.0009, true)
+                .iter()
+                .map(|v| (v * 1e4).round() as i64)
+                .collect::<Vec<_>>(),
+            vec![-25, -20, -15, -10, -5, 5]
+        );
+        assert_eq!(
+            contour_levels(0.0, 8.0, false),
+            vec![1.0, 2.0, 3.0, 4.0, 5.0, 6.0, 7.0]
+        );
+        // span/8 = 0.125: step 0.2
+        assert_eq!(contour_levels(1.0, 2.0, false).len(), 4);
+        assert!(contour_levels(1.0, 1.0, false).is_empty());
+        assert!(contour_levels(f64::NAN, 1.0, false).is_empty());
+    }
+
+    #[test]
+    fn heat_maps_label_their_contour_levels() {
+        let x = linspace(-1.0, 1.0, 41);
+        let y = linspace(-1.0, 1.0, 41);
+        let mut values = Vec::new();
+        for &xi in &x {
+            for &yj in &y {
+                values.push(10.0 * (xi + 0.2 * yj));
+            }
+        }
+        let field = HeatmapField {
+            x: &x,
+            y: &y,
+            values: &values,
+            title: "ramp",
+            x_label: "x",
+            y_label: "y",
+            colour_label: "value",
+        };
+        let dir = scratch_dir("levels");
+        heatmap(&field, &dir.join("l.svg")).unwrap();
+        heatmap_sequential(&field, &dir.join("s.svg")).unwrap();
+        heatmap(&field, &dir.join("l.png")).unwrap();
+        check_png(&dir.join("l.png"));
+        // range ±12: step 5 (the smallest nice step ≥ 24/8); the long levels ±5 are
+        // labelled on the map as well as on the colour bar
+        let count = |svg: &str, text: &str| svg.matches(&format!(">{text}<")).count();
+        let svg = std::fs::read_to_string(dir.join("l.svg")).unwrap();
+        for label in ["-5", "5"] {
+            assert!(count(&svg, label) >= 2, "no contour label {label}");
+        }
+        let svg = std::fs::read_to_string(dir.join("s.svg")).unwrap();
+        for label in ["-5", "5"] {
+            assert!(
+                count(&svg, label) >= 2,
+                "sequential map: no contour label {label}"
+            );
+        }
         std::fs::remove_dir_all(&dir).unwrap();
     }
 

@@ -124,8 +124,9 @@ impl Default for FigureOptions {
 
 /// Points per axis of the CCF heat maps' bilinear shading in PNG figures.
 pub const HEAT_PNG: usize = 241;
-/// The same for SVG figures (one rectangle per point: ~190 kB at 43²).
-pub const HEAT_SVG: usize = 43;
+/// The same for SVG figures (one rectangle per point, plus the labelled contour
+/// levels: 170–180 kB at 39²; 43² without the levels was ~190 kB).
+pub const HEAT_SVG: usize = 39;
 
 /// At most `max` evenly spaced indices of `0..n`, both ends included
 /// (index k·(n−1)/(max−1), rounded); all of them when n ≤ max.
@@ -436,36 +437,54 @@ pub fn write_field_of_with(
     } else {
         None
     };
-    npz.write(&dir.join("connection.npz"))?;
+    // the data files (exact CSV formatting, and the fsync of every file) are
+    // written on their own thread while the figures are drawn
+    let write_data = || -> Result<()> {
+        npz.write(&dir.join("connection.npz"))?;
 
-    let mut csv = csv::Writer::from_writer(Vec::new());
-    csv.write_record([
-        "alpha1",
-        "alpha2",
-        "A_x1",
-        "A_x2",
-        "A_y1",
-        "A_y2",
-        "A_theta1",
-        "A_theta2",
-        "M11",
-        "M12",
-        "M21",
-        "M22",
-        "ccf_x",
-        "ccf_y",
-        "ccf_theta",
-    ])?;
-    for p in 0..grid.len() {
-        let mut row = vec![alpha1[p], alpha2[p]];
-        row.extend_from_slice(&field.connection[6 * p..6 * p + 6]);
-        row.extend_from_slice(&field.metric[4 * p..4 * p + 4]);
-        row.extend_from_slice(&field.ccf[3 * p..3 * p + 3]);
-        csv.write_record(row.iter().map(|v| format!("{v:.17e}")))?;
-    }
-    let bytes = csv.into_inner().context("cannot finish the CSV table")?;
-    write_atomic(&dir.join("connection.csv"), &bytes)?;
-    write_atomic(&dir.join("system.toml"), system.spec().to_toml().as_bytes())?;
+        let mut csv = csv::Writer::from_writer(Vec::new());
+        csv.write_record([
+            "alpha1",
+            "alpha2",
+            "A_x1",
+            "A_x2",
+            "A_y1",
+            "A_y2",
+            "A_theta1",
+            "A_theta2",
+            "M11",
+            "M12",
+            "M21",
+            "M22",
+            "ccf_x",
+            "ccf_y",
+            "ccf_theta",
+        ])?;
+        let mut bytes = csv.into_inner().context("cannot finish the CSV table")?;
+        // the rows formatted in parallel blocks (exact 17-digit formatting is the
+        // costly part), joined in grid order: the same bytes as one sequential writer
+        let blocks: Vec<Result<Vec<u8>>> = (0..grid.len())
+            .collect::<Vec<_>>()
+            .par_chunks(1024)
+            .map(|points| -> Result<Vec<u8>> {
+                let mut csv = csv::Writer::from_writer(Vec::new());
+                for &p in points {
+                    let mut row = vec![alpha1[p], alpha2[p]];
+                    row.extend_from_slice(&field.connection[6 * p..6 * p + 6]);
+                    row.extend_from_slice(&field.metric[4 * p..4 * p + 4]);
+                    row.extend_from_slice(&field.ccf[3 * p..3 * p + 3]);
+                    csv.write_record(row.iter().map(|v| format!("{v:.17e}")))?;
+                }
+                csv.into_inner().context("cannot finish the CSV table")
+            })
+            .collect();
+        for block in blocks {
+            bytes.extend_from_slice(&block?);
+        }
+        write_atomic(&dir.join("connection.csv"), &bytes)?;
+        write_atomic(&dir.join("system.toml"), system.spec().to_toml().as_bytes())?;
+        Ok(())
+    };
 
     let mut files = vec![
         "connection.npz".to_string(),
@@ -486,71 +505,96 @@ pub fn write_field_of_with(
         .iter()
         .flat_map(|&i| pick2.iter().map(move |&j| i * ax2.len() + j))
         .collect();
-    for (r, (row, sym)) in rows.iter().zip(symbols).enumerate() {
-        if exts.is_empty() {
-            break;
-        }
-        let u: Vec<f64> = sub_points
-            .iter()
-            .map(|&p| -field.connection[6 * p + 2 * r])
-            .collect();
-        let v: Vec<f64> = sub_points
-            .iter()
-            .map(|&p| -field.connection[6 * p + 2 * r + 1])
-            .collect();
-        let title = format!(
-            "{}: −A_{sym} row (ξ_{sym} = −A_{sym} · dα/dt)",
-            system.name()
-        );
-        let quiver = plot::QuiverField {
-            x: &sub1,
-            y: &sub2,
-            u: &u,
-            v: &v,
-            title: &title,
-            x_label: plot::shape_axis_labels(system)[0],
-            y_label: plot::shape_axis_labels(system)[1],
-            colour_label: "|A row|",
-        };
-        for ext in exts {
-            let name = format!("connection_{row}.{ext}");
-            plot::quiver(&quiver, &dir.join(&name))?;
-            files.push(name);
-        }
-        let values: Vec<f64> = (0..grid.len()).map(|p| field.ccf[3 * p + r]).collect();
-        let title = format!("{}: constraint curvature DA_{sym}", system.name());
-        for ext in exts {
-            // interpolated shading: bilinear on HEAT_PNG² points for PNG (smooth at
-            // the figure's pixel scale), HEAT_SVG² for SVG (file size); the data
-            // files keep the nodes
-            let shade = if *ext == "svg" { HEAT_SVG } else { HEAT_PNG };
-            let (sx, sy, sv) = plot::resample::bilinear(ax1, ax2, &values, shade);
-            let heat = plot::HeatmapField {
-                x: &sx,
-                y: &sy,
-                values: &sv,
-                title: &title,
-                x_label: plot::shape_axis_labels(system)[0],
-                y_label: plot::shape_axis_labels(system)[1],
-                colour_label: &format!("DA_{sym}"),
-            };
-            let name = format!("ccf_{row}.{ext}");
-            plot::heatmap(&heat, &dir.join(&name))?;
-            files.push(name);
-        }
+    // every figure file is independent: drawn in parallel (PNG encoding
+    // dominates), listed in the fixed order below
+    #[derive(Clone, Copy)]
+    enum Figure {
+        Quiver(usize),
+        Ccf(usize),
+        Metric,
     }
-    let ellipses = plot::EllipseField {
-        x: ax1,
-        y: ax2,
-        metric: &field.metric,
-        title: &format!("{}: power metric (unit-cost shape changes)", system.name()),
-        x_label: plot::shape_axis_labels(system)[0],
-        y_label: plot::shape_axis_labels(system)[1],
+    let mut figure_jobs = Vec::new();
+    for r in 0..3 {
+        figure_jobs.extend(exts.iter().map(|ext| (Figure::Quiver(r), *ext)));
+        figure_jobs.extend(exts.iter().map(|ext| (Figure::Ccf(r), *ext)));
+    }
+    figure_jobs.extend(exts.iter().map(|ext| (Figure::Metric, *ext)));
+    let labels = plot::shape_axis_labels(system);
+    let draw = |(figure, ext): (Figure, &str)| -> Result<String> {
+        match figure {
+            Figure::Quiver(r) => {
+                let (row, sym) = (rows[r], symbols[r]);
+                let u: Vec<f64> = sub_points
+                    .iter()
+                    .map(|&p| -field.connection[6 * p + 2 * r])
+                    .collect();
+                let v: Vec<f64> = sub_points
+                    .iter()
+                    .map(|&p| -field.connection[6 * p + 2 * r + 1])
+                    .collect();
+                let title = format!(
+                    "{}: −A_{sym} row (ξ_{sym} = −A_{sym} · dα/dt)",
+                    system.name()
+                );
+                let quiver = plot::QuiverField {
+                    x: &sub1,
+                    y: &sub2,
+                    u: &u,
+                    v: &v,
+                    title: &title,
+                    x_label: labels[0],
+                    y_label: labels[1],
+                    colour_label: "|A row|",
+                };
+                let name = format!("connection_{row}.{ext}");
+                plot::quiver(&quiver, &dir.join(&name))?;
+                Ok(name)
+            }
+            Figure::Ccf(r) => {
+                let (row, sym) = (rows[r], symbols[r]);
+                let values: Vec<f64> = (0..grid.len()).map(|p| field.ccf[3 * p + r]).collect();
+                let title = format!("{}: constraint curvature DA_{sym}", system.name());
+                // interpolated shading: bilinear on HEAT_PNG² points for PNG (smooth at
+                // the figure's pixel scale), HEAT_SVG² for SVG (file size); the data
+                // files keep the nodes
+                let shade = if ext == "svg" { HEAT_SVG } else { HEAT_PNG };
+                let (sx, sy, sv) = plot::resample::bilinear(ax1, ax2, &values, shade);
+                let heat = plot::HeatmapField {
+                    x: &sx,
+                    y: &sy,
+                    values: &sv,
+                    title: &title,
+                    x_label: labels[0],
+                    y_label: labels[1],
+                    colour_label: &format!("DA_{sym}"),
+                };
+                let name = format!("ccf_{row}.{ext}");
+                plot::heatmap(&heat, &dir.join(&name))?;
+                Ok(name)
+            }
+            Figure::Metric => {
+                let ellipses = plot::EllipseField {
+                    x: ax1,
+                    y: ax2,
+                    metric: &field.metric,
+                    title: &format!("{}: power metric (unit-cost shape changes)", system.name()),
+                    x_label: labels[0],
+                    y_label: labels[1],
+                };
+                let name = format!("metric.{ext}");
+                plot::metric_ellipses(&ellipses, &dir.join(&name))?;
+                Ok(name)
+            }
+        }
     };
-    for ext in exts {
-        let name = format!("metric.{ext}");
-        plot::metric_ellipses(&ellipses, &dir.join(&name))?;
-        files.push(name);
+    let (data, drawn) = std::thread::scope(|scope| {
+        let data = scope.spawn(write_data);
+        let drawn: Vec<Result<String>> = figure_jobs.into_par_iter().map(draw).collect();
+        (data.join(), drawn)
+    });
+    data.map_err(|_| anyhow::anyhow!("the thread writing the data files panicked"))??;
+    for name in drawn {
+        files.push(name?);
     }
     let mut stretch_json = Value::Null;
     if let Some(e) = &embedding {
