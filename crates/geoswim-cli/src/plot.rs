@@ -2468,7 +2468,8 @@ mod tests {
         check_png(&dir.join("l.png"));
         // range ±12: step 5 (the smallest nice step ≥ 24/8); the long levels ±5 are
         // labelled on the map as well as on the colour bar
-        let count = |svg: &str, text: &str| svg.matches(&format!(">{text}<")).count();
+        // (the SVG backend writes each text on a line of its own)
+        let count = |svg: &str, text: &str| svg.lines().filter(|l| l.trim() == text).count();
         let svg = std::fs::read_to_string(dir.join("l.svg")).unwrap();
         for label in ["-5", "5"] {
             assert!(count(&svg, label) >= 2, "no contour label {label}");
