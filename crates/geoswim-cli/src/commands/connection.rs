@@ -159,6 +159,13 @@ pub fn grid_size(text: &str) -> std::result::Result<usize, String> {
     }
 }
 
+/// What `--grid`, `--out` and `--range` ask for.
+struct GridArgs<'a> {
+    n: usize,
+    dir: &'a Path,
+    range: Option<(f64, f64)>,
+}
+
 impl ConnectionCommand {
     /// Runs the command.
     pub fn run(&self) -> Result<()> {
@@ -168,6 +175,56 @@ impl ConnectionCommand {
     /// Runs `geoswim ccf`: the same evaluation, reporting only the CCF at a point.
     pub fn run_ccf(&self) -> Result<()> {
         self.run_with(true)
+    }
+
+    /// A point's JSON (`--at`): printed (`--json` on stdout, else on stderr) and, with `--out`,
+    /// written as `connection.json`.
+    fn emit_point(&self, value: &Value) -> Result<()> {
+        if self.json {
+            crate::print_json(value)?;
+        } else {
+            eprintln!("{}", serde_json::to_string_pretty(value)?);
+        }
+        if let Some(dir) = &self.out {
+            std::fs::create_dir_all(dir)
+                .with_context(|| format!("cannot create output directory {}", dir.display()))?;
+            write_atomic(
+                &dir.join("connection.json"),
+                serde_json::to_string_pretty(value)?.as_bytes(),
+            )?;
+        }
+        Ok(())
+    }
+
+    /// `--grid N` (default 21), its required `--out DIR` and `--range LO,HI` if given.
+    fn grid_args(&self) -> Result<GridArgs<'_>> {
+        let n = self.grid.unwrap_or(21);
+        let Some(dir) = &self.out else {
+            bail!("--grid needs --out DIR for its files (connection.npz, CSV, plots)");
+        };
+        let range = match &self.range {
+            Some(r) => {
+                let v = parse_list(r, "--range")?;
+                if v.len() != 2 {
+                    bail!("--range expects LO,HI, got {} numbers", v.len());
+                }
+                Some((v[0], v[1]))
+            }
+            None => None,
+        };
+        Ok(GridArgs {
+            n,
+            dir: dir.as_path(),
+            range,
+        })
+    }
+
+    /// `--arrows` and `--plots`.
+    fn figure_options(&self) -> FigureOptions {
+        FigureOptions {
+            arrows: self.arrows as usize,
+            plots: self.plots,
+        }
     }
 
     fn run_with(&self, ccf_only: bool) -> Result<()> {
@@ -203,39 +260,14 @@ impl ConnectionCommand {
                     map.retain(|k, _| keep.contains(&k.as_str()));
                 }
             }
-            if self.json {
-                crate::print_json(&value)?;
-            } else {
-                eprintln!("{}", serde_json::to_string_pretty(&value)?);
-            }
-            if let Some(dir) = &self.out {
-                std::fs::create_dir_all(dir)
-                    .with_context(|| format!("cannot create output directory {}", dir.display()))?;
-                write_atomic(
-                    &dir.join("connection.json"),
-                    serde_json::to_string_pretty(&value)?.as_bytes(),
-                )?;
-            }
-            return Ok(());
+            return self.emit_point(&value);
         }
-        let n = self.grid.unwrap_or(21);
-        let Some(dir) = &self.out else {
-            bail!("--grid needs --out DIR for its files (connection.npz, CSV, plots)");
-        };
-        let ranges = match &self.range {
-            Some(r) => {
-                let v = parse_list(r, "--range")?;
-                if v.len() != 2 {
-                    bail!("--range expects LO,HI, got {} numbers", v.len());
-                }
-                vec![(v[0], v[1]); system.n_shapes()]
-            }
+        let GridArgs { n, dir, range } = self.grid_args()?;
+        let ranges = match range {
+            Some(r) => vec![r; system.n_shapes()],
             None => system.default_range(),
         };
-        let figures = FigureOptions {
-            arrows: self.arrows as usize,
-            plots: self.plots,
-        };
+        let figures = self.figure_options();
         let summary = write_field_of_with(&fields, n, &ranges, dir, self.stretch, figures)?;
         if self.json {
             crate::print_json(&summary)?;

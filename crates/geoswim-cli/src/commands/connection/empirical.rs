@@ -3,11 +3,10 @@
 
 use std::path::Path;
 
-use anyhow::{Context, Result, bail};
+use anyhow::{Result, bail};
 use serde_json::Value;
 
-use super::{ConnectionCommand, Coords, FigureOptions};
-use crate::atomic::write_atomic;
+use super::{ConnectionCommand, Coords};
 use crate::empirical_fields;
 use crate::system_args::parse_list;
 
@@ -45,40 +44,11 @@ impl ConnectionCommand {
                 ];
                 map.retain(|k, _| keep.contains(&k.as_str()));
             }
-            if self.json {
-                crate::print_json(&value)?;
-            } else {
-                eprintln!("{}", serde_json::to_string_pretty(&value)?);
-            }
-            if let Some(dir) = &self.out {
-                std::fs::create_dir_all(dir)
-                    .with_context(|| format!("cannot create output directory {}", dir.display()))?;
-                write_atomic(
-                    &dir.join("connection.json"),
-                    serde_json::to_string_pretty(&value)?.as_bytes(),
-                )?;
-            }
-            return Ok(());
+            return self.emit_point(&value);
         }
-        let n = self.grid.unwrap_or(21);
-        let Some(dir) = &self.out else {
-            bail!("--grid needs --out DIR for its files (connection.npz, CSV, plots)");
-        };
-        let range = match &self.range {
-            Some(r) => {
-                let v = parse_list(r, "--range")?;
-                if v.len() != 2 {
-                    bail!("--range expects LO,HI, got {} numbers", v.len());
-                }
-                Some((v[0], v[1]))
-            }
-            None => None,
-        };
+        let super::GridArgs { n, dir, range } = self.grid_args()?;
         let ranges = empirical_fields::grid_ranges(&field, coords.as_ref(), range, archive)?;
-        let figures = FigureOptions {
-            arrows: self.arrows as usize,
-            plots: self.plots,
-        };
+        let figures = self.figure_options();
         let summary = empirical_fields::write_grid(
             &field,
             coords.as_ref(),
