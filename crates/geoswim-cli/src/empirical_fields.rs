@@ -213,23 +213,7 @@ pub fn write_grid(
     }
     npz.write(&dir.join("connection.npz"))?;
 
-    let mut header = vec![
-        "alpha1",
-        "alpha2",
-        "A_x1",
-        "A_x2",
-        "A_y1",
-        "A_y2",
-        "A_theta1",
-        "A_theta2",
-        "M11",
-        "M12",
-        "M21",
-        "M22",
-        "ccf_x",
-        "ccf_y",
-        "ccf_theta",
-    ];
+    let mut header = crate::commands::connection::GRID_CSV_COLUMNS.to_vec();
     if body {
         header.extend([
             "A_x1_se",

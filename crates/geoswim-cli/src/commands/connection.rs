@@ -159,6 +159,25 @@ pub fn grid_size(text: &str) -> std::result::Result<usize, String> {
     }
 }
 
+/// The columns of `connection.csv` (a data-defined field adds its standard errors after them).
+pub const GRID_CSV_COLUMNS: [&str; 15] = [
+    "alpha1",
+    "alpha2",
+    "A_x1",
+    "A_x2",
+    "A_y1",
+    "A_y2",
+    "A_theta1",
+    "A_theta2",
+    "M11",
+    "M12",
+    "M21",
+    "M22",
+    "ccf_x",
+    "ccf_y",
+    "ccf_theta",
+];
+
 /// What `--grid`, `--out` and `--range` ask for.
 struct GridArgs<'a> {
     n: usize,
@@ -508,23 +527,7 @@ pub fn write_field_of_with(
         npz.write(&dir.join("connection.npz"))?;
 
         let mut csv = csv::Writer::from_writer(Vec::new());
-        csv.write_record([
-            "alpha1",
-            "alpha2",
-            "A_x1",
-            "A_x2",
-            "A_y1",
-            "A_y2",
-            "A_theta1",
-            "A_theta2",
-            "M11",
-            "M12",
-            "M21",
-            "M22",
-            "ccf_x",
-            "ccf_y",
-            "ccf_theta",
-        ])?;
+        csv.write_record(GRID_CSV_COLUMNS)?;
         let mut bytes = csv.into_inner().context("cannot finish the CSV table")?;
         // the rows formatted in parallel blocks (exact 17-digit formatting is the
         // costly part), joined in grid order: the same bytes as one sequential writer
