@@ -69,7 +69,7 @@ pub fn write_gif(
 
 /// One palette for all `frames` (RGB bytes, equal sizes) and the frames as indices into it:
 /// `(palette as RGB bytes, 255 colours; indexed frames)`. Index 255 is never used (it is the
-/// transparent index of [`encode_gif`]).
+/// transparent index of `encode_gif`).
 pub fn quantise_frames(frames: &[Vec<u8>]) -> (Vec<u8>, Vec<Vec<u8>>) {
     let stride = frames.len().div_ceil(PALETTE_FRAMES).max(1);
     let mut sample: Vec<u8> = Vec::new();
