@@ -563,7 +563,9 @@ pub fn run(scenario: &Scenario, work: &Path) -> Result<Outcome, Box<dyn std::err
         .iter()
         .map(|p| load_trial(p, &TrialOptions::default()))
         .collect::<Result<_, _>>()?;
-    let report = diagnose(&nominal(), &trials, &DiagnoseSettings::default())?.report;
+    let report = diagnose(&nominal(), &trials, &DiagnoseSettings::default())?
+        .report
+        .to_json();
     let seconds = t0.elapsed().as_secs_f64();
     // GEOSWIM_BENCH_KEEP=1: the logs and the diagnosis stay in the scenario's directory.
     if std::env::var_os("GEOSWIM_BENCH_KEEP").is_some() {

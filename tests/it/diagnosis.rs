@@ -204,7 +204,8 @@ fn a_link_angle_rig_is_diagnosed_with_the_effects_that_apply() {
         .collect();
     let report = diagnose(&nominal, &trials, &DiagnoseSettings::default())
         .expect("a link-angle rig is diagnosed")
-        .report;
+        .report
+        .to_json();
     let skipped: Vec<&str> = report["evidence"]["skipped_effects"]
         .as_array()
         .expect("skipped list")

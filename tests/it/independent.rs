@@ -69,7 +69,7 @@ fn judge(id: &str) -> Outcome {
         .collect();
     let d = diagnose(&spec, &trials, &DiagnoseSettings::default())
         .unwrap_or_else(|e| panic!("{id}: {e}"));
-    let rep = &d.report;
+    let rep = &d.report.to_json();
     let label = truth["label"].as_str().unwrap_or("?").to_string();
     let want = truth["expected"]["effect"]
         .as_str()

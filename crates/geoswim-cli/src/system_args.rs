@@ -4,7 +4,7 @@ use std::path::Path;
 
 use anyhow::{Context, Result};
 use clap::Args;
-use geoswim_core::{BaseFrame, Elongation, PRESETS, System, SystemSpec};
+use geoswim_core::{BaseFrame, Elongation, PRESETS, System, SystemOverrides, SystemSpec};
 
 /// The model options shared by every command that takes a system.
 #[derive(Debug, Clone, Args)]
@@ -46,6 +46,29 @@ impl SystemArgs {
         }
     }
 
+    /// The overrides given on the command line, as the one type Python's keyword arguments
+    /// also fill; a bad value names its flag.
+    pub fn overrides(&self) -> Result<SystemOverrides> {
+        Ok(SystemOverrides {
+            elongation: self
+                .elongation
+                .as_deref()
+                .map(str::parse::<Elongation>)
+                .transpose()
+                .context("in --elongation")?,
+            drag_ratio: self.drag_ratio,
+            drag_coefficient: self.drag_coefficient,
+            base_frame: self
+                .base_frame
+                .as_deref()
+                .map(str::parse::<BaseFrame>)
+                .transpose()
+                .context("in --base-frame")?,
+            length: self.length,
+            head_drag: self.head_drag,
+        })
+    }
+
     /// The system's spec with the overrides applied.
     pub fn spec(&self) -> Result<SystemSpec> {
         let looks_like_file = self.system.ends_with(".toml") || Path::new(&self.system).is_file();
@@ -60,24 +83,7 @@ impl SystemArgs {
             })
             .context("--system takes a preset name or the path of a .toml system file");
         };
-        if let Some(e) = &self.elongation {
-            spec.elongation = e.parse::<Elongation>().context("in --elongation")?;
-        }
-        if let Some(r) = self.drag_ratio {
-            spec.drag_ratio = r;
-        }
-        if let Some(c) = self.drag_coefficient {
-            spec.drag_coefficient = c;
-        }
-        if let Some(f) = &self.base_frame {
-            spec.base_frame = f.parse::<BaseFrame>().context("in --base-frame")?;
-        }
-        if let Some(l) = self.length {
-            spec.length = l;
-        }
-        if let Some(c) = self.head_drag {
-            spec.head_drag = c;
-        }
+        self.overrides()?.apply(&mut spec);
         Ok(spec)
     }
 

@@ -119,4 +119,4 @@ pub use stretch::{
 pub use sweep::{
     BMax, SweepConfig, SweepOptimum, SweepRow, SweepTable, SweepWindow, rms_length, run_sweep,
 };
-pub use system::{CurvatureSpec, GridSpec, PRESETS, System, SystemSpec};
+pub use system::{CurvatureSpec, GridSpec, PRESETS, System, SystemOverrides, SystemSpec};

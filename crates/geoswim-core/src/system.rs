@@ -639,3 +639,73 @@ impl System {
         Ok(self.kinematics(alpha)?.total_length())
     }
 }
+
+/// The physical parameters a user may override on a preset or a system file — the CLI's
+/// `--elongation`, `--drag-ratio`, `--drag-coefficient`, `--base-frame`, `--length` and
+/// `--head-drag`, and the keyword arguments of Python's `System.preset`/`from_toml`. One
+/// type for both front ends: a new parameter is added here and in their bindings.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct SystemOverrides {
+    /// The elongation law λ(κ).
+    pub elongation: Option<Elongation>,
+    /// The drag ratio r = c_n / c_t.
+    pub drag_ratio: Option<f64>,
+    /// The tangential drag coefficient c_t.
+    pub drag_coefficient: Option<f64>,
+    /// The body frame.
+    pub base_frame: Option<BaseFrame>,
+    /// The body length L.
+    pub length: Option<f64>,
+    /// The head drag coefficient c_head.
+    pub head_drag: Option<f64>,
+}
+
+impl SystemOverrides {
+    /// Parses the text forms (`elongation`: `none`, `quadratic:B`, `absolute:B`; `base_frame`:
+    /// `center`, `com-mean`, `tail`, `head`); an error names the field
+    /// ([`Error::InvalidParameter`]).
+    pub fn parse(
+        elongation: Option<&str>,
+        drag_ratio: Option<f64>,
+        drag_coefficient: Option<f64>,
+        base_frame: Option<&str>,
+        length: Option<f64>,
+        head_drag: Option<f64>,
+    ) -> Result<Self> {
+        Ok(Self {
+            elongation: elongation.map(str::parse::<Elongation>).transpose()?,
+            drag_ratio,
+            drag_coefficient,
+            base_frame: base_frame.map(str::parse::<BaseFrame>).transpose()?,
+            length,
+            head_drag,
+        })
+    }
+
+    /// Whether nothing is overridden.
+    pub fn is_empty(&self) -> bool {
+        *self == Self::default()
+    }
+
+    /// Sets every given parameter of `spec`; the system built from it checks the values.
+    pub fn apply(&self, spec: &mut SystemSpec) {
+        if let Some(e) = &self.elongation {
+            spec.elongation = e.clone();
+        }
+        if let Some(r) = self.drag_ratio {
+            spec.drag_ratio = r;
+        }
+        if let Some(c) = self.drag_coefficient {
+            spec.drag_coefficient = c;
+        }
+        if let Some(f) = self.base_frame {
+            spec.base_frame = f;
+        }
+        if let Some(l) = self.length {
+            spec.length = l;
+        }
+        if let Some(h) = self.head_drag {
+            spec.head_drag = h;
+        }
+    }
+}

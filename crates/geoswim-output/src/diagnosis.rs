@@ -7,8 +7,7 @@ use std::path::Path;
 
 use anyhow::{Context, Result};
 use geoswim_datadriven::diagnose::replan::Replan;
-use geoswim_datadriven::diagnose::{Diagnosis, HeldOutVelocity};
-use serde_json::Value;
+use geoswim_datadriven::diagnose::{Diagnosis, DiagnosisReport, HeldOutVelocity};
 
 use crate::atomic::write_atomic;
 use crate::plot;
@@ -51,7 +50,7 @@ pub fn write_diagnosis(
     }
     write_atomic(
         &out.join("diagnosis.json"),
-        serde_json::to_string_pretty(report)?.as_bytes(),
+        serde_json::to_string_pretty(&report.to_json())?.as_bytes(),
     )?;
     let mut figures = draw(report, out)?;
     figures.extend(draw_velocities(report, &diagnosis.held_out, out)?);
@@ -119,12 +118,11 @@ pub const VELOCITY_COLUMNS: [&str; 11] = [
 /// measured, predicted by the nominal model, and predicted by the verdict's model fitted
 /// without that log. Returns the figures' stems and captions.
 fn draw_velocities(
-    report: &Value,
+    report: &DiagnosisReport,
     held_out: &[HeldOutVelocity],
     dir: &Path,
 ) -> Result<Vec<(String, String)>> {
-    let effect = report["effect"].as_str().unwrap_or("effect");
-    let after_label = match effect {
+    let after_label = match report.effect.as_str() {
         "none" | "unknown" => "nominal model (no effect found)".to_string(),
         e => format!("with {e}"),
     };
@@ -212,63 +210,42 @@ fn short_number(v: f64) -> String {
     }
 }
 
-fn floats(v: &Value) -> Vec<f64> {
-    v.as_array()
-        .map(|a| a.iter().map(|x| x.as_f64().unwrap_or(f64::NAN)).collect())
-        .unwrap_or_default()
-}
-
-fn points(v: &Value) -> Vec<[f64; 2]> {
-    v.as_array()
-        .map(|a| {
-            a.iter()
-                .map(|p| {
-                    [
-                        p[0].as_f64().unwrap_or(f64::NAN),
-                        p[1].as_f64().unwrap_or(f64::NAN),
-                    ]
-                })
-                .collect()
-        })
-        .unwrap_or_default()
-}
-
 /// The report's figures, each as PNG and SVG; returns their stems.
-fn draw(report: &Value, dir: &Path) -> Result<Vec<(String, String)>> {
+fn draw(report: &DiagnosisReport, dir: &Path) -> Result<Vec<(String, String)>> {
     let mut out = Vec::new();
-    let w = &report["where"];
-    let comp = w["component"].as_str().unwrap_or("x").to_string();
-    let sym = match comp.as_str() {
+    let w = &report.where_;
+    let sym = match w.component {
         "theta" => "θ",
         other => other,
     }
     .to_string();
     // the row's output unit: the body moves in body lengths along x, y and in rad about θ
     let out_unit = if sym == "θ" { "rad" } else { "body lengths" };
-    let (a1, a2) = (floats(&w["map"]["alpha1"]), floats(&w["map"]["alpha2"]));
+    let (a1, a2) = (&w.map.alpha1, &w.map.alpha2);
     if a1.len() >= 2 && a2.len() >= 2 {
-        for (key, stem, title, label) in [
+        for (key, values, stem, title, label) in [
             (
                 "connection_gap",
+                &w.map.connection_gap,
                 "where_connection",
                 format!("|A_emp − A_nominal|, {sym} row (hatched: not identifiable)"),
                 format!("|ΔA| ({out_unit} / (rad / body length))"),
             ),
             (
                 "ccf_gap",
+                &w.map.ccf_gap,
                 "where_ccf",
                 format!("DA_emp − DA_nominal, {sym} (hatched: not identifiable)"),
                 format!("ΔDA ({out_unit} / (rad / body length)²)"),
             ),
         ] {
-            let values = floats(&w["map"][key]);
             if values.len() != a1.len() * a2.len() {
                 continue;
             }
             let heat = plot::HeatmapField {
-                x: &a1,
-                y: &a2,
-                values: &values,
+                x: a1,
+                y: a2,
+                values,
                 title: &title,
                 x_label: "α₁ (rad / body length)",
                 y_label: "α₂ (rad / body length)",
@@ -298,7 +275,7 @@ fn draw(report: &Value, dir: &Path) -> Result<Vec<(String, String)>> {
             out.push((stem.to_string(), caption));
         }
     }
-    let bins = floats(&w["phase_bins"]);
+    let bins = &w.phase_bins;
     if !bins.is_empty() {
         let n = bins.len() as f64;
         let lp = plot::LinePlot {
@@ -336,30 +313,27 @@ fn draw(report: &Value, dir: &Path) -> Result<Vec<(String, String)>> {
             ),
         ));
     }
-    if let Some(trajs) = report["trajectories"].as_array() {
-        for (i, t) in trajs.iter().enumerate().take(3) {
+    {
+        for (i, t) in report.trajectories.iter().enumerate().take(3) {
             let lp = plot::LinePlot {
                 series: vec![
                     plot::Series {
-                        points: points(&t["measured"]),
+                        points: t.measured.clone(),
                         label: "measured".into(),
                         markers: false,
                     },
                     plot::Series {
-                        points: points(&t["nominal"]),
+                        points: t.nominal.clone(),
                         label: "nominal model".into(),
                         markers: false,
                     },
                     plot::Series {
-                        points: points(&t["after"]),
-                        label: format!("with {}", report["effect"].as_str().unwrap_or("effect")),
+                        points: t.after.clone(),
+                        label: format!("with {}", report.effect),
                         markers: false,
                     },
                 ],
-                title: format!(
-                    "held-out trajectory: {}",
-                    short_name(t["name"].as_str().unwrap_or(""))
-                ),
+                title: format!("held-out trajectory: {}", short_name(&t.name)),
                 x_label: "x (body lengths)".into(),
                 y_label: "y (body lengths)".into(),
                 equal_aspect: true,

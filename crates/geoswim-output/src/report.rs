@@ -4,6 +4,9 @@ use std::fmt::Write as _;
 use std::path::Path;
 
 use anyhow::{Context, Result};
+use geoswim_datadriven::diagnose::report::{
+    DiagnosisReport, ParameterEstimate, Parameters, ReplanReport, SeparatingGait,
+};
 use serde_json::Value;
 
 fn esc(s: &str) -> String {
@@ -25,101 +28,79 @@ fn num(v: &Value) -> String {
     }
 }
 
-fn triple(v: &Value) -> String {
-    v.as_array()
-        .map(|a| a.iter().map(num).collect::<Vec<_>>().join(", "))
-        .unwrap_or_else(|| "–".into())
+/// [`num`] of a number (non-finite: "–"; as in the JSON, where it is null).
+fn numf(x: f64) -> String {
+    num(&Value::from(x))
+}
+
+fn triple(v: &[f64]) -> String {
+    v.iter().map(|x| numf(*x)).collect::<Vec<_>>().join(", ")
 }
 
 /// The smallest and largest of the estimates without each log (`<name>_folds`).
-pub fn fold_range(v: &Value) -> Option<(f64, f64)> {
-    let xs: Vec<f64> = v.as_array()?.iter().filter_map(Value::as_f64).collect();
+pub fn fold_range(xs: &[f64]) -> Option<(f64, f64)> {
     let lo = xs.iter().copied().reduce(f64::min)?;
     let hi = xs.iter().copied().reduce(f64::max)?;
     Some((lo, hi))
 }
 
-/// Keys that annotate a parameter (`b_ci95`, `b_folds`, `b_direct`, …) rather than name one.
-pub fn is_annotation(k: &str) -> bool {
-    [
-        "_ci95",
-        "_folds",
-        "_stderr",
-        "_source",
-        "_at_bound",
-        "_direct",
-        "_dynamic",
-        "_agreement_z",
-    ]
-    .iter()
-    .any(|s| k.ends_with(s))
-}
-
 /// "; direct 0.0300 ± 1e-5, dynamic 0.0299 ± 3e-4 (z = −0.4), reported: direct; at a bound".
-fn evidence_note(obj: &serde_json::Map<String, Value>, k: &str) -> String {
+fn evidence_note(p: &ParameterEstimate) -> String {
     let mut out = String::new();
-    if let (Some(d), Some(y)) = (
-        obj.get(&format!("{k}_direct")),
-        obj.get(&format!("{k}_dynamic")),
-    ) {
+    if let (Some(d), Some(y)) = (&p.direct, &p.dynamic) {
         out.push_str(&format!(
             "; from the markers' stretch {} ± {}, from the motion {} ± {} (z = {}), reported: {}",
-            num(&d["value"]),
-            num(&d["stderr"]),
-            num(&y["value"]),
-            num(&y["stderr"]),
-            num(obj.get(&format!("{k}_agreement_z")).unwrap_or(&Value::Null)),
-            esc(obj
-                .get(&format!("{k}_source"))
-                .and_then(Value::as_str)
-                .unwrap_or("–"))
+            numf(d.value),
+            numf(d.stderr),
+            numf(y.value),
+            numf(y.stderr),
+            p.agreement_z.map_or_else(|| "null".to_string(), numf),
+            p.source.name()
         ));
     }
-    if obj.get(&format!("{k}_at_bound")).and_then(Value::as_bool) == Some(true) {
+    if p.at_bound {
         out.push_str("; <strong>at a bound of its fit range</strong>");
     }
     out
 }
 
-fn params(v: &Value) -> String {
-    let Some(obj) = v.as_object() else {
-        return "–".into();
-    };
-    let mut parts = Vec::new();
-    for (k, x) in obj {
-        if is_annotation(k) {
-            continue;
-        }
-        let note = evidence_note(obj, k);
-        let ci = obj
-            .get(&format!("{k}_ci95"))
-            .map(|c| format!(" [{}]", triple(c)))
-            .unwrap_or_default();
-        let folds = obj
-            .get(&format!("{k}_folds"))
-            .and_then(fold_range)
-            .map(|(lo, hi)| {
-                format!(
-                    " (without each log: {} to {})",
-                    num(&lo.into()),
-                    num(&hi.into())
-                )
-            })
-            .unwrap_or_default();
-        parts.push(format!(
-            "{k} = {}{ci}{folds}{note}",
-            if x.is_string() {
-                esc(x.as_str().unwrap_or(""))
-            } else {
-                num(x)
-            }
-        ));
+/// The parameters of `v` for reading, one part per parameter drawn by `text` and
+/// `kind{kind_sep}{kind}` for an elongation law, in alphabetical order (the order of
+/// diagnosis.json's keys) and joined by "; "; "–" when there are none.
+pub fn parameters_text(
+    v: &Parameters,
+    kind_sep: &str,
+    text: impl Fn(&ParameterEstimate) -> String,
+) -> String {
+    let mut parts: Vec<(&str, String)> = v.estimates.iter().map(|p| (p.name, text(p))).collect();
+    if let Some(kind) = v.kind {
+        parts.push(("kind", format!("kind{kind_sep}{}", esc(kind))));
     }
+    parts.sort_by(|a, b| a.0.cmp(b.0));
     if parts.is_empty() {
-        "–".into()
-    } else {
-        parts.join("; ")
+        return "–".into();
     }
+    parts
+        .into_iter()
+        .map(|p| p.1)
+        .collect::<Vec<_>>()
+        .join("; ")
+}
+
+/// "b = 0.03 [0.029, 0.031] (without each log: … to …); kind = quadratic".
+fn params(v: &Parameters) -> String {
+    parameters_text(v, " = ", |p| {
+        let folds = fold_range(&p.folds)
+            .map(|(lo, hi)| format!(" (without each log: {} to {})", numf(lo), numf(hi)))
+            .unwrap_or_default();
+        format!(
+            "{} = {} [{}]{folds}{}",
+            p.name,
+            numf(p.value),
+            triple(&p.ci95),
+            evidence_note(p)
+        )
+    })
 }
 
 /// A horizontal bar chart as inline SVG: one bar per (label, value), a dashed line at `mark`.
@@ -169,10 +150,10 @@ fn inline_figure(dir: &Path, stem: &str, caption: &str) -> Result<String> {
 
 /// Rival effects that mimic the verdict on the recorded gaits, with the gaits that would
 /// separate them (`evidence.separating_gaits`).
-fn rivals_section(v: &Value) -> String {
-    let Some(rows) = v.as_array().filter(|a| !a.is_empty()) else {
+fn rivals_section(rows: &[SeparatingGait]) -> String {
+    if rows.is_empty() {
         return String::new();
-    };
+    }
     let mut h = String::from(
         "<h2 id=\"rivals\">Effects these gaits barely tell apart</h2><p>A rival effect, fitted to \
          the verdict's predictions on the recorded gaits, reproduces the share below of their \
@@ -187,11 +168,11 @@ fn rivals_section(v: &Value) -> String {
         let _ = write!(
             h,
             "<tr><td>{}</td><td>{}</td><td>{}</td><td><code>{}</code></td><td>{}</td></tr>",
-            esc(r["effect"].as_str().unwrap_or("")),
-            esc(r["rival"].as_str().unwrap_or("")),
-            num(&r["share"]),
-            esc(r["file"].as_str().unwrap_or("")),
-            triple(&r["displacement_difference_per_cycle"])
+            esc(r.effect),
+            esc(r.rival),
+            numf(r.share),
+            esc(&r.file),
+            triple(&r.displacement_difference_per_cycle)
         );
     }
     h.push_str("</table>");
@@ -200,29 +181,31 @@ fn rivals_section(v: &Value) -> String {
 
 /// The "close the loop" section: the nominal-optimal and the corrected-optimal gait on the
 /// corrected model (from `replan` of diagnosis.json), or why it was skipped.
-fn replan_section(r: &Value, dir: &Path) -> Result<String> {
+fn replan_section(r: Option<&ReplanReport>, dir: &Path) -> Result<String> {
     let mut h = String::new();
-    if r.is_null() {
+    let Some(r) = r else {
         return Ok(h);
-    }
+    };
     h.push_str("<h2 id=\"replan\">Closing the loop: re-planning the gait</h2>");
-    if let Some(why) = r["skipped"].as_str() {
-        let _ = write!(h, "<p>Not re-planned: {}.</p>", esc(why));
-        return Ok(h);
-    }
-    let objective = r["objective"].as_str().unwrap_or("efficiency");
-    let direction = r["direction"].as_str().unwrap_or("x");
+    let r = match r {
+        ReplanReport::Skipped { skipped } => {
+            let _ = write!(h, "<p>Not re-planned: {}.</p>", esc(skipped));
+            return Ok(h);
+        }
+        ReplanReport::Done(r) => r,
+    };
+    let (objective, direction) = (r.objective, r.direction);
     let comp = match direction {
         "y" => 1,
         "theta" => 2,
         _ => 0,
     };
-    let row = |label: &str, p: &Value| {
+    let row = |label: &str, p: &geoswim_datadriven::diagnose::report::GaitOutcome| {
         format!(
             "<tr><td>{label}</td><td>{}</td><td>{}</td><td>{}</td></tr>",
-            num(&p["displacement"][comp]),
-            num(&p["cost"]),
-            num(&p["efficiency"][comp])
+            numf(p.displacement[comp]),
+            numf(p.cost),
+            numf(p.efficiency[comp])
         )
     };
     let _ = write!(
@@ -238,19 +221,21 @@ fn replan_section(r: &Value, dir: &Path) -> Result<String> {
          <code>geoswim simulate --system corrected_system.toml --gait …</code>).</p>",
         row(
             "nominal-optimal gait, nominal model",
-            &r["nominal_optimal"]["on_nominal"]
+            &r.nominal_optimal.on_nominal
         ),
         row(
             "nominal-optimal gait, corrected model",
-            &r["nominal_optimal"]["on_corrected"]
+            &r.nominal_optimal.on_corrected
         ),
         row(
             "corrected-optimal gait, corrected model",
-            &r["corrected_optimal"]["on_corrected"]
+            &r.corrected_optimal.on_corrected
         ),
-        r["gain"]
-            .as_f64()
-            .map_or("n/a".to_string(), |g| format!("{:+.1} %", 100.0 * g)),
+        if r.gain.is_finite() {
+            format!("{:+.1} %", 100.0 * r.gain)
+        } else {
+            "n/a".to_string()
+        },
     );
     if dir.join("replan_gaits.svg").exists() {
         h.push_str(&inline_figure(
@@ -265,9 +250,13 @@ fn replan_section(r: &Value, dir: &Path) -> Result<String> {
 /// The diagnosis page. `figures` are (stem, caption) of SVG files in `dir`: `velocity_*`
 /// go into the before/after section, `where_*` into the where section, the rest
 /// (trajectories) after the ranking.
-pub fn diagnosis_html(report: &Value, dir: &Path, figures: &[(String, String)]) -> Result<String> {
-    let effect = report["effect"].as_str().unwrap_or("?");
-    let gap = &report["gap"];
+pub fn diagnosis_html(
+    report: &DiagnosisReport,
+    dir: &Path,
+    figures: &[(String, String)],
+) -> Result<String> {
+    let effect = report.effect.as_str();
+    let gap = &report.gap;
     let verdict = match effect {
         "none" => "No effect beyond noise: the gap between model and robot is at the noise floor."
             .to_string(),
@@ -275,13 +264,10 @@ pub fn diagnosis_html(report: &Value, dir: &Path, figures: &[(String, String)]) 
         e => format!(
             "The gap is explained by <b>{}</b>: {}.",
             esc(e),
-            params(&report["parameters"])
+            params(&report.parameters)
         ),
     };
-    let verdict = match report["why"].as_str() {
-        Some(why) => format!("{verdict} Why: {}.", esc(why)),
-        None => verdict,
-    };
+    let verdict = format!("{verdict} Why: {}.", esc(&report.why));
     let mut h = String::new();
     let _ = write!(
         h,
@@ -301,25 +287,23 @@ figure{{margin:1.5em 0}}figcaption{{font-size:14px;color:#555}}svg{{max-width:10
 <p>Shrink 1 − RMSE<sub>after</sub>/RMSE<sub>before</sub> = <b>{shrink}</b>; share of the excess over the noise floor explained: {expl}. Noise floor RMSE: {floor}.</p>
 "##,
         effect = esc(effect),
-        replan_link = if report["replan"].is_null() {
+        replan_link = if report.replan.is_none() {
             ""
         } else {
             "<a href=\"#replan\">re-planning</a>"
         },
-        system = esc(report["nominal"]["system"].as_str().unwrap_or("")),
-        logs = report["evidence"]["folds"]
-            .as_array()
-            .map_or(0, |a| a.len()),
-        conf = num(&report["confidence"]),
-        b_rmse = triple(&gap["before"]["rmse"]),
-        b_g = num(&gap["before"]["gap_ratio"]),
-        b_d = triple(&gap["before"]["displacement_per_cycle"]),
-        a_rmse = triple(&gap["after"]["rmse"]),
-        a_g = num(&gap["after"]["gap_ratio"]),
-        a_d = triple(&gap["after"]["displacement_per_cycle"]),
-        shrink = num(&gap["shrink"]),
-        expl = num(&gap["explained_fraction_of_excess"]),
-        floor = triple(&report["noise_floor"]["rmse"]),
+        system = esc(&report.nominal.system),
+        logs = report.evidence.folds.len(),
+        conf = numf(report.confidence),
+        b_rmse = triple(&gap.before.rmse),
+        b_g = numf(gap.before.gap_ratio),
+        b_d = triple(&gap.before.displacement_per_cycle),
+        a_rmse = triple(&gap.after.rmse),
+        a_g = numf(gap.after.gap_ratio),
+        a_d = triple(&gap.after.displacement_per_cycle),
+        shrink = numf(gap.shrink),
+        expl = numf(gap.explained_fraction_of_excess),
+        floor = triple(&report.noise_floor.rmse),
     );
     // before/after, log by log
     let _ = write!(
@@ -330,16 +314,14 @@ figure{{margin:1.5em 0}}figcaption{{font-size:14px;color:#555}}svg{{max-width:10
          RMSE (v<sub>x</sub>/L, v<sub>y</sub>/L, ω) per log:</p>\
          <table><tr><th>log</th><th>frames</th><th>before</th><th>after</th></tr>"
     );
-    for l in gap["per_log"].as_array().into_iter().flatten() {
+    for l in &gap.per_log {
         let _ = write!(
             h,
             "<tr><td>{}</td><td>{}</td><td>{}</td><td>{}</td></tr>",
-            esc(&crate::diagnosis::short_name(
-                l["name"].as_str().unwrap_or("")
-            )),
-            num(&l["frames"]),
-            triple(&l["before"]["rmse"]),
-            triple(&l["after"]["rmse"]),
+            esc(&crate::diagnosis::short_name(&l.name)),
+            l.frames,
+            triple(&l.before.rmse),
+            triple(&l.after.rmse),
         );
     }
     h.push_str("</table>");
@@ -347,21 +329,15 @@ figure{{margin:1.5em 0}}figcaption{{font-size:14px;color:#555}}svg{{max-width:10
         h.push_str(&inline_figure(dir, stem, caption)?);
     }
     let names = ["v_x", "v_y", "ω"];
-    let floor = report["noise_floor"]["rmse"]
-        .as_array()
-        .cloned()
-        .unwrap_or_default();
-    let before = gap["before"]["rmse"]
-        .as_array()
-        .cloned()
-        .unwrap_or_default();
-    if floor.len() == 3 && before.len() == 3 {
+    let (floor, before) = (report.noise_floor.rmse, gap.before.rmse);
+    {
+        // a non-finite number was null in the JSON this page was first drawn from
+        let or = |x: f64, d: f64| if x.is_finite() { x } else { d };
         let rows: Vec<(String, f64)> = (0..3)
             .map(|c| {
                 (
                     format!("{} (nominal)", names[c]),
-                    before[c].as_f64().unwrap_or(0.0)
-                        / floor[c].as_f64().unwrap_or(1.0).max(1e-300),
+                    or(before[c], 0.0) / or(floor[c], 1.0).max(1e-300),
                 )
             })
             .collect();
@@ -371,36 +347,31 @@ figure{{margin:1.5em 0}}figcaption{{font-size:14px;color:#555}}svg{{max-width:10
             bars(&rows, 1.0, "× floor")
         );
     }
-    let w = &report["where"];
+    let w = &report.where_;
     let _ = write!(
         h,
         "<h2 id=\"where\">Where: shape space and gait phase</h2><p>Largest gap in component <b>{}</b>; {} of {} shape cells identifiable (rcond-adaptive neighbourhoods). Peak of the phase-binned residual at phase {} of the cycle; harmonic amplitudes 1f {}, 2f {}, 3f {}.</p>",
-        esc(w["component"].as_str().unwrap_or("")),
-        num(&w["identifiable_cells"]),
-        num(&w["cells"]),
-        num(&w["phase"]),
-        num(&w["harmonics"]["1f"]),
-        num(&w["harmonics"]["2f"]),
-        num(&w["harmonics"]["3f"]),
+        esc(w.component),
+        w.identifiable_cells,
+        w.cells,
+        w.phase.map_or_else(|| "null".to_string(), numf),
+        numf(w.harmonics.f1),
+        numf(w.harmonics.f2),
+        numf(w.harmonics.f3),
     );
     let _ = write!(
         h,
         "<table><tr><th>α₁</th><th>α₂</th><th>|ΔA|</th><th>stderr</th><th>rcond</th></tr>"
     );
-    for c in w["shape_cells_detail"]
-        .as_array()
-        .into_iter()
-        .flatten()
-        .take(8)
-    {
+    for c in w.shape_cells_detail.iter().take(8) {
         let _ = write!(
             h,
             "<tr><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td></tr>",
-            num(&c["alpha"][0]),
-            num(&c["alpha"][1]),
-            num(&c["gap"]),
-            num(&c["stderr"]),
-            num(&c["rcond"])
+            numf(c.alpha[0]),
+            numf(c.alpha[1]),
+            numf(c.gap),
+            numf(c.stderr),
+            numf(c.rcond)
         );
     }
     h.push_str("</table>");
@@ -408,19 +379,15 @@ figure{{margin:1.5em 0}}figcaption{{font-size:14px;color:#555}}svg{{max-width:10
         h.push_str(&inline_figure(dir, stem, caption)?);
     }
     h.push_str("<h2 id=\"ranking\">Which effect: the ranking</h2><table><tr><th>effect</th><th>parameters [95 % CI]</th><th>CV RMSE</th><th>ΔBIC</th><th>candidate</th></tr>");
-    for r in report["ranking"].as_array().into_iter().flatten() {
+    for r in &report.ranking {
         let _ = write!(
             h,
             "<tr><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td></tr>",
-            esc(r["label"].as_str().unwrap_or("")),
-            params(&r["parameters"]),
-            num(&r["cv_rmse_combined"]),
-            num(&r["delta_bic"]),
-            if r["candidate"].as_bool() == Some(true) {
-                "yes"
-            } else {
-                "no"
-            }
+            esc(r.label),
+            params(&r.parameters),
+            numf(r.cv_rmse_combined),
+            numf(r.delta_bic),
+            if r.candidate { "yes" } else { "no" }
         );
     }
     h.push_str("</table>");
@@ -437,33 +404,32 @@ figure{{margin:1.5em 0}}figcaption{{font-size:14px;color:#555}}svg{{max-width:10
             h.push_str(&inline_figure(dir, stem, caption)?);
         }
     }
-    if let Some(s) = report["evidence"]["stretch_vs_curvature"].as_object() {
+    if let Some(s) = &report.evidence.stretch_vs_curvature {
         let _ = write!(
             h,
             "<h2>Direct evidence: stretch against curvature</h2><p>Measured actuator stretch λ − 1 regressed on κ² (one intercept per actuator, for calibration offsets) gives b = {} ± {} (R² {}); on |κ|, b = {} ± {} (R² {}), from {} frame–actuator samples; standard errors from a block bootstrap over one-second blocks, widened to the jackknife over logs and actuators. An elongation is reported only when this estimate changes the predictions and agrees with the fit to the motion.</p>",
-            num(&s["quadratic"]["b"]),
-            num(&s["quadratic"]["stderr"]),
-            num(&s["quadratic"]["r2"]),
-            num(&s["absolute"]["b"]),
-            num(&s["absolute"]["stderr"]),
-            num(&s["absolute"]["r2"]),
-            num(&s["samples"])
+            numf(s.quadratic.b),
+            numf(s.quadratic.stderr),
+            numf(s.quadratic.r2),
+            numf(s.absolute.b),
+            numf(s.absolute.stderr),
+            numf(s.absolute.r2),
+            s.samples
         );
     }
-    h.push_str(&rivals_section(&report["evidence"]["separating_gaits"]));
-    h.push_str(&replan_section(&report["replan"], dir)?);
-    if let Some(rows) = report["evidence"]["frames_per_log"].as_array() {
+    h.push_str(&rivals_section(&report.evidence.separating_gaits));
+    h.push_str(&replan_section(report.replan.as_ref(), dir)?);
+    {
+        let rows = &report.evidence.frames_per_log;
         h.push_str("<h2>Frames</h2><p>Frames in each log, those usable (every actuator's markers seen, away from the smoother's edges), and those the velocity comparison used (evenly thinned).</p><table><tr><th>log</th><th>in the log</th><th>usable</th><th>in velocity fits</th></tr>");
         for r in rows {
             let _ = write!(
                 h,
                 "<tr><td>{}</td><td>{}</td><td>{}</td><td>{}</td></tr>",
-                esc(&crate::diagnosis::short_name(
-                    r["path"].as_str().unwrap_or("")
-                )),
-                num(&r["frames_in_log"]),
-                num(&r["usable_frames"]),
-                num(&r["frames_in_velocity_fits"])
+                esc(&crate::diagnosis::short_name(&r.path.to_string_lossy())),
+                r.frames_in_log,
+                r.usable_frames,
+                r.frames_in_velocity_fits
             );
         }
         h.push_str("</table>");
@@ -471,8 +437,8 @@ figure{{margin:1.5em 0}}figcaption{{font-size:14px;color:#555}}svg{{max-width:10
     let _ = write!(
         h,
         "<h2 id=\"method\">Method</h2><p>Each effect is fitted in the <em>position domain</em>: the model is integrated along the measured shape path over {} windows of {} s and compared with the measured change of pose, weighted by each window's noise (so that noise in the differentiated shape biases nothing). ΔBIC counts windows, not frames; cross-validation leaves one log out; intervals are the larger of a block bootstrap and the leave-one-log-out jackknife, clipped to the parameter's domain. <strong>Confidence</strong> is the BIC weight of the verdict among the effects that passed every test and the nominal model: the posterior probability of the verdict under equal prior odds, given these alternatives only. Full numbers in <code>diagnosis.json</code>.</p></body></html>",
-        num(&report["evidence"]["position_domain"]["windows"]),
-        num(&report["evidence"]["position_domain"]["window_s"])
+        report.evidence.position_domain.windows,
+        numf(report.evidence.position_domain.window_s)
     );
     Ok(h)
 }

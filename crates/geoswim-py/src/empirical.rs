@@ -648,9 +648,54 @@ pub struct PyDiagnosis {
 impl PyDiagnosis {
     /// The report as JSON text (the `--json` output of `geoswim diagnose`).
     fn json(&self) -> PyResult<String> {
-        serde_json::to_string(&self.inner.report).map_err(|e| {
+        serde_json::to_string(&self.inner.report.to_json()).map_err(|e| {
             crate::errors::GeoswimError::new_err(format!("cannot serialise the report: {e}"))
         })
+    }
+
+    /// The verdict's parameters from the typed report (not through its JSON): one tuple
+    /// `(name, value, (ci_lo, ci_hi), stderr, source, at_bound, folds, direct, dynamic,
+    /// agreement_z)` per parameter, `direct`/`dynamic` as `(value, stderr)` or None.
+    #[allow(clippy::type_complexity)]
+    fn estimates(
+        &self,
+    ) -> Vec<(
+        &'static str,
+        f64,
+        (f64, f64),
+        f64,
+        &'static str,
+        bool,
+        Vec<f64>,
+        Option<(f64, f64)>,
+        Option<(f64, f64)>,
+        Option<f64>,
+    )> {
+        self.inner
+            .report
+            .parameters
+            .estimates
+            .iter()
+            .map(|p| {
+                (
+                    p.name,
+                    p.value,
+                    (p.ci95[0], p.ci95[1]),
+                    p.stderr,
+                    p.source.name(),
+                    p.at_bound,
+                    p.folds.clone(),
+                    p.direct.map(|d| (d.value, d.stderr)),
+                    p.dynamic.map(|d| (d.value, d.stderr)),
+                    p.agreement_z,
+                )
+            })
+            .collect()
+    }
+
+    /// The elongation law of the verdict (`quadratic`, `absolute`) or None.
+    fn elongation_kind(&self) -> Option<&'static str> {
+        self.inner.report.parameters.kind
     }
 
     /// Writes `diagnosis.json`, `report.html`, the figures (PNG and SVG), `velocity_N.csv`,

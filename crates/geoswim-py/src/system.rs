@@ -5,12 +5,12 @@
 //! float64 array (never a view of Rust memory).
 
 use std::panic::AssertUnwindSafe;
-use std::path::{Path, PathBuf};
+use std::path::Path;
 use std::sync::mpsc::{self, RecvTimeoutError};
 use std::time::Duration;
 
 use geoswim_core::{
-    BaseFrame, Elongation, FieldContents, Parallelism, ShapeGrid, System, SystemSpec,
+    FieldContents, Parallelism, ShapeGrid, System, SystemOverrides, SystemSpec,
     constraint_curvature,
 };
 use numpy::ndarray::{Array1, Array2, Array3, Array4, ArrayD};
@@ -127,9 +127,12 @@ where
     }
 }
 
-/// Keyword overrides accepted by every constructor, applied on top of the
-/// preset or file before validation.
-struct Overrides {
+/// The keyword overrides of every constructor (`geoswim.System.preset(name, elongation=…,
+/// …)`), passed by the Python layer as a dict with every key; parsed into the one
+/// [`SystemOverrides`] type the CLI's flags also fill.
+#[derive(FromPyObject)]
+#[pyo3(from_item_all)]
+struct OverridesArg {
     elongation: Option<String>,
     drag_ratio: Option<f64>,
     drag_coefficient: Option<f64>,
@@ -138,40 +141,16 @@ struct Overrides {
     head_drag: Option<f64>,
 }
 
-impl Overrides {
-    fn apply(self, spec: &mut SystemSpec) -> geoswim_core::Result<()> {
-        if let Some(e) = self.elongation {
-            spec.elongation = e.parse::<Elongation>()?;
-        }
-        if let Some(f) = self.base_frame {
-            spec.base_frame = f.parse::<BaseFrame>()?;
-        }
-        if let Some(r) = self.drag_ratio {
-            spec.drag_ratio = r;
-        }
-        if let Some(c) = self.drag_coefficient {
-            spec.drag_coefficient = c;
-        }
-        if let Some(l) = self.length {
-            spec.length = l;
-        }
-        if let Some(h) = self.head_drag {
-            spec.head_drag = h;
-        }
-        Ok(())
-    }
-
-    fn build(
-        self,
-        py: Python<'_>,
-        spec: impl FnOnce() -> geoswim_core::Result<SystemSpec> + Send,
-    ) -> PyResult<PySystem> {
-        let inner = detached(py, move || {
-            let mut spec = spec()?;
-            self.apply(&mut spec)?;
-            System::new(spec)
-        })?;
-        Ok(PySystem { inner })
+impl OverridesArg {
+    fn parse(&self) -> geoswim_core::Result<SystemOverrides> {
+        SystemOverrides::parse(
+            self.elongation.as_deref(),
+            self.drag_ratio,
+            self.drag_coefficient,
+            self.base_frame.as_deref(),
+            self.length,
+            self.head_drag,
+        )
     }
 }
 
@@ -202,86 +181,40 @@ pub(crate) fn shape_vec(alpha: &PyArrayLike1<'_, f64, AllowTypeChange>) -> Vec<f
 
 #[pymethods]
 impl PySystem {
-    /// A preset (`purcell`, `serpenoid`, `piecewise`) with optional overrides.
-    ///
-    /// `elongation` is `"none"`, `"quadratic:B"` (λ = 1 + Bκ²) or
-    /// `"absolute:B"` (λ = 1 + B|κ|); `base_frame` is `"center"`,
-    /// `"com-mean"`, `"tail"` or `"head"`; `head_drag` is the coefficient
-    /// c_head ≥ 0 of an isotropic point drag F = −c_head v at the head tip
-    /// (docs/physics.md §6). Raises ConfigError.
+    /// A system from `source` — `"preset"` (`value` is `purcell`, `serpenoid`, `piecewise`,
+    /// …), `"file"` (a system file's path, TOML `version = 1`) or `"text"` (the text of a
+    /// system file; errors name it `<string>`) — with `overrides` (a dict with the keys
+    /// `elongation` (`"none"`, `"quadratic:B"`: λ = 1 + Bκ², `"absolute:B"`: λ = 1 + B|κ|),
+    /// `drag_ratio`, `drag_coefficient`, `base_frame` (`"center"`, `"com-mean"`, `"tail"`,
+    /// `"head"`), `length`, `head_drag` (c_head ≥ 0 of an isotropic point drag F = −c_head v
+    /// at the head tip, docs/physics.md §6), each None or a value) applied before
+    /// validation. Raises ConfigError, or FileNotFoundError / PermissionError / OSError for a
+    /// file that cannot be read.
     #[staticmethod]
-    #[pyo3(signature = (name, *, elongation=None, drag_ratio=None, drag_coefficient=None, base_frame=None, length=None, head_drag=None))]
-    fn preset(
+    fn build(
         py: Python<'_>,
-        name: String,
-        elongation: Option<String>,
-        drag_ratio: Option<f64>,
-        drag_coefficient: Option<f64>,
-        base_frame: Option<String>,
-        length: Option<f64>,
-        head_drag: Option<f64>,
+        source: &str,
+        value: String,
+        overrides: OverridesArg,
     ) -> PyResult<Self> {
-        Overrides {
-            elongation,
-            drag_ratio,
-            drag_coefficient,
-            base_frame,
-            length,
-            head_drag,
-        }
-        .build(py, move || SystemSpec::preset(&name))
-    }
-
-    /// A system file (TOML, `version = 1`) with the same overrides as `preset`.
-    ///
-    /// Raises FileNotFoundError / PermissionError / OSError, or ConfigError.
-    #[staticmethod]
-    #[pyo3(signature = (path, *, elongation=None, drag_ratio=None, drag_coefficient=None, base_frame=None, length=None, head_drag=None))]
-    fn from_toml(
-        py: Python<'_>,
-        path: PathBuf,
-        elongation: Option<String>,
-        drag_ratio: Option<f64>,
-        drag_coefficient: Option<f64>,
-        base_frame: Option<String>,
-        length: Option<f64>,
-        head_drag: Option<f64>,
-    ) -> PyResult<Self> {
-        Overrides {
-            elongation,
-            drag_ratio,
-            drag_coefficient,
-            base_frame,
-            length,
-            head_drag,
-        }
-        .build(py, move || SystemSpec::from_toml_file(&path))
-    }
-
-    /// A system from the text of a system file (errors name the file `<string>`).
-    #[staticmethod]
-    #[pyo3(signature = (text, *, elongation=None, drag_ratio=None, drag_coefficient=None, base_frame=None, length=None, head_drag=None))]
-    fn from_toml_string(
-        py: Python<'_>,
-        text: String,
-        elongation: Option<String>,
-        drag_ratio: Option<f64>,
-        drag_coefficient: Option<f64>,
-        base_frame: Option<String>,
-        length: Option<f64>,
-        head_drag: Option<f64>,
-    ) -> PyResult<Self> {
-        Overrides {
-            elongation,
-            drag_ratio,
-            drag_coefficient,
-            base_frame,
-            length,
-            head_drag,
-        }
-        .build(py, move || {
-            SystemSpec::from_toml_str(&text, Path::new("<string>"))
-        })
+        let read = match source {
+            "preset" | "file" | "text" => source.to_string(),
+            other => {
+                return Err(PyValueError::new_err(format!(
+                    "unknown system source '{other}' (preset, file, text)"
+                )));
+            }
+        };
+        let inner = detached(py, move || {
+            let mut spec = match read.as_str() {
+                "preset" => SystemSpec::preset(&value)?,
+                "file" => SystemSpec::from_toml_file(Path::new(&value))?,
+                _ => SystemSpec::from_toml_str(&value, Path::new("<string>"))?,
+            };
+            overrides.parse()?.apply(&mut spec);
+            System::new(spec)
+        })?;
+        Ok(PySystem { inner })
     }
 
     /// The name used in outputs.
@@ -448,14 +381,33 @@ impl PySystem {
         self.inner.spec().to_toml()
     }
 
-    /// Pickle support: rebuilt from `to_toml()` by `from_toml_string`.
+    /// Pickle support: rebuilt from `to_toml()` by `build("text", …)` without overrides.
     fn __reduce__<'py>(slf: &Bound<'py, Self>) -> PyResult<Bound<'py, PyTuple>> {
         let py = slf.py();
         let ctor = py
             .get_type::<PySystem>()
-            .getattr(pyo3::intern!(py, "from_toml_string"))?;
+            .getattr(pyo3::intern!(py, "build"))?;
         let text = slf.get().inner.spec().to_toml();
-        PyTuple::new(py, [ctor, PyTuple::new(py, [text])?.into_any()])
+        let overrides = PyDict::new(py);
+        for key in [
+            "elongation",
+            "drag_ratio",
+            "drag_coefficient",
+            "base_frame",
+            "length",
+            "head_drag",
+        ] {
+            overrides.set_item(key, py.None())?;
+        }
+        let args = PyTuple::new(
+            py,
+            [
+                "text".into_pyobject(py)?.into_any(),
+                text.into_pyobject(py)?.into_any(),
+                overrides.into_any(),
+            ],
+        )?;
+        PyTuple::new(py, [ctor, args.into_any()])
     }
 
     /// Systems are equal when their definitions (specs) are equal.

@@ -34,7 +34,20 @@ def test_diagnose_finds_the_withheld_elongation_and_matches_the_cli(tmp_path: Pa
     assert d.effect == "elongation"
     assert d.parameters["kind"] == "quadratic"
     assert abs(d.parameters["b"] - 0.04) < 0.006
-    assert d.to_dict()["gap"]["shrink"] == d.gap["shrink"]
+    assert d.to_dict()["gap"]["shrink"] == d.gap["shrink"] == d.shrink
+    # The typed estimates (read from the native report, not its JSON) are the flat keys.
+    (b,) = [e for e in d.estimates if e.name == "b"]
+    assert isinstance(b, geoswim.ParameterEstimate)
+    assert b.value == d.parameters["b"]
+    assert list(b.ci95) == d.parameters["b_ci95"]
+    assert b.ci95[0] <= b.value <= b.ci95[1]
+    assert b.stderr == d.parameters["b_stderr"] and b.stderr > 0
+    assert b.source == d.parameters["b_source"] in ("direct", "dynamic")
+    assert b.at_bound is d.parameters["b_at_bound"] is False
+    assert b.folds == d.parameters["b_folds"] and len(b.folds) == 2
+    assert b.direct is not None and list(b.direct) == [d.parameters["b_direct"]["value"], d.parameters["b_direct"]["stderr"]]
+    assert b.agreement_z == d.parameters["b_agreement_z"]
+    assert d._inner is not None and d._inner.elongation_kind() == d.parameters["kind"]
     exe = find_cli()
     if exe is None:
         unavailable("no geoswim CLI (GEOSWIM_BIN or a cargo build) to compare with")

@@ -22,6 +22,7 @@ use geoswim_core::{
 };
 use geoswim_datadriven::diagnose::DiagnoseSettings;
 use geoswim_datadriven::diagnose::replan::ReplanSettings;
+use geoswim_datadriven::diagnose::report::{DiagnosisReport, Parameters};
 use geoswim_datadriven::empirical::EmpiricalSettings;
 use geoswim_datadriven::rig::Rig;
 use geoswim_datadriven::synth::SynthSettings;
@@ -268,8 +269,8 @@ impl DemoCommand {
                 &out.join("diagnosis"),
             )
         })?;
-        let effect = report["effect"].as_str().unwrap_or("?").to_string();
-        let b = report["parameters"]["b"].as_f64();
+        let effect = report.effect.clone();
+        let b = report.parameters.value("b");
         let b_error = b.map(|b| (b - WITHHELD_B).abs() / WITHHELD_B);
         let found = effect == "elongation" && b_error.is_some_and(|e| e <= B_TOLERANCE);
         let verdict = match (found, b) {
@@ -279,7 +280,7 @@ impl DemoCommand {
             ),
             _ => format!(
                 "the diagnosis did NOT find the withheld elongation (b = {WITHHELD_B}): verdict '{effect}', parameters {}",
-                report["parameters"]
+                report.to_json()["parameters"]
             ),
         };
         summary["robot"] = json!({
@@ -301,8 +302,8 @@ impl DemoCommand {
             "effect": effect,
             "b": b,
             "b_relative_error": b_error,
-            "confidence": report["confidence"],
-            "shrink": report["gap"]["shrink"],
+            "confidence": report.confidence,
+            "shrink": report.gap.shrink,
             "found_withheld": found,
             "verdict": verdict,
         });
@@ -796,18 +797,9 @@ fn html_presets(
 
 /// The verdict's parameters for reading: "b = 0.0485 (95 % CI 0.0483 to 0.0488); kind
 /// quadratic" (HTML-escaped).
-fn params_text(v: &Value) -> String {
-    let Some(obj) = v.as_object() else {
-        return "–".into();
-    };
-    let mut parts = Vec::new();
-    for (k, x) in obj {
-        if crate::report::is_annotation(k) {
-            continue;
-        }
-        let folds = obj
-            .get(&format!("{k}_folds"))
-            .and_then(crate::report::fold_range)
+fn params_text(v: &Parameters) -> String {
+    geoswim_output::report::parameters_text(v, " ", |p| {
+        let folds = geoswim_output::report::fold_range(&p.folds)
             .map(|(lo, hi)| {
                 format!(
                     "; without each log {} to {}",
@@ -816,24 +808,14 @@ fn params_text(v: &Value) -> String {
                 )
             })
             .unwrap_or_default();
-        let text = match (x.as_str(), &obj.get(&format!("{k}_ci95"))) {
-            (Some(s), _) => format!("{} {}", esc(k), esc(s)),
-            (None, Some(ci)) => format!(
-                "{} = {} (95 % CI {} to {}{folds})",
-                esc(k),
-                num(x),
-                num(&ci[0]),
-                num(&ci[1])
-            ),
-            (None, None) => format!("{} = {}", esc(k), num(x)),
-        };
-        parts.push(text);
-    }
-    if parts.is_empty() {
-        "–".into()
-    } else {
-        parts.join("; ")
-    }
+        format!(
+            "{} = {} (95 % CI {} to {}{folds})",
+            esc(p.name),
+            num(&p.value.into()),
+            num(&p.ci95[0].into()),
+            num(&p.ci95[1].into())
+        )
+    })
 }
 
 fn num(v: &Value) -> String {
@@ -929,7 +911,7 @@ fn html_robot(
     html: &mut String,
     summary: &Value,
     empirical: &Value,
-    report: &Value,
+    report: &DiagnosisReport,
     found: bool,
     verdict: &str,
 ) {
@@ -1033,12 +1015,14 @@ fn html_robot(
          parameters {}, confidence {}; on held-out gaits the gap shrinks by {} %.</p>\
          <p class=\"{class}\" id=\"check\">{}</p>\
          <p>The full report: {} (data: {}).</p><div class=\"grid\">",
-        esc(report["effect"].as_str().unwrap_or("?")),
-        params_text(&report["parameters"]),
-        num(&report["confidence"]),
-        report["gap"]["shrink"]
-            .as_f64()
-            .map_or("–".into(), |s| format!("{:.0}", 100.0 * s)),
+        esc(&report.effect),
+        params_text(&report.parameters),
+        num(&report.confidence.into()),
+        if report.gap.shrink.is_finite() {
+            format!("{:.0}", 100.0 * report.gap.shrink)
+        } else {
+            "–".into()
+        },
         esc(verdict),
         link("diagnosis/report.html", "diagnosis/report.html"),
         link("diagnosis/diagnosis.json", "diagnosis.json"),
@@ -1083,16 +1067,12 @@ fn html_robot(
 
 /// The 1-based number of the held-out fold whose log is named `file` (as in the diagnosis'
 /// figure names), or 1.
-fn held_out_index(report: &Value, file: &str) -> usize {
-    report["gap"]["per_log"]
-        .as_array()
-        .and_then(|logs| {
-            logs.iter().position(|l| {
-                l["name"]
-                    .as_str()
-                    .is_some_and(|n| geoswim_output::diagnosis::short_name(n) == file)
-            })
-        })
+fn held_out_index(report: &DiagnosisReport, file: &str) -> usize {
+    report
+        .gap
+        .per_log
+        .iter()
+        .position(|l| geoswim_output::diagnosis::short_name(&l.name) == file)
         .map_or(1, |i| i + 1)
 }
 

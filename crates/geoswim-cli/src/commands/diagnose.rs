@@ -6,10 +6,10 @@ use anyhow::{Context, Result, bail};
 use clap::Args;
 use geoswim_core::SystemSpec;
 use geoswim_datadriven::diagnose::replan::ReplanSettings;
+use geoswim_datadriven::diagnose::report::{DiagnosisReport, ReplanReport};
 use geoswim_datadriven::diagnose::{DiagnoseSettings, attach_replan, diagnose_with_progress};
 use geoswim_datadriven::rig::Rig;
 use geoswim_datadriven::trial::{Trial, TrialOptions, load_trial};
-use serde_json::Value;
 
 use crate::system_args::SystemArgs;
 
@@ -103,22 +103,22 @@ impl DiagnoseCommand {
             &self.out,
         )?;
         if self.json {
-            crate::print_json(&report)?;
+            crate::print_json(&report.to_json())?;
         } else {
             eprintln!(
                 "verdict: {} (confidence {:.2}); gap shrinks by {:.0} % on held-out gaits; wrote {}",
-                report["effect"].as_str().unwrap_or("?"),
-                report["confidence"].as_f64().unwrap_or(f64::NAN),
-                100.0 * report["gap"]["shrink"].as_f64().unwrap_or(0.0),
+                report.effect,
+                report.confidence,
+                100.0 * report.gap.shrink,
                 self.out.join("report.html").display()
             );
-            if let Some(g) = report["replan"]["gain"].as_f64() {
+            if let Some(ReplanReport::Done(r)) = &report.replan
+                && r.gain.is_finite()
+            {
                 eprintln!(
                     "re-planning the gait on the corrected model changes its {} by {:+.1} %",
-                    report["replan"]["objective"]
-                        .as_str()
-                        .unwrap_or("objective"),
-                    100.0 * g
+                    r.objective,
+                    100.0 * r.gain
                 );
             }
         }
@@ -157,7 +157,7 @@ pub fn diagnose_to_dir(
     settings: &DiagnoseSettings,
     replan: Option<&ReplanSettings>,
     out: &Path,
-) -> Result<Value> {
+) -> Result<DiagnosisReport> {
     let system = geoswim_core::System::new(spec.clone())?;
     let mut options = TrialOptions {
         rig,

@@ -135,3 +135,53 @@ fn stretch_that_collapses_is_an_error() {
     let e = s.connection(&[4.0, 0.0]).expect_err("λ < 0");
     assert!(matches!(e, Error::NonPositiveStretch { .. }), "{e}");
 }
+
+#[test]
+fn overrides_name_a_bad_field_and_change_only_what_is_given() {
+    use geoswim_core::{BaseFrame, Elongation, SystemOverrides};
+    let msg = SystemOverrides::parse(Some("quadratik:0.1"), None, None, None, None, None)
+        .expect_err("bad elongation")
+        .to_string();
+    assert!(msg.contains("elongation") && msg.contains("quadratik"), "{msg}");
+    let msg = SystemOverrides::parse(None, None, None, Some("middle"), None, None)
+        .expect_err("bad frame")
+        .to_string();
+    assert!(msg.contains("middle"), "{msg}");
+
+    let nominal = SystemSpec::preset("piecewise").expect("preset");
+    let none = SystemOverrides::parse(None, None, None, None, None, None).expect("empty");
+    assert!(none.is_empty());
+    let mut same = nominal.clone();
+    none.apply(&mut same);
+    assert_eq!(same, nominal);
+
+    let o = SystemOverrides::parse(
+        Some("absolute:0.2"),
+        Some(3.0),
+        None,
+        Some("head"),
+        Some(2.0),
+        Some(0.5),
+    )
+    .expect("valid");
+    let mut spec = nominal.clone();
+    o.apply(&mut spec);
+    assert_eq!(spec.elongation, "absolute:0.2".parse::<Elongation>().expect("law"));
+    assert_eq!(spec.base_frame, BaseFrame::Head);
+    assert_eq!(
+        (spec.drag_ratio, spec.length, spec.head_drag),
+        (3.0, 2.0, 0.5)
+    );
+    // untouched: the drag coefficient and the curvature model
+    assert_eq!(spec.drag_coefficient, nominal.drag_coefficient);
+    assert_eq!(spec.curvature, nominal.curvature);
+    // a value outside its domain is refused when the system is built, naming the field
+    let mut bad = nominal;
+    SystemOverrides {
+        drag_ratio: Some(-1.0),
+        ..Default::default()
+    }
+    .apply(&mut bad);
+    let msg = System::new(bad).expect_err("negative r").to_string();
+    assert!(msg.contains("drag_ratio"), "{msg}");
+}

@@ -38,12 +38,12 @@ pub mod fit;
 pub mod floor;
 pub mod position;
 pub mod replan;
+pub mod report;
 pub mod score;
 pub mod separate;
 pub mod windows;
 
 use rayon::prelude::*;
-use serde_json::{Value, json};
 
 use geoswim_core::{SystemSpec, se2};
 
@@ -53,6 +53,8 @@ use crate::trial::Trial;
 use effects::{ALL_EFFECTS, Augmented, Effect};
 use floor::NoiseFloor;
 use position::Surrogate;
+pub use report::DiagnosisReport;
+use report::*;
 
 /// Settings of the diagnosis.
 #[derive(Debug, Clone, PartialEq)]
@@ -234,25 +236,6 @@ fn displacement_per_cycle(frames: &Frames, xi: &[[f64; 3]]) -> [f64; 3] {
     ]
 }
 
-/// The direct stretch estimate of an elongation law against its dynamic fit.
-#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
-struct ElongationCheck {
-    direct_b: f64,
-    direct_stderr: f64,
-    dynamic_b: f64,
-    dynamic_stderr: f64,
-    /// (dynamic − direct) / √(se_dyn² + se_dir²).
-    z: f64,
-    /// |z| ≤ the agreement threshold.
-    agree: bool,
-    /// The model with the direct b (no fit) improves the predictions beyond the threshold.
-    relevant: bool,
-    /// The markers' stretch follows this law better than the other.
-    same_kind: bool,
-    /// ΔBIC of the model with the direct b against the nominal.
-    delta_bic_direct: f64,
-}
-
 /// Σ of the per-fold χ².
 fn chi0_cv_total(per: &[f64]) -> f64 {
     per.iter().sum()
@@ -300,8 +283,9 @@ pub struct HeldOutVelocity {
 /// The diagnosis.
 #[derive(Debug, Clone)]
 pub struct Diagnosis {
-    /// The JSON of docs/interfaces.md §7, with the evidence behind it.
-    pub report: Value,
+    /// The report of docs/interfaces.md §7, with the evidence behind it (its JSON:
+    /// [`DiagnosisReport::to_json`]).
+    pub report: DiagnosisReport,
     /// The nominal model with the verdict's system effects at their reported parameters
     /// (None for `none` and `unknown`). A frame offset is not a property of the system and is
     /// not in it.
@@ -327,13 +311,14 @@ pub fn attach_replan(
     settings: &replan::ReplanSettings,
 ) -> Result<Option<replan::Replan>> {
     let Some(corrected) = &diagnosis.corrected else {
-        diagnosis.report["replan"] = json!({
-            "skipped": "no corrected system: the verdict names no effect of the system's physics"
+        diagnosis.report.replan = Some(ReplanReport::Skipped {
+            skipped: "no corrected system: the verdict names no effect of the system's physics"
+                .into(),
         });
         return Ok(None);
     };
     let r = replan::replan(nominal, corrected, settings)?;
-    diagnosis.report["replan"] = r.to_json();
+    diagnosis.report.replan = Some(ReplanReport::Done(Box::new(r.to_report())));
     Ok(Some(r))
 }
 
@@ -353,54 +338,14 @@ pub fn diagnose_with_progress(
     settings: &DiagnoseSettings,
     progress: &(dyn Fn(&str) + Sync),
 ) -> Result<Diagnosis> {
-    if trials.is_empty() {
-        return Err(Error::invalid("logs", "no trials to diagnose"));
-    }
-    let system0 = geoswim_core::System::new(nominal.clone())?;
-    let rig0 = &trials[0].rig;
-    for t in trials {
-        if t.rig != *rig0 {
-            return Err(Error::data(
-                t.path.display().to_string(),
-                format!(
-                    "its rig differs from that of {} (logs of different rigs cannot be diagnosed together)",
-                    trials[0].path.display()
-                ),
-            ));
-        }
-        if t.motion.n_shape != system0.n_shapes() {
-            return Err(Error::data(
-                t.path.display().to_string(),
-                format!(
-                    "the rig measures {} shape variables but the nominal model '{}' has {}",
-                    t.motion.n_shape,
-                    system0.name(),
-                    system0.n_shapes()
-                ),
-            ));
-        }
-    }
+    let system0 = check_trials(nominal, trials)?;
     // The rig's marker spans, calibrated so that the stretch at zero curvature is 1.
     progress("rig calibration");
     let calibrated = calibrate::self_calibrate(trials, nominal.base_frame)?;
     let rig_calibration = calibrated.calibration;
     let trials: &[Trial] = &calibrated.trials;
     progress("noise floor");
-    let floors: Vec<NoiseFloor> = trials
-        .iter()
-        .enumerate()
-        .map(|(i, t)| match &t.markers {
-            Some(m) => floor::noise_floor(
-                m,
-                &t.rig,
-                &Default::default(),
-                Some(&system0),
-                settings.bootstrap,
-                settings.seed + i as u64,
-            ),
-            None => Ok(floor::floor_from_velocity(&t.motion)),
-        })
-        .collect::<Result<_>>()?;
+    let floors = noise_floors(trials, &system0, settings)?;
     let frames: Vec<Frames> = trials
         .iter()
         .map(|t| frames_of(t, settings.max_frames_per_trial))
@@ -482,15 +427,15 @@ pub fn diagnose_with_progress(
 
     // Surrogates of every effect that applies to the system.
     let mut surrogates: Vec<Surrogate> = Vec::new();
-    let mut skipped: Vec<Value> = Vec::new();
+    let mut skipped: Vec<SkippedEffect> = Vec::new();
     for e in ALL_EFFECTS {
         progress(e.label());
         match Surrogate::build(e, nominal, &windows, m)? {
             Some(s) => surrogates.push(s),
-            None => skipped.push(json!({
-                "effect": e.label(),
-                "why": format!("does not apply to the nominal system '{}'", system0.name()),
-            })),
+            None => skipped.push(SkippedEffect {
+                effect: e.label(),
+                why: format!("does not apply to the nominal system '{}'", system0.name()),
+            }),
         }
     }
     let start_for = |e: Effect| -> Vec<f64> {
@@ -675,160 +620,32 @@ pub fn diagnose_with_progress(
         }
     }
 
-    // Identifiability: how much of each fitted effect's signal (its change of the window
-    // predictions, in noise units) each other effect can reproduce on these gaits.
-    let mimicry: Vec<Value> = {
-        let mut out = Vec::new();
-        for (i, si) in singles.iter().enumerate() {
-            let pi = position::combined_prediction(&base, &[&surrogates[i]], &si.params);
-            let signal: f64 = windows
-                .iter()
-                .zip(pi.iter().zip(&base))
-                .map(|(w, (a, b))| {
-                    (0..3)
-                        .map(|c| ((a[c] - b[c]) / w.sigma[c]).powi(2))
-                        .sum::<f64>()
-                })
-                .sum();
-            if signal < 1.0 {
-                continue;
-            }
-            let pseudo: Vec<windows::Window> = windows
-                .iter()
-                .zip(&pi)
-                .map(|(w, p)| windows::Window {
-                    measured: *p,
-                    ..w.clone()
-                })
-                .collect();
-            let mut by = Vec::new();
-            for (j, sj) in surrogates.iter().enumerate() {
-                if j == i || sj.effect().name() == si.effects[0].name() {
-                    continue;
-                }
-                let b = position::fit_bounds(&[sj], nominal);
-                let f = position::fit_effects(
-                    &pseudo,
-                    &base,
-                    &[sj],
-                    &b,
-                    &start_for(sj.effect()),
-                    &|_| true,
-                    20,
-                )?;
-                by.push(json!({"effect": sj.effect().label(), "share": (1.0 - f.chi2 / signal).max(0.0), "parameters": f.params}));
-            }
-            out.push(
-                json!({"effect": si.effects[0].label(), "signal_chi2": signal, "mimicked_by": by}),
-            );
-        }
-        out
-    };
+    let mimicry = identifiability(nominal, &windows, &base, &surrogates, &singles, &start_for)?;
 
     // Verdict.
     let g0 = ratio(&cv0);
-    let excess0 = (chi0_cv_total(&chi0_per) - floor_chi).max(0.0);
-    let disputed: Vec<Value> = singles
+    let beats_nominal: Vec<bool> = singles
         .iter()
-        .zip(&checks)
-        .filter_map(|(c, chk)| {
-            let k = chk.as_ref()?;
-            (beats(c, 0.0, chi0, &chi0_per) && !(k.relevant && k.agree && k.same_kind)).then(|| {
-                json!({
-                    "effect": c.effects[0].label(),
-                    "why": if !k.relevant {
-                        "the dynamic fit finds it, but the stretch the markers show does not change the predictions"
-                    } else if !k.same_kind {
-                        "the markers' stretch follows the other elongation law"
-                    } else {
-                        "the stretch the markers show disagrees with the dynamic fit beyond their uncertainties"
-                    },
-                    "direct_b": k.direct_b, "dynamic_b": k.dynamic_b, "z": k.z,
-                })
-            })
-        })
+        .map(|c| beats(c, 0.0, chi0, &chi0_per))
         .collect();
-    let mut why = String::new();
-    let (effect_name, explained) = match &chosen {
-        None => (
-            if g0 < settings.none_ratio && disputed.is_empty() {
-                "none".to_string()
-            } else {
-                "unknown".to_string()
-            },
-            0.0,
-        ),
-        Some(s) => {
-            let explained = if excess0 > 0.0 {
-                ((chi0_cv_total(&chi0_per) - s.cv_chi2) / excess0).min(1.0)
-            } else {
-                1.0
-            };
-            // A credible explanation leaves the held-out windows near the noise (not a
-            // fraction of a large gap), with no parameter pinned at the end of its range.
-            let left_rms = (s.cv_chi2 / n_res).sqrt();
-            if explained < settings.explained_min
-                || left_rms > settings.lack_of_fit_max
-                || s.at_bound.iter().any(|b| *b)
-            {
-                why = if s.at_bound.iter().any(|b| *b) {
-                    "the best library effect needs a parameter at the end of its range".into()
-                } else if left_rms > settings.lack_of_fit_max {
-                    format!(
-                        "the best library effect leaves a held-out gap of {left_rms:.1}× the noise"
-                    )
-                } else {
-                    format!(
-                        "the best library effect explains only {:.0} % of the gap",
-                        100.0 * explained
-                    )
-                };
-                ("unknown".to_string(), explained)
-            } else {
-                (
-                    s.effects
-                        .iter()
-                        .map(|e| e.name())
-                        .collect::<Vec<_>>()
-                        .join("+"),
-                    explained,
-                )
-            }
-        }
-    };
-    if why.is_empty() {
-        why = match (effect_name.as_str(), &chosen) {
-            ("none", _) => "no library effect changes the held-out predictions beyond their noise, and the gap is at the noise floor".into(),
-            ("unknown", None) if !disputed.is_empty() => "a fit finds an effect that the markers' direct evidence contradicts".into(),
-            ("unknown", None) => "no library effect explains the gap, which is above the noise floor".into(),
-            (name, _) => format!("{name} improves the held-out predictions beyond their noise (ΔBIC and leave-one-log-out cross-validation in the position domain) and agrees with the direct evidence where there is one"),
-        };
-    }
-    // Confidence: the BIC weight of the verdict among the eligible alternatives and the nominal.
-    let eligible: Vec<f64> = singles
-        .iter()
-        .zip(&single_ok)
-        .filter(|(_, ok)| **ok)
-        .map(|(t, _)| t.delta_bic)
-        .collect();
-    let confidence = match (&chosen, effect_name.as_str()) {
-        (Some(s), name) if name != "unknown" => {
-            let w: f64 = eligible
-                .iter()
-                .chain([&0.0])
-                .map(|t| (-(t - s.delta_bic) / 2.0).clamp(-700.0, 700.0).exp())
-                .sum();
-            1.0 / w.max(1.0)
-        }
-        (_, "none") => {
-            let w: f64 = eligible
-                .iter()
-                .map(|t| (-t / 2.0).clamp(-700.0, 700.0).exp())
-                .sum();
-            1.0 / (1.0 + w)
-        }
-        _ => (1.0 - explained).clamp(0.0, 1.0),
-    };
+    let Verdict {
+        effect: effect_name,
+        why,
+        explained,
+        confidence,
+        disputed,
+    } = verdict(
+        settings,
+        &singles,
+        &checks,
+        &single_ok,
+        &beats_nominal,
+        chosen.as_ref(),
+        g0,
+        &chi0_per,
+        floor_chi,
+        n_res,
+    );
 
     // Reported parameters: for elongation the better-determined of the direct and dynamic
     // estimates (they agree, or elongation would not be reported).
@@ -838,10 +655,10 @@ pub fn diagnose_with_progress(
             .position(|c| c.effects[0] == e)
             .and_then(|i| checks[i].as_ref())
     };
-    let reported_params = |s: &score::Candidate| -> (Vec<f64>, Vec<f64>, Vec<&'static str>) {
+    let reported_params = |s: &score::Candidate| -> (Vec<f64>, Vec<f64>, Vec<ParameterSource>) {
         let mut p = s.params.clone();
         let mut se = s.stderr.clone();
-        let mut src = vec!["dynamic"; p.len()];
+        let mut src = vec![ParameterSource::Dynamic; p.len()];
         let mut k = 0;
         for e in &s.effects {
             if let Some(c) = check_of(*e)
@@ -850,60 +667,53 @@ pub fn diagnose_with_progress(
             {
                 p[k] = c.direct_b;
                 se[k] = c.direct_stderr;
-                src[k] = "direct";
+                src[k] = ParameterSource::Direct;
             }
             k += e.n_params();
         }
         (p, se, src)
     };
-    let params_json = |s: &score::Candidate| -> Value {
+    let params_of = |s: &score::Candidate| -> Parameters {
         let (p, se, src) = reported_params(s);
-        let mut obj = serde_json::Map::new();
+        let mut out = Parameters::default();
         let mut k = 0;
         for e in &s.effects {
-            if matches!(e, Effect::ElongationQuadratic | Effect::ElongationAbsolute) {
-                obj.insert(
-                    "kind".into(),
-                    json!(if *e == Effect::ElongationQuadratic {
-                        "quadratic"
-                    } else {
-                        "absolute"
-                    }),
-                );
+            match e {
+                Effect::ElongationQuadratic => out.kind = Some("quadratic"),
+                Effect::ElongationAbsolute => out.kind = Some("absolute"),
+                _ => {}
             }
             let domain = e.bounds();
+            let check = check_of(*e);
             for (q, name) in e.parameter_names().iter().enumerate() {
                 let (lo, hi) = domain[q];
-                let ci = [
-                    (p[k] - 1.96 * se[k]).clamp(lo, hi),
-                    (p[k] + 1.96 * se[k]).clamp(lo, hi),
-                ];
-                obj.insert((*name).into(), json!(p[k]));
-                obj.insert(format!("{name}_ci95"), json!(ci));
-                obj.insert(format!("{name}_stderr"), json!(se[k]));
-                obj.insert(format!("{name}_source"), json!(src[k]));
-                obj.insert(format!("{name}_at_bound"), json!(s.at_bound[k]));
-                // the estimate without each log: their spread shows what differs between
-                // logs (gait-dependent bias)
-                obj.insert(
-                    format!("{name}_folds"),
-                    json!(s.fold_params.iter().map(|f| f[k]).collect::<Vec<_>>()),
-                );
-                if let Some(c) = check_of(*e) {
-                    obj.insert(
-                        format!("{name}_direct"),
-                        json!({"value": c.direct_b, "stderr": c.direct_stderr}),
-                    );
-                    obj.insert(
-                        format!("{name}_dynamic"),
-                        json!({"value": c.dynamic_b, "stderr": c.dynamic_stderr}),
-                    );
-                    obj.insert(format!("{name}_agreement_z"), json!(c.z));
-                }
+                out.estimates.push(ParameterEstimate {
+                    name,
+                    value: p[k],
+                    ci95: [
+                        (p[k] - 1.96 * se[k]).clamp(lo, hi),
+                        (p[k] + 1.96 * se[k]).clamp(lo, hi),
+                    ],
+                    stderr: se[k],
+                    source: src[k],
+                    at_bound: s.at_bound[k],
+                    // the estimate without each log: their spread shows what differs between
+                    // logs (gait-dependent bias)
+                    folds: s.fold_params.iter().map(|f| f[k]).collect(),
+                    direct: check.map(|c| Estimate {
+                        value: c.direct_b,
+                        stderr: c.direct_stderr,
+                    }),
+                    dynamic: check.map(|c| Estimate {
+                        value: c.dynamic_b,
+                        stderr: c.dynamic_stderr,
+                    }),
+                    agreement_z: check.map(|c| c.z),
+                });
                 k += 1;
             }
         }
-        Value::Object(obj)
+        out
     };
     // Velocity-domain held-out predictions of a candidate: its parameters fitted without
     // each fold (the direct elongation estimate where it is reported).
@@ -919,7 +729,7 @@ pub fn diagnose_with_progress(
                     .cloned()
                     .unwrap_or_else(|| s.params.clone());
                 for j in 0..q.len() {
-                    if src[j] == "direct" {
+                    if src[j] == ParameterSource::Direct {
                         q[j] = p_rep[j];
                     }
                 }
@@ -938,23 +748,23 @@ pub fn diagnose_with_progress(
         .iter()
         .map(|s| cv_velocity(s).map(|p| pooled(&p)))
         .collect::<Result<_>>()?;
-    let ranking: Vec<Value> = order
+    let ranking: Vec<RankedEffect> = order
         .iter()
         .map(|&i| {
             let s = &singles[i];
-            json!({
-                "effect": s.effects[0].name(),
-                "label": s.effects[0].label(),
-                "parameters": params_json(s),
-                "cv_rmse": single_cv_rmse[i],
-                "cv_rmse_combined": combined(&single_cv_rmse[i]),
-                "delta_bic": s.delta_bic,
-                "chi2": s.chi2,
-                "cv_chi2": s.cv_chi2,
-                "folds_improved": folds_improved(s, &chi0_per),
-                "candidate": single_ok[i],
-                "direct_evidence": checks[i],
-            })
+            RankedEffect {
+                effect: s.effects[0].name(),
+                label: s.effects[0].label(),
+                parameters: params_of(s),
+                cv_rmse: single_cv_rmse[i],
+                cv_rmse_combined: combined(&single_cv_rmse[i]),
+                delta_bic: s.delta_bic,
+                chi2: s.chi2,
+                cv_chi2: s.cv_chi2,
+                folds_improved: folds_improved(s, &chi0_per),
+                candidate: single_ok[i],
+                direct_evidence: checks[i],
+            }
         })
         .collect();
 
@@ -962,7 +772,7 @@ pub fn diagnose_with_progress(
     let worst = (0..3)
         .max_by(|&a, &b| (cv0[a] / floor_mean[a]).total_cmp(&(cv0[b] / floor_mean[b])))
         .unwrap_or(0);
-    let where_json = localise(
+    let where_map = localise(
         nominal,
         &frames,
         &pred0_full(nominal, &frames)?,
@@ -1015,17 +825,20 @@ pub fn diagnose_with_progress(
         }
         out
     };
-    let trajectories: Vec<Value> = folds_frames
+    let trajectories: Vec<Trajectory> = folds_frames
         .iter()
         .enumerate()
-        .map(|(i, f)| {
-            json!({"name": f.name, "measured": path_of(f, &f.xi), "nominal": path_of(f, &pred0[i]), "after": path_of(f, &after_preds[i])})
+        .map(|(i, f)| Trajectory {
+            name: f.name.clone(),
+            measured: path_of(f, &f.xi),
+            nominal: path_of(f, &pred0[i]),
+            after: path_of(f, &after_preds[i]),
         })
         .collect();
 
     let parameters = match (after_model, effect_name.as_str()) {
-        (Some(s), name) if name != "unknown" => params_json(s),
-        _ => json!({}),
+        (Some(s), name) if name != "unknown" => params_of(s),
+        _ => Parameters::default(),
     };
     // Rivals of a single-effect verdict and the gaits that would separate them.
     let mut separating = Vec::new();
@@ -1033,20 +846,11 @@ pub fn diagnose_with_progress(
         let verdict_effect = s.effects[0];
         let (p, _, _) = reported_params(s);
         let verdict_model = Augmented::new(nominal, &[verdict_effect], &p)?;
-        let entry = mimicry
-            .iter()
-            .find(|e| e["effect"] == verdict_effect.label());
-        for by in entry
-            .and_then(|e| e["mimicked_by"].as_array())
-            .into_iter()
-            .flatten()
-        {
-            let share = by["share"].as_f64().unwrap_or(0.0);
-            let rival = ALL_EFFECTS.into_iter().find(|e| by["effect"] == e.label());
-            let params: Option<Vec<f64>> = by["parameters"]
-                .as_array()
-                .map(|a| a.iter().filter_map(Value::as_f64).collect());
-            let (Some(rival), Some(params)) = (rival, params) else {
+        let entry = mimicry.iter().find(|e| e.effect == verdict_effect.label());
+        for by in entry.into_iter().flat_map(|e| &e.mimicked_by) {
+            let share = by.share;
+            let params = by.parameters.clone();
+            let Some(rival) = ALL_EFFECTS.into_iter().find(|e| by.effect == e.label()) else {
                 continue;
             };
             if share < RIVAL_SHARE || params.len() != rival.n_params() {
@@ -1065,78 +869,131 @@ pub fn diagnose_with_progress(
             });
         }
     }
-    let separating_json: Vec<Value> = separating
+    let separating_gaits: Vec<SeparatingGait> = separating
         .iter()
-        .map(|x| {
-            json!({
-                "effect": x.effect.label(),
-                "rival": x.rival.label(),
-                "share": x.share,
-                "gait": x.gait,
-                "displacement_difference_per_cycle": [x.difference.x, x.difference.y, x.difference.z],
-                "separation": x.separation,
-                "file": format!("separating_gait_{}.toml", x.rival.label()),
-            })
+        .map(|x| SeparatingGait {
+            effect: x.effect.label(),
+            rival: x.rival.label(),
+            share: x.share,
+            gait: x.gait.clone(),
+            displacement_difference_per_cycle: [x.difference.x, x.difference.y, x.difference.z],
+            separation: x.separation,
+            file: format!("separating_gait_{}.toml", x.rival.label()),
         })
         .collect();
-    let report = json!({
-        "effect": effect_name,
-        "why": why,
-        "parameters": parameters,
-        "confidence": confidence,
-        "ranking": ranking,
-        "where": where_json,
-        "gap": {
-            "before": {"rmse": cv0, "displacement_per_cycle": err(&before_d), "gap_ratio": g0},
-            "after": {"rmse": cv_after, "displacement_per_cycle": err(&after_d), "gap_ratio": ratio(&cv_after)},
-            "shrink": shrink,
-            "explained_fraction_of_excess": explained,
-            "per_log": folds_frames.iter().enumerate().map(|(i, f)| json!({
-                "name": f.name,
-                "frames": f.len(),
-                "before": {"rmse": rmse(f, &pred0[i])},
-                "after": {"rmse": rmse(f, &after_preds[i])},
-            })).collect::<Vec<_>>(),
-        },
-        "partial": match (&chosen, effect_name.as_str()) {
-            (Some(s), "unknown") => json!({"effects": s.effects.iter().map(|e| e.label()).collect::<Vec<_>>(), "parameters": params_json(s), "cv_chi2": s.cv_chi2, "explained_fraction_of_excess": explained}),
-            _ => Value::Null,
-        },
-        "noise_floor": {
-            "rmse": floor_mean,
-            "per_log": trials.iter().zip(&floors).map(|(t, f)| json!({"path": t.path, "marker_sigma_mm": f.marker_sigma_m * 1e3, "rmse": f.xi, "tau_frames": f.tau_frames})).collect::<Vec<_>>(),
-        },
-        "evidence": {
-            "stretch_vs_curvature": stretch,
-            "n_frames": total,
-            "position_domain": {
-                "windows": windows.len(),
-                "window_s": settings.windows.duration_s,
-                "windows_per_log": window_counts,
-                "residual_components": n_res,
-                "nominal_chi2": chi0,
-                "nominal_chi2_per_fold": chi0_per,
-                "nominal_chi2_per_component": chi0 / n_res,
-                "verdict_cv_chi2": chosen.as_ref().map(|c| c.cv_chi2),
+    let report = DiagnosisReport {
+        effect: effect_name.clone(),
+        why,
+        parameters,
+        confidence,
+        ranking,
+        where_: where_map,
+        gap: Gap {
+            before: GapSide {
+                rmse: cv0,
+                displacement_per_cycle: err(&before_d),
+                gap_ratio: g0,
             },
-            "skipped_effects": skipped,
-            "rig_calibration": rig_calibration,
-            "identifiability": mimicry,
-            "separating_gaits": separating_json,
-            "disputed": disputed,
-            "frames_per_log": trials.iter().zip(&frames).map(|(t, f)| json!({"path": t.path, "frames_in_log": t.motion.len(), "usable_frames": t.motion.n_usable(), "frames_in_velocity_fits": f.len()})).collect::<Vec<_>>(),
-            "folds": folds_frames.iter().map(|f| json!({"name": f.name, "frames": f.len(), "cycles": f.cycles})).collect::<Vec<_>>(),
-            "displacement_per_cycle": {
-                "measured": measured,
-                "nominal": before_d,
-                "after": after_d,
+            after: GapSide {
+                rmse: cv_after,
+                displacement_per_cycle: err(&after_d),
+                gap_ratio: ratio(&cv_after),
+            },
+            shrink,
+            explained_fraction_of_excess: explained,
+            per_log: folds_frames
+                .iter()
+                .enumerate()
+                .map(|(i, f)| FoldGap {
+                    name: f.name.clone(),
+                    frames: f.len(),
+                    before: Rmse {
+                        rmse: rmse(f, &pred0[i]),
+                    },
+                    after: Rmse {
+                        rmse: rmse(f, &after_preds[i]),
+                    },
+                })
+                .collect(),
+        },
+        partial: match (&chosen, effect_name.as_str()) {
+            (Some(s), "unknown") => Some(Partial {
+                effects: s.effects.iter().map(|e| e.label()).collect(),
+                parameters: params_of(s),
+                cv_chi2: s.cv_chi2,
+                explained_fraction_of_excess: explained,
+            }),
+            _ => None,
+        },
+        noise_floor: NoiseFloorReport {
+            rmse: floor_mean,
+            per_log: trials
+                .iter()
+                .zip(&floors)
+                .map(|(t, f)| LogNoiseFloor {
+                    path: t.path.clone(),
+                    marker_sigma_mm: f.marker_sigma_m * 1e3,
+                    rmse: f.xi,
+                    tau_frames: f.tau_frames,
+                })
+                .collect(),
+        },
+        evidence: Evidence {
+            stretch_vs_curvature: stretch,
+            n_frames: total,
+            position_domain: PositionDomain {
+                windows: windows.len(),
+                window_s: settings.windows.duration_s,
+                windows_per_log: window_counts,
+                residual_components: n_res,
+                nominal_chi2: chi0,
+                nominal_chi2_per_fold: chi0_per,
+                nominal_chi2_per_component: chi0 / n_res,
+                verdict_cv_chi2: chosen.as_ref().map(|c| c.cv_chi2),
+            },
+            skipped_effects: skipped,
+            rig_calibration,
+            identifiability: mimicry,
+            separating_gaits,
+            disputed,
+            frames_per_log: trials
+                .iter()
+                .zip(&frames)
+                .map(|(t, f)| LogFrames {
+                    path: t.path.clone(),
+                    frames_in_log: t.motion.len(),
+                    usable_frames: t.motion.n_usable(),
+                    frames_in_velocity_fits: f.len(),
+                })
+                .collect(),
+            folds: folds_frames
+                .iter()
+                .map(|f| FoldInfo {
+                    name: f.name.clone(),
+                    frames: f.len(),
+                    cycles: f.cycles,
+                })
+                .collect(),
+            displacement_per_cycle: DisplacementPerCycle {
+                measured,
+                nominal: before_d,
+                after: after_d,
             },
         },
-        "nominal": {"system": system0.name(), "spec": nominal},
-        "trajectories": trajectories,
-        "units": "rmse in body lengths/s (v_x/L, v_y/L) and rad/s; displacement per cycle in body lengths and rad",
-        "settings": {"bic_threshold": settings.bic_threshold, "none_ratio": settings.none_ratio, "explained_min": settings.explained_min, "bootstrap": settings.bootstrap},
-    });
+        nominal: NominalModel {
+            system: system0.name().to_string(),
+            spec: nominal.clone(),
+        },
+        trajectories,
+        units: "rmse in body lengths/s (v_x/L, v_y/L) and rad/s; displacement per cycle in body lengths and rad",
+        settings: SettingsEcho {
+            bic_threshold: settings.bic_threshold,
+            none_ratio: settings.none_ratio,
+            explained_min: settings.explained_min,
+            bootstrap: settings.bootstrap,
+        },
+        replan: None,
+    };
     let held_out = folds_frames
         .iter()
         .enumerate()
@@ -1164,6 +1021,271 @@ pub fn diagnose_with_progress(
     })
 }
 
+/// The verdict of step 6.
+struct Verdict {
+    /// `none`, `unknown` or the effect names joined by `+`.
+    effect: String,
+    why: String,
+    /// Share of the held-out χ² excess over the floor the chosen candidate removes.
+    explained: f64,
+    confidence: f64,
+    disputed: Vec<Disputed>,
+}
+
+/// Step 6, the verdict: the chosen candidate is reported when it explains at least
+/// `explained_min` of the excess χ²_cv,0 − χ²_floor, leaves a held-out gap below
+/// `lack_of_fit_max` noise units and has no parameter at a bound; otherwise `unknown`, or
+/// `none` when nothing was chosen and the gap ratio is below `none_ratio`. Confidence is the
+/// BIC weight w = 1 / Σ_k exp(−(ΔBIC_k − ΔBIC_verdict)/2) over the eligible singles and the
+/// nominal.
+#[allow(clippy::too_many_arguments)]
+fn verdict(
+    settings: &DiagnoseSettings,
+    singles: &[score::Candidate],
+    checks: &[Option<ElongationCheck>],
+    single_ok: &[bool],
+    beats_nominal: &[bool],
+    chosen: Option<&score::Candidate>,
+    g0: f64,
+    chi0_per: &[f64],
+    floor_chi: f64,
+    n_res: f64,
+) -> Verdict {
+    let excess0 = (chi0_cv_total(chi0_per) - floor_chi).max(0.0);
+    let disputed: Vec<Disputed> = singles
+    .iter()
+    .zip(checks)
+    .enumerate()
+    .filter_map(|(i, (c, chk))| {
+        let k = chk.as_ref()?;
+        (beats_nominal[i] && !(k.relevant && k.agree && k.same_kind)).then(|| {
+            Disputed {
+                effect: c.effects[0].label(),
+                why: if !k.relevant {
+                    "the dynamic fit finds it, but the stretch the markers show does not change the predictions"
+                } else if !k.same_kind {
+                    "the markers' stretch follows the other elongation law"
+                } else {
+                    "the stretch the markers show disagrees with the dynamic fit beyond their uncertainties"
+                },
+                direct_b: k.direct_b,
+                dynamic_b: k.dynamic_b,
+                z: k.z,
+            }
+        })
+    })
+    .collect();
+    let mut why = String::new();
+    let (effect_name, explained) = match chosen {
+        None => (
+            if g0 < settings.none_ratio && disputed.is_empty() {
+                "none".to_string()
+            } else {
+                "unknown".to_string()
+            },
+            0.0,
+        ),
+        Some(s) => {
+            let explained = if excess0 > 0.0 {
+                ((chi0_cv_total(chi0_per) - s.cv_chi2) / excess0).min(1.0)
+            } else {
+                1.0
+            };
+            // A credible explanation leaves the held-out windows near the noise (not a
+            // fraction of a large gap), with no parameter pinned at the end of its range.
+            let left_rms = (s.cv_chi2 / n_res).sqrt();
+            if explained < settings.explained_min
+                || left_rms > settings.lack_of_fit_max
+                || s.at_bound.iter().any(|b| *b)
+            {
+                why = if s.at_bound.iter().any(|b| *b) {
+                    "the best library effect needs a parameter at the end of its range".into()
+                } else if left_rms > settings.lack_of_fit_max {
+                    format!(
+                        "the best library effect leaves a held-out gap of {left_rms:.1}× the noise"
+                    )
+                } else {
+                    format!(
+                        "the best library effect explains only {:.0} % of the gap",
+                        100.0 * explained
+                    )
+                };
+                ("unknown".to_string(), explained)
+            } else {
+                (
+                    s.effects
+                        .iter()
+                        .map(|e| e.name())
+                        .collect::<Vec<_>>()
+                        .join("+"),
+                    explained,
+                )
+            }
+        }
+    };
+    if why.is_empty() {
+        why = match (effect_name.as_str(), chosen) {
+        ("none", _) => "no library effect changes the held-out predictions beyond their noise, and the gap is at the noise floor".into(),
+        ("unknown", None) if !disputed.is_empty() => "a fit finds an effect that the markers' direct evidence contradicts".into(),
+        ("unknown", None) => "no library effect explains the gap, which is above the noise floor".into(),
+        (name, _) => format!("{name} improves the held-out predictions beyond their noise (ΔBIC and leave-one-log-out cross-validation in the position domain) and agrees with the direct evidence where there is one"),
+    };
+    }
+    // Confidence: the BIC weight of the verdict among the eligible alternatives and the nominal.
+    let eligible: Vec<f64> = singles
+        .iter()
+        .zip(single_ok)
+        .filter(|(_, ok)| **ok)
+        .map(|(t, _)| t.delta_bic)
+        .collect();
+    let confidence = match (chosen, effect_name.as_str()) {
+        (Some(s), name) if name != "unknown" => {
+            let w: f64 = eligible
+                .iter()
+                .chain([&0.0])
+                .map(|t| (-(t - s.delta_bic) / 2.0).clamp(-700.0, 700.0).exp())
+                .sum();
+            1.0 / w.max(1.0)
+        }
+        (_, "none") => {
+            let w: f64 = eligible
+                .iter()
+                .map(|t| (-t / 2.0).clamp(-700.0, 700.0).exp())
+                .sum();
+            1.0 / (1.0 + w)
+        }
+        _ => (1.0 - explained).clamp(0.0, 1.0),
+    };
+    Verdict {
+        effect: effect_name,
+        why,
+        explained,
+        confidence,
+        disputed,
+    }
+}
+
+/// Step 5, identifiability: for each fitted effect whose change of the window predictions
+/// is a signal (χ² ≥ 1 in noise units), how much of that signal each other effect reproduces
+/// when fitted to the effect's predictions on these gaits: share = 1 − χ²_rival / χ²_signal.
+fn identifiability(
+    nominal: &SystemSpec,
+    windows: &[windows::Window],
+    base: &[[f64; 3]],
+    surrogates: &[Surrogate],
+    singles: &[score::Candidate],
+    start_for: &dyn Fn(Effect) -> Vec<f64>,
+) -> Result<Vec<Mimicry>> {
+    let mut out = Vec::new();
+    for (i, si) in singles.iter().enumerate() {
+        let pi = position::combined_prediction(base, &[&surrogates[i]], &si.params);
+        let signal: f64 = windows
+            .iter()
+            .zip(pi.iter().zip(base))
+            .map(|(w, (a, b))| {
+                (0..3)
+                    .map(|c| ((a[c] - b[c]) / w.sigma[c]).powi(2))
+                    .sum::<f64>()
+            })
+            .sum();
+        if signal < 1.0 {
+            continue;
+        }
+        let pseudo: Vec<windows::Window> = windows
+            .iter()
+            .zip(&pi)
+            .map(|(w, p)| windows::Window {
+                measured: *p,
+                ..w.clone()
+            })
+            .collect();
+        let mut by = Vec::new();
+        for (j, sj) in surrogates.iter().enumerate() {
+            if j == i || sj.effect().name() == si.effects[0].name() {
+                continue;
+            }
+            let b = position::fit_bounds(&[sj], nominal);
+            let f = position::fit_effects(
+                &pseudo,
+                base,
+                &[sj],
+                &b,
+                &start_for(sj.effect()),
+                &|_| true,
+                20,
+            )?;
+            by.push(Mimic {
+                effect: sj.effect().label(),
+                share: (1.0 - f.chi2 / signal).max(0.0),
+                parameters: f.params,
+            });
+        }
+        out.push(Mimicry {
+            effect: si.effects[0].label(),
+            signal_chi2: signal,
+            mimicked_by: by,
+        });
+    }
+    Ok(out)
+}
+
+/// Step 0: the logs can be diagnosed together against `nominal` (one rig, as many shape
+/// variables as the model). Returns the nominal system.
+fn check_trials(nominal: &SystemSpec, trials: &[Trial]) -> Result<geoswim_core::System> {
+    if trials.is_empty() {
+        return Err(Error::invalid("logs", "no trials to diagnose"));
+    }
+    let system0 = geoswim_core::System::new(nominal.clone())?;
+    let rig0 = &trials[0].rig;
+    for t in trials {
+        if t.rig != *rig0 {
+            return Err(Error::data(
+                t.path.display().to_string(),
+                format!(
+                    "its rig differs from that of {} (logs of different rigs cannot be diagnosed together)",
+                    trials[0].path.display()
+                ),
+            ));
+        }
+        if t.motion.n_shape != system0.n_shapes() {
+            return Err(Error::data(
+                t.path.display().to_string(),
+                format!(
+                    "the rig measures {} shape variables but the nominal model '{}' has {}",
+                    t.motion.n_shape,
+                    system0.name(),
+                    system0.n_shapes()
+                ),
+            ));
+        }
+    }
+    Ok(system0)
+}
+
+/// Step 1: the noise floor of each log — from its markers (bootstrap of the pose smoother's
+/// residual) or, without markers, from its velocities.
+fn noise_floors(
+    trials: &[Trial],
+    system0: &geoswim_core::System,
+    settings: &DiagnoseSettings,
+) -> Result<Vec<NoiseFloor>> {
+    trials
+        .iter()
+        .enumerate()
+        .map(|(i, t)| match &t.markers {
+            Some(m) => floor::noise_floor(
+                m,
+                &t.rig,
+                &Default::default(),
+                Some(system0),
+                settings.bootstrap,
+                settings.seed + i as u64,
+            ),
+            None => Ok(floor::floor_from_velocity(&t.motion)),
+        })
+        .collect::<Result<_>>()
+}
+
 fn pred0_full(nominal: &SystemSpec, frames: &[Frames]) -> Result<Vec<Vec<[f64; 3]>>> {
     frames
         .iter()
@@ -1188,7 +1310,7 @@ fn localise(
     worst: usize,
     settings: &DiagnoseSettings,
     trials: &[Trial],
-) -> Result<Value> {
+) -> Result<WhereMap> {
     let names = ["x", "y", "theta"];
     // Phase bins of the residual of the worst component.
     let bins = 32;
@@ -1262,16 +1384,34 @@ fn localise(
         }
     }
     cells.sort_by(|a, b| b.2.total_cmp(&a.2));
-    Ok(json!({
-        "component": names[worst],
-        "shape_cells": cells.iter().take(10).map(|c| json!([c.0, c.1, c.2])).collect::<Vec<_>>(),
-        "shape_cells_detail": cells.iter().take(10).map(|c| json!({"alpha": [c.0, c.1], "gap": c.2, "stderr": c.3, "rcond": c.4})).collect::<Vec<_>>(),
-        "identifiable_cells": identifiable,
-        "significant_cells": cells.len(),
-        "cells": emp.nodes.len(),
-        "phase": peak.map(|b| (b as f64 + 0.5) / bins as f64),
-        "phase_bins": means,
-        "harmonics": {"1f": harmonics[0], "2f": harmonics[1], "3f": harmonics[2]},
-        "map": {"alpha1": emp.alpha1, "alpha2": emp.alpha2, "connection_gap": gap_map, "ccf_gap": ccf_map},
-    }))
+    Ok(WhereMap {
+        component: names[worst],
+        shape_cells: cells.iter().take(10).map(|c| [c.0, c.1, c.2]).collect(),
+        shape_cells_detail: cells
+            .iter()
+            .take(10)
+            .map(|c| GapCell {
+                alpha: [c.0, c.1],
+                gap: c.2,
+                stderr: c.3,
+                rcond: c.4,
+            })
+            .collect(),
+        identifiable_cells: identifiable,
+        significant_cells: cells.len(),
+        cells: emp.nodes.len(),
+        phase: peak.map(|b| (b as f64 + 0.5) / bins as f64),
+        phase_bins: means,
+        harmonics: Harmonics {
+            f1: harmonics[0],
+            f2: harmonics[1],
+            f3: harmonics[2],
+        },
+        map: GapMap {
+            alpha1: emp.alpha1.clone(),
+            alpha2: emp.alpha2.clone(),
+            connection_gap: gap_map,
+            ccf_gap: ccf_map,
+        },
+    })
 }

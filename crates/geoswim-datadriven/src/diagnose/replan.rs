@@ -17,8 +17,8 @@ use geoswim_core::{
     SimulationSettings, System, SystemSpec, simulate_with,
 };
 use nalgebra::Vector3;
-use serde_json::{Value, json};
 
+use super::report::{CorrectedOptimal, GaitOutcome, NominalOptimal, OptimizerStatus, Replanned};
 use crate::error::{Error, Result};
 
 /// How the gaits are optimised and evaluated.
@@ -100,39 +100,41 @@ impl Replan {
 }
 
 impl GaitPerformance {
-    fn to_json(&self) -> Value {
+    fn outcome(&self) -> GaitOutcome {
         let (d, e) = (self.displacement, self.efficiency);
-        json!({
-            "displacement": [d.x, d.y, d.z],
-            "cost": self.cost,
-            "efficiency": [e.x, e.y, e.z],
-        })
+        GaitOutcome {
+            displacement: [d.x, d.y, d.z],
+            cost: self.cost,
+            efficiency: [e.x, e.y, e.z],
+        }
     }
 }
 
 impl Replan {
     /// The `replan` object of diagnosis.json: the objective, both gaits (gait-file tables),
     /// their performance on each model, and the gain.
-    pub fn to_json(&self) -> Value {
-        let status =
-            |g: &OptimalGait| json!({"status": g.status.name(), "iterations": g.iterations});
-        json!({
-            "objective": self.settings.objective.name(),
-            "direction": self.settings.direction.name(),
-            "coordinates": "minimum-perturbation coordinates of each model",
-            "nominal_optimal": {
-                "gait": self.nominal_optimal.gait,
-                "optimizer": status(&self.nominal_optimal),
-                "on_nominal": self.nominal_gait_on_nominal.to_json(),
-                "on_corrected": self.nominal_gait_on_corrected.to_json(),
+    pub fn to_report(&self) -> Replanned {
+        let status = |g: &OptimalGait| OptimizerStatus {
+            status: g.status.name(),
+            iterations: g.iterations,
+        };
+        Replanned {
+            objective: self.settings.objective.name(),
+            direction: self.settings.direction.name(),
+            coordinates: "minimum-perturbation coordinates of each model",
+            nominal_optimal: NominalOptimal {
+                gait: self.nominal_optimal.gait.clone(),
+                optimizer: status(&self.nominal_optimal),
+                on_nominal: self.nominal_gait_on_nominal.outcome(),
+                on_corrected: self.nominal_gait_on_corrected.outcome(),
             },
-            "corrected_optimal": {
-                "gait": self.corrected_optimal.gait,
-                "optimizer": status(&self.corrected_optimal),
-                "on_corrected": self.corrected_gait_on_corrected.to_json(),
+            corrected_optimal: CorrectedOptimal {
+                gait: self.corrected_optimal.gait.clone(),
+                optimizer: status(&self.corrected_optimal),
+                on_corrected: self.corrected_gait_on_corrected.outcome(),
             },
-            "gain": self.gain(),
-        })
+            gain: self.gain(),
+        }
     }
 }
 

@@ -40,7 +40,7 @@ from ._geoswim import (
     StretchError,
     __version__,
 )
-from ._diagnose import Diagnosis, diagnose
+from ._diagnose import Diagnosis, ParameterEstimate, diagnose
 from ._empirical import EmpiricalResult, Trial, empirical, load_trial
 from ._empirical_system import EmpiricalSystem
 from ._gait import Gait
@@ -98,6 +98,7 @@ __all__ = [
     "SweepRow",
     "SweepTable",
     "Diagnosis",
+    "ParameterEstimate",
     "SynthResult",
     "System",
     "Trial",

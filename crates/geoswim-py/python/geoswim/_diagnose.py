@@ -5,14 +5,43 @@ from __future__ import annotations
 import json
 import os
 from dataclasses import dataclass, field
-from typing import Any, Dict, List, Optional, Sequence, Union
+from typing import Any, Dict, List, Optional, Sequence, Tuple, Union
 
 from . import _geoswim
 from ._empirical import LogLike, _source
 from ._logs import Log, RigLike, _rig_dict
 from ._system import System
 
-__all__ = ["Diagnosis", "diagnose"]
+__all__ = ["Diagnosis", "ParameterEstimate", "diagnose"]
+
+
+@dataclass(frozen=True)
+class ParameterEstimate:
+    """One fitted parameter of the verdict, read from the native typed report (the same
+    numbers as the flat ``<name>``, ``<name>_ci95``, ... keys of :attr:`Diagnosis.parameters`).
+
+    Attributes:
+        name: ``b``, ``r``, ``c_head``, ...
+        value: the reported value.
+        ci95: value +- 1.96 stderr, clipped to the parameter's domain.
+        stderr: its standard error.
+        source: ``dynamic`` (fitted to the motion) or ``direct`` (the markers' stretch).
+        at_bound: whether the fit ended at a bound of its search range.
+        folds: the estimate without each fold.
+        direct, dynamic: ``(value, stderr)`` of the two elongation estimates, or None.
+        agreement_z: their z-score, or None.
+    """
+
+    name: str
+    value: float
+    ci95: Tuple[float, float]
+    stderr: float
+    source: str
+    at_bound: bool
+    folds: List[float]
+    direct: Optional[Tuple[float, float]]
+    dynamic: Optional[Tuple[float, float]]
+    agreement_z: Optional[float]
 
 
 @dataclass(frozen=True)
@@ -38,6 +67,18 @@ class Diagnosis:
     gap: Dict[str, Any]
     report: Dict[str, Any]
     _inner: Optional[_geoswim.Diagnosis] = field(default=None, repr=False, compare=False)
+
+    @property
+    def estimates(self) -> List[ParameterEstimate]:
+        """The verdict's parameters as typed values (empty for ``none`` and ``unknown``)."""
+        if self._inner is None:
+            raise ValueError("estimates needs the Diagnosis returned by geoswim.diagnose")
+        return [ParameterEstimate(*t) for t in self._inner.estimates()]
+
+    @property
+    def shrink(self) -> float:
+        """1 - RMSE_after / RMSE_before on held-out logs (``gap.shrink``)."""
+        return float(self.gap["shrink"])
 
     def to_dict(self) -> Dict[str, Any]:
         """The whole report (the ``--json`` output of ``geoswim diagnose``)."""

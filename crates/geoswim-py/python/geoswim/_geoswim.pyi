@@ -31,38 +31,7 @@ def _sample_error(kind: str) -> BaseException:
 
 class System:
     @staticmethod
-    def preset(
-        name: str,
-        *,
-        elongation: Optional[str] = None,
-        drag_ratio: Optional[float] = None,
-        drag_coefficient: Optional[float] = None,
-        base_frame: Optional[str] = None,
-        length: Optional[float] = None,
-        head_drag: Optional[float] = None,
-    ) -> System: ...
-    @staticmethod
-    def from_toml(
-        path: Union[str, PathLike[str]],
-        *,
-        elongation: Optional[str] = None,
-        drag_ratio: Optional[float] = None,
-        drag_coefficient: Optional[float] = None,
-        base_frame: Optional[str] = None,
-        length: Optional[float] = None,
-        head_drag: Optional[float] = None,
-    ) -> System: ...
-    @staticmethod
-    def from_toml_string(
-        text: str,
-        *,
-        elongation: Optional[str] = None,
-        drag_ratio: Optional[float] = None,
-        drag_coefficient: Optional[float] = None,
-        base_frame: Optional[str] = None,
-        length: Optional[float] = None,
-        head_drag: Optional[float] = None,
-    ) -> System: ...
+    def build(source: str, value: str, overrides: dict[str, Any]) -> System: ...
     @property
     def name(self) -> str: ...
     @property
@@ -80,7 +49,7 @@ class System:
         progress: Optional[Callable[[int, int], object]] = None,
     ) -> dict[str, npt.NDArray[np.float64]]: ...
     def to_toml(self) -> str: ...
-    def __reduce__(self) -> tuple[Callable[[str], System], tuple[str]]: ...
+    def __reduce__(self) -> tuple[Callable[..., System], tuple[str, str, dict[str, None]]]: ...
     def __eq__(self, other: object) -> bool: ...
 
 class Gait:
@@ -309,6 +278,23 @@ def empirical(
 
 class Diagnosis:
     def json(self) -> str: ...
+    def estimates(
+        self,
+    ) -> list[
+        tuple[
+            str,
+            float,
+            tuple[float, float],
+            float,
+            str,
+            bool,
+            list[float],
+            Optional[tuple[float, float]],
+            Optional[tuple[float, float]],
+            Optional[float],
+        ]
+    ]: ...
+    def elongation_kind(self) -> Optional[str]: ...
     def write_report(self, dir: str) -> None: ...
 
 def diagnose(

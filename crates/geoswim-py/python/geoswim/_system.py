@@ -27,6 +27,10 @@ from ._geoswim import ConfigError, ShapeError
 if TYPE_CHECKING:
     from ._empirical_system import EmpiricalSystem
 
+#: The keyword overrides of every constructor (the CLI's --elongation, --drag-ratio, ... flags);
+#: the native side parses them into one Rust type, ``geoswim_core::SystemOverrides``.
+_OVERRIDES = ("elongation", "drag_ratio", "drag_coefficient", "base_frame", "length", "head_drag")
+
 __all__ = ["ConnectionGrid", "System"]
 
 FloatArray = npt.NDArray[np.float64]
@@ -127,6 +131,13 @@ class System:
     # ----------------------------------------------------------------- constructors
 
     @classmethod
+    def _build(cls, source: str, value: str, args: Dict[str, Any]) -> System:
+        """The native constructor: ``source`` is ``preset``, ``file`` or ``text``; the keyword
+        overrides are taken from the caller's ``args`` (one dict, one Rust type)."""
+        overrides = {k: args[k] for k in _OVERRIDES}
+        return cls._from_native(_geoswim.System.build(source, value, overrides))
+
+    @classmethod
     def preset(
         cls,
         name: str,
@@ -157,17 +168,7 @@ class System:
         Raises:
             ConfigError: unknown preset or a parameter outside its domain.
         """
-        return cls._from_native(
-            _geoswim.System.preset(
-                name,
-                elongation=elongation,
-                drag_ratio=drag_ratio,
-                drag_coefficient=drag_coefficient,
-                base_frame=base_frame,
-                length=length,
-                head_drag=head_drag,
-            )
-        )
+        return cls._build("preset", name, locals())
 
     @classmethod
     def from_toml(
@@ -188,17 +189,7 @@ class System:
             FileNotFoundError, PermissionError, OSError: the file cannot be read.
             ConfigError: the file does not parse or a parameter is invalid.
         """
-        return cls._from_native(
-            _geoswim.System.from_toml(
-                os.fspath(path),
-                elongation=elongation,
-                drag_ratio=drag_ratio,
-                drag_coefficient=drag_coefficient,
-                base_frame=base_frame,
-                length=length,
-                head_drag=head_drag,
-            )
-        )
+        return cls._build("file", os.fspath(path), locals())
 
     @classmethod
     def from_toml_string(
@@ -213,17 +204,7 @@ class System:
         head_drag: Optional[float] = None,
     ) -> System:
         """As :meth:`from_toml`, from the text of a system file (errors name it ``<string>``)."""
-        return cls._from_native(
-            _geoswim.System.from_toml_string(
-                text,
-                elongation=elongation,
-                drag_ratio=drag_ratio,
-                drag_coefficient=drag_coefficient,
-                base_frame=base_frame,
-                length=length,
-                head_drag=head_drag,
-            )
-        )
+        return cls._build("text", text, locals())
 
     @staticmethod
     def from_empirical(
