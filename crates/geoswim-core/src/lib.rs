@@ -83,6 +83,7 @@ pub mod grid;
 pub mod optimal;
 pub mod optimize;
 pub mod optimize_body;
+pub mod parameters;
 pub mod quadrature;
 pub mod reconstruction;
 pub mod se2;
@@ -108,6 +109,7 @@ pub use optimize::{
     OptimizeSettings, SurrogateEvaluation, optimize_gait,
 };
 pub use optimize_body::{BodyGaitOptimizer, BodyOptimalGait, optimize_gait_body};
+pub use parameters::{Parameter, ParameterDerivative};
 pub use quadrature::QuadratureSettings;
 pub use simulate::{
     ConnectionSource, GaitReport, ShapeField, Simulation, SimulationSettings, analyze_gait,

@@ -427,16 +427,17 @@ impl System {
     /// κ̂_window/8 to 2 κ̂_window in steps of 2^¼) A and M on the coarse rule
     /// agree with the system's own rule to [`COARSE_RULE_TOLERANCE`]
     /// (relative to max|A|, max|M| there). A level is trusted up to the last
-    /// scale before its first failure. Only for smooth bases whose pieces do
-    /// not move with α; elsewhere (and beyond 2 κ̂_window) the system's rule
-    /// is used.
+    /// scale before its first failure. For smooth bases whose pieces do not
+    /// move with α and for piecewise-constant curvature (smooth on each
+    /// piece: θ linear, λ constant); rigid links (curvature in the joints)
+    /// keep their rule, and beyond 2 κ̂_window the system's rule is used.
     fn calibrate_coarse_rules(&self) -> CoarseRules {
         let basis = self.basis.as_ref();
         let settings = &self.spec.quadrature;
         let none = CoarseRules::default();
         let moving =
             !basis.is_piecewise_constant() && !self.spec.elongation.kink_levels().is_empty();
-        if basis.is_piecewise_constant() || moving {
+        if basis.is_rigid_links() || moving {
             return none;
         }
         let m = self.n_shapes();

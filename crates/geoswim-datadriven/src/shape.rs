@@ -67,11 +67,15 @@ impl PrattCircle {
 }
 
 /// Pratt's fit (Chernov's SVD formulation) to points already centred and scaled to O(1).
+/// Three points have an exact circle: [`circle_through_three`].
 fn pratt_fit(points: &[[f64; 2]]) -> Option<PrattCircle> {
     use nalgebra::{DMatrix, Matrix4, Vector4};
     let n = points.len();
     if n < 3 {
         return None;
+    }
+    if n == 3 {
+        return normalised(circle_through_three(points));
     }
     // At least four rows (zero rows change nothing) so that V is 4×4.
     let mut z = DMatrix::<f64>::zeros(n.max(4), 4);
@@ -125,6 +129,36 @@ fn pratt_fit(points: &[[f64; 2]]) -> Option<PrattCircle> {
         };
         vm_inv_s * a_star
     };
+    normalised([raw[0], raw[1], raw[2], raw[3]])
+}
+
+/// The circle (or line) A(x² + y²) + Bx + Cy + D = 0 through three points: the null vector of
+/// the 3×4 matrix Z with rows (xᵢ² + yᵢ², xᵢ, yᵢ, 1) — the vector of its signed 3×3 minors,
+///
+///   (A, B, C, D) = (det Z₁₂₃, −det Z₀₂₃, det Z₀₁₃, −det Z₀₁₂),
+///
+/// Z_jkl the columns j, k, l of Z (Z·(A, B, C, D) = 0 row by row: each row's product is the
+/// determinant of a 4×4 matrix with that row twice). It is the exact fit that the SVD of Z
+/// gives for three points (its null vector), up to scale and sign, at a fraction of the cost.
+fn circle_through_three(p: &[[f64; 2]]) -> [f64; 4] {
+    let r: [[f64; 4]; 3] =
+        [0, 1, 2].map(|i| [p[i][0] * p[i][0] + p[i][1] * p[i][1], p[i][0], p[i][1], 1.0]);
+    let det3 = |c: [usize; 3]| -> f64 {
+        let m = |i: usize, j: usize| r[i][c[j]];
+        m(0, 0) * (m(1, 1) * m(2, 2) - m(1, 2) * m(2, 1))
+            - m(0, 1) * (m(1, 0) * m(2, 2) - m(1, 2) * m(2, 0))
+            + m(0, 2) * (m(1, 0) * m(2, 1) - m(1, 1) * m(2, 0))
+    };
+    [
+        det3([1, 2, 3]),
+        -det3([0, 2, 3]),
+        det3([0, 1, 3]),
+        -det3([0, 1, 2]),
+    ]
+}
+
+/// Pratt's normalisation B² + C² − 4AD = 1 (None when the circle is degenerate).
+fn normalised(raw: [f64; 4]) -> Option<PrattCircle> {
     let norm2 = raw[1] * raw[1] + raw[2] * raw[2] - 4.0 * raw[0] * raw[3];
     if !(norm2.is_finite() && norm2 > 0.0) {
         return None;
@@ -558,6 +592,78 @@ mod tests {
                 );
             }
         }
+    }
+
+    /// The closed-form circle through three points is the SVD's null vector (the general
+    /// path, run here on the same three points): the same turning and arc, and the points lie
+    /// on it.
+    #[test]
+    fn three_point_circle_is_the_svd_null_vector() {
+        let mut seed = 11u64;
+        let mut uniform = || {
+            seed = seed
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            (seed >> 11) as f64 / (1u64 << 53) as f64 * 2.0 - 1.0
+        };
+        for case in 0..200 {
+            let kappa = if case % 10 == 0 {
+                0.0
+            } else {
+                40.0 * uniform()
+            };
+            let th0 = 3.0 * uniform();
+            let s = [0.0, 0.03 + 0.02 * uniform().abs(), 0.09];
+            let mut pts = arc_points(kappa, 0.0, &s, th0, [uniform(), uniform()]);
+            for p in pts.iter_mut() {
+                p[0] += 1e-4 * uniform();
+                p[1] += 1e-4 * uniform();
+            }
+            let cx = pts.iter().map(|p| p[0]).sum::<f64>() / 3.0;
+            let cy = pts.iter().map(|p| p[1]).sum::<f64>() / 3.0;
+            let local: Vec<[f64; 2]> = pts
+                .iter()
+                .map(|p| [(p[0] - cx) * 20.0, (p[1] - cy) * 20.0])
+                .collect();
+            let closed = normalised(circle_through_three(&local)).expect("closed");
+            // the general SVD path on four rows (the zero row changes nothing)
+            let mut z = nalgebra::DMatrix::<f64>::zeros(4, 4);
+            for (i, p) in local.iter().enumerate() {
+                z[(i, 0)] = p[0] * p[0] + p[1] * p[1];
+                z[(i, 1)] = p[0];
+                z[(i, 2)] = p[1];
+                z[(i, 3)] = 1.0;
+            }
+            let svd = z.svd(false, true);
+            let v_t = svd.v_t.expect("v");
+            let k = (0..4)
+                .min_by(|&i, &j| svd.singular_values[i].total_cmp(&svd.singular_values[j]))
+                .expect("min");
+            let general =
+                normalised([v_t[(k, 0)], v_t[(k, 1)], v_t[(k, 2)], v_t[(k, 3)]]).expect("general");
+            let sign = if closed.b * general.b + closed.c * general.c < 0.0 {
+                -1.0
+            } else {
+                1.0
+            };
+            for (u, v) in [
+                (closed.a, general.a),
+                (closed.b, general.b),
+                (closed.c, general.c),
+                (closed.d, general.d),
+            ] {
+                assert!((u - sign * v).abs() < 1e-11, "case {case}: {u} vs {v}");
+            }
+            for p in &local {
+                let f = closed.a * (p[0] * p[0] + p[1] * p[1])
+                    + closed.b * p[0]
+                    + closed.c * p[1]
+                    + closed.d;
+                assert!(f.abs() < 1e-13, "case {case}: F = {f}");
+            }
+        }
+        // coincident points have no circle
+        assert!(normalised(circle_through_three(&[[0.0, 0.0], [0.0, 0.0], [1.0, 0.0]])).is_none());
     }
 
     #[test]

@@ -15,6 +15,7 @@ mod max_displacement;
 mod ndim;
 mod optimal;
 mod optimize;
+mod parameter_derivatives;
 mod quadrature_ladder;
 mod reference_values;
 mod scaling;

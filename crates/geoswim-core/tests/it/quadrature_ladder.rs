@@ -57,10 +57,69 @@ fn coarse_rules_agree_with_a_finer_independent_rule_over_the_window() {
     }
 }
 
+/// Piecewise-constant curvature is smooth on each piece (θ linear, λ constant there), so the
+/// pieces' coarse panels converge as the serpenoid's do: A, M and the CCF against a finer
+/// independent rule over the window and a little beyond, for every stretch law of the library
+/// (the absolute law's kink at κ = 0 is a jump of A across αᵢ = 0, not within a piece).
 #[test]
-fn piecewise_constant_bases_keep_their_rule() {
-    for name in ["purcell", "piecewise"] {
-        let s = System::preset(name).expect("preset");
-        assert!(s.quadrature_levels().is_empty(), "{name}");
+fn piecewise_constant_curvature_gets_coarse_rules_that_agree_with_a_finer_rule() {
+    for e in [
+        Elongation::None,
+        Elongation::Quadratic { b: 0.05 },
+        Elongation::Absolute { b: 0.2 },
+    ] {
+        let s = preset_with("piecewise", |s| {
+            s.elongation = e.clone();
+            s.head_drag = 0.3;
+        });
+        let fine = preset_with("piecewise", |s| {
+            s.elongation = e.clone();
+            s.head_drag = 0.3;
+            s.quadrature = QuadratureSettings {
+                nodes: 20,
+                panels_per_length: 16,
+            };
+        });
+        assert!(!s.quadrature_levels().is_empty(), "{e:?}: no coarse rules");
+        let mut rng = Rng(11);
+        let mut nodes = 0;
+        for k in 0..60 {
+            let alpha = if k < 4 {
+                [5.0 * [1.0, -1.0][k % 2], 5.0 * [1.0, -1.0][k / 2]]
+            } else {
+                [rng.uniform(-7.0, 7.0), rng.uniform(-7.0, 7.0)]
+            };
+            nodes += s.quadrature_nodes(&alpha).expect("nodes");
+            let (a, b) = (
+                s.evaluate(&alpha).expect("A"),
+                fine.evaluate(&alpha).expect("A"),
+            );
+            let ea = max_abs_diff(&a.connection, &b.connection) / b.connection.abs().max();
+            let em = (&a.metric - &b.metric).abs().max() / b.metric.abs().max();
+            assert!(
+                ea < 1e-12 && em < 1e-12,
+                "{e:?} {alpha:?}: A {ea:e}, M {em:e}"
+            );
+            let (c, d) = (
+                constraint_curvature(&s, &alpha).expect("ccf")[0],
+                constraint_curvature(&fine, &alpha).expect("ccf")[0],
+            );
+            assert!(
+                (c - d).amax() < 1e-11 * d.amax().max(1e-3),
+                "{e:?} {alpha:?}: CCF {c:?} vs {d:?}"
+            );
+        }
+        let own = s.quadrature_nodes(&[1e3, 1e3]).expect("nodes");
+        assert!(
+            nodes < 60 * own / 2,
+            "{e:?}: mean {} of {own} nodes",
+            nodes / 60
+        );
     }
+}
+
+#[test]
+fn rigid_links_keep_their_rule() {
+    let s = System::preset("purcell").expect("preset");
+    assert!(s.quadrature_levels().is_empty());
 }
