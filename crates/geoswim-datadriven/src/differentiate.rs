@@ -63,6 +63,8 @@ impl SavitzkyGolay {
         let p = self.degree;
         let h = self.half_window;
         let mut out = Vec::with_capacity(n);
+        // the powers of one sample, reused (pw[0] = 1 always)
+        let mut pw = vec![1.0; p + 1];
         for i in 0..n {
             let lo = i.saturating_sub(h);
             let hi = (i + h).min(n - 1);
@@ -87,7 +89,6 @@ impl SavitzkyGolay {
                     right = true;
                 }
                 let x = (times[j] - times[i]) / tau_scale;
-                let mut pw = vec![1.0; dim];
                 for k in 1..dim {
                     pw[k] = pw[k - 1] * x;
                 }
