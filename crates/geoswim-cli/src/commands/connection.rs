@@ -523,9 +523,7 @@ pub fn write_field_of_with(
     };
     // the data files (exact CSV formatting, and the fsync of every file) are
     // written on their own thread while the figures are drawn
-    let write_data = || -> Result<()> {
-        npz.write(&dir.join("connection.npz"))?;
-
+    let write_csv = || -> Result<()> {
         let mut csv = csv::Writer::from_writer(Vec::new());
         csv.write_record(GRID_CSV_COLUMNS)?;
         let mut bytes = csv.into_inner().context("cannot finish the CSV table")?;
@@ -549,9 +547,25 @@ pub fn write_field_of_with(
         for block in blocks {
             bytes.extend_from_slice(&block?);
         }
-        write_atomic(&dir.join("connection.csv"), &bytes)?;
-        write_atomic(&dir.join("system.toml"), system.spec().to_toml().as_bytes())?;
-        Ok(())
+        write_atomic(&dir.join("connection.csv"), &bytes)
+    };
+    let write_data = || -> Result<()> {
+        // the NPZ (its CRC and fsync) and system.toml on threads of their own beside the
+        // CSV's formatting: with `--plots none` nothing else overlaps them
+        std::thread::scope(|scope| -> Result<()> {
+            let npz_job = scope.spawn(|| npz.write(&dir.join("connection.npz")));
+            let toml_job = scope.spawn(|| {
+                write_atomic(&dir.join("system.toml"), system.spec().to_toml().as_bytes())
+            });
+            let csv_result = write_csv();
+            npz_job
+                .join()
+                .map_err(|_| anyhow::anyhow!("the thread writing connection.npz panicked"))??;
+            toml_job
+                .join()
+                .map_err(|_| anyhow::anyhow!("the thread writing system.toml panicked"))??;
+            csv_result
+        })
     };
 
     let mut files = vec![
