@@ -62,8 +62,16 @@ pub struct ParameterDerivative {
 fn law(p: Parameter, kappa: f64) -> (f64, f64) {
     match p {
         Parameter::ElongationQuadratic => (kappa * kappa, 2.0 * kappa),
+        // f′ = sign κ, 0 at the kink (as `Elongation::stretch` takes λ′ there)
         Parameter::ElongationAbsolute => {
-            (kappa.abs(), kappa.signum() * (kappa != 0.0) as u8 as f64)
+            let sign = if kappa > 0.0 {
+                1.0
+            } else if kappa < 0.0 {
+                -1.0
+            } else {
+                0.0
+            };
+            (kappa.abs(), sign)
         }
         _ => (0.0, 0.0),
     }
