@@ -31,9 +31,13 @@ use crate::motion::Motion;
 
 mod advice;
 mod field;
+mod holdout;
+mod optimal;
 mod smooth;
 pub use advice::{POOR_SUPPORT, excitation_advice};
 pub use field::{EmpiricalField, EmpiricalValue};
+pub use holdout::{HoldoutPrediction, HoldoutSettings, HoldoutSummary, predict_holdout};
+pub use optimal::{EmpiricalOptimal, OptimalSettings, optimal_with_uncertainty};
 pub use smooth::{
     Domain, MIN_WINDOWS, SmoothConnection, SmoothParts, SmoothSettings, SmoothValue,
     fit_empirical_smooth, fit_smooth,

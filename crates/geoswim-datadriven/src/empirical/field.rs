@@ -134,6 +134,11 @@ impl EmpiricalField {
         self.supported[i * self.alpha2.len() + j]
     }
 
+    /// Whether grid node (i, j) is supported.
+    pub fn node_supported(&self, i: usize, j: usize) -> bool {
+        self.node(i, j)
+    }
+
     fn cell_supported(&self, i: usize, j: usize) -> bool {
         i + 1 < self.alpha1.len()
             && j + 1 < self.alpha2.len()

@@ -1304,3 +1304,49 @@ pub fn fit_empirical_smooth(
     let grid = fit.to_grid(samples, settings)?;
     Ok((grid, fit))
 }
+
+/// Parametric bootstrap and linear propagation of the coefficient uncertainty
+/// ([`super::optimal`], [`super::holdout`]).
+impl SmoothConnection {
+    /// Number of coefficients per component, p = 2 (segments + 3)².
+    pub fn n_coefficients(&self) -> usize {
+        self.coef[0].len()
+    }
+
+    /// A square root S_i of each coefficient covariance, S_i S_iᵀ = Cov ĉ_i (symmetric
+    /// eigendecomposition Cov = V Λ Vᵀ, S = V Λ^{1/2}, negative rounding eigenvalues set to 0):
+    /// ĉ_i + S_i z, z ~ N(0, I), is one draw of the fit's sampling distribution.
+    pub fn covariance_root(&self) -> [DMatrix<f64>; 3] {
+        [0, 1, 2].map(|i| {
+            let sym = (&self.cov[i] + self.cov[i].transpose()) * 0.5;
+            let eig = nalgebra::SymmetricEigen::new(sym);
+            let mut s = eig.eigenvectors;
+            for (c, l) in eig.eigenvalues.iter().enumerate() {
+                let r = l.max(0.0).sqrt();
+                s.column_mut(c).scale_mut(r);
+            }
+            s
+        })
+    }
+
+    /// The same fit with coefficients ĉ_i + δ_i (covariance, penalties and residuals kept).
+    pub fn perturbed(&self, delta: &[DVector<f64>; 3]) -> SmoothConnection {
+        let mut out = self.clone();
+        for i in 0..3 {
+            out.coef[i] += &delta[i];
+        }
+        out
+    }
+
+    /// The change of the predicted body velocity −A(α) α̇ when the coefficients change by δ:
+    /// δξ_i = x(α, α̇)ᵀ δ_i (exact: the prediction is linear in the coefficients).
+    pub fn predict_delta(
+        &self,
+        alpha: [f64; 2],
+        alpha_dot: [f64; 2],
+        delta: &[DVector<f64>; 3],
+    ) -> [f64; 3] {
+        let (idx, val) = design_row(&self.basis, alpha, alpha_dot);
+        [0, 1, 2].map(|i| (0..32).map(|a| val[a] * delta[i][idx[a]]).sum())
+    }
+}

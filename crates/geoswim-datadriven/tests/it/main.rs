@@ -3,6 +3,7 @@
 
 mod empirical_accuracy;
 mod empirical_model;
+mod empirical_optimal;
 mod fuzz_regressions;
 mod identity;
 mod import_fixtures;
