@@ -18,10 +18,12 @@ use plotters::prelude::*;
 use plotters::style::colors::colormaps::ViridisRGB;
 use plotters::style::text_anchor::{HPos, Pos, VPos};
 
+mod comparison;
 mod ellipses;
 mod frame;
 mod geometry;
 mod heatmap;
+mod holdout;
 mod legend;
 mod lines;
 mod quiver;
@@ -38,11 +40,15 @@ use legend::*;
 use lines::*;
 use quiver::*;
 
+pub use comparison::{
+    Panels, ScalarPanel, VectorPanel, heatmap_panels, quiver_panels, shared_limit,
+};
 pub use ellipses::{EllipseField, metric_ellipses};
 pub use heatmap::{
     Curve, HeatmapField, heatmap, heatmap_sequential, heatmap_sequential_with_paths,
     heatmap_with_paths,
 };
+pub use holdout::holdout_figures;
 pub use lines::{LinePlot, Series, StyledLinePlot, StyledSeries, line_plot, styled_line_plot};
 pub use quiver::{QuiverField, quiver};
 
