@@ -4,10 +4,12 @@ use std::path::{Path, PathBuf};
 
 use anyhow::{Context, Result, bail};
 use clap::Args;
+use geoswim_core::OptimalCoordinates;
 use geoswim_core::System;
 use geoswim_datadriven::empirical::{
-    EmpiricalConnection, EmpiricalSettings, Neighbourhood, Samples, SmoothConnection,
-    SmoothSettings, Support, fit_empirical, fit_empirical_smooth,
+    EmpiricalConnection, EmpiricalField, EmpiricalOptimal, EmpiricalSettings, HoldoutSettings,
+    Neighbourhood, OptimalSettings, Samples, SmoothConnection, SmoothSettings, Support,
+    fit_empirical, fit_empirical_smooth, optimal_with_uncertainty, predict_holdout,
 };
 use geoswim_datadriven::import::ImportOptions;
 use geoswim_datadriven::rig::Rig;
@@ -225,7 +227,38 @@ pub fn empirical_to_dir_with(
         summary["knn"] =
             json!({"supported": k.n_supported(), "min_effective": k.settings.min_effective});
     }
-    write_npz(fit, knn, model, system, &out.join("empirical.npz"))?;
+    // The data's optimal coordinates with bootstrap standard errors (smooth fit only), and the
+    // model's on the same rectangle.
+    let optimal = match model {
+        Some(m) => {
+            let made = EmpiricalField::new(m.clone(), fit, None)
+                .and_then(|f| optimal_with_uncertainty(&f, &OptimalSettings::default()));
+            match made {
+                Ok(o) => Some(o),
+                Err(e) => {
+                    summary["optimal"] = json!({"error": e.to_string()});
+                    None
+                }
+            }
+        }
+        None => None,
+    };
+    let model_optimal = match (&optimal, system) {
+        (Some(o), Some(s)) => Some(model_optimal_fields(o, s)?),
+        _ => None,
+    };
+    if let Some(o) = &optimal {
+        summary["optimal"] = optimal_json(o);
+    }
+    write_npz(
+        fit,
+        knn,
+        model,
+        system,
+        optimal.as_ref(),
+        model_optimal.as_ref(),
+        &out.join("empirical.npz"),
+    )?;
     let mut files = vec!["empirical.npz".to_string(), "empirical.json".to_string()];
     files.extend(draw(fit, &samples, system, out)?);
     if let Some(s) = system {
@@ -233,6 +266,16 @@ pub fn empirical_to_dir_with(
         if let Some(k) = knn {
             summary["model_comparison_knn"] = compare(k, s)?;
         }
+        if let (Some(o), Some(mo)) = (&optimal, &model_optimal) {
+            summary["model_comparison_optimal"] = compare_optimal(o, mo, s);
+        }
+        files.extend(draw_comparison(
+            fit,
+            s,
+            optimal.as_ref(),
+            model_optimal.as_ref(),
+            out,
+        )?);
     }
     if let Some((advice, gait)) = geoswim_datadriven::empirical::excitation_advice(fit) {
         eprintln!("{}", advice["message"].as_str().unwrap_or_default());
@@ -246,9 +289,15 @@ pub fn empirical_to_dir_with(
     if let Some(h) = holdout_log {
         let trial = load_trial(h, &options)
             .with_context(|| format!("loading the held-out log {}", h.display()))?;
-        let (value, names) = holdout(fit, model, &trial, out)?;
+        let p = predict_holdout(fit, model, &trial.motion, &HoldoutSettings::default())
+            .with_context(|| format!("predicting the held-out log {}", h.display()))?;
+        let mut value = serde_json::to_value(&p.summary)?;
+        value["path"] = json!(trial.path);
+        value["draws"] = json!(p.settings.draws);
         summary["holdout"] = value;
-        files.extend(names);
+        write_holdout_npz(&p, &out.join("holdout.npz"))?;
+        files.push("holdout.npz".into());
+        files.extend(plot::holdout_figures(&p, out, "png")?);
     }
     summary["files"] = json!(files);
     write_atomic(
@@ -283,6 +332,8 @@ fn write_npz(
     knn: Option<&EmpiricalConnection>,
     model: Option<&SmoothConnection>,
     system: Option<&System>,
+    optimal: Option<&EmpiricalOptimal>,
+    model_optimal: Option<&ModelOptimal>,
     path: &Path,
 ) -> Result<()> {
     let n1 = fit.alpha1.len();
@@ -305,7 +356,278 @@ fn write_npz(
         npz.add("A_model", &[n1, n2, 3, 2], &a)?;
         npz.add("ccf_model", &[n1, n2, 3], &d)?;
     }
+    if let Some(o) = optimal {
+        let a2 =
+            |v: &[[[f64; 2]; 3]]| -> Vec<f64> { v.iter().flatten().flatten().copied().collect() };
+        let a3 = |v: &[[f64; 3]]| -> Vec<f64> { v.iter().flatten().copied().collect() };
+        npz.add("A_opt", &[n1, n2, 3, 2], &a2(&o.a))?;
+        npz.add("A_opt_stderr", &[n1, n2, 3, 2], &a2(&o.a_stderr))?;
+        npz.add("ccf_opt", &[n1, n2, 3], &a3(&o.ccf))?;
+        npz.add("ccf_opt_stderr", &[n1, n2, 3], &a3(&o.ccf_stderr))?;
+        npz.add("beta_opt", &[n1, n2, 3], &a3(&o.beta))?;
+        npz.add("beta_opt_stderr", &[n1, n2, 3], &a3(&o.beta_stderr))?;
+        npz.add(
+            "ccf_stderr_bootstrap",
+            &[n1, n2, 3],
+            &a3(&o.ccf_body_stderr_bootstrap),
+        )?;
+        npz.add_bool("opt_inside", &[n1, n2], &o.inside)?;
+        npz.add(
+            "opt_domain",
+            &[2, 2],
+            &[o.domain[0].0, o.domain[0].1, o.domain[1].0, o.domain[1].1],
+        )?;
+        if let Some(m) = model_optimal {
+            npz.add("A_opt_model", &[n1, n2, 3, 2], &a2(&m.a))?;
+            npz.add("ccf_opt_model", &[n1, n2, 3], &a3(&m.ccf))?;
+        }
+    }
     npz.write(path)
+}
+
+/// The model's A_opt and DA_opt on the nodes of `o` (NaN outside its rectangle), in the
+/// model's own optimal coordinates over the same rectangle and finite-element grid.
+struct ModelOptimal {
+    a: Vec<[[f64; 2]; 3]>,
+    ccf: Vec<[f64; 3]>,
+}
+
+fn model_optimal_fields(o: &EmpiricalOptimal, system: &System) -> Result<ModelOptimal> {
+    let oc = OptimalCoordinates::new(system, o.settings.fe_nodes, &o.domain)?;
+    let n2 = o.alpha2.len();
+    let mut out = ModelOptimal {
+        a: vec![[[f64::NAN; 2]; 3]; o.inside.len()],
+        ccf: vec![[f64::NAN; 3]; o.inside.len()],
+    };
+    for (q, inside) in o.inside.iter().enumerate() {
+        if !inside {
+            continue;
+        }
+        let alpha = [o.alpha1[q / n2], o.alpha2[q % n2]];
+        let a = oc.connection(&alpha)?;
+        let d = oc.ccf(&alpha)?;
+        for r in 0..3 {
+            for c in 0..2 {
+                out.a[q][r][c] = a[(r, c)];
+            }
+            out.ccf[q][r] = d[r];
+        }
+    }
+    Ok(out)
+}
+
+fn median(mut v: Vec<f64>) -> f64 {
+    v.retain(|x| x.is_finite());
+    v.sort_by(f64::total_cmp);
+    if v.is_empty() {
+        f64::NAN
+    } else {
+        v[v.len() / 2]
+    }
+}
+
+/// The `optimal` object of empirical.json.
+fn optimal_json(o: &EmpiricalOptimal) -> Value {
+    let inside: Vec<usize> = (0..o.inside.len()).filter(|&q| o.inside[q]).collect();
+    let per_row = |f: &dyn Fn(usize, usize) -> f64| -> Vec<f64> {
+        (0..3)
+            .map(|r| median(inside.iter().map(|&q| f(q, r)).collect()))
+            .collect()
+    };
+    json!({
+        "coords": "optimal",
+        "domain": [[o.domain[0].0, o.domain[0].1], [o.domain[1].0, o.domain[1].1]],
+        "reference": o.reference,
+        "fe_nodes": o.settings.fe_nodes,
+        "draws": o.settings.draws,
+        "draws_used": o.draws_used,
+        "seed": o.settings.seed,
+        "nodes_inside": inside.len(),
+        "median_A_opt_stderr": per_row(&|q, r| o.a_stderr[q][r][0].hypot(o.a_stderr[q][r][1])),
+        "median_ccf_opt_stderr": per_row(&|q, r| o.ccf_stderr[q][r]),
+        "median_abs_ccf_opt": per_row(&|q, r| o.ccf[q][r].abs()),
+    })
+}
+
+/// The data's optimal-coordinate fields against the model's: median |error| over the row
+/// maximum of the model's |A_opt|, and the fraction of entries within ±2 bootstrap se.
+fn compare_optimal(o: &EmpiricalOptimal, m: &ModelOptimal, system: &System) -> Value {
+    let inside: Vec<usize> = (0..o.inside.len()).filter(|&q| o.inside[q]).collect();
+    let mut row_max = [0.0f64; 3];
+    for &q in &inside {
+        for r in 0..3 {
+            row_max[r] = row_max[r].max(m.a[q][r][0].hypot(m.a[q][r][1]));
+        }
+    }
+    let mut rel: [Vec<f64>; 3] = Default::default();
+    let (mut ca, mut cd) = ([0usize; 3], [0usize; 3]);
+    for &q in &inside {
+        for r in 0..3 {
+            for c in 0..2 {
+                let e = (o.a[q][r][c] - m.a[q][r][c]).abs();
+                rel[r].push(e / row_max[r]);
+                ca[r] += usize::from(e <= 2.0 * o.a_stderr[q][r][c]);
+            }
+            cd[r] += usize::from((o.ccf[q][r] - m.ccf[q][r]).abs() <= 2.0 * o.ccf_stderr[q][r]);
+        }
+    }
+    let n = inside.len().max(1) as f64;
+    json!({
+        "system": system.name(),
+        "median_error_relative_to_row_max": rel.into_iter().map(median).collect::<Vec<_>>(),
+        "coverage_2se": ca.iter().map(|&c| c as f64 / (2.0 * n)).collect::<Vec<_>>(),
+        "ccf_coverage_2se": cd.iter().map(|&c| c as f64 / n).collect::<Vec<_>>(),
+    })
+}
+
+/// holdout.npz: the per-frame arrays of a held-out prediction (NaN: none).
+fn write_holdout_npz(
+    p: &geoswim_datadriven::empirical::HoldoutPrediction,
+    path: &Path,
+) -> Result<()> {
+    let n = p.time.len();
+    let a3 = |v: &[[f64; 3]]| -> Vec<f64> { v.iter().flatten().copied().collect() };
+    let mut npz = NpzWriter::new();
+    npz.add("time", &[n], &p.time)?;
+    npz.add("measured_velocity", &[n, 3], &a3(&p.measured_velocity))?;
+    npz.add("predicted_velocity", &[n, 3], &a3(&p.predicted_velocity))?;
+    npz.add("velocity_sd", &[n, 3], &a3(&p.velocity_sd))?;
+    npz.add("measured_pose", &[n, 3], &a3(&p.measured_pose))?;
+    npz.add("predicted_pose", &[n, 3], &a3(&p.predicted_pose))?;
+    npz.add("pose_sd", &[n, 3], &a3(&p.pose_sd))?;
+    npz.add(
+        "run",
+        &[n],
+        &p.run.iter().map(|&r| r as f64).collect::<Vec<_>>(),
+    )?;
+    npz.write(path)
+}
+
+/// compare_A_{x,y,theta}.png and compare_ccf_{x,y,theta}.png: the data beside the model on
+/// one colour scale, body coordinates on top, optimal coordinates below (thesis figs 4.6–4.7).
+fn draw_comparison(
+    fit: &EmpiricalConnection,
+    system: &System,
+    optimal: Option<&EmpiricalOptimal>,
+    model_optimal: Option<&ModelOptimal>,
+    dir: &Path,
+) -> Result<Vec<String>> {
+    let (a_model, d_model) = model_fields(fit, system)?;
+    let n = fit.nodes.len();
+    let name = system.name();
+    let xl = "α₁ (rad / body length)";
+    let yl = "α₂ (rad / body length)";
+    let mut files = Vec::new();
+    for (r, (row, sym)) in ROWS.iter().zip(SYMBOLS).enumerate() {
+        let col = |c: usize| -> (Vec<f64>, Vec<f64>) {
+            (
+                fit.nodes.iter().map(|nd| -nd.a[r][c]).collect(),
+                (0..n).map(|q| -a_model[6 * q + 2 * r + c]).collect(),
+            )
+        };
+        let ((eu, mu), (ev, mv)) = (col(0), col(1));
+        let opt_cols = optimal.zip(model_optimal).map(|(o, m)| {
+            (
+                o.a.iter().map(|a| -a[r][0]).collect::<Vec<f64>>(),
+                o.a.iter().map(|a| -a[r][1]).collect::<Vec<f64>>(),
+                m.a.iter().map(|a| -a[r][0]).collect::<Vec<f64>>(),
+                m.a.iter().map(|a| -a[r][1]).collect::<Vec<f64>>(),
+            )
+        });
+        let t_eb = format!(
+            "data, body coordinates ({} supported nodes)",
+            fit.n_supported()
+        );
+        let t_mb = format!("model {name}, body coordinates");
+        let t_eo = "data, optimal coordinates".to_string();
+        let t_mo = format!("model {name}, optimal coordinates");
+        let mut panels = vec![
+            plot::VectorPanel {
+                title: &t_eb,
+                u: &eu,
+                v: &ev,
+            },
+            plot::VectorPanel {
+                title: &t_mb,
+                u: &mu,
+                v: &mv,
+            },
+        ];
+        if let Some((a, b, c, d)) = &opt_cols {
+            panels.push(plot::VectorPanel {
+                title: &t_eo,
+                u: a,
+                v: b,
+            });
+            panels.push(plot::VectorPanel {
+                title: &t_mo,
+                u: c,
+                v: d,
+            });
+        }
+        let title = format!("−A_{sym} row: data and model on one colour scale");
+        let file = format!("compare_A_{row}.png");
+        plot::quiver_panels(
+            &plot::Panels {
+                x: &fit.alpha1,
+                y: &fit.alpha2,
+                panels,
+                columns: 2,
+                title: &title,
+                x_label: xl,
+                y_label: yl,
+                colour_label: "|A row|",
+            },
+            &dir.join(&file),
+        )?;
+        files.push(file);
+        let eb: Vec<f64> = fit.nodes.iter().map(|nd| nd.ccf()[r]).collect();
+        let mb: Vec<f64> = (0..n).map(|q| d_model[3 * q + r]).collect();
+        let opt_ccf = optimal.zip(model_optimal).map(|(o, m)| {
+            (
+                o.ccf.iter().map(|d| d[r]).collect::<Vec<f64>>(),
+                m.ccf.iter().map(|d| d[r]).collect::<Vec<f64>>(),
+            )
+        });
+        let mut panels = vec![
+            plot::ScalarPanel {
+                title: &t_eb,
+                values: &eb,
+            },
+            plot::ScalarPanel {
+                title: &t_mb,
+                values: &mb,
+            },
+        ];
+        if let Some((a, b)) = &opt_ccf {
+            panels.push(plot::ScalarPanel {
+                title: &t_eo,
+                values: a,
+            });
+            panels.push(plot::ScalarPanel {
+                title: &t_mo,
+                values: b,
+            });
+        }
+        let title = format!("constraint curvature DA_{sym}: data and model on one colour scale");
+        let file = format!("compare_ccf_{row}.png");
+        let colour_label = format!("DA_{sym}");
+        plot::heatmap_panels(
+            &plot::Panels {
+                x: &fit.alpha1,
+                y: &fit.alpha2,
+                panels,
+                columns: 2,
+                title: &title,
+                x_label: xl,
+                y_label: yl,
+                colour_label: &colour_label,
+            },
+            &dir.join(&file),
+        )?;
+        files.push(file);
+    }
+    Ok(files)
 }
 
 /// The per-node arrays of one estimator, names ending in `suffix`.
@@ -590,138 +912,4 @@ fn draw(
     plot::heatmap_sequential(&heat, &dir.join("rcond.png"))?;
     files.push("rcond.png".into());
     Ok(files)
-}
-
-/// The held-out log's body velocity against −A(α) α̇ with ±2σ prediction intervals,
-/// σ² = (standard error of the mean prediction)² + (residual RMS)², both inflated for nothing
-/// else; frames outside the support (or unusable) are gaps.
-fn holdout(
-    fit: &EmpiricalConnection,
-    smooth: Option<&SmoothConnection>,
-    trial: &Trial,
-    dir: &Path,
-) -> Result<(Value, Vec<String>)> {
-    let m = &trial.motion;
-    let times = m.times_s();
-    let gap = [f64::NAN, f64::NAN];
-    let mut meas: [Vec<[f64; 2]>; 3] = Default::default();
-    let mut pred: [Vec<[f64; 2]>; 3] = Default::default();
-    let mut lower: [Vec<[f64; 2]>; 3] = Default::default();
-    let mut upper: [Vec<[f64; 2]>; 3] = Default::default();
-    let (mut se, mut ss, mut n) = ([0.0; 3], [0.0; 3], 0usize);
-    let mut covered = [0usize; 3];
-    for k in 0..m.len() {
-        if !m.usable(k) {
-            for c in 0..3 {
-                meas[c].push(gap);
-                pred[c].push(gap);
-                lower[c].push(gap);
-                upper[c].push(gap);
-            }
-            continue;
-        }
-        let a = m.alpha_at(k);
-        let d = m.alpha_dot_at(k);
-        let y = m.body_velocity_model(k);
-        for c in 0..3 {
-            meas[c].push([times[k], y[c]]);
-        }
-        let inside = fit.predict([a[0], a[1]], [d[0], d[1]]);
-        let p = match (inside, smooth) {
-            (None, _) => None,
-            (Some(_), Some(s)) => Some(s.predict([a[0], a[1]], [d[0], d[1]])),
-            (Some(p), None) => {
-                // The local fit: the residual RMS of the nearest node as the spread.
-                let sd = fit
-                    .connection_at([a[0], a[1]])
-                    .map(|_| nearest_residual(fit, [a[0], a[1]]))
-                    .unwrap_or([f64::NAN; 3]);
-                Some((p, sd))
-            }
-        };
-        let Some((p, sd)) = p else {
-            for c in 0..3 {
-                pred[c].push(gap);
-                lower[c].push(gap);
-                upper[c].push(gap);
-            }
-            continue;
-        };
-        for c in 0..3 {
-            pred[c].push([times[k], p[c]]);
-            lower[c].push([times[k], p[c] - 2.0 * sd[c]]);
-            upper[c].push([times[k], p[c] + 2.0 * sd[c]]);
-            se[c] += (p[c] - y[c]).powi(2);
-            ss[c] += y[c] * y[c];
-            if (p[c] - y[c]).abs() <= 2.0 * sd[c] {
-                covered[c] += 1;
-            }
-        }
-        n += 1;
-    }
-    if n == 0 {
-        bail!(
-            "no frame of the held-out log {} lies inside the fitted support",
-            trial.path.display()
-        );
-    }
-    let coverage: Vec<f64> = covered.iter().map(|&c| c as f64 / n as f64).collect();
-    let rmse: Vec<f64> = se.iter().map(|s| (s / n as f64).sqrt()).collect();
-    let rel: Vec<f64> = (0..3).map(|c| (se[c] / ss[c]).sqrt()).collect();
-    let mut files = Vec::new();
-    for (c, row) in ROWS.iter().enumerate() {
-        let unit = if c < 2 { "body lengths / s" } else { "rad / s" };
-        let lp = plot::LinePlot {
-            series: vec![
-                plot::Series {
-                    points: meas[c].clone(),
-                    label: "measured".into(),
-                    markers: false,
-                },
-                plot::Series {
-                    points: pred[c].clone(),
-                    label: "predicted −A(α) α̇ (gaps: outside the support)".into(),
-                    markers: false,
-                },
-                plot::Series {
-                    points: lower[c].clone(),
-                    label: "±2σ prediction interval".into(),
-                    markers: false,
-                },
-                plot::Series {
-                    points: upper[c].clone(),
-                    label: String::new(),
-                    markers: false,
-                },
-            ],
-            title: format!(
-                "held-out body velocity ξ_{}: RMSE {:.3e} ({:.1} % of RMS)",
-                SYMBOLS[c],
-                rmse[c],
-                100.0 * rel[c]
-            ),
-            x_label: "t (s)".into(),
-            y_label: format!("ξ_{} ({unit})", SYMBOLS[c]),
-            equal_aspect: false,
-        };
-        let name = format!("holdout_velocity_{row}.png");
-        plot::line_plot(&lp, &dir.join(&name))?;
-        files.push(name);
-    }
-    Ok((
-        json!({"path": trial.path, "frames_predicted": n, "frames": m.len(), "rmse": rmse, "rmse_relative": rel,
-               "interval_coverage_2sigma": coverage}),
-        files,
-    ))
-}
-
-/// The residual RMS of the node nearest to α.
-fn nearest_residual(fit: &EmpiricalConnection, alpha: [f64; 2]) -> [f64; 3] {
-    let near = |axis: &[f64], x: f64| -> usize {
-        (0..axis.len())
-            .min_by(|&i, &j| (axis[i] - x).abs().total_cmp(&(axis[j] - x).abs()))
-            .unwrap_or(0)
-    };
-    fit.node(near(&fit.alpha1, alpha[0]), near(&fit.alpha2, alpha[1]))
-        .residual_rms
 }

@@ -92,6 +92,13 @@ fn synth_empirical_and_diagnose_write_what_the_interfaces_promise() {
         "radius",
         "rcond",
         "stderr",
+        "A_opt",
+        "A_opt_stderr",
+        "ccf_opt",
+        "ccf_opt_stderr",
+        "A_opt_model",
+        "ccf_opt_model",
+        "opt_inside",
     ] {
         assert!(
             names.iter().any(|n| n == key),
@@ -103,8 +110,39 @@ fn synth_empirical_and_diagnose_write_what_the_interfaces_promise() {
         "model_A_x.png",
         "support.png",
         "holdout_velocity_y.png",
+        "holdout_pose_x.png",
+        "holdout_trajectory.png",
+        "holdout.npz",
+        "compare_A_x.png",
+        "compare_ccf_theta.png",
     ] {
         assert!(emp.join(f).exists(), "{f}");
+    }
+    // Optimal coordinates of the data with bootstrap standard errors, against the model's.
+    assert!(
+        v["optimal"]["nodes_inside"].as_u64().unwrap_or(0) > 9,
+        "{v}"
+    );
+    assert!(
+        v["optimal"]["median_A_opt_stderr"][0]
+            .as_f64()
+            .unwrap_or(0.0)
+            > 0.0,
+        "{v}"
+    );
+    for key in [
+        "coverage_2se",
+        "ccf_coverage_2se",
+        "median_error_relative_to_row_max",
+    ] {
+        assert_eq!(
+            v["model_comparison_optimal"][key].as_array().map(Vec::len),
+            Some(3),
+            "{key}: {v}"
+        );
+    }
+    for key in ["trajectory_rmse", "trajectory_coverage_2sigma", "runs"] {
+        assert!(!v["holdout"][key].is_null(), "holdout.{key}: {v}");
     }
     // diagnose: docs/interfaces.md §7 keys, diagnosis.json, report.html with inline figures
     let diag = d.join("diag");

@@ -11,8 +11,9 @@ use plotters::prelude::*;
 use plotters::style::colors::colormaps::ViridisRGB;
 
 use super::{
-    ARROW_FILL, BAR_PANEL_PX, MISSING, VIRIDIS_TOP, axes, check_grid, colour_bar, diverging,
-    draw_arrow, drawing, grid_edges, min_spacing, render_sized, titled_body, zero_contour,
+    ARROW_FILL, BAR_PANEL_PX, HATCH_PX, MISSING, MISSING_HATCH, PixelMap, Rect, VIRIDIS_TOP, axes,
+    check_grid, colour_bar, diverging, draw_arrow, drawing, grid_edges, hatch_lines, min_spacing,
+    render_sized, round_px, stroke, titled_body, zero_contour,
 };
 
 /// Size of a panel figure in pixels.
@@ -158,8 +159,9 @@ fn draw_quiver_panels<DB: DrawingBackend>(
                 let k = i * ny + j;
                 let Some(m) = finite(p, k) else { continue };
                 let centre = chart.backend_coord(&(fig.x[i], fig.y[j]));
+                // backend_coord is in the root's pixels.
                 draw_arrow(
-                    area,
+                    root,
                     centre,
                     (s * p.u[k] * px_x, -s * p.v[k] * px_y),
                     colour(m),
@@ -230,6 +232,25 @@ fn draw_heatmap_panels<DB: DrawingBackend>(
                 })
             }))
             .map_err(drawing)?;
+        // Missing cells hatched, as in the single heat maps (a plain light cell reads as zero).
+        let map = PixelMap::new(&chart, (xe[0], xe[nx]), (ye[0], ye[ny]));
+        for i in 0..nx {
+            for j in 0..ny {
+                if p.values[i * ny + j].is_finite() {
+                    continue;
+                }
+                let (a, b) = (map.px([xe[i], ye[j]]), map.px([xe[i + 1], ye[j + 1]]));
+                let cell = Rect {
+                    x0: a[0].min(b[0]),
+                    y0: a[1].min(b[1]),
+                    x1: a[0].max(b[0]),
+                    y1: a[1].max(b[1]),
+                };
+                for [p0, p1] in hatch_lines(cell, map.rect.x0 + map.rect.y1, HATCH_PX) {
+                    stroke(root, &[round_px(p0), round_px(p1)], MISSING_HATCH, 1, true)?;
+                }
+            }
+        }
         let segments = zero_contour(fig.x, fig.y, |i, j| p.values[i * ny + j]);
         chart
             .draw_series(

@@ -51,12 +51,12 @@ fn with_interval(
         },
         Series {
             points: series(time, predicted, c, -2.0, Some(sd)),
-            label: "±2σ prediction interval".into(),
+            label: "prediction − 2σ".into(),
             markers: false,
         },
         Series {
             points: series(time, predicted, c, 2.0, Some(sd)),
-            label: String::new(),
+            label: "prediction + 2σ".into(),
             markers: false,
         },
     ]
