@@ -36,7 +36,9 @@ mod optimal;
 mod smooth;
 pub use advice::{POOR_SUPPORT, excitation_advice};
 pub use field::{EmpiricalField, EmpiricalValue};
-pub use holdout::{HoldoutPrediction, HoldoutSettings, HoldoutSummary, predict_holdout};
+pub use holdout::{
+    HoldoutPrediction, HoldoutSettings, HoldoutSummary, predict_holdout, predict_holdout_field,
+};
 pub use optimal::{EmpiricalOptimal, OptimalSettings, optimal_with_uncertainty};
 pub use smooth::{
     Domain, MIN_WINDOWS, SmoothConnection, SmoothParts, SmoothSettings, SmoothValue,

@@ -662,3 +662,120 @@ impl PyDiagnosis {
             .map_err(crate::errors::output_err)
     }
 }
+
+/// (n₁, n₂, 3, 2) array of per-node 3 × 2 matrices.
+fn nodes_3x2<'py>(py: Python<'py>, n: (usize, usize), v: &[[[f64; 2]; 3]]) -> Bound<'py, PyAny> {
+    Array4::from_shape_fn((n.0, n.1, 3, 2), |(i, j, r, c)| v[i * n.1 + j][r][c])
+        .into_pyarray(py)
+        .into_any()
+}
+
+/// (n₁, n₂, 3) array of per-node 3-vectors.
+fn nodes_3<'py>(py: Python<'py>, n: (usize, usize), v: &[[f64; 3]]) -> Bound<'py, PyAny> {
+    Array3::from_shape_fn((n.0, n.1, 3), |(i, j, r)| v[i * n.1 + j][r])
+        .into_pyarray(py)
+        .into_any()
+}
+
+/// (frames, 3) array.
+fn frames_3<'py>(py: Python<'py>, v: &[[f64; 3]]) -> Bound<'py, PyAny> {
+    Array2::from_shape_fn((v.len(), 3), |(k, c)| v[k][c])
+        .into_pyarray(py)
+        .into_any()
+}
+
+/// `_geoswim.empirical_optimal(field, fe_nodes, draws, seed, ranges)`: A_opt, DA_opt and β of a
+/// data-defined system on its grid, with bootstrap standard errors
+/// ([`geoswim_datadriven::empirical::optimal_with_uncertainty`]); the arrays `geoswim
+/// empirical` writes as `A_opt`, `A_opt_stderr`, ... into empirical.npz.
+#[pyfunction]
+#[pyo3(signature = (field, *, fe_nodes=21, draws=48, seed=13, ranges=None))]
+pub fn empirical_optimal<'py>(
+    py: Python<'py>,
+    field: PyRef<'py, crate::field::PyEmpiricalField>,
+    fe_nodes: usize,
+    draws: usize,
+    seed: u64,
+    ranges: Option<[(f64, f64); 2]>,
+) -> PyResult<Bound<'py, PyDict>> {
+    let settings = geoswim_datadriven::empirical::OptimalSettings {
+        fe_nodes,
+        draws,
+        seed,
+        domain: ranges,
+    };
+    let field = field.shared();
+    let o = interruptible_data(py, move || {
+        geoswim_datadriven::empirical::optimal_with_uncertainty(&field, &settings)
+    })?;
+    let n = (o.alpha1.len(), o.alpha2.len());
+    let d = PyDict::new(py);
+    d.set_item(
+        "alpha1",
+        Array1::from_vec(o.alpha1.clone()).into_pyarray(py),
+    )?;
+    d.set_item(
+        "alpha2",
+        Array1::from_vec(o.alpha2.clone()).into_pyarray(py),
+    )?;
+    d.set_item("domain", o.domain.to_vec())?;
+    d.set_item("reference", o.reference.to_vec())?;
+    d.set_item("draws_used", o.draws_used)?;
+    d.set_item(
+        "inside",
+        Array2::from_shape_fn(n, |(i, j)| o.inside[i * n.1 + j]).into_pyarray(py),
+    )?;
+    d.set_item("A_opt", nodes_3x2(py, n, &o.a))?;
+    d.set_item("A_opt_stderr", nodes_3x2(py, n, &o.a_stderr))?;
+    d.set_item("ccf_opt", nodes_3(py, n, &o.ccf))?;
+    d.set_item("ccf_opt_stderr", nodes_3(py, n, &o.ccf_stderr))?;
+    d.set_item("beta_opt", nodes_3(py, n, &o.beta))?;
+    d.set_item("beta_opt_stderr", nodes_3(py, n, &o.beta_stderr))?;
+    d.set_item(
+        "ccf_stderr_bootstrap",
+        nodes_3(py, n, &o.ccf_body_stderr_bootstrap),
+    )?;
+    Ok(d)
+}
+
+/// `_geoswim.empirical_holdout(field, source, rig, base_frame, lenient, draws, seed)`: the
+/// held-out log `source` (a path or a log dict) predicted by a data-defined system: body
+/// velocity with ±2σ intervals and the trajectory through SE(2) with its Monte Carlo
+/// interval ([`geoswim_datadriven::empirical::predict_holdout_field`]); the arrays of
+/// holdout.npz and the summary of empirical.json's `holdout`.
+#[pyfunction]
+#[pyo3(signature = (field, source, *, rig=None, base_frame=None, lenient=false, draws=200, seed=14))]
+#[allow(clippy::too_many_arguments)]
+pub fn empirical_holdout<'py>(
+    py: Python<'py>,
+    field: PyRef<'py, crate::field::PyEmpiricalField>,
+    source: &Bound<'py, PyAny>,
+    rig: Option<&Bound<'py, PyDict>>,
+    base_frame: Option<String>,
+    lenient: bool,
+    draws: usize,
+    seed: u64,
+) -> PyResult<Bound<'py, PyDict>> {
+    let src = self::source(source)?;
+    let options = trial_options(opt_rig(rig)?, base_frame.as_deref(), lenient)?;
+    let settings = geoswim_datadriven::empirical::HoldoutSettings { draws, seed };
+    let field = field.shared();
+    let p = interruptible_data(py, move || {
+        let trial = load(&src, &options)?;
+        geoswim_datadriven::empirical::predict_holdout_field(&field, &trial.motion, &settings)
+    })?;
+    let d = PyDict::new(py);
+    d.set_item("time", Array1::from_vec(p.time.clone()).into_pyarray(py))?;
+    d.set_item("measured_velocity", frames_3(py, &p.measured_velocity))?;
+    d.set_item("predicted_velocity", frames_3(py, &p.predicted_velocity))?;
+    d.set_item("velocity_sd", frames_3(py, &p.velocity_sd))?;
+    d.set_item("measured_pose", frames_3(py, &p.measured_pose))?;
+    d.set_item("predicted_pose", frames_3(py, &p.predicted_pose))?;
+    d.set_item("pose_sd", frames_3(py, &p.pose_sd))?;
+    d.set_item("run", Array1::from_vec(p.run.clone()).into_pyarray(py))?;
+    let summary = serde_json::to_string(&p.summary)
+        .map_err(|e| PyValueError::new_err(format!("holdout summary: {e}")))?;
+    let json = py.import("json")?;
+    d.set_item("summary", json.call_method1("loads", (summary,))?)?;
+    Ok(d)
+}

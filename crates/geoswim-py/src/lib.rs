@@ -75,6 +75,8 @@ fn _geoswim(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(synth::synth, m)?)?;
     m.add_function(wrap_pyfunction!(empirical::load_trial, m)?)?;
     m.add_function(wrap_pyfunction!(empirical::empirical, m)?)?;
+    m.add_function(wrap_pyfunction!(empirical::empirical_optimal, m)?)?;
+    m.add_function(wrap_pyfunction!(empirical::empirical_holdout, m)?)?;
     m.add_function(wrap_pyfunction!(empirical::diagnose, m)?)?;
     errors::register(m)?;
     Ok(())

@@ -32,7 +32,7 @@ use rand::rngs::StdRng;
 use serde::Serialize;
 
 use super::optimal::standard_normal;
-use super::{Domain, EmpiricalConnection, SmoothConnection};
+use super::{Domain, EmpiricalConnection, EmpiricalField, SmoothConnection};
 use crate::error::{Error, Result};
 use crate::motion::Motion;
 
@@ -139,6 +139,37 @@ pub fn predict_holdout(
     motion: &Motion,
     settings: &HoldoutSettings,
 ) -> Result<HoldoutPrediction> {
+    let frame = |a: [f64; 2], d: [f64; 2]| -> Option<([f64; 3], [f64; 3])> {
+        let local = fit.predict(a, d)?;
+        Some(match smooth {
+            Some(s) => s.predict(a, d),
+            None => (local, nearest_residual(fit, a)),
+        })
+    };
+    predict_with(&frame, smooth, motion, settings)
+}
+
+/// [`predict_holdout`] from a data-defined system: the frames inside `field`'s support
+/// ([`EmpiricalField::inside`]) are predicted by its smooth fit.
+pub fn predict_holdout_field(
+    field: &EmpiricalField,
+    motion: &Motion,
+    settings: &HoldoutSettings,
+) -> Result<HoldoutPrediction> {
+    let smooth = field.smooth();
+    let frame = |a: [f64; 2], d: [f64; 2]| field.inside(a).then(|| smooth.predict(a, d));
+    predict_with(&frame, Some(smooth), motion, settings)
+}
+
+/// One frame's prediction and its standard deviation (None: no prediction).
+type FramePrediction<'a> = dyn Fn([f64; 2], [f64; 2]) -> Option<([f64; 3], [f64; 3])> + 'a;
+
+fn predict_with(
+    frame: &FramePrediction<'_>,
+    smooth: Option<&SmoothConnection>,
+    motion: &Motion,
+    settings: &HoldoutSettings,
+) -> Result<HoldoutPrediction> {
     if motion.n_shape != 2 {
         return Err(Error::invalid(
             "shape",
@@ -196,12 +227,8 @@ pub fn predict_holdout(
         let d = motion.alpha_dot_at(k);
         let (a, d) = ([a[0], a[1]], [d[0], d[1]]);
         out.measured_velocity[k] = motion.body_velocity_model(k);
-        let Some(local) = fit.predict(a, d) else {
+        let Some((xi, sd)) = frame(a, d) else {
             continue;
-        };
-        let (xi, sd) = match smooth {
-            Some(s) => s.predict(a, d),
-            None => (local, nearest_residual(fit, a)),
         };
         out.predicted_velocity[k] = xi;
         out.velocity_sd[k] = sd;

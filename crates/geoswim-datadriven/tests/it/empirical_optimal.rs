@@ -9,7 +9,7 @@ use geoswim_core::{Gait, OptimalCoordinates, System};
 use geoswim_datadriven::empirical::{
     EmpiricalConnection, EmpiricalField, EmpiricalOptimal, EmpiricalSettings, HoldoutSettings,
     OptimalSettings, Samples, SmoothConnection, SmoothSettings, fit_empirical_smooth,
-    optimal_with_uncertainty, predict_holdout,
+    optimal_with_uncertainty, predict_holdout, predict_holdout_field,
 };
 use geoswim_datadriven::motion::{Motion, MotionSettings, extract_motion};
 use geoswim_datadriven::rig::Rig;
@@ -336,6 +336,17 @@ fn the_held_out_trajectory_matches_the_measured_one_within_its_interval() {
         s.trajectory_max_error[0] < 0.2 * s.measured_travel[0],
         "{s:?}"
     );
+    // The data-defined system's prediction (support: cells with four supported corners).
+    let field = EmpiricalField::new(smooth.clone(), &grid, None).expect("field");
+    let q = predict_holdout_field(&field, &held, &HoldoutSettings::default())
+        .expect("field prediction");
+    for c in 0..3 {
+        assert!(
+            q.summary.trajectory_coverage_2sigma[c] >= 0.9,
+            "{:?}",
+            q.summary
+        );
+    }
     // And the interval is not vacuous: narrower than the travel.
     let last = p
         .pose_sd

@@ -219,6 +219,77 @@ class EmpiricalSystem:
             M[i, j] = self._inner.metric(at)
         return ConnectionGrid(alpha1=a1, alpha2=a2, A=A, metric=M, ccf=D)
 
+    # ------------------------------------------------- uncertainty and prediction
+
+    def optimal_uncertainty(
+        self,
+        *,
+        fe_nodes: int = 21,
+        draws: int = 48,
+        seed: int = 13,
+        range: Optional[RangeLike] = None,
+    ) -> Dict[str, Any]:
+        """A_opt, DA_opt and beta of the data on the fit's grid, with bootstrap standard errors.
+
+        ``draws`` coefficient vectors are drawn from the smooth fit's covariance; each gives its
+        own optimal coordinates on the same rectangle (default: the largest supported one) and
+        finite-element grid, and the standard error of every entry is the spread over the draws
+        (docs/empirical.md). The same arrays as ``empirical.npz``'s ``A_opt``,
+        ``A_opt_stderr``, ``ccf_opt``, ``ccf_opt_stderr``, ``beta_opt``, ``beta_opt_stderr``,
+        ``ccf_stderr_bootstrap`` (grid shape (n1, n2, ...), NaN outside the rectangle), plus
+        ``alpha1``, ``alpha2``, ``inside``, ``domain``, ``reference``, ``draws_used``.
+
+        Raises:
+            DataError: no supported rectangle (give ``range``), or too few draws succeeded.
+            ShapeError: ``range`` leaves the support.
+        """
+        ranges = _as_ranges(range, 2)
+        return dict(
+            _geoswim.empirical_optimal(
+                self._inner,
+                fe_nodes=int(fe_nodes),
+                draws=int(draws),
+                seed=int(seed),
+                ranges=None if ranges is None else [tuple(r) for r in ranges],
+            )
+        )
+
+    def predict_holdout(
+        self,
+        log: "str | os.PathLike[str] | Dict[str, Any]",
+        *,
+        rig: Optional[Dict[str, Any]] = None,
+        base_frame: Optional[str] = None,
+        lenient: bool = False,
+        draws: int = 200,
+        seed: int = 14,
+    ) -> Dict[str, Any]:
+        """Predicts a held-out log (a path or a log dict): the body velocity ``-A(alpha)
+        alpha_dot`` with its predictive sd, and the trajectory through SE(2), restarted from the
+        measured pose after every frame without a prediction (NaN: a gap, never bridged), with
+        a Monte Carlo sd (coefficient draws plus the unexplained motion as a random walk).
+
+        Returns the arrays of ``holdout.npz`` (``time``, ``measured_velocity``,
+        ``predicted_velocity``, ``velocity_sd``, ``measured_pose``, ``predicted_pose``,
+        ``pose_sd``, ``run``; poses as (x/L, y/L, theta)) and ``summary`` (the ``holdout``
+        object of ``empirical.json``).
+
+        Raises:
+            DataError: no frame lies inside the support, or the log cannot be read.
+        """
+        source: Any = log if isinstance(log, dict) else os.fspath(log)
+        return dict(
+            _geoswim.empirical_holdout(
+                self._inner,
+                source,
+                rig=rig,
+                base_frame=base_frame,
+                lenient=bool(lenient),
+                draws=int(draws),
+                seed=int(seed),
+            )
+        )
+
     # ------------------------------------------------------------ serialisation etc.
 
     def __reduce__(self) -> Tuple[Any, Tuple[Dict[str, FloatArray], Optional[System]]]:

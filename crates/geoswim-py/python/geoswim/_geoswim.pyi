@@ -270,6 +270,24 @@ class EmpiricalField:
         self, nodes: int = 31, ranges: Optional[list[tuple[float, float]]] = None
     ) -> OptimalCoordinates: ...
 
+def empirical_optimal(
+    field: EmpiricalField,
+    *,
+    fe_nodes: int = 21,
+    draws: int = 48,
+    seed: int = 13,
+    ranges: Optional[list[tuple[float, float]]] = None,
+) -> dict[str, Any]: ...
+def empirical_holdout(
+    field: EmpiricalField,
+    source: Union[str, dict[str, Any]],
+    *,
+    rig: Optional[dict[str, Any]] = None,
+    base_frame: Optional[str] = None,
+    lenient: bool = False,
+    draws: int = 200,
+    seed: int = 14,
+) -> dict[str, Any]: ...
 def simulate_field(
     field: EmpiricalField,
     gait: Gait,
