@@ -21,7 +21,7 @@ def run(tmp_path_factory: pytest.TempPathFactory, geoswim_cli: Any) -> Tuple[Pat
     truth = geoswim.System.preset("piecewise")
     geoswim.synth(truth, geoswim.Gait.lawnmower((-4.0, -4.0), (4.0, 4.0), 17),
                   period=60.0, periods=1.0, rate=120.0, noise_mm=0.2, seed=3, out=lm)
-    geoswim.synth(truth, geoswim.Gait.circle((0.5, -0.5), 2.5),
+    geoswim.synth(truth, geoswim.Gait.circle(2.5, center=(0.5, -0.5)),
                   period=4.0, periods=3.0, rate=120.0, noise_mm=0.2, seed=4, out=circle)
     summary = geoswim_cli("empirical", "--data", str(lm), "--grid", "13", "--system", "piecewise",
                           "--holdout", str(circle), "--out", str(d / "emp"), "--json")

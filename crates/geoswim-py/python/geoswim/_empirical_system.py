@@ -250,7 +250,7 @@ class EmpiricalSystem:
                 fe_nodes=int(fe_nodes),
                 draws=int(draws),
                 seed=int(seed),
-                ranges=None if ranges is None else [tuple(r) for r in ranges],
+                ranges=ranges,
             )
         )
 
