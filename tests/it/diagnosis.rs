@@ -169,6 +169,7 @@ fn a_link_angle_rig_is_diagnosed_with_the_effects_that_apply() {
                 }
             })
             .collect(),
+        modes: None,
     };
     let gaits = [
         (Gait::lawnmower([-1.0, -1.0], [1.0, 1.0], 9), 20.0, 1.0),

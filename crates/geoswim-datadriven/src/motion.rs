@@ -67,6 +67,10 @@ pub struct Motion {
     pub quality: Vec<u8>,
     /// Body length, metres.
     pub body_length_m: f64,
+    /// `link-modes` rigs: per frame, the RMS joint-angle residual of the projection onto the
+    /// modes, radians (raw, unsmoothed; frames above the rig's `max_residual_rad` are
+    /// excluded); NaN for the other shape models and for motion read from states.
+    pub mode_residual_rad: Vec<f64>,
 }
 
 impl Motion {
@@ -175,6 +179,7 @@ impl Motion {
             n_actuators: n_act,
             quality: Vec::new(),
             body_length_m,
+            mode_residual_rad: Vec::new(),
         };
         for s in states {
             if s.shape.len() != m || s.shape_velocity.len() != m || s.arc_length.len() != n_act {
@@ -197,6 +202,7 @@ impl Motion {
             motion.stretch.extend(std::iter::repeat_n(f64::NAN, n_act));
             motion.arc_length.extend_from_slice(&s.arc_length);
             motion.quality.push(s.quality);
+            motion.mode_residual_rad.push(f64::NAN);
         }
         Ok(motion)
     }
@@ -234,9 +240,12 @@ pub fn extract_motion(
     let n_act = rig.actuators.len();
     let times = markers.times_s();
     let mut quality = vec![0u8; n];
+    let max_mode_residual = rig.modes.as_ref().map(|m| m.max_residual_rad);
     for (k, f) in frames.iter().enumerate() {
         let too_far = settings.max_fit_rms_m.is_some_and(|lim| f.fit_rms_m > lim);
-        if !f.valid || too_far {
+        // Off the mode space: the amplitudes do not describe the frame's shape.
+        let off_modes = max_mode_residual.is_some_and(|lim| f.mode_residual_rad > lim);
+        if !f.valid || too_far || off_modes {
             quality[k] |= QUALITY_EXCLUDED;
         }
     }
@@ -300,5 +309,6 @@ pub fn extract_motion(
         n_actuators: n_act,
         quality,
         body_length_m: rig.body_length_m,
+        mode_residual_rad: frames.iter().map(|f| f.mode_residual_rad).collect(),
     })
 }

@@ -22,6 +22,10 @@ pub enum ShapeModel {
     PiecewiseCircleFit,
     /// One straight link per actuator; shape = relative link angles.
     LinkAngles,
+    /// One straight link per actuator; the joint angles projected by least squares onto
+    /// the rig's curvature modes ([`RigModes`]); shape = the mode amplitudes
+    /// ([`crate::modal`]). Frames the modes cannot represent are masked.
+    LinkModes,
 }
 
 impl ShapeModel {
@@ -30,6 +34,58 @@ impl ShapeModel {
         match self {
             ShapeModel::PiecewiseCircleFit => "piecewise-circle-fit",
             ShapeModel::LinkAngles => "link-angles",
+            ShapeModel::LinkModes => "link-modes",
+        }
+    }
+
+    /// The model of a name used in files.
+    pub fn from_name(name: &str) -> Option<Self> {
+        match name {
+            "piecewise-circle-fit" => Some(ShapeModel::PiecewiseCircleFit),
+            "link-angles" => Some(ShapeModel::LinkAngles),
+            "link-modes" => Some(ShapeModel::LinkModes),
+            _ => None,
+        }
+    }
+
+    /// Whether every actuator is a straight link.
+    pub fn is_links(self) -> bool {
+        matches!(self, ShapeModel::LinkAngles | ShapeModel::LinkModes)
+    }
+}
+
+/// Default of [`RigModes::max_residual_rad`]: 0.1 rad RMS per joint.
+pub const DEFAULT_MAX_MODE_RESIDUAL_RAD: f64 = 0.1;
+
+fn default_max_residual() -> f64 {
+    DEFAULT_MAX_MODE_RESIDUAL_RAD
+}
+
+/// The mode space of a `link-modes` rig: the curvature modes κᵢ(u) its robot is driven along
+/// (the serpenoid, or any `modes` system's list), and how far a frame may leave them.
+///
+/// Joint j (between links j and j+1, tail first) turns by φⱼ = Σᵢ αᵢ Bⱼᵢ with
+/// Bⱼᵢ = Kᵢ(mⱼ₊₁) − Kᵢ(mⱼ) = ∫ κᵢ over [mⱼ, mⱼ₊₁], mⱼ the midpoint of link j's extent
+/// ([`crate::modal::ModeProjection`]).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RigModes {
+    /// The modes, written as a system's `[curvature] type = "modes"` writes them
+    /// (`{ type = "fourier", cos = [0, 1] }`, …); one per shape variable.
+    pub curvature: Vec<geoswim_core::Mode>,
+    /// Frames whose joint-angle residual after the projection, RMS over the joints, exceeds
+    /// this many radians are excluded from every fit (default 0.1 rad ≈ 5.7°: several times
+    /// the joint-angle noise of a marker noise of 1 mm on links of 5 cm).
+    #[serde(default = "default_max_residual")]
+    pub max_residual_rad: f64,
+}
+
+impl RigModes {
+    /// The serpenoid modes κ₁ = cos 2πu, κ₂ = sin 2πu (the `serpenoid` system's).
+    pub fn serpenoid() -> Self {
+        RigModes {
+            curvature: geoswim_core::ModalBasis::serpenoid().modes().to_vec(),
+            max_residual_rad: DEFAULT_MAX_MODE_RESIDUAL_RAD,
         }
     }
 }
@@ -68,6 +124,9 @@ pub struct Rig {
     pub body_length_m: f64,
     /// Actuators, tail first.
     pub actuators: Vec<Actuator>,
+    /// The mode space (`link-modes` only; absent for the other models).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub modes: Option<RigModes>,
 }
 
 /// Reads `version` as a string or a whole number (`1` and `"1"` are the same version).
@@ -117,8 +176,49 @@ impl Rig {
         }
         let min_markers = match self.shape_model {
             ShapeModel::PiecewiseCircleFit => 3,
-            ShapeModel::LinkAngles => 2,
+            ShapeModel::LinkAngles | ShapeModel::LinkModes => 2,
         };
+        match (&self.modes, self.shape_model) {
+            (None, ShapeModel::LinkModes) => {
+                return Err(err(
+                    "modes",
+                    "link-modes needs the mode space: a [modes] table with its curvature list"
+                        .into(),
+                ));
+            }
+            (Some(_), ShapeModel::PiecewiseCircleFit | ShapeModel::LinkAngles) => {
+                return Err(err(
+                    "modes",
+                    format!(
+                        "only link-modes rigs have modes (this one is {})",
+                        self.shape_model.as_str()
+                    ),
+                ));
+            }
+            (Some(modes), ShapeModel::LinkModes) => {
+                if !(modes.max_residual_rad.is_finite() && modes.max_residual_rad > 0.0) {
+                    return Err(err(
+                        "modes.max_residual_rad",
+                        format!("must be a positive angle, got {}", modes.max_residual_rad),
+                    ));
+                }
+                for (i, m) in modes.curvature.iter().enumerate() {
+                    geoswim_core::ModalBasis::new(vec![m.clone()])
+                        .map_err(|e| err(&format!("modes.curvature[{i}]"), e.to_string()))?;
+                }
+                let joints = self.actuators.len().saturating_sub(1);
+                if modes.curvature.is_empty() || modes.curvature.len() > joints {
+                    return Err(err(
+                        "modes.curvature",
+                        format!(
+                            "{} modes for {joints} joints: a projection needs 1 to {joints} modes",
+                            modes.curvature.len()
+                        ),
+                    ));
+                }
+            }
+            (None, _) => {}
+        }
         let mut names = std::collections::BTreeSet::new();
         for (i, a) in self.actuators.iter().enumerate() {
             let field = format!("actuators[{i}] ({})", a.name);
@@ -219,6 +319,7 @@ impl Rig {
         match self.shape_model {
             ShapeModel::PiecewiseCircleFit => self.actuators.len(),
             ShapeModel::LinkAngles => self.actuators.len().saturating_sub(1),
+            ShapeModel::LinkModes => self.modes.as_ref().map_or(0, |m| m.curvature.len()),
         }
     }
 
@@ -265,6 +366,12 @@ impl Rig {
             "actuators".into(),
             serde_json::to_string(&self.actuators).unwrap_or_else(|_| "[]".into()),
         );
+        if let Some(modes) = &self.modes {
+            m.insert(
+                "modes".into(),
+                serde_json::to_string(modes).unwrap_or_else(|_| "{}".into()),
+            );
+        }
         m
     }
 
@@ -277,23 +384,36 @@ impl Rig {
             message,
         };
         for k in map.keys() {
-            if !["version", "shape_model", "body_length_m", "actuators"].contains(&k.as_str()) {
+            if ![
+                "version",
+                "shape_model",
+                "body_length_m",
+                "actuators",
+                "modes",
+            ]
+            .contains(&k.as_str())
+            {
                 return Err(err(
                     k,
-                    "unknown key (known: version, shape_model, body_length_m, actuators)".into(),
+                    "unknown key (known: version, shape_model, body_length_m, actuators, modes)"
+                        .into(),
                 ));
             }
         }
         let get = |k: &str| map.get(k).ok_or_else(|| err(k, "missing".into()));
-        let shape_model = match get("shape_model")?.as_str() {
-            "piecewise-circle-fit" => ShapeModel::PiecewiseCircleFit,
-            "link-angles" => ShapeModel::LinkAngles,
-            other => {
-                return Err(err(
-                    "shape_model",
-                    format!("'{other}' is not piecewise-circle-fit or link-angles"),
-                ));
-            }
+        let name = get("shape_model")?;
+        let shape_model = ShapeModel::from_name(name).ok_or_else(|| {
+            err(
+                "shape_model",
+                format!("'{name}' is not piecewise-circle-fit, link-angles or link-modes"),
+            )
+        })?;
+        let modes = match map.get("modes") {
+            Some(text) => Some(
+                serde_json::from_str::<RigModes>(text)
+                    .map_err(|e| err("modes", format!("not a JSON mode space: {e}")))?,
+            ),
+            None => None,
         };
         let body_length_m = get("body_length_m")?
             .trim()
@@ -306,6 +426,7 @@ impl Rig {
             shape_model,
             body_length_m,
             actuators,
+            modes,
         };
         rig.validate(&origin)?;
         Ok(rig)
@@ -344,6 +465,33 @@ impl Rig {
             shape_model: ShapeModel::PiecewiseCircleFit,
             body_length_m,
             actuators,
+            modes: None,
+        }
+    }
+
+    /// A `link-modes` rig of `n_links` equal links (the CMU modular snake's servos), two markers
+    /// per link at 1/4 and 3/4 of it (on stilts: the height is the recording's), measured in
+    /// the mode space `modes`. Link i's markers are `l{i+1}:0`, `l{i+1}:1`.
+    pub fn link_modes(n_links: usize, body_length_m: f64, modes: RigModes) -> Self {
+        let w = 1.0 / n_links as f64;
+        let actuators = (0..n_links)
+            .map(|i| {
+                let s0 = -0.5 + i as f64 * w;
+                let name = format!("l{}", i + 1);
+                Actuator {
+                    markers: (0..2).map(|k| format!("{name}:{k}")).collect(),
+                    marker_s: [0.25, 0.75].iter().map(|f| s0 + f * w).collect(),
+                    extent: None,
+                    name,
+                }
+            })
+            .collect();
+        Rig {
+            version: "1".into(),
+            shape_model: ShapeModel::LinkModes,
+            body_length_m,
+            actuators,
+            modes: Some(modes),
         }
     }
 }

@@ -9,6 +9,13 @@
 //!   λ = arc / (Δs L) with arc = chord · (Δθ/2) / sin(Δθ/2).
 //! - `link-angles`: a straight line through each link's markers; the shape is
 //!   the joint angles αⱼ = θⱼ₊₁ − θⱼ, tail to head.
+//! - `link-modes`: the joint angles φⱼ as for `link-angles`, projected by least squares onto
+//!   the rig's curvature modes ([`crate::modal`]); the shape is the mode amplitudes α̂ and
+//!   [`FrameShape::mode_residual_rad`] the RMS joint residual ‖φ − Bα̂‖/√(N − 1).
+//!
+//! For links, the midpoint frame's heading is that of the link holding u = 0, or, when
+//! u = 0 is a joint (an even number of equal links), the mean of the two links' headings
+//! (the core's [`geoswim_core::LinkChain`] convention).
 //!
 //! The body pose: the model backbone rebuilt from the measured (α, λ) — arcs
 //! (or links) tiling [−½, ½] at [`Rig::actuator_extents`] — placed on the
@@ -20,6 +27,7 @@ use geoswim_core::BaseFrame;
 
 use crate::error::{Error, Result};
 use crate::markers::MarkerTrajectories;
+use crate::modal::ModeProjection;
 use crate::rig::{Rig, ShapeModel};
 
 /// The shape and pose measured in one frame.
@@ -37,6 +45,9 @@ pub struct FrameShape {
     pub fit_rms_m: f64,
     /// Whether every actuator had enough visible markers.
     pub valid: bool,
+    /// `link-modes`: RMS over the joints of the measured joint angles minus their projection
+    /// onto the modes, radians (how far the robot left the mode space); NaN otherwise.
+    pub mode_residual_rad: f64,
 }
 
 /// Shape extraction for a whole recording.
@@ -45,6 +56,7 @@ pub struct ShapeExtractor {
     rig: Rig,
     frame: BaseFrame,
     columns: Vec<Vec<usize>>,
+    projection: Option<ModeProjection>,
 }
 
 /// One fitted circle (or line) in Pratt's form A(x² + y²) + Bx + Cy + D = 0,
@@ -252,10 +264,15 @@ impl ShapeExtractor {
             }
             columns.push(cols);
         }
+        let projection = match rig.shape_model {
+            ShapeModel::LinkModes => Some(ModeProjection::for_rig(rig)?),
+            _ => None,
+        };
         Ok(ShapeExtractor {
             rig: rig.clone(),
             frame,
             columns,
+            projection,
         })
     }
 
@@ -275,6 +292,7 @@ impl ShapeExtractor {
             pose: [f64::NAN; 3],
             fit_rms_m: f64::NAN,
             valid: false,
+            mode_residual_rad: f64::NAN,
         };
         let mut pts: Vec<Vec<[f64; 2]>> = Vec::with_capacity(n_act);
         for cols in &self.columns {
@@ -304,7 +322,7 @@ impl ShapeExtractor {
                     kappa[i] = turn / ds;
                     stretch[i] = arc / (ds * length);
                 }
-                ShapeModel::LinkAngles => {
+                ShapeModel::LinkAngles | ShapeModel::LinkModes => {
                     let Some(th) = line_angle(&pts[i]) else {
                         return invalid;
                     };
@@ -312,12 +330,20 @@ impl ShapeExtractor {
                 }
             }
         }
-        let alpha: Vec<f64> = match self.rig.shape_model {
-            ShapeModel::PiecewiseCircleFit => kappa.clone(),
-            ShapeModel::LinkAngles => link_theta.windows(2).map(|w| wrap(w[1] - w[0])).collect(),
+        let joints: Vec<f64> = link_theta.windows(2).map(|w| wrap(w[1] - w[0])).collect();
+        let mut mode_residual_rad = f64::NAN;
+        let alpha: Vec<f64> = match (self.rig.shape_model, &self.projection) {
+            (ShapeModel::PiecewiseCircleFit, _) => kappa.clone(),
+            (ShapeModel::LinkModes, Some(p)) => {
+                let fit = p.project(&joints);
+                mode_residual_rad = fit.residual_rad;
+                fit.alpha
+            }
+            _ => joints.clone(),
         };
-        // Rebuild the backbone in the midpoint frame (θ(0) = 0, p(0) = 0), in metres.
-        let backbone = Backbone::new(&self.rig, &extents, &kappa, &stretch, &alpha);
+        // Rebuild the backbone in the midpoint frame (θ(0) = 0, p(0) = 0), in metres, from
+        // the measured joint angles (not their projection: the pose is the robot's own).
+        let backbone = Backbone::new(&self.rig, &extents, &kappa, &stretch, &joints);
         let mut model = Vec::new();
         let mut measured = Vec::new();
         for (i, a) in self.rig.actuators.iter().enumerate() {
@@ -350,6 +376,7 @@ impl ShapeExtractor {
             pose,
             fit_rms_m: rms,
             valid: true,
+            mode_residual_rad,
         }
     }
 
@@ -387,7 +414,7 @@ impl Backbone {
         alpha: &[f64],
     ) -> Self {
         let n = extents.len();
-        let links = rig.shape_model == ShapeModel::LinkAngles;
+        let links = rig.shape_model.is_links();
         // Piece containing u = 0 and the tangent angle at the start of each piece, relative.
         let mut theta_start = vec![0.0; n];
         for i in 1..n {
@@ -406,7 +433,18 @@ impl Backbone {
         let (lo0, _) = extents[origin_piece];
         // θ(0) = 0 and p(0) = 0: shift angles, then positions.
         let k0 = if links { 0.0 } else { kappa[origin_piece] };
-        let shift = theta_start[origin_piece] + k0 * (0.0 - lo0);
+        // On a joint (u = 0 ends the origin link), the heading is the mean of both links'.
+        // (u = 0 may end up a rounding error inside either link.)
+        let half_joint = if !links {
+            0.0
+        } else if origin_piece + 1 < n && extents[origin_piece].1.abs() < 1e-12 {
+            0.5 * alpha[origin_piece]
+        } else if origin_piece > 0 && extents[origin_piece].0.abs() < 1e-12 {
+            -0.5 * alpha[origin_piece - 1]
+        } else {
+            0.0
+        };
+        let shift = theta_start[origin_piece] + k0 * (0.0 - lo0) + half_joint;
         let mut pieces: Vec<[f64; 7]> = (0..n)
             .map(|i| {
                 let (lo, hi) = extents[i];

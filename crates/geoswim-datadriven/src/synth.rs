@@ -433,9 +433,23 @@ fn standard_normal(rng: &mut StdRng) -> f64 {
 /// the world origin with the base frame along world x. Frame k is captured at
 /// t_k = k / rate. Markers: x_world = s · g(t_k) F(α)⁻¹ p(u_m; α) with s =
 /// `body_length_m / L`, at height `marker_height_m`, plus noise.
+///
+/// With a `link-modes` rig and a system that is not a link chain (the `serpenoid`, any
+/// `modes` system), the robot filmed is the rig's chain of straight links driven along the
+/// rig's modes ([`crate::modal::modal_robot`]: the system's drag, length and base frame; the
+/// gait moves the mode amplitudes, which the truth reports as the shape). Markers then sit on
+/// the links; `marker_height_m` is the height of their stilts.
 pub fn synthesize(system: &System, gait: &Gait, settings: &SynthSettings) -> Result<SynthOutput> {
     settings.validate()?;
     gait.validate()?;
+    let robot;
+    let system =
+        if settings.rig.shape_model == ShapeModel::LinkModes && !system.basis().is_rigid_links() {
+            robot = crate::modal::modal_robot(system, &settings.rig)?;
+            &robot
+        } else {
+            system
+        };
     if gait.dim() != system.n_shapes() {
         return Err(Error::invalid(
             "gait",
@@ -447,12 +461,21 @@ pub fn synthesize(system: &System, gait: &Gait, settings: &SynthSettings) -> Res
         ));
     }
     let rig = &settings.rig;
-    if rig.shape_model == ShapeModel::PiecewiseCircleFit && rig.n_shape() != system.n_shapes() {
+    if matches!(
+        rig.shape_model,
+        ShapeModel::PiecewiseCircleFit | ShapeModel::LinkModes
+    ) && rig.n_shape() != system.n_shapes()
+    {
         return Err(Error::invalid(
             "rig.actuators",
             format!(
-                "{} actuators for a system with {} shape variables",
-                rig.actuators.len(),
+                "{} {} for a system with {} shape variables",
+                rig.n_shape(),
+                if rig.shape_model == ShapeModel::LinkModes {
+                    "modes"
+                } else {
+                    "actuators"
+                },
                 system.n_shapes()
             ),
         ));
@@ -534,7 +557,7 @@ pub fn synthesize(system: &System, gait: &Gait, settings: &SynthSettings) -> Res
                 .iter()
                 .map(|&(a, b)| renderer.arc_length(&alpha, a, b).map(|l| scale * l))
                 .collect::<Result<Vec<_>>>()?,
-            ShapeModel::LinkAngles => Vec::new(),
+            ShapeModel::LinkAngles | ShapeModel::LinkModes => Vec::new(),
         };
         truth.push(SwimmerState {
             stamp_ns: (t * 1e9).round() as i64,

@@ -222,6 +222,7 @@ pub fn rig_from_py(d: &Bound<'_, PyDict>) -> PyResult<Rig> {
         shape_model,
         body_length_m,
         actuators,
+        modes: None,
     };
     rig.validate("dict").map_err(data_err)?;
     Ok(rig)

@@ -13,4 +13,5 @@ mod mcap_bad_input;
 mod mcap_fixtures;
 mod mcap_python_interop;
 mod mcap_roundtrip;
+mod modal_robot;
 mod pipeline;
