@@ -310,3 +310,92 @@ fn the_empirical_connection_of_the_modal_snake_agrees_with_its_chain_model() {
         "the held-out circle's velocity is predicted: {r2}"
     );
 }
+
+/// The diagnosis against the continuous serpenoid (the thesis's model of the CMU snake) on the
+/// modal snake's logs (1 lawnmower, 1 circle, 1 ellipse): at 1 mm marker noise a robot whose
+/// drag ratio is 1.6 instead of the nominal 2 is named with r within 0.05 (a head drag may
+/// join it, absorbing the chain's discretisation); at 0.2 mm the chain's own difference from
+/// the serpenoid is resolved and, with the nominal drag, called `unknown`.
+#[test]
+fn the_modal_snake_is_diagnosed_against_the_serpenoid() {
+    use geoswim_datadriven::diagnose::{DiagnoseSettings, diagnose};
+    use geoswim_datadriven::trial::{TrialOptions, trial_from_markers};
+    let nominal = serpenoid().spec().clone();
+    let rig = snake_rig();
+    let options = TrialOptions {
+        motion: MotionSettings {
+            base_frame: nominal.base_frame,
+            ..Default::default()
+        },
+        ..Default::default()
+    };
+    let trials_of = |drag_ratio: f64, noise_m: f64| -> Vec<_> {
+        let system = serpenoid()
+            .modified(|s| s.drag_ratio = drag_ratio)
+            .expect("truth");
+        let gaits = [
+            (Gait::lawnmower([-6.0, -6.0], [6.0, 6.0], 9), 30.0, 1.0),
+            (Gait::circle([0.0, 0.0], 4.0), 2.0, 8.0),
+            (
+                Gait::Ellipse {
+                    center: [0.5, 0.0],
+                    axes: [5.0, 2.5],
+                    tilt: 0.5,
+                },
+                2.0,
+                8.0,
+            ),
+        ];
+        gaits
+            .iter()
+            .enumerate()
+            .map(|(i, (gait, period, periods))| {
+                let mut s = SynthSettings::new(rig.clone());
+                s.period_s = *period;
+                s.periods = *periods;
+                s.noise_m = noise_m;
+                s.marker_height_m = 0.05;
+                s.seed = 70 + i as u64;
+                let out = synthesize(&system, gait, &s).expect("synth");
+                trial_from_markers(
+                    std::path::Path::new(&format!("cmu-snake-{i}.mcap")),
+                    &out.markers,
+                    &rig,
+                    &options,
+                )
+                .expect("trial")
+            })
+            .collect()
+    };
+    let report = diagnose(
+        &nominal,
+        &trials_of(1.6, 1e-3),
+        &DiagnoseSettings::default(),
+    )
+    .expect("diagnosis")
+    .report;
+    let r = report["parameters"]["r"].as_f64();
+    eprintln!(
+        "drag ratio 1.6, 1 mm noise: verdict {} (r = {r:?}); why: {}",
+        report["effect"], report["why"]
+    );
+    let effect = report["effect"].as_str().unwrap_or("");
+    assert!(effect.contains("drag-ratio"), "{effect}: {}", report["why"]);
+    let r = r.expect("r");
+    assert!((r - 1.6).abs() < 0.05, "r = {r}");
+    // The nominal drag ratio at 0.2 mm: the 12-link chain is not the continuous serpenoid
+    // (1.4 % of max |A|), a gap far above the noise that no library effect explains. The
+    // diagnosis says so instead of blaming one.
+    let report = diagnose(
+        &nominal,
+        &trials_of(2.0, 2e-4),
+        &DiagnoseSettings::default(),
+    )
+    .expect("diagnosis")
+    .report;
+    eprintln!(
+        "nominal drag, 0.2 mm noise: verdict {}; why: {}",
+        report["effect"], report["why"]
+    );
+    assert_eq!(report["effect"], "unknown", "{}", report["why"]);
+}
