@@ -77,6 +77,18 @@ pub struct ConnectionCommand {
     /// Figure formats to write with --grid: png, svg, all (both) or none.
     #[arg(long, value_enum, default_value_t = PlotFormats::All)]
     plots: PlotFormats,
+    /// With --grid and 3 or more shape variables: evaluate only the 2-D slice over shape
+    /// variables I and J (1-based, I < J), the others held (--at-fixed).
+    #[arg(long, value_name = "I,J", requires = "grid")]
+    slice: Option<String>,
+    /// With --slice: the held values, e.g. a2=0.3,a4=-1 (default: the full grid's middle node).
+    #[arg(
+        long,
+        value_name = "aK=V,...",
+        requires = "slice",
+        allow_hyphen_values = true
+    )]
+    at_fixed: Option<String>,
     /// With --system empirical.npz (a data-defined system, written by `geoswim empirical`):
     /// the system (NAME|FILE.toml) whose power metric is M; default the identity. The grid's
     /// range defaults to the largest rectangle of the data's support.
@@ -238,6 +250,39 @@ impl ConnectionCommand {
         })
     }
 
+    /// `--grid N --slice I,J [--at-fixed aK=V,…]`: the 2-D slice of an m-D grid
+    /// (commands/connection_nd.rs).
+    fn run_slice(
+        &self,
+        system: &System,
+        text: &str,
+        n: usize,
+        ranges: &[(f64, f64)],
+        dir: &Path,
+        figures: FigureOptions,
+    ) -> Result<()> {
+        use crate::commands::connection_nd::{Slice, write_grid_nd};
+        if self.coords == Coords::Optimal {
+            bail!("--slice is in body coordinates (--coords body)");
+        }
+        if self.stretch {
+            bail!("--slice and --stretch do not combine");
+        }
+        let slice = Slice::parse(text, self.at_fixed.as_deref(), system.n_shapes(), n, ranges)?;
+        let summary = write_grid_nd(system, n, ranges, dir, figures, Some(&slice))?;
+        if self.json {
+            crate::print_json(&summary)?;
+        }
+        eprintln!(
+            "wrote {} ({n}×{n} slice over (α{}, α{}) of {})",
+            dir.display(),
+            slice.pair.0 + 1,
+            slice.pair.1 + 1,
+            system.name()
+        );
+        Ok(())
+    }
+
     /// `--arrows` and `--plots`.
     fn figure_options(&self) -> FigureOptions {
         FigureOptions {
@@ -248,6 +293,9 @@ impl ConnectionCommand {
 
     fn run_with(&self, ccf_only: bool) -> Result<()> {
         if crate::empirical_system::is_empirical(&self.system.system) {
+            if self.slice.is_some() {
+                bail!("--slice applies to a model's m-D grid, not to a data-defined system");
+            }
             return self.run_empirical(ccf_only);
         }
         if self.metric.is_some() {
@@ -287,6 +335,9 @@ impl ConnectionCommand {
             None => system.default_range(),
         };
         let figures = self.figure_options();
+        if let Some(text) = &self.slice {
+            return self.run_slice(&system, text, n, &ranges, dir, figures);
+        }
         let summary = write_field_of_with(&fields, n, &ranges, dir, self.stretch, figures)?;
         if self.json {
             crate::print_json(&summary)?;

@@ -8,6 +8,13 @@
 //! … A_thetam`, `M11 … Mmm`, then `ccf_x_12, ccf_y_12, ccf_theta_12, …`); `connection.json`;
 //! `system.toml`; and per pair (i, j) the heat maps `ccf_<row>_<i><j>.png/svg` of its CCF on
 //! the slice through the grid's middle node (index ⌊N/2⌋) of every other shape variable.
+//!
+//! With `--slice I,J` ([`Slice`]) only the 2-D slice is evaluated: the N × N grid over
+//! (α_I, α_J) (the same nodes as the full grid's axes) with every other shape variable held at
+//! `--at-fixed aK=V,…` (default: the full grid's middle node). Its arrays drop the held axes —
+//! `alpha` (N² × m), `A` (N, N, 3, m), `metric` (N, N, m, m), `ccf` (N, N, P, 3), every pair's
+//! CCF — and its figures are the pair (I, J)'s CCF heat maps `ccf_<row>_<I><J>`. Every value
+//! equals the full grid's at the same point, bit for bit, when the held values are nodes of it.
 
 use std::path::Path;
 
@@ -31,7 +38,102 @@ pub fn pairs(m: usize) -> Vec<(usize, usize)> {
         .collect()
 }
 
-/// Evaluates the N^m grid of `system` (body coordinates) over `ranges` and writes its files.
+/// A 2-D slice of an m-D grid: the plane of shape variables `pair` (0-based, i < j), every
+/// other variable k held at `fixed[k]` (`fixed[i]`, `fixed[j]` unused).
+#[derive(Debug, Clone, PartialEq)]
+pub struct Slice {
+    /// The plane's two shape variables, 0-based, i < j.
+    pub pair: (usize, usize),
+    /// The held value of every shape variable (those of the pair are ignored).
+    pub fixed: Vec<f64>,
+}
+
+impl Slice {
+    /// `--slice I,J` (1-based, I < J) and `--at-fixed aK=V,…` (`aK` or `alphaK`, 1-based K not in
+    /// the pair; each at most once) for `m` shape variables; a variable not given is held at the
+    /// middle node (index ⌊N/2⌋) of the full N-point grid over `ranges`.
+    pub fn parse(
+        slice: &str,
+        at_fixed: Option<&str>,
+        m: usize,
+        n: usize,
+        ranges: &[(f64, f64)],
+    ) -> Result<Self> {
+        if m < 3 {
+            bail!(
+                "--slice cuts a 2-D plane out of a grid of 3 or more shape variables; this system has {m} (its --grid is already the whole plane)"
+            );
+        }
+        let idx: Vec<usize> = slice
+            .split(',')
+            .map(|t| t.trim().parse::<usize>())
+            .collect::<std::result::Result<_, _>>()
+            .map_err(|_| {
+                anyhow::anyhow!(
+                    "--slice expects I,J (two shape-variable numbers, 1-based), got '{slice}'"
+                )
+            })?;
+        let [i, j] = idx[..] else {
+            bail!("--slice expects I,J (two shape-variable numbers), got '{slice}'");
+        };
+        if !(1 <= i && i < j && j <= m) {
+            bail!("--slice I,J needs 1 ≤ I < J ≤ {m}, got '{slice}'");
+        }
+        let full = ShapeGrid::uniform_ranges(n, ranges)?;
+        let mut fixed: Vec<f64> = full.axes().iter().map(|a| a[n / 2]).collect();
+        let mut seen = vec![false; m];
+        for item in at_fixed.into_iter().flat_map(|s| s.split(',')) {
+            let Some((name, value)) = item.split_once('=') else {
+                bail!("--at-fixed expects aK=V items separated by commas, got '{item}'");
+            };
+            let name = name.trim();
+            let number = name
+                .strip_prefix("alpha")
+                .or_else(|| name.strip_prefix('a'))
+                .and_then(|k| k.parse::<usize>().ok())
+                .filter(|k| (1..=m).contains(k));
+            let Some(k) = number else {
+                bail!("--at-fixed: '{name}' is not a shape variable a1 … a{m}");
+            };
+            if k == i || k == j {
+                bail!("--at-fixed: a{k} is an axis of the slice --slice {i},{j}, not held");
+            }
+            if std::mem::replace(&mut seen[k - 1], true) {
+                bail!("--at-fixed gives a{k} twice");
+            }
+            let v: f64 = value
+                .trim()
+                .parse()
+                .ok()
+                .filter(|v: &f64| v.is_finite())
+                .ok_or_else(|| anyhow::anyhow!("--at-fixed: a{k} = '{value}' is not a number"))?;
+            fixed[k - 1] = v;
+        }
+        Ok(Slice {
+            pair: (i - 1, j - 1),
+            fixed,
+        })
+    }
+
+    /// The slice's grid: the full grid's axes i and j, a single node elsewhere.
+    pub fn grid(&self, n: usize, ranges: &[(f64, f64)]) -> Result<ShapeGrid> {
+        let full = ShapeGrid::uniform_ranges(n, ranges)?;
+        let (i, j) = self.pair;
+        let axes = (0..full.dim())
+            .map(|k| {
+                if k == i || k == j {
+                    full.axes()[k].clone()
+                } else {
+                    vec![self.fixed[k]]
+                }
+            })
+            .collect();
+        Ok(ShapeGrid::new(axes)?)
+    }
+}
+
+/// Evaluates the N^m grid of `system` (body coordinates) over `ranges` — or only its 2-D
+/// `slice` — and writes its files.
 pub fn write_field_nd(
     system: &System,
     n: usize,
@@ -39,16 +141,34 @@ pub fn write_field_nd(
     dir: &Path,
     figures: FigureOptions,
 ) -> Result<Value> {
+    write_grid_nd(system, n, ranges, dir, figures, None)
+}
+
+/// [`write_field_nd`], or with `slice` the N × N slice of the module docs.
+pub fn write_grid_nd(
+    system: &System,
+    n: usize,
+    ranges: &[(f64, f64)],
+    dir: &Path,
+    figures: FigureOptions,
+    slice: Option<&Slice>,
+) -> Result<Value> {
     let m = system.n_shapes();
-    let points = (0..m).try_fold(1usize, |acc, _| acc.checked_mul(n));
-    let Some(points) = points.filter(|p| *p <= MAX_POINTS) else {
-        bail!(
-            "--grid {n} on '{}' with {m} shape variables is {n}^{m} points, more than \
-             {MAX_POINTS}; use a smaller N",
-            system.name()
-        );
+    let grid = match slice {
+        Some(s) => s.grid(n, ranges)?,
+        None => {
+            let points = (0..m).try_fold(1usize, |acc, _| acc.checked_mul(n));
+            if points.is_none_or(|p| p > MAX_POINTS) {
+                bail!(
+                    "--grid {n} on '{}' with {m} shape variables is {n}^{m} points, more than \
+                     {MAX_POINTS}; use a smaller N (or --slice I,J for one plane)",
+                    system.name()
+                );
+            }
+            ShapeGrid::uniform_ranges(n, ranges)?
+        }
     };
-    let grid = ShapeGrid::uniform_ranges(n, ranges)?;
+    let points = grid.len();
     std::fs::create_dir_all(dir)
         .with_context(|| format!("cannot create output directory {}", dir.display()))?;
     let bar = progress::bar(points as u64, &format!("{} field ({m}-D)", system.name()));
@@ -76,7 +196,11 @@ pub fn write_field_nd(
     for p in 0..points {
         alpha.extend(grid.point(p));
     }
-    let dims = vec![n; m];
+    // the array shape: every axis of the grid, or the slice's two
+    let dims: Vec<usize> = match slice {
+        Some(_) => vec![n, n],
+        None => vec![n; m],
+    };
     let with = |tail: &[usize]| -> Vec<usize> { dims.iter().chain(tail).copied().collect() };
     let mut npz = NpzWriter::new();
     npz.add("alpha", &[points, m], &alpha)?;
@@ -125,19 +249,27 @@ pub fn write_field_nd(
     ];
 
     // slice figures: the CCF of pair (i, j) over (αᵢ, αⱼ), the others at their middle node
+    // (or the slice's own plane and held values)
     let mid = n / 2;
     let axes = grid.axes();
-    let stride = |k: usize| -> usize { n.pow((m - 1 - k) as u32) };
+    let sizes: Vec<usize> = axes.iter().map(Vec::len).collect();
+    let stride = |k: usize| -> usize { sizes[k + 1..].iter().product() };
     let unit = if plot::joint_angles(system) {
         "rad"
     } else {
         "rad / body length"
     };
-    let fixed_at: Vec<f64> = axes.iter().map(|a| a[mid]).collect();
+    let fixed_at: Vec<f64> = match slice {
+        Some(s) => s.fixed.clone(),
+        None => axes.iter().map(|a| a[mid]).collect(),
+    };
     for (pi, &(i, j)) in pairs.iter().enumerate() {
+        if slice.is_some_and(|s| s.pair != (i, j)) {
+            continue;
+        }
         let base: usize = (0..m)
             .filter(|k| *k != i && *k != j)
-            .map(|k| mid * stride(k))
+            .map(|k| if slice.is_some() { 0 } else { mid * stride(k) })
             .sum();
         let others: Vec<String> = (0..m)
             .filter(|k| *k != i && *k != j)
@@ -191,7 +323,20 @@ pub fn write_field_nd(
         "arrays": {"alpha": [points, m], "A": with(&[3, m]), "metric": with(&[m, m]),
                    "ccf": with(&[np, 3]), "ccf_pairs": [np, 2]},
         "ccf_pairs": pairs.iter().map(|&(i, j)| [i + 1, j + 1]).collect::<Vec<_>>(),
-        "slices": {"index": mid, "at": fixed_at},
+        "slices": match slice {
+            None => json!({"index": mid, "at": fixed_at}),
+            Some(_) => Value::Null,
+        },
+        "slice": match slice {
+            None => Value::Null,
+            Some(s) => json!({
+                "pair": [s.pair.0 + 1, s.pair.1 + 1],
+                "fixed": (0..m)
+                    .filter(|k| *k != s.pair.0 && *k != s.pair.1)
+                    .map(|k| (format!("alpha{}", k + 1), json!(s.fixed[k])))
+                    .collect::<serde_json::Map<String, Value>>(),
+            }),
+        },
         "files": files,
     });
     write_atomic(

@@ -205,7 +205,9 @@ pub fn synth_log(
             .collect();
         header.extend((1..=m).map(|i| format!("alpha{i}")));
         header.extend((1..=m).map(|i| format!("alpha_dot{i}")));
-        header.extend((1..=settings.rig.actuators.len()).map(|i| format!("arc_length{i}")));
+        // Arc lengths per actuator (none for link chains, whose links do not stretch).
+        let n_arc = out.truth.first().map_or(0, |s| s.arc_length.len());
+        header.extend((1..=n_arc).map(|i| format!("arc_length{i}")));
         csv.write_record(&header)?;
         for s in &out.truth {
             let mut row = vec![s.stamp_ns.to_string()];

@@ -453,3 +453,142 @@ fn synth_records_three_shape_variables_and_the_data_path_names_the_dimension() {
         "{e}"
     );
 }
+
+/// `connection --grid N --slice I,J --at-fixed aK=V` (issue 18): the N×N slice of the m-D grid.
+/// Its rows are the full grid's rows at the same points, bit for bit; its arrays drop the held
+/// axis; bad slices name the flag; m = 2 refuses a slice and its grid is unchanged.
+#[test]
+fn connection_grid_slice_is_the_full_grids_plane() {
+    let full = temp_dir("slice-full");
+    let cut = temp_dir("slice-cut");
+    let (f, c) = (
+        full.to_string_lossy().into_owned(),
+        cut.to_string_lossy().into_owned(),
+    );
+    let system = example("four_link.toml");
+    let base = [
+        "connection",
+        "--system",
+        &system,
+        "--grid",
+        "5",
+        "--range=-1,1",
+    ];
+    let _ = json(&geoswim(
+        &[&base[..], &["--plots", "none", "--json", "--out", &f]].concat(),
+    ));
+    // held a2 = 0.5, the node of index 3 of the full grid's axis (−1, −0.5, 0, 0.5, 1)
+    let v = json(&geoswim(
+        &[
+            &base[..],
+            &[
+                "--slice",
+                "1,3",
+                "--at-fixed",
+                "a2=0.5",
+                "--plots",
+                "png",
+                "--json",
+                "--out",
+                &c,
+            ],
+        ]
+        .concat(),
+    ));
+    assert_eq!(v["grid"]["points"], 25);
+    assert_eq!(v["arrays"]["A"], serde_json::json!([5, 5, 3, 3]));
+    assert_eq!(v["arrays"]["ccf"], serde_json::json!([5, 5, 3, 3]));
+    assert_eq!(v["slice"]["pair"], serde_json::json!([1, 3]));
+    assert_eq!(v["slice"]["fixed"]["alpha2"], 0.5);
+    for fig in ["ccf_x_13.png", "ccf_y_13.png", "ccf_theta_13.png"] {
+        assert!(cut.join(fig).is_file(), "{fig}");
+    }
+    assert!(!cut.join("ccf_x_12.png").exists());
+    let rows = |dir: &Path| -> Vec<String> {
+        std::fs::read_to_string(dir.join("connection.csv"))
+            .expect("csv")
+            .lines()
+            .map(String::from)
+            .collect()
+    };
+    let (rf, rc) = (rows(&full), rows(&cut));
+    assert_eq!(rf[0], rc[0], "the same columns");
+    assert_eq!(rc.len(), 1 + 25);
+    for p in 0..5 {
+        for q in 0..5 {
+            // full grid, C order: point p·25 + 3·5 + q
+            assert_eq!(
+                rc[1 + 5 * p + q],
+                rf[1 + 25 * p + 15 + q],
+                "slice node ({p}, {q})"
+            );
+        }
+    }
+    // the default held value is the middle node
+    let v = json(&geoswim(
+        &[
+            &base[..],
+            &["--slice", "2,3", "--plots", "none", "--json", "--out", &c],
+        ]
+        .concat(),
+    ));
+    assert_eq!(v["slice"]["fixed"]["alpha1"], 0.0);
+    let rc = rows(&cut);
+    for p in 0..5 {
+        for q in 0..5 {
+            assert_eq!(rc[1 + 5 * p + q], rf[1 + 50 + 5 * p + q], "({p}, {q})");
+        }
+    }
+    // bad slices name the flag
+    for (args, says) in [
+        (vec!["--slice", "3,1"], "--slice I,J needs 1 ≤ I < J ≤ 3"),
+        (vec!["--slice", "1,4"], "--slice I,J needs"),
+        (vec!["--slice", "1"], "--slice expects I,J"),
+        (
+            vec!["--slice", "1,2", "--at-fixed", "a2=0.1"],
+            "is an axis of the slice",
+        ),
+        (
+            vec!["--slice", "1,2", "--at-fixed", "a7=0.1"],
+            "not a shape variable",
+        ),
+        (vec!["--slice", "1,2", "--at-fixed", "a3=x"], "not a number"),
+    ] {
+        let o = geoswim(&[&base[..], &args[..], &["--out", &c]].concat());
+        assert!(!o.status.success(), "{args:?}");
+        assert!(stderr(&o).contains(says), "{args:?}: {}", stderr(&o));
+    }
+    // m = 2: a slice is refused; the plane's grid is written as before (no "slice" key)
+    let two = temp_dir("slice-two");
+    let t = two.to_string_lossy().into_owned();
+    let o = geoswim(&[
+        "connection",
+        "--system",
+        "purcell",
+        "--grid",
+        "5",
+        "--slice",
+        "1,2",
+        "--out",
+        &t,
+    ]);
+    assert!(!o.status.success());
+    assert!(
+        stderr(&o).contains("3 or more shape variables"),
+        "{}",
+        stderr(&o)
+    );
+    let v = json(&geoswim(&[
+        "connection",
+        "--system",
+        "purcell",
+        "--grid",
+        "5",
+        "--plots",
+        "none",
+        "--json",
+        "--out",
+        &t,
+    ]));
+    assert!(v.get("slice").is_none(), "{v}");
+}
