@@ -553,3 +553,69 @@ fn a_poorly_excited_log_gets_advice_and_a_gait_that_covers_the_gap() {
         "--json",
     ]));
 }
+
+/// A `link-modes` rig (examples/rigs/cmu_snake.toml, issue 18): `synth` films the 12-link chain
+/// driven along the serpenoid's modes; the truth table has the two amplitudes and no arc-length
+/// columns; `empirical` reads the log's rig (its `modes` metadata) and fits the 2-D connection.
+#[test]
+fn a_modal_snake_is_synthesised_and_fitted_from_its_log() {
+    let dir = temp_dir("modal-snake");
+    let rig = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("../../examples/rigs/cmu_snake.toml")
+        .to_string_lossy()
+        .into_owned();
+    let log = dir.join("snake.mcap").to_string_lossy().into_owned();
+    let truth = dir.join("truth.csv");
+    ok(&geoswim(&[
+        "synth",
+        "--system",
+        "serpenoid",
+        "--rig",
+        &rig,
+        "--gait",
+        "lawnmower",
+        "--extent",
+        "5",
+        "--lanes",
+        "7",
+        "--period",
+        "20",
+        "--periods",
+        "1",
+        "--noise-mm",
+        "0.2",
+        "--marker-height-mm",
+        "50",
+        "--out",
+        &log,
+        "--truth",
+        &truth.to_string_lossy(),
+    ]));
+    let text = std::fs::read_to_string(&truth).expect("truth");
+    let header = text.lines().next().expect("header");
+    assert_eq!(
+        header,
+        "stamp_ns,x,y,theta,vx,vy,omega,alpha1,alpha2,alpha_dot1,alpha_dot2"
+    );
+    let out = dir.join("emp").to_string_lossy().into_owned();
+    let o = geoswim(&[
+        "empirical",
+        "--data",
+        &log,
+        "--system",
+        "serpenoid",
+        "--grid",
+        "11",
+        "--json",
+        "--out",
+        &out,
+    ]);
+    ok(&o);
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout).expect("json");
+    assert!(
+        v["supported"].as_u64().expect("supported") > 60,
+        "{}",
+        v["supported"]
+    );
+    assert_eq!(v["model_comparison"]["system"], "serpenoid");
+}
