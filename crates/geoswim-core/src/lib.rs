@@ -81,6 +81,7 @@ pub mod frame;
 pub mod gait;
 pub mod grid;
 pub mod optimal;
+pub mod optimal_nd;
 pub mod optimize;
 pub mod optimize_body;
 pub mod quadrature;
@@ -103,6 +104,7 @@ pub use frame::BaseFrame;
 pub use gait::Gait;
 pub use grid::{ConnectionField, FieldContents, Parallelism, ShapeGrid};
 pub use optimal::{OptimalCoordinates, optimal_coordinates_note};
+pub use optimal_nd::OptimalCoordinatesNd;
 pub use optimize::{
     CostBudget, Direction, GaitOptimizer, HessianModel, Objective, OptimalGait, OptimizationStatus,
     OptimizeSettings, SurrogateEvaluation, optimize_gait,

@@ -14,6 +14,7 @@ mod lumped_chain;
 mod max_displacement;
 mod ndim;
 mod optimal;
+mod optimal_nd;
 mod optimize;
 mod quadrature_ladder;
 mod reference_values;
