@@ -136,3 +136,46 @@ fn the_small_loop_identity_holds_in_every_coordinate_plane() {
         assert!(rel[1] < 0.7 * rel[0], "the error falls with R: {rel:?}");
     }
 }
+
+/// A field of one shape variable: A(α) = (cos α, 0.3 α, 0.5 + 0.2 α²).
+#[derive(Debug)]
+struct Line;
+
+impl ConnectionSource for Line {
+    fn connection_and_metric(&self, a: &[f64]) -> Result<(Matrix3xX<f64>, DMatrix<f64>)> {
+        let m = Matrix3xX::from_column_slice(&[a[0].cos(), 0.3 * a[0], 0.5 + 0.2 * a[0] * a[0]]);
+        Ok((m, DMatrix::identity(1, 1)))
+    }
+    fn n_shapes(&self) -> usize {
+        1
+    }
+}
+
+impl ShapeField for Line {
+    fn check_shape(&self, _alpha: &[f64]) -> Result<()> {
+        Ok(())
+    }
+    fn field_name(&self) -> String {
+        "line".into()
+    }
+}
+
+#[test]
+fn one_shape_variable_is_gauge_trivial_and_its_optimal_connection_vanishes() {
+    // Every connection on a line is a pure change of frame (β' solves an ODE), so the minimum
+    // of ∫|A_opt|² is 0; the Q1 minimiser's A_opt falls as h (pointwise, J_β of the piecewise-
+    // linear β is constant per cell: first order; 9 → 33 nodes divides h by 4).
+    let worst = |n: usize| -> f64 {
+        let oc = OptimalCoordinatesNd::new(Arc::new(Line), n, &[(-1.5, 1.5)]).expect("coords");
+        (0..301)
+            .map(|k| {
+                let a = -1.5 + 3.0 * k as f64 / 300.0;
+                oc.connection(&[a]).expect("A_opt").abs().max()
+            })
+            .fold(0.0, f64::max)
+    };
+    let (coarse, fine) = (worst(9), worst(33));
+    eprintln!("m = 1: max |A_opt| {coarse:.2e} (9 nodes), {fine:.2e} (33 nodes); max |A| ≈ 0.95");
+    assert!(fine < 0.15, "{fine}");
+    assert!(coarse / fine > 3.0, "{coarse} → {fine}");
+}
