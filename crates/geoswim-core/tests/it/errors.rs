@@ -142,7 +142,10 @@ fn overrides_name_a_bad_field_and_change_only_what_is_given() {
     let msg = SystemOverrides::parse(Some("quadratik:0.1"), None, None, None, None, None)
         .expect_err("bad elongation")
         .to_string();
-    assert!(msg.contains("elongation") && msg.contains("quadratik"), "{msg}");
+    assert!(
+        msg.contains("elongation") && msg.contains("quadratik"),
+        "{msg}"
+    );
     let msg = SystemOverrides::parse(None, None, None, Some("middle"), None, None)
         .expect_err("bad frame")
         .to_string();
@@ -166,7 +169,10 @@ fn overrides_name_a_bad_field_and_change_only_what_is_given() {
     .expect("valid");
     let mut spec = nominal.clone();
     o.apply(&mut spec);
-    assert_eq!(spec.elongation, "absolute:0.2".parse::<Elongation>().expect("law"));
+    assert_eq!(
+        spec.elongation,
+        "absolute:0.2".parse::<Elongation>().expect("law")
+    );
     assert_eq!(spec.base_frame, BaseFrame::Head);
     assert_eq!(
         (spec.drag_ratio, spec.length, spec.head_drag),
