@@ -374,13 +374,13 @@ fn the_modal_snake_is_diagnosed_against_the_serpenoid() {
     )
     .expect("diagnosis")
     .report;
-    let r = report["parameters"]["r"].as_f64();
+    let r = report.parameters.value("r");
     eprintln!(
         "drag ratio 1.6, 1 mm noise: verdict {} (r = {r:?}); why: {}",
-        report["effect"], report["why"]
+        report.effect, report.why
     );
-    let effect = report["effect"].as_str().unwrap_or("");
-    assert!(effect.contains("drag-ratio"), "{effect}: {}", report["why"]);
+    let effect = &report.effect;
+    assert!(effect.contains("drag-ratio"), "{effect}: {}", report.why);
     let r = r.expect("r");
     assert!((r - 1.6).abs() < 0.05, "r = {r}");
     // The nominal drag ratio at 0.2 mm: the 12-link chain is not the continuous serpenoid
@@ -395,7 +395,7 @@ fn the_modal_snake_is_diagnosed_against_the_serpenoid() {
     .report;
     eprintln!(
         "nominal drag, 0.2 mm noise: verdict {}; why: {}",
-        report["effect"], report["why"]
+        report.effect, report.why
     );
-    assert_eq!(report["effect"], "unknown", "{}", report["why"]);
+    assert_eq!(report.effect, "unknown", "{}", report.why);
 }
