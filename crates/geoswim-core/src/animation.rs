@@ -46,11 +46,12 @@ pub struct SwimFrame {
     pub backbone: Backbone,
 }
 
-/// The backbone at shape `alpha` in the system's base frame: the tail end, the
-/// quadrature nodes in order of u, and the head end, with F(α)⁻¹ applied to the
-/// computation-frame positions P(u) of [`crate::backbone::BackboneModel::kinematics`].
+/// The backbone at shape `alpha` in the system's base frame: the tail end, the nodes of the
+/// system's own quadrature rule in order of u ([`System::kinematics_full`]: a coarse rung of
+/// the ladder would draw a curved body as a polygon), and the head end, with F(α)⁻¹ applied
+/// to the computation-frame positions P(u) of [`crate::backbone::BackboneModel::kinematics`].
 pub fn body_backbone(system: &System, alpha: &[f64]) -> Result<Backbone> {
-    let kin = system.kinematics(alpha)?;
+    let kin = system.kinematics_full(alpha)?;
     let frame = system.spec().base_frame.pose(&kin);
     let to_body = frame.pose.inverse();
     let table = &kin.table;
@@ -250,7 +251,7 @@ mod tests {
         )
         .unwrap();
         for f in &frames {
-            let kin = system.kinematics(&f.shape).unwrap();
+            let kin = system.kinematics_full(&f.shape).unwrap();
             let frame = system.spec().base_frame.pose(&kin);
             let g = pose(f.pose[0], f.pose[1], f.pose[2]);
             let map = g * frame.pose.inverse();

@@ -569,6 +569,20 @@ impl System {
         self.model().kinematics(alpha)
     }
 
+    /// As [`System::kinematics`], always on the system's own quadrature rule, never a coarser
+    /// rung of the ladder ([`System::quadrature_levels`]): for drawing the backbone, where the
+    /// number of nodes sets how smooth the curve looks rather than how accurate an integral is.
+    pub fn kinematics_full(&self, alpha: &[f64]) -> Result<Kinematics<'_>> {
+        static NO_LADDER: std::sync::LazyLock<CoarseRules> =
+            std::sync::LazyLock::new(CoarseRules::default);
+        self.check_shape(alpha)?;
+        BackboneModel {
+            coarse: &NO_LADDER,
+            ..self.model()
+        }
+        .kinematics(alpha)
+    }
+
     /// Connection, metric and frame at shape α.
     pub fn evaluate(&self, alpha: &[f64]) -> Result<ConnectionPoint> {
         self.evaluate_in(alpha, self.spec.base_frame)
