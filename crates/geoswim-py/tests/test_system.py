@@ -366,9 +366,29 @@ def test_stub_matches_the_native_module() -> None:
         assert getattr(geoswim, exc) is getattr(_geoswim, exc)
 
 
-def test_public_constructors_mirror_the_native_ones() -> None:
+def test_public_constructors_pass_every_override_to_the_one_native_constructor() -> None:
+    from geoswim._system import _OVERRIDES
+
+    native = inspect.signature(_geoswim.System.build).parameters
+    assert list(native) == ["source", "value", "overrides"]
     for name in ("preset", "from_toml", "from_toml_string"):
-        public = inspect.signature(getattr(geoswim.System, name)).parameters
-        native = inspect.signature(getattr(_geoswim.System, name)).parameters
-        assert list(public) == list(native), name
-        assert [p.kind for p in public.values()] == [p.kind for p in native.values()], name
+        public = inspect.signature(getattr(geoswim.System, name)).parameters.values()
+        kwonly = [p.name for p in public if p.kind is inspect.Parameter.KEYWORD_ONLY]
+        assert tuple(kwonly) == _OVERRIDES, name
+    # each override reaches the system, and a bad one names its field
+    base = geoswim.System.preset("piecewise")
+    for key, value in [
+        ("elongation", "quadratic:0.05"),
+        ("drag_ratio", 3.0),
+        ("drag_coefficient", 2.0),
+        ("base_frame", "head"),
+        ("length", 2.0),
+        ("head_drag", 0.5),
+    ]:
+        changed = geoswim.System.preset("piecewise", **{key: value})
+        assert changed != base, key
+        assert geoswim.System.from_toml_string(base.to_toml(), **{key: value}) == changed, key
+    with pytest.raises(geoswim.ConfigError, match="elongation"):
+        geoswim.System.preset("piecewise", elongation="quadratik:0.1")
+    with pytest.raises(ValueError, match="preset, file, text"):
+        _geoswim.System.build("url", "x", {k: None for k in _OVERRIDES})
