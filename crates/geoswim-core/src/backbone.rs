@@ -229,24 +229,18 @@ impl<'a> BackboneModel<'a> {
             let (s, c) = th.sin_cos();
             sin_cos[2 * j] = s;
             sin_cos[2 * j + 1] = c;
-            let row = &mut integrand[j * dim..(j + 1) * dim];
-            row[0] = l * lam * c;
-            row[1] = l * lam * s;
-            for i in 0..m {
-                row[2 + 2 * i] = l * (-lam * k_int[i] * s + dlam * modes[i] * c);
-                row[3 + 2 * i] = l * (lam * k_int[i] * c + dlam * modes[i] * s);
-            }
+            position_integrand_row(
+                &mut integrand[j * dim..(j + 1) * dim],
+                l,
+                (lam, dlam),
+                (s, c),
+                k_int,
+                modes,
+            );
         }
         let mut cumulative = vec![0.0; n * dim];
         let (head, tail) = table.rule.cumulative(&integrand, dim, &mut cumulative);
-        let mut position = vec![0.0; 2 * n];
-        let mut position_gradient = vec![0.0; 2 * m * n];
-        for j in 0..n {
-            position[2 * j] = cumulative[j * dim];
-            position[2 * j + 1] = cumulative[j * dim + 1];
-            position_gradient[2 * m * j..2 * m * (j + 1)]
-                .copy_from_slice(&cumulative[j * dim + 2..(j + 1) * dim]);
-        }
+        let (position, position_gradient) = split_positions(&cumulative, n, m);
         Ok(Kinematics {
             table,
             alpha: alpha.to_vec(),
@@ -276,4 +270,41 @@ impl Kinematics<'_> {
                 .map(|(w, l)| w * l)
                 .sum::<f64>()
     }
+}
+
+/// One node's row of the position integrand, d/du of (P, ∂P/∂αᵢ):
+/// L λ (cos θ, sin θ), then per shape variable
+/// L (−λ Kᵢ sin θ + λ' κᵢ cos θ, λ Kᵢ cos θ + λ' κᵢ sin θ), with Kᵢ = ∫κᵢ (`k_int`),
+/// κᵢ the mode (`modes`) and λ' = dλ/dκ. Shared by the kinematics and the parameter
+/// derivatives (which pass ∂λ/∂p for λ).
+#[inline]
+pub(crate) fn position_integrand_row(
+    row: &mut [f64],
+    l: f64,
+    (lam, dlam): (f64, f64),
+    (s, c): (f64, f64),
+    k_int: &[f64],
+    modes: &[f64],
+) {
+    row[0] = l * lam * c;
+    row[1] = l * lam * s;
+    for i in 0..modes.len() {
+        row[2 + 2 * i] = l * (-lam * k_int[i] * s + dlam * modes[i] * c);
+        row[3 + 2 * i] = l * (lam * k_int[i] * c + dlam * modes[i] * s);
+    }
+}
+
+/// The cumulative integrals of [`position_integrand_row`] (`n` rows of 2 + 2m) split into
+/// the positions P(u_j) (2n) and their shape gradients ∂P/∂α (2mn).
+pub(crate) fn split_positions(cumulative: &[f64], n: usize, m: usize) -> (Vec<f64>, Vec<f64>) {
+    let dim = 2 + 2 * m;
+    let mut position = vec![0.0; 2 * n];
+    let mut position_gradient = vec![0.0; 2 * m * n];
+    for j in 0..n {
+        position[2 * j] = cumulative[j * dim];
+        position[2 * j + 1] = cumulative[j * dim + 1];
+        position_gradient[2 * m * j..2 * m * (j + 1)]
+            .copy_from_slice(&cumulative[j * dim + 2..(j + 1) * dim]);
+    }
+    (position, position_gradient)
 }

@@ -27,7 +27,7 @@
 
 use nalgebra::{DMatrix, Matrix3, Matrix3xX};
 
-use crate::backbone::Kinematics;
+use crate::backbone::{Kinematics, position_integrand_row, split_positions};
 use crate::connection::{ConnectionPoint, Drag};
 use crate::elongation::Elongation;
 use crate::error::{Error, Result};
@@ -102,24 +102,18 @@ fn stretch_derivative(kin: &Kinematics, p: Parameter) -> StretchDerivative {
         let (f, df) = law(p, kappa);
         stretch[j] = f;
         let (s, c) = (kin.sin_cos[2 * j], kin.sin_cos[2 * j + 1]);
-        let row = &mut integrand[j * dim..(j + 1) * dim];
-        row[0] = l * f * c;
-        row[1] = l * f * s;
-        for i in 0..m {
-            row[2 + 2 * i] = l * (-f * k_int[i] * s + df * modes[i] * c);
-            row[3 + 2 * i] = l * (f * k_int[i] * c + df * modes[i] * s);
-        }
+        position_integrand_row(
+            &mut integrand[j * dim..(j + 1) * dim],
+            l,
+            (f, df),
+            (s, c),
+            k_int,
+            modes,
+        );
     }
     let mut cumulative = vec![0.0; n * dim];
     let (head, tail) = table.rule.cumulative(&integrand, dim, &mut cumulative);
-    let mut position = vec![0.0; 2 * n];
-    let mut position_gradient = vec![0.0; 2 * m * n];
-    for j in 0..n {
-        position[2 * j] = cumulative[j * dim];
-        position[2 * j + 1] = cumulative[j * dim + 1];
-        position_gradient[2 * m * j..2 * m * (j + 1)]
-            .copy_from_slice(&cumulative[j * dim + 2..(j + 1) * dim]);
-    }
+    let (position, position_gradient) = split_positions(&cumulative, n, m);
     StretchDerivative {
         position,
         position_gradient,

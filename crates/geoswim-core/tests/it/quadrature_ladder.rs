@@ -6,6 +6,30 @@ use crate::common;
 use common::*;
 use geoswim_core::{Elongation, QuadratureSettings, System, constraint_curvature};
 
+/// Checks A and M (to 1e-12 of their largest entry) and the CCF (1e-11) of `s` at `alpha`
+/// against the finer independent rule `fine`; returns the nodes `s` used there.
+fn agrees_with_finer_rule(s: &System, fine: &System, alpha: &[f64; 2], label: &str) -> usize {
+    let (a, b) = (
+        s.evaluate(alpha).expect("A"),
+        fine.evaluate(alpha).expect("A"),
+    );
+    let ea = max_abs_diff(&a.connection, &b.connection) / b.connection.abs().max();
+    let em = (&a.metric - &b.metric).abs().max() / b.metric.abs().max();
+    assert!(
+        ea < 1e-12 && em < 1e-12,
+        "{label} {alpha:?}: A {ea:e}, M {em:e}"
+    );
+    let (c, d) = (
+        constraint_curvature(s, alpha).expect("ccf")[0],
+        constraint_curvature(fine, alpha).expect("ccf")[0],
+    );
+    assert!(
+        (c - d).amax() < 1e-11 * d.amax().max(1e-3),
+        "{label} {alpha:?}: CCF {c:?} vs {d:?}"
+    );
+    s.quadrature_nodes(alpha).expect("nodes")
+}
+
 #[test]
 fn coarse_rules_agree_with_a_finer_independent_rule_over_the_window() {
     for e in [Elongation::None, Elongation::Quadratic { b: 0.02 }] {
@@ -28,25 +52,7 @@ fn coarse_rules_agree_with_a_finer_independent_rule_over_the_window() {
             } else {
                 [rng.uniform(-12.0, 12.0), rng.uniform(-12.0, 12.0)]
             };
-            nodes += s.quadrature_nodes(&alpha).expect("nodes");
-            let (a, b) = (
-                s.evaluate(&alpha).expect("A"),
-                fine.evaluate(&alpha).expect("A"),
-            );
-            let ea = max_abs_diff(&a.connection, &b.connection) / b.connection.abs().max();
-            let em = (&a.metric - &b.metric).abs().max() / b.metric.abs().max();
-            assert!(
-                ea < 1e-12 && em < 1e-12,
-                "{e:?} {alpha:?}: A {ea:e}, M {em:e}"
-            );
-            let (c, d) = (
-                constraint_curvature(&s, &alpha).expect("ccf")[0],
-                constraint_curvature(&fine, &alpha).expect("ccf")[0],
-            );
-            assert!(
-                (c - d).amax() < 1e-11 * d.amax().max(1e-3),
-                "{e:?} {alpha:?}: CCF {c:?} vs {d:?}"
-            );
+            nodes += agrees_with_finer_rule(&s, &fine, &alpha, &format!("{e:?}"));
         }
         let own = s.quadrature_nodes(&[1e3, 1e3]).expect("nodes");
         assert_eq!(
@@ -89,25 +95,7 @@ fn piecewise_constant_curvature_gets_coarse_rules_that_agree_with_a_finer_rule()
             } else {
                 [rng.uniform(-7.0, 7.0), rng.uniform(-7.0, 7.0)]
             };
-            nodes += s.quadrature_nodes(&alpha).expect("nodes");
-            let (a, b) = (
-                s.evaluate(&alpha).expect("A"),
-                fine.evaluate(&alpha).expect("A"),
-            );
-            let ea = max_abs_diff(&a.connection, &b.connection) / b.connection.abs().max();
-            let em = (&a.metric - &b.metric).abs().max() / b.metric.abs().max();
-            assert!(
-                ea < 1e-12 && em < 1e-12,
-                "{e:?} {alpha:?}: A {ea:e}, M {em:e}"
-            );
-            let (c, d) = (
-                constraint_curvature(&s, &alpha).expect("ccf")[0],
-                constraint_curvature(&fine, &alpha).expect("ccf")[0],
-            );
-            assert!(
-                (c - d).amax() < 1e-11 * d.amax().max(1e-3),
-                "{e:?} {alpha:?}: CCF {c:?} vs {d:?}"
-            );
+            nodes += agrees_with_finer_rule(&s, &fine, &alpha, &format!("{e:?}"));
         }
         let own = s.quadrature_nodes(&[1e3, 1e3]).expect("nodes");
         assert!(

@@ -11,9 +11,8 @@ use plotters::prelude::*;
 use plotters::style::colors::colormaps::ViridisRGB;
 
 use super::{
-    ARROW_FILL, BAR_PANEL_PX, HATCH_PX, MISSING, MISSING_HATCH, PixelMap, Rect, VIRIDIS_TOP, axes,
-    check_grid, colour_bar, diverging, draw_arrow, drawing, grid_edges, hatch_lines, min_spacing,
-    render_sized, round_px, stroke, titled_body, zero_contour,
+    ARROW_FILL, BAR_PANEL_PX, VIRIDIS_TOP, axes, check_grid, colour_bar, diverging, draw_arrow,
+    draw_cells, drawing, grid_edges, min_spacing, render_sized, titled_body, zero_contour,
 };
 
 /// Size of a panel figure in pixels.
@@ -222,35 +221,8 @@ fn draw_heatmap_panels<DB: DrawingBackend>(
             (ye[0], ye[ny]),
             false,
         )?;
-        let (xe, ye) = (&xe, &ye);
-        chart
-            .draw_series((0..nx).flat_map(|i| {
-                (0..ny).map(move |j| {
-                    let v = p.values[i * ny + j];
-                    let fill = if v.is_finite() { colour(v) } else { MISSING };
-                    Rectangle::new([(xe[i], ye[j]), (xe[i + 1], ye[j + 1])], fill.filled())
-                })
-            }))
-            .map_err(drawing)?;
-        // Missing cells hatched, as in the single heat maps (a plain light cell reads as zero).
-        let map = PixelMap::new(&chart, (xe[0], xe[nx]), (ye[0], ye[ny]));
-        for i in 0..nx {
-            for j in 0..ny {
-                if p.values[i * ny + j].is_finite() {
-                    continue;
-                }
-                let (a, b) = (map.px([xe[i], ye[j]]), map.px([xe[i + 1], ye[j + 1]]));
-                let cell = Rect {
-                    x0: a[0].min(b[0]),
-                    y0: a[1].min(b[1]),
-                    x1: a[0].max(b[0]),
-                    y1: a[1].max(b[1]),
-                };
-                for [p0, p1] in hatch_lines(cell, map.rect.x0 + map.rect.y1, HATCH_PX) {
-                    stroke(root, &[round_px(p0), round_px(p1)], MISSING_HATCH, 1, true)?;
-                }
-            }
-        }
+        // missing cells hatched, as in the single heat maps (a plain light cell reads as zero)
+        draw_cells(root, &mut chart, &xe, &ye, p.values, colour)?;
         let segments = zero_contour(fig.x, fig.y, |i, j| p.values[i * ny + j]);
         chart
             .draw_series(

@@ -376,37 +376,8 @@ pub(super) fn draw_heatmap<DB: DrawingBackend>(
         (y_edges[0], y_edges[ny]),
         false,
     )?;
-    let (xe, ye) = (&x_edges, &y_edges);
-    chart
-        .draw_series((0..nx).flat_map(|i| {
-            (0..ny).map(move |j| {
-                let v = f.values[i * ny + j];
-                let fill = if v.is_finite() { colour(v) } else { MISSING };
-                Rectangle::new([(xe[i], ye[j]), (xe[i + 1], ye[j + 1])], fill.filled())
-            })
-        }))
-        .map_err(drawing)?;
+    let any_missing = draw_cells(root, &mut chart, &x_edges, &y_edges, f.values, colour)?;
     let map = PixelMap::new(&chart, (x_edges[0], x_edges[nx]), (y_edges[0], y_edges[ny]));
-    let mut any_missing = false;
-    for i in 0..nx {
-        for j in 0..ny {
-            if f.values[i * ny + j].is_finite() {
-                continue;
-            }
-            any_missing = true;
-            let (a, b) = (map.px([xe[i], ye[j]]), map.px([xe[i + 1], ye[j + 1]]));
-            let cell = Rect {
-                x0: a[0].min(b[0]),
-                y0: a[1].min(b[1]),
-                x1: a[0].max(b[0]),
-                y1: a[1].max(b[1]),
-            };
-            // hatch lines anchored to the plot, so that they continue across cells
-            for [p, q] in hatch_lines(cell, map.rect.x0 + map.rect.y1, HATCH_PX) {
-                stroke(root, &[round_px(p), round_px(q)], MISSING_HATCH, 1, true)?;
-            }
-        }
-    }
     let segments = match scale {
         ColourScale::Diverging => zero_contour(f.x, f.y, |i, j| f.values[i * ny + j]),
         ColourScale::Sequential => Vec::new(),
@@ -546,4 +517,49 @@ pub(super) fn missing_key<DB: DrawingBackend>(panel: &DrawingArea<DB, Shift>) ->
         ))
         .map_err(drawing)?;
     Ok(())
+}
+
+/// Fills cell (i, j) of the grid with edges `xe` × `ye` with `colour(values[i·ny + j])`;
+/// cells whose value is not finite are drawn light grey and hatched, the hatch lines anchored
+/// to the plot so that they continue across cells. Returns whether any cell was missing.
+pub(super) fn draw_cells<DB: DrawingBackend>(
+    root: &DrawingArea<DB, Shift>,
+    chart: &mut Chart<'_, DB>,
+    xe: &[f64],
+    ye: &[f64],
+    values: &[f64],
+    colour: impl Fn(f64) -> RGBColor,
+) -> Result<bool> {
+    let (nx, ny) = (xe.len() - 1, ye.len() - 1);
+    chart
+        .draw_series((0..nx).flat_map(|i| {
+            let colour = &colour;
+            (0..ny).map(move |j| {
+                let v = values[i * ny + j];
+                let fill = if v.is_finite() { colour(v) } else { MISSING };
+                Rectangle::new([(xe[i], ye[j]), (xe[i + 1], ye[j + 1])], fill.filled())
+            })
+        }))
+        .map_err(drawing)?;
+    let map = PixelMap::new(chart, (xe[0], xe[nx]), (ye[0], ye[ny]));
+    let mut any_missing = false;
+    for i in 0..nx {
+        for j in 0..ny {
+            if values[i * ny + j].is_finite() {
+                continue;
+            }
+            any_missing = true;
+            let (a, b) = (map.px([xe[i], ye[j]]), map.px([xe[i + 1], ye[j + 1]]));
+            let cell = Rect {
+                x0: a[0].min(b[0]),
+                y0: a[1].min(b[1]),
+                x1: a[0].max(b[0]),
+                y1: a[1].max(b[1]),
+            };
+            for [p, q] in hatch_lines(cell, map.rect.x0 + map.rect.y1, HATCH_PX) {
+                stroke(root, &[round_px(p), round_px(q)], MISSING_HATCH, 1, true)?;
+            }
+        }
+    }
+    Ok(any_missing)
 }
