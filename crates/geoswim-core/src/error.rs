@@ -106,6 +106,10 @@ pub enum Error {
         /// What failed there.
         source: Box<Error>,
     },
+    /// The computation was stopped by its observer ([`crate::observe`]) before it finished;
+    /// nothing of it is returned.
+    #[error("cancelled before the computation finished")]
+    Cancelled,
     /// An operating-system error on a named file.
     #[error("{action} {}: {source}", path.display())]
     Io {

@@ -7,6 +7,7 @@ use rayon::prelude::*;
 
 use crate::ccf::connection_and_curvature;
 use crate::error::{Error, Result};
+use crate::observe::{Event, Flow, Observer, Watch};
 use crate::system::System;
 
 /// A tensor grid over the shape space: one axis of values per shape variable.
@@ -142,6 +143,27 @@ impl System {
         parallelism: Parallelism,
         progress: Option<&(dyn Fn() + Sync)>,
     ) -> Result<ConnectionField> {
+        let observer = |e: Event<'_>| {
+            if let (Event::Progress { .. }, Some(p)) = (e, progress) {
+                p();
+            }
+            Flow::Continue
+        };
+        self.field_observed(grid, contents, parallelism, &observer)
+    }
+
+    /// [`System::field`] reporting to `observer`: one [`Event::Progress`] per finished point
+    /// (from any thread, `total` = the grid's points). When the observer answers
+    /// [`Flow::Stop`], points not yet started are skipped and the result is
+    /// Err([`Error::Cancelled`]); a failing point is reported before a stop.
+    pub fn field_observed(
+        &self,
+        grid: &ShapeGrid,
+        contents: FieldContents,
+        parallelism: Parallelism,
+        observer: &dyn Observer,
+    ) -> Result<ConnectionField> {
+        let watch = Watch::new(observer, grid.len() as u64);
         if grid.dim() != self.n_shapes() {
             return Err(Error::ShapeDimension {
                 expected: self.n_shapes(),
@@ -157,6 +179,7 @@ impl System {
         // each point writes its own slice of one buffer: no per-point allocation
         // crosses threads, and the order of the output is the grid's
         let one = |idx: usize, out: &mut [f64]| -> Result<()> {
+            watch.check()?;
             let alpha = grid.point(idx);
             // with the CCF, one differentiated pass gives A, M and ∂A together
             let (point, ccf) = if contents.ccf {
@@ -184,26 +207,29 @@ impl System {
                     out[n_a + n_m + 3 * p..n_a + n_m + 3 * p + 3].copy_from_slice(&[v.x, v.y, v.z]);
                 }
             }
-            if let Some(p) = progress {
-                p();
-            }
-            Ok(())
+            watch.tick()
         };
         let mut values = vec![0.0; grid.len() * stride];
+        // the first failing point in grid order; a stop only when no point failed
+        let failure = |idx: usize, out: &mut [f64]| match one(idx, out) {
+            Err(Error::Cancelled) | Ok(()) => None,
+            Err(e) => Some((idx, e)),
+        };
         let first_error = match parallelism {
             Parallelism::Sequential => values
                 .chunks_mut(stride)
                 .enumerate()
-                .find_map(|(idx, out)| one(idx, out).err().map(|e| (idx, e))),
+                .find_map(|(idx, out)| failure(idx, out)),
             Parallelism::Rayon => values
                 .par_chunks_mut(stride)
                 .enumerate()
-                .filter_map(|(idx, out)| one(idx, out).err().map(|e| (idx, e)))
+                .filter_map(|(idx, out)| failure(idx, out))
                 .min_by_key(|(idx, _)| *idx),
         };
         if let Some((_, e)) = first_error {
             return Err(e);
         }
+        watch.check()?;
         let mut field = ConnectionField {
             grid: grid.clone(),
             m,

@@ -77,9 +77,11 @@ pub mod curvature;
 pub mod elongation;
 mod error;
 pub mod exact;
+pub mod field;
 pub mod frame;
 pub mod gait;
 pub mod grid;
+pub mod observe;
 pub mod optimal;
 pub mod optimal_nd;
 pub mod optimize;
@@ -101,9 +103,11 @@ pub use curvature::{CurvatureBasis, LinkChain, ModalBasis, Mode, PiecewiseConsta
 pub use elongation::{Elongation, TabulatedStretch};
 pub use error::{Error, Result};
 pub use exact::ConnectionJet;
+pub use field::{ConnectionSource, ShapeField};
 pub use frame::BaseFrame;
 pub use gait::Gait;
 pub use grid::{ConnectionField, FieldContents, Parallelism, ShapeGrid};
+pub use observe::{CancelFlag, Event, Flow, Observer, Silent, Watch};
 pub use optimal::{OptimalCoordinates, optimal_coordinates_note};
 pub use optimal_nd::OptimalCoordinatesNd;
 pub use optimize::{
@@ -113,10 +117,7 @@ pub use optimize::{
 pub use optimize_body::{BodyGaitOptimizer, BodyOptimalGait, optimize_gait_body};
 pub use parameters::{Parameter, ParameterDerivative};
 pub use quadrature::QuadratureSettings;
-pub use simulate::{
-    ConnectionSource, GaitReport, ShapeField, Simulation, SimulationSettings, analyze_gait,
-    simulate_with,
-};
+pub use simulate::{GaitReport, Simulation, SimulationSettings, analyze_gait, simulate_with};
 pub use stretch::{
     StretchEmbedding, StretchQuality, StretchSettings, stretch_embedding, stretch_system,
 };

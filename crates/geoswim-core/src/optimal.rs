@@ -36,9 +36,9 @@ use nalgebra::{DMatrix, Isometry2, Matrix3xX, Vector3};
 use rayon::prelude::*;
 
 use crate::error::{Error, Result};
+use crate::field::{ConnectionSource, ShapeField};
 use crate::gait::Gait;
 use crate::se2;
-use crate::simulate::{ConnectionSource, ShapeField};
 use crate::spline::Spline2;
 use crate::system::System;
 

@@ -39,8 +39,8 @@ use nalgebra::{Isometry2, Matrix3xX};
 use rayon::prelude::*;
 
 use crate::error::{Error, Result};
+use crate::field::ShapeField;
 use crate::se2;
-use crate::simulate::ShapeField;
 
 const GAUSS2: [f64; 2] = [0.211_324_865_405_187_1, 0.788_675_134_594_812_9];
 

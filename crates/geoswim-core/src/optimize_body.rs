@@ -52,10 +52,11 @@ use nalgebra::{DMatrix, DVector, Vector3};
 use rayon::prelude::*;
 
 use crate::error::{Error, Result};
+use crate::field::ShapeField;
 use crate::gait::Gait;
 use crate::optimize::{CostBudget, Direction, Objective, OptimizationStatus, OptimizeSettings};
 use crate::se2::coordinates;
-use crate::simulate::{ShapeField, Simulation, fixed_steps, simulate_with};
+use crate::simulate::{Simulation, fixed_steps, simulate_with};
 
 /// An optimised gait in the base frame, with the optimiser's record.
 #[derive(Debug, Clone)]

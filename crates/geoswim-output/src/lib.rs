@@ -12,6 +12,7 @@ pub mod animation;
 pub mod atomic;
 pub mod diagnosis;
 pub mod gait_file;
+pub mod html;
 pub mod npz;
 pub mod plot;
 pub mod report;

@@ -9,12 +9,7 @@ use geoswim_datadriven::diagnose::report::{
 };
 use serde_json::Value;
 
-fn esc(s: &str) -> String {
-    s.replace('&', "&amp;")
-        .replace('<', "&lt;")
-        .replace('>', "&gt;")
-        .replace('"', "&quot;")
-}
+use crate::html::esc;
 
 fn num(v: &Value) -> String {
     match v.as_f64() {

@@ -13,6 +13,7 @@
 //!     └── DataError         measured data that cannot give a result (missing marker,
 //!                           duplicate stamps, too few samples)
 //! FileNotFoundError / PermissionError / OSError   for `Error::Io`, by `io::ErrorKind`
+//! KeyboardInterrupt                                 for `Error::Cancelled` (stopped by an observer)
 //! ```
 //!
 //! # Adding a variant to `geoswim_core::Error`
@@ -152,6 +153,8 @@ pub fn core_err(err: Error) -> PyErr {
             path,
             source,
         } => io_err(source, action, path.display().to_string(), message),
+        // stopped by its observer: what Ctrl-C raises in Python
+        Error::Cancelled => pyo3::exceptions::PyKeyboardInterrupt::new_err(message),
         // `Error` is non-exhaustive: future variants land here until they get an arm.
         _ => GeoswimError::new_err(message),
     }
@@ -220,6 +223,7 @@ pub fn sample_error(kind: &str) -> Option<Error> {
         "io_permission_denied_no_errno" => io(ErrorKind::PermissionDenied, 0),
         "io_is_a_directory" => io(ErrorKind::IsADirectory, 21),
         "io_other_no_errno" => io(ErrorKind::Other, 0),
+        "cancelled" => Error::Cancelled,
         _ => return None,
     })
 }

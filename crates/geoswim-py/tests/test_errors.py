@@ -45,6 +45,7 @@ def test_hierarchy() -> None:
         ("io_permission_denied_no_errno", PermissionError),
         ("io_is_a_directory", IsADirectoryError),
         ("io_other_no_errno", OSError),
+        ("cancelled", KeyboardInterrupt),
     ],
 )
 def test_every_core_error_maps_to_its_class(kind: str, cls: type) -> None:

@@ -3,7 +3,7 @@ use crate::common;
 
 use std::path::PathBuf;
 
-use common::{geoswim, json, stderr};
+use common::{args, geoswim, json, stderr};
 
 fn temp_dir(name: &str) -> PathBuf {
     common::fresh_dir("geoswim-cli-test", name, false)
@@ -11,14 +11,7 @@ fn temp_dir(name: &str) -> PathBuf {
 
 #[test]
 fn connection_json_follows_the_interface_contract() {
-    let o = geoswim(&[
-        "connection",
-        "--system",
-        "purcell",
-        "--at",
-        "0.5,-0.3",
-        "--json",
-    ]);
+    let o = geoswim(&args("connection --system purcell --at 0.5,-0.3 --json"));
     let v = json(&o);
     assert_eq!(v["system"], "purcell");
     assert_eq!(v["coords"], "body");
@@ -71,46 +64,19 @@ fn connection_json_flags_shapes_on_a_kink_plane() {
     assert_eq!(at("-0.3,0")["kink"], true);
     assert_eq!(at("0.5,0.7")["kink"], false);
     // quadratic elongation is smooth: no kink planes
-    let o = geoswim(&[
-        "connection",
-        "--system",
-        "piecewise",
-        "--elongation",
-        "quadratic:0.2",
-        "--at",
-        "0,0",
-        "--json",
-    ]);
+    let o = geoswim(&args(
+        "connection --system piecewise --elongation quadratic:0.2 --at 0,0 --json",
+    ));
     let v: serde_json::Value = serde_json::from_slice(&o.stdout).expect("JSON");
     assert_eq!(v["kink"], false);
 }
 
 #[test]
 fn overrides_change_the_system() {
-    let base = geoswim(&[
-        "connection",
-        "--system",
-        "piecewise",
-        "--at",
-        "1,0.5",
-        "--json",
-    ]);
-    let soft = geoswim(&[
-        "connection",
-        "--system",
-        "piecewise",
-        "--at",
-        "1,0.5",
-        "--json",
-        "--elongation",
-        "quadratic:0.05",
-        "--drag-ratio",
-        "1.8",
-        "--base-frame",
-        "com-mean",
-        "--length",
-        "2",
-    ]);
+    let base = geoswim(&args("connection --system piecewise --at 1,0.5 --json"));
+    let soft = geoswim(&args(
+        "connection --system piecewise --at 1,0.5 --json --elongation quadratic:0.05 --drag-ratio 1.8 --base-frame com-mean --length 2",
+    ));
     assert!(
         base.status.success() && soft.status.success(),
         "{}",
@@ -285,9 +251,9 @@ fn demo_writes_every_preset_and_an_index() {
 
 #[test]
 fn simulate_json_follows_the_interface_contract() {
-    let o = geoswim(&[
-        "simulate", "--system", "purcell", "--gait", "circle", "--radius", "1", "--json",
-    ]);
+    let o = geoswim(&args(
+        "simulate --system purcell --gait circle --radius 1 --json",
+    ));
     let v = json(&o);
     for key in [
         "displacement",
@@ -344,14 +310,13 @@ fn simulate_json_follows_the_interface_contract() {
     ]);
     let v2 = json(&o2);
     assert_eq!(v2["displacement"], v["displacement"]);
-    let e = geoswim(&[
-        "simulate", "--system", "purcell", "--gait", "ellipse", "--axes", "1,0.5", "--tilt", "45",
-        "--json",
-    ]);
+    let e = geoswim(&args(
+        "simulate --system purcell --gait ellipse --axes 1,0.5 --tilt 45 --json",
+    ));
     assert!(e.status.success(), "{}", stderr(&e));
-    let bad = geoswim(&[
-        "simulate", "--system", "purcell", "--gait", "circle", "--radius", "9", "--json",
-    ]);
+    let bad = geoswim(&args(
+        "simulate --system purcell --gait circle --radius 9 --json",
+    ));
     assert_eq!(bad.status.code(), Some(1));
     assert!(
         stderr(&bad).contains("outside the domain"),
@@ -363,16 +328,9 @@ fn simulate_json_follows_the_interface_contract() {
 
 #[test]
 fn optimal_coordinates_from_the_command_line() {
-    let o = geoswim(&[
-        "connection",
-        "--system",
-        "purcell",
-        "--at",
-        "0.5,-0.3",
-        "--coords",
-        "optimal",
-        "--json",
-    ]);
+    let o = geoswim(&args(
+        "connection --system purcell --at 0.5,-0.3 --coords optimal --json",
+    ));
     let v = json(&o);
     assert_eq!(v["coords"], "optimal");
     // the rotational CCF does not depend on the frame
@@ -450,14 +408,7 @@ fn optimize_finds_a_converged_gait_that_beats_circles() {
     let s = geoswim(&["simulate", "--system", "purcell", "--gait", &gait, "--json"]);
     let sv: serde_json::Value = serde_json::from_slice(&s.stdout).expect("json");
     assert!((sv["efficiency"]["x"].as_f64().expect("f").abs() - best).abs() < 1e-6);
-    let bad = geoswim(&[
-        "optimize",
-        "--system",
-        "purcell",
-        "--objective",
-        "speed",
-        "--json",
-    ]);
+    let bad = geoswim(&args("optimize --system purcell --objective speed --json"));
     assert_eq!(bad.status.code(), Some(1));
     assert!(stderr(&bad).contains("objective"), "{}", stderr(&bad));
     let _ = std::fs::remove_dir_all(&dir);
@@ -524,16 +475,9 @@ fn optimize_unconstrained_displacement_beats_the_efficient_gait_and_draws_both()
         "{}",
         stderr(&bad)
     );
-    let bad = geoswim(&[
-        "optimize",
-        "--system",
-        "purcell",
-        "--objective",
-        "displacement",
-        "--unconstrained",
-        "--cost-budget",
-        "1",
-    ]);
+    let bad = geoswim(&args(
+        "optimize --system purcell --objective displacement --unconstrained --cost-budget 1",
+    ));
     assert_ne!(bad.status.code(), Some(0));
     let _ = std::fs::remove_dir_all(&dir);
 }

@@ -4,7 +4,7 @@ use crate::common;
 
 use std::path::{Path, PathBuf};
 
-use common::{geoswim, geoswim_in, json, stderr};
+use common::{args, geoswim, geoswim_in, json, stderr};
 
 fn temp_dir(name: &str) -> PathBuf {
     common::fresh_dir("geoswim-newcomer", name, true)
@@ -20,65 +20,30 @@ fn vendor(name: &str) -> String {
 
 #[test]
 fn numeric_flags_take_a_leading_minus() {
-    let spaced = json(&geoswim(&[
-        "connection",
-        "--system",
-        "piecewise",
-        "--at",
-        "-0.5,0.3",
-        "--json",
-    ]));
-    let joined = json(&geoswim(&[
-        "connection",
-        "--system",
-        "piecewise",
-        "--at=-0.5,0.3",
-        "--json",
-    ]));
+    let spaced = json(&geoswim(&args(
+        "connection --system piecewise --at -0.5,0.3 --json",
+    )));
+    let joined = json(&geoswim(&args(
+        "connection --system piecewise --at=-0.5,0.3 --json",
+    )));
     assert_eq!(spaced, joined);
     assert_eq!(spaced["shape"], serde_json::json!([-0.5, 0.3]));
-    let ccf = json(&geoswim(&[
-        "ccf",
-        "--system",
-        "piecewise",
-        "--at",
-        "-1,0",
-        "--json",
-    ]));
+    let ccf = json(&geoswim(&args("ccf --system piecewise --at -1,0 --json")));
     assert_eq!(ccf["shape"], serde_json::json!([-1.0, 0.0]));
-    let sim = json(&geoswim(&[
-        "simulate", "--system", "purcell", "--gait", "ellipse", "--axes", "1,0.5", "--tilt", "-30",
-        "--center", "-0.2,0.1", "--json",
-    ]));
+    let sim = json(&geoswim(&args(
+        "simulate --system purcell --gait ellipse --axes 1,0.5 --tilt -30 --center -0.2,0.1 --json",
+    )));
     assert!(sim["displacement"][0].is_number());
     // a negative radius reaches the gait's own range check (exit 1), not a usage error
-    let o = geoswim(&[
-        "simulate", "--system", "purcell", "--gait", "circle", "--radius", "-1",
-    ]);
+    let o = geoswim(&args("simulate --system purcell --gait circle --radius -1"));
     assert_eq!(o.status.code(), Some(1), "{}", stderr(&o));
     assert!(stderr(&o).contains("radius"), "{}", stderr(&o));
     // a negative grid size: a usage error that says what a grid needs
-    let o = geoswim(&[
-        "connection",
-        "--system",
-        "purcell",
-        "--grid",
-        "-5",
-        "--out",
-        "x",
-    ]);
+    let o = geoswim(&args("connection --system purcell --grid -5 --out x"));
     assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
     assert!(stderr(&o).contains("at least 2"), "{}", stderr(&o));
     // a flag where a value belongs is still a usage error
-    let o = geoswim(&[
-        "connection",
-        "--system",
-        "purcell",
-        "--grid",
-        "5",
-        "--out",
-        "--json",
-    ]);
+    let o = geoswim(&args("connection --system purcell --grid 5 --out --json"));
     assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
 }
 
@@ -92,9 +57,7 @@ fn connection_without_at_or_grid_names_both() {
 
 #[test]
 fn gait_typos_and_degrees_in_a_gait_file() {
-    let o = geoswim(&[
-        "simulate", "--system", "purcell", "--gait", "cirlce", "--radius", "1",
-    ]);
+    let o = geoswim(&args("simulate --system purcell --gait cirlce --radius 1"));
     assert_eq!(o.status.code(), Some(1));
     assert!(
         stderr(&o).contains("did you mean 'circle'"),

@@ -3,9 +3,11 @@ use crate::common;
 use common::*;
 use geoswim_core::se2::log;
 use geoswim_core::{
-    Elongation, FieldContents, Parallelism, ShapeGrid, System, constraint_curvature,
+    CancelFlag, Elongation, Error, Event, FieldContents, Flow, Parallelism, ShapeGrid, System,
+    constraint_curvature,
 };
 use std::f64::consts::PI;
+use std::sync::atomic::{AtomicU64, Ordering};
 
 #[test]
 fn small_counter_clockwise_circle_moves_the_body_by_area_times_ccf() {
@@ -112,6 +114,65 @@ fn grid_is_bit_identical_on_one_thread_or_many() {
             );
         }
     }
+}
+
+#[test]
+fn an_observer_sees_every_grid_point_and_can_stop_the_grid() {
+    let s = System::preset("purcell").expect("preset");
+    let grid = ShapeGrid::uniform(2, 12, -1.0, 1.0).expect("grid");
+    let contents = FieldContents {
+        metric: true,
+        ccf: false,
+    };
+    let reference = s
+        .field(&grid, contents, Parallelism::Sequential, None)
+        .expect("field");
+    for parallelism in [Parallelism::Sequential, Parallelism::Rayon] {
+        // an observer that never stops: every point once, total = the grid, same field
+        let (seen, largest) = (AtomicU64::new(0), AtomicU64::new(0));
+        let count = |e: Event<'_>| {
+            if let Event::Progress { done, total } = e {
+                assert_eq!(total, 144);
+                seen.fetch_add(1, Ordering::Relaxed);
+                largest.fetch_max(done, Ordering::Relaxed);
+            }
+            Flow::Continue
+        };
+        let f = s
+            .field_observed(&grid, contents, parallelism, &count)
+            .expect("field");
+        assert_eq!((seen.into_inner(), largest.into_inner()), (144, 144));
+        assert_eq!(f.connection, reference.connection);
+        assert_eq!(f.metric, reference.metric);
+        // a stop after 10 points: Cancelled, and the points not started are skipped
+        let started = AtomicU64::new(0);
+        let stop = |e: Event<'_>| match e {
+            Event::Progress { done, .. } => {
+                started.fetch_max(done, Ordering::Relaxed);
+                if done >= 10 {
+                    Flow::Stop
+                } else {
+                    Flow::Continue
+                }
+            }
+            Event::Stage(_) => Flow::Continue,
+        };
+        let r = s.field_observed(&grid, contents, parallelism, &stop);
+        assert!(matches!(r, Err(Error::Cancelled)), "{parallelism:?}: {r:?}");
+        let threads = rayon::current_num_threads() as u64;
+        assert!(
+            started.into_inner() <= 10 + threads,
+            "{parallelism:?}: points went on after the stop"
+        );
+    }
+    // a flag raised before the call stops it at once; a grid of the wrong dimension is refused first
+    let flag = CancelFlag::new();
+    flag.cancel();
+    let r = s.field_observed(&grid, contents, Parallelism::Rayon, &flag);
+    assert!(matches!(r, Err(Error::Cancelled)), "{r:?}");
+    let bad = ShapeGrid::uniform(3, 4, -1.0, 1.0).expect("grid");
+    let r = s.field_observed(&bad, contents, Parallelism::Rayon, &flag);
+    assert!(matches!(r, Err(Error::ShapeDimension { .. })), "{r:?}");
 }
 
 #[test]

@@ -5,6 +5,12 @@
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 
+/// The words of `cmd`, split at whitespace, as the arguments of [`geoswim`]:
+/// `geoswim(&args("connection --system purcell --json"))` reads like the shell command.
+pub fn args(cmd: &str) -> Vec<&str> {
+    cmd.split_whitespace().collect()
+}
+
 /// Run the built `geoswim` binary with `args` (no backtraces, so errors read as users see them).
 pub fn geoswim(args: &[&str]) -> Output {
     geoswim_in(args, None)
