@@ -250,6 +250,96 @@ impl SynthSettings {
     }
 }
 
+/// How large the standard trial set is ([`standard_trials`]).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct TrialSetSize {
+    /// Lanes of the lawnmower (one way; the sweep covers the square both ways).
+    pub lanes: usize,
+    /// Seconds of the one lawnmower period.
+    pub lawnmower_period_s: f64,
+    /// Periods of the circle (1 s each).
+    pub circle_periods: f64,
+    /// Periods of the ellipse (1.2 s each).
+    pub ellipse_periods: f64,
+}
+
+impl TrialSetSize {
+    /// The demo's full size: 17 lanes over 30 s, 10 circles, 8 ellipses.
+    pub const FULL: TrialSetSize = TrialSetSize {
+        lanes: 17,
+        lawnmower_period_s: 30.0,
+        circle_periods: 10.0,
+        ellipse_periods: 8.0,
+    };
+    /// The demo's `--quick` size: 9 lanes over 16 s, 6 circles, 5 ellipses.
+    pub const QUICK: TrialSetSize = TrialSetSize {
+        lanes: 9,
+        lawnmower_period_s: 16.0,
+        circle_periods: 6.0,
+        ellipse_periods: 5.0,
+    };
+}
+
+/// One recording of the standard trial set.
+#[derive(Debug, Clone, PartialEq)]
+pub struct StandardTrial {
+    /// Its name (`lawnmower`, `circle`, `ellipse`): the log's file stem.
+    pub name: &'static str,
+    /// The gait.
+    pub gait: Gait,
+    /// How it is recorded.
+    pub settings: SynthSettings,
+}
+
+/// The standard trial set of a two-actuator robot on `rig`: what a lab records in its first
+/// session, and what `geoswim demo` films. A lawnmower sweep of the square [−4, 4]² (the
+/// empirical connection's excitation), a circle of radius 2.5 about 0 and an ellipse of axes
+/// (3, 1.5) tilted by 0.7 rad about (0.5, 0) (the diagnosis's held-out gaits), each recorded at
+/// 120 Hz with 0.3 mm marker noise and 0.2 % dropouts, seeds 10, 11, 12.
+pub fn standard_trials(rig: &Rig, size: &TrialSetSize) -> Vec<StandardTrial> {
+    let gaits = [
+        (
+            "lawnmower",
+            Gait::lawnmower([-4.0, -4.0], [4.0, 4.0], size.lanes),
+            size.lawnmower_period_s,
+            1.0,
+        ),
+        (
+            "circle",
+            Gait::circle([0.0, 0.0], 2.5),
+            1.0,
+            size.circle_periods,
+        ),
+        (
+            "ellipse",
+            Gait::Ellipse {
+                center: [0.5, 0.0],
+                axes: [3.0, 1.5],
+                tilt: 0.7,
+            },
+            1.2,
+            size.ellipse_periods,
+        ),
+    ];
+    gaits
+        .into_iter()
+        .enumerate()
+        .map(|(i, (name, gait, period_s, periods))| {
+            let mut settings = SynthSettings::new(rig.clone());
+            settings.period_s = period_s;
+            settings.periods = periods;
+            settings.noise_m = 0.3e-3;
+            settings.dropout_rate = 0.002;
+            settings.seed = 10 + i as u64;
+            StandardTrial {
+                name,
+                gait,
+                settings,
+            }
+        })
+        .collect()
+}
+
 /// A synthetic recording and the truth behind it.
 #[derive(Debug, Clone)]
 pub struct SynthOutput {

@@ -31,7 +31,7 @@ use geoswim_datadriven::diagnose::replan::ReplanSettings;
 use geoswim_datadriven::diagnose::report::{DiagnosisReport, Parameters};
 use geoswim_datadriven::empirical::EmpiricalSettings;
 use geoswim_datadriven::rig::Rig;
-use geoswim_datadriven::synth::SynthSettings;
+use geoswim_datadriven::synth::{TrialSetSize, standard_trials};
 use serde_json::{Value, json};
 
 use crate::atomic::write_atomic;
@@ -77,10 +77,7 @@ struct Sizes {
     frames: usize,
     frame_delay_ms: u32,
     frame_size: (u32, u32),
-    lanes: usize,
-    lawnmower_period_s: f64,
-    circle_periods: f64,
-    ellipse_periods: f64,
+    trials: TrialSetSize,
     empirical_grid: usize,
 }
 
@@ -92,10 +89,7 @@ const FULL: Sizes = Sizes {
     frames: 121,
     frame_delay_ms: 50,
     frame_size: (840, 660),
-    lanes: 17,
-    lawnmower_period_s: 30.0,
-    circle_periods: 10.0,
-    ellipse_periods: 8.0,
+    trials: TrialSetSize::FULL,
     empirical_grid: 15,
 };
 
@@ -107,10 +101,7 @@ const QUICK: Sizes = Sizes {
     frames: 5,
     frame_delay_ms: 80,
     frame_size: (420, 330),
-    lanes: 9,
-    lawnmower_period_s: 16.0,
-    circle_periods: 6.0,
-    ellipse_periods: 5.0,
+    trials: TrialSetSize::QUICK,
     empirical_grid: 9,
 };
 
@@ -634,43 +625,14 @@ fn synth_robot(dir: &Path, sizes: &Sizes) -> Result<Vec<(String, PathBuf, Value)
     let robot = System::preset("piecewise")?.modified(|s| {
         s.elongation = Elongation::Quadratic { b: WITHHELD_B };
     })?;
-    let gaits = [
-        (
-            "lawnmower",
-            Gait::lawnmower([-4.0, -4.0], [4.0, 4.0], sizes.lanes),
-            sizes.lawnmower_period_s,
-            1.0,
-        ),
-        (
-            "circle",
-            Gait::circle([0.0, 0.0], 2.5),
-            1.0,
-            sizes.circle_periods,
-        ),
-        (
-            "ellipse",
-            Gait::Ellipse {
-                center: [0.5, 0.0],
-                axes: [3.0, 1.5],
-                tilt: 0.7,
-            },
-            1.2,
-            sizes.ellipse_periods,
-        ),
-    ];
-    let bar = crate::progress::bar(gaits.len() as u64, "recording the robot");
+    let trials = standard_trials(&Rig::piecewise_default(2, 0.22), &sizes.trials);
+    let bar = crate::progress::bar(trials.len() as u64, "recording the robot");
     let mut logs = Vec::new();
-    for (i, (name, gait, period, periods)) in gaits.into_iter().enumerate() {
-        let mut s = SynthSettings::new(Rig::piecewise_default(2, 0.22));
-        s.period_s = period;
-        s.periods = periods;
-        s.noise_m = 0.3e-3;
-        s.dropout_rate = 0.002;
-        s.seed = 10 + i as u64;
-        let path = dir.join(format!("{name}.mcap"));
-        let truth = dir.join(format!("{name}_truth.csv"));
-        let summary = synth_log(&robot, &gait, &s, &path, Some(&truth))?;
-        logs.push((name.to_string(), path, summary));
+    for t in &trials {
+        let path = dir.join(format!("{}.mcap", t.name));
+        let truth = dir.join(format!("{}_truth.csv", t.name));
+        let summary = synth_log(&robot, &t.gait, &t.settings, &path, Some(&truth))?;
+        logs.push((t.name.to_string(), path, summary));
         bar.inc(1);
     }
     bar.finish_and_clear();
