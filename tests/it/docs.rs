@@ -142,8 +142,8 @@ fn load(kind: &str, text: &str, scratch: &Path) -> Result<(), String> {
                 geoswim_core::SweepConfig::from_toml_str(text).map_err(|e| e.to_string())?;
             // usable, not only parsed: the b values and every row's window
             for system in &config.systems {
-                for kind in &config.elongations {
-                    for b in config.b_values(kind).map_err(|e| e.to_string())? {
+                for &kind in &config.elongations {
+                    for b in config.b_values(kind) {
                         let (lo, hi) = config
                             .window
                             .range(system, kind, b)

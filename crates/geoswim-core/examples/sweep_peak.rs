@@ -76,7 +76,7 @@ fn main() -> Result<(), geoswim_core::Error> {
         spec.elongation = elongation(b);
         let system = System::new(spec)?;
         let range = if key == "thesis" {
-            SweepWindow::Thesis.range("piecewise", &kind, b)?
+            SweepWindow::Thesis.range("piecewise", kind.parse()?, b)?
         } else {
             (-window, window)
         };

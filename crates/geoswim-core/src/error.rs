@@ -121,6 +121,14 @@ pub enum Error {
 /// Result alias of geoswim-core.
 pub type Result<T> = std::result::Result<T, Error>;
 
+/// A conversion that cannot fail (e.g. an [`crate::Objective`] passed where its text is also
+/// accepted) has no error to convert.
+impl From<std::convert::Infallible> for Error {
+    fn from(never: std::convert::Infallible) -> Self {
+        match never {}
+    }
+}
+
 impl Error {
     /// `Ok` when `v` is finite and positive, else an [`Error::InvalidParameter`] naming `field`.
     pub fn check_positive(field: &str, v: f64) -> Result<()> {

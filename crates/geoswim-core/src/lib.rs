@@ -36,8 +36,8 @@
 //! Fields over a grid, optimal coordinates and an optimised gait:
 //!
 //! ```
-//! use geoswim_core::{FieldContents, OptimalCoordinates, OptimizeSettings, Parallelism};
-//! use geoswim_core::{ShapeGrid, System, optimize_gait};
+//! use geoswim_core::{Direction, FieldContents, Objective, OptimalCoordinates, OptimizeSettings};
+//! use geoswim_core::{Parallelism, ShapeGrid, System, optimize_gait};
 //!
 //! let snake = System::preset("piecewise")?;
 //! let grid = ShapeGrid::uniform_ranges(5, &snake.default_range())?;
@@ -45,7 +45,8 @@
 //! assert_eq!(field.connection.len(), 25 * 3 * 2); // point-major, then row, then column
 //!
 //! let coords = OptimalCoordinates::new(&snake, 15, &snake.default_range())?;
-//! let best = optimize_gait(&coords, "efficiency", "x", None, &OptimizeSettings::default())?;
+//! let settings = OptimizeSettings::default();
+//! let best = optimize_gait(&coords, Objective::Efficiency, Direction::X, None, &settings)?;
 //! assert!(best.efficiency.x.abs() > 0.0 && best.cost > 0.0);
 //! # Ok::<(), geoswim_core::Error>(())
 //! ```
@@ -64,6 +65,7 @@
 //! * [`reconstruction`] — ġ = g ξ̂ integrated on SE(2);
 //! * [`gait`] — circles, ellipses, Fourier series α(t);
 //! * [`simulate`] — displacement, BVI = ∫ξ dt and cost = ∫√(α̇ᵀMα̇) dt of a gait;
+//! * [`report`] — the typed results of simulate and optimize, whose serialisation is the CLI's JSON;
 //! * [`optimize`] — optimal gaits: maximise efficiency D/C or displacement over Fourier coefficients (soap-bubble gradient, trust-region QP with clarabel);
 //! * [`grid`] — fields over shape grids with rayon;
 //! * [`stretch`] — the metric-stretched shape space: a plane embedding Φ(α) with ∂Φᵀ∂Φ ≈ M(α) (stress majorisation over the grid graph);
@@ -87,6 +89,7 @@ pub mod optimize_body;
 pub mod parameters;
 pub mod quadrature;
 pub mod reconstruction;
+pub mod report;
 pub mod se2;
 pub mod simulate;
 pub mod spline;
@@ -113,14 +116,19 @@ pub use optimize::{
 pub use optimize_body::{BodyGaitOptimizer, BodyOptimalGait, optimize_gait_body};
 pub use parameters::{Parameter, ParameterDerivative};
 pub use quadrature::QuadratureSettings;
+pub use report::{
+    BodyOptimizationReport, BodySimulationReport, CONVENTION, Components, CoordsSummary,
+    GaitValues, OptimizationReport, SimulationReport,
+};
 pub use simulate::{
     ConnectionSource, GaitReport, ShapeField, Simulation, SimulationSettings, analyze_gait,
-    simulate_with,
+    analyze_gait_with, simulate_with,
 };
 pub use stretch::{
     StretchEmbedding, StretchQuality, StretchSettings, stretch_embedding, stretch_system,
 };
 pub use sweep::{
-    BMax, SweepConfig, SweepOptimum, SweepRow, SweepTable, SweepWindow, rms_length, run_sweep,
+    BMax, SweepConfig, SweepElongation, SweepOptimum, SweepRow, SweepTable, SweepTwin, SweepWindow,
+    rms_length, run_sweep,
 };
 pub use system::{CurvatureSpec, GridSpec, PRESETS, System, SystemOverrides, SystemSpec};

@@ -170,6 +170,7 @@ use clarabel::algebra::CscMatrix;
 use clarabel::solver::{DefaultSettings, DefaultSolver, IPSolver, SolverStatus, SupportedConeT};
 use nalgebra::{DMatrix, DVector, Vector3};
 use rayon::prelude::*;
+use serde::{Deserialize, Deserializer, Serialize, Serializer};
 
 use crate::error::{Error, Result};
 use crate::gait::Gait;
@@ -202,6 +203,21 @@ impl Objective {
 impl fmt::Display for Objective {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         f.write_str(self.name())
+    }
+}
+
+impl Serialize for Objective {
+    /// As its [`Objective::name`].
+    fn serialize<S: Serializer>(&self, serializer: S) -> std::result::Result<S::Ok, S::Error> {
+        serializer.serialize_str(self.name())
+    }
+}
+
+impl TryFrom<&str> for Objective {
+    type Error = Error;
+    /// [`str::parse`].
+    fn try_from(s: &str) -> Result<Self> {
+        s.parse()
     }
 }
 
@@ -260,6 +276,30 @@ impl fmt::Display for Direction {
     }
 }
 
+impl Serialize for Direction {
+    /// As its [`Direction::name`] (`x`, `y`, `theta`).
+    fn serialize<S: Serializer>(&self, serializer: S) -> std::result::Result<S::Ok, S::Error> {
+        serializer.serialize_str(self.name())
+    }
+}
+
+/// A name accepted by [`str::parse`] (`x`, `y`, `theta` or `θ`); other names are errors
+/// naming the field `direction` and the known names.
+impl<'de> Deserialize<'de> for Direction {
+    fn deserialize<D: Deserializer<'de>>(deserializer: D) -> std::result::Result<Self, D::Error> {
+        let name = String::deserialize(deserializer)?;
+        name.parse().map_err(serde::de::Error::custom)
+    }
+}
+
+impl TryFrom<&str> for Direction {
+    type Error = Error;
+    /// [`str::parse`].
+    fn try_from(s: &str) -> Result<Self> {
+        s.parse()
+    }
+}
+
 impl FromStr for Direction {
     type Err = Error;
     /// `x`, `y`, `theta` (or `θ`); anything else is
@@ -300,6 +340,13 @@ impl OptimizationStatus {
             OptimizationStatus::Stalled => "stalled",
             OptimizationStatus::IterationLimit => "iteration-limit",
         }
+    }
+}
+
+impl Serialize for OptimizationStatus {
+    /// As its [`OptimizationStatus::name`].
+    fn serialize<S: Serializer>(&self, serializer: S) -> std::result::Result<S::Ok, S::Error> {
+        serializer.serialize_str(self.name())
     }
 }
 
@@ -1788,19 +1835,26 @@ fn bfgs_update(b: &mut DMatrix<f64>, s: &DVector<f64>, y: &DVector<f64>, first: 
     *b = sym;
 }
 
-/// Optimises a gait: builds a [`GaitOptimizer`] for `coords` and runs it from
-/// `seed` (default circle when `None`). `objective` is `efficiency` or
-/// `displacement`, `direction` is `x`, `y` or `theta`; other names are
-/// [`Error::InvalidParameter`] for the fields `objective` and `direction`.
-pub fn optimize_gait(
+/// Optimises a gait: builds a [`GaitOptimizer`] for `coords` and runs it from `seed` (default
+/// circle when `None`). `objective` and `direction` are the enums ([`Objective`],
+/// [`Direction`]); a caller at an edge that still holds their text (`"efficiency"`, `"x"`)
+/// may pass it, parsed once here: other names are [`Error::InvalidParameter`] for the fields
+/// `objective` and `direction`.
+pub fn optimize_gait<O, D>(
     coords: &OptimalCoordinates,
-    objective: &str,
-    direction: &str,
+    objective: O,
+    direction: D,
     seed: Option<&Gait>,
     settings: &OptimizeSettings,
-) -> Result<OptimalGait> {
-    let objective: Objective = objective.parse()?;
-    let direction: Direction = direction.parse()?;
+) -> Result<OptimalGait>
+where
+    O: TryInto<Objective>,
+    Error: From<O::Error>,
+    D: TryInto<Direction>,
+    Error: From<D::Error>,
+{
+    let objective: Objective = objective.try_into()?;
+    let direction: Direction = direction.try_into()?;
     GaitOptimizer::new(coords, objective, direction, settings)?.run(seed)
 }
 

@@ -77,6 +77,18 @@ pub struct Simulation {
     pub trajectory: Vec<[f64; 4]>,
 }
 
+impl Simulation {
+    /// `displacement / cost` per component (x, y, θ): the displacement of this simulation's
+    /// frame per unit metric cost; zero for a gait of zero cost.
+    pub fn efficiency(&self) -> Vector3<f64> {
+        if self.cost > 0.0 {
+            self.displacement / self.cost
+        } else {
+            Vector3::zeros()
+        }
+    }
+}
+
 /// A connection and metric provider: the system's body coordinates, or any
 /// other coordinates (optimal coordinates supply their own).
 pub trait ConnectionSource: Sync {
@@ -376,7 +388,20 @@ pub fn analyze_gait(
     gait: &Gait,
     settings: &SimulationSettings,
 ) -> Result<GaitReport> {
-    let body = system.simulate(gait, settings)?;
+    analyze_gait_with(system, coords, gait, settings)
+}
+
+/// [`analyze_gait`] on any field (the physical [`System`] or a data-defined one): the gait in
+/// the field's body coordinates and in its optimal coordinates `coords`, the cBVI
+/// ∬ DA_opt dα, and efficiency = displacement_optimal / cost (cost of the field's metric;
+/// zero for a gait of zero cost).
+pub fn analyze_gait_with(
+    field: &dyn ShapeField,
+    coords: &crate::optimal::OptimalCoordinates,
+    gait: &Gait,
+    settings: &SimulationSettings,
+) -> Result<GaitReport> {
+    let body = simulate_with(field, gait, settings)?;
     let optimal = simulate_with(coords, gait, settings)?;
     let cbvi = coords.corrected_bvi(gait)?;
     let efficiency = if body.cost > 0.0 {

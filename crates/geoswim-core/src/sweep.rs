@@ -42,13 +42,82 @@ use crate::elongation::Elongation;
 use crate::error::{Error, Result};
 use crate::gait::Gait;
 use crate::optimal::OptimalCoordinates;
-use crate::optimize::{Direction, OptimizationStatus, OptimizeSettings, optimize_gait};
+use crate::optimize::{Direction, Objective, OptimizationStatus, OptimizeSettings, optimize_gait};
+use crate::report::Convention;
 use crate::system::{System, SystemSpec};
 
 /// Curvature models the sweep knows (preset names).
 pub const SWEEP_SYSTEMS: [&str; 2] = ["piecewise", "serpenoid"];
-/// Elongation kinds the sweep knows.
+/// Elongation kinds the sweep knows (the names of [`SweepElongation`]).
 pub const SWEEP_ELONGATIONS: [&str; 2] = ["quadratic", "absolute"];
+
+/// An elongation kind of the sweep: λ = 1 + bκ² or λ = 1 + b|κ|. Its text form
+/// (`quadratic`, `absolute`) is parsed once, from the sweep file or Python, and written back
+/// by its serialisation.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub enum SweepElongation {
+    /// λ = 1 + bκ² (thesis eq. 3.5).
+    Quadratic,
+    /// λ = 1 + b|κ| (thesis eq. 3.6).
+    Absolute,
+}
+
+impl SweepElongation {
+    /// `quadratic` or `absolute`.
+    pub fn name(&self) -> &'static str {
+        match self {
+            Self::Quadratic => "quadratic",
+            Self::Absolute => "absolute",
+        }
+    }
+
+    /// The elongation law of this kind at coefficient b.
+    pub fn law(&self, b: f64) -> Elongation {
+        match self {
+            Self::Quadratic => Elongation::Quadratic { b },
+            Self::Absolute => Elongation::Absolute { b },
+        }
+    }
+}
+
+impl fmt::Display for SweepElongation {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(self.name())
+    }
+}
+
+/// `quadratic` or `absolute`; other names are [`Error::InvalidParameter`] for the field
+/// `elongations`, naming the known ones.
+impl FromStr for SweepElongation {
+    type Err = Error;
+
+    fn from_str(s: &str) -> Result<Self> {
+        match s {
+            "quadratic" => Ok(Self::Quadratic),
+            "absolute" => Ok(Self::Absolute),
+            _ => Err(Error::invalid(
+                "elongations",
+                format!(
+                    "unknown name '{s}' (known: {})",
+                    SWEEP_ELONGATIONS.join(", ")
+                ),
+            )),
+        }
+    }
+}
+
+impl Serialize for SweepElongation {
+    fn serialize<S: Serializer>(&self, serializer: S) -> std::result::Result<S::Ok, S::Error> {
+        serializer.serialize_str(self.name())
+    }
+}
+
+impl<'de> Deserialize<'de> for SweepElongation {
+    fn deserialize<D: Deserializer<'de>>(deserializer: D) -> std::result::Result<Self, D::Error> {
+        let name = String::deserialize(deserializer)?;
+        name.parse().map_err(serde::de::Error::custom)
+    }
+}
 
 /// Phases at which the extensible system's optimal gait is sampled for L_rms.
 const LENGTH_SAMPLES: usize = 200;
@@ -59,8 +128,8 @@ fn default_version() -> u32 {
 fn default_systems() -> Vec<String> {
     SWEEP_SYSTEMS.iter().map(|s| s.to_string()).collect()
 }
-fn default_elongations() -> Vec<String> {
-    SWEEP_ELONGATIONS.iter().map(|s| s.to_string()).collect()
+fn default_elongations() -> Vec<SweepElongation> {
+    vec![SweepElongation::Quadratic, SweepElongation::Absolute]
 }
 fn default_steps() -> usize {
     20
@@ -68,8 +137,8 @@ fn default_steps() -> usize {
 fn default_coords_nodes() -> usize {
     31
 }
-fn default_direction() -> String {
-    "x".to_string()
+fn default_direction() -> Direction {
+    Direction::X
 }
 fn default_order() -> usize {
     4
@@ -163,18 +232,20 @@ impl SweepWindow {
     ///   ±⌈(6/0.318)b + 12⌉ (0.318 the thesis's b_max, also when `b_max` is
     ///   changed), serpenoid ±20;
     /// - `Fixed`: (lo, hi).
-    pub fn range(&self, system: &str, kind: &str, b: f64) -> Result<(f64, f64)> {
+    pub fn range(&self, system: &str, kind: SweepElongation, b: f64) -> Result<(f64, f64)> {
         match *self {
             Self::Preset => {
                 let preset = System::preset(system)?;
                 Ok(preset.default_range()[0])
             }
             Self::Thesis => match (system, kind) {
-                ("piecewise", "quadratic") => Ok(symmetric((30.0 * b + 12.0).ceil())),
-                ("piecewise", "absolute") => {
+                ("piecewise", SweepElongation::Quadratic) => {
+                    Ok(symmetric((30.0 * b + 12.0).ceil()))
+                }
+                ("piecewise", SweepElongation::Absolute) => {
                     Ok(symmetric((6.0 / THESIS_B_ABSOLUTE * b + 12.0).ceil()))
                 }
-                ("serpenoid", "quadratic" | "absolute") => Ok(symmetric(20.0)),
+                ("serpenoid", _) => Ok(symmetric(20.0)),
                 _ => Err(Error::invalid(
                     "window",
                     format!(
@@ -294,7 +365,7 @@ pub struct SweepConfig {
     pub systems: Vec<String>,
     /// Elongation kinds: `quadratic`, `absolute` (default both).
     #[serde(default = "default_elongations")]
-    pub elongations: Vec<String>,
+    pub elongations: Vec<SweepElongation>,
     /// Largest b per kind.
     #[serde(default)]
     pub b_max: BMax,
@@ -306,7 +377,7 @@ pub struct SweepConfig {
     pub coords_nodes: usize,
     /// Direction of the efficiency that is maximised: `x`, `y` or `theta` (default `x`).
     #[serde(default = "default_direction")]
-    pub direction: String,
+    pub direction: Direction,
     /// Fourier harmonics per shape variable of the gaits (default 4).
     #[serde(default = "default_order")]
     pub order: usize,
@@ -336,12 +407,16 @@ impl Default for SweepConfig {
     }
 }
 
-fn check_names(field: &str, names: &[String], known: &[&str]) -> Result<()> {
+fn check_names<T: PartialEq + fmt::Display>(
+    field: &str,
+    names: &[T],
+    known: &[&str],
+) -> Result<()> {
     if names.is_empty() {
         return Err(Error::invalid(field, "must name at least one entry"));
     }
     for (i, n) in names.iter().enumerate() {
-        if !known.contains(&n.as_str()) {
+        if !known.contains(&n.to_string().as_str()) {
             return Err(Error::invalid(
                 field,
                 format!("unknown name '{n}' (known: {})", known.join(", ")),
@@ -392,7 +467,6 @@ impl SweepConfig {
                 format!("need at least 3 nodes per axis, got {}", self.coords_nodes),
             ));
         }
-        self.direction.parse::<Direction>()?;
         if let Some(r) = self.drag_ratio {
             Error::check_positive("drag_ratio", r)?;
         }
@@ -410,27 +484,17 @@ impl SweepConfig {
     }
 
     /// The b values of an elongation kind: `steps` evenly spaced values from 0
-    /// to its `b_max` inclusive (just 0 when `steps` is 1). Unknown kinds are
-    /// an error naming the field `elongations`.
-    pub fn b_values(&self, kind: &str) -> Result<Vec<f64>> {
+    /// to its `b_max` inclusive (just 0 when `steps` is 1).
+    pub fn b_values(&self, kind: SweepElongation) -> Vec<f64> {
         let b_max = match kind {
-            "quadratic" => self.b_max.quadratic,
-            "absolute" => self.b_max.absolute,
-            _ => {
-                return Err(Error::invalid(
-                    "elongations",
-                    format!(
-                        "unknown name '{kind}' (known: {})",
-                        SWEEP_ELONGATIONS.join(", ")
-                    ),
-                ));
-            }
+            SweepElongation::Quadratic => self.b_max.quadratic,
+            SweepElongation::Absolute => self.b_max.absolute,
         };
         if self.steps <= 1 {
-            return Ok(vec![0.0]);
+            return vec![0.0];
         }
         let n = self.steps - 1;
-        Ok((0..=n).map(|i| b_max * i as f64 / n as f64).collect())
+        (0..=n).map(|i| b_max * i as f64 / n as f64).collect()
     }
 
     /// The inextensible preset `name` with the sweep's `drag_ratio` (if set):
@@ -449,8 +513,9 @@ impl SweepConfig {
     }
 }
 
-/// The optimum of one system at one b.
-#[derive(Debug, Clone)]
+/// The optimum of one system at one b (its serialisation is the JSON object of an optimum in
+/// `sweep.json`).
+#[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct SweepOptimum {
     /// Displacement along the direction in optimal coordinates (exact simulation).
     pub displacement: f64,
@@ -466,13 +531,23 @@ pub struct SweepOptimum {
     pub gait: Gait,
 }
 
-/// One row of a sweep: an extensible system at one b and its RMS-length twin.
-#[derive(Debug, Clone)]
+/// The RMS-length inextensible twin of a row (`"twin"` in `sweep.json`).
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct SweepTwin {
+    /// L_rms = √(⟨L(α(t))²⟩) over the extensible optimum's period: the twin's body length.
+    pub length_rms: f64,
+    /// The optimum of the inextensible twin of length `length_rms`.
+    pub optimum: SweepOptimum,
+}
+
+/// One row of a sweep: an extensible system at one b and its RMS-length twin (its
+/// serialisation is a row of `sweep.json`).
+#[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct SweepRow {
     /// Curvature model (preset name).
     pub system: String,
-    /// Elongation kind: `quadratic` or `absolute`.
-    pub elongation: String,
+    /// Elongation kind.
+    pub elongation: SweepElongation,
     /// Coefficient b of the elongation law.
     pub b: f64,
     /// Shape window (lo, hi) of both optimisations of the row (and of its
@@ -480,12 +555,11 @@ pub struct SweepRow {
     pub window: (f64, f64),
     /// The extensible system's optimum.
     pub extensible: SweepOptimum,
-    /// L_rms = √(⟨L(α(t))²⟩) over the extensible optimum's period: the twin's body length.
-    pub twin_length: f64,
-    /// The optimum of the inextensible twin of length `twin_length`.
-    pub twin: SweepOptimum,
+    /// The RMS-length twin: its length and optimum.
+    pub twin: SweepTwin,
     /// Drag ratio r of both systems of the row ([`SweepConfig::drag_ratio`],
-    /// else the preset's).
+    /// else the preset's; in `sweep.json` only through `config`).
+    #[serde(skip)]
     pub drag_ratio: f64,
 }
 
@@ -500,30 +574,27 @@ impl SweepRow {
     /// The extensible system of this row: the `system` preset with the row's
     /// drag ratio and elongation kind at coefficient `b`.
     pub fn extensible_system(&self) -> Result<System> {
-        check_names(
-            "elongations",
-            std::slice::from_ref(&self.elongation),
-            &SWEEP_ELONGATIONS,
-        )?;
-        extensible_system(&self.base_spec()?, &self.elongation, self.b)
+        extensible_system(&self.base_spec()?, self.elongation, self.b)
     }
 
     /// The RMS-length twin of this row: the inextensible `system` preset with
-    /// the row's drag ratio and body length `twin_length`.
+    /// the row's drag ratio and body length `twin.length_rms`.
     pub fn twin_system(&self) -> Result<System> {
         let mut spec = self.base_spec()?;
-        spec.length = self.twin_length;
+        spec.length = self.twin.length_rms;
         System::new(spec)
     }
 }
 
 /// The result of [`run_sweep`]: the configuration and its rows, ordered by
 /// system, then elongation kind (both in the configuration's order), then b
-/// increasing.
-#[derive(Debug, Clone)]
+/// increasing. Its serialisation is `sweep.json` (`geoswim sweep --json`).
+#[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct SweepTable {
     /// The configuration that was run.
     pub config: SweepConfig,
+    /// ξ = −A(α) α̇ ([`crate::report::CONVENTION`]).
+    pub convention: Convention,
     /// The rows.
     pub rows: Vec<SweepRow>,
 }
@@ -553,7 +624,13 @@ fn optimise(
 ) -> Result<SweepOptimum> {
     let ranges = vec![window; system.n_shapes()];
     let coords = OptimalCoordinates::new(system, config.coords_nodes, &ranges)?;
-    let result = optimize_gait(&coords, "efficiency", &config.direction, seed, settings)?;
+    let result = optimize_gait(
+        &coords,
+        Objective::Efficiency,
+        config.direction,
+        seed,
+        settings,
+    )?;
     let d = result.direction.index();
     Ok(SweepOptimum {
         displacement: result.displacement_optimal[d],
@@ -565,7 +642,7 @@ fn optimise(
     })
 }
 
-fn context(name: &str, kind: &str, b: f64, what: &str, e: Error) -> Error {
+fn context(name: &str, kind: SweepElongation, b: f64, what: &str, e: Error) -> Error {
     Error::invalid(
         format!("sweep (system '{name}', elongation {kind}, b = {b})"),
         format!("{what}: {e}"),
@@ -573,12 +650,9 @@ fn context(name: &str, kind: &str, b: f64, what: &str, e: Error) -> Error {
 }
 
 /// The system of curvature model `base` with elongation `kind` at coefficient b.
-fn extensible_system(base: &SystemSpec, kind: &str, b: f64) -> Result<System> {
+fn extensible_system(base: &SystemSpec, kind: SweepElongation, b: f64) -> Result<System> {
     let mut spec = base.clone();
-    spec.elongation = match kind {
-        "quadratic" => Elongation::Quadratic { b },
-        _ => Elongation::Absolute { b },
-    };
+    spec.elongation = kind.law(b);
     System::new(spec)
 }
 
@@ -593,13 +667,16 @@ fn twin_of(
     seed: Option<&Gait>,
     config: &SweepConfig,
     settings: &OptimizeSettings,
-) -> Result<(f64, SweepOptimum)> {
+) -> Result<SweepTwin> {
     let twin_length = rms_length(&ext.0, &ext.1.gait)?;
     let mut twin_spec = base.clone();
     twin_spec.length = twin_length;
     let twin_system = System::new(twin_spec)?;
-    let twin = optimise(&twin_system, ext.2, config, seed, settings)?;
-    Ok((twin_length, twin))
+    let optimum = optimise(&twin_system, ext.2, config, seed, settings)?;
+    Ok(SweepTwin {
+        length_rms: twin_length,
+        optimum,
+    })
 }
 
 /// One (system, kind) chain. The extensible optimum at bₖ₊₁ needs only the
@@ -609,12 +686,12 @@ fn twin_of(
 fn run_chain(
     config: &SweepConfig,
     name: &str,
-    kind: &str,
+    kind: SweepElongation,
     progress: Option<&(dyn Fn() + Sync)>,
 ) -> Result<Vec<SweepRow>> {
     let settings = config.settings();
     let base = config.base_spec(name)?;
-    let bs = config.b_values(kind)?;
+    let bs = config.b_values(kind);
     let tick = || {
         if let Some(p) = progress {
             p();
@@ -640,14 +717,13 @@ fn run_chain(
         Ok::<_, Error>(r)
     };
     let mut rows: Vec<SweepRow> = Vec::with_capacity(bs.len());
-    let mut push = |k: usize, ext: Extensible, (twin_length, twin): (f64, SweepOptimum)| {
+    let mut push = |k: usize, ext: Extensible, twin: SweepTwin| {
         rows.push(SweepRow {
             system: name.to_string(),
-            elongation: kind.to_string(),
+            elongation: kind,
             b: bs[k],
             window: ext.2,
             extensible: ext.1,
-            twin_length,
             twin,
             drag_ratio: base.drag_ratio,
         });
@@ -664,7 +740,7 @@ fn run_chain(
         } else {
             (None, twin_at(k, &current, twin_seed.as_ref())?)
         };
-        twin_seed = Some(twin.1.gait.clone());
+        twin_seed = Some(twin.optimum.gait.clone());
         push(k, current, twin);
         match next {
             Some(n) => current = n,
@@ -684,19 +760,14 @@ fn run_chain(
 /// recorded in the row's status.
 pub fn run_sweep(config: &SweepConfig, progress: Option<&(dyn Fn() + Sync)>) -> Result<SweepTable> {
     config.validate()?;
-    let chains: Vec<(&str, &str)> = config
+    let chains: Vec<(&str, SweepElongation)> = config
         .systems
         .iter()
-        .flat_map(|s| {
-            config
-                .elongations
-                .iter()
-                .map(move |k| (s.as_str(), k.as_str()))
-        })
+        .flat_map(|s| config.elongations.iter().map(move |k| (s.as_str(), *k)))
         .collect();
     let results: Vec<Result<Vec<SweepRow>>> = chains
         .par_iter()
-        .map(|(name, kind)| run_chain(config, name, kind, progress))
+        .map(|(name, kind)| run_chain(config, name, *kind, progress))
         .collect();
     let mut rows = Vec::with_capacity(config.steps * chains.len());
     for r in results {
@@ -704,6 +775,7 @@ pub fn run_sweep(config: &SweepConfig, progress: Option<&(dyn Fn() + Sync)>) -> 
     }
     Ok(SweepTable {
         config: config.clone(),
+        convention: Convention,
         rows,
     })
 }

@@ -1,24 +1,37 @@
 //! `optimize`: the gait of maximum efficiency or displacement ([`geoswim_core::optimize_gait`]).
 
-use geoswim_core::{CostBudget, HessianModel, OptimizeSettings, SimulationSettings, optimize_gait};
-use numpy::IntoPyArray;
-use numpy::ndarray::Array1;
+use geoswim_core::{
+    BodyOptimizationReport, CostBudget, Direction, HessianModel, Objective, OptimizationReport,
+    OptimizeSettings, SimulationSettings, optimize_gait,
+};
 use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
+use crate::errors::core_err;
 use crate::gait::PyGait;
 use crate::optimal::PyOptimalCoordinates;
-use crate::simulate::{trajectory, v3};
+use crate::simulate::{json_text, trajectory};
 use crate::system::interruptible;
 
+/// The objective and direction of a call, parsed once from their text.
+fn target(objective: &str, direction: &str) -> PyResult<(Objective, Direction)> {
+    Ok((
+        objective.parse().map_err(core_err)?,
+        direction.parse().map_err(core_err)?,
+    ))
+}
+
 /// Optimises a gait in the coordinates `coords`; every setting left `None`
-/// keeps the core's default (those of `geoswim optimize`). Returns a dict
-/// (see `geoswim.OptimalGaitResult`).
+/// keeps the core's default (those of `geoswim optimize`). Returns a dict: `report` (JSON
+/// text of [`OptimizationReport`]: the CLI's `optimize --json` object, with `support` when
+/// given), `gait` (the optimal gait), `sense` and `trajectory_optimal` (see
+/// `geoswim.OptimalGaitResult`).
 #[pyfunction]
 #[pyo3(signature = (coords, objective, direction, *, seed=None, order=None, max_iterations=None,
     gradient_tolerance=None, initial_radius=None, min_radius=None, panels=None,
-    amplitude_fraction=None, hessian=None, cost_budget=None, unconstrained=false, simulation_tolerance=None))]
+    amplitude_fraction=None, hessian=None, cost_budget=None, unconstrained=false, simulation_tolerance=None,
+    support=None))]
 pub fn optimize<'py>(
     py: Python<'py>,
     coords: PyRef<'py, PyOptimalCoordinates>,
@@ -36,7 +49,9 @@ pub fn optimize<'py>(
     cost_budget: Option<f64>,
     unconstrained: bool,
     simulation_tolerance: Option<f64>,
+    support: Option<String>,
 ) -> PyResult<Bound<'py, PyDict>> {
+    let (objective, direction) = target(&objective, &direction)?;
     let mut s = OptimizeSettings::default();
     if let Some(v) = order {
         s.order = v;
@@ -88,30 +103,18 @@ pub fn optimize<'py>(
     }
     let coords = coords.shared();
     let seed = seed.map(|g| g.inner().clone());
-    let r = interruptible(py, move || {
-        optimize_gait(&coords, &objective, &direction, seed.as_ref(), &s)
+    let (r, report) = interruptible(py, move || {
+        let r = optimize_gait(&coords, objective, direction, seed.as_ref(), &s)?;
+        let mut report = OptimizationReport::new(coords.field().field_name(), &coords, &r);
+        if let Some(support) = support {
+            report = report.with_support(support);
+        }
+        Ok((r, report))
     })?;
     let out = PyDict::new(py);
+    out.set_item("report", json_text(&report)?)?;
     out.set_item("gait", PyGait::new(r.gait.clone())?)?;
-    out.set_item("objective", r.objective.name())?;
-    out.set_item("direction", r.direction.name())?;
     out.set_item("sense", r.sense)?;
-    out.set_item("cost_budget", r.cost_budget)?;
-    out.set_item("unconstrained", r.unconstrained)?;
-    out.set_item("status", r.status.name())?;
-    out.set_item("iterations", r.iterations)?;
-    out.set_item("evaluations", r.evaluations)?;
-    out.set_item("gradient_norm", r.gradient_norm)?;
-    out.set_item(
-        "history",
-        Array1::from_vec(r.history.clone()).into_pyarray(py),
-    )?;
-    out.set_item("surrogate_objective", r.surrogate.objective)?;
-    out.set_item("surrogate_cbvi", v3(py, &r.surrogate.displacement))?;
-    out.set_item("surrogate_cost", r.surrogate.cost)?;
-    out.set_item("displacement_optimal", v3(py, &r.displacement_optimal))?;
-    out.set_item("cost", r.cost)?;
-    out.set_item("efficiency", v3(py, &r.efficiency))?;
     out.set_item(
         "trajectory_optimal",
         trajectory(py, &r.simulation.trajectory),
@@ -122,8 +125,9 @@ pub fn optimize<'py>(
 /// Optimises a gait of `system` (any number m ≥ 2 of shape variables) in its base frame
 /// ([`geoswim_core::optimize_gait_body`]: the exact net displacement of one period, per unit
 /// cost for `efficiency`) inside the box `range` (one (lo, hi) pair per shape variable, default
-/// the system's window). Settings left `None` keep the core's defaults. Returns a dict (see
-/// `geoswim.BodyOptimalGaitResult`).
+/// the system's window). Settings left `None` keep the core's defaults. Returns a dict:
+/// `report` (JSON text of [`BodyOptimizationReport`], the CLI's m ≠ 2 `optimize --json`
+/// object), `gait`, `sense` and `trajectory` (see `geoswim.BodyOptimalGaitResult`).
 #[pyfunction]
 #[pyo3(signature = (system, objective, direction, *, seed=None, range=None, order=None,
     max_iterations=None, gradient_tolerance=None, initial_radius=None, panels=None,
@@ -144,6 +148,7 @@ pub fn optimize_body<'py>(
     cost_budget: Option<f64>,
     simulation_tolerance: Option<f64>,
 ) -> PyResult<Bound<'py, PyDict>> {
+    let (objective, direction) = target(&objective, &direction)?;
     let mut s = OptimizeSettings::default();
     if let Some(v) = order {
         s.order = v;
@@ -172,35 +177,25 @@ pub fn optimize_body<'py>(
             ..s.simulation
         };
     }
-    let objective: geoswim_core::Objective = objective.parse().map_err(crate::errors::core_err)?;
-    let direction: geoswim_core::Direction = direction.parse().map_err(crate::errors::core_err)?;
     let system = system.inner().clone();
     let ranges = range.unwrap_or_else(|| system.default_range());
     let seed = seed.map(|g| g.inner().clone());
-    let r = interruptible(py, move || {
-        geoswim_core::optimize_gait_body(&system, &ranges, objective, direction, &s, seed.as_ref())
+    let (r, report) = interruptible(py, move || {
+        let r = geoswim_core::optimize_gait_body(
+            &system,
+            &ranges,
+            objective,
+            direction,
+            &s,
+            seed.as_ref(),
+        )?;
+        let report = BodyOptimizationReport::new(system.name(), system.n_shapes(), &ranges, &r);
+        Ok((r, report))
     })?;
     let out = PyDict::new(py);
+    out.set_item("report", json_text(&report)?)?;
     out.set_item("gait", PyGait::new(r.gait.clone())?)?;
-    out.set_item("objective", r.objective.name())?;
-    out.set_item("direction", r.direction.name())?;
     out.set_item("sense", r.sense)?;
-    out.set_item("cost_budget", r.cost_budget)?;
-    out.set_item("status", r.status.name())?;
-    out.set_item("iterations", r.iterations)?;
-    out.set_item("evaluations", r.evaluations)?;
-    out.set_item("gradient_norm", r.gradient_norm)?;
-    out.set_item("relative_gradient", r.relative_gradient)?;
-    out.set_item("bound_active", r.bound_active)?;
-    out.set_item(
-        "history",
-        Array1::from_vec(r.history.clone()).into_pyarray(py),
-    )?;
-    out.set_item("steps", r.steps)?;
-    out.set_item("objective_fixed_steps", r.objective_fixed_steps)?;
-    out.set_item("displacement", v3(py, &r.displacement))?;
-    out.set_item("cost", r.cost)?;
-    out.set_item("efficiency", v3(py, &r.efficiency))?;
     out.set_item("trajectory", trajectory(py, &r.simulation.trajectory))?;
     Ok(out)
 }

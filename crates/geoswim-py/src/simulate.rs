@@ -3,13 +3,17 @@
 //! ξ = −A(α) α̇, ġ = g ξ̂ from g(0) = e; BVI = ∫ ξ dt; cost = ∫ √(α̇ᵀ M α̇) dt;
 //! cBVI = ∬ DA_opt dα; efficiency = displacement_optimal / cost.
 
-use geoswim_core::{GaitReport, SimulationSettings, analyze_gait};
+use geoswim_core::{
+    BodySimulationReport, GaitReport, ShapeField, SimulationReport, SimulationSettings,
+    analyze_gait, analyze_gait_with,
+};
 use numpy::ndarray::{Array1, Array2};
 use numpy::{IntoPyArray, PyArray1, PyArray2};
 use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
+use crate::field::PyEmpiricalField;
 use crate::gait::PyGait;
 use crate::optimal::PyOptimalCoordinates;
 use crate::system::{PySystem, interruptible};
@@ -22,13 +26,47 @@ pub(crate) fn trajectory<'py>(py: Python<'py>, t: &[[f64; 4]]) -> Bound<'py, PyA
     Array2::from_shape_fn((t.len(), 4), |(k, c)| t[k][c]).into_pyarray(py)
 }
 
-/// Simulates `gait` on `system` (and in the optimal coordinates `coords` of
-/// the same system). Returns a dict of arrays (see `geoswim.SimulationResult`).
+/// The serialisation of a typed result as JSON text: the CLI's `--json` object (keys sorted,
+/// floats in their shortest round-trip form, so `json.loads` gives back the same numbers).
+pub(crate) fn json_text<T: serde::Serialize>(value: &T) -> PyResult<String> {
+    serde_json::to_value(value)
+        .and_then(|v| serde_json::to_string(&v))
+        .map_err(crate::errors::internal_err)
+}
+
+fn settings_of(
+    periods: usize,
+    tolerance: f64,
+    min_steps: usize,
+    max_steps: usize,
+    trajectory_samples: usize,
+) -> PyResult<SimulationSettings> {
+    if !(tolerance.is_finite() && tolerance > 0.0) {
+        return Err(PyValueError::new_err(format!(
+            "tolerance must be finite and > 0, got {tolerance}"
+        )));
+    }
+    Ok(SimulationSettings {
+        tolerance,
+        min_steps,
+        max_steps,
+        periods,
+        trajectory_samples,
+    })
+}
+
+/// Simulates `gait` on `system` (a `System`, or an `EmpiricalField` with its optimal
+/// coordinates) in its optimal coordinates `coords` ([`geoswim_core::SimulationReport`]), or,
+/// without `coords`, in the system's base frame only ([`geoswim_core::BodySimulationReport`],
+/// any m). Returns a dict: `report` (JSON text: the CLI's `simulate --json` object, the source
+/// of every value of `geoswim.SimulationResult`), `trajectory` and `trajectory_optimal`
+/// ((n, 4) arrays of (t, x, y, θ); the latter `None` without `coords`).
 #[pyfunction]
 #[pyo3(signature = (system, gait, coords=None, *, periods, tolerance, min_steps, max_steps, trajectory_samples))]
+#[allow(clippy::too_many_arguments)]
 pub fn simulate<'py>(
     py: Python<'py>,
-    system: PyRef<'py, PySystem>,
+    system: &Bound<'py, PyAny>,
     gait: PyRef<'py, PyGait>,
     coords: Option<PyRef<'py, PyOptimalCoordinates>>,
     periods: usize,
@@ -37,45 +75,44 @@ pub fn simulate<'py>(
     max_steps: usize,
     trajectory_samples: usize,
 ) -> PyResult<Bound<'py, PyDict>> {
-    let Some(coords) = coords else {
-        // m ≠ 2 (or no coordinates wanted): the base frame only, optimal values None
-        if !(tolerance.is_finite() && tolerance > 0.0) {
-            return Err(PyValueError::new_err(format!(
-                "tolerance must be finite and > 0, got {tolerance}"
-            )));
-        }
-        let settings = SimulationSettings {
-            tolerance,
-            min_steps,
-            max_steps,
-            periods,
-            trajectory_samples,
+    let settings = settings_of(periods, tolerance, min_steps, max_steps, trajectory_samples)?;
+    let gait = gait.inner().clone();
+    let out = PyDict::new(py);
+    if let Ok(field) = system.extract::<PyRef<'py, PyEmpiricalField>>() {
+        let Some(coords) = coords else {
+            return Err(PyValueError::new_err(
+                "a data-defined system is simulated in its optimal coordinates: pass coords",
+            ));
         };
+        let (field, coords) = (field.shared(), coords.shared());
+        let support = field.describe_support();
+        let name = field.field_name();
+        let (r, report) = interruptible(py, move || {
+            let r = analyze_gait_with(field.as_ref(), &coords, &gait, &settings)?;
+            let report =
+                SimulationReport::new(name, &gait, &r, &coords, periods).with_support(support);
+            Ok((r, report))
+        })?;
+        out.set_item("report", json_text(&report)?)?;
+        out.set_item("trajectory", trajectory(py, &r.body.trajectory))?;
+        out.set_item("trajectory_optimal", trajectory(py, &r.optimal.trajectory))?;
+        return Ok(out);
+    }
+    let system: PyRef<'py, PySystem> = system.extract().map_err(|_| {
+        pyo3::exceptions::PyTypeError::new_err("system must be a native System or EmpiricalField")
+    })?;
+    let Some(coords) = coords else {
+        // any m: the base frame only, optimal values None
         let m = system.inner().n_shapes();
         let system = system.inner().clone();
-        let gait = gait.inner().clone();
-        let r = interruptible(py, move || system.simulate(&gait, &settings))?;
-        let efficiency = if r.cost > 0.0 {
-            r.displacement / r.cost
-        } else {
-            nalgebra::Vector3::zeros()
-        };
-        let out = PyDict::new(py);
-        out.set_item("displacement", v3(py, &r.displacement))?;
-        out.set_item("displacement_optimal", py.None())?;
-        out.set_item("bvi", v3(py, &r.bvi))?;
-        out.set_item("bvi_optimal", py.None())?;
-        out.set_item("cbvi", py.None())?;
-        out.set_item("cost", r.cost)?;
-        out.set_item("cost_optimal", py.None())?;
-        out.set_item("efficiency", v3(py, &efficiency))?;
-        out.set_item("efficiency_frame", "body")?;
-        out.set_item("optimal_note", geoswim_core::optimal_coordinates_note(m))?;
-        out.set_item("trajectory", trajectory(py, &r.trajectory))?;
+        let (body, report) = interruptible(py, move || {
+            let body = system.simulate(&gait, &settings)?;
+            let report = BodySimulationReport::new(system.name(), m, &gait, &body, periods);
+            Ok((body, report))
+        })?;
+        out.set_item("report", json_text(&report)?)?;
+        out.set_item("trajectory", trajectory(py, &body.trajectory))?;
         out.set_item("trajectory_optimal", py.None())?;
-        out.set_item("steps_per_period", r.steps_per_period)?;
-        out.set_item("error_estimate", r.error_estimate)?;
-        out.set_item("converged", r.converged)?;
         return Ok(out);
     };
     let coords = coords.shared();
@@ -86,25 +123,19 @@ pub fn simulate<'py>(
             system.inner().name()
         )));
     }
-    if !(tolerance.is_finite() && tolerance > 0.0) {
-        return Err(PyValueError::new_err(format!(
-            "tolerance must be finite and > 0, got {tolerance}"
-        )));
-    }
-    let settings = SimulationSettings {
-        tolerance,
-        min_steps,
-        max_steps,
-        periods,
-        trajectory_samples,
-    };
     let system = system.inner().clone();
-    let gait = gait.inner().clone();
-    let r = interruptible(py, move || analyze_gait(&system, &coords, &gait, &settings))?;
-    report_dict(py, &r)
+    let (r, report) = interruptible(py, move || {
+        let r = analyze_gait(&system, &coords, &gait, &settings)?;
+        let report = SimulationReport::new(system.name(), &gait, &r, &coords, periods);
+        Ok((r, report))
+    })?;
+    out.set_item("report", json_text(&report)?)?;
+    out.set_item("trajectory", trajectory(py, &r.body.trajectory))?;
+    out.set_item("trajectory_optimal", trajectory(py, &r.optimal.trajectory))?;
+    Ok(out)
 }
 
-/// The dict of [`simulate`] for a report.
+/// The arrays and values of a report as a dict of numpy arrays (`simulate_field`'s result).
 pub(crate) fn report_dict<'py>(py: Python<'py>, r: &GaitReport) -> PyResult<Bound<'py, PyDict>> {
     let out = PyDict::new(py);
     out.set_item("displacement", v3(py, &r.body.displacement))?;

@@ -7,12 +7,14 @@
 //! (`"preset"` when absent, `"thesis"` or `[lo, hi]`) and the optional
 //! `drag_ratio` (the presets' when absent).
 
-use geoswim_core::{BMax, SweepConfig, SweepOptimum, SweepWindow, rms_length, run_sweep};
+use geoswim_core::{BMax, SweepConfig, SweepElongation, SweepWindow, rms_length, run_sweep};
 use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
-use pyo3::types::{PyDict, PyList};
+use pyo3::types::PyDict;
 
+use crate::errors::core_err;
 use crate::gait::PyGait;
+use crate::simulate::json_text;
 use crate::system::{PySystem, detached, interruptible};
 
 fn item<'py, T: FromPyObjectOwned<'py>>(d: &Bound<'py, PyDict>, key: &str) -> PyResult<T> {
@@ -25,20 +27,27 @@ fn item<'py, T: FromPyObjectOwned<'py>>(d: &Bound<'py, PyDict>, key: &str) -> Py
     })
 }
 
-/// The core configuration of a dict in the sweep-file layout (not validated).
+/// The core configuration of a dict in the sweep-file layout (not validated; the names of
+/// `elongations` and `direction` are parsed here, ConfigError naming the field).
 pub fn config_from(d: &Bound<'_, PyDict>) -> PyResult<SweepConfig> {
     let b_max: Bound<'_, PyDict> = item(d, "b_max")?;
+    let elongations: Vec<String> = item(d, "elongations")?;
+    let direction: String = item(d, "direction")?;
     Ok(SweepConfig {
         version: item(d, "version")?,
         systems: item(d, "systems")?,
-        elongations: item(d, "elongations")?,
+        elongations: elongations
+            .iter()
+            .map(|k| k.parse::<SweepElongation>())
+            .collect::<geoswim_core::Result<_>>()
+            .map_err(core_err)?,
         b_max: BMax {
             quadratic: item(&b_max, "quadratic")?,
             absolute: item(&b_max, "absolute")?,
         },
         steps: item(d, "steps")?,
         coords_nodes: item(d, "coords_nodes")?,
-        direction: item(d, "direction")?,
+        direction: direction.parse().map_err(core_err)?,
         order: item(d, "order")?,
         window: window_from(d)?,
         drag_ratio: match d.get_item("drag_ratio")? {
@@ -82,11 +91,14 @@ fn config_dict<'py>(py: Python<'py>, c: &SweepConfig) -> PyResult<Bound<'py, PyD
     b_max.set_item("absolute", c.b_max.absolute)?;
     d.set_item("version", c.version)?;
     d.set_item("systems", c.systems.clone())?;
-    d.set_item("elongations", c.elongations.clone())?;
+    d.set_item(
+        "elongations",
+        c.elongations.iter().map(|k| k.name()).collect::<Vec<_>>(),
+    )?;
     d.set_item("b_max", b_max)?;
     d.set_item("steps", c.steps)?;
     d.set_item("coords_nodes", c.coords_nodes)?;
-    d.set_item("direction", c.direction.clone())?;
+    d.set_item("direction", c.direction.name())?;
     d.set_item("order", c.order)?;
     match c.window {
         SweepWindow::Preset => d.set_item("window", "preset")?,
@@ -112,55 +124,35 @@ pub fn sweep_config_from_toml(py: Python<'_>, text: String) -> PyResult<Bound<'_
     config_dict(py, &c)
 }
 
-/// Checks a configuration dict (ConfigError naming the field).
+/// Checks a configuration dict (ConfigError naming the field); returns it as the core
+/// writes it (the names of its enums normalised, e.g. direction `θ` as `theta`).
 #[pyfunction]
-pub fn sweep_config_validate(py: Python<'_>, config: Bound<'_, PyDict>) -> PyResult<()> {
+pub fn sweep_config_validate<'py>(
+    py: Python<'py>,
+    config: Bound<'py, PyDict>,
+) -> PyResult<Bound<'py, PyDict>> {
     let c = config_from(&config)?;
-    detached(py, || c.validate())
+    let c = detached(py, || c.validate().map(|()| c))?;
+    config_dict(py, &c)
 }
 
 /// The b values of an elongation kind: `steps` values from 0 to b_max inclusive.
 #[pyfunction]
-pub fn sweep_b_values(
-    py: Python<'_>,
-    config: Bound<'_, PyDict>,
-    kind: String,
-) -> PyResult<Vec<f64>> {
+pub fn sweep_b_values(config: Bound<'_, PyDict>, kind: String) -> PyResult<Vec<f64>> {
     let c = config_from(&config)?;
-    detached(py, || c.b_values(&kind))
+    let kind: SweepElongation = kind.parse().map_err(core_err)?;
+    Ok(c.b_values(kind))
 }
 
-fn optimum_dict<'py>(py: Python<'py>, o: &SweepOptimum) -> PyResult<Bound<'py, PyDict>> {
-    let d = PyDict::new(py);
-    d.set_item("displacement", o.displacement)?;
-    d.set_item("cost", o.cost)?;
-    d.set_item("efficiency", o.efficiency)?;
-    d.set_item("status", o.status.name())?;
-    d.set_item("iterations", o.iterations)?;
-    d.set_item("gait", PyGait::new(o.gait.clone())?)?;
-    Ok(d)
-}
-
-/// Runs the sweep of a configuration dict; returns its rows as dicts
-/// (`system`, `window`, `elongation`, `b`, `extensible`, `twin_length`, `twin`).
-/// Honours Ctrl-C (the abandoned sweep finishes in the background).
+/// Runs the sweep of a configuration dict; returns its table as JSON text: the serialisation
+/// of [`geoswim_core::SweepTable`], `sweep.json` of the CLI (`config`, `convention`, `rows`,
+/// each row with `twin` = {`length_rms`, `optimum`}). Honours Ctrl-C (the abandoned sweep
+/// finishes in the background).
 #[pyfunction]
-pub fn sweep<'py>(py: Python<'py>, config: Bound<'py, PyDict>) -> PyResult<Bound<'py, PyList>> {
+pub fn sweep(py: Python<'_>, config: Bound<'_, PyDict>) -> PyResult<String> {
     let c = config_from(&config)?;
     let table = interruptible(py, move || run_sweep(&c, None))?;
-    let rows = PyList::empty(py);
-    for r in &table.rows {
-        let d = PyDict::new(py);
-        d.set_item("system", r.system.clone())?;
-        d.set_item("window", vec![r.window.0, r.window.1])?;
-        d.set_item("elongation", r.elongation.clone())?;
-        d.set_item("b", r.b)?;
-        d.set_item("extensible", optimum_dict(py, &r.extensible)?)?;
-        d.set_item("twin_length", r.twin_length)?;
-        d.set_item("twin", optimum_dict(py, &r.twin)?)?;
-        rows.append(d)?;
-    }
-    Ok(rows)
+    json_text(&table)
 }
 
 /// L_rms = √(⟨L(α(t))²⟩) over 200 phases of the gait.

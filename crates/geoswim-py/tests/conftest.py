@@ -123,3 +123,35 @@ def pytest_sessionfinish(session: pytest.Session, exitstatus: int) -> None:
     """Under ``CI=true`` any skipped test fails the run (exit status 1)."""
     if in_ci() and _skipped(session.config) and session.exitstatus == 0:
         session.exitstatus = 1
+
+
+# ------------------------------------------------------------------ JSON comparison
+
+
+def assert_same_json(ours: Any, theirs: Any, *, rel: float = 0.0, abs_tol: float = 0.0, where: str = "$") -> None:
+    """``ours`` and ``theirs`` (parsed JSON) have the same keys at every level, the same
+    strings, booleans, nulls and list lengths, and numbers equal to ``rel`` / ``abs_tol``
+    (both 0: exactly). The failure names the path of the first difference."""
+    if isinstance(theirs, dict):
+        assert isinstance(ours, dict), f"{where}: {type(ours).__name__}, not an object"
+        assert set(ours) == set(theirs), (
+            f"{where}: keys only in Python {sorted(set(ours) - set(theirs))}, "
+            f"only in the CLI {sorted(set(theirs) - set(ours))}"
+        )
+        for k in theirs:
+            assert_same_json(ours[k], theirs[k], rel=rel, abs_tol=abs_tol, where=f"{where}.{k}")
+    elif isinstance(theirs, list):
+        assert isinstance(ours, (list, tuple)), f"{where}: {type(ours).__name__}, not a list"
+        assert len(ours) == len(theirs), f"{where}: {len(ours)} items, the CLI {len(theirs)}"
+        for i, (a, b) in enumerate(zip(ours, theirs)):
+            assert_same_json(a, b, rel=rel, abs_tol=abs_tol, where=f"{where}[{i}]")
+    elif isinstance(theirs, bool) or theirs is None or isinstance(theirs, str):
+        assert ours == theirs and type(ours) is type(theirs), f"{where}: {ours!r} != {theirs!r}"
+    elif isinstance(theirs, (int, float)):
+        assert isinstance(ours, (int, float)) and not isinstance(ours, bool), f"{where}: {ours!r}"
+        if rel == 0.0 and abs_tol == 0.0:
+            assert ours == theirs, f"{where}: {ours!r} != {theirs!r}"
+        else:
+            assert ours == pytest.approx(theirs, rel=rel, abs=abs_tol), f"{where}: {ours!r} vs {theirs!r}"
+    else:
+        raise AssertionError(f"{where}: unexpected JSON value {theirs!r}")

@@ -12,6 +12,7 @@ import numpy as np
 import pytest
 
 import geoswim
+from conftest import assert_same_json
 
 
 @pytest.fixture(scope="module")
@@ -96,6 +97,10 @@ def test_grid_coords_simulate_and_optimize_run_on_the_data(
                       f"--center={center[0]!r},{center[1]!r}", "--coords-nodes", "21", "--json")
     assert np.allclose(r.displacement, cli["displacement"], rtol=0, atol=1e-12)
     assert r.cost == pytest.approx(cli["cost"], rel=1e-12)
+    # every key, "support" included (Python reads the archive with numpy, the CLI with its own
+    # reader: the same numbers to rounding)
+    assert r.support == es.support == cli["support"]
+    assert_same_json(r.to_dict(), cli, rel=1e-10, abs_tol=1e-12)
     # against the true model: the same displacement within a few percent
     t = geoswim.simulate(geoswim.System.preset("piecewise"), gait, coords_range=rect, coords_nodes=21)
     assert np.linalg.norm(r.displacement[:2] - t.displacement[:2]) < 0.05 * np.linalg.norm(t.displacement[:2])

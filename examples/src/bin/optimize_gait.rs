@@ -5,7 +5,8 @@
 //! efficiency, then compares the optimiser's figure with an independent simulation.
 
 use geoswim_core::{
-    OptimalCoordinates, OptimizeSettings, SimulationSettings, System, analyze_gait, optimize_gait,
+    Direction, Objective, OptimalCoordinates, OptimizeSettings, SimulationSettings, System,
+    analyze_gait, optimize_gait,
 };
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {
@@ -16,7 +17,13 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     // Minimum-perturbation coordinates on a 21 × 21 finite-element grid over the preset's window.
     let coords = OptimalCoordinates::new(&system, 21, &system.default_range())?;
     let settings = OptimizeSettings::default();
-    let best = optimize_gait(&coords, "efficiency", "x", None, &settings)?;
+    let best = optimize_gait(
+        &coords,
+        Objective::Efficiency,
+        Direction::X,
+        None,
+        &settings,
+    )?;
     println!(
         "{name}: {} after {} steps",
         best.status.name(),

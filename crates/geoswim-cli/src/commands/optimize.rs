@@ -5,8 +5,8 @@ use std::path::{Path, PathBuf};
 use anyhow::{Context, Result, bail};
 use clap::Args;
 use geoswim_core::{
-    CostBudget, Gait, Objective, OptimalCoordinates, OptimalGait, OptimizeSettings, System,
-    optimize_gait,
+    BodyOptimizationReport, CostBudget, Direction, Gait, Objective, OptimalCoordinates,
+    OptimalGait, OptimizationReport, OptimizeSettings, System, optimize_gait,
 };
 use rayon::prelude::*;
 use serde_json::{Value, json};
@@ -79,19 +79,34 @@ pub struct OptimizeCommand {
     metric: Option<String>,
 }
 
+/// `--objective` and `--direction`, parsed once by the core's enums (an unknown name is an
+/// error naming the flag's field and the known names, exit code 1).
+#[derive(Debug, Clone, Copy)]
+struct Target {
+    objective: Objective,
+    direction: Direction,
+}
+
 impl OptimizeCommand {
+    fn target(&self) -> Result<Target> {
+        Ok(Target {
+            objective: self.objective.parse()?,
+            direction: self.direction.parse()?,
+        })
+    }
+
     /// Runs the command.
     pub fn run(&self) -> Result<()> {
+        let target = self.target()?;
         if !crate::empirical_system::is_empirical(&self.system.system) && self.metric.is_none() {
             let system = self.system.system()?;
             if system.n_shapes() != 2 {
-                return self.run_body_frame(&system);
+                return self.run_body_frame(&system, target);
             }
         }
         let (model, coords) = self.model_and_coords()?;
         let seed = self.seed_gait()?;
-        let objective: Objective = self.objective.parse()?;
-        let cost_budget = self.cost_budget_of(objective)?;
+        let cost_budget = self.cost_budget_of(target.objective)?;
         let compare = self
             .compare
             .iter()
@@ -125,7 +140,7 @@ impl OptimizeCommand {
             cost_budget,
             ..Default::default()
         };
-        self.run_optimal(model, coords, seed, settings, compare)
+        self.run_optimal(model, coords, seed, settings, compare, target)
     }
 
     fn seed_gait(&self) -> Result<Option<Gait>> {
@@ -168,9 +183,9 @@ impl OptimizeCommand {
 
     /// A system with m ≠ 2 shape variables: the base-frame optimiser
     /// ([`geoswim_core::optimize_body`]) over the box `--coords-range` (default the system's
-    /// window); JSON [`optimize_body_json`]; `--out` writes optimize.json, gait.toml and the
+    /// window); JSON [`BodyOptimizationReport`]; `--out` writes optimize.json, gait.toml and the
     /// gait's projections on the coordinate planes.
-    fn run_body_frame(&self, system: &System) -> Result<()> {
+    fn run_body_frame(&self, system: &System, target: Target) -> Result<()> {
         if !self.compare.is_empty() {
             bail!(
                 "--compare draws gaits over the optimal-coordinate CCF, which needs 2 shape \
@@ -180,9 +195,7 @@ impl OptimizeCommand {
             );
         }
         let seed = self.seed_gait()?;
-        let objective: Objective = self.objective.parse()?;
-        let direction: geoswim_core::Direction = self.direction.parse()?;
-        let cost_budget = self.cost_budget_of(objective)?;
+        let cost_budget = self.cost_budget_of(target.objective)?;
         let settings = OptimizeSettings {
             order: self.order,
             max_iterations: self.max_iterations,
@@ -193,19 +206,27 @@ impl OptimizeCommand {
         let name = system.name();
         let bar = crate::progress::bar(
             1,
-            &format!("optimising {} gait of {name} (base frame)", self.direction),
+            &format!(
+                "optimising {} gait of {name} (base frame)",
+                target.direction
+            ),
         );
         let result = geoswim_core::optimize_gait_body(
             system,
             &ranges,
-            objective,
-            direction,
+            target.objective,
+            target.direction,
             &settings,
             seed.as_ref(),
         )
         .with_context(|| format!("optimising a gait of '{name}'"))?;
         bar.finish_and_clear();
-        let value = optimize_body_json(system, &ranges, &result);
+        let value = serde_json::to_value(BodyOptimizationReport::new(
+            name.clone(),
+            system.n_shapes(),
+            &ranges,
+            &result,
+        ))?;
         if self.json {
             crate::print_json(&value)?;
         } else {
@@ -237,23 +258,28 @@ impl OptimizeCommand {
         seed: Option<Gait>,
         settings: OptimizeSettings,
         compare: Vec<(String, Gait)>,
+        target: Target,
     ) -> Result<()> {
         let name = model.name();
-        let bar = crate::progress::bar(1, &format!("optimising {} gait of {name}", self.direction));
+        let bar = crate::progress::bar(
+            1,
+            &format!("optimising {} gait of {name}", target.direction),
+        );
         let result = optimize_gait(
             &coords,
-            &self.objective,
-            &self.direction,
+            target.objective,
+            target.direction,
             seed.as_ref(),
             &settings,
         )
         .with_context(|| format!("optimising a gait of '{name}'"))?;
         bar.finish_and_clear();
         let e = result.efficiency;
-        let mut value = optimize_json_named(&name, &coords, &result);
+        let mut report = OptimizationReport::new(name.clone(), &coords, &result);
         if let Model::Empirical(field) = &model {
-            value["support"] = serde_json::json!(field.describe_support());
+            report = report.with_support(field.describe_support());
         }
+        let value = serde_json::to_value(&report)?;
         if self.json {
             crate::print_json(&value)?;
         } else {
@@ -377,82 +403,10 @@ pub fn plot_ccf_named(
     Ok(())
 }
 
-/// The JSON of docs/interfaces.md §4 for an optimised gait.
+/// The JSON of docs/interfaces.md §4 for an optimised gait: the serialisation of its
+/// [`OptimizationReport`].
 pub fn optimize_json(system: &System, coords: &OptimalCoordinates, result: &OptimalGait) -> Value {
-    optimize_json_named(&system.name(), coords, result)
-}
-
-/// [`optimize_json`] for any field, by name.
-pub fn optimize_json_named(name: &str, coords: &OptimalCoordinates, result: &OptimalGait) -> Value {
-    let d = result.displacement_optimal;
-    let e = result.efficiency;
-    json!({
-        "system": name,
-        "objective": result.objective.name(),
-        "direction": result.direction.name(),
-        "cost_budget": result.cost_budget,
-        "unconstrained": result.unconstrained,
-        "convention": "xi = -A alpha_dot",
-        "gait": result.gait,
-        "displacement_optimal": [d.x, d.y, d.z],
-        "cost": result.cost,
-        "efficiency": {"x": e.x, "y": e.y, "theta": e.z},
-        "convergence": {
-            "status": result.status.name(),
-            "iterations": result.iterations,
-            "evaluations": result.evaluations,
-            "gradient_norm": result.gradient_norm,
-            "objective_history": result.history,
-        },
-        "surrogate": {
-            "cbvi": [result.surrogate.displacement.x, result.surrogate.displacement.y, result.surrogate.displacement.z],
-            "cost": result.surrogate.cost,
-            "objective": result.surrogate.objective,
-        },
-        "coords": {"nodes": coords.nodes(), "domain": coords.domain()},
-    })
-}
-
-/// The JSON of `geoswim optimize` for m ≠ 2 shape variables (docs/interfaces.md §9): the keys
-/// of §4 where they apply, every value in the system's base frame (`"frame": "body"`);
-/// `displacement_optimal`, `surrogate` and `coords` are `null` and `optimal_note` says why.
-pub fn optimize_body_json(
-    system: &System,
-    ranges: &[(f64, f64)],
-    result: &geoswim_core::BodyOptimalGait,
-) -> Value {
-    let d = result.displacement;
-    let e = result.efficiency;
-    json!({
-        "system": system.name(),
-        "objective": result.objective.name(),
-        "direction": result.direction.name(),
-        "cost_budget": result.cost_budget,
-        "unconstrained": false,
-        "convention": "xi = -A alpha_dot",
-        "frame": "body",
-        "shape_variables": system.n_shapes(),
-        "gait": result.gait,
-        "displacement": [d.x, d.y, d.z],
-        "displacement_optimal": null,
-        "cost": result.cost,
-        "efficiency": {"x": e.x, "y": e.y, "theta": e.z},
-        "convergence": {
-            "status": result.status.name(),
-            "iterations": result.iterations,
-            "evaluations": result.evaluations,
-            "gradient_norm": result.gradient_norm,
-            "relative_gradient": result.relative_gradient,
-            "bound_active": result.bound_active,
-            "objective_history": result.history,
-        },
-        "fixed_steps": {"steps": result.steps, "objective": result.objective_fixed_steps},
-        "surrogate": null,
-        "optimal": null,
-        "optimal_note": geoswim_core::optimal_coordinates_note(system.n_shapes()),
-        "domain": ranges,
-        "coords": null,
-    })
+    json!(OptimizationReport::new(system.name(), coords, result))
 }
 
 /// Writes `optimize.json` (`value`) and `gait.toml` (a gait file of `gait`) into `dir`.

@@ -4,7 +4,10 @@ use std::path::PathBuf;
 
 use anyhow::{Context, Result, bail};
 use clap::Args;
-use geoswim_core::{GaitReport, SimulationSettings, System, analyze_gait};
+use geoswim_core::{
+    BodySimulationReport, GaitReport, GaitValues, SimulationReport, SimulationSettings, System,
+    analyze_gait,
+};
 use serde_json::{Value, json};
 
 use rayon::prelude::*;
@@ -53,29 +56,10 @@ pub struct SimulateCommand {
     metric: Option<String>,
 }
 
-fn v3(v: &nalgebra::Vector3<f64>) -> Value {
-    json!([v.x, v.y, v.z])
-}
-
-/// The JSON object of docs/interfaces.md §3 for a report.
+/// The JSON object of docs/interfaces.md §3 for a report, without `coords` and `periods`: the
+/// serialisation of [`GaitValues`] (a whole simulation is a [`SimulationReport`]).
 pub fn report_json(system_name: &str, gait: &geoswim_core::Gait, r: &GaitReport) -> Value {
-    json!({
-        "system": system_name,
-        "gait": gait,
-        "convention": "xi = -A alpha_dot",
-        "displacement": v3(&r.body.displacement),
-        "displacement_optimal": v3(&r.optimal.displacement),
-        "bvi": v3(&r.body.bvi),
-        "bvi_optimal": v3(&r.optimal.bvi),
-        "cbvi": v3(&r.cbvi),
-        "cost": r.body.cost,
-        "efficiency": {"x": r.efficiency.x, "y": r.efficiency.y, "theta": r.efficiency.z},
-        "integration": {
-            "steps_per_period": r.body.steps_per_period,
-            "error_estimate": r.body.error_estimate.max(r.optimal.error_estimate),
-            "converged": r.body.converged && r.optimal.converged,
-        },
-    })
+    json!(GaitValues::new(system_name, gait, r))
 }
 
 impl SimulateCommand {
@@ -100,9 +84,13 @@ impl SimulateCommand {
         let coords = self.coords.build(&system)?;
         let report = analyze_gait(&system, &coords, &gait, &settings)
             .with_context(|| format!("simulating the gait on '{}'", system.name()))?;
-        let mut value = report_json(&system.name(), &gait, &report);
-        value["coords"] = json!({"nodes": coords.nodes(), "domain": coords.domain(), "reference": coords.reference()});
-        value["periods"] = json!(self.periods);
+        let value = serde_json::to_value(SimulationReport::new(
+            system.name(),
+            &gait,
+            &report,
+            &coords,
+            self.periods,
+        ))?;
         if self.json {
             crate::print_json(&value)?;
         } else {
@@ -125,47 +113,8 @@ impl SimulateCommand {
     }
 }
 
-/// The JSON object of docs/interfaces.md §3 for a shape space of m ≠ 2 dimensions: every value
-/// in the system's base frame; the keys of the optimal coordinates are `null` and
-/// `"optimal_note"` says why; `efficiency` is `displacement / cost` (`"efficiency_frame":
-/// "body"`).
-pub fn body_report_json(
-    system: &System,
-    gait: &geoswim_core::Gait,
-    body: &geoswim_core::Simulation,
-) -> Value {
-    let m = system.n_shapes();
-    let e = if body.cost > 0.0 {
-        body.displacement / body.cost
-    } else {
-        nalgebra::Vector3::zeros()
-    };
-    json!({
-        "system": system.name(),
-        "gait": gait,
-        "convention": "xi = -A alpha_dot",
-        "shape_variables": m,
-        "displacement": v3(&body.displacement),
-        "displacement_optimal": null,
-        "bvi": v3(&body.bvi),
-        "bvi_optimal": null,
-        "cbvi": null,
-        "cost": body.cost,
-        "efficiency": {"x": e.x, "y": e.y, "theta": e.z},
-        "efficiency_frame": "body",
-        "optimal": null,
-        "optimal_note": geoswim_core::optimal_coordinates_note(m),
-        "integration": {
-            "steps_per_period": body.steps_per_period,
-            "error_estimate": body.error_estimate,
-            "converged": body.converged,
-        },
-        "coords": null,
-    })
-}
-
 impl SimulateCommand {
-    /// A system with m ≠ 2 shape variables: the body frame only ([`body_report_json`]);
+    /// A system with m ≠ 2 shape variables: the body frame only ([`BodySimulationReport`]);
     /// `--out` writes simulation.json, trajectory.csv (`t, x, y, theta, xi_x, xi_y,
     /// xi_theta, alpha1 … alpham`), system.toml, the x–y trajectory and the gait's projection
     /// on every coordinate plane (`gait_alpha<i><j>.png/svg`).
@@ -185,8 +134,9 @@ impl SimulateCommand {
         let body = system
             .simulate(gait, settings)
             .with_context(|| format!("simulating the gait on '{}'", system.name()))?;
-        let mut value = body_report_json(system, gait, &body);
-        value["periods"] = json!(self.periods);
+        let report =
+            BodySimulationReport::new(system.name(), system.n_shapes(), gait, &body, self.periods);
+        let value = serde_json::to_value(&report)?;
         if self.json {
             crate::print_json(&value)?;
         } else {
@@ -199,7 +149,7 @@ impl SimulateCommand {
                 d.y,
                 d.z,
                 body.cost,
-                value["efficiency"]["x"].as_f64().unwrap_or(f64::NAN)
+                report.efficiency.x
             );
         }
         if let Some(dir) = &self.out {
@@ -330,25 +280,12 @@ impl SimulateCommand {
             ..Default::default()
         };
         let name = model.name();
-        let what = || format!("simulating the gait on '{name}' ({})", self.system.system);
-        let body = geoswim_core::simulate_with(field, &gait, &settings).with_context(what)?;
-        let optimal = geoswim_core::simulate_with(&coords, &gait, &settings).with_context(what)?;
-        let cbvi = coords.corrected_bvi(&gait).with_context(what)?;
-        let efficiency = if body.cost > 0.0 {
-            optimal.displacement / body.cost
-        } else {
-            nalgebra::Vector3::zeros()
-        };
-        let report = GaitReport {
-            body,
-            optimal,
-            cbvi,
-            efficiency,
-        };
-        let mut value = report_json(&name, &gait, &report);
-        value["coords"] = json!({"nodes": coords.nodes(), "domain": coords.domain(), "reference": coords.reference()});
-        value["periods"] = json!(self.periods);
-        value["support"] = json!(field.describe_support());
+        let report = geoswim_core::analyze_gait_with(field, &coords, &gait, &settings)
+            .with_context(|| format!("simulating the gait on '{name}' ({})", self.system.system))?;
+        let value = serde_json::to_value(
+            SimulationReport::new(name.clone(), &gait, &report, &coords, self.periods)
+                .with_support(field.describe_support()),
+        )?;
         if self.json {
             crate::print_json(&value)?;
         } else {

@@ -5,11 +5,10 @@ use std::path::PathBuf;
 use anyhow::{Context, Result};
 use clap::Args;
 use geoswim_core::{
-    Direction, OptimalCoordinates, SweepConfig, SweepOptimum, SweepRow, SweepTable, SweepWindow,
-    run_sweep,
+    OptimalCoordinates, SweepConfig, SweepElongation, SweepOptimum, SweepRow, SweepTable,
+    SweepWindow, run_sweep,
 };
 use rayon::prelude::*;
-use serde_json::json;
 
 use crate::atomic::write_atomic;
 use crate::plot::{self, Curve, HeatmapField, StyledLinePlot, StyledSeries};
@@ -52,42 +51,6 @@ pub struct SweepCommand {
     json: bool,
 }
 
-fn optimum_json(o: &SweepOptimum) -> serde_json::Value {
-    json!({
-        "displacement": o.displacement,
-        "cost": o.cost,
-        "efficiency": o.efficiency,
-        "status": o.status.name(),
-        "iterations": o.iterations,
-        "gait": o.gait,
-    })
-}
-
-fn table_json(table: &SweepTable) -> serde_json::Value {
-    let rows: Vec<serde_json::Value> = table
-        .rows
-        .iter()
-        .map(|r| {
-            json!({
-                "system": r.system,
-                "elongation": r.elongation,
-                "b": r.b,
-                "window": [r.window.0, r.window.1],
-                "extensible": optimum_json(&r.extensible),
-                "twin": {
-                    "length_rms": r.twin_length,
-                    "optimum": optimum_json(&r.twin),
-                },
-            })
-        })
-        .collect();
-    json!({
-        "config": table.config,
-        "convention": "xi = -A alpha_dot",
-        "rows": rows,
-    })
-}
-
 fn table_csv(table: &SweepTable) -> Result<Vec<u8>> {
     let mut csv = csv::Writer::from_writer(Vec::new());
     csv.write_record([
@@ -107,16 +70,16 @@ fn table_csv(table: &SweepTable) -> Result<Vec<u8>> {
         "window_hi",
     ])?;
     for r in &table.rows {
-        let (e, t) = (&r.extensible, &r.twin);
+        let (e, t) = (&r.extensible, &r.twin.optimum);
         csv.write_record([
             r.system.clone(),
-            r.elongation.clone(),
+            r.elongation.to_string(),
             format!("{:.17e}", r.b),
             format!("{:.17e}", e.displacement),
             format!("{:.17e}", e.cost),
             format!("{:.17e}", e.efficiency),
             e.status.name().to_string(),
-            format!("{:.17e}", r.twin_length),
+            format!("{:.17e}", r.twin.length_rms),
             format!("{:.17e}", t.displacement),
             format!("{:.17e}", t.cost),
             format!("{:.17e}", t.efficiency),
@@ -134,7 +97,7 @@ const CCF_MAP_NODES: usize = 41;
 const GAIT_SAMPLES: usize = 240;
 
 /// The rows of one (system, kind) chain, b increasing.
-fn chain<'a>(table: &'a SweepTable, system: &str, kind: &str) -> Vec<&'a SweepRow> {
+fn chain<'a>(table: &'a SweepTable, system: &str, kind: SweepElongation) -> Vec<&'a SweepRow> {
     table
         .rows
         .iter()
@@ -160,7 +123,7 @@ fn ext(r: &SweepRow) -> &SweepOptimum {
 }
 
 fn twin(r: &SweepRow) -> &SweepOptimum {
-    &r.twin
+    &r.twin.optimum
 }
 
 /// A CCF map: file stem, grid axes and values (`i * ny + j` at `(x[i], y[j])`).
@@ -169,15 +132,15 @@ type CcfMap = (String, Vec<f64>, Vec<f64>, Vec<f64>);
 /// Fig. 3.10: DA_opt (the optimised direction's component) of the extensible
 /// system at a few b, with its max-efficiency gait drawn over it.
 fn ccf_figures(table: &SweepTable, dir: &std::path::Path) -> Result<Vec<String>> {
-    let d = table.config.direction.parse::<Direction>()?;
+    let d = table.config.direction;
     let component = d.index();
     let dir_name = d.name();
     let mut jobs = Vec::new();
     for system in &table.config.systems {
-        for kind in &table.config.elongations {
+        for &kind in &table.config.elongations {
             let rows = chain(table, system, kind);
             for k in map_rows(rows.len()) {
-                jobs.push((system.clone(), kind.clone(), k, rows[k]));
+                jobs.push((system.clone(), kind, k, rows[k]));
             }
         }
     }
@@ -249,13 +212,13 @@ fn ccf_figures(table: &SweepTable, dir: &std::path::Path) -> Result<Vec<String>>
 /// efficiency against b (all systems; and per curvature model against b / b_max),
 /// the RMS-length twins dashed in the colour of their system.
 fn line_figures(table: &SweepTable, dir: &std::path::Path) -> Result<()> {
-    let dir_name = &table.config.direction;
+    let dir_name = table.config.direction.name();
     let mut efficiency = Vec::new();
     let mut displacement = Vec::new();
     let mut colour = 0;
     for system in &table.config.systems {
         let mut per_system = Vec::new();
-        for kind in &table.config.elongations {
+        for &kind in &table.config.elongations {
             let rows = chain(table, system, kind);
             let b_max = rows.last().map_or(1.0, |r| r.b).max(f64::MIN_POSITIVE);
             let label = format!("{system}, {kind} λ");
@@ -358,7 +321,7 @@ impl SweepCommand {
         let tick = || bar.inc(1);
         let table = run_sweep(&config, Some(&tick)).context("running the extensibility sweep")?;
         bar.finish_and_clear();
-        let value = table_json(&table);
+        let value = serde_json::to_value(&table)?;
         write_atomic(&self.out.join("sweep.csv"), &table_csv(&table)?)?;
         write_atomic(
             &self.out.join("sweep.json"),

@@ -1,8 +1,8 @@
 //! The extensibility sweep: ordering, the b = 0 limit, the RMS-length twin, config errors,
 //! the shape window (preset, thesis, fixed).
 use geoswim_core::{
-    Gait, OptimalCoordinates, OptimizeSettings, SweepConfig, SweepWindow, System, optimize_gait,
-    run_sweep,
+    Gait, OptimalCoordinates, OptimizeSettings, SweepConfig, SweepElongation, SweepWindow, System,
+    optimize_gait, run_sweep,
 };
 use std::sync::atomic::{AtomicUsize, Ordering};
 
@@ -35,12 +35,12 @@ fn small_sweep_rows_b0_limit_and_twin() {
     assert_eq!(bs, vec![0.0, 0.025, 0.05]);
     for r in &table.rows {
         assert_eq!(r.system, "piecewise");
-        assert_eq!(r.elongation, "quadratic");
-        for o in [&r.extensible, &r.twin] {
+        assert_eq!(r.elongation, SweepElongation::Quadratic);
+        for o in [&r.extensible, &r.twin.optimum] {
             assert!(o.efficiency.is_finite() && o.displacement.is_finite() && o.cost > 0.0);
             assert!(!o.status.name().is_empty());
         }
-        assert!(r.twin_length.is_finite() && r.twin_length >= 1.0 - 1e-12);
+        assert!(r.twin.length_rms.is_finite() && r.twin.length_rms >= 1.0 - 1e-12);
     }
     // b = 0 is the inextensible preset optimised from the default seed
     let system = System::preset("piecewise").expect("preset");
@@ -58,24 +58,24 @@ fn small_sweep_rows_b0_limit_and_twin() {
         direct.efficiency[0]
     );
     assert!(
-        (first.twin_length - 1.0).abs() < 1e-12,
+        (first.twin.length_rms - 1.0).abs() < 1e-12,
         "{}",
-        first.twin_length
+        first.twin.length_rms
     );
-    assert!((first.twin.efficiency - first.extensible.efficiency).abs() < 1e-6);
+    assert!((first.twin.optimum.efficiency - first.extensible.efficiency).abs() < 1e-6);
     // a stretching body is longer than 1 along its gait
-    assert!(table.rows[2].twin_length > 1.0);
+    assert!(table.rows[2].twin.length_rms > 1.0);
     // Closed form (docs/references.md): an inextensible body of length L has A_x,y ∝ L,
     // A_θ and the optimal gait unchanged and M ∝ L³, so its efficiency is the b = 0 one
     // times L^−½ — with the same sign.
     for r in &table.rows {
-        let expected = first.extensible.efficiency / r.twin_length.sqrt();
+        let expected = first.extensible.efficiency / r.twin.length_rms.sqrt();
         assert!(
-            (r.twin.efficiency - expected).abs() < 1e-4 * expected.abs(),
+            (r.twin.optimum.efficiency - expected).abs() < 1e-4 * expected.abs(),
             "b = {}: twin {} vs {expected} (L_rms {})",
             r.b,
-            r.twin.efficiency,
-            r.twin_length
+            r.twin.optimum.efficiency,
+            r.twin.length_rms
         );
         assert!(
             (r.extensible.efficiency - r.extensible.displacement / r.extensible.cost).abs() < 1e-15
@@ -87,7 +87,10 @@ fn small_sweep_rows_b0_limit_and_twin() {
         );
         // the row rebuilds the systems it optimised
         assert_eq!(r.drag_ratio, 2.0);
-        assert_eq!(r.twin_system().expect("twin").spec().length, r.twin_length);
+        assert_eq!(
+            r.twin_system().expect("twin").spec().length,
+            r.twin.length_rms
+        );
     }
 }
 
@@ -157,8 +160,8 @@ fn bad_configs_are_errors_naming_the_field() {
     assert!(e.to_string().contains("b_max.quadratic"), "{e}");
     let d = SweepConfig::default();
     assert!(d.validate().is_ok());
-    assert_eq!(d.b_values("absolute").expect("b").len(), 20);
-    assert_eq!(d.b_values("absolute").expect("b")[19], d.b_max.absolute);
+    assert_eq!(d.b_values(SweepElongation::Absolute).len(), 20);
+    assert_eq!(d.b_values(SweepElongation::Absolute)[19], d.b_max.absolute);
     assert!((d.b_max.absolute - 1.0 / std::f64::consts::PI).abs() < 1e-3);
 }
 
@@ -229,52 +232,60 @@ fn window_ranges_follow_the_presets_and_the_thesis_system_files() {
     // preset windows (system-toml.md: piecewise ±5, serpenoid ±12)
     let p = SweepWindow::Preset;
     assert_eq!(
-        p.range("piecewise", "quadratic", 0.07).expect("p"),
+        p.range("piecewise", SweepElongation::Quadratic, 0.07)
+            .expect("p"),
         (-5.0, 5.0)
     );
     assert_eq!(
-        p.range("serpenoid", "absolute", 0.2).expect("s"),
+        p.range("serpenoid", SweepElongation::Absolute, 0.2)
+            .expect("s"),
         (-12.0, 12.0)
     );
     // sysf_piecewise_const_stretch_b_0 / _b_101: ±12 and ±⌈30·0.101 + 12⌉ = ±16;
     // _abs_b_318: ±⌈6 + 12⌉ = ±18; sysf_serpenoid_extendable_*: ±20
     let t = SweepWindow::Thesis;
     assert_eq!(
-        t.range("piecewise", "quadratic", 0.0).expect("q0"),
+        t.range("piecewise", SweepElongation::Quadratic, 0.0)
+            .expect("q0"),
         (-12.0, 12.0)
     );
     assert_eq!(
-        t.range("piecewise", "quadratic", 0.101).expect("q"),
+        t.range("piecewise", SweepElongation::Quadratic, 0.101)
+            .expect("q"),
         (-16.0, 16.0)
     );
     assert_eq!(
-        t.range("piecewise", "quadratic", 0.05).expect("q"),
+        t.range("piecewise", SweepElongation::Quadratic, 0.05)
+            .expect("q"),
         (-14.0, 14.0)
     );
     assert_eq!(
         t.range(
             "piecewise",
-            "absolute",
+            SweepElongation::Absolute,
             geoswim_core::BMax::default().absolute
         )
         .expect("a"),
         (-18.0, 18.0)
     );
     assert_eq!(
-        t.range("piecewise", "absolute", 0.1).expect("a"),
+        t.range("piecewise", SweepElongation::Absolute, 0.1)
+            .expect("a"),
         (-14.0, 14.0)
     );
     assert_eq!(
-        t.range("serpenoid", "quadratic", 0.101).expect("s"),
+        t.range("serpenoid", SweepElongation::Quadratic, 0.101)
+            .expect("s"),
         (-20.0, 20.0)
     );
     let e = t
-        .range("purcell", "quadratic", 0.0)
+        .range("purcell", SweepElongation::Quadratic, 0.0)
         .expect_err("no thesis window");
     assert!(e.to_string().contains("window"), "{e}");
     let f = SweepWindow::Fixed { lo: -3.0, hi: 4.0 };
     assert_eq!(
-        f.range("serpenoid", "quadratic", 0.05).expect("f"),
+        f.range("serpenoid", SweepElongation::Quadratic, 0.05)
+            .expect("f"),
         (-3.0, 4.0)
     );
 }
@@ -313,7 +324,7 @@ fn thesis_window_keeps_the_optimum_inside_and_the_preset_window_does_not() {
     for r in &thesis.rows {
         let expected = (30.0 * r.b + 12.0).ceil();
         assert_eq!(r.window, (-expected, expected));
-        for o in [&r.extensible, &r.twin] {
+        for o in [&r.extensible, &r.twin.optimum] {
             let m = reach(&o.gait);
             assert!(
                 m < 0.9 * expected,

@@ -3,14 +3,14 @@
 from __future__ import annotations
 
 import operator
-from dataclasses import dataclass
-from typing import Any, Dict, Optional, Tuple, Union
+from dataclasses import dataclass, field
+from typing import Any, Dict, Mapping, Optional, Tuple, Union
 
 from . import _geoswim
 from ._empirical_system import EmpiricalSystem
 from ._gait import Gait
 from ._optimal import OptimalCoordinates, _coords_for
-from ._results import Efficiency, _floats, _pairs
+from ._results import Efficiency, _array, _report
 from ._system import FloatArray, RangeLike, System, _as_ranges
 
 __all__ = ["OBJECTIVES", "DIRECTIONS", "BodyOptimalGaitResult", "OptimalGaitResult", "optimize", "optimize_body"]
@@ -24,6 +24,10 @@ DIRECTIONS = ("x", "y", "theta")
 @dataclass(frozen=True, eq=False)
 class OptimalGaitResult:
     """What :func:`optimize` found (docs/interfaces.md §4).
+
+    Every value but ``gait``, ``sense``, ``trajectory_optimal`` and ``coords`` is read from the
+    native module's serialisation of geoswim-core's ``OptimizationReport``, the object
+    ``geoswim optimize --json`` prints, which :meth:`to_dict` returns.
 
     Attributes:
         system: the system's name.
@@ -46,6 +50,7 @@ class OptimalGaitResult:
         surrogate_cost, surrogate_objective: the surrogate's C and J.
         trajectory_optimal: (n, 4) (t, x, y, theta) of the final simulation.
         coords: the optimal coordinates used.
+        support: a data-defined system's support in words (:class:`EmpiricalSystem`), else None.
     """
 
     system: str
@@ -68,6 +73,37 @@ class OptimalGaitResult:
     surrogate_objective: float
     trajectory_optimal: FloatArray
     coords: OptimalCoordinates
+    support: Optional[str] = None
+    _json: str = field(default="", repr=False)
+
+    @classmethod
+    def _from_native(cls, r: Mapping[str, Any], coords: OptimalCoordinates) -> OptimalGaitResult:
+        d = _report(r["report"])
+        convergence, surrogate = d["convergence"], d["surrogate"]
+        return cls(
+            system=str(d["system"]),
+            objective=str(d["objective"]),
+            direction=str(d["direction"]),
+            gait=Gait._from_native(r["gait"]),
+            displacement_optimal=_array(d["displacement_optimal"]),
+            cost=float(d["cost"]),
+            efficiency=Efficiency._from_dict(d["efficiency"]),
+            status=str(convergence["status"]),
+            iterations=int(convergence["iterations"]),
+            evaluations=int(convergence["evaluations"]),
+            gradient_norm=float(convergence["gradient_norm"]),
+            history=_array(convergence["objective_history"]),
+            sense=float(r["sense"]),
+            cost_budget=None if d["cost_budget"] is None else float(d["cost_budget"]),
+            unconstrained=bool(d["unconstrained"]),
+            surrogate_cbvi=_array(surrogate["cbvi"]),
+            surrogate_cost=float(surrogate["cost"]),
+            surrogate_objective=float(surrogate["objective"]),
+            trajectory_optimal=r["trajectory_optimal"],
+            coords=coords,
+            support=None if d.get("support") is None else str(d["support"]),
+            _json=str(r["report"]),
+        )
 
     @property
     def converged(self) -> bool:
@@ -82,32 +118,10 @@ class OptimalGaitResult:
         return float(self.displacement_optimal[DIRECTIONS.index(self.direction)])
 
     def to_dict(self) -> Dict[str, Any]:
-        """The JSON object of ``geoswim optimize --json`` (same keys, same numbers)."""
-        return {
-            "system": self.system,
-            "objective": self.objective,
-            "direction": self.direction,
-            "cost_budget": self.cost_budget,
-            "unconstrained": self.unconstrained,
-            "convention": "xi = -A alpha_dot",
-            "gait": self.gait.to_dict(),
-            "displacement_optimal": _floats(self.displacement_optimal),
-            "cost": self.cost,
-            "efficiency": self.efficiency.to_dict(),
-            "convergence": {
-                "status": self.status,
-                "iterations": self.iterations,
-                "evaluations": self.evaluations,
-                "gradient_norm": self.gradient_norm,
-                "objective_history": _floats(self.history),
-            },
-            "surrogate": {
-                "cbvi": _floats(self.surrogate_cbvi),
-                "cost": self.surrogate_cost,
-                "objective": self.surrogate_objective,
-            },
-            "coords": {"nodes": self.coords.nodes, "domain": _pairs(self.coords.domain)},
-        }
+        """The JSON object of ``geoswim optimize --json`` (same keys, same numbers): the
+        serialisation of the core's ``OptimizationReport``, with ``"support"`` for a
+        data-defined system."""
+        return _report(self._json)
 
 
 @dataclass(frozen=True, eq=False)
@@ -116,6 +130,8 @@ class BodyOptimalGaitResult:
     the gait maximising the exact net displacement of one period in the system's base frame
     (``efficiency``: per unit metric cost; ``displacement``: at the seed's cost or
     ``cost_budget``), quasi-Newton steps on a fixed-step objective with difference gradients.
+    Every value but ``gait``, ``sense`` and ``trajectory`` is read from the serialisation of
+    geoswim-core's ``BodyOptimizationReport``, which :meth:`to_dict` returns.
 
     Attributes:
         system, objective, direction, gait, cost, efficiency, status, iterations,
@@ -154,6 +170,7 @@ class BodyOptimalGaitResult:
     shape_variables: int
     optimal_note: str
     frame: str = "body"
+    _json: str = field(default="", repr=False)
 
     @property
     def converged(self) -> bool:
@@ -168,37 +185,9 @@ class BodyOptimalGaitResult:
         return float(self.displacement[DIRECTIONS.index(self.direction)])
 
     def to_dict(self) -> Dict[str, Any]:
-        """The JSON object of ``geoswim optimize --json`` for m != 2 (same keys, same numbers)."""
-        return {
-            "system": self.system,
-            "objective": self.objective,
-            "direction": self.direction,
-            "cost_budget": self.cost_budget,
-            "unconstrained": False,
-            "convention": "xi = -A alpha_dot",
-            "frame": "body",
-            "shape_variables": self.shape_variables,
-            "gait": self.gait.to_dict(),
-            "displacement": _floats(self.displacement),
-            "displacement_optimal": None,
-            "cost": self.cost,
-            "efficiency": self.efficiency.to_dict(),
-            "convergence": {
-                "status": self.status,
-                "iterations": self.iterations,
-                "evaluations": self.evaluations,
-                "gradient_norm": self.gradient_norm,
-                "relative_gradient": self.relative_gradient,
-                "bound_active": self.bound_active,
-                "objective_history": _floats(self.history),
-            },
-            "fixed_steps": {"steps": self.steps, "objective": self.objective_fixed_steps},
-            "surrogate": None,
-            "optimal": None,
-            "optimal_note": self.optimal_note,
-            "domain": _pairs(self.domain),
-            "coords": None,
-        }
+        """The JSON object of ``geoswim optimize --json`` for m != 2 (same keys, same numbers):
+        the serialisation of the core's ``BodyOptimizationReport``."""
+        return _report(self._json)
 
 
 def optimize_body(
@@ -251,35 +240,33 @@ def optimize_body(
         cost_budget=cost_budget,
         simulation_tolerance=simulation_tolerance,
     )
-    note = (
-        "minimum-perturbation (optimal) coordinates are implemented for 2 shape variables; "
-        f"this system has {m}, so displacement, BVI, cost and efficiency are in the system's "
-        "base frame and the optimal-coordinate values (displacement_optimal, bvi_optimal, "
-        "cbvi) are null"
-    )
+    d = _report(r["report"])
+    convergence, fixed = d["convergence"], d["fixed_steps"]
     return BodyOptimalGaitResult(
-        system=system.name,
-        objective=str(r["objective"]),
-        direction=str(r["direction"]),
+        system=str(d["system"]),
+        objective=str(d["objective"]),
+        direction=str(d["direction"]),
         gait=Gait._from_native(r["gait"]),
-        displacement=r["displacement"],
-        cost=float(r["cost"]),
-        efficiency=Efficiency._from_array(r["efficiency"]),
-        status=str(r["status"]),
-        iterations=int(r["iterations"]),
-        evaluations=int(r["evaluations"]),
-        gradient_norm=float(r["gradient_norm"]),
-        relative_gradient=float(r["relative_gradient"]),
-        bound_active=bool(r["bound_active"]),
-        history=r["history"],
+        displacement=_array(d["displacement"]),
+        cost=float(d["cost"]),
+        efficiency=Efficiency._from_dict(d["efficiency"]),
+        status=str(convergence["status"]),
+        iterations=int(convergence["iterations"]),
+        evaluations=int(convergence["evaluations"]),
+        gradient_norm=float(convergence["gradient_norm"]),
+        relative_gradient=float(convergence["relative_gradient"]),
+        bound_active=bool(convergence["bound_active"]),
+        history=_array(convergence["objective_history"]),
         sense=float(r["sense"]),
-        cost_budget=None if r["cost_budget"] is None else float(r["cost_budget"]),
-        steps=int(r["steps"]),
-        objective_fixed_steps=float(r["objective_fixed_steps"]),
+        cost_budget=None if d["cost_budget"] is None else float(d["cost_budget"]),
+        steps=int(fixed["steps"]),
+        objective_fixed_steps=float(fixed["objective"]),
         trajectory=r["trajectory"],
-        domain=tuple(box),
-        shape_variables=m,
-        optimal_note=note,
+        domain=tuple((float(lo), float(hi)) for lo, hi in d["domain"]),
+        shape_variables=int(d["shape_variables"]),
+        optimal_note=str(d["optimal_note"]),
+        frame=str(d["frame"]),
+        _json=str(r["report"]),
     )
 
 
@@ -373,26 +360,6 @@ def optimize(
         cost_budget=cost_budget,
         unconstrained=bool(unconstrained),
         simulation_tolerance=simulation_tolerance,
+        support=system.support if isinstance(system, EmpiricalSystem) else None,
     )
-    return OptimalGaitResult(
-        system=system.name,
-        objective=str(r["objective"]),
-        direction=str(r["direction"]),
-        gait=Gait._from_native(r["gait"]),
-        displacement_optimal=r["displacement_optimal"],
-        cost=float(r["cost"]),
-        efficiency=Efficiency._from_array(r["efficiency"]),
-        status=str(r["status"]),
-        iterations=int(r["iterations"]),
-        evaluations=int(r["evaluations"]),
-        gradient_norm=float(r["gradient_norm"]),
-        history=r["history"],
-        sense=float(r["sense"]),
-        cost_budget=None if r["cost_budget"] is None else float(r["cost_budget"]),
-        unconstrained=bool(r["unconstrained"]),
-        surrogate_cbvi=r["surrogate_cbvi"],
-        surrogate_cost=float(r["surrogate_cost"]),
-        surrogate_objective=float(r["surrogate_objective"]),
-        trajectory_optimal=r["trajectory_optimal"],
-        coords=oc,
-    )
+    return OptimalGaitResult._from_native(r, oc)

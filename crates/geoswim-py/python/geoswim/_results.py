@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 from dataclasses import dataclass
 from typing import Any, Dict, Iterator, List, Mapping
 
@@ -32,6 +33,11 @@ class Efficiency(Mapping[str, float]):
     def _from_array(cls, a: FloatArray) -> Efficiency:
         return cls(float(a[0]), float(a[1]), float(a[2]))
 
+    @classmethod
+    def _from_dict(cls, d: Mapping[str, Any]) -> Efficiency:
+        """From the JSON object ``{"x": .., "y": .., "theta": ..}``."""
+        return cls(float(d["x"]), float(d["y"]), float(d["theta"]))
+
     def __getitem__(self, key: str) -> float:
         if key not in _COMPONENTS:
             raise KeyError(key)
@@ -59,3 +65,16 @@ def _floats(a: Any) -> List[float]:
 
 def _pairs(ranges: Any) -> List[List[float]]:
     return [[float(lo), float(hi)] for lo, hi in ranges]
+
+
+def _array(values: Any) -> FloatArray:
+    """A JSON list of numbers as a float64 array (exact: JSON floats round-trip)."""
+    return np.array(values, dtype=np.float64)
+
+
+def _report(text: str) -> Dict[str, Any]:
+    """The native module's serialisation of a typed result (the CLI's ``--json`` object)."""
+    report = json.loads(text)
+    if not isinstance(report, dict):
+        raise TypeError(f"a native report must be a JSON object, got {type(report).__name__}")
+    return report

@@ -3,14 +3,14 @@
 from __future__ import annotations
 
 import operator
-from dataclasses import dataclass
-from typing import Any, Dict, Optional, Union
+from dataclasses import dataclass, field
+from typing import Any, Dict, Mapping, Optional, Union
 
 from . import _geoswim
 from ._empirical_system import EmpiricalSystem
 from ._gait import Gait
 from ._optimal import OptimalCoordinates, _coords_for
-from ._results import Efficiency, _floats, _pairs
+from ._results import Efficiency, _array, _report
 from ._system import FloatArray, RangeLike, System
 
 __all__ = ["BodySimulationResult", "SimulationResult", "simulate", "simulate_body"]
@@ -21,6 +21,10 @@ CONVENTION = "xi = -A alpha_dot"
 @dataclass(frozen=True, eq=False)
 class SimulationResult:
     """What :func:`simulate` found (docs/interfaces.md §3; all vectors are (x, y, theta)).
+
+    Every value is read from the native module's serialisation of geoswim-core's
+    ``SimulationReport``, the object ``geoswim simulate --json`` prints, which
+    :meth:`to_dict` returns; only the trajectories (not in the JSON) are arrays of their own.
 
     Attributes:
         system: the system's name.
@@ -41,6 +45,7 @@ class SimulationResult:
             doubling until successive results agree to the tolerance;
             Richardson estimate of the remaining error).
         coords: the optimal coordinates used.
+        support: a data-defined system's support in words (:class:`EmpiricalSystem`), else None.
     """
 
     system: str
@@ -59,32 +64,39 @@ class SimulationResult:
     error_estimate: float
     converged: bool
     coords: OptimalCoordinates
+    support: Optional[str] = None
+    _json: str = field(default="", repr=False)
+
+    @classmethod
+    def _from_native(cls, r: Mapping[str, Any], gait: Gait, coords: OptimalCoordinates) -> SimulationResult:
+        d = _report(r["report"])
+        integration = d["integration"]
+        return cls(
+            system=str(d["system"]),
+            gait=gait,
+            displacement=_array(d["displacement"]),
+            displacement_optimal=_array(d["displacement_optimal"]),
+            bvi=_array(d["bvi"]),
+            bvi_optimal=_array(d["bvi_optimal"]),
+            cbvi=_array(d["cbvi"]),
+            cost=float(d["cost"]),
+            efficiency=Efficiency._from_dict(d["efficiency"]),
+            trajectory=r["trajectory"],
+            trajectory_optimal=r["trajectory_optimal"],
+            periods=int(d["periods"]),
+            steps_per_period=int(integration["steps_per_period"]),
+            error_estimate=float(integration["error_estimate"]),
+            converged=bool(integration["converged"]),
+            coords=coords,
+            support=None if d.get("support") is None else str(d["support"]),
+            _json=str(r["report"]),
+        )
 
     def to_dict(self) -> Dict[str, Any]:
-        """The JSON object of ``geoswim simulate --json`` (same keys, same numbers)."""
-        return {
-            "system": self.system,
-            "gait": self.gait.to_dict(),
-            "convention": CONVENTION,
-            "displacement": _floats(self.displacement),
-            "displacement_optimal": _floats(self.displacement_optimal),
-            "bvi": _floats(self.bvi),
-            "bvi_optimal": _floats(self.bvi_optimal),
-            "cbvi": _floats(self.cbvi),
-            "cost": self.cost,
-            "efficiency": self.efficiency.to_dict(),
-            "integration": {
-                "steps_per_period": self.steps_per_period,
-                "error_estimate": self.error_estimate,
-                "converged": self.converged,
-            },
-            "coords": {
-                "nodes": self.coords.nodes,
-                "domain": _pairs(self.coords.domain),
-                "reference": list(self.coords.reference),
-            },
-            "periods": self.periods,
-        }
+        """The JSON object of ``geoswim simulate --json`` (same keys, same numbers): the
+        serialisation of the core's ``SimulationReport``, with ``"support"`` for a
+        data-defined system."""
+        return _report(self._json)
 
 
 def simulate(
@@ -145,44 +157,25 @@ def simulate(
             f"{system.n_shapes}: geoswim.simulate_body simulates it in its base frame"
         )
     oc = _coords_for(system, coords, coords_nodes, coords_range)
-    periods = operator.index(periods)
-    tol, lo, hi = float(tolerance), operator.index(min_steps), operator.index(max_steps)
-    samples = operator.index(trajectory_samples)
-    if isinstance(system, EmpiricalSystem):
-        r = _geoswim.simulate_field(
-            system._inner, gait._inner, oc._inner, periods=periods, tolerance=tol,
-            min_steps=lo, max_steps=hi, trajectory_samples=samples,
-        )
-    else:
-        r = _geoswim.simulate(
-            system._inner, gait._inner, oc._inner, periods=periods, tolerance=tol,
-            min_steps=lo, max_steps=hi, trajectory_samples=samples,
-        )
-    return SimulationResult(
-        system=system.name,
-        gait=gait,
-        displacement=r["displacement"],
-        displacement_optimal=r["displacement_optimal"],
-        bvi=r["bvi"],
-        bvi_optimal=r["bvi_optimal"],
-        cbvi=r["cbvi"],
-        cost=float(r["cost"]),
-        efficiency=Efficiency._from_array(r["efficiency"]),
-        trajectory=r["trajectory"],
-        trajectory_optimal=r["trajectory_optimal"],
-        periods=periods,
-        steps_per_period=int(r["steps_per_period"]),
-        error_estimate=float(r["error_estimate"]),
-        converged=bool(r["converged"]),
-        coords=oc,
+    r = _geoswim.simulate(
+        system._inner,
+        gait._inner,
+        oc._inner,
+        periods=operator.index(periods),
+        tolerance=float(tolerance),
+        min_steps=operator.index(min_steps),
+        max_steps=operator.index(max_steps),
+        trajectory_samples=operator.index(trajectory_samples),
     )
+    return SimulationResult._from_native(r, gait, oc)
 
 
 @dataclass(frozen=True, eq=False)
 class BodySimulationResult:
     """What :func:`simulate_body` found: a gait of a system with any number m of shape
     variables, in the system's base frame only (docs/interfaces.md §9; all vectors are
-    (x, y, theta)).
+    (x, y, theta)). Every value is read from the serialisation of geoswim-core's
+    ``BodySimulationReport``, which :meth:`to_dict` returns.
 
     Attributes:
         system: the system's name.
@@ -212,32 +205,12 @@ class BodySimulationResult:
     converged: bool
     shape_variables: int
     optimal_note: str
+    _json: str = field(default="", repr=False)
 
     def to_dict(self) -> Dict[str, Any]:
-        """The JSON object of ``geoswim simulate --json`` for m != 2 (same keys, same numbers)."""
-        return {
-            "system": self.system,
-            "gait": self.gait.to_dict(),
-            "convention": CONVENTION,
-            "shape_variables": self.shape_variables,
-            "displacement": _floats(self.displacement),
-            "displacement_optimal": None,
-            "bvi": _floats(self.bvi),
-            "bvi_optimal": None,
-            "cbvi": None,
-            "cost": self.cost,
-            "efficiency": self.efficiency.to_dict(),
-            "efficiency_frame": "body",
-            "optimal": None,
-            "optimal_note": self.optimal_note,
-            "integration": {
-                "steps_per_period": self.steps_per_period,
-                "error_estimate": self.error_estimate,
-                "converged": self.converged,
-            },
-            "coords": None,
-            "periods": self.periods,
-        }
+        """The JSON object of ``geoswim simulate --json`` for m != 2 (same keys, same numbers):
+        the serialisation of the core's ``BodySimulationReport``."""
+        return _report(self._json)
 
 
 def simulate_body(
@@ -264,29 +237,31 @@ def simulate_body(
         raise TypeError(f"system must be a geoswim.System, got {type(system).__name__}")
     if not isinstance(gait, Gait):
         raise TypeError(f"gait must be a geoswim.Gait, got {type(gait).__name__}")
-    periods = operator.index(periods)
     r = _geoswim.simulate(
         system._inner,
         gait._inner,
         None,
-        periods=periods,
+        periods=operator.index(periods),
         tolerance=float(tolerance),
         min_steps=operator.index(min_steps),
         max_steps=operator.index(max_steps),
         trajectory_samples=operator.index(trajectory_samples),
     )
+    d = _report(r["report"])
+    integration = d["integration"]
     return BodySimulationResult(
-        system=system.name,
+        system=str(d["system"]),
         gait=gait,
-        displacement=r["displacement"],
-        bvi=r["bvi"],
-        cost=float(r["cost"]),
-        efficiency=Efficiency._from_array(r["efficiency"]),
+        displacement=_array(d["displacement"]),
+        bvi=_array(d["bvi"]),
+        cost=float(d["cost"]),
+        efficiency=Efficiency._from_dict(d["efficiency"]),
         trajectory=r["trajectory"],
-        periods=periods,
-        steps_per_period=int(r["steps_per_period"]),
-        error_estimate=float(r["error_estimate"]),
-        converged=bool(r["converged"]),
-        shape_variables=system.n_shapes,
-        optimal_note=str(r["optimal_note"]),
+        periods=int(d["periods"]),
+        steps_per_period=int(integration["steps_per_period"]),
+        error_estimate=float(integration["error_estimate"]),
+        converged=bool(integration["converged"]),
+        shape_variables=int(d["shape_variables"]),
+        optimal_note=str(d["optimal_note"]),
+        _json=str(r["report"]),
     )

@@ -19,12 +19,14 @@ The numbers are the same bit for bit.
 from __future__ import annotations
 
 import dataclasses
+import json
 import os
 from dataclasses import dataclass, field
 from typing import Any, Callable, Dict, Iterable, List, Mapping, Optional, Sequence, Tuple, Union
 
 from . import _geoswim
 from ._gait import Gait
+from ._results import _report
 from ._system import System
 
 __all__ = ["SweepConfig", "SweepOptimum", "SweepRow", "SweepTable", "rms_length", "sweep"]
@@ -83,7 +85,9 @@ class SweepConfig:
             object.__setattr__(self, name, tuple(str(v) for v in value))
         if not isinstance(self.window, str):
             object.__setattr__(self, "window", tuple(float(v) for v in self.window))
-        _geoswim.sweep_config_validate(self.to_dict())
+        # the core parses and checks it; its names as the core writes them (θ: "theta")
+        checked = _geoswim.sweep_config_validate(self.to_dict())
+        object.__setattr__(self, "direction", str(checked["direction"]))
 
     @classmethod
     def from_dict(cls, d: Mapping[str, Any]) -> SweepConfig:
@@ -148,7 +152,8 @@ class SweepConfig:
 
 @dataclass(frozen=True, eq=False)
 class SweepOptimum:
-    """The optimum of one system at one b (efficiency along the sweep's direction)."""
+    """The optimum of one system at one b (efficiency along the sweep's direction): an optimum
+    object of ``sweep.json``, the serialisation of geoswim-core's ``SweepOptimum``."""
 
     displacement: float
     """Displacement along the direction in optimal coordinates (exact simulation)."""
@@ -160,33 +165,31 @@ class SweepOptimum:
     """``converged``, ``stalled`` or ``iteration-limit``."""
     iterations: int
     gait: Gait
+    _json: str = field(default="", repr=False)
 
     @classmethod
-    def _from_native(cls, d: Mapping[str, Any]) -> SweepOptimum:
+    def _from_dict(cls, d: Mapping[str, Any]) -> SweepOptimum:
+        """From its JSON object (``sweep.json``)."""
         return cls(
             displacement=float(d["displacement"]),
             cost=float(d["cost"]),
             efficiency=float(d["efficiency"]),
             status=str(d["status"]),
             iterations=int(d["iterations"]),
-            gait=Gait._from_native(d["gait"]),
+            gait=Gait.from_dict(d["gait"]),
+            _json=json.dumps(d),
         )
 
     def to_dict(self) -> Dict[str, Any]:
-        """The CLI's JSON object of an optimum."""
-        return {
-            "displacement": self.displacement,
-            "cost": self.cost,
-            "efficiency": self.efficiency,
-            "status": self.status,
-            "iterations": self.iterations,
-            "gait": self.gait.to_dict(),
-        }
+        """The CLI's JSON object of an optimum (the core's serialisation)."""
+        return _report(self._json)
 
 
 @dataclass(frozen=True, eq=False)
 class SweepRow:
-    """One row: an extensible system at one b and its RMS-length twin."""
+    """One row: an extensible system at one b and its RMS-length twin (a row of
+    ``sweep.json``, the serialisation of geoswim-core's ``SweepRow``, whose ``"twin"`` is
+    ``{"length_rms": twin_length, "optimum": twin}``)."""
 
     system: str
     elongation: str
@@ -197,17 +200,26 @@ class SweepRow:
     twin_length: float
     """``L_rms = sqrt(<L(alpha(t))^2>)`` over the extensible optimum's period."""
     twin: SweepOptimum
+    _json: str = field(default="", repr=False)
+
+    @classmethod
+    def _from_dict(cls, d: Mapping[str, Any]) -> SweepRow:
+        """From its JSON object (``sweep.json``)."""
+        lo, hi = d["window"]
+        return cls(
+            system=str(d["system"]),
+            elongation=str(d["elongation"]),
+            b=float(d["b"]),
+            window=(float(lo), float(hi)),
+            extensible=SweepOptimum._from_dict(d["extensible"]),
+            twin_length=float(d["twin"]["length_rms"]),
+            twin=SweepOptimum._from_dict(d["twin"]["optimum"]),
+            _json=json.dumps(d),
+        )
 
     def to_dict(self) -> Dict[str, Any]:
-        """The CLI's JSON object of a row."""
-        return {
-            "system": self.system,
-            "elongation": self.elongation,
-            "b": self.b,
-            "window": list(self.window),
-            "extensible": self.extensible.to_dict(),
-            "twin": {"length_rms": self.twin_length, "optimum": self.twin.to_dict()},
-        }
+        """The CLI's JSON object of a row (the core's serialisation)."""
+        return _report(self._json)
 
 
 @dataclass(frozen=True, eq=False)
@@ -282,22 +294,8 @@ def sweep(
         raise TypeError(f"config must be a geoswim.SweepConfig, got {type(config).__name__}")
     if map is not None:
         return SweepTable.combine(config, map(sweep, config.chains()))
-    rows = _geoswim.sweep(config.to_dict())
-    return SweepTable(
-        config=config,
-        rows=tuple(
-            SweepRow(
-                system=str(r["system"]),
-                elongation=str(r["elongation"]),
-                b=float(r["b"]),
-                window=(float(r["window"][0]), float(r["window"][1])),
-                extensible=SweepOptimum._from_native(r["extensible"]),
-                twin_length=float(r["twin_length"]),
-                twin=SweepOptimum._from_native(r["twin"]),
-            )
-            for r in rows
-        ),
-    )
+    table = _report(_geoswim.sweep(config.to_dict()))
+    return SweepTable(config=config, rows=tuple(SweepRow._from_dict(r) for r in table["rows"]))
 
 
 def rms_length(system: System, gait: Gait) -> float:
