@@ -62,6 +62,9 @@ def test_config() -> None:
         geoswim.SweepConfig(systems=("snail",))
     with pytest.raises(geoswim.ConfigError, match="direction"):
         geoswim.SweepConfig(direction="z")
+    # the core parses the direction once and writes its name (as the CLI's sweep.json does)
+    assert geoswim.SweepConfig(direction="θ").direction == "theta"
+    assert geoswim.SweepConfig.from_toml_string('version = 1\ndirection = "θ"\n').to_dict()["direction"] == "theta"
     with pytest.raises(geoswim.ConfigError, match="stepz"):
         geoswim.SweepConfig.from_toml_string("version = 1\nstepz = 3\n")
     with pytest.raises(FileNotFoundError):
