@@ -24,7 +24,7 @@
 use nalgebra::{DVector, Isometry2, Vector3};
 
 use crate::error::{Error, Result};
-use crate::field::ConnectionSource;
+use crate::field::{ConnectionSource, ShapeField};
 use crate::gait::Gait;
 use crate::se2::{bracket, coordinates, exp};
 use crate::system::System;
@@ -76,6 +76,18 @@ pub struct Simulation {
     pub converged: bool,
     /// (t, x, y, θ) of g(t) at `trajectory_samples` points per period, t = 0 included.
     pub trajectory: Vec<[f64; 4]>,
+}
+
+impl Simulation {
+    /// `displacement / cost` per component (x, y, θ): the displacement of this simulation's
+    /// frame per unit metric cost; zero for a gait of zero cost.
+    pub fn efficiency(&self) -> Vector3<f64> {
+        if self.cost > 0.0 {
+            self.displacement / self.cost
+        } else {
+            Vector3::zeros()
+        }
+    }
 }
 
 /// Samples per period of the search for plane crossings.
@@ -315,7 +327,20 @@ pub fn analyze_gait(
     gait: &Gait,
     settings: &SimulationSettings,
 ) -> Result<GaitReport> {
-    let body = system.simulate(gait, settings)?;
+    analyze_gait_with(system, coords, gait, settings)
+}
+
+/// [`analyze_gait`] on any field (the physical [`System`] or a data-defined one): the gait in
+/// the field's body coordinates and in its optimal coordinates `coords`, the cBVI
+/// ∬ DA_opt dα, and efficiency = displacement_optimal / cost (cost of the field's metric;
+/// zero for a gait of zero cost).
+pub fn analyze_gait_with(
+    field: &dyn ShapeField,
+    coords: &crate::optimal::OptimalCoordinates,
+    gait: &Gait,
+    settings: &SimulationSettings,
+) -> Result<GaitReport> {
+    let body = simulate_with(field, gait, settings)?;
     let optimal = simulate_with(coords, gait, settings)?;
     let cbvi = coords.corrected_bvi(gait)?;
     let efficiency = if body.cost > 0.0 {
