@@ -23,8 +23,8 @@ use std::time::Instant;
 use anyhow::{Context, Result, bail};
 use clap::Args;
 use geoswim_core::{
-    Elongation, Gait, OptimalCoordinates, OptimizeSettings, PRESETS, SimulationSettings, System,
-    analyze_gait, body_backbone, optimize_gait,
+    Direction, Elongation, Gait, Objective, OptimalCoordinates, OptimizeSettings, PRESETS,
+    SimulationSettings, System, analyze_gait, body_backbone, optimize_gait,
 };
 use geoswim_datadriven::diagnose::DiagnoseSettings;
 use geoswim_datadriven::diagnose::replan::ReplanSettings;
@@ -365,8 +365,14 @@ fn optimal_gait(dir: &Path, sizes: &Sizes) -> Result<Optimal> {
         ..Default::default()
     };
     let bar = crate::progress::bar(1, "optimising the x gait of piecewise");
-    let result = optimize_gait(&coords, "efficiency", "x", None, &settings)
-        .context("optimising the x gait of the piecewise swimmer")?;
+    let result = optimize_gait(
+        &coords,
+        Objective::Efficiency,
+        Direction::X,
+        None,
+        &settings,
+    )
+    .context("optimising the x gait of the piecewise swimmer")?;
     bar.finish_and_clear();
     let value = optimize_json(&system, &coords, &result);
     write_optimize(dir, &value, &result.gait)?;
