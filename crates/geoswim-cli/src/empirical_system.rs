@@ -1,7 +1,7 @@
 //! `--system empirical.npz`: the empirical connection written by `geoswim empirical` as a
 //! data-defined system (docs/empirical.md, "The empirical connection as a system").
 //!
-//! Reads the `alpha1`, `alpha2`, `supported` arrays and the smooth fit (`smooth_basis`,
+//! Reads the `alpha1`, `alpha2`, `smooth_supported` (else `supported`) arrays and the smooth fit (`smooth_basis`,
 //! `smooth_coef`, `smooth_cov`, `smooth_residual_rms`) of the archive; a minimal NPY reader
 //! (format 1.x/2.x, C order, `<f8` or `|b1`), every failure naming the file and the array.
 
@@ -122,10 +122,14 @@ pub fn load_empirical(path: &Path, metric: Option<System>) -> Result<EmpiricalFi
     };
     let (_, alpha1) = get("alpha1")?;
     let (_, alpha2) = get("alpha2")?;
-    let (sshape, supported) = get("supported")?;
+    // The fit's own support (written since issue 13's support rule), else the grid's.
+    let (sshape, supported) = match arrays.get("smooth_supported") {
+        Some(a) => a,
+        None => get("supported")?,
+    };
     if sshape != &[alpha1.len(), alpha2.len()] {
         bail!(
-            "{}: 'supported' has shape {sshape:?}, the grid is {} × {}",
+            "{}: the support mask has shape {sshape:?}, the grid is {} × {}",
             path.display(),
             alpha1.len(),
             alpha2.len()

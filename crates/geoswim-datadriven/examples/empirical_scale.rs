@@ -6,7 +6,10 @@
 
 use std::time::Instant;
 
-use geoswim_datadriven::empirical::{EmpiricalSettings, SmoothSettings, fit_empirical, fit_smooth};
+use geoswim_datadriven::empirical::{
+    EmpiricalField, EmpiricalSettings, OptimalSettings, SmoothSettings, fit_empirical, fit_smooth,
+    optimal_with_uncertainty,
+};
 
 #[path = "../benches/support/scale_samples.rs"]
 mod scale_samples;
@@ -67,5 +70,21 @@ fn main() {
         c3 - c2,
         c2 - c0,
         c3 - c0
+    );
+    // The data's optimal coordinates with the bootstrap (`geoswim empirical` runs it by default).
+    let t = Instant::now();
+    let field = EmpiricalField::new(smooth, &g, None).expect("field");
+    let opt = optimal_with_uncertainty(&field, &OptimalSettings::default());
+    let (t_opt, c4) = (t.elapsed().as_secs_f64(), cpu_seconds());
+    println!(
+        "optimal coordinates with {} bootstrap draws: {t_opt:.3} s wall, {:.2} s CPU ({}); \
+         smooth fit + grid + optimal {:.3} s wall",
+        OptimalSettings::default().draws,
+        c4 - c3,
+        match &opt {
+            Ok(o) => format!("{} nodes inside {:?}", o.n_inside(), o.domain),
+            Err(e) => format!("error: {e}"),
+        },
+        t_fit + t_grid + t_opt
     );
 }

@@ -229,10 +229,18 @@ pub fn empirical_to_dir_with(
     }
     // The data's optimal coordinates with bootstrap standard errors (smooth fit only), and the
     // model's on the same rectangle.
-    let optimal = match model {
-        Some(m) => {
-            let made = EmpiricalField::new(m.clone(), fit, None)
-                .and_then(|f| optimal_with_uncertainty(&f, &OptimalSettings::default()));
+    let field = model
+        .map(|m| EmpiricalField::new(m.clone(), fit, None))
+        .transpose()?;
+    if let Some(f) = &field {
+        // The fit's own support (EmpiricalField::fit_support): the domain of the data-defined
+        // system and of the optimal coordinates.
+        summary["smooth"]["supported"] = json!(f.n_supported());
+        summary["smooth"]["support"] = json!(f.describe_support());
+    }
+    let optimal = match &field {
+        Some(f) => {
+            let made = optimal_with_uncertainty(f, &OptimalSettings::default());
             match made {
                 Ok(o) => Some(o),
                 Err(e) => {
@@ -254,6 +262,7 @@ pub fn empirical_to_dir_with(
         fit,
         knn,
         model,
+        field.as_ref().map(|f| f.supported_mask()),
         system,
         optimal.as_ref(),
         model_optimal.as_ref(),
@@ -331,6 +340,7 @@ fn write_npz(
     fit: &EmpiricalConnection,
     knn: Option<&EmpiricalConnection>,
     model: Option<&SmoothConnection>,
+    model_support: Option<&[bool]>,
     system: Option<&System>,
     optimal: Option<&EmpiricalOptimal>,
     model_optimal: Option<&ModelOptimal>,
@@ -350,6 +360,10 @@ fn write_npz(
         for (name, shape, data) in crate::empirical_system::smooth_arrays(m) {
             npz.add(name, &shape, &data)?;
         }
+    }
+    if let Some(mask) = model_support {
+        // The data-defined system's support (the fit's own rule; `supported` is the grid's).
+        npz.add_bool("smooth_supported", &[n1, n2], mask)?;
     }
     if let Some(s) = system {
         let (a, d) = model_fields(fit, s)?;

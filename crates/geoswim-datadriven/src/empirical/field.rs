@@ -6,6 +6,21 @@
 //! supported cell, room for the CCF's difference stencils at the support's edge). Elsewhere
 //! every evaluation is [`geoswim_core::Error::OutsideSupport`], naming the shape and the support.
 //!
+//! **The fit's own support** ([`EmpiricalField::fit_support`]). A node is supported when the data reach it and
+//! the fit determines A there:
+//!
+//!   n(α) ≥ k_min   and   2 se(Â_ij(α)) ≤ ½ S_i  for every entry (i, j),
+//!
+//! n(α) the samples within two spline segments of α along each axis (the half-width of a cubic
+//! B-spline's support: the data that touch the coefficients of α's basis functions), se the fit's
+//! block-sandwich standard error (serial correlation and smoothing bias included) and
+//! S_i = √(mean_p ‖Â_i·(α_p)‖²) the row's scale over the samples: the ±2 se interval is narrower
+//! than half the field's own scale, so the estimate resolves A. This replaces the kNN's rule
+//! (shape velocities in two directions, rcond ≥ τ, within one grid spacing), which asks every
+//! node's neighbourhood to identify A on its own: a spline is identified by the data of its
+//! whole support and its penalty, so a lawnmower whose lanes lie several grid spacings apart
+//! determines it between the lanes too — its standard error says how well.
+//!
 //! **Cost metric.** The data define the connection, not the power a gait costs. The metric M of
 //! `cost = ∫ √(α̇ᵀ M α̇) dt` is the metric of a physical model when one is given (the nominal
 //! model's power metric: the data correct A, the model prices the shape changes), else the
@@ -49,19 +64,54 @@ pub struct EmpiricalField {
 }
 
 impl EmpiricalField {
-    /// The smooth fit `smooth` with the support of its grid `grid` ([`super::fit_empirical_smooth`]
-    /// returns both); `metric`: the physical model whose power metric prices the gaits (None:
-    /// the identity).
+    /// Largest ±2 se half-width of an entry of A at a supported node, as a fraction of its row's
+    /// scale S_i ([`EmpiricalField::fit_support`]).
+    pub const MAX_RELATIVE_HALF_WIDTH: f64 = 0.5;
+
+    /// Smallest rcond of the shape-velocity Gram matrix of the samples within a node's spline
+    /// reach ([`EmpiricalField::fit_support`]): the weaker direction carries at least a quarter
+    /// of the stronger one's information, so the two columns of A are determined to within a
+    /// factor 2 of each other's precision (se ∝ information^−½).
+    pub const MIN_REACH_RCOND: f64 = 0.5;
+
+    /// The smooth fit's own support on the nodes of `grid` (module documentation),
+    /// `q = i·n₂ + j`: at least `grid.settings.k_min` (≥ 6) samples within two spline segments
+    /// along each axis, moving in two directions (rcond of their Σ α̇ α̇ᵀ ≥
+    /// [`EmpiricalField::MIN_REACH_RCOND`]), and 2 se(Â_ij) ≤
+    /// [`EmpiricalField::MAX_RELATIVE_HALF_WIDTH`] · S_i for every entry. For a fit read back
+    /// from its parts (no record of where the data are) the grid's own node support.
+    pub fn fit_support(smooth: &SmoothConnection, grid: &EmpiricalConnection) -> Vec<bool> {
+        let n2 = grid.alpha2.len();
+        let k_min = grid.settings.k_min.max(6) as f64;
+        let scaled = smooth.scale.iter().all(|s| s.is_finite() && *s > 0.0);
+        (0..grid.nodes.len())
+            .map(|q| {
+                let alpha = [grid.alpha1[q / n2], grid.alpha2[q % n2]];
+                let Some((near, rcond)) = smooth.data_near(alpha) else {
+                    return grid.nodes[q].support == Support::Supported;
+                };
+                if near < k_min || rcond < Self::MIN_REACH_RCOND || !scaled {
+                    return false;
+                }
+                let v = smooth.eval(alpha);
+                (0..3).all(|i| {
+                    (0..2).all(|j| {
+                        2.0 * v.stderr[i][j] <= Self::MAX_RELATIVE_HALF_WIDTH * smooth.scale[i]
+                    })
+                })
+            })
+            .collect()
+    }
+
+    /// The smooth fit `smooth` on the nodes of its grid `grid` ([`super::fit_empirical_smooth`]
+    /// returns both) with the fit's own support ([`EmpiricalField::fit_support`]); `metric`: the physical model
+    /// whose power metric prices the gaits (None: the identity).
     pub fn new(
         smooth: SmoothConnection,
         grid: &EmpiricalConnection,
         metric: Option<System>,
     ) -> Result<Self> {
-        let supported: Vec<bool> = grid
-            .nodes
-            .iter()
-            .map(|n| n.support == Support::Supported)
-            .collect();
+        let supported = Self::fit_support(&smooth, grid);
         Self::from_parts(
             smooth,
             grid.alpha1.clone(),
@@ -132,6 +182,11 @@ impl EmpiricalField {
 
     fn node(&self, i: usize, j: usize) -> bool {
         self.supported[i * self.alpha2.len() + j]
+    }
+
+    /// The support mask on the grid, `[i · n₂ + j]`.
+    pub fn supported_mask(&self) -> &[bool] {
+        &self.supported
     }
 
     /// Whether grid node (i, j) is supported.
@@ -268,13 +323,24 @@ impl EmpiricalField {
         (&self.alpha1, &self.alpha2)
     }
 
+    /// DA at α without its standard error (the bootstrap's many evaluations; Err outside the
+    /// support): the same as [`EmpiricalField::value`]'s `ccf`.
+    pub fn ccf_value(&self, alpha: [f64; 2]) -> CoreResult<[f64; 3]> {
+        self.check_shape(&alpha)?;
+        let (a, gradient) = self.smooth.eval_value(alpha);
+        let mut fit = super::NodeFit::unsupported(super::Support::Supported, 0, 0.0, 0.0);
+        fit.a = a;
+        fit.gradient = gradient;
+        Ok(fit.ccf())
+    }
+
     fn a_at(&self, alpha: &[f64]) -> CoreResult<Matrix3xX<f64>> {
         self.check_shape(alpha)?;
-        let v = self.smooth.eval([alpha[0], alpha[1]]);
+        let (v, _) = self.smooth.eval_value([alpha[0], alpha[1]]);
         let mut a = Matrix3xX::zeros(2);
         for i in 0..3 {
             for j in 0..2 {
-                a[(i, j)] = v.a[i][j];
+                a[(i, j)] = v[i][j];
             }
         }
         Ok(a)

@@ -3,7 +3,7 @@
 //!
 //! **Velocity.** Frame k inside the support: ξ̂_k = −Â(α_k) α̇_k with the predictive standard
 //! deviation σ_k,i² = x_kᵀ Cov(ĉ_i) x_k + (residual RMS_i)² ([`SmoothConnection::predict`]; the
-//! kNN fit alone: the residual RMS of the nearest node).
+//! kNN fit alone: see below).
 //!
 //! **Trajectory.** Over each run of consecutive predicted frames, the predicted pose starts at
 //! the measured one and follows the predicted body velocity through SE(2),
@@ -25,6 +25,17 @@
 //!
 //! δξ⁽ᵇ⁾ = x_kᵀ S z⁽ᵇ⁾ (the prediction is linear in the coefficients). The interval of each pose
 //! component is the prediction ± 2 standard deviations of the draws.
+//!
+//! **The kNN grid alone** (no smooth fit): one frame's velocity interval carries the nodes'
+//! standard errors (with the serial correlation, [`super::NodeFit::stderr`]) and the serially
+//! correlated residual, σ_i² = Σ_c w_c² Σ_j se_c,ij² α̇_j² + f_i r_i² (w_c the bilinear weights
+//! of the frame's cell, r_i and f_i = k / n_eff,i the residual RMS and variance inflation of the
+//! nearest corner). The **trajectory interval is not offered** (`pose_sd` and the trajectory
+//! coverage NaN, [`HoldoutSummary::trajectory_interval`] says why): the same Monte Carlo from
+//! the kNN's node errors — a systematic draw per node plus the correlated residual as a random
+//! walk — covered a held-out circle's pose in only 80–88 % of the frames (y, θ), because the
+//! kNN's standard errors under-cover A itself (its linear model across the neighbourhood is
+//! biased where A curves), and the integrated trajectory accumulates that bias.
 
 use nalgebra::{DVector, Vector3};
 use rand::SeedableRng;
@@ -76,9 +87,19 @@ pub struct HoldoutSummary {
     pub trajectory_max_error: [f64; 3],
     /// Fraction of predicted frames whose measured pose is within ±2σ of the prediction.
     pub trajectory_coverage_2sigma: [f64; 3],
+    /// How the trajectory interval was made: `monte-carlo` (the smooth fit), or why there is
+    /// none (the kNN grid alone: `pose_sd` and `trajectory_coverage_2sigma` are NaN).
+    pub trajectory_interval: String,
     /// Measured pose change over the predicted runs (√ of the summed squared end-to-start
     /// distance in x/L, y/L; θ in rad): the scale the trajectory error compares with.
     pub measured_travel: [f64; 3],
+}
+
+impl HoldoutSummary {
+    /// [`HoldoutSummary::trajectory_interval`] of a prediction from the kNN grid alone.
+    pub const KNN_NO_INTERVAL: &'static str = "not offered by the kNN estimator: its node standard errors \
+     under-cover A itself (the local linear model's bias), so no interval of the integrated \
+     trajectory from them would be honest; fit the smooth estimator (the default) for one";
 }
 
 /// A held-out log predicted from an empirical fit (module documentation). Per frame; NaN
@@ -107,15 +128,56 @@ pub struct HoldoutPrediction {
     pub settings: HoldoutSettings,
 }
 
-/// The residual RMS of the grid node nearest to α.
-fn nearest_residual(fit: &EmpiricalConnection, alpha: [f64; 2]) -> [f64; 3] {
-    let near = |axis: &[f64], x: f64| -> usize {
-        (0..axis.len())
-            .min_by(|&i, &j| (axis[i] - x).abs().total_cmp(&(axis[j] - x).abs()))
-            .unwrap_or(0)
+/// The kNN grid's prediction at one frame: ξ̂ = −Â(α) α̇ (A bilinear between the four
+/// corners of α's cell, all supported) and its standard deviation
+/// σ_i² = Σ_c w_c² Σ_j se_c,ij² α̇_j² + f_i r_i² (independent node errors, w_c the bilinear
+/// weights; r_i, f_i the residual RMS and the variance inflation k / n_eff,i of the nearest
+/// corner: the serial correlation of the unexplained motion). None outside the grid or when a
+/// corner is unsupported.
+fn knn_frame(
+    fit: &EmpiricalConnection,
+    alpha: [f64; 2],
+    alpha_dot: [f64; 2],
+) -> Option<([f64; 3], [f64; 3])> {
+    let xi = fit.predict(alpha, alpha_dot)?;
+    let locate = |axis: &[f64], x: f64| -> (usize, f64) {
+        let n = axis.len();
+        let h = (axis[n - 1] - axis[0]) / (n - 1) as f64;
+        let i = (((x - axis[0]) / h).floor().max(0.0) as usize).min(n - 2);
+        (i, ((x - axis[i]) / h).clamp(0.0, 1.0))
     };
-    fit.node(near(&fit.alpha1, alpha[0]), near(&fit.alpha2, alpha[1]))
-        .residual_rms
+    let (i, u) = locate(&fit.alpha1, alpha[0]);
+    let (j, v) = locate(&fit.alpha2, alpha[1]);
+    let n2 = fit.alpha2.len();
+    let corners = [
+        (i * n2 + j, (1.0 - u) * (1.0 - v)),
+        ((i + 1) * n2 + j, u * (1.0 - v)),
+        (i * n2 + j + 1, (1.0 - u) * v),
+        ((i + 1) * n2 + j + 1, u * v),
+    ];
+    let nearest = corners
+        .iter()
+        .max_by(|a, b| a.1.total_cmp(&b.1))
+        .map_or(corners[0].0, |c| c.0);
+    let near = &fit.nodes[nearest];
+    let mut var = [0.0; 3];
+    for &(q, w) in &corners {
+        let node = &fit.nodes[q];
+        for (r, v) in var.iter_mut().enumerate() {
+            for (c, d) in alpha_dot.iter().enumerate() {
+                *v += (w * node.stderr[r][c] * d).powi(2);
+            }
+        }
+    }
+    let sd = [0, 1, 2].map(|r| {
+        let f = if near.n_eff[r] > 0.0 {
+            (near.k as f64 / near.n_eff[r]).max(1.0)
+        } else {
+            1.0
+        };
+        (var[r] + f * near.residual_rms[r].powi(2)).sqrt()
+    });
+    sd.iter().all(|v| v.is_finite()).then_some((xi, sd))
 }
 
 fn step(g: &[f64; 3], xi: [f64; 3], dt: f64) -> [f64; 3] {
@@ -132,21 +194,26 @@ fn step(g: &[f64; 3], xi: [f64; 3], dt: f64) -> [f64; 3] {
 
 /// Predicts the held-out `motion` from the grid fit `fit` (its support decides which frames
 /// are predicted) and, when given, the smooth fit `smooth` (the values and intervals; without
-/// it the kNN fit's). Err when no frame lies inside the support.
+/// it the kNN fit's, see the module documentation). Err when no frame lies inside the support.
 pub fn predict_holdout(
     fit: &EmpiricalConnection,
     smooth: Option<&SmoothConnection>,
     motion: &Motion,
     settings: &HoldoutSettings,
 ) -> Result<HoldoutPrediction> {
-    let frame = |a: [f64; 2], d: [f64; 2]| -> Option<([f64; 3], [f64; 3])> {
-        let local = fit.predict(a, d)?;
-        Some(match smooth {
-            Some(s) => s.predict(a, d),
-            None => (local, nearest_residual(fit, a)),
-        })
-    };
-    predict_with(&frame, smooth, motion, settings)
+    match smooth {
+        Some(s) => {
+            let frame = |a: [f64; 2], d: [f64; 2]| {
+                fit.predict(a, d)?;
+                Some(s.predict(a, d))
+            };
+            predict_with(&frame, Errors::Smooth(s), motion, settings)
+        }
+        None => {
+            let frame = |a: [f64; 2], d: [f64; 2]| knn_frame(fit, a, d);
+            predict_with(&frame, Errors::Knn, motion, settings)
+        }
+    }
 }
 
 /// [`predict_holdout`] from a data-defined system: the frames inside `field`'s support
@@ -158,15 +225,24 @@ pub fn predict_holdout_field(
 ) -> Result<HoldoutPrediction> {
     let smooth = field.smooth();
     let frame = |a: [f64; 2], d: [f64; 2]| field.inside(a).then(|| smooth.predict(a, d));
-    predict_with(&frame, Some(smooth), motion, settings)
+    predict_with(&frame, Errors::Smooth(smooth), motion, settings)
 }
 
 /// One frame's prediction and its standard deviation (None: no prediction).
 type FramePrediction<'a> = dyn Fn([f64; 2], [f64; 2]) -> Option<([f64; 3], [f64; 3])> + 'a;
 
+/// Where the trajectory interval's errors come from.
+#[derive(Clone, Copy)]
+enum Errors<'a> {
+    /// The smooth fit's coefficient covariance and window residuals.
+    Smooth(&'a SmoothConnection),
+    /// The kNN grid alone: a per-frame velocity interval, no trajectory interval.
+    Knn,
+}
+
 fn predict_with(
     frame: &FramePrediction<'_>,
-    smooth: Option<&SmoothConnection>,
+    errors: Errors<'_>,
     motion: &Motion,
     settings: &HoldoutSettings,
 ) -> Result<HoldoutPrediction> {
@@ -208,6 +284,10 @@ fn predict_with(
             trajectory_rmse: nan,
             trajectory_max_error: nan,
             trajectory_coverage_2sigma: nan,
+            trajectory_interval: match errors {
+                Errors::Smooth(_) => "monte-carlo".to_string(),
+                Errors::Knn => HoldoutSummary::KNN_NO_INTERVAL.to_string(),
+            },
             measured_travel: nan,
         },
         settings: *settings,
@@ -281,6 +361,12 @@ fn predict_with(
         }
         k += 1;
     }
+    // The trajectory interval needs the smooth fit: its coefficient covariance and window
+    // residuals (the kNN grid's own standard errors under-cover A itself, module documentation).
+    let smooth = match errors {
+        Errors::Smooth(s) => Some(s),
+        Errors::Knn => None,
+    };
     // Random-walk variance per second of the unexplained motion.
     let q: [f64; 3] = match smooth {
         Some(s) if s.domain == Domain::Position && s.fit_residual_rms[0].is_finite() => {
@@ -295,34 +381,33 @@ fn predict_with(
         }
         None => [0.0; 3],
     };
-    let roots = smooth.map(|s| s.covariance_root());
     let mut rng = StdRng::seed_from_u64(settings.seed);
-    let b = settings.draws;
-    let deltas: Vec<[DVector<f64>; 3]> = match (&roots, smooth) {
-        (Some(r), Some(s)) => (0..b)
-            .map(|_| {
-                [0, 1, 2].map(|i| {
-                    let z = DVector::from_fn(s.n_coefficients(), |_, _| standard_normal(&mut rng));
-                    &r[i] * z
+    let b = if smooth.is_some() { settings.draws } else { 0 };
+    // The connection's error, one coefficient draw per Monte Carlo draw for the whole log.
+    let deltas: Vec<[DVector<f64>; 3]> = match smooth {
+        Some(s) => {
+            let roots = s.covariance_root();
+            (0..b)
+                .map(|_| {
+                    [0, 1, 2].map(|i| {
+                        let z =
+                            DVector::from_fn(s.n_coefficients(), |_, _| standard_normal(&mut rng));
+                        &roots[i] * z
+                    })
                 })
-            })
-            .collect(),
-        _ => Vec::new(),
+                .collect()
+        }
+        None => Vec::new(),
     };
     for (r, &(start, end)) in runs.iter().enumerate() {
         let g0 = out.measured_pose[start];
         let mut g = g0;
         let mut draws = vec![g0; b];
         out.predicted_pose[start] = g0;
-        out.pose_sd[start] = [0.0; 3];
+        if smooth.is_some() {
+            out.pose_sd[start] = [0.0; 3];
+        }
         out.run[start] = r as i64;
-        let dxi = |k: usize, d: usize| -> [f64; 3] {
-            match (smooth, deltas.get(d)) {
-                (Some(s), Some(delta)) => s.predict_delta(alpha[k], alpha_dot[k], delta),
-                // The kNN fit alone: the per-frame spread as independent velocity errors.
-                _ => [0.0; 3],
-            }
-        };
         for k in start + 1..end {
             let dt = time[k] - time[k - 1];
             let (x0, x1) = (out.predicted_velocity[k - 1], out.predicted_velocity[k]);
@@ -330,19 +415,16 @@ fn predict_with(
             g = step(&g, xi, dt);
             out.predicted_pose[k] = g;
             out.run[k] = r as i64;
+            let Some(s) = smooth else { continue };
             let mut sum = [0.0; 3];
             let mut sum2 = [0.0; 3];
+            let ws = q.map(|v| (v / dt.max(1e-12)).sqrt());
             for (d, gd) in draws.iter_mut().enumerate() {
-                let (e0, e1) = (dxi(k - 1, d), dxi(k, d));
+                let e0 = s.predict_delta(alpha[k - 1], alpha_dot[k - 1], &deltas[d]);
+                let e1 = s.predict_delta(alpha[k], alpha_dot[k], &deltas[d]);
                 let mut xd = [0.0; 3];
                 for c in 0..3 {
-                    let walk = if smooth.is_some() {
-                        (q[c] / dt.max(1e-12)).sqrt() * standard_normal(&mut rng)
-                    } else {
-                        // kNN alone: independent frame errors of the nearest node's spread.
-                        let s = 0.5 * (out.velocity_sd[k - 1][c] + out.velocity_sd[k][c]);
-                        s * standard_normal(&mut rng)
-                    };
+                    let walk = ws[c] * standard_normal(&mut rng);
                     xd[c] = xi[c] + 0.5 * (e0[c] + e1[c]) + walk;
                 }
                 *gd = step(gd, xd, dt);
@@ -381,7 +463,9 @@ fn predict_with(
         out.summary.runs = runs.len();
         out.summary.trajectory_rmse = se.map(|s| (s / count as f64).sqrt());
         out.summary.trajectory_max_error = max;
-        out.summary.trajectory_coverage_2sigma = covered.map(|c| c as f64 / count as f64);
+        if smooth.is_some() {
+            out.summary.trajectory_coverage_2sigma = covered.map(|c| c as f64 / count as f64);
+        }
         out.summary.measured_travel = [travel[0].sqrt(), travel[0].sqrt(), travel[2].sqrt()];
     }
     Ok(out)

@@ -120,7 +120,7 @@ fn node_values(
             let a = oc.connection(&alpha)?;
             let d = oc.ccf(&alpha)?;
             let (pose, _) = oc.beta(&alpha)?;
-            let body = field.value(alpha)?;
+            let body = field.ccf_value(alpha)?;
             let mut am = [[0.0; 2]; 3];
             for (r, row) in am.iter_mut().enumerate() {
                 for (c, v) in row.iter_mut().enumerate() {
@@ -135,7 +135,7 @@ fn node_values(
                     pose.translation.vector[1],
                     pose.rotation.angle(),
                 ],
-                body.ccf,
+                body,
             ))
         })
         .collect()

@@ -243,6 +243,15 @@ pub struct SmoothConnection {
     pub n_blocks: usize,
     /// Number of samples fitted.
     pub n_samples: usize,
+    /// Per cell of the basis (segments × segments, `[c₁ · segments + c₂]`): the number of
+    /// samples and the Gram sums (Σ Δα₁², Σ Δα₁Δα₂, Σ Δα₂²) of the chords Δα of the shape path
+    /// over one window (`window_s`) whose midpoints lie in the cell; empty for a fit
+    /// read back from its parts. Where the data are and which way they move, for the fit's own
+    /// support ([`super::EmpiricalField::fit_support`]).
+    pub cell_data: Vec<[f64; 4]>,
+    /// Scale of each row of A over the data, S_i = √(mean_p ‖Â_i·(α_p)‖²) (NaN for a fit read
+    /// back from its parts).
+    pub scale: [f64; 3],
     /// Settings used.
     pub settings: SmoothSettings,
 }
@@ -983,7 +992,7 @@ pub fn fit_smooth(samples: &Samples, settings: &SmoothSettings) -> Result<Smooth
     } else {
         (fit_residual_rms, fit_inflation)
     };
-    Ok(SmoothConnection {
+    let mut fit = SmoothConnection {
         basis,
         coef: [coef[0].clone(), coef[1].clone(), coef[2].clone()],
         cov: [cov[0].clone(), cov[1].clone(), cov[2].clone()],
@@ -1001,8 +1010,12 @@ pub fn fit_smooth(samples: &Samples, settings: &SmoothSettings) -> Result<Smooth
         fit_residual_rms,
         n_blocks: blk.len(),
         n_samples: samples.len(),
+        cell_data: Vec::new(),
+        scale: [f64::NAN; 3],
         settings: *settings,
-    })
+    };
+    fit.locate_data(samples);
+    Ok(fit)
 }
 
 /// Value and gradient of the smooth A at one shape, with standard errors.
@@ -1115,6 +1128,8 @@ impl SmoothConnection {
             fit_residual_rms: [f64::NAN; 3],
             n_blocks: 0,
             n_samples: 0,
+            cell_data: Vec::new(),
+            scale: [f64::NAN; 3],
             settings: SmoothSettings {
                 segments: seg,
                 ..Default::default()
@@ -1184,6 +1199,31 @@ impl SmoothConnection {
             v.curl_stderr[i] = var.max(0.0).sqrt();
         }
         v
+    }
+
+    /// A and its gradient at α without the standard errors (the cheap part of
+    /// [`SmoothConnection::eval`], for the bootstrap's many evaluations): `(a, gradient)`.
+    pub fn eval_value(&self, alpha: [f64; 2]) -> ([[f64; 2]; 3], [[[f64; 2]; 2]; 3]) {
+        let n = self.basis[0].n();
+        let (s1, b1, d1) = self.basis[0].eval(alpha[0]);
+        let (s2, b2, d2) = self.basis[1].eval(alpha[1]);
+        let mut a = [[0.0; 2]; 3];
+        let mut g = [[[0.0; 2]; 2]; 3];
+        for j in 0..2 {
+            for p in 0..4 {
+                for q in 0..4 {
+                    let idx = j * n * n + (s1 + p) * n + s2 + q;
+                    let (w, w1, w2) = (b1[p] * b2[q], d1[p] * b2[q], b1[p] * d2[q]);
+                    for i in 0..3 {
+                        let c = self.coef[i][idx];
+                        a[i][j] += w * c;
+                        g[i][j][0] += w1 * c;
+                        g[i][j][1] += w2 * c;
+                    }
+                }
+            }
+        }
+        (a, g)
     }
 
     /// The smooth fit on the grid of `settings` (the same nodes and the same support rule
@@ -1313,12 +1353,23 @@ impl SmoothConnection {
         self.coef[0].len()
     }
 
-    /// A square root S_i of each coefficient covariance, S_i S_iᵀ = Cov ĉ_i (symmetric
-    /// eigendecomposition Cov = V Λ Vᵀ, S = V Λ^{1/2}, negative rounding eigenvalues set to 0):
-    /// ĉ_i + S_i z, z ~ N(0, I), is one draw of the fit's sampling distribution.
+    /// A square root S_i of each coefficient covariance, S_i S_iᵀ = Cov ĉ_i: the Cholesky factor
+    /// of Cov + ε I (ε = 10⁻¹² tr Cov / p, far below any variance that matters), or where that
+    /// fails the symmetric eigendecomposition Cov = V Λ Vᵀ, S = V Λ^{1/2} (negative rounding
+    /// eigenvalues set to 0): ĉ_i + S_i z, z ~ N(0, I), is one draw of the fit's sampling
+    /// distribution.
     pub fn covariance_root(&self) -> [DMatrix<f64>; 3] {
         [0, 1, 2].map(|i| {
             let sym = (&self.cov[i] + self.cov[i].transpose()) * 0.5;
+            let p = sym.nrows();
+            let eps = 1e-12 * sym.trace().max(0.0) / p.max(1) as f64;
+            let mut jittered = sym.clone();
+            for d in 0..p {
+                jittered[(d, d)] += eps;
+            }
+            if let Some(ch) = nalgebra::Cholesky::new(jittered) {
+                return ch.unpack();
+            }
             let eig = nalgebra::SymmetricEigen::new(sym);
             let mut s = eig.eigenvectors;
             for (c, l) in eig.eigenvalues.iter().enumerate() {
@@ -1327,6 +1378,86 @@ impl SmoothConnection {
             }
             s
         })
+    }
+
+    /// Fills [`SmoothConnection::cell_data`] and [`SmoothConnection::scale`] from the samples.
+    fn locate_data(&mut self, samples: &Samples) {
+        let seg = self.basis[0].segments;
+        let mut cells = vec![[0.0; 4]; seg * seg];
+        let cell = |b: &Basis, x: f64| -> usize {
+            (((x - b.lo) / b.h).floor().max(0.0) as usize).min(seg - 1)
+        };
+        // Directions from chords of the shape path over one window (the position domain's
+        // window_s, at least one frame) within one run, at the chord's midpoint: the per-frame
+        // α̇ is differentiated noise in every direction where the shape moves slowly.
+        let mut dts: Vec<f64> = samples
+            .time
+            .windows(2)
+            .map(|w| w[1] - w[0])
+            .filter(|d| d.is_finite() && *d > 0.0)
+            .collect();
+        dts.sort_by(f64::total_cmp);
+        let dt = dts.get(dts.len() / 2).copied().unwrap_or(1.0 / 120.0);
+        let lag = ((self.settings.window_s / dt).round() as usize).max(1);
+        let run = |p: usize| samples.segment.get(p).copied().unwrap_or(0);
+        for (p, a) in samples.alpha.iter().enumerate() {
+            let c = &mut cells[cell(&self.basis[0], a[0]) * seg + cell(&self.basis[1], a[1])];
+            c[0] += 1.0;
+            let q = p + lag;
+            if q < samples.alpha.len() && run(q) == run(p) {
+                let b = samples.alpha[q];
+                let m = [0.5 * (a[0] + b[0]), 0.5 * (a[1] + b[1])];
+                let d = [b[0] - a[0], b[1] - a[1]];
+                let c = &mut cells[cell(&self.basis[0], m[0]) * seg + cell(&self.basis[1], m[1])];
+                c[1] += d[0] * d[0];
+                c[2] += d[0] * d[1];
+                c[3] += d[1] * d[1];
+            }
+        }
+        // The scale from at most ~20 000 samples spread over the log.
+        let stride = (samples.alpha.len() / 20_000).max(1);
+        let (mut sum, mut m) = ([0.0; 3], 0.0);
+        for a in samples.alpha.iter().step_by(stride) {
+            let v = self.eval(*a);
+            for (i, s) in sum.iter_mut().enumerate() {
+                *s += v.a[i][0].powi(2) + v.a[i][1].powi(2);
+            }
+            m += 1.0;
+        }
+        self.cell_data = cells;
+        self.scale = sum.map(|s| if m > 0.0 { (s / m).sqrt() } else { f64::NAN });
+    }
+
+    /// The samples within two segments (the half-width of a cubic B-spline's support) of α
+    /// along each axis, from [`SmoothConnection::cell_data`] (the cells overlapping that
+    /// square): their number and the rcond of the Gram matrix Σ Δα Δαᵀ of the path's chords
+    /// there (the directions the shape moves in). None
+    /// for a fit read back from its parts.
+    pub fn data_near(&self, alpha: [f64; 2]) -> Option<(f64, f64)> {
+        let seg = self.basis[0].segments;
+        if self.cell_data.len() != seg * seg {
+            return None;
+        }
+        let span = |b: &Basis, x: f64| -> Option<(usize, usize)> {
+            let lo = ((x - 2.0 * b.h - b.lo) / b.h).floor().max(0.0);
+            let hi = (((x + 2.0 * b.h - b.lo) / b.h).ceil() - 1.0).min(seg as f64 - 1.0);
+            (lo <= hi).then_some((lo as usize, hi as usize))
+        };
+        let (Some((a0, a1)), Some((b0, b1))) = (
+            span(&self.basis[0], alpha[0]),
+            span(&self.basis[1], alpha[1]),
+        ) else {
+            return Some((0.0, 0.0));
+        };
+        let mut sum = [0.0; 4];
+        for a in a0..=a1 {
+            for b in b0..=b1 {
+                for (s, v) in sum.iter_mut().zip(&self.cell_data[a * seg + b]) {
+                    *s += v;
+                }
+            }
+        }
+        Some((sum[0], rcond_2x2([sum[1], sum[2], sum[3]])))
     }
 
     /// The same fit with coefficients ĉ_i + δ_i (covariance, penalties and residuals kept).

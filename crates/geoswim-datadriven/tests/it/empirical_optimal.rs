@@ -5,11 +5,11 @@
 
 use std::path::PathBuf;
 
-use geoswim_core::{Gait, OptimalCoordinates, System};
+use geoswim_core::{Gait, OptimalCoordinates, ShapeField, System};
 use geoswim_datadriven::empirical::{
     EmpiricalConnection, EmpiricalField, EmpiricalOptimal, EmpiricalSettings, HoldoutSettings,
-    OptimalSettings, Samples, SmoothConnection, SmoothSettings, fit_empirical_smooth,
-    optimal_with_uncertainty, predict_holdout, predict_holdout_field,
+    HoldoutSummary, OptimalSettings, Samples, SmoothConnection, SmoothSettings, fit_empirical,
+    fit_empirical_smooth, optimal_with_uncertainty, predict_holdout, predict_holdout_field,
 };
 use geoswim_datadriven::motion::{Motion, MotionSettings, extract_motion};
 use geoswim_datadriven::rig::Rig;
@@ -266,9 +266,94 @@ fn independent(id: &str, logs: &[&str], system: &System) -> Vec<Motion> {
         .collect()
 }
 
+/// The fit's own support (`EmpiricalField::new`) on an 11 × 11 grid of the logs' bounding box,
+/// and the data's optimal coordinates on its largest supported rectangle.
+fn supported_optimal(motions: &[&Motion]) -> (EmpiricalField, Result<EmpiricalOptimal, String>) {
+    let (grid, smooth) = fit_on(motions, None, 11);
+    let field = EmpiricalField::new(smooth, &grid, None).expect("field");
+    let opt =
+        optimal_with_uncertainty(&field, &OptimalSettings::default()).map_err(|e| e.to_string());
+    (field, opt)
+}
+
+fn assert_covers(label: &str, system: &System, field: &EmpiricalField, opt: &EmpiricalOptimal) {
+    let (ca, cd, med) = coverage(system, opt);
+    eprintln!(
+        "{label}: {} of 121 nodes supported, rectangle {:?} ({} nodes), A_opt coverage {ca:?}, \
+         DA_opt coverage {cd:?}, median error / row max {med:?}",
+        field.n_supported(),
+        opt.domain,
+        opt.n_inside()
+    );
+    // Outside the rectangle every entry is NaN.
+    for q in (0..opt.inside.len()).filter(|&q| !opt.inside[q]) {
+        assert!(
+            opt.a[q][0][0].is_nan() && opt.a_stderr[q][2][1].is_nan(),
+            "{label}: node {q}"
+        );
+    }
+    for r in 0..3 {
+        assert!(ca[r] >= 0.9, "{label}: A_opt coverage {ca:?}");
+        assert!(cd[r] >= 0.9, "{label}: DA_opt coverage {cd:?}");
+        assert!(
+            med[r] <= 0.1,
+            "{label}: A_opt median relative error {med:?}"
+        );
+    }
+}
+
+#[test]
+fn a_partially_supported_synthetic_log_has_optimal_coordinates_on_its_supported_rectangle() {
+    // Five lanes each way over ±4 (lanes 2 apart, about 3 spline segments): the kNN's rule
+    // (two directions within one grid spacing) holds only near crossings, the fit's own rule
+    // (two directions within the spline's reach, a precise estimate) over most of the square —
+    // not all of it: the outer band, where only the turnarounds run one way, is left out.
+    let system = truth();
+    let m = synth_motion(
+        &system,
+        &Gait::lawnmower([-4.0, -4.0], [4.0, 4.0], 5),
+        60.0,
+        1.0,
+        5,
+    );
+    let (field, opt) = supported_optimal(&[&m]);
+    let n = field.n_supported();
+    assert!(
+        (9..121).contains(&n),
+        "{n} of 121 nodes supported: not partial"
+    );
+    let opt = opt.expect("optimal coordinates on the supported rectangle");
+    assert!(opt.n_inside() >= 9, "{} nodes inside", opt.n_inside());
+    assert_covers("synthetic 5 lanes", &system, &field, &opt);
+}
+
+#[test]
+fn a_circle_supports_no_optimal_coordinates_and_says_so() {
+    // A circle moves the shape in one direction at every point: A is identified along the
+    // circle only, and the fit's support is empty — an error that names the support.
+    let system = truth();
+    let m = synth_motion(&system, &Gait::circle([0.0, 0.0], 3.0), 60.0, 1.0, 5);
+    let (field, opt) = supported_optimal(&[&m]);
+    let e = opt.expect_err("no optimal coordinates from a circle");
+    assert!(
+        e.contains("no rectangle of the grid is supported")
+            && e.contains("nodes of the 11 × 11 grid"),
+        "{e}"
+    );
+    assert!(
+        field.supported_rectangle().is_none(),
+        "{}",
+        field.describe_support()
+    );
+    assert!(field.check_shape(&[0.0, 0.0]).is_err());
+}
+
 #[test]
 fn optimal_coordinates_of_the_independent_null_logs_cover_the_true_ones() {
-    // 1c4720ee: null-0.2mm, f50a101a: null-0.4mm (tests/fixtures/independent/truth).
+    // 1c4720ee: null-0.2mm, f50a101a: null-0.4mm (tests/fixtures/independent/truth). The
+    // 5-lane lawnmower (lanes ~2.2 apart) and the ellipse sweep: the kNN's rule holds only where
+    // lanes cross (no rectangle of cells with four such corners); the fit's own support gives
+    // a rectangle, and the truth must lie within its bootstrap intervals.
     let system = truth();
     for id in ["1c4720ee", "f50a101a"] {
         let motions = independent(
@@ -276,31 +361,42 @@ fn optimal_coordinates_of_the_independent_null_logs_cover_the_true_ones() {
             &["train_lawnmower.mcap", "train_ellipse_sweep.mcap"],
             &system,
         );
-        // The lanes of a 5-lane lawnmower are ~2.2 apart and the support rule (two directions
-        // of α̇ within a grid spacing) holds only where lanes cross: no rectangle of cells is
-        // supported. The smooth fit over the square the lanes span, trusted as far as its
-        // standard errors say, is what is checked here.
-        let (grid, smooth) = fit_on(
-            &motions.iter().collect::<Vec<_>>(),
-            Some([(-4.0, 4.0); 2]),
-            9,
-        );
-        let field = whole(smooth, &grid);
-        let settings = OptimalSettings {
-            domain: Some([(-3.0, 3.0); 2]),
-            ..Default::default()
-        };
-        let opt = optimal_with_uncertainty(&field, &settings).expect("optimal");
-        let (ca, cd, med) = coverage(&system, &opt);
-        eprintln!(
-            "{id}: domain {:?}, {} nodes, A_opt coverage {ca:?}, DA_opt coverage {cd:?}, median {med:?}",
-            opt.domain,
+        let (field, opt) = supported_optimal(&motions.iter().collect::<Vec<_>>());
+        let opt = opt.unwrap_or_else(|e| panic!("{id}: {e}"));
+        assert!(
+            opt.n_inside() >= 16,
+            "{id}: {} nodes inside",
             opt.n_inside()
         );
-        for r in 0..3 {
-            assert!(ca[r] >= 0.9, "{id}: A_opt coverage {ca:?}");
-            assert!(cd[r] >= 0.9, "{id}: DA_opt coverage {cd:?}");
-        }
+        assert_covers(id, &system, &field, &opt);
+    }
+}
+
+#[test]
+fn the_bootstrap_se_covers_the_truth_where_the_support_rule_is_patchy() {
+    // The smooth fit over the square the independent lanes span, trusted on all of it: a check
+    // of the standard errors themselves, beyond the support rule.
+    let system = truth();
+    let motions = independent(
+        "1c4720ee",
+        &["train_lawnmower.mcap", "train_ellipse_sweep.mcap"],
+        &system,
+    );
+    let (grid, smooth) = fit_on(
+        &motions.iter().collect::<Vec<_>>(),
+        Some([(-4.0, 4.0); 2]),
+        9,
+    );
+    let field = whole(smooth, &grid);
+    let settings = OptimalSettings {
+        domain: Some([(-3.0, 3.0); 2]),
+        ..Default::default()
+    };
+    let opt = optimal_with_uncertainty(&field, &settings).expect("optimal");
+    let (ca, cd, _) = coverage(&system, &opt);
+    for r in 0..3 {
+        assert!(ca[r] >= 0.9, "A_opt coverage {ca:?}");
+        assert!(cd[r] >= 0.9, "DA_opt coverage {cd:?}");
     }
 }
 
@@ -392,5 +488,57 @@ fn a_gap_in_the_held_out_log_is_a_gap_in_the_predicted_trajectory() {
             "{:?}",
             p.summary
         );
+    }
+}
+
+#[test]
+fn the_knn_estimator_predicts_a_held_out_trajectory_but_offers_no_interval_for_it() {
+    // The kNN grid alone (no smooth fit): the predicted velocity with a per-frame interval
+    // (node standard errors and the serially correlated residual), the predicted trajectory,
+    // and no trajectory interval — it says so instead of drawing one that is too narrow.
+    let system = truth();
+    for (lanes, seed) in [(9usize, 7u64), (17, 11)] {
+        let train = synth_motion(
+            &system,
+            &Gait::lawnmower([-4.0, -4.0], [4.0, 4.0], lanes),
+            60.0,
+            1.0,
+            seed,
+        );
+        let samples = Samples::from_motions([&train]).expect("samples");
+        let knn = fit_empirical(
+            &samples,
+            &EmpiricalSettings {
+                grid: 13,
+                ..Default::default()
+            },
+        )
+        .expect("kNN fit");
+        let held = synth_motion(&system, &Gait::circle([0.5, -0.5], 2.5), 4.0, 3.0, seed + 1);
+        let p =
+            predict_holdout(&knn, None, &held, &HoldoutSettings::default()).expect("prediction");
+        let s = &p.summary;
+        eprintln!("kNN, {lanes} lanes: {s:?}");
+        assert!(s.frames_predicted as f64 > 0.5 * s.frames as f64, "{s:?}");
+        assert_eq!(s.trajectory_interval, HoldoutSummary::KNN_NO_INTERVAL);
+        assert!(
+            s.trajectory_coverage_2sigma.iter().all(|c| c.is_nan()),
+            "{s:?}"
+        );
+        assert!(p.pose_sd.iter().all(|v| v.iter().all(|x| x.is_nan())));
+        // The trajectory itself is predicted, and informative.
+        assert!(
+            s.trajectory_max_error[0] < 0.5 * s.measured_travel[0],
+            "{s:?}"
+        );
+        // The per-frame velocity interval includes A's error and the correlated residual; it
+        // still covers less than its nominal 95 % (0.80–0.88 here: the same bias), which
+        // docs/empirical.md states — a floor, not a calibration claim.
+        for c in 0..3 {
+            assert!(
+                s.interval_coverage_2sigma[c] >= 0.75,
+                "{lanes} lanes: {s:?}"
+            );
+        }
     }
 }

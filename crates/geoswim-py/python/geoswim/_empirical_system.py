@@ -58,7 +58,8 @@ class EmpiricalSystem:
         cls, arrays: Dict[str, npt.ArrayLike], metric: Optional[System] = None
     ) -> EmpiricalSystem:
         """From the arrays of ``empirical.npz`` (``alpha1``, ``alpha2``, ``supported``,
-        ``smooth_basis``, ``smooth_coef``, ``smooth_cov``, ``smooth_residual_rms``).
+        ``smooth_basis``, ``smooth_coef``, ``smooth_cov``, ``smooth_residual_rms``; the support
+        is ``smooth_supported`` when present, the fit's own, else ``supported``).
 
         Raises:
             ConfigError: an array is missing or has the wrong size.
@@ -72,6 +73,9 @@ class EmpiricalSystem:
                 "empirical` of this version, default --method smooth)"
             )
         kept = {k: np.array(arrays[k], dtype=np.float64) for k in _ARRAYS}
+        # the fit's own support (written by geoswim empirical since issue 13), else the grid's
+        if "smooth_supported" in arrays:
+            kept["supported"] = np.array(arrays["smooth_supported"], dtype=np.float64)
         a1 = kept["alpha1"]
         a2 = kept["alpha2"]
         # the grid axes: 1-D, or the (n1, n2) meshgrid of geoswim connection
