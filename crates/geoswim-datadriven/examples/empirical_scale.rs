@@ -73,8 +73,25 @@ fn main() {
     );
     // The data's optimal coordinates with the bootstrap (`geoswim empirical` runs it by default).
     let t = Instant::now();
-    let field = EmpiricalField::new(smooth, &g, None).expect("field");
-    let opt = optimal_with_uncertainty(&field, &OptimalSettings::default());
+    // The bootstrap's cost depends on the grid and the finite-element nodes, not on the support:
+    // where the fit's own support leaves no rectangle (this run's Lissajous path moves 2.5 times
+    // faster along α₁ than α₂, below the support's direction test), time it on the whole grid.
+    let own = EmpiricalField::new(smooth.clone(), &g, None).expect("field");
+    let mut settings = OptimalSettings::default();
+    let field = if own.supported_rectangle().is_some() {
+        own
+    } else {
+        let (a1, a2) = (g.alpha1.clone(), g.alpha2.clone());
+        let n = a1.len() * a2.len();
+        // One cell inside the grid: room for the coordinates' difference stencils.
+        let h = (a1[n.isqrt() - 1] - a1[0]) / (a1.len() - 1) as f64;
+        settings.domain = Some([
+            (a1[0] + h, a1[a1.len() - 1] - h),
+            (a2[0] + h, a2[a2.len() - 1] - h),
+        ]);
+        EmpiricalField::from_parts(smooth, a1, a2, vec![true; n], None).expect("field")
+    };
+    let opt = optimal_with_uncertainty(&field, &settings);
     let (t_opt, c4) = (t.elapsed().as_secs_f64(), cpu_seconds());
     println!(
         "optimal coordinates with {} bootstrap draws: {t_opt:.3} s wall, {:.2} s CPU ({}); \
