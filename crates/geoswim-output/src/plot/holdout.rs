@@ -224,6 +224,7 @@ mod tests {
                 trajectory_rmse: [0.01; 3],
                 trajectory_max_error: [0.01; 3],
                 trajectory_coverage_2sigma: [1.0; 3],
+                trajectory_interval: "monte-carlo".into(),
                 measured_travel: [4.0, 4.0, 0.4],
             },
             settings: HoldoutSettings::default(),
