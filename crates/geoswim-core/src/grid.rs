@@ -64,6 +64,40 @@ impl ShapeGrid {
         Self::new(axes)
     }
 
+    /// The 2-D slice of the uniform n-point grid over `ranges`: its axes `pair` = (i, j)
+    /// (0-based, i < j), every other shape variable k held at the single value `fixed[k]`
+    /// (`fixed[i]`, `fixed[j]` unused). Its points are the full grid's wherever the held
+    /// values are nodes of it (the CLI's `--slice I,J --at-fixed`, Python's `slice=`).
+    pub fn plane_slice(
+        n: usize,
+        ranges: &[(f64, f64)],
+        pair: (usize, usize),
+        fixed: &[f64],
+    ) -> Result<Self> {
+        let full = Self::uniform_ranges(n, ranges)?;
+        let m = full.dim();
+        let (i, j) = pair;
+        if !(i < j && j < m) || fixed.len() != m {
+            return Err(Error::invalid(
+                "grid.slice",
+                format!(
+                    "a slice needs a pair i < j < {m} and {m} held values, got ({i}, {j}) and {}",
+                    fixed.len()
+                ),
+            ));
+        }
+        let axes = (0..m)
+            .map(|k| {
+                if k == i || k == j {
+                    full.axes[k].clone()
+                } else {
+                    vec![fixed[k]]
+                }
+            })
+            .collect();
+        Self::new(axes)
+    }
+
     /// The axes.
     pub fn axes(&self) -> &[Vec<f64>] {
         &self.axes

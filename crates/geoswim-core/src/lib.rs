@@ -105,7 +105,9 @@ pub use frame::BaseFrame;
 pub use gait::Gait;
 pub use grid::{ConnectionField, FieldContents, Parallelism, ShapeGrid};
 pub use optimal::{OptimalCoordinates, optimal_coordinates_note};
-pub use optimal_nd::OptimalCoordinatesNd;
+pub use optimal_nd::{
+    OptimalCoordinatesNd, OptimalFrameMotion, nodes_within_budget, optimal_nd_note,
+};
 pub use optimize::{
     CostBudget, Direction, GaitOptimizer, HessianModel, Objective, OptimalGait, OptimizationStatus,
     OptimizeSettings, SurrogateEvaluation, optimize_gait,

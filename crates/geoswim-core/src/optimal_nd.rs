@@ -27,20 +27,32 @@
 //!   of [`crate::OptimalCoordinates`] (the same elements and quadrature; 2·10⁻¹⁵ apart for
 //!   Purcell on 11² nodes, where α_ref = 0 is a node).
 //!
-//! The CLI and Python still report m ≠ 2 results in the base frame
-//! ([`crate::optimal_coordinates_note`]); this is the library construction they can build on.
+//! - the constraint curvature in these coordinates is reported as DA_opt = Ad_{β(α)⁻¹} DA(α)
+//!   ([`OptimalCoordinatesNd::ccf`]): the gauge identity, exact inside every cell and continuous
+//!   across faces (β is), which is what a small loop inside one cell measures. Differences of the
+//!   jumping A_opt across a face would not be.
+//! - not reported for m ≠ 2: the BVI in these coordinates (A_opt jumps across faces, so the
+//!   integrator's error estimate does not hold) and the cBVI (in m ≥ 3 a closed gait bounds no
+//!   unique surface).
+//!
+//! The CLI's `simulate`, `coords` and `ccf --coords optimal` and Python's
+//! `geoswim.OptimalCoordinates` use this module for m ≠ 2 ([`OptimalFrameMotion`],
+//! [`optimal_nd_note`], [`nodes_within_budget`]).
 
 use std::sync::Arc;
 
 use faer::Mat;
 use faer::linalg::solvers::Solve;
 use faer::sparse::{SparseColMat, Triplet};
-use nalgebra::{Isometry2, Matrix3xX};
+use nalgebra::{Isometry2, Matrix3xX, Vector3};
 use rayon::prelude::*;
+use serde::Serialize;
 
 use crate::error::{Error, Result};
+use crate::gait::Gait;
 use crate::se2;
-use crate::simulate::ShapeField;
+use crate::simulate::{ShapeField, Simulation};
+use crate::system::System;
 
 const GAUSS2: [f64; 2] = [0.211_324_865_405_187_1, 0.788_675_134_594_812_9];
 
@@ -51,6 +63,8 @@ pub const MAX_NODES: usize = 250_000;
 #[derive(Debug, Clone)]
 pub struct OptimalCoordinatesNd {
     field: Arc<dyn ShapeField>,
+    /// The physical system, when built on one (exact DA for [`OptimalCoordinatesNd::ccf`]).
+    system: Option<System>,
     m: usize,
     n: usize,
     lo: Vec<f64>,
@@ -224,6 +238,7 @@ impl OptimalCoordinatesNd {
         }
         let mut oc = OptimalCoordinatesNd {
             field: field.clone(),
+            system: None,
             m,
             n,
             lo,
@@ -300,6 +315,23 @@ impl OptimalCoordinatesNd {
             oc.nodal[i / nodes][i % nodes] = v;
         }
         Ok(oc)
+    }
+
+    /// [`OptimalCoordinatesNd::new`] on a physical system, keeping it for the exact CCF.
+    pub fn from_system(system: &System, n: usize, ranges: &[(f64, f64)]) -> Result<Self> {
+        let mut oc = Self::new(Arc::new(system.clone()), n, ranges)?;
+        oc.system = Some(system.clone());
+        Ok(oc)
+    }
+
+    /// The physical system, if the coordinates were built on one.
+    pub fn system(&self) -> Option<&System> {
+        self.system.as_ref()
+    }
+
+    /// The field the coordinates were built on.
+    pub fn field(&self) -> &dyn ShapeField {
+        &*self.field
     }
 
     /// Number of shape variables m.
@@ -395,10 +427,240 @@ impl OptimalCoordinatesNd {
         Ok((pose, j))
     }
 
+    /// β(α) as its interpolated components (β_x, β_y, β_θ), β_θ not wrapped: at a node exactly
+    /// the nodal values of [`OptimalCoordinatesNd::nodal_beta`].
+    pub fn beta_components(&self, alpha: &[f64]) -> Result<[f64; 3]> {
+        let (base, xi) = self.locate(alpha)?;
+        let mut v = [0.0; 3];
+        for (c, (value, _)) in q1(&xi, &self.h).iter().enumerate() {
+            let node = base + corner_offset(self.n, self.m, c);
+            for (k, vk) in v.iter_mut().enumerate() {
+                *vk += value * self.nodal[k][node];
+            }
+        }
+        Ok(v)
+    }
+
     /// A_opt(α) = Ad_{β⁻¹} A − J_β, with the field's exact A.
     pub fn connection(&self, alpha: &[f64]) -> Result<Matrix3xX<f64>> {
         let (pose, j) = self.beta(alpha)?;
         let a = self.field.connection(alpha)?;
         Ok(se2::adjoint(&pose.inverse()) * a - j)
+    }
+}
+
+/// Nodes of the finite-element grid of the front ends' m-D optimal coordinates (`simulate`,
+/// `coords`, `ccf --coords optimal` for m ≠ 2): the cost of the solve grows as n^m (2^m Gauss
+/// points per cell, a sparse Cholesky in m dimensions), so there are at most
+/// [`NODE_BUDGET`] nodes.
+pub const NODE_BUDGET: usize = 32_768;
+
+/// min(requested, ⌊[`NODE_BUDGET`]^{1/m}⌋) nodes per axis (at least 3): 31 stays 31 for m ≤ 3
+/// (31³ = 29,791), and becomes 13 for m = 4 and 8 for m = 5.
+pub fn nodes_within_budget(requested: usize, m: usize) -> usize {
+    let mut n = requested.max(3);
+    while n > 3
+        && (0..m)
+            .try_fold(1usize, |a, _| a.checked_mul(n))
+            .is_none_or(|p| p > NODE_BUDGET)
+    {
+        n -= 1;
+    }
+    n
+}
+
+/// What the m ≠ 2 results say about their optimal-coordinate values (`optimal_note`).
+pub fn optimal_nd_note(m: usize) -> String {
+    format!(
+        "minimum-perturbation coordinates for {m} shape variables: beta is the Q1 least-squares \
+         minimiser on the n^{m} grid of `coords` (multilinear between the nodes; docs/physics.md \
+         §8.5). Exact for that beta: displacement_optimal = beta(alpha0)^-1 g beta(alpha0) and \
+         DA_opt = Ad_{{beta^-1}} DA in every coordinate plane; approximate: beta itself (nodal \
+         values converge as h^2; A_opt jumps across cell faces). bvi_optimal and cbvi are null \
+         (A_opt is discontinuous across faces; in 3 or more dimensions a closed gait bounds no \
+         unique surface); displacement, bvi, cost and efficiency are in the system's base frame"
+    )
+}
+
+/// A simulated gait seen in the optimal coordinates of [`OptimalCoordinatesNd`]: g_opt(t) =
+/// β(α(0))⁻¹ g(t) β(α(t)) from g_opt(0) = identity (exact for the interpolated β, no second
+/// integration).
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct OptimalFrameMotion {
+    /// (x, y, θ) of β(α₀)⁻¹ g(T) β(α₀) (the gait is closed: α(T) = α₀).
+    pub displacement: [f64; 3],
+    /// (t, x, y, θ) of g_opt(t) at the body simulation's trajectory times.
+    pub trajectory: Vec<[f64; 4]>,
+    /// β(α₀) as (x, y, θ).
+    pub beta_start: [f64; 3],
+    /// Nodes per axis of the coordinates.
+    pub nodes: usize,
+    /// Their box, one [lo, hi] per shape variable.
+    pub domain: Vec<[f64; 2]>,
+    /// The shape where β is the identity.
+    pub reference: Vec<f64>,
+}
+
+/// A_opt, M and the DA_opt pairs at one grid point.
+type GridPoint = (Matrix3xX<f64>, nalgebra::DMatrix<f64>, Vec<Vector3<f64>>);
+
+fn xyz(v: &Vector3<f64>) -> [f64; 3] {
+    [v.x, v.y, v.z]
+}
+
+impl OptimalCoordinatesNd {
+    /// DA_opt for every pair (i, j), i < j, lexicographic: Ad_{β(α)⁻¹} DA_ij(α) (see the module
+    /// docs), DA from [`crate::constraint_curvature`] on a physical system, else from fourth-order
+    /// differences of the field's A ([`crate::ccf::derivatives_of`]).
+    pub fn ccf(&self, alpha: &[f64]) -> Result<Vec<Vector3<f64>>> {
+        let (pose, _) = self.beta(alpha)?;
+        let body = match &self.system {
+            Some(s) => crate::ccf::constraint_curvature(s, alpha)?,
+            None => {
+                let a = self.field.connection(alpha)?;
+                let d = crate::ccf::derivatives_of(
+                    &|y: &[f64]| self.field.connection(y),
+                    alpha,
+                    &self.field.kink_planes(),
+                )?;
+                crate::ccf::curvature_from(&a, &d)
+            }
+        };
+        let ad = se2::adjoint(&pose.inverse());
+        Ok(body.iter().map(|v| ad * v).collect())
+    }
+
+    /// The optimal-coordinate view of a body-frame simulation `body` of `gait`
+    /// ([`OptimalFrameMotion`]); Err (naming t) where the gait leaves the box.
+    pub fn motion(&self, gait: &Gait, body: &Simulation) -> Result<OptimalFrameMotion> {
+        let (a0, _) = gait.sample(0.0);
+        let (b0, _) = self.beta(&a0).map_err(|e| Error::AlongGait {
+            t: 0.0,
+            source: Box::new(e),
+        })?;
+        let b0_inv = b0.inverse();
+        let mut trajectory = Vec::with_capacity(body.trajectory.len());
+        for p in &body.trajectory {
+            let (alpha, _) = gait.sample(p[0]);
+            let (b, _) = self.beta(&alpha).map_err(|e| Error::AlongGait {
+                t: p[0],
+                source: Box::new(e),
+            })?;
+            let g = b0_inv * se2::pose(p[1], p[2], p[3]) * b;
+            let c = se2::coordinates(&g);
+            trajectory.push([p[0], c.x, c.y, c.z]);
+        }
+        let d = se2::coordinates(&(b0_inv * body.pose * b0));
+        Ok(OptimalFrameMotion {
+            displacement: xyz(&d),
+            trajectory,
+            beta_start: xyz(&se2::coordinates(&b0)),
+            nodes: self.n,
+            domain: self.domain().iter().map(|&(a, b)| [a, b]).collect(),
+            reference: self.reference.clone(),
+        })
+    }
+
+    /// A_opt, M and DA_opt (every pair, [`OptimalCoordinatesNd::ccf`]) on every point of `grid`
+    /// (in parallel; `progress` once per finished point), in the layout of
+    /// [`crate::ConnectionField`]. The first failing point, in grid order, is reported.
+    pub fn field_on(
+        &self,
+        grid: &crate::ShapeGrid,
+        progress: Option<&(dyn Fn() + Sync)>,
+    ) -> Result<crate::ConnectionField> {
+        let m = self.m;
+        let values: Vec<Result<GridPoint>> = (0..grid.len())
+            .into_par_iter()
+            .map(|p| {
+                let alpha = grid.point(p);
+                let r = self
+                    .connection(&alpha)
+                    .and_then(|a| Ok((a, self.field.metric(&alpha)?, self.ccf(&alpha)?)));
+                if let Some(tick) = progress {
+                    tick();
+                }
+                r
+            })
+            .collect();
+        let mut out = crate::ConnectionField {
+            grid: grid.clone(),
+            m,
+            connection: Vec::with_capacity(grid.len() * 3 * m),
+            metric: Vec::with_capacity(grid.len() * m * m),
+            ccf: Vec::new(),
+        };
+        for v in values {
+            let (a, metric, ccf) = v?;
+            for r in 0..3 {
+                for c in 0..m {
+                    out.connection.push(a[(r, c)]);
+                }
+            }
+            for r in 0..m {
+                for c in 0..m {
+                    out.metric.push(metric[(r, c)]);
+                }
+            }
+            out.ccf.extend(ccf.iter().flat_map(|v| [v.x, v.y, v.z]));
+        }
+        Ok(out)
+    }
+
+    /// Mean over the box of |row r of A|² in the body and in the optimal coordinates, the
+    /// functional the construction minimises, ∫_Ω |A_r|² dα / |Ω| (2^m Gauss points per cell,
+    /// where A_opt is smooth): `([body x, y, θ], [optimal x, y, θ])`.
+    pub fn mean_square_connection(&self) -> Result<([f64; 3], [f64; 3])> {
+        let m = self.m;
+        let cells = (self.n - 1).pow(m as u32);
+        let gp = 1usize << m;
+        let rows: Vec<Result<[f64; 6]>> = (0..cells * gp)
+            .into_par_iter()
+            .map(|k| {
+                let (cell, q) = (k / gp, k % gp);
+                let alpha: Vec<f64> = (0..m)
+                    .map(|d| {
+                        let c = (cell / (self.n - 1).pow((m - 1 - d) as u32)) % (self.n - 1);
+                        self.lo[d] + (c as f64 + GAUSS2[(q >> d) & 1]) * self.h[d]
+                    })
+                    .collect();
+                let b = self.field.connection(&alpha)?;
+                let o = self.connection(&alpha)?;
+                Ok([0, 1, 2, 3, 4, 5].map(|i| {
+                    if i < 3 {
+                        b.row(i).norm_squared()
+                    } else {
+                        o.row(i - 3).norm_squared()
+                    }
+                }))
+            })
+            .collect();
+        let mut sum = [0.0; 6];
+        for r in rows {
+            let r = r?;
+            for i in 0..6 {
+                sum[i] += r[i];
+            }
+        }
+        let k = (cells * gp) as f64;
+        Ok((
+            [sum[0] / k, sum[1] / k, sum[2] / k],
+            [sum[3] / k, sum[4] / k, sum[5] / k],
+        ))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_node_budget_keeps_three_dimensions_and_shrinks_four() {
+        assert_eq!(nodes_within_budget(31, 1), 31);
+        assert_eq!(nodes_within_budget(31, 3), 31);
+        assert_eq!(nodes_within_budget(41, 3), 31);
+        assert_eq!(nodes_within_budget(31, 4), 13);
+        assert_eq!(nodes_within_budget(31, 5), 8);
+        assert_eq!(nodes_within_budget(2, 3), 3);
     }
 }

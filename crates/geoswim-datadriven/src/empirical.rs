@@ -21,6 +21,10 @@
 //!
 //! **Grid compression.** By default the grid spans the bounding box of the
 //! samples (the thesis found the worst errors at the edges of the support).
+//!
+//! **Any number of shape variables.** [`fit_empirical_nd`] (`empirical/knn_nd.rs`) is the same
+//! rcond-adaptive regression for m ≥ 1 shape variables, with m + m² unknowns per component (the
+//! neighbours needed grow as m + m²; the types here are the 2-D ones).
 
 use kiddo::{ImmutableKdTree, SquaredEuclidean};
 use nalgebra::{Matrix6, Vector6};
@@ -32,12 +36,16 @@ use crate::motion::Motion;
 mod advice;
 mod field;
 mod holdout;
+mod knn_nd;
 mod optimal;
 mod smooth;
 pub use advice::{POOR_SUPPORT, excitation_advice};
 pub use field::{EmpiricalField, EmpiricalValue};
 pub use holdout::{
     HoldoutPrediction, HoldoutSettings, HoldoutSummary, predict_holdout, predict_holdout_field,
+};
+pub use knn_nd::{
+    EmpiricalConnectionNd, ModelComparisonNd, NodeFitNd, SamplesNd, fit_empirical_nd, unknowns,
 };
 pub use optimal::{EmpiricalOptimal, OptimalSettings, optimal_with_uncertainty};
 pub use smooth::{

@@ -12,7 +12,8 @@
 //!   [`system::interruptible`], the helpers through which every core call
 //!   runs (GIL released, panics caught, Ctrl-C honoured by long calls);
 //! * [`gait`] — the native `Gait` class and its dict form;
-//! * [`optimal`] — the native `OptimalCoordinates` class;
+//! * [`optimal`] — the native `OptimalCoordinates` class; [`optimal_nd`] — its m ≠ 2
+//!   counterpart `OptimalCoordinatesNd`, `simulate_nd` and `connection_grid_nd`;
 //! * [`simulate`], [`optimize`], [`sweep`] — the functions behind
 //!   `geoswim.simulate`, `geoswim.optimize` and `geoswim.sweep`;
 //! * [`logs`] — reading, writing and converting motion-capture recordings,
@@ -34,6 +35,7 @@ pub mod field;
 pub mod gait;
 pub mod logs;
 pub mod optimal;
+pub mod optimal_nd;
 pub mod optimize;
 pub mod simulate;
 pub mod sweep;
@@ -52,6 +54,10 @@ fn _geoswim(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<gait::PyGait>()?;
     m.add_class::<optimal::PyOptimalCoordinates>()?;
     m.add_function(wrap_pyfunction!(simulate::simulate, m)?)?;
+    m.add_class::<optimal_nd::PyOptimalCoordinatesNd>()?;
+    m.add_function(wrap_pyfunction!(optimal_nd::simulate_nd, m)?)?;
+    m.add_function(wrap_pyfunction!(optimal_nd::connection_grid_nd, m)?)?;
+    m.add_function(wrap_pyfunction!(optimal_nd::coords_nodes_nd, m)?)?;
     m.add_function(wrap_pyfunction!(optimize::optimize, m)?)?;
     m.add_function(wrap_pyfunction!(optimize::optimize_body, m)?)?;
     m.add_function(wrap_pyfunction!(sweep::sweep, m)?)?;

@@ -70,7 +70,14 @@ pub fn simulate<'py>(
         out.set_item("cost_optimal", py.None())?;
         out.set_item("efficiency", v3(py, &efficiency))?;
         out.set_item("efficiency_frame", "body")?;
-        out.set_item("optimal_note", geoswim_core::optimal_coordinates_note(m))?;
+        out.set_item(
+            "optimal_note",
+            format!(
+                "simulate_body reports the system's base frame only; this system has {m} shape \
+                 variables, and geoswim.simulate also gives the displacement in \
+                 minimum-perturbation coordinates"
+            ),
+        )?;
         out.set_item("trajectory", trajectory(py, &r.trajectory))?;
         out.set_item("trajectory_optimal", py.None())?;
         out.set_item("steps_per_period", r.steps_per_period)?;

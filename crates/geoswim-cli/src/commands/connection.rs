@@ -5,8 +5,8 @@ use std::path::{Path, PathBuf};
 use anyhow::{Context, Result, bail};
 use clap::{Args, ValueEnum};
 use geoswim_core::{
-    ConnectionField, FieldContents, OptimalCoordinates, Parallelism, ShapeGrid, System,
-    constraint_curvature,
+    ConnectionField, FieldContents, OptimalCoordinates, OptimalCoordinatesNd, Parallelism,
+    ShapeGrid, System, constraint_curvature,
 };
 use nalgebra::{DMatrix, Matrix3xX, Vector3};
 use rayon::prelude::*;
@@ -254,7 +254,7 @@ impl ConnectionCommand {
     /// (commands/connection_nd.rs).
     fn run_slice(
         &self,
-        system: &System,
+        fields: &Fields,
         text: &str,
         n: usize,
         ranges: &[(f64, f64)],
@@ -262,14 +262,20 @@ impl ConnectionCommand {
         figures: FigureOptions,
     ) -> Result<()> {
         use crate::commands::connection_nd::{Slice, write_grid_nd};
-        if self.coords == Coords::Optimal {
-            bail!("--slice is in body coordinates (--coords body)");
-        }
         if self.stretch {
             bail!("--slice and --stretch do not combine");
         }
+        let system = fields.system();
         let slice = Slice::parse(text, self.at_fixed.as_deref(), system.n_shapes(), n, ranges)?;
-        let summary = write_grid_nd(system, n, ranges, dir, figures, Some(&slice))?;
+        let summary = write_grid_nd(
+            system,
+            n,
+            ranges,
+            dir,
+            figures,
+            Some(&slice),
+            fields.optimal_nd(),
+        )?;
         if self.json {
             crate::print_json(&summary)?;
         }
@@ -302,13 +308,23 @@ impl ConnectionCommand {
             bail!("--metric applies to a data-defined system (--system empirical.npz) only");
         }
         let system = self.system.system()?;
-        let optimal = match self.coords {
-            Coords::Body => None,
-            Coords::Optimal => Some(self.coords_grid.build(&system)?),
+        // m ≠ 2: the m-D coordinates of commands/coords_nd.rs
+        let nd = self.coords == Coords::Optimal && system.n_shapes() != 2;
+        let optimal_nd = match nd {
+            true => Some(crate::commands::coords_nd::build(
+                &system,
+                &self.coords_grid,
+            )?),
+            false => None,
         };
-        let fields = match &optimal {
-            None => Fields::Body(&system),
-            Some(oc) => Fields::Optimal(&system, oc),
+        let optimal = match self.coords {
+            Coords::Optimal if !nd => Some(self.coords_grid.build(&system)?),
+            _ => None,
+        };
+        let fields = match (&optimal, &optimal_nd) {
+            (Some(oc), _) => Fields::Optimal(&system, oc),
+            (None, Some(oc)) => Fields::OptimalNd(&system, oc),
+            (None, None) => Fields::Body(&system),
         };
         if let Some(at) = &self.at {
             let alpha = parse_list(at, "--at")?;
@@ -322,6 +338,8 @@ impl ConnectionCommand {
                     "convention",
                     "ccf",
                     "ccf_pairs",
+                    "optimal_coords",
+                    "optimal_note",
                 ];
                 if let Value::Object(map) = &mut value {
                     map.retain(|k, _| keep.contains(&k.as_str()));
@@ -336,7 +354,7 @@ impl ConnectionCommand {
         };
         let figures = self.figure_options();
         if let Some(text) = &self.slice {
-            return self.run_slice(&system, text, n, &ranges, dir, figures);
+            return self.run_slice(&fields, text, n, &ranges, dir, figures);
         }
         let summary = write_field_of_with(&fields, n, &ranges, dir, self.stretch, figures)?;
         if self.json {
@@ -371,19 +389,28 @@ pub enum Fields<'a> {
     Body(&'a System),
     /// Minimum-perturbation coordinates.
     Optimal(&'a System, &'a OptimalCoordinates),
+    /// Minimum-perturbation coordinates of m ≠ 2 shape variables (commands/coords_nd.rs).
+    OptimalNd(&'a System, &'a OptimalCoordinatesNd),
 }
 
 impl Fields<'_> {
     fn system(&self) -> &System {
         match self {
             Fields::Body(s) => s,
-            Fields::Optimal(s, _) => s,
+            Fields::Optimal(s, _) | Fields::OptimalNd(s, _) => s,
+        }
+    }
+    /// The m-D optimal coordinates, if these are they.
+    fn optimal_nd(&self) -> Option<&OptimalCoordinatesNd> {
+        match self {
+            Fields::OptimalNd(_, oc) => Some(*oc),
+            _ => None,
         }
     }
     fn coords_name(&self) -> &'static str {
         match self {
             Fields::Body(_) => "body",
-            Fields::Optimal(..) => "optimal",
+            Fields::Optimal(..) | Fields::OptimalNd(..) => "optimal",
         }
     }
     /// A, M and the CCFs (one per pair) at α.
@@ -398,6 +425,11 @@ impl Fields<'_> {
                 let a = oc.connection(alpha)?;
                 let p = s.evaluate(alpha)?;
                 Ok((a, p.metric, vec![oc.ccf(alpha)?], p.total_length))
+            }
+            Fields::OptimalNd(s, oc) => {
+                let a = oc.connection(alpha)?;
+                let p = s.evaluate(alpha)?;
+                Ok((a, p.metric, oc.ccf(alpha)?, p.total_length))
             }
         }
     }
@@ -447,6 +479,10 @@ pub fn point_json(fields: &Fields, alpha: &[f64]) -> Result<Value> {
     if let Some(pairs) = ccf_pairs {
         value["ccf_pairs"] = pairs;
     }
+    if let Some(oc) = fields.optimal_nd() {
+        value["optimal_coords"] = crate::commands::coords_nd::coords_json(oc);
+        value["optimal_note"] = json!(geoswim_core::optimal_nd_note(alpha.len()));
+    }
     Ok(value)
 }
 
@@ -485,7 +521,15 @@ pub fn write_field_of_with(
                 system.name()
             );
         }
-        return crate::commands::connection_nd::write_field_nd(system, n, ranges, dir, figures);
+        return crate::commands::connection_nd::write_grid_nd(
+            system,
+            n,
+            ranges,
+            dir,
+            figures,
+            None,
+            fields.optimal_nd(),
+        );
     }
     let grid = ShapeGrid::uniform_ranges(n, ranges)?;
     std::fs::create_dir_all(dir)
@@ -502,7 +546,7 @@ pub fn write_field_of_with(
             Parallelism::Rayon,
             Some(&tick),
         ),
-        Fields::Optimal(..) => {
+        Fields::Optimal(..) | Fields::OptimalNd(..) => {
             let values: Vec<geoswim_core::Result<_>> = (0..grid.len())
                 .into_par_iter()
                 .map(|p| {

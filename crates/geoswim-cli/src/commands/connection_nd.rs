@@ -19,7 +19,7 @@
 use std::path::Path;
 
 use anyhow::{Context, Result, bail};
-use geoswim_core::{FieldContents, Parallelism, ShapeGrid, System};
+use geoswim_core::{FieldContents, OptimalCoordinatesNd, Parallelism, ShapeGrid, System};
 use serde_json::{Value, json};
 
 use crate::atomic::write_atomic;
@@ -115,20 +115,10 @@ impl Slice {
         })
     }
 
-    /// The slice's grid: the full grid's axes i and j, a single node elsewhere.
+    /// The slice's grid: the full grid's axes i and j, a single node elsewhere
+    /// ([`ShapeGrid::plane_slice`]).
     pub fn grid(&self, n: usize, ranges: &[(f64, f64)]) -> Result<ShapeGrid> {
-        let full = ShapeGrid::uniform_ranges(n, ranges)?;
-        let (i, j) = self.pair;
-        let axes = (0..full.dim())
-            .map(|k| {
-                if k == i || k == j {
-                    full.axes()[k].clone()
-                } else {
-                    vec![self.fixed[k]]
-                }
-            })
-            .collect();
-        Ok(ShapeGrid::new(axes)?)
+        Ok(ShapeGrid::plane_slice(n, ranges, self.pair, &self.fixed)?)
     }
 }
 
@@ -141,10 +131,13 @@ pub fn write_field_nd(
     dir: &Path,
     figures: FigureOptions,
 ) -> Result<Value> {
-    write_grid_nd(system, n, ranges, dir, figures, None)
+    write_grid_nd(system, n, ranges, dir, figures, None, None)
 }
 
-/// [`write_field_nd`], or with `slice` the N × N slice of the module docs.
+/// [`write_field_nd`], or with `slice` the N × N slice of the module docs; with `optimal`, A
+/// and the CCFs in those minimum-perturbation coordinates (A_opt, DA_opt = Ad_{β⁻¹} DA; M is
+/// unchanged), `"coords": "optimal"` and the coordinates' `optimal_coords` {nodes, domain,
+/// reference} and `optimal_note` in connection.json.
 pub fn write_grid_nd(
     system: &System,
     n: usize,
@@ -152,6 +145,7 @@ pub fn write_grid_nd(
     dir: &Path,
     figures: FigureOptions,
     slice: Option<&Slice>,
+    optimal: Option<&OptimalCoordinatesNd>,
 ) -> Result<Value> {
     let m = system.n_shapes();
     let grid = match slice {
@@ -173,8 +167,8 @@ pub fn write_grid_nd(
         .with_context(|| format!("cannot create output directory {}", dir.display()))?;
     let bar = progress::bar(points as u64, &format!("{} field ({m}-D)", system.name()));
     let tick = || bar.inc(1);
-    let field = system
-        .field(
+    let field = match optimal {
+        None => system.field(
             &grid,
             FieldContents {
                 metric: true,
@@ -182,13 +176,15 @@ pub fn write_grid_nd(
             },
             Parallelism::Rayon,
             Some(&tick),
+        ),
+        Some(oc) => oc.field_on(&grid, Some(&tick)),
+    }
+    .with_context(|| {
+        format!(
+            "evaluating the {n}^{m} grid of '{}' ({points} points)",
+            system.name()
         )
-        .with_context(|| {
-            format!(
-                "evaluating the {n}^{m} grid of '{}' ({points} points)",
-                system.name()
-            )
-        })?;
+    })?;
     bar.finish_and_clear();
     let pairs = pairs(m);
     let np = pairs.len();
@@ -287,8 +283,9 @@ pub fn write_grid_nd(
                 })
                 .collect();
             let title = format!(
-                "{}: DA_{sym} of (α{}, α{}) at {}",
+                "{}: DA{}_{sym} of (α{}, α{}) at {}",
                 system.name(),
+                if optimal.is_some() { "_opt" } else { "" },
                 i + 1,
                 j + 1,
                 others.join(", ")
@@ -311,9 +308,9 @@ pub fn write_grid_nd(
             }
         }
     }
-    let summary = json!({
+    let mut summary = json!({
         "system": system.name(),
-        "coords": "body",
+        "coords": if optimal.is_some() { "optimal" } else { "body" },
         "base_frame": system.spec().base_frame.to_string(),
         "convention": "xi = -A alpha_dot",
         "shape_variables": m,
@@ -339,6 +336,10 @@ pub fn write_grid_nd(
         },
         "files": files,
     });
+    if let Some(oc) = optimal {
+        summary["optimal_coords"] = crate::commands::coords_nd::coords_json(oc);
+        summary["optimal_note"] = json!(geoswim_core::optimal_nd_note(m));
+    }
     write_atomic(
         &dir.join("connection.json"),
         serde_json::to_string_pretty(&summary)?.as_bytes(),

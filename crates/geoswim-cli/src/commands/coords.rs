@@ -34,11 +34,41 @@ pub struct CoordsCommand {
     /// The domain defaults to the largest rectangle of the data's support.
     #[arg(long, value_name = "NAME|FILE.toml")]
     metric: Option<String>,
+    /// With 3 or more shape variables: β only on the 2-D slice over shape variables I and J
+    /// (1-based, I < J), the others held (--at-fixed); default the whole n^m grid.
+    #[arg(long, value_name = "I,J")]
+    slice: Option<String>,
+    /// With --slice: the held values, e.g. a3=0.5 (default: the grid's middle node).
+    #[arg(
+        long,
+        value_name = "aK=V,...",
+        requires = "slice",
+        allow_hyphen_values = true
+    )]
+    at_fixed: Option<String>,
 }
 
 impl CoordsCommand {
     /// Runs the command.
     pub fn run(&self) -> Result<()> {
+        if !crate::empirical_system::is_empirical(&self.system.system) && self.metric.is_none() {
+            let system = self.system.system()?;
+            if system.n_shapes() != 2 {
+                // m ≠ 2: the n^m grid or a slice (commands/coords_nd.rs)
+                let slice = self.slice.as_deref().map(|s| (s, self.at_fixed.as_deref()));
+                let summary =
+                    crate::commands::coords_nd::run(&system, &self.coords, &self.out, slice)?;
+                if self.json {
+                    crate::print_json(&summary)?;
+                }
+                eprintln!("wrote {}", self.out.display());
+                return Ok(());
+            }
+        }
+        crate::commands::coords_nd::refuse_slice(
+            self.slice.as_deref(),
+            "this shape space has 2 (the coords grid is already the whole plane)",
+        )?;
         let (model, oc) = crate::empirical_system::model_and_coords(
             &self.system,
             &self.coords,

@@ -142,7 +142,9 @@ impl EmpiricalCommand {
                 "{} samples, {} of {} nodes supported; wrote {}",
                 summary["samples"],
                 summary["supported"],
-                summary["grid"]["nodes"].as_u64().unwrap_or(0).pow(2),
+                summary["grid"]["points"]
+                    .as_u64()
+                    .unwrap_or_else(|| summary["grid"]["nodes"].as_u64().unwrap_or(0).pow(2)),
                 self.out.display()
             );
         }
@@ -192,6 +194,18 @@ pub fn empirical_to_dir_with(
         .iter()
         .map(|p| load_trial(p, &options).with_context(|| format!("loading {}", p.display())))
         .collect::<Result<_>>()?;
+    if let Some(m) = trials.first().map(|t| t.motion.n_shape).filter(|&m| m != 2) {
+        // m ≠ 2: the kNN regression in m dimensions (commands/empirical_nd.rs)
+        return crate::commands::empirical_nd::write(
+            &trials,
+            m,
+            settings,
+            smooth,
+            system,
+            holdout_log,
+            out,
+        );
+    }
     let samples = Samples::from_motions(trials.iter().map(|t| &t.motion))?;
     let local = fit_empirical(&samples, settings)?;
     let smooth_fit = if smooth {

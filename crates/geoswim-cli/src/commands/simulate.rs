@@ -186,6 +186,7 @@ impl SimulateCommand {
             .simulate(gait, settings)
             .with_context(|| format!("simulating the gait on '{}'", system.name()))?;
         let mut value = body_report_json(system, gait, &body);
+        crate::commands::simulate_nd::add_optimal(&mut value, system, &self.coords, gait, &body)?;
         value["periods"] = json!(self.periods);
         if self.json {
             crate::print_json(&value)?;

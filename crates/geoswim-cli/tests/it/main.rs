@@ -8,4 +8,5 @@ mod demo;
 mod empirical_system;
 mod ndim;
 mod newcomer;
+mod optimal_nd;
 mod snapshots;

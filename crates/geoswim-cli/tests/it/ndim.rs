@@ -38,7 +38,8 @@ fn four_link_path(t: f64) -> (Vec<f64>, Vec<f64>) {
 
 /// Issue 18's "done when", from the CLI: `simulate` of the four-link chain on a 3-D Fourier
 /// gait file agrees with the lumped links integrated by RK4 to 1e-6, in the base frame, and the
-/// JSON says that the optimal-coordinate values are not defined here.
+/// JSON has the displacement in the m-D optimal coordinates (31³ nodes over the system's range)
+/// and says what is exact there (tests/it/optimal_nd.rs checks those values).
 #[test]
 fn simulate_four_link_chain_matches_the_lumped_model() {
     let dir = temp_dir("simulate");
@@ -71,16 +72,16 @@ fn simulate_four_link_chain_matches_the_lumped_model() {
     let c = v["cost"].as_f64().expect("cost");
     assert!((c - cost).abs() < 1e-6 * cost);
     assert_eq!(v["shape_variables"], 3);
-    assert!(
-        v["displacement_optimal"].is_null() && v["cbvi"].is_null() && v["bvi_optimal"].is_null()
+    assert!(v["displacement_optimal"].is_array());
+    assert!(v["cbvi"].is_null() && v["bvi_optimal"].is_null() && v["optimal"].is_null());
+    assert_eq!(v["coords"]["nodes"], 31);
+    assert_eq!(
+        v["coords"]["domain"],
+        serde_json::json!([[-3.0, 3.0], [-3.0, 3.0], [-3.0, 3.0]])
     );
-    assert!(v["optimal"].is_null() && v["coords"].is_null());
     assert_eq!(v["efficiency_frame"], "body");
     let note = v["optimal_note"].as_str().expect("note");
-    assert!(
-        note.contains("2 shape variables") && note.contains("has 3"),
-        "{note}"
-    );
+    assert!(note.contains("for 3 shape variables"), "{note}");
     let ex = v["efficiency"]["x"].as_f64().expect("efficiency");
     assert!((ex - disp[0] / c).abs() < 1e-15);
     assert_eq!(v["integration"]["converged"], true);
@@ -272,22 +273,20 @@ fn connection_and_ccf_at_a_point_name_every_pair() {
         assert_eq!(pairs[k]["ccf"], c["ccf"][k]);
         assert_eq!(pairs[k]["ccf"], v["ccf_pairs"][k]["ccf"]);
     }
-    // optimal coordinates are 2-D only, and the error says so
-    let o = geoswim(&[
-        "connection",
+    // in optimal coordinates: every pair too (tests/it/optimal_nd.rs checks the values)
+    let o = json(&geoswim(&[
+        "ccf",
         "--system",
         &example("four_link.toml"),
         "--at=0.3,-0.2,0.5",
         "--coords",
         "optimal",
+        "--coords-nodes",
+        "9",
         "--json",
-    ]);
-    assert_eq!(o.status.code(), Some(1));
-    let e = stderr(&o);
-    assert!(
-        e.contains("2 shape variables") && e.contains("has 3"),
-        "{e}"
-    );
+    ]));
+    assert_eq!(o["coords"], "optimal");
+    assert_eq!(o["ccf_pairs"].as_array().expect("pairs").len(), 3);
 }
 
 /// `connection --grid N` for m = 3: the N³ grid (NPZ arrays of the documented shapes, CSV, JSON)
@@ -361,7 +360,8 @@ fn connection_grid_of_three_shape_variables() {
 }
 
 /// The other commands for m = 3: `animate` works (the backbone and its trace need no shape
-/// plane); `coords` and `shape-space` refuse with an error naming the dimension.
+/// plane; `coords` too, tests/it/optimal_nd.rs); `shape-space` refuses with an error naming the
+/// dimension.
 #[test]
 fn other_commands_work_or_name_the_dimension() {
     let dir = temp_dir("others");
@@ -382,22 +382,13 @@ fn other_commands_work_or_name_the_dimension() {
     ]));
     assert!(Path::new(&gif).is_file());
     let out = dir.join("c").to_string_lossy().into_owned();
-    for args in [
-        vec![
-            "coords",
-            "--system",
-            &example("four_link.toml"),
-            "--out",
-            &out,
-        ],
-        vec![
-            "shape-space",
-            "--system",
-            &example("four_link.toml"),
-            "--out",
-            &out,
-        ],
-    ] {
+    for args in [vec![
+        "shape-space",
+        "--system",
+        &example("four_link.toml"),
+        "--out",
+        &out,
+    ]] {
         let o = geoswim(&args);
         assert_eq!(o.status.code(), Some(1), "{args:?}");
         let e = stderr(&o);

@@ -90,15 +90,15 @@ fn the_small_loop_identity_holds_in_every_coordinate_plane() {
     // Four-link chain, β on a 9³ grid over [−2, 2]³ (cells of 0.5). A small counter-clockwise
     // circle of radius R in the plane (αᵢ, αⱼ) about a cell centre c moves the body, in optimal
     // coordinates, by πR² DA_opt,ij(c) + O(R³), with DA_opt = Ad_{β(c)⁻¹} DA_ij(c).
+    // The expectation is the library's DA_opt (`ccf`), so this also checks that.
     let system = chain(4);
-    let oc =
-        OptimalCoordinatesNd::new(Arc::new(system.clone()), 9, &[(-2.0, 2.0); 3]).expect("coords");
+    let oc = OptimalCoordinatesNd::from_system(&system, 9, &[(-2.0, 2.0); 3]).expect("coords");
     let c = [0.25, -0.25, 0.75];
-    let ccf = constraint_curvature(&system, &c).expect("CCF pairs");
-    let (beta_c, _) = oc.beta(&c).expect("β(c)");
-    let ad = se2::adjoint(&beta_c.inverse());
+    let ccf_opt = oc.ccf(&c).expect("DA_opt pairs");
+    let ccf_body = constraint_curvature(&system, &c).expect("CCF pairs");
     for (p, (i, j)) in [(0, 1), (0, 2), (1, 2)].into_iter().enumerate() {
-        let expect_unit: Vector3<f64> = ad * ccf[p];
+        let expect_unit: Vector3<f64> = ccf_opt[p];
+        let moved = (expect_unit - ccf_body[p]).norm();
         let loop_disp = |r: f64| -> Vector3<f64> {
             let steps = 4000;
             let mut g = nalgebra::Isometry2::identity();
@@ -133,6 +133,13 @@ fn the_small_loop_identity_holds_in_every_coordinate_plane() {
         );
         assert!(expect_unit.norm() > 1e-3, "a plane that moves the body");
         assert!(rel[1] < 0.05, "{rel:?}");
+        // the change of frame matters here: DA_opt differs from the body frame's DA by far more
+        // than the identity's error, so the test tells the two apart
+        assert!(
+            moved > 10.0 * rel[1] * expect_unit.norm(),
+            "{moved} vs {rel:?} of {}",
+            expect_unit.norm()
+        );
         assert!(rel[1] < 0.7 * rel[0], "the error falls with R: {rel:?}");
     }
 }
@@ -178,4 +185,71 @@ fn one_shape_variable_is_gauge_trivial_and_its_optimal_connection_vanishes() {
     eprintln!("m = 1: max |A_opt| {coarse:.2e} (9 nodes), {fine:.2e} (33 nodes); max |A| ≈ 0.95");
     assert!(fine < 0.15, "{fine}");
     assert!(coarse / fine > 3.0, "{coarse} → {fine}");
+}
+
+#[test]
+fn da_opt_is_the_gauge_transform_of_da_in_every_plane() {
+    // DA_opt from the library (Ad_{β⁻¹} DA, exact DA) against an independent construction:
+    // fourth-order differences of A_opt = Ad_{β⁻¹}A − J_β inside one cell (where the
+    // multilinear β is smooth), −(∂ᵢA_opt,ⱼ − ∂ⱼA_opt,ᵢ) + [A_opt,ᵢ, A_opt,ⱼ].
+    let system = chain(4);
+    let oc = OptimalCoordinatesNd::from_system(&system, 9, &[(-2.0, 2.0); 3]).expect("coords");
+    let mut worst = 0.0_f64;
+    for c in [[0.25, -0.25, 0.75], [-1.1, 0.6, 0.3], [1.3, 1.2, -0.8]] {
+        let lib = oc.ccf(&c).expect("DA_opt");
+        let a = oc.connection(&c).expect("A_opt");
+        let d = geoswim_core::ccf::derivatives_of(&|y: &[f64]| oc.connection(y), &c, &[])
+            .expect("differences");
+        let by_differences = geoswim_core::ccf::curvature_from(&a, &d);
+        let body = constraint_curvature(&system, &c).expect("DA");
+        for p in 0..3 {
+            let err = (lib[p] - by_differences[p]).norm() / lib[p].norm().max(1e-3);
+            worst = worst.max(err);
+            // and the transform is not the identity here
+            assert!((lib[p] - body[p]).norm() > 1e-3, "pair {p} at {c:?}");
+        }
+    }
+    eprintln!("DA_opt: Ad_(β⁻¹) DA vs differences of A_opt: worst relative {worst:.2e}");
+    assert!(worst < 1e-7, "{worst}");
+}
+
+#[test]
+fn the_displacement_in_optimal_coordinates_is_the_conjugated_body_displacement() {
+    // `motion`'s β(α₀)⁻¹ g β(α₀) against an independent integration of ġ = g ξ̂_opt,
+    // ξ_opt = −A_opt α̇, by midpoint exponential steps (A_opt jumps across cell faces: first
+    // order there, so many steps and a loose tolerance).
+    let system = chain(4);
+    let oc = OptimalCoordinatesNd::from_system(&system, 7, &[(-1.5, 1.5); 3]).expect("coords");
+    let gait = geoswim_core::Gait::Fourier {
+        mean: vec![0.1, 0.0, -0.1],
+        cos: vec![vec![0.8], vec![0.0], vec![-0.8]],
+        sin: vec![vec![0.0], vec![0.8], vec![0.0]],
+    };
+    let body = system
+        .simulate(&gait, &geoswim_core::SimulationSettings::default())
+        .expect("body");
+    let motion = oc.motion(&gait, &body).expect("optimal");
+    let steps = 40_000;
+    let mut g = nalgebra::Isometry2::identity();
+    for s in 0..steps {
+        let t = (s as f64 + 0.5) / steps as f64;
+        let (alpha, rate) = gait.sample(t);
+        let aopt = oc.connection(&alpha).expect("A_opt");
+        let xi = -(aopt * nalgebra::DVector::from_vec(rate)) / steps as f64;
+        g *= se2::exp(&Vector3::new(xi[0], xi[1], xi[2]));
+    }
+    let want = se2::coordinates(&g);
+    let got = Vector3::from(motion.displacement);
+    let b = body.displacement;
+    eprintln!("optimal: conjugated {got:?}, integrated {want:?}; body {b:?}");
+    assert!(
+        (got - want).norm() < 1e-4 * want.norm().max(1e-2),
+        "{got} vs {want}"
+    );
+    assert!((got - b).norm() > 1e-2, "the frames differ here");
+    // the trajectory starts at the identity and ends at the displacement
+    let first = motion.trajectory[0];
+    assert!(first[1..].iter().all(|v| v.abs() < 1e-14), "{first:?}");
+    let last = motion.trajectory.last().expect("samples");
+    assert!((Vector3::new(last[1], last[2], last[3]) - got).norm() < 1e-12);
 }

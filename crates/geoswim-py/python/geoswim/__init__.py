@@ -59,10 +59,10 @@ from ._logs import (
 from ._optimal import OptimalCoordinates, OptimalCoordinatesGrid
 from ._optimize import DIRECTIONS, OBJECTIVES, BodyOptimalGaitResult, OptimalGaitResult, optimize, optimize_body
 from ._results import Efficiency
-from ._simulate import BodySimulationResult, SimulationResult, simulate, simulate_body
+from ._simulate import BodySimulationResult, SimulationResult, SimulationResultNd, simulate, simulate_body
 from ._sweep import SweepConfig, SweepOptimum, SweepRow, SweepTable, rms_length, sweep
 from ._synth import SynthResult, synth
-from ._system import ConnectionGrid, System
+from ._system import ConnectionGrid, ConnectionGridNd, System
 
 __all__ = [
     "DIRECTIONS",
@@ -73,6 +73,7 @@ __all__ = [
     "BodySimulationResult",
     "ConfigError",
     "ConnectionGrid",
+    "ConnectionGridNd",
     "DataError",
     "Efficiency",
     "EmpiricalResult",
@@ -90,6 +91,7 @@ __all__ = [
     "RigError",
     "ShapeError",
     "SimulationResult",
+    "SimulationResultNd",
     "SingularError",
     "States",
     "StretchError",

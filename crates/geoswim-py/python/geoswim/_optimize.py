@@ -358,7 +358,7 @@ def optimize(
         )
     oc = _coords_for(system, coords, coords_nodes, coords_range)
     r = _geoswim.optimize(
-        oc._inner,
+        oc._planar("optimize"),
         str(objective),
         str(direction),
         seed=None if seed is None else seed._inner,

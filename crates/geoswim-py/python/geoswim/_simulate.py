@@ -6,6 +6,8 @@ import operator
 from dataclasses import dataclass
 from typing import Any, Dict, Optional, Union
 
+import numpy as np
+
 from . import _geoswim
 from ._empirical_system import EmpiricalSystem
 from ._gait import Gait
@@ -13,7 +15,13 @@ from ._optimal import OptimalCoordinates, _coords_for
 from ._results import Efficiency, _floats, _pairs
 from ._system import FloatArray, RangeLike, System
 
-__all__ = ["BodySimulationResult", "SimulationResult", "simulate", "simulate_body"]
+__all__ = [
+    "BodySimulationResult",
+    "SimulationResult",
+    "SimulationResultNd",
+    "simulate",
+    "simulate_body",
+]
 
 CONVENTION = "xi = -A alpha_dot"
 
@@ -87,6 +95,61 @@ class SimulationResult:
         }
 
 
+@dataclass(frozen=True, eq=False)
+class SimulationResultNd(SimulationResult):
+    """What :func:`simulate` found for a system of m != 2 shape variables (docs/interfaces.md
+    §9): a :class:`SimulationResult` whose base-frame values are those of
+    :func:`simulate_body` and whose optimal-coordinate values come from the m-D coordinates
+    (``coords``, beta multilinear on the n^m grid):
+
+    - ``displacement_optimal`` = ``beta(alpha0)^-1 g(T) beta(alpha0)`` and ``trajectory_optimal``
+      = ``beta(alpha0)^-1 g(t) beta(alpha(t))``, exact for that beta (no second integration);
+    - ``bvi_optimal`` and ``cbvi`` are NaN (not defined here: A_opt jumps across cell faces, and
+      in 3 or more dimensions a closed gait bounds no unique surface); ``to_dict()`` gives null;
+    - ``efficiency`` is ``displacement / cost`` in the base frame (``efficiency_frame``), as the
+      m-D optimiser's objective.
+
+    Attributes (besides :class:`SimulationResult`'s):
+        shape_variables: m.
+        optimal_note: what is exact and what is approximate (the CLI's ``optimal_note``).
+        efficiency_frame: ``"body"``.
+    """
+
+    shape_variables: int
+    optimal_note: str
+    efficiency_frame: str = "body"
+
+    def to_dict(self) -> Dict[str, Any]:
+        """The JSON object of ``geoswim simulate --json`` for m != 2 (same keys, same numbers)."""
+        return {
+            "system": self.system,
+            "gait": self.gait.to_dict(),
+            "convention": CONVENTION,
+            "shape_variables": self.shape_variables,
+            "displacement": _floats(self.displacement),
+            "displacement_optimal": _floats(self.displacement_optimal),
+            "bvi": _floats(self.bvi),
+            "bvi_optimal": None,
+            "cbvi": None,
+            "cost": self.cost,
+            "efficiency": self.efficiency.to_dict(),
+            "efficiency_frame": self.efficiency_frame,
+            "optimal": None,
+            "optimal_note": self.optimal_note,
+            "integration": {
+                "steps_per_period": self.steps_per_period,
+                "error_estimate": self.error_estimate,
+                "converged": self.converged,
+            },
+            "coords": {
+                "nodes": self.coords.nodes,
+                "domain": _pairs(self.coords.domain),
+                "reference": list(self.coords.reference),
+            },
+            "periods": self.periods,
+        }
+
+
 def simulate(
     system: Union[System, EmpiricalSystem],
     gait: Gait,
@@ -116,7 +179,9 @@ def simulate(
         gait: the shape path.
         periods: number of periods T.
         tolerance: target absolute accuracy of displacement, BVI and cost.
-        coords_nodes: finite-element nodes per axis of the optimal coordinates.
+        coords_nodes: finite-element nodes per axis of the optimal coordinates (for m != 2
+            capped at ``_geoswim.coords_nodes_nd(coords_nodes, m)``, at most 32,768 nodes,
+            as ``geoswim simulate``).
         coords_range: their domain (default ``system.default_range``).
         coords: reuse already solved optimal coordinates (of this system)
             instead of ``coords_nodes``/``coords_range``.
@@ -129,9 +194,13 @@ def simulate(
     Raises:
         ShapeError: the gait's dimension is not the system's.
         ConfigError: invalid gait or settings.
-        ValueError: ``coords`` of another system, a bad tolerance, or a system of m != 2
-            shape variables (use :func:`simulate_body`).
+        ValueError: ``coords`` of another system, a bad tolerance, or a data-defined system
+            of m != 2 shape variables.
         SingularError, StretchError: along the gait (the message gives t).
+
+    For a system of m != 2 shape variables the result is a :class:`SimulationResultNd`
+    (the base frame as :func:`simulate_body`, ``displacement_optimal`` in the m-D optimal
+    coordinates; ``bvi_optimal`` and ``cbvi`` NaN).
     """
     if not isinstance(system, (System, EmpiricalSystem)):
         raise TypeError(
@@ -139,23 +208,54 @@ def simulate(
         )
     if not isinstance(gait, Gait):
         raise TypeError(f"gait must be a geoswim.Gait, got {type(gait).__name__}")
-    if system.n_shapes != 2:
-        raise ValueError(
-            f"optimal coordinates are implemented for 2 shape variables; '{system.name}' has "
-            f"{system.n_shapes}: geoswim.simulate_body simulates it in its base frame"
-        )
-    oc = _coords_for(system, coords, coords_nodes, coords_range)
     periods = operator.index(periods)
     tol, lo, hi = float(tolerance), operator.index(min_steps), operator.index(max_steps)
     samples = operator.index(trajectory_samples)
+    if system.n_shapes != 2:
+        if isinstance(system, EmpiricalSystem):
+            raise ValueError(
+                f"a data-defined system of {system.n_shapes} shape variables cannot be simulated"
+            )
+        m = system.n_shapes
+        nodes = _geoswim.coords_nodes_nd(operator.index(coords_nodes), m)
+        oc = _coords_for(system, coords, nodes, coords_range)
+        if not isinstance(oc._inner, _geoswim.OptimalCoordinatesNd):
+            raise ValueError("coords belong to another system than the one given")
+        d = _geoswim.simulate_nd(
+            gait._inner, oc._inner, periods=periods, tolerance=tol,
+            min_steps=lo, max_steps=hi, trajectory_samples=samples,
+        )
+        nan = np.full(3, np.nan)
+        return SimulationResultNd(
+            system=system.name,
+            gait=gait,
+            displacement=d["displacement"],
+            displacement_optimal=d["displacement_optimal"],
+            bvi=d["bvi"],
+            bvi_optimal=nan,
+            cbvi=nan.copy(),
+            cost=float(d["cost"]),
+            efficiency=Efficiency._from_array(d["efficiency"]),
+            trajectory=d["trajectory"],
+            trajectory_optimal=d["trajectory_optimal"],
+            periods=periods,
+            steps_per_period=int(d["steps_per_period"]),
+            error_estimate=float(d["error_estimate"]),
+            converged=bool(d["converged"]),
+            coords=oc,
+            shape_variables=m,
+            optimal_note=str(d["optimal_note"]),
+        )
+    oc = _coords_for(system, coords, coords_nodes, coords_range)
+    native = oc._planar("simulate")
     if isinstance(system, EmpiricalSystem):
         r = _geoswim.simulate_field(
-            system._inner, gait._inner, oc._inner, periods=periods, tolerance=tol,
+            system._inner, gait._inner, native, periods=periods, tolerance=tol,
             min_steps=lo, max_steps=hi, trajectory_samples=samples,
         )
     else:
         r = _geoswim.simulate(
-            system._inner, gait._inner, oc._inner, periods=periods, tolerance=tol,
+            system._inner, gait._inner, native, periods=periods, tolerance=tol,
             min_steps=lo, max_steps=hi, trajectory_samples=samples,
         )
     return SimulationResult(
@@ -195,8 +295,8 @@ class BodySimulationResult:
         trajectory: (n, 4) columns (t, x, y, theta) of g(t) in the base frame.
         periods, steps_per_period, error_estimate, converged: as :class:`SimulationResult`.
         shape_variables: m.
-        optimal_note: why no optimal-coordinate values are reported (for m = 2 use
-            :func:`simulate`, which also gives them).
+        optimal_note: why no optimal-coordinate values are reported (:func:`simulate` also
+            gives them, for any m).
     """
 
     system: str
@@ -214,7 +314,9 @@ class BodySimulationResult:
     optimal_note: str
 
     def to_dict(self) -> Dict[str, Any]:
-        """The JSON object of ``geoswim simulate --json`` for m != 2 (same keys, same numbers)."""
+        """The JSON object of ``geoswim simulate --json`` for m != 2 with the optimal-coordinate
+        keys null (``displacement_optimal``, ``coords``; :meth:`SimulationResultNd.to_dict` has
+        them)."""
         return {
             "system": self.system,
             "gait": self.gait.to_dict(),
@@ -252,8 +354,9 @@ def simulate_body(
 ) -> BodySimulationResult:
     """Simulate a gait in the system's base frame only, for any number m of shape variables
     (e.g. a four-link chain, m = 3): displacement g(T), BVI, cost and ``displacement / cost``,
-    by the integration of :func:`simulate` (whose base-frame numbers it reproduces for m = 2).
-    For m != 2 its :meth:`BodySimulationResult.to_dict` is the JSON of ``geoswim simulate``.
+    by the integration of :func:`simulate` (whose base-frame numbers it reproduces for any m).
+    Its :meth:`BodySimulationResult.to_dict` is the m != 2 JSON of ``geoswim simulate`` with the
+    optimal-coordinate keys null.
 
     Raises:
         ShapeError: the gait's dimension is not the system's.

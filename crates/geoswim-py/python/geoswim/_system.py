@@ -31,7 +31,7 @@ if TYPE_CHECKING:
 #: the native side parses them into one Rust type, ``geoswim_core::SystemOverrides``.
 _OVERRIDES = ("elongation", "drag_ratio", "drag_coefficient", "base_frame", "length", "head_drag")
 
-__all__ = ["ConnectionGrid", "System"]
+__all__ = ["ConnectionGrid", "ConnectionGridNd", "System"]
 
 FloatArray = npt.NDArray[np.float64]
 """A float64 numpy array."""
@@ -99,6 +99,47 @@ class ConnectionGrid:
             "A": self.A,
             "metric": self.metric,
             "ccf": self.ccf,
+        }
+
+
+@dataclass(frozen=True, eq=False)
+class ConnectionGridNd(ConnectionGrid):
+    """A, M and every pair's CCF on the N^m grid of a system with m != 2 shape variables, or on
+    a 2-D slice of it (:meth:`System.connection_grid`); the arrays of ``geoswim connection
+    --grid N [--slice I,J --at-fixed ...] --out DIR`` (``connection.npz``), bit for bit.
+
+    Attributes:
+        alpha: (P, m) the points, C order (the first shape variable varies slowest).
+        A: (N, ..., N, 3, m) (m axes; a slice: (N, N, 3, m)) local connection.
+        metric: (N, ..., N, m, m) power metric.
+        ccf: (N, ..., N, pairs, 3) the CCF of every pair (i, j), i < j, lexicographic.
+        ccf_pairs: (pairs, 2) the pairs, 1-based (as the CLI's ``ccf_pairs``).
+        alpha1, alpha2: the first and second shape variable at each point, shape of the grid.
+        fixed: (m,) the held values of a slice (the slice's own axes hold their middle node);
+            for the full grid the middle node of every axis.
+        slice: the slice's pair (i, j), 0-based, or None for the full grid.
+        coords: ``"body"`` or ``"optimal"``.
+    """
+
+    alpha: FloatArray
+    ccf_pairs: FloatArray
+    fixed: FloatArray
+    slice: Optional[Tuple[int, int]]
+    coords: str
+
+    @property
+    def n(self) -> int:
+        """Points per axis."""
+        return int(self.A.shape[0])
+
+    def to_dict(self) -> Dict[str, FloatArray]:
+        """The arrays of ``connection.npz`` by name (the same objects, not copies)."""
+        return {
+            "alpha": self.alpha,
+            "A": self.A,
+            "metric": self.metric,
+            "ccf": self.ccf,
+            "ccf_pairs": self.ccf_pairs,
         }
 
 
@@ -303,8 +344,19 @@ class System:
         *,
         range: Optional[RangeLike] = None,
         progress: Optional[Callable[[int, int], object]] = None,
+        slice: Optional[Tuple[int, int]] = None,
+        at_fixed: Optional[Dict[int, float]] = None,
+        coords: Optional[Any] = None,
     ) -> ConnectionGrid:
-        """A, M and the CCF on an n x n uniform grid (systems with m = 2 only).
+        """A, M and the CCF on an n x n uniform grid; for m != 2 on the n^m grid or a slice.
+
+        For m != 2 the result is a :class:`ConnectionGridNd` (the arrays of ``geoswim
+        connection --grid n``): ``slice=(i, j)`` (0-based, i < j; m >= 3) keeps only the plane
+        over shape variables i and j, the others held at ``at_fixed`` (``{k: value}``, 0-based;
+        default the full grid's middle node), as ``--slice I,J --at-fixed aK=V`` (1-based);
+        ``coords`` (a :class:`geoswim.OptimalCoordinates` of this system) gives A_opt and
+        DA_opt = Ad_{beta^-1} DA instead (``--coords optimal``). ``progress`` is called once, at
+        the end. At most 4,000,000 points.
 
         Args:
             n: points per axis (>= 2), ``lo + (hi - lo) * i / (n - 1)``.
@@ -320,20 +372,65 @@ class System:
 
         Raises:
             ConfigError: n < 2 (also a negative n).
-            ValueError: m != 2 or a bad range.
+            ValueError: a bad range, slice or ``at_fixed``; ``slice``/``coords`` for m = 2.
             GeoswimError subclasses: as :meth:`connection`, for the first failing point.
         """
-        if self.n_shapes != 2:
-            raise ValueError(
-                f"connection_grid needs a system with 2 shape variables; "
-                f"{self.name!r} has {self.n_shapes} (evaluate point by point instead)"
-            )
         n = operator.index(n)
         if n < 2:
             raise ConfigError(f"connection_grid needs n >= 2 points per axis, got {n}")
+        if self.n_shapes != 2:
+            return self._connection_grid_nd(n, range, progress, slice, at_fixed, coords)
+        if slice is not None or at_fixed is not None or coords is not None:
+            raise ValueError(
+                "slice, at_fixed and coords apply to m != 2 shape variables "
+                "(OptimalCoordinates.grid samples the optimal coordinates of 2)"
+            )
         d = self._inner.connection_grid(n, _as_ranges(range, self.n_shapes), progress)
         return ConnectionGrid(
             alpha1=d["alpha1"], alpha2=d["alpha2"], A=d["A"], metric=d["metric"], ccf=d["ccf"]
+        )
+
+    def _connection_grid_nd(
+        self,
+        n: int,
+        range: Optional[RangeLike],
+        progress: Optional[Callable[[int, int], object]],
+        slice: Optional[Tuple[int, int]],
+        at_fixed: Optional[Dict[int, float]],
+        coords: Optional[Any],
+    ) -> ConnectionGridNd:
+        """:meth:`connection_grid` for m != 2."""
+        m = self.n_shapes
+        ranges = _as_ranges(range, m) or list(self.default_range)
+        native_coords = None
+        if coords is not None:
+            inner = getattr(coords, "_inner", None)
+            if not isinstance(inner, _geoswim.OptimalCoordinatesNd) or coords.system != self:
+                raise ValueError("coords must be the geoswim.OptimalCoordinates of this system")
+            native_coords = inner
+        pair = None if slice is None else (operator.index(slice[0]), operator.index(slice[1]))
+        if at_fixed is not None and pair is None:
+            raise ValueError("at_fixed needs a slice")
+        fixed = None
+        if at_fixed is not None:
+            fixed = [(operator.index(k), float(v)) for k, v in at_fixed.items()]
+        d = _geoswim.connection_grid_nd(self._inner, n, ranges, pair, fixed, native_coords)
+        shape = d["A"].shape[:-2]
+        alpha = d["alpha"]
+        second = alpha[:, 1] if m > 1 else alpha[:, 0]
+        if progress is not None:
+            progress(int(alpha.shape[0]), int(alpha.shape[0]))
+        return ConnectionGridNd(
+            alpha1=alpha[:, 0].reshape(shape).copy(),
+            alpha2=second.reshape(shape).copy(),
+            A=d["A"],
+            metric=d["metric"],
+            ccf=d["ccf"],
+            alpha=alpha,
+            ccf_pairs=d["ccf_pairs"],
+            fixed=d["fixed"],
+            slice=pair,
+            coords="body" if native_coords is None else "optimal",
         )
 
     # ------------------------------------------------------------ serialisation etc.
