@@ -5,6 +5,7 @@ mod cli;
 mod common;
 mod data_path;
 mod demo;
+mod empirical_nd;
 mod empirical_system;
 mod ndim;
 mod newcomer;
