@@ -382,21 +382,20 @@ fn other_commands_work_or_name_the_dimension() {
     ]));
     assert!(Path::new(&gif).is_file());
     let out = dir.join("c").to_string_lossy().into_owned();
-    for args in [vec![
+    let args = [
         "shape-space",
         "--system",
         &example("four_link.toml"),
         "--out",
         &out,
-    ]] {
-        let o = geoswim(&args);
-        assert_eq!(o.status.code(), Some(1), "{args:?}");
-        let e = stderr(&o);
-        assert!(
-            e.contains("2 shape variables") && e.contains('3'),
-            "{args:?}: {e}"
-        );
-    }
+    ];
+    let o = geoswim(&args);
+    assert_eq!(o.status.code(), Some(1), "{args:?}");
+    let e = stderr(&o);
+    assert!(
+        e.contains("2 shape variables") && e.contains('3'),
+        "{args:?}: {e}"
+    );
 }
 
 /// The data path for m = 3: `synth` records the four-link chain (link-angle rig); the
