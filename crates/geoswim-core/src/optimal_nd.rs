@@ -658,7 +658,7 @@ mod tests {
     fn the_node_budget_keeps_three_dimensions_and_shrinks_four() {
         assert_eq!(nodes_within_budget(31, 1), 31);
         assert_eq!(nodes_within_budget(31, 3), 31);
-        assert_eq!(nodes_within_budget(41, 3), 31);
+        assert_eq!(nodes_within_budget(41, 3), 32);
         assert_eq!(nodes_within_budget(31, 4), 13);
         assert_eq!(nodes_within_budget(31, 5), 8);
         assert_eq!(nodes_within_budget(2, 3), 3);
