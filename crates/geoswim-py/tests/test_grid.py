@@ -70,12 +70,14 @@ def test_large_grid_spans_several_chunks(piecewise: geoswim.System) -> None:
     assert np.array_equal(g.A[-1, -1], piecewise.connection([2.0, 2.0]))
 
 
-def test_m_not_two_is_a_value_error() -> None:
+def test_m_not_two_gives_the_m_dimensional_grid() -> None:
+    # m = 3: the N^3 grid (test_ndim.py checks it against the CLI); the native 2-D call refuses
     links = geoswim.System.from_toml_string('version = 1\n[curvature]\ntype = "links"\nlengths = [1.0, 1.0, 1.0, 1.0]\n')
+    g = links.connection_grid(5, range=(-1.0, 1.0))
+    assert isinstance(g, geoswim.ConnectionGridNd) and g.ccf.shape == (5, 5, 5, 3, 3)
+    assert np.array_equal(g.A[1, 2, 3], links.connection([-0.5, 0.0, 0.5]))
     with pytest.raises(ValueError, match="2 shape variables"):
-        links.connection_grid(5)
-    with pytest.raises(ValueError, match="2 shape variables"):
-        links._inner.connection_grid(5)  # the native check too
+        links._inner.connection_grid(5)  # the native 2-D check
 
 
 def test_concurrent_grids_release_the_gil(piecewise: geoswim.System) -> None:

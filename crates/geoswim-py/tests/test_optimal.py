@@ -96,8 +96,13 @@ def test_errors(coords: geoswim.OptimalCoordinates) -> None:
     links = geoswim.System.from_toml_string(
         'version = 1\nname = "four"\n[curvature]\ntype = "links"\nlengths = [1.0, 1.0, 1.0, 1.0]\n'
     )
-    with pytest.raises(geoswim.ConfigError, match="2 shape variables"):
-        geoswim.OptimalCoordinates(links, nodes=5)
+    # m = 3 works (test_ndim.py checks the values); too many nodes, and the 2-D-only grid, say so
+    cube = geoswim.OptimalCoordinates(links, nodes=5)
+    assert cube.n_shapes == 3 and cube.nodal_beta().shape == (5, 5, 5, 3)
+    with pytest.raises(geoswim.ConfigError, match="more than"):
+        geoswim.OptimalCoordinates(links, nodes=101)
+    with pytest.raises(ValueError, match="has 3"):
+        cube.grid(5)
     with pytest.raises(ValueError, match="n >= 2"):
         coords.grid(1)
     with pytest.raises(AttributeError):
