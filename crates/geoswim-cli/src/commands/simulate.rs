@@ -136,7 +136,8 @@ impl SimulateCommand {
             .with_context(|| format!("simulating the gait on '{}'", system.name()))?;
         let report =
             BodySimulationReport::new(system.name(), system.n_shapes(), gait, &body, self.periods);
-        let value = serde_json::to_value(&report)?;
+        let mut value = serde_json::to_value(&report)?;
+        crate::commands::simulate_nd::add_optimal(&mut value, system, &self.coords, gait, &body)?;
         if self.json {
             crate::print_json(&value)?;
         } else {
