@@ -120,7 +120,7 @@ class EmpiricalSystem:
         p = os.fspath(path)
         try:
             with np.load(p, allow_pickle=False) as z:
-                arrays = {k: z[k] for k in z.files if k in _ARRAYS}
+                arrays = {k: z[k] for k in z.files if k in _ARRAYS or k == "smooth_supported"}
         except (OSError, ValueError) as err:
             if isinstance(err, (FileNotFoundError, PermissionError)):
                 raise
