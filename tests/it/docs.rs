@@ -295,7 +295,7 @@ fn citations_of_the_contracts_point_into_docs() {
     assert!(
         files
             .iter()
-            .any(|(f, _)| f == "crates/geoswim-core/src/optimize.rs")
+            .any(|(f, _)| f == "crates/geoswim-core/src/optimize/mod.rs")
             && files.iter().any(|(f, _)| f == "docs/physics.md"),
         "the walk missed the sources: {} files",
         files.len()
