@@ -8,7 +8,7 @@
 
 use std::sync::Arc;
 
-use geoswim_core::{GaitReport, OptimalCoordinates, ShapeField, SimulationSettings};
+use geoswim_core::{OptimalCoordinates, ShapeField};
 use geoswim_datadriven::empirical::{EmpiricalField, SmoothConnection, SmoothParts};
 use numpy::ndarray::{Array1, Array2};
 use numpy::{AllowTypeChange, IntoPyArray, PyArray2, PyArrayLike1};
@@ -17,7 +17,6 @@ use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
 use crate::errors::{DataError, data_err};
-use crate::gait::PyGait;
 use crate::optimal::PyOptimalCoordinates;
 use crate::system::{PySystem, detached, interruptible, shape_vec};
 
@@ -203,54 +202,4 @@ impl PyEmpiricalField {
         })?;
         Ok(PyOptimalCoordinates::from_shared(Arc::new(oc), given))
     }
-}
-
-/// Simulates `gait` on the field (body coordinates) and in the field's optimal coordinates
-/// `coords`: the dict of [`crate::simulate::simulate`].
-#[pyfunction]
-#[pyo3(signature = (field, gait, coords, *, periods, tolerance, min_steps, max_steps, trajectory_samples))]
-#[allow(clippy::too_many_arguments)]
-pub fn simulate_field<'py>(
-    py: Python<'py>,
-    field: PyRef<'py, PyEmpiricalField>,
-    gait: PyRef<'py, PyGait>,
-    coords: PyRef<'py, PyOptimalCoordinates>,
-    periods: usize,
-    tolerance: f64,
-    min_steps: usize,
-    max_steps: usize,
-    trajectory_samples: usize,
-) -> PyResult<Bound<'py, PyDict>> {
-    if !(tolerance.is_finite() && tolerance > 0.0) {
-        return Err(PyValueError::new_err(format!(
-            "tolerance must be finite and > 0, got {tolerance}"
-        )));
-    }
-    let settings = SimulationSettings {
-        tolerance,
-        min_steps,
-        max_steps,
-        periods,
-        trajectory_samples,
-    };
-    let field = field.shared();
-    let coords = coords.shared();
-    let gait = gait.inner().clone();
-    let r = interruptible(py, move || {
-        let body = geoswim_core::simulate_with(field.as_ref(), &gait, &settings)?;
-        let optimal = geoswim_core::simulate_with(coords.as_ref(), &gait, &settings)?;
-        let cbvi = coords.corrected_bvi(&gait)?;
-        let efficiency = if body.cost > 0.0 {
-            optimal.displacement / body.cost
-        } else {
-            nalgebra::Vector3::zeros()
-        };
-        Ok(GaitReport {
-            body,
-            optimal,
-            cbvi,
-            efficiency,
-        })
-    })?;
-    crate::simulate::report_dict(py, &r)
 }

@@ -22,7 +22,7 @@
 //! * [`empirical`] — trials and the empirical connection (native
 //!   `EmpiricalConnection` class);
 //! * [`field`] — the empirical connection as a data-defined system (native
-//!   `EmpiricalField` class, `simulate_field`);
+//!   `EmpiricalField` class);
 //! * [`errors`] — the exception hierarchy, [`errors::core_err`] and
 //!   [`errors::data_err`], the mappings from [`geoswim_core::Error`] and
 //!   [`geoswim_datadriven::Error`].
@@ -69,7 +69,6 @@ fn _geoswim(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<empirical::PyEmpiricalConnection>()?;
     m.add_class::<empirical::PyDiagnosis>()?;
     m.add_class::<field::PyEmpiricalField>()?;
-    m.add_function(wrap_pyfunction!(field::simulate_field, m)?)?;
     m.add_function(wrap_pyfunction!(logs::read_log, m)?)?;
     m.add_function(wrap_pyfunction!(logs::read_recording, m)?)?;
     m.add_function(wrap_pyfunction!(logs::write_log, m)?)?;

@@ -4,8 +4,8 @@
 //! cBVI = ∬ DA_opt dα; efficiency = displacement_optimal / cost.
 
 use geoswim_core::{
-    BodySimulationReport, GaitReport, ShapeField, SimulationReport, SimulationSettings,
-    analyze_gait, analyze_gait_with,
+    BodySimulationReport, ShapeField, SimulationReport, SimulationSettings, analyze_gait,
+    analyze_gait_with,
 };
 use numpy::ndarray::{Array1, Array2};
 use numpy::{IntoPyArray, PyArray1, PyArray2};
@@ -132,27 +132,5 @@ pub fn simulate<'py>(
     out.set_item("report", json_text(&report)?)?;
     out.set_item("trajectory", trajectory(py, &r.body.trajectory))?;
     out.set_item("trajectory_optimal", trajectory(py, &r.optimal.trajectory))?;
-    Ok(out)
-}
-
-/// The arrays and values of a report as a dict of numpy arrays (`simulate_field`'s result).
-pub(crate) fn report_dict<'py>(py: Python<'py>, r: &GaitReport) -> PyResult<Bound<'py, PyDict>> {
-    let out = PyDict::new(py);
-    out.set_item("displacement", v3(py, &r.body.displacement))?;
-    out.set_item("displacement_optimal", v3(py, &r.optimal.displacement))?;
-    out.set_item("bvi", v3(py, &r.body.bvi))?;
-    out.set_item("bvi_optimal", v3(py, &r.optimal.bvi))?;
-    out.set_item("cbvi", v3(py, &r.cbvi))?;
-    out.set_item("cost", r.body.cost)?;
-    out.set_item("cost_optimal", r.optimal.cost)?;
-    out.set_item("efficiency", v3(py, &r.efficiency))?;
-    out.set_item("trajectory", trajectory(py, &r.body.trajectory))?;
-    out.set_item("trajectory_optimal", trajectory(py, &r.optimal.trajectory))?;
-    out.set_item("steps_per_period", r.body.steps_per_period)?;
-    out.set_item(
-        "error_estimate",
-        r.body.error_estimate.max(r.optimal.error_estimate),
-    )?;
-    out.set_item("converged", r.body.converged && r.optimal.converged)?;
     Ok(out)
 }

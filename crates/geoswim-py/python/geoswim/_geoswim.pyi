@@ -303,17 +303,6 @@ def empirical_holdout(
     draws: int = 200,
     seed: int = 14,
 ) -> dict[str, Any]: ...
-def simulate_field(
-    field: EmpiricalField,
-    gait: Gait,
-    coords: OptimalCoordinates,
-    *,
-    periods: int,
-    tolerance: float,
-    min_steps: int,
-    max_steps: int,
-    trajectory_samples: int,
-) -> dict[str, Any]: ...
 
 class EmpiricalConnection:
     def arrays(self) -> dict[str, Any]: ...
