@@ -81,6 +81,18 @@ fn eval_segment(x0: f64, h: f64, v: &[f64], m: &[f64], x: f64) -> (f64, f64) {
 
 /// A tensor-product natural cubic spline over a uniform grid:
 /// `values[i * ny + j]` is at (x₀ + i hx, y₀ + j hy).
+///
+/// S(x, y) = Σᵢⱼ vᵢⱼ cᵢ(x) dⱼ(y) with cᵢ, dⱼ the cardinal natural splines of the two axes. Built
+/// once: the second derivatives along x (mₓ, each column's natural spline), along y (m_y, each
+/// row's) and the mixed ones m_xy (the y-spline's second derivatives of mₓ). On the cell
+/// [xₖ, xₖ₊₁] × [y_l, y_l₊₁], with the 1-D weights w(t) = (t_a, t_b, (t_a³ − t_a)h²/6,
+/// (t_b³ − t_b)h²/6), t_a = (xₖ₊₁ − x)/h, t_b = 1 − t_a,
+///
+///   uⱼ = w_x · (vₖⱼ, vₖ₊₁ⱼ, mₓₖⱼ, mₓₖ₊₁ⱼ),  (m_y u)ⱼ = w_x · (m_yₖⱼ, m_yₖ₊₁ⱼ, m_xyₖⱼ, m_xyₖ₊₁ⱼ),
+///   S = w_y · (u_l, u_l₊₁, (m_y u)_l, (m_y u)_l₊₁),
+///
+/// which is the y-spline through the x-splines' values at x (the second derivatives are linear
+/// in the values), evaluated in O(1) rather than by a tridiagonal solve per point.
 #[derive(Debug, Clone)]
 pub struct Spline2 {
     x0: f64,
@@ -89,20 +101,52 @@ pub struct Spline2 {
     y0: f64,
     hy: f64,
     ny: usize,
-    /// Column j (fixed y): values along x and their second derivatives.
-    columns: Vec<(Vec<f64>, Vec<f64>)>,
+    /// Per node (row-major like the values): value, m_x, m_y, m_xy.
+    nodes: Vec<[f64; 4]>,
+}
+
+/// Cell index, weights w(t) and their derivatives d w/dx on a uniform axis (module formulas).
+fn axis_weights(x0: f64, h: f64, n: usize, x: f64) -> (usize, [f64; 4], [f64; 4]) {
+    let s = (x - x0) / h;
+    let k = (s.floor().max(0.0) as usize).min(n - 2);
+    let a = x0 + k as f64 * h;
+    let (ta, tb) = ((a + h - x) / h, (x - a) / h);
+    let c = h * h / 6.0;
+    (
+        k,
+        [ta, tb, (ta * ta * ta - ta) * c, (tb * tb * tb - tb) * c],
+        [
+            -1.0 / h,
+            1.0 / h,
+            (1.0 - 3.0 * ta * ta) * h / 6.0,
+            (3.0 * tb * tb - 1.0) * h / 6.0,
+        ],
+    )
 }
 
 impl Spline2 {
     /// The spline through grid values (nx, ny ≥ 2).
     pub fn new(x0: f64, hx: f64, nx: usize, y0: f64, hy: f64, ny: usize, values: &[f64]) -> Self {
-        let columns = (0..ny)
-            .map(|j| {
-                let col: Vec<f64> = (0..nx).map(|i| values[i * ny + j]).collect();
-                let m = natural_second_derivatives(&col, hx);
-                (col, m)
-            })
-            .collect();
+        let mut nodes = vec![[0.0; 4]; nx * ny];
+        for (q, v) in values.iter().enumerate().take(nx * ny) {
+            nodes[q][0] = *v;
+        }
+        // m_x: along x for each column j
+        for j in 0..ny {
+            let col: Vec<f64> = (0..nx).map(|i| nodes[i * ny + j][0]).collect();
+            for (i, m) in natural_second_derivatives(&col, hx).into_iter().enumerate() {
+                nodes[i * ny + j][1] = m;
+            }
+        }
+        // m_y of the values and m_xy of m_x: along y for each row i
+        for i in 0..nx {
+            for (src, dst) in [(0, 2), (1, 3)] {
+                let row: Vec<f64> = (0..ny).map(|j| nodes[i * ny + j][src]).collect();
+                for (j, m) in natural_second_derivatives(&row, hy).into_iter().enumerate() {
+                    nodes[i * ny + j][dst] = m;
+                }
+            }
+        }
         Self {
             x0,
             hx,
@@ -110,24 +154,30 @@ impl Spline2 {
             y0,
             hy,
             ny,
-            columns,
+            nodes,
         }
     }
 
     /// Value and gradient (∂/∂x, ∂/∂y) at (x, y).
     pub fn eval(&self, x: f64, y: f64) -> (f64, [f64; 2]) {
-        let mut along = Vec::with_capacity(self.ny);
-        let mut along_dx = Vec::with_capacity(self.ny);
-        for (col, m) in &self.columns {
-            let (v, d) = eval_segment(self.x0, self.hx, col, m, x);
-            along.push(v);
-            along_dx.push(d);
+        let dot = |w: &[f64; 4], v: [f64; 4]| w[0] * v[0] + w[1] * v[1] + w[2] * v[2] + w[3] * v[3];
+        if self.nx < 2 || self.ny < 2 {
+            return (self.nodes.first().map_or(f64::NAN, |n| n[0]), [0.0, 0.0]);
         }
-        let m = natural_second_derivatives(&along, self.hy);
-        let (value, dy) = eval_segment(self.y0, self.hy, &along, &m, y);
-        let mdx = natural_second_derivatives(&along_dx, self.hy);
-        let (dx, _) = eval_segment(self.y0, self.hy, &along_dx, &mdx, y);
-        (value, [dx, dy])
+        let (k, wx, dwx) = axis_weights(self.x0, self.hx, self.nx, x);
+        let (l, wy, dwy) = axis_weights(self.y0, self.hy, self.ny, y);
+        // along x at the cell's two y knots: u, m_y u (value), and their x-derivatives
+        let (mut u, mut du) = ([0.0; 4], [0.0; 4]);
+        for (c, j) in [l, l + 1].into_iter().enumerate() {
+            let (p, q) = (&self.nodes[k * self.ny + j], &self.nodes[(k + 1) * self.ny + j]);
+            let vals = [p[0], q[0], p[1], q[1]];
+            let my = [p[2], q[2], p[3], q[3]];
+            u[c] = dot(&wx, vals);
+            u[2 + c] = dot(&wx, my);
+            du[c] = dot(&dwx, vals);
+            du[2 + c] = dot(&dwx, my);
+        }
+        (dot(&wy, u), [dot(&wy, du), dot(&dwy, u)])
     }
 
     /// The linear weights wᵢⱼ with value(x, y) = Σ wᵢⱼ valuesᵢⱼ (row-major like `values`).
@@ -198,5 +248,55 @@ mod tests {
         assert!((wv - v).abs() < 1e-13);
         let (v0, _) = s2.eval(-2.0 + 0.2 * 3.0, -1.0 + 0.25 * 5.0);
         assert!((v0 - vals[3 * ny + 5]).abs() < 1e-14);
+    }
+
+    /// The second method: the y-spline through the x-splines' values (and x-slopes) at x,
+    /// one tridiagonal solve per point, as the tensor product is defined.
+    fn nested(
+        (x0, hx, nx): (f64, f64, usize),
+        (y0, hy, ny): (f64, f64, usize),
+        vals: &[f64],
+        x: f64,
+        y: f64,
+    ) -> (f64, [f64; 2]) {
+        let (mut along, mut along_dx) = (vec![], vec![]);
+        for j in 0..ny {
+            let col: Vec<f64> = (0..nx).map(|i| vals[i * ny + j]).collect();
+            let s = Spline1::new(x0, hx, col);
+            let (v, d) = s.eval(x);
+            along.push(v);
+            along_dx.push(d);
+        }
+        let (v, dy) = Spline1::new(y0, hy, along).eval(y);
+        let (dx, _) = Spline1::new(y0, hy, along_dx).eval(y);
+        (v, [dx, dy])
+    }
+
+    #[test]
+    fn the_precomputed_tensor_spline_equals_the_nested_one_inside_and_outside() {
+        let g = |x: f64, y: f64| (1.9 * x).sin() * (0.8 * y).cos() + 0.3 * x * x * y;
+        for (nx, ny) in [(2, 2), (3, 7), (21, 17)] {
+            let (hx, hy) = (3.0 / (nx - 1) as f64, 2.0 / (ny - 1) as f64);
+            let vals: Vec<f64> = (0..nx)
+                .flat_map(|i| {
+                    (0..ny).map(move |j| g(-1.0 + hx * i as f64, 0.5 + hy * j as f64))
+                })
+                .collect();
+            let s2 = Spline2::new(-1.0, hx, nx, 0.5, hy, ny, &vals);
+            for (x, y) in [(-1.4, 0.2), (-1.0, 0.5), (0.123, 1.37), (2.0, 2.5), (2.3, 2.9)] {
+                let (v, g2) = s2.eval(x, y);
+                let (w, h2) = nested((-1.0, hx, nx), (0.5, hy, ny), &vals, x, y);
+                let tol = 1e-12 * (1.0 + w.abs());
+                assert!((v - w).abs() < tol, "value at ({x}, {y}) on {nx}×{ny}: {v} vs {w}");
+                for c in 0..2 {
+                    assert!(
+                        (g2[c] - h2[c]).abs() < 1e-11 * (1.0 + h2[c].abs()),
+                        "gradient {c} at ({x}, {y}) on {nx}×{ny}: {} vs {}",
+                        g2[c],
+                        h2[c]
+                    );
+                }
+            }
+        }
     }
 }
