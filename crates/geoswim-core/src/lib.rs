@@ -134,6 +134,6 @@ pub use stretch::{
 };
 pub use sweep::{
     BMax, SweepConfig, SweepElongation, SweepOptimum, SweepRow, SweepTable, SweepTwin, SweepWindow,
-    rms_length, run_sweep,
+    rms_length, run_sweep, run_sweep_observed,
 };
 pub use system::{CurvatureSpec, GridSpec, PRESETS, System, SystemOverrides, SystemSpec};

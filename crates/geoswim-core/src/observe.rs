@@ -142,6 +142,25 @@ impl<'a> Watch<'a> {
         }
     }
 
+    /// Units finished so far.
+    pub fn done(&self) -> u64 {
+        self.done.load(Ordering::Relaxed)
+    }
+
+    /// Asks the observer again without a new finished unit (it sees the current
+    /// [`Event::Progress`]): how a unit that itself takes long — one optimisation of a sweep —
+    /// lets a stop reach it. Err([`Error::Cancelled`]) if the observer stops.
+    pub fn poll(&self) -> Result<()> {
+        let event = Event::Progress {
+            done: self.done(),
+            total: self.total,
+        };
+        if self.observer.observe(event) == Flow::Stop {
+            self.stopped.store(true, Ordering::Relaxed);
+        }
+        self.check()
+    }
+
     /// Whether the observer has stopped the computation.
     pub fn stopped(&self) -> bool {
         self.stopped.load(Ordering::Relaxed)

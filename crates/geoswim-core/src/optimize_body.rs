@@ -397,6 +397,19 @@ impl<'a> BodyGaitOptimizer<'a> {
 
     /// Optimises from `seed` (default [`Self::default_seed`]).
     pub fn run(&self, seed: Option<&Gait>) -> Result<BodyOptimalGait> {
+        self.run_observed(seed, &crate::Silent)
+    }
+
+    /// As [`Self::run`], reporting each quasi-Newton iteration to `observer` as
+    /// [`Event::Progress`](crate::Event::Progress) { done: iterations so far, total: the
+    /// iteration limit }; a [`Flow::Stop`](crate::Flow::Stop) ends the run with
+    /// [`Error::Cancelled`].
+    pub fn run_observed(
+        &self,
+        seed: Option<&Gait>,
+        observer: &dyn crate::Observer,
+    ) -> Result<BodyOptimalGait> {
+        let watch = crate::Watch::new(observer, self.settings.max_iterations as u64);
         let order = self.settings.order;
         let seed = seed.cloned().unwrap_or_else(|| self.default_seed());
         let p0 = body_parameters(&seed, self.m, order)?;
@@ -444,6 +457,7 @@ impl<'a> BodyGaitOptimizer<'a> {
                 break;
             }
             iterations += 1;
+            watch.tick()?;
             let mut d = -(&hinv * &g);
             if g.dot(&d) >= 0.0 {
                 hinv = DMatrix::identity(n, n)

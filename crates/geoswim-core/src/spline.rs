@@ -169,7 +169,10 @@ impl Spline2 {
         // along x at the cell's two y knots: u, m_y u (value), and their x-derivatives
         let (mut u, mut du) = ([0.0; 4], [0.0; 4]);
         for (c, j) in [l, l + 1].into_iter().enumerate() {
-            let (p, q) = (&self.nodes[k * self.ny + j], &self.nodes[(k + 1) * self.ny + j]);
+            let (p, q) = (
+                &self.nodes[k * self.ny + j],
+                &self.nodes[(k + 1) * self.ny + j],
+            );
             let vals = [p[0], q[0], p[1], q[1]];
             let my = [p[2], q[2], p[3], q[3]];
             u[c] = dot(&wx, vals);
@@ -278,16 +281,23 @@ mod tests {
         for (nx, ny) in [(2, 2), (3, 7), (21, 17)] {
             let (hx, hy) = (3.0 / (nx - 1) as f64, 2.0 / (ny - 1) as f64);
             let vals: Vec<f64> = (0..nx)
-                .flat_map(|i| {
-                    (0..ny).map(move |j| g(-1.0 + hx * i as f64, 0.5 + hy * j as f64))
-                })
+                .flat_map(|i| (0..ny).map(move |j| g(-1.0 + hx * i as f64, 0.5 + hy * j as f64)))
                 .collect();
             let s2 = Spline2::new(-1.0, hx, nx, 0.5, hy, ny, &vals);
-            for (x, y) in [(-1.4, 0.2), (-1.0, 0.5), (0.123, 1.37), (2.0, 2.5), (2.3, 2.9)] {
+            for (x, y) in [
+                (-1.4, 0.2),
+                (-1.0, 0.5),
+                (0.123, 1.37),
+                (2.0, 2.5),
+                (2.3, 2.9),
+            ] {
                 let (v, g2) = s2.eval(x, y);
                 let (w, h2) = nested((-1.0, hx, nx), (0.5, hy, ny), &vals, x, y);
                 let tol = 1e-12 * (1.0 + w.abs());
-                assert!((v - w).abs() < tol, "value at ({x}, {y}) on {nx}×{ny}: {v} vs {w}");
+                assert!(
+                    (v - w).abs() < tol,
+                    "value at ({x}, {y}) on {nx}×{ny}: {v} vs {w}"
+                );
                 for c in 0..2 {
                     assert!(
                         (g2[c] - h2[c]).abs() < 1e-11 * (1.0 + h2[c].abs()),

@@ -34,6 +34,7 @@
 
 use std::fmt;
 use std::str::FromStr;
+use std::sync::atomic::{AtomicU64, Ordering};
 
 use rayon::prelude::*;
 use serde::{Deserialize, Deserializer, Serialize, Serializer};
@@ -41,8 +42,9 @@ use serde::{Deserialize, Deserializer, Serialize, Serializer};
 use crate::elongation::Elongation;
 use crate::error::{Error, Result};
 use crate::gait::Gait;
+use crate::observe::{Event, Flow, Observer, Watch};
 use crate::optimal::OptimalCoordinates;
-use crate::optimize::{Direction, Objective, OptimizationStatus, OptimizeSettings, optimize_gait};
+use crate::optimize::{Direction, GaitOptimizer, Objective, OptimizationStatus, OptimizeSettings};
 use crate::report::Convention;
 use crate::system::{System, SystemSpec};
 
@@ -621,16 +623,22 @@ fn optimise(
     config: &SweepConfig,
     seed: Option<&Gait>,
     settings: &OptimizeSettings,
+    watch: &Watch<'_>,
 ) -> Result<SweepOptimum> {
+    watch.check()?;
     let ranges = vec![window; system.n_shapes()];
     let coords = OptimalCoordinates::new(system, config.coords_nodes, &ranges)?;
-    let result = optimize_gait(
-        &coords,
-        Objective::Efficiency,
-        config.direction,
-        seed,
-        settings,
-    )?;
+    // each iteration of the optimisation asks the sweep's observer whether to go on
+    let inner = |_: Event<'_>| {
+        if watch.poll().is_err() {
+            Flow::Stop
+        } else {
+            Flow::Continue
+        }
+    };
+    let result = GaitOptimizer::new(&coords, Objective::Efficiency, config.direction, settings)?
+        .run_observed(seed, &inner)?;
+    watch.tick()?;
     let d = result.direction.index();
     Ok(SweepOptimum {
         displacement: result.displacement_optimal[d],
@@ -643,6 +651,9 @@ fn optimise(
 }
 
 fn context(name: &str, kind: SweepElongation, b: f64, what: &str, e: Error) -> Error {
+    if matches!(e, Error::Cancelled) {
+        return e;
+    }
     Error::invalid(
         format!("sweep (system '{name}', elongation {kind}, b = {b})"),
         format!("{what}: {e}"),
@@ -667,12 +678,13 @@ fn twin_of(
     seed: Option<&Gait>,
     config: &SweepConfig,
     settings: &OptimizeSettings,
+    watch: &Watch<'_>,
 ) -> Result<SweepTwin> {
     let twin_length = rms_length(&ext.0, &ext.1.gait)?;
     let mut twin_spec = base.clone();
     twin_spec.length = twin_length;
     let twin_system = System::new(twin_spec)?;
-    let optimum = optimise(&twin_system, ext.2, config, seed, settings)?;
+    let optimum = optimise(&twin_system, ext.2, config, seed, settings, watch)?;
     Ok(SweepTwin {
         length_rms: twin_length,
         optimum,
@@ -687,16 +699,11 @@ fn run_chain(
     config: &SweepConfig,
     name: &str,
     kind: SweepElongation,
-    progress: Option<&(dyn Fn() + Sync)>,
+    watch: &Watch<'_>,
 ) -> Result<Vec<SweepRow>> {
     let settings = config.settings();
     let base = config.base_spec(name)?;
     let bs = config.b_values(kind);
-    let tick = || {
-        if let Some(p) = progress {
-            p();
-        }
-    };
     let ext_at = |k: usize, seed: Option<&Gait>| -> Result<Extensible> {
         let b = bs[k];
         let system = extensible_system(&base, kind, b)
@@ -705,16 +712,13 @@ fn run_chain(
             .window
             .range(name, kind, b)
             .map_err(|e| context(name, kind, b, "the shape window", e))?;
-        let optimum = optimise(&system, window, config, seed, &settings)
+        let optimum = optimise(&system, window, config, seed, &settings, watch)
             .map_err(|e| context(name, kind, b, "optimising the system", e))?;
-        tick();
         Ok((system, optimum, window))
     };
     let twin_at = |k: usize, ext: &Extensible, seed: Option<&Gait>| {
-        let r = twin_of(&base, ext, seed, config, &settings)
-            .map_err(|e| context(name, kind, bs[k], "the RMS-length twin", e))?;
-        tick();
-        Ok::<_, Error>(r)
+        twin_of(&base, ext, seed, config, &settings, watch)
+            .map_err(|e| context(name, kind, bs[k], "the RMS-length twin", e))
     };
     let mut rows: Vec<SweepRow> = Vec::with_capacity(bs.len());
     let mut push = |k: usize, ext: Extensible, twin: SweepTwin| {
@@ -759,7 +763,27 @@ fn run_chain(
 /// the system, kind and b; an optimisation that ends without converging is
 /// recorded in the row's status.
 pub fn run_sweep(config: &SweepConfig, progress: Option<&(dyn Fn() + Sync)>) -> Result<SweepTable> {
+    // the callback sees each finished optimisation once, not the optimisers' polls
+    let last = AtomicU64::new(0);
+    let observer = |e: Event<'_>| {
+        if let (Some(p), Event::Progress { done, .. }) = (progress, e)
+            && last.fetch_max(done, Ordering::Relaxed) < done
+        {
+            p();
+        }
+        Flow::Continue
+    };
+    run_sweep_observed(config, &observer)
+}
+
+/// As [`run_sweep`], reporting to `observer`: [`Event::Progress`] { done: finished
+/// optimisations, total: [`SweepConfig::optimisation_count`] } after every optimisation, and
+/// the same event again at every iteration of an optimisation in hand (so a
+/// [`Flow::Stop`] reaches it within one iteration). A stop ends the sweep with
+/// [`Error::Cancelled`], never a partial table.
+pub fn run_sweep_observed(config: &SweepConfig, observer: &dyn Observer) -> Result<SweepTable> {
     config.validate()?;
+    let watch = Watch::new(observer, config.optimisation_count() as u64);
     let chains: Vec<(&str, SweepElongation)> = config
         .systems
         .iter()
@@ -767,7 +791,7 @@ pub fn run_sweep(config: &SweepConfig, progress: Option<&(dyn Fn() + Sync)>) -> 
         .collect();
     let results: Vec<Result<Vec<SweepRow>>> = chains
         .par_iter()
-        .map(|(name, kind)| run_chain(config, name, *kind, progress))
+        .map(|(name, kind)| run_chain(config, name, *kind, &watch))
         .collect();
     let mut rows = Vec::with_capacity(config.steps * chains.len());
     for r in results {

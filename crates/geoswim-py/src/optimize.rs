@@ -1,8 +1,8 @@
 //! `optimize`: the gait of maximum efficiency or displacement ([`geoswim_core::optimize_gait`]).
 
 use geoswim_core::{
-    BodyOptimizationReport, CostBudget, Direction, HessianModel, Objective, OptimizationReport,
-    OptimizeSettings, SimulationSettings, optimize_gait,
+    BodyOptimizationReport, CostBudget, Direction, GaitOptimizer, HessianModel, Objective,
+    OptimizationReport, OptimizeSettings, SimulationSettings,
 };
 use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
@@ -12,7 +12,7 @@ use crate::errors::core_err;
 use crate::gait::PyGait;
 use crate::optimal::PyOptimalCoordinates;
 use crate::simulate::{json_text, trajectory};
-use crate::system::interruptible;
+use crate::system::interruptible_observed;
 
 /// The objective and direction of a call, parsed once from their text.
 fn target(objective: &str, direction: &str) -> PyResult<(Objective, Direction)> {
@@ -103,8 +103,9 @@ pub fn optimize<'py>(
     }
     let coords = coords.shared();
     let seed = seed.map(|g| g.inner().clone());
-    let (r, report) = interruptible(py, move || {
-        let r = optimize_gait(&coords, objective, direction, seed.as_ref(), &s)?;
+    let (r, report) = interruptible_observed(py, None, move |observer| {
+        let r = GaitOptimizer::new(&coords, objective, direction, &s)?
+            .run_observed(seed.as_ref(), observer)?;
         let mut report = OptimizationReport::new(coords.field().field_name(), &coords, &r);
         if let Some(support) = support {
             report = report.with_support(support);
@@ -180,15 +181,9 @@ pub fn optimize_body<'py>(
     let system = system.inner().clone();
     let ranges = range.unwrap_or_else(|| system.default_range());
     let seed = seed.map(|g| g.inner().clone());
-    let (r, report) = interruptible(py, move || {
-        let r = geoswim_core::optimize_gait_body(
-            &system,
-            &ranges,
-            objective,
-            direction,
-            &s,
-            seed.as_ref(),
-        )?;
+    let (r, report) = interruptible_observed(py, None, move |observer| {
+        let r = geoswim_core::BodyGaitOptimizer::new(&system, &ranges, objective, direction, &s)?
+            .run_observed(seed.as_ref(), observer)?;
         let report = BodyOptimizationReport::new(system.name(), system.n_shapes(), &ranges, &r);
         Ok((r, report))
     })?;

@@ -7,7 +7,9 @@
 //! (`"preset"` when absent, `"thesis"` or `[lo, hi]`) and the optional
 //! `drag_ratio` (the presets' when absent).
 
-use geoswim_core::{BMax, SweepConfig, SweepElongation, SweepWindow, rms_length, run_sweep};
+use geoswim_core::{
+    BMax, SweepConfig, SweepElongation, SweepWindow, rms_length, run_sweep_observed,
+};
 use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
@@ -15,7 +17,7 @@ use pyo3::types::PyDict;
 use crate::errors::core_err;
 use crate::gait::PyGait;
 use crate::simulate::json_text;
-use crate::system::{PySystem, detached, interruptible};
+use crate::system::{PySystem, detached, interruptible_observed};
 
 fn item<'py, T: FromPyObjectOwned<'py>>(d: &Bound<'py, PyDict>, key: &str) -> PyResult<T> {
     let value = d
@@ -151,7 +153,7 @@ pub fn sweep_b_values(config: Bound<'_, PyDict>, kind: String) -> PyResult<Vec<f
 #[pyfunction]
 pub fn sweep(py: Python<'_>, config: Bound<'_, PyDict>) -> PyResult<String> {
     let c = config_from(&config)?;
-    let table = interruptible(py, move || run_sweep(&c, None))?;
+    let table = interruptible_observed(py, None, move |observer| run_sweep_observed(&c, observer))?;
     json_text(&table)
 }
 

@@ -6,12 +6,14 @@
 
 use std::panic::AssertUnwindSafe;
 use std::path::Path;
+use std::sync::Arc;
+use std::sync::atomic::{AtomicU64, Ordering};
 use std::sync::mpsc::{self, RecvTimeoutError};
 use std::time::Duration;
 
 use geoswim_core::{
-    FieldContents, Parallelism, ShapeGrid, System, SystemOverrides, SystemSpec,
-    constraint_curvature,
+    CancelFlag, Event, FieldContents, Flow, Observer, Parallelism, ShapeGrid, System,
+    SystemOverrides, SystemSpec, constraint_curvature,
 };
 use numpy::ndarray::{Array1, Array2, Array3, Array4, ArrayD};
 use numpy::{AllowTypeChange, IntoPyArray, PyArray2, PyArrayDyn, PyArrayLike1};
@@ -20,9 +22,6 @@ use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyTuple};
 
 use crate::errors::{core_err, data_err, internal_err};
-
-/// Grid points evaluated between two checks for Ctrl-C (`KeyboardInterrupt`).
-const POINTS_PER_CHUNK: usize = 2048;
 
 /// Runs `f` with the GIL released (`py.detach`), converting a core error with
 /// [`core_err`] and a panic into an internal `GeoswimError`, so no panic
@@ -68,8 +67,12 @@ fn settle<T, E>(outcome: std::thread::Result<Result<T, E>>, map: fn(E) -> PyErr)
     }
 }
 
-/// How often a caller blocked in [`interruptible`] looks for Ctrl-C.
+/// How often a caller blocked in [`interruptible`] looks for Ctrl-C (and reports progress).
 const SIGNAL_POLL: Duration = Duration::from_millis(50);
+
+/// How long a cancelled computation may take to notice its raised flag before the caller
+/// stops waiting for it (it checks before every unit of work: a grid point, an iteration).
+const CANCEL_GRACE: Duration = Duration::from_secs(10);
 
 /// As [`detached`], for long calls (simulation, optimisation, optimal
 /// coordinates, the sweep), and honouring Ctrl-C.
@@ -77,15 +80,16 @@ const SIGNAL_POLL: Duration = Duration::from_millis(50);
 /// `f` runs on a worker thread of its own; the calling thread waits for it
 /// without the GIL and, every 50 ms, takes the GIL to run Python's signal
 /// handlers (`py.check_signals()`), so Ctrl-C raises `KeyboardInterrupt` at
-/// once. geoswim-core offers no cancellation hook for these calls, so the
-/// abandoned computation runs to its end on its worker thread and its result
-/// is dropped; hence `f` owns its inputs (`'static`).
+/// once. A call that takes no observer cannot be told to stop: the abandoned
+/// computation runs to its end on its worker thread and its result is dropped;
+/// hence `f` owns its inputs (`'static`). Calls that can stop use
+/// [`interruptible_observed`].
 pub fn interruptible<T, F>(py: Python<'_>, f: F) -> PyResult<T>
 where
     T: Send + 'static,
     F: FnOnce() -> geoswim_core::Result<T> + Send + 'static,
 {
-    interruptible_with(py, f, core_err)
+    interruptible_with(py, None, move |_| f(), core_err)
 }
 
 /// As [`interruptible`], for calls into geoswim-datadriven (reading and
@@ -95,31 +99,100 @@ where
     T: Send + 'static,
     F: FnOnce() -> geoswim_datadriven::Result<T> + Send + 'static,
 {
-    interruptible_with(py, f, data_err)
+    interruptible_with(py, None, move |_| f(), data_err)
 }
 
-fn interruptible_with<T, E, F>(py: Python<'_>, f: F, map: fn(E) -> PyErr) -> PyResult<T>
+/// As [`interruptible`], for a computation that takes a core [`Observer`] (grids, the
+/// optimisers, the sweep): on Ctrl-C — or when `progress` raises — the observer's flag is
+/// raised, the computation stops at its next unit of work ([`geoswim_core::Error::Cancelled`])
+/// and the worker is waited for, so nothing keeps running behind Python's back.
+/// `progress(done, total)`, if given, is called on the calling thread with the latest
+/// [`Event::Progress`] at most every 50 ms while the computation runs, and once with the final
+/// count when it has finished.
+pub fn interruptible_observed<T, F>(
+    py: Python<'_>,
+    progress: Option<&Bound<'_, PyAny>>,
+    f: F,
+) -> PyResult<T>
+where
+    T: Send + 'static,
+    F: FnOnce(&dyn Observer) -> geoswim_core::Result<T> + Send + 'static,
+{
+    interruptible_with(py, progress, f, core_err)
+}
+
+/// What a worker of [`interruptible_with`] reports to the waiting thread: the latest
+/// progress, and the flag that thread raises to stop it.
+#[derive(Debug, Default)]
+struct Relay {
+    cancel: CancelFlag,
+    done: AtomicU64,
+    total: AtomicU64,
+}
+
+impl Observer for Relay {
+    fn observe(&self, event: Event<'_>) -> Flow {
+        if let Event::Progress { done, total } = event {
+            self.total.store(total, Ordering::Relaxed);
+            self.done.fetch_max(done, Ordering::Relaxed);
+        }
+        self.cancel.observe(event)
+    }
+}
+
+fn interruptible_with<T, E, F>(
+    py: Python<'_>,
+    progress: Option<&Bound<'_, PyAny>>,
+    f: F,
+    map: fn(E) -> PyErr,
+) -> PyResult<T>
 where
     T: Send + 'static,
     E: Send + 'static,
-    F: FnOnce() -> Result<T, E> + Send + 'static,
+    F: FnOnce(&dyn Observer) -> Result<T, E> + Send + 'static,
 {
+    let relay = Arc::new(Relay::default());
     let (tx, rx) = mpsc::channel();
+    let worker_relay = Arc::clone(&relay);
     std::thread::Builder::new()
         .name("geoswim-call".into())
         .spawn(move || {
-            // the receiver is gone only after a KeyboardInterrupt: drop the result
-            let _ = tx.send(std::panic::catch_unwind(AssertUnwindSafe(f)));
+            let observer: &dyn Observer = &*worker_relay;
+            // the receiver is gone only after a stop that outlived CANCEL_GRACE: drop it
+            let _ = tx.send(std::panic::catch_unwind(AssertUnwindSafe(|| f(observer))));
         })
         .map_err(|e| internal_err(format!("cannot start a worker thread: {e}")))?;
     let mut rx = rx;
+    let mut reported = 0;
+    let report = |reported: &mut u64| -> PyResult<()> {
+        let done = relay.done.load(Ordering::Relaxed);
+        match progress {
+            Some(callback) if done > *reported => {
+                *reported = done;
+                callback.call1((done, relay.total.load(Ordering::Relaxed)))?;
+                Ok(())
+            }
+            _ => Ok(()),
+        }
+    };
     loop {
         // the receiver is not Sync: move it into the GIL-free closure and back
         let (received, back) = py.detach(move || (rx.recv_timeout(SIGNAL_POLL), rx));
         rx = back;
         match received {
-            Ok(outcome) => return settle(outcome, map),
-            Err(RecvTimeoutError::Timeout) => py.check_signals()?,
+            Ok(outcome) => {
+                let value = settle(outcome, map)?;
+                report(&mut reported)?;
+                return Ok(value);
+            }
+            Err(RecvTimeoutError::Timeout) => {
+                if let Err(stop) = report(&mut reported).and_then(|_| py.check_signals()) {
+                    // stop the computation and wait for it: its result (Cancelled) is dropped
+                    relay.cancel.cancel();
+                    let _ = py.detach(move || rx.recv_timeout(CANCEL_GRACE));
+                    return Err(stop);
+                }
+            }
             Err(RecvTimeoutError::Disconnected) => {
                 return Err(internal_err("the worker thread ended without a result"));
             }
@@ -294,10 +367,10 @@ impl PySystem {
     /// Returns a dict of new arrays: `alpha1`, `alpha2` (n, n) with indexing
     /// 'ij'; `A` (n, n, 3, m); `metric` (n, n, m, m); `ccf` (n, n, 3). Points
     /// are computed in parallel without the GIL, bit-identical to point
-    /// evaluations; Ctrl-C is honoured between chunks of points. `progress`,
-    /// if given, is called as `progress(points_done, points_total)` after each
-    /// chunk (before the check for Ctrl-C); an exception it raises ends the
-    /// call.
+    /// evaluations; Ctrl-C stops the grid within one point
+    /// ([`interruptible_observed`]). `progress`, if given, is called as
+    /// `progress(points_done, points_total)` at most every 50 ms and once at
+    /// the end; an exception it raises stops the grid and ends the call.
     #[pyo3(signature = (n, ranges=None, progress=None))]
     fn connection_grid<'py>(
         &self,
@@ -343,25 +416,13 @@ impl PySystem {
             metric: true,
             ccf: true,
         };
-        let mut connection = Vec::with_capacity(n * n * 3 * m);
-        let mut metric = Vec::with_capacity(n * n * m * m);
-        let mut ccf = Vec::with_capacity(n * n * 3);
-        // Rows of the first axis in chunks: every point is computed by the
-        // same code whatever the chunking, so the field is unchanged.
-        let rows = (POINTS_PER_CHUNK / n).max(1);
-        for chunk in axis1.chunks(rows) {
-            let field = detached(py, || {
-                let sub = ShapeGrid::new(vec![chunk.to_vec(), axis2.clone()])?;
-                self.inner.field(&sub, contents, Parallelism::Rayon, None)
-            })?;
-            connection.extend(field.connection);
-            metric.extend(field.metric);
-            ccf.extend(field.ccf);
-            if let Some(callback) = &progress {
-                callback.call1((ccf.len() / 3, n * n))?;
-            }
-            py.check_signals()?;
-        }
+        // every point is computed independently, whatever the observer, so the field equals
+        // the point evaluations bit for bit
+        let system = self.inner.clone();
+        let field = interruptible_observed(py, progress.as_ref(), move |observer| {
+            system.field_observed(&grid, contents, Parallelism::Rayon, observer)
+        })?;
+        let (connection, metric, ccf) = (field.connection, field.metric, field.ccf);
         let alpha1 = Array2::from_shape_fn((n, n), |(i, _)| axis1[i]);
         let alpha2 = Array2::from_shape_fn((n, n), |(_, j)| axis2[j]);
         let a = Array4::from_shape_vec((n, n, 3, m), connection).map_err(internal_err)?;

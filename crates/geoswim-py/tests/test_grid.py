@@ -106,38 +106,43 @@ def test_concurrent_grids_release_the_gil(piecewise: geoswim.System) -> None:
         assert ticks >= 10, f"main thread starved for {elapsed:.2f} s: the GIL was held"
 
 
-def test_ctrl_c_interrupts_a_long_grid(piecewise: geoswim.System) -> None:
-    """KeyboardInterrupt is honoured between chunks instead of after the whole grid.
+def test_ctrl_c_stops_a_long_grid(piecewise: geoswim.System) -> None:
+    """KeyboardInterrupt stops the grid itself, not only the wait for it.
 
-    Deterministic (no timer): the first chunk's progress callback raises SIGINT's
-    flag (``_thread.interrupt_main``); the grid must stop there, after 1 of its 12
-    chunks, with KeyboardInterrupt."""
-    n = 151  # 22801 points, 13 rows (1963 points) per chunk: 12 chunks
+    Deterministic (no timer in the test): the first progress report (at most 50 ms into
+    the grid, which takes seconds) raises SIGINT's flag (``_thread.interrupt_main``); the
+    call must end with KeyboardInterrupt after that one report, with the grid unfinished."""
+    n = 201  # 40401 points
     calls: list[tuple[int, int]] = []
 
-    def interrupt_after_first_chunk(done: int, total: int) -> None:
+    def interrupt_at_first_report(done: int, total: int) -> None:
         calls.append((done, total))
         if len(calls) == 1:
             _thread.interrupt_main()
 
     with pytest.raises(KeyboardInterrupt):
-        piecewise.connection_grid(n, progress=interrupt_after_first_chunk)
-    assert calls == [(13 * n, n * n)], calls
+        piecewise.connection_grid(n, progress=interrupt_at_first_report)
+    assert len(calls) == 1, calls
+    done, total = calls[0]
+    assert total == n * n and 0 < done < total, calls
 
 
-def test_progress_reports_every_chunk_and_its_exception_ends_the_grid(
+def test_progress_counts_up_to_the_total_and_its_exception_ends_the_grid(
     piecewise: geoswim.System,
 ) -> None:
-    n = 60  # 34 rows (2040 points) per chunk: 2 chunks
+    n = 60
     calls: list[tuple[int, int]] = []
     g = piecewise.connection_grid(n, progress=lambda done, total: calls.append((done, total)))
-    assert calls == [(34 * n, n * n), (n * n, n * n)]
+    assert calls, "no progress report"
+    assert calls[-1] == (n * n, n * n), calls
+    assert all(t == n * n for _, t in calls), calls
+    assert [d for d, _ in calls] == sorted({d for d, _ in calls}), calls
     np.testing.assert_array_equal(g.A, piecewise.connection_grid(n).A)
 
     def fail(done: int, total: int) -> None:
         raise RuntimeError(f"stop at {done}/{total}")
 
-    with pytest.raises(RuntimeError, match=f"stop at {34 * n}/{n * n}"):
+    with pytest.raises(RuntimeError, match=f"stop at [0-9]+/{n * n}"):
         piecewise.connection_grid(n, progress=fail)
 
 

@@ -183,6 +183,7 @@ use serde::{Deserialize, Deserializer, Serialize, Serializer};
 
 use crate::error::{Error, Result};
 use crate::gait::Gait;
+use crate::observe::{Observer, Silent, Watch};
 use crate::optimal::OptimalCoordinates;
 use crate::quadrature::GaussLegendre;
 use crate::simulate::{Simulation, SimulationSettings, simulate_with};

@@ -8,6 +8,19 @@ impl<'a> GaitOptimizer<'a> {
     /// Not converging is a status of the result, not an error; a seed that
     /// leaves the domain or the amplitude bound is an error for the field `seed`.
     pub fn run(&self, seed: Option<&Gait>) -> Result<OptimalGait> {
+        self.run_observed(seed, &Silent)
+    }
+
+    /// As [`GaitOptimizer::run`], reporting each trust-region iteration to `observer` as
+    /// [`Event::Progress`](crate::Event::Progress) { done: iterations so far, total: the iteration limit }. When the
+    /// observer answers [`Flow::Stop`](crate::Flow::Stop) the iteration in hand ends and the
+    /// result is [`Error::Cancelled`] (never a partial optimum).
+    pub fn run_observed(
+        &self,
+        seed: Option<&Gait>,
+        observer: &dyn Observer,
+    ) -> Result<OptimalGait> {
+        let watch = Watch::new(observer, self.settings.max_iterations as u64);
         let seed = seed.cloned().unwrap_or_else(|| self.default_seed());
         let p0 = self.seed_parameters(&seed)?;
         let first = self.evaluate_parameters(&p0)?;
@@ -59,6 +72,7 @@ impl<'a> GaitOptimizer<'a> {
         let mut phased = false;
         let mut chi;
         loop {
+            watch.check()?;
             let g = DVector::from_iterator(np, current.eval.gradient.iter().map(|v| -sigma * v));
             chi = self.criticality(&current, &g, budget);
             let j_abs = current.eval.objective.abs().max(f64::MIN_POSITIVE);
@@ -98,6 +112,7 @@ impl<'a> GaitOptimizer<'a> {
                 break;
             }
             iterations += 1;
+            watch.tick()?;
             let b = match self.settings.hessian {
                 HessianModel::Differences => {
                     if !fresh {

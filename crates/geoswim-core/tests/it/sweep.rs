@@ -351,3 +351,67 @@ fn thesis_window_keeps_the_optimum_inside_and_the_preset_window_does_not() {
         r.extensible.efficiency
     );
 }
+
+#[test]
+fn an_observer_sees_every_optimisation_and_can_stop_the_sweep_and_the_optimiser() {
+    use geoswim_core::{CancelFlag, Error, Event, Flow, GaitOptimizer, run_sweep_observed};
+    use std::sync::atomic::AtomicU64;
+    let config = small();
+    let total = config.optimisation_count() as u64;
+    // never stops: the finished count reaches the total, every event carries the total, and
+    // the table is the one run_sweep gives
+    let largest = AtomicU64::new(0);
+    let count = |e: Event<'_>| {
+        if let Event::Progress { done, total: t } = e {
+            assert_eq!(t, total);
+            largest.fetch_max(done, Ordering::Relaxed);
+        }
+        Flow::Continue
+    };
+    let observed = run_sweep_observed(&config, &count).expect("sweep");
+    assert_eq!(largest.into_inner(), total);
+    let plain = run_sweep(&config, None).expect("sweep");
+    assert_eq!(
+        serde_json::to_string(&observed).expect("json"),
+        serde_json::to_string(&plain).expect("json")
+    );
+    // a stop during the first optimisation (its polls repeat done = 0) ends the sweep with
+    // Cancelled, not a context-wrapped error and not a partial table
+    let polls = AtomicU64::new(0);
+    let stop = |e: Event<'_>| match e {
+        Event::Progress { done: 0, .. } if polls.fetch_add(1, Ordering::Relaxed) >= 2 => Flow::Stop,
+        _ => Flow::Continue,
+    };
+    let r = run_sweep_observed(&config, &stop);
+    assert!(matches!(r, Err(Error::Cancelled)), "{r:?}");
+    // the optimiser alone: iterations are reported against the limit; a raised flag stops it
+    let system = System::preset("purcell").expect("preset");
+    let coords = OptimalCoordinates::new(&system, 15, &system.default_range()).expect("coords");
+    let settings = OptimizeSettings::default();
+    let optimizer = GaitOptimizer::new(
+        &coords,
+        "efficiency".try_into().expect("objective"),
+        "x".try_into().expect("direction"),
+        &settings,
+    )
+    .expect("optimizer");
+    let iterations = AtomicU64::new(0);
+    let watch_iterations = |e: Event<'_>| {
+        if let Event::Progress { done, total } = e {
+            assert_eq!(total, settings.max_iterations as u64);
+            iterations.fetch_max(done, Ordering::Relaxed);
+        }
+        Flow::Continue
+    };
+    let optimum = optimizer
+        .run_observed(None, &watch_iterations)
+        .expect("optimum");
+    assert_eq!(iterations.into_inner(), optimum.iterations as u64);
+    assert!(optimum.iterations > 0);
+    let plain = optimizer.run(None).expect("optimum");
+    assert_eq!(optimum.gait, plain.gait);
+    let flag = CancelFlag::new();
+    flag.cancel();
+    let r = optimizer.run_observed(None, &flag);
+    assert!(matches!(r, Err(Error::Cancelled)), "{r:?}");
+}

@@ -362,13 +362,15 @@ class System:
             n: points per axis (>= 2), ``lo + (hi - lo) * i / (n - 1)``.
             range: ``(lo, hi)`` for both axes, or ``[(lo1, hi1), (lo2, hi2)]``;
                 default :attr:`default_range`.
-            progress: called as ``progress(points_done, points_total)`` after
-                each chunk of rows (about 2048 points), before the check for
-                Ctrl-C; an exception it raises ends the call.
+            progress: called as ``progress(points_done, points_total)`` on the
+                calling thread at most every 50 ms while the grid runs, and once
+                with ``(total, total)`` at the end; an exception it raises stops
+                the grid and ends the call.
 
-        Every point is computed independently (in parallel, without the GIL;
-        Ctrl-C is honoured between chunks), so each value equals the point
-        evaluation at ``(alpha1[i, j], alpha2[i, j])`` bit for bit.
+        Every point is computed independently (in parallel, without the GIL), so
+        each value equals the point evaluation at ``(alpha1[i, j], alpha2[i, j])``
+        bit for bit. Ctrl-C stops the computation itself within one point (the
+        core's observer), then raises ``KeyboardInterrupt``.
 
         Raises:
             ConfigError: n < 2 (also a negative n).
