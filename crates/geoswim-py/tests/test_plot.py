@@ -112,3 +112,34 @@ def test_writes_the_clis_connection_figures_by_its_names(
         p.name for p in (tmp_path / "cli").iterdir() if p.suffix == ".png"
     )
     assert sorted(names) == cli_figures, (names, cli_figures, json.loads(done.stdout).keys())
+
+
+def test_the_datas_connection_and_ccf_draw_with_the_models_arrows_and_scale(
+    tmp_path: pathlib.Path,
+) -> None:
+    system = geoswim.System.preset("piecewise")
+    log = tmp_path / "lawnmower.mcap"
+    geoswim.synth(
+        system, geoswim.Gait.lawnmower((-3.0, -3.0), (3.0, 3.0), 9),
+        period=20.0, periods=1.0, rate=120.0, noise_mm=0.1, seed=2, out=log,
+    )
+    fit = geoswim.empirical([log], grid=9)
+    assert (~fit.supported).any() and fit.supported.any()
+    fig = gplot.connection(fit, "x", model=system)
+    data, model = fig.axes[0].collections[:2]
+    # NaN (unsupported) nodes are masked arrows
+    shown_u = np.where(np.ma.getmaskarray(np.ma.array(data.U, mask=data.Umask)), np.nan, data.U)
+    np.testing.assert_array_equal(shown_u.ravel(), -fit.A[..., 0, 0].ravel())
+    # the model's arrows: its own A at the data's nodes, on the data's arrow scale
+    a1, a2 = np.meshgrid(fit.alpha1, fit.alpha2, indexing="ij")
+    expected = np.array([-system.connection([p, q])[0, 0] for p, q in zip(a1.ravel(), a2.ravel())])
+    np.testing.assert_allclose(np.asarray(model.U).ravel(), expected, rtol=0, atol=0)
+    assert data.scale == model.scale
+    # the data's CCF on the model's colour scale, unsupported nodes masked
+    g = system.connection_grid(9, range=(-3.0, 3.0))
+    limit = float(np.abs(g.ccf).max())
+    fig = gplot.ccf(fit, "x", limit=limit)
+    quad = fig.axes[0].collections[0]
+    assert quad.get_clim() == (-limit, limit)
+    shown = np.ma.getmaskarray(quad.get_array()).reshape(fit.supported.shape)
+    np.testing.assert_array_equal(shown, ~np.isfinite(fit.ccf[..., 0]))

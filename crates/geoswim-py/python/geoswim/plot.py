@@ -4,7 +4,8 @@ The same figures as the CLI's files, as matplotlib :class:`~matplotlib.figure.Fi
 notebook shows and a script restyles or saves:
 
 - :func:`connection`: the vector fields of the rows of ``-A`` over the shape plane
-  (``xi = -A alpha_dot``; the CLI's ``connection_{x,y,theta}.png``);
+  (``xi = -A alpha_dot``; the CLI's ``connection_{x,y,theta}.png``), of a model's grid or of the
+  data's :class:`EmpiricalResult` (with the model's arrows beneath: ``model=system``);
 - :func:`ccf`: the constraint curvature ``DA`` per component, on a colour scale symmetric about
   zero (``ccf_{x,y,theta}.png``);
 - :func:`metric`: the power metric's unit-cost ellipses ``{d : d^T M d = r^2}`` (``metric.png``);
@@ -23,6 +24,7 @@ import os
 from typing import TYPE_CHECKING, Any, List, Optional, Sequence, Union
 
 import numpy as np
+import numpy.typing as npt
 
 try:
     from matplotlib.figure import Figure
@@ -35,8 +37,13 @@ except ImportError as e:  # pragma: no cover - exercised only without matplotlib
 from ._gait import Gait
 
 if TYPE_CHECKING:
+    from ._empirical import EmpiricalResult
     from ._simulate import SimulationResult
-    from ._system import ConnectionGrid
+    from ._system import ConnectionGrid, System
+
+FloatArray = npt.NDArray[np.float64]
+#: What the field figures draw: a model's grid or the data's empirical connection.
+GridLike = Union["ConnectionGrid", "EmpiricalResult"]
 
 __all__ = [
     "ROWS",
@@ -53,12 +60,27 @@ ROWS = ("x", "y", "theta")
 _SYMBOLS = ("x", "y", "θ")
 
 
-def _check_grid(grid: "ConnectionGrid") -> None:
-    a = np.asarray(grid.A)
-    if a.ndim != 4 or a.shape[2] != 3 or a.shape[3] != 2:
-        raise ValueError(
-            "geoswim.plot draws two shape variables: A must have shape (n, n, 3, 2), "
-            f"got {a.shape} (for m != 2 take a slice: System.connection_grid(n, slice=(i, j)))"
+class _Mesh:
+    """The nodes and fields of a grid result, whatever its kind: a :class:`ConnectionGrid`
+    ((n, n) node arrays) or an :class:`EmpiricalResult` ((N1,) and (N2,) axes, NaN where
+    unsupported)."""
+
+    def __init__(self, grid: GridLike) -> None:
+        a = np.asarray(grid.A)
+        if a.ndim != 4 or a.shape[2] != 3 or a.shape[3] != 2:
+            raise ValueError(
+                "geoswim.plot draws two shape variables: A must have shape (n1, n2, 3, 2), "
+                f"got {a.shape} (for m != 2 take a slice: System.connection_grid(n, slice=(i, j)))"
+            )
+        a1, a2 = np.asarray(grid.alpha1), np.asarray(grid.alpha2)
+        if a1.ndim == 1:
+            a1, a2 = np.meshgrid(a1, a2, indexing="ij")
+        self.alpha1: FloatArray = a1
+        self.alpha2: FloatArray = a2
+        self.A: FloatArray = a
+        self.ccf: FloatArray = np.asarray(grid.ccf)
+        self.metric: Optional[FloatArray] = (
+            np.asarray(grid.metric) if hasattr(grid, "metric") else None
         )
 
 
@@ -98,34 +120,57 @@ def _panels(count: int, title: Optional[str]) -> tuple[Figure, Sequence[Any]]:
 
 
 def connection(
-    grid: "ConnectionGrid",
+    grid: GridLike,
     row: Union[None, int, str] = None,
     *,
     arrows: int = 21,
+    model: Optional["System"] = None,
     title: Optional[str] = None,
 ) -> Figure:
     """The vector fields ``-A_row`` over the shape plane, one panel per row (all three by default).
 
     ``xi_row = -A_row . alpha_dot``: a shape change along an arrow moves the body forward in that
     component at the rate the arrow's length gives. ``arrows`` nodes per axis (at most) carry an
-    arrow, spread evenly over the grid and always including both ends.
+    arrow, spread evenly over the grid and always including both ends. ``grid`` is a model's
+    :class:`ConnectionGrid` or the data's :class:`EmpiricalResult` (unsupported nodes, NaN, get
+    no arrow); with ``model`` (a :class:`System`) its ``-A_row`` at the same nodes is drawn
+    beneath in grey, on the same arrow scale (the second quiver of each panel).
     """
-    _check_grid(grid)
+    mesh = _Mesh(grid)
     rows = _rows(row)
-    n = grid.A.shape[0]
-    pick = _subgrid(n, arrows)
-    sub = np.ix_(pick, pick)
+    sub = np.ix_(_subgrid(mesh.A.shape[0], arrows), _subgrid(mesh.A.shape[1], arrows))
+    x, y = mesh.alpha1[sub], mesh.alpha2[sub]
+    model_a = None
+    if model is not None:
+        model_a = np.array(
+            [model.connection([float(p), float(q)]) for p, q in zip(x.ravel(), y.ravel())]
+        ).reshape(x.shape + (3, 2))
+    # one arrow scale per panel for data and model: the longest arrow spans 0.9 node spacings
+    spacing = min(
+        float(np.min(np.diff(x[:, 0]))) if x.shape[0] > 1 else 1.0,
+        float(np.min(np.diff(y[0, :]))) if y.shape[1] > 1 else 1.0,
+    )
     fig, axes = _panels(len(rows), title)
     for ax, r in zip(axes, rows):
-        u = -grid.A[..., r, 0][sub]
-        v = -grid.A[..., r, 1][sub]
-        ax.quiver(grid.alpha1[sub], grid.alpha2[sub], u, v, angles="xy", pivot="middle")
+        u = -mesh.A[..., r, 0][sub]
+        v = -mesh.A[..., r, 1][sub]
+        fields = [(u, v)]
+        if model_a is not None:
+            fields.append((-model_a[..., r, 0], -model_a[..., r, 1]))
+        lengths = np.concatenate([np.hypot(a, b).ravel() for a, b in fields])
+        longest = float(np.nanmax(lengths)) if np.isfinite(lengths).any() else 0.0
+        scale = longest / (0.9 * spacing) if longest > 0 else 1.0
+        style = {"angles": "xy", "scale_units": "xy", "scale": scale, "pivot": "middle"}
+        ax.quiver(x, y, u, v, label="data" if model_a is not None else None, **style)
+        if model_a is not None:
+            ax.quiver(x, y, *fields[1], color="0.6", label="model", zorder=0, **style)
+            ax.legend(loc="upper right", fontsize="small")
         ax.set_title(f"−A_{_SYMBOLS[r]} (ξ_{_SYMBOLS[r]} = −A_{_SYMBOLS[r]} · dα/dt)")
     return fig
 
 
 def ccf(
-    grid: "ConnectionGrid",
+    grid: GridLike,
     row: Union[None, int, str] = None,
     *,
     title: Optional[str] = None,
@@ -134,22 +179,24 @@ def ccf(
     """The constraint curvature ``DA_row`` as a colour map, one panel per component.
 
     The colour scale is symmetric about zero: ``±limit`` (default the largest |DA| of the
-    components drawn), so the sign of the net motion a loop produces reads off the colour.
+    components drawn), so the sign of the net motion a loop produces reads off the colour. To
+    draw the data's CCF on the model's scale (thesis figs 4.6–4.7), pass the model grid's
+    ``limit=float(abs(model_grid.ccf).max())``; unsupported nodes (NaN) stay blank.
     """
-    _check_grid(grid)
+    mesh = _Mesh(grid)
     rows = _rows(row)
-    values = [np.asarray(grid.ccf[..., r]) for r in rows]
+    values = [np.ma.masked_invalid(mesh.ccf[..., r]) for r in rows]
     if limit is None:
-        finite = [np.abs(v[np.isfinite(v)]) for v in values]
+        finite = [np.abs(v.compressed()) for v in values]
         limit = max((float(f.max()) for f in finite if f.size), default=1.0) or 1.0
     if not (np.isfinite(limit) and limit > 0):
         raise ValueError(f"limit must be finite and > 0, got {limit}")
     fig, axes = _panels(len(rows), title)
     for ax, r, v in zip(axes, rows, values):
-        mesh = ax.pcolormesh(
-            grid.alpha1, grid.alpha2, v, cmap="RdBu_r", vmin=-limit, vmax=limit, shading="nearest"
+        quad = ax.pcolormesh(
+            mesh.alpha1, mesh.alpha2, v, cmap="RdBu_r", vmin=-limit, vmax=limit, shading="nearest"
         )
-        fig.colorbar(mesh, ax=ax, label=f"DA_{_SYMBOLS[r]}")
+        fig.colorbar(quad, ax=ax, label=f"DA_{_SYMBOLS[r]}")
         ax.set_title(f"constraint curvature DA_{_SYMBOLS[r]}")
     return fig
 
@@ -162,7 +209,10 @@ def metric(
     One radius r for every ellipse, chosen so that the widest fits its cell: a small ellipse is
     an expensive direction of shape change, a long one a cheap direction.
     """
-    _check_grid(grid)
+    if np.asarray(grid.A).shape[2:] != (3, 2):
+        raise ValueError(
+            f"geoswim.plot draws two shape variables: A has shape {np.asarray(grid.A).shape}"
+        )
     n = grid.metric.shape[0]
     pick = _subgrid(n, ellipses)
     fig, axes = _panels(1, title)
@@ -201,7 +251,7 @@ def metric(
 
 def gait(
     g: Union[Gait, "SimulationResult"],
-    over: Optional["ConnectionGrid"] = None,
+    over: Optional[GridLike] = None,
     *,
     row: Union[int, str] = "x",
     samples: int = 400,
