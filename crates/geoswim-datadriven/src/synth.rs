@@ -13,15 +13,20 @@
 //! and stretch law by its own quadrature, never by the circle fits that
 //! later read them back.
 
+use std::collections::BTreeMap;
+use std::path::Path;
+
 use geoswim_core::quadrature::GaussLegendre;
 use geoswim_core::reconstruction::integrate_body_velocity;
 use geoswim_core::{CurvatureBasis, Gait, System, se2};
 use nalgebra::{Isometry2, Point2, Vector3};
 use rand::rngs::StdRng;
 use rand::{RngExt, SeedableRng};
+use serde::Serialize;
 
 use crate::error::{Error, Result};
 use crate::markers::{MarkerTrajectories, Provenance};
+use crate::mcap_log::{GeoswimLogOut, LogWriteOptions, write_log};
 use crate::rig::{Rig, ShapeModel};
 use crate::state::SwimmerState;
 
@@ -348,6 +353,83 @@ pub struct SynthOutput {
     /// The true state at each frame's true instant (stamps are the true times), for every
     /// frame captured, including those lost by the recorder (join on `frame_number`).
     pub truth: Vec<SwimmerState>,
+}
+
+/// What a synthetic recording holds: the JSON of `geoswim synth --json` and Python's
+/// `SynthResult.summary` (docs/interfaces.md).
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct SynthSummary {
+    /// The log written (None when the recording was kept in memory only).
+    pub log: Option<String>,
+    /// The system's name.
+    pub system: String,
+    /// Frames the recorder gave.
+    pub frames: usize,
+    /// Markers per frame.
+    pub markers: usize,
+    /// Visible marker positions / (frames × markers): 1 − the dropouts' share.
+    pub visible_fraction: f64,
+    /// Capture rate, Hz.
+    pub rate_hz: f64,
+    /// Seed of the noise, dropouts and jitter.
+    pub seed: u64,
+}
+
+impl SynthOutput {
+    /// The summary of this recording of `system` made with `settings`, written to `log`.
+    pub fn summary(
+        &self,
+        system: &System,
+        settings: &SynthSettings,
+        log: Option<&Path>,
+    ) -> SynthSummary {
+        SynthSummary {
+            log: log.map(|p| p.display().to_string()),
+            system: system.name().to_string(),
+            frames: self.markers.n_frames(),
+            markers: self.markers.n_markers(),
+            visible_fraction: self.markers.n_visible() as f64
+                / self.markers.positions.len().max(1) as f64,
+            rate_hz: settings.rate_hz,
+            seed: settings.seed,
+        }
+    }
+
+    /// Writes the recording as a geoswim log at `path` (the markers, `settings.rig` as
+    /// `geoswim.rig`, metadata `source_format = synth`, `synth_system` = the system's TOML,
+    /// `synth_gait` = the gait's JSON; the markers' provenance names `path`) and returns its
+    /// [`SynthSummary`]. The one writer of `geoswim synth` and Python's `synth(out=…)`, so the
+    /// two write the same bytes.
+    pub fn write_log(
+        &mut self,
+        path: &Path,
+        system: &System,
+        gait: &Gait,
+        settings: &SynthSettings,
+    ) -> Result<SynthSummary> {
+        self.markers.provenance.source_file = path.display().to_string();
+        let gait_json = serde_json::to_string(gait)
+            .map_err(|e| Error::invalid("gait", format!("cannot serialise the gait: {e}")))?;
+        let meta: BTreeMap<String, String> = [
+            ("source_format", "synth".to_string()),
+            ("synth_system", system.spec().to_toml()),
+            ("synth_gait", gait_json),
+        ]
+        .into_iter()
+        .map(|(k, v)| (k.to_string(), v))
+        .collect();
+        write_log(
+            path,
+            &GeoswimLogOut {
+                markers: &self.markers,
+                states: &[],
+                rig: Some(&settings.rig),
+                metadata: Some(&meta),
+            },
+            &LogWriteOptions::default(),
+        )?;
+        Ok(self.summary(system, settings, Some(path)))
+    }
 }
 
 /// The gait clock: real time t (s) ↦ gait time u (periods) and du/dt.

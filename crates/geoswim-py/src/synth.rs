@@ -5,10 +5,8 @@
 //! frames); markers are rendered from the backbone, then noise, dropouts and
 //! stamp jitter are drawn from a seeded generator.
 
-use std::collections::BTreeMap;
 use std::path::PathBuf;
 
-use geoswim_datadriven::mcap_log::{GeoswimLogOut, LogWriteOptions, write_log};
 use geoswim_datadriven::rig::Rig;
 use geoswim_datadriven::synth::{SynthSettings, UpAxis, synthesize};
 use pyo3::prelude::*;
@@ -64,32 +62,22 @@ pub fn synth<'py>(
             )));
         }
     };
-    let gait_json = serde_json::to_string(&gait).map_err(internal_err)?;
     let rig_out = settings.rig.clone();
-    let result = interruptible_data(py, move || {
+    let (result, summary) = interruptible_data(py, move || {
         let mut result = synthesize(&system, &gait, &settings)?;
-        if let Some(path) = &out {
-            result.markers.provenance.source_file = path.display().to_string();
-            let mut meta = BTreeMap::new();
-            meta.insert("source_format".to_string(), "synth".to_string());
-            meta.insert("synth_system".to_string(), system.spec().to_toml());
-            meta.insert("synth_gait".to_string(), gait_json);
-            write_log(
-                path,
-                &GeoswimLogOut {
-                    markers: &result.markers,
-                    states: &[],
-                    rig: Some(&settings.rig),
-                    metadata: Some(&meta),
-                },
-                &LogWriteOptions::default(),
-            )?;
-        }
-        Ok(result)
+        let summary = match &out {
+            Some(path) => result.write_log(path, &system, &gait, &settings)?,
+            None => result.summary(&system, &settings, None),
+        };
+        Ok((result, summary))
     })?;
     let d = PyDict::new(py);
     d.set_item("markers", markers_to_py(py, &result.markers)?)?;
     d.set_item("truth", states_to_py(py, &result.truth)?)?;
     d.set_item("rig", rig_to_py(py, &rig_out)?)?;
+    d.set_item(
+        "summary",
+        serde_json::to_string(&summary).map_err(internal_err)?,
+    )?;
     Ok(d)
 }

@@ -225,4 +225,7 @@ def test_synth_every_key(geoswim_cli: CliRunner, tmp_path: Path) -> None:
     }
     assert_same_json(ours, cli)
     assert 0.0 < cli["visible_fraction"] < 1.0 and not math.isclose(cli["visible_fraction"], 1.0)
+    # the library's typed summary is the CLI's JSON, the log aside
+    assert_same_json({**r.summary, "log": str(out)}, cli)
+    assert r.summary["log"] == str(tmp_path / "py.mcap")
     # the log itself, byte for byte: test_synth.py::test_synth_equals_cli

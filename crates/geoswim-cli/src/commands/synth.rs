@@ -5,10 +5,9 @@ use std::path::{Path, PathBuf};
 use anyhow::{Context, Result, bail};
 use clap::Args;
 use geoswim_core::{Gait, System};
-use geoswim_datadriven::mcap_log::{GeoswimLogOut, LogWriteOptions, write_log};
 use geoswim_datadriven::rig::Rig;
 use geoswim_datadriven::synth::{SynthSettings, UpAxis, synthesize};
-use serde_json::{Value, json};
+use serde_json::Value;
 
 use crate::gait_args::GaitArgs;
 use crate::system_args::SystemArgs;
@@ -180,22 +179,8 @@ pub fn synth_log(
 ) -> Result<Value> {
     let mut out = synthesize(system, gait, settings)
         .with_context(|| format!("simulating '{}'", system.name()))?;
-    out.markers.provenance.source_file = log.display().to_string();
-    let mut meta = std::collections::BTreeMap::new();
-    meta.insert("source_format".to_string(), "synth".to_string());
-    meta.insert("synth_system".to_string(), system.spec().to_toml());
-    meta.insert("synth_gait".to_string(), serde_json::to_string(gait)?);
     crate::atomic::create_parent(log)?;
-    write_log(
-        log,
-        &GeoswimLogOut {
-            markers: &out.markers,
-            states: &[],
-            rig: Some(&settings.rig),
-            metadata: Some(&meta),
-        },
-        &LogWriteOptions::default(),
-    )?;
+    let summary = out.write_log(log, system, gait, settings)?;
     if let Some(path) = truth {
         let mut csv = csv::Writer::from_writer(Vec::new());
         let m = system.n_shapes();
@@ -225,13 +210,5 @@ pub fn synth_log(
         let bytes = csv.into_inner().context("cannot finish the truth table")?;
         crate::atomic::write_atomic(path, &bytes)?;
     }
-    Ok(json!({
-        "log": log,
-        "system": system.name(),
-        "frames": out.markers.n_frames(),
-        "markers": out.markers.n_markers(),
-        "visible_fraction": out.markers.n_visible() as f64 / out.markers.positions.len().max(1) as f64,
-        "rate_hz": settings.rate_hz,
-        "seed": settings.seed,
-    }))
+    Ok(serde_json::to_value(summary)?)
 }

@@ -2,10 +2,11 @@
 
 from __future__ import annotations
 
+import json
 import operator
 import os
 from dataclasses import dataclass
-from typing import Optional
+from typing import Any, Dict, Optional
 
 from . import _geoswim
 from ._gait import Gait
@@ -33,6 +34,9 @@ class SynthResult:
         shape: (n, m) true shape alpha (rad per body length for curvatures).
         shape_velocity: (n, m) true alpha_dot per second.
         arc_length: (n, actuators) physical arc length of each actuator, metres.
+        summary: the JSON of ``geoswim synth --json`` (``log``, ``system``, ``frames``,
+            ``markers``, ``visible_fraction``, ``rate_hz``, ``seed``); ``log`` is None when
+            nothing was written.
     """
 
     markers: Markers
@@ -44,6 +48,7 @@ class SynthResult:
     shape: FloatArray
     shape_velocity: FloatArray
     arc_length: FloatArray
+    summary: Dict[str, Any]
 
     @property
     def times(self) -> FloatArray:
@@ -117,4 +122,5 @@ def synth(
         shape=t["shape"],
         shape_velocity=t["shape_velocity"],
         arc_length=t["arc_length"],
+        summary=json.loads(d["summary"]),
     )
