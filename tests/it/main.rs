@@ -3,9 +3,12 @@
 
 mod convert;
 mod diagnosis;
+mod diagnosis_nd;
 mod doc_commands;
 mod docs;
 mod field_files;
 mod independent;
 mod lenient;
+#[path = "../../crates/geoswim-core/tests/it/lumped_chain.rs"]
+mod lumped_chain;
 mod stretch;

@@ -210,6 +210,107 @@ fn short_number(v: f64) -> String {
     }
 }
 
+/// A coordinate plane of the where-maps: its shape variables (from 1), the figure stems'
+/// suffix, and whether the map is a projection over further shape variables (m > 2).
+struct Plane {
+    pair: [usize; 2],
+    suffix: String,
+    projected: bool,
+}
+
+/// `where_connection{suffix}` and `where_ccf{suffix}` of one plane (`x`·`y` values each).
+#[allow(clippy::too_many_arguments)]
+fn draw_where_plane(
+    plane: &Plane,
+    a1: &[f64],
+    a2: &[f64],
+    connection_gap: &[f64],
+    ccf_gap: &[f64],
+    sym: &str,
+    out_unit: &str,
+    dir: &Path,
+) -> Result<Vec<(String, String)>> {
+    let mut out = Vec::new();
+    if a1.len() < 2 || a2.len() < 2 {
+        return Ok(out);
+    }
+    let [i, j] = plane.pair;
+    let (xi, xj) = (crate::report::subscript(i), crate::report::subscript(j));
+    let over = if plane.projected {
+        format!(", projected onto (α{xi}, α{xj})")
+    } else {
+        String::new()
+    };
+    let x_label = format!("α{xi} (rad / body length)");
+    let y_label = format!("α{xj} (rad / body length)");
+    for (key, values, stem, title, label) in [
+        (
+            "connection_gap",
+            connection_gap,
+            format!("where_connection{}", plane.suffix),
+            format!("|A_emp − A_nominal|, {sym} row{over} (hatched: not identifiable)"),
+            format!("|ΔA| ({out_unit} / (rad / body length))"),
+        ),
+        (
+            "ccf_gap",
+            ccf_gap,
+            format!("where_ccf{}", plane.suffix),
+            if plane.projected {
+                format!(
+                    "DA{xi}{xj}_emp − DA{xi}{xj}_nominal, {sym}{over} (hatched: not identifiable)"
+                )
+            } else {
+                format!("DA_emp − DA_nominal, {sym} (hatched: not identifiable)")
+            },
+            format!("ΔDA ({out_unit} / (rad / body length)²)"),
+        ),
+    ] {
+        if values.len() != a1.len() * a2.len() {
+            continue;
+        }
+        let heat = plot::HeatmapField {
+            x: a1,
+            y: a2,
+            values,
+            title: &title,
+            x_label: &x_label,
+            y_label: &y_label,
+            colour_label: &label,
+        };
+        for ext in ["png", "svg"] {
+            let file = dir.join(format!("{stem}.{ext}"));
+            if key == "connection_gap" {
+                // a distance: no sign, so a sequential map
+                plot::heatmap_sequential(&heat, &file)?;
+            } else {
+                plot::heatmap(&heat, &file)?;
+            }
+        }
+        let mut caption = if key == "connection_gap" {
+            format!(
+                "{title}. Each cell compares the connection fitted to the robot's data with \
+                 the nominal model's; bright cells are the shapes where the model is most \
+                 wrong, hatched cells had too few independent samples to tell"
+            )
+        } else {
+            format!(
+                "{title}. The difference of the constraint curvatures: where loops of the \
+                 robot gain more (red) or less (blue) net motion than the model predicts"
+            )
+        };
+        if plane.projected {
+            caption.push_str(if key == "connection_gap" {
+                "; each cell shows the largest significant gap over the other shape variables"
+            } else {
+                "; each cell shows the supported node of largest |difference| over the other \
+                 shape variables"
+            });
+        }
+        out.push((stem, caption));
+    }
+    Ok(out)
+}
+
 /// The report's figures, each as PNG and SVG; returns their stems.
 fn draw(report: &DiagnosisReport, dir: &Path) -> Result<Vec<(String, String)>> {
     let mut out = Vec::new();
@@ -221,59 +322,38 @@ fn draw(report: &DiagnosisReport, dir: &Path) -> Result<Vec<(String, String)>> {
     .to_string();
     // the row's output unit: the body moves in body lengths along x, y and in rad about θ
     let out_unit = if sym == "θ" { "rad" } else { "body lengths" };
-    let (a1, a2) = (&w.map.alpha1, &w.map.alpha2);
-    if a1.len() >= 2 && a2.len() >= 2 {
-        for (key, values, stem, title, label) in [
-            (
-                "connection_gap",
-                &w.map.connection_gap,
-                "where_connection",
-                format!("|A_emp − A_nominal|, {sym} row (hatched: not identifiable)"),
-                format!("|ΔA| ({out_unit} / (rad / body length))"),
-            ),
-            (
-                "ccf_gap",
-                &w.map.ccf_gap,
-                "where_ccf",
-                format!("DA_emp − DA_nominal, {sym} (hatched: not identifiable)"),
-                format!("ΔDA ({out_unit} / (rad / body length)²)"),
-            ),
-        ] {
-            if values.len() != a1.len() * a2.len() {
-                continue;
-            }
-            let heat = plot::HeatmapField {
-                x: a1,
-                y: a2,
-                values,
-                title: &title,
-                x_label: "α₁ (rad / body length)",
-                y_label: "α₂ (rad / body length)",
-                colour_label: &label,
-            };
-            for ext in ["png", "svg"] {
-                let file = dir.join(format!("{stem}.{ext}"));
-                if key == "connection_gap" {
-                    // a distance: no sign, so a sequential map
-                    plot::heatmap_sequential(&heat, &file)?;
-                } else {
-                    plot::heatmap(&heat, &file)?;
-                }
-            }
-            let caption = if key == "connection_gap" {
-                format!(
-                    "{title}. Each cell compares the connection fitted to the robot's data with \
-                     the nominal model's; bright cells are the shapes where the model is most \
-                     wrong, hatched cells had too few independent samples to tell"
-                )
+    // m > 2: the (α₁, α₂) map and one panel pair per further coordinate plane, projected
+    let projected = !w.projections.is_empty();
+    for (k, (pair, x, y, conn, ccf)) in std::iter::once((
+        [1, 2],
+        &w.map.alpha1,
+        &w.map.alpha2,
+        &w.map.connection_gap,
+        &w.map.ccf_gap,
+    ))
+    .chain(w.projections.iter().skip(1).map(|p| {
+        (
+            p.pair,
+            &p.alpha_i,
+            &p.alpha_j,
+            &p.connection_gap,
+            &p.ccf_gap,
+        )
+    }))
+    .enumerate()
+    {
+        let plane = Plane {
+            pair,
+            suffix: if k == 0 {
+                String::new()
             } else {
-                format!(
-                    "{title}. The difference of the constraint curvatures: where loops of the \
-                     robot gain more (red) or less (blue) net motion than the model predicts"
-                )
-            };
-            out.push((stem.to_string(), caption));
-        }
+                format!("_{}_{}", pair[0], pair[1])
+            },
+            projected,
+        };
+        out.extend(draw_where_plane(
+            &plane, x, y, conn, ccf, &sym, out_unit, dir,
+        )?);
     }
     let bins = &w.phase_bins;
     if !bins.is_empty() {

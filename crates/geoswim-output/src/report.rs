@@ -354,16 +354,31 @@ figure{{margin:1.5em 0}}figcaption{{font-size:14px;color:#555}}svg{{max-width:10
         numf(w.harmonics.f2),
         numf(w.harmonics.f3),
     );
-    let _ = write!(
-        h,
-        "<table><tr><th>α₁</th><th>α₂</th><th>|ΔA|</th><th>stderr</th><th>rcond</th></tr>"
-    );
-    for c in w.shape_cells_detail.iter().take(8) {
+    let m = w.nd.as_ref().map_or(2, |n| n.shape_variables);
+    if let Some(nd) = &w.nd {
         let _ = write!(
             h,
-            "<tr><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td></tr>",
-            numf(c.alpha[0]),
-            numf(c.alpha[1]),
+            "<p>In {} shape variables the cells are the nodes of an {}<sup>{}</sup> grid (the \
+             m-D kNN fit); the maps below are projections onto coordinate planes: {}.</p>",
+            nd.shape_variables,
+            nd.nodes_per_axis,
+            nd.shape_variables,
+            esc(nd.projection)
+        );
+    }
+    h.push_str("<table><tr>");
+    for i in 1..=m {
+        let _ = write!(h, "<th>α{}</th>", subscript(i));
+    }
+    h.push_str("<th>|ΔA|</th><th>stderr</th><th>rcond</th></tr>");
+    for c in w.shape_cells_detail.iter().take(8) {
+        h.push_str("<tr>");
+        for a in &c.alpha {
+            let _ = write!(h, "<td>{}</td>", numf(*a));
+        }
+        let _ = write!(
+            h,
+            "<td>{}</td><td>{}</td><td>{}</td></tr>",
             numf(c.gap),
             numf(c.stderr),
             numf(c.rcond)
@@ -436,4 +451,15 @@ figure{{margin:1.5em 0}}figcaption{{font-size:14px;color:#555}}svg{{max-width:10
         numf(report.evidence.position_domain.window_s)
     );
     Ok(h)
+}
+
+/// The subscript digits of `i` (α₁, α₁₂, …).
+pub fn subscript(i: usize) -> String {
+    i.to_string()
+        .chars()
+        .map(|c| match c.to_digit(10) {
+            Some(d) => char::from_u32(0x2080 + d).unwrap_or(c),
+            None => c,
+        })
+        .collect()
 }

@@ -2,7 +2,7 @@
 
 use std::path::{Path, PathBuf};
 
-use anyhow::{Context, Result, bail};
+use anyhow::{Context, Result};
 use clap::Args;
 use geoswim_core::SystemSpec;
 use geoswim_datadriven::diagnose::replan::ReplanSettings;
@@ -66,15 +66,6 @@ impl DiagnoseCommand {
     /// Runs the command.
     pub fn run(&self) -> Result<()> {
         let spec = self.system.spec()?;
-        // the diagnosis (empirical connection, windows, separating gaits) is two-dimensional
-        let m = geoswim_core::System::new(spec.clone())?.n_shapes();
-        if m != 2 {
-            bail!(
-                "the diagnosis works in 2 shape variables (its empirical connection, position \
-                 windows and separating gaits are two-dimensional); the nominal model '{}' has {m}",
-                spec.name.clone().unwrap_or_else(|| "system".into())
-            );
-        }
         let rig = match &self.rig {
             Some(p) => Some(Rig::from_toml_file(p)?),
             None => None,

@@ -170,6 +170,17 @@ pub fn attach_replan(
     diagnosis: &mut Diagnosis,
     settings: &replan::ReplanSettings,
 ) -> Result<Option<replan::Replan>> {
+    let m = geoswim_core::System::new(nominal.clone())?.n_shapes();
+    if m != 2 && diagnosis.corrected.is_some() {
+        diagnosis.report.replan = Some(ReplanReport::Skipped {
+            skipped: format!(
+                "re-planning optimises in the minimum-perturbation coordinates of 2 shape \
+                 variables; this system has {m} (optimise corrected_system.toml with \
+                 `geoswim optimize`, which works in the body frame for any m)"
+            ),
+        });
+        return Ok(None);
+    }
     let Some(corrected) = &diagnosis.corrected else {
         diagnosis.report.replan = Some(ReplanReport::Skipped {
             skipped: "no corrected system: the verdict names no effect of the system's physics"
@@ -327,7 +338,29 @@ pub fn diagnose_observed(
         (Some(s), name) if name != "unknown" => selection.parameters_of(s),
         _ => Parameters::default(),
     };
+    let mut skipped_steps = Vec::new();
+    if m != 2 && where_map.identifiable_cells == 0 {
+        skipped_steps.push(SkippedStep {
+            step: "where (shape cells)",
+            why: format!(
+                "no node of the {}^{m} grid is identifiable: no neighbourhood's shape velocities \
+                 span all {m} directions (the m-D kNN's rcond test); the recorded gaits pass each \
+                 region of shape space in too few directions, so only the phase and the \
+                 component say where the gap lies",
+                where_map.nd.as_ref().map_or(0, |n| n.nodes_per_axis)
+            ),
+        });
+    }
     let separating = match after_model.filter(|s| s.effects.len() == 1) {
+        Some(_) if m < 2 => {
+            skipped_steps.push(SkippedStep {
+                step: "separating gaits",
+                why: "one shape variable has no loop: every gait is reciprocal, so no gait \
+                      separates two effects by its net motion"
+                    .into(),
+            });
+            Vec::new()
+        }
         Some(s) => separating_gaits(nominal, &system0, &selection, s, &mimicry)?,
         None => Vec::new(),
     };
@@ -416,6 +449,7 @@ pub fn diagnose_observed(
                 verdict_cv_chi2: chosen.map(|c| c.cv_chi2),
             },
             skipped_effects: skipped,
+            skipped_steps,
             rig_calibration,
             identifiability: mimicry,
             separating_gaits,

@@ -224,10 +224,10 @@ pub struct RankedEffect {
 }
 
 /// A shape cell where the empirical and nominal connections differ beyond the uncertainty.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct GapCell {
-    /// The cell's shape.
-    pub alpha: [f64; 2],
+    /// The cell's shape (m values).
+    pub alpha: Vec<f64>,
     /// |A_emp − A_nominal| of the worst row.
     pub gap: f64,
     /// Its standard error.
@@ -269,8 +269,9 @@ pub struct GapMap {
 pub struct WhereMap {
     /// The worst velocity component: `x`, `y` or `theta`.
     pub component: &'static str,
-    /// The ten largest significant cells as [α₁, α₂, gap].
-    pub shape_cells: Vec<[f64; 3]>,
+    /// The ten largest significant cells as [α₁, α₂, gap] ([α₁, …, α_m, gap] in m shape
+    /// variables).
+    pub shape_cells: Vec<Vec<f64>>,
     /// The same cells with their uncertainty.
     pub shape_cells_detail: Vec<GapCell>,
     /// Cells with enough independent samples.
@@ -285,8 +286,47 @@ pub struct WhereMap {
     pub phase_bins: Vec<f64>,
     /// Harmonic amplitudes of the residual.
     pub harmonics: Harmonics,
-    /// The maps.
+    /// The maps (for m > 2 the projection onto the (α₁, α₂) plane, as in `projections`).
     pub map: GapMap,
+    /// For m > 2 shape variables: the maps projected onto every coordinate plane (empty, and
+    /// absent from the JSON, otherwise).
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    pub projections: Vec<GapProjection>,
+    /// For m ≠ 2: the m-D grid the cells are nodes of (absent for m = 2).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub nd: Option<WhereGridNd>,
+}
+
+/// The where-maps of m > 2 shape variables projected onto the plane (α_i, α_j)
+/// (`n_i·n_j`, index `a·n_j + b`; NaN/null where no node along the other shape variables is
+/// significant, respectively supported).
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct GapProjection {
+    /// The plane's shape variables (i, j), counted from 1, i < j.
+    pub pair: [usize; 2],
+    /// α_i of the grid.
+    pub alpha_i: Vec<f64>,
+    /// α_j of the grid.
+    pub alpha_j: Vec<f64>,
+    /// The largest significant |A_emp − A_nominal| of the worst row over the other shape
+    /// variables.
+    pub connection_gap: Vec<f64>,
+    /// DA_emp,ij − DA_nominal,ij of the worst row at the supported node of largest
+    /// |difference| over the other shape variables.
+    pub ccf_gap: Vec<f64>,
+}
+
+/// The m-D grid of the where-map (m ≠ 2).
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct WhereGridNd {
+    /// Shape variables m.
+    pub shape_variables: usize,
+    /// Nodes per axis n (the grid has n^m nodes, at most `node_budget`).
+    pub nodes_per_axis: usize,
+    /// Largest number of nodes of the grid.
+    pub node_budget: usize,
+    /// How the maps are projected onto the coordinate planes.
+    pub projection: &'static str,
 }
 
 /// RMSE, gap ratio and displacement error of one model.
@@ -400,6 +440,15 @@ pub struct SkippedEffect {
     pub why: String,
 }
 
+/// A step of the diagnosis that did not run.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct SkippedStep {
+    /// The step (`separating gaits`, …).
+    pub step: &'static str,
+    /// Why.
+    pub why: String,
+}
+
 /// One rival's fit to an effect's predictions.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct Mimic {
@@ -502,6 +551,10 @@ pub struct Evidence {
     pub position_domain: PositionDomain,
     /// Effects that do not apply to the nominal system.
     pub skipped_effects: Vec<SkippedEffect>,
+    /// Steps of the diagnosis that could not run on this system, and why (empty, and absent
+    /// from the JSON, when every step ran).
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    pub skipped_steps: Vec<SkippedStep>,
     /// The rig's marker spans, self-calibrated.
     pub rig_calibration: RigCalibration,
     /// How far the effects mimic each other on these gaits.

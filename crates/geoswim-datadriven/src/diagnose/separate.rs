@@ -15,6 +15,13 @@
 //! over a fixed family of excitations inside the shape window: circles of two radii and
 //! ellipses at four tilts, centred on a 3 × 3 grid. Recording that gait makes the two
 //! predictions differ most.
+//!
+//! In m > 2 shape variables the family is the same in every coordinate plane (α_i, α_j), the
+//! other shape variables held at the window's centre, written as one-harmonic Fourier gaits
+//! ([`candidate_gaits_nd`]): α_i = c_i + a cos τ cos 2πt − b sin τ sin 2πt,
+//! α_j = c_j + a sin τ cos 2πt + b cos τ sin 2πt (the ellipse of semi-axes a, b tilted by τ,
+//! run counter-clockwise as [`Gait::Ellipse`]). One shape variable has no loop, hence no net
+//! motion and no separating gait.
 
 use geoswim_core::{Gait, se2};
 use nalgebra::{Isometry2, Vector3};
@@ -90,23 +97,56 @@ pub fn candidate_gaits(range: &[(f64, f64)]) -> Vec<Gait> {
     out
 }
 
-/// The candidate gait of largest D between `verdict` and `rival` (module docs).
+/// The candidate excitations of m > 2 shape variables inside the window `range` (module
+/// docs): the 2-D family of [`candidate_gaits`] in each coordinate plane, as Fourier gaits.
+pub fn candidate_gaits_nd(range: &[(f64, f64)]) -> Vec<Gait> {
+    let m = range.len();
+    let centre: Vec<f64> = range.iter().map(|(lo, hi)| 0.5 * (lo + hi)).collect();
+    let mut out = Vec::new();
+    for i in 0..m {
+        for j in i + 1..m {
+            for g in candidate_gaits(&[range[i], range[j]]) {
+                let (c, axes, tilt) = match g {
+                    Gait::Circle { center, radius } => (center, [radius, radius], 0.0),
+                    Gait::Ellipse { center, axes, tilt } => (center, axes, tilt),
+                    _ => continue,
+                };
+                let (st, ct) = tilt.sin_cos();
+                let mut mean = centre.clone();
+                mean[i] = c[0];
+                mean[j] = c[1];
+                let mut cos = vec![vec![0.0]; m];
+                let mut sin = vec![vec![0.0]; m];
+                cos[i][0] = axes[0] * ct;
+                sin[i][0] = -axes[1] * st;
+                cos[j][0] = axes[0] * st;
+                sin[j][0] = axes[1] * ct;
+                out.push(Gait::Fourier { mean, cos, sin });
+            }
+        }
+    }
+    out
+}
+
+/// The candidate gait of largest D between `verdict` and `rival` (module docs); `range` has
+/// one (lo, hi) per shape variable, at least two.
 pub fn separating_gait(
     verdict: &Augmented,
     rival: &Augmented,
     range: &[(f64, f64)],
 ) -> Result<(Gait, Vector3<f64>, f64)> {
-    if range.len() != 2 {
-        return Err(Error::invalid(
-            "range",
-            format!(
-                "separating gaits need 2 shape variables, got {}",
-                range.len()
-            ),
-        ));
-    }
+    let candidates = match range.len() {
+        2 => candidate_gaits(range),
+        m if m > 2 => candidate_gaits_nd(range),
+        m => {
+            return Err(Error::invalid(
+                "range",
+                format!("separating gaits need at least 2 shape variables (a loop), got {m}"),
+            ));
+        }
+    };
     let mut best: Option<(Gait, Vector3<f64>, f64)> = None;
-    for g in candidate_gaits(range) {
+    for g in candidates {
         let d = net_motion(verdict, &g)? - net_motion(rival, &g)?;
         let s = separation_of(&d);
         if best.as_ref().is_none_or(|b| s > b.2) {
@@ -149,6 +189,36 @@ mod tests {
                 assert!(a.iter().all(|v| v.abs() <= 5.0 + 1e-12), "{g:?}");
             }
         }
+    }
+
+    #[test]
+    fn the_nd_candidates_are_the_planar_ellipses_in_every_plane() {
+        // In 3 shape variables each candidate moves one coordinate plane and holds the third
+        // variable at the centre; in its plane it traces the 2-D candidate (checked pointwise
+        // against Gait::Ellipse / Gait::circle samples).
+        let range = [(-3.0, 3.0), (-2.0, 4.0), (-1.0, 1.0)];
+        let nd = candidate_gaits_nd(&range);
+        let mut expected = 0;
+        for (i, j) in [(0, 1), (0, 2), (1, 2)] {
+            let planar = candidate_gaits(&[range[i], range[j]]);
+            let fixed = [0usize, 1, 2]
+                .into_iter()
+                .find(|&d| d != i && d != j)
+                .expect("d");
+            for (g2, gn) in planar.iter().zip(&nd[expected..]) {
+                for s in 0..16 {
+                    let t = s as f64 / 16.0;
+                    let (a2, d2) = g2.sample(t);
+                    let (an, dn) = gn.sample(t);
+                    assert!((a2[0] - an[i]).abs() < 1e-12 && (a2[1] - an[j]).abs() < 1e-12);
+                    assert!((d2[0] - dn[i]).abs() < 1e-9 && (d2[1] - dn[j]).abs() < 1e-9);
+                    let c = 0.5 * (range[fixed].0 + range[fixed].1);
+                    assert!((an[fixed] - c).abs() < 1e-15 && dn[fixed] == 0.0);
+                }
+            }
+            expected += planar.len();
+        }
+        assert_eq!(nd.len(), expected);
     }
 
     #[test]

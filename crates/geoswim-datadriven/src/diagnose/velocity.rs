@@ -19,8 +19,10 @@ use crate::trial::Trial;
 pub(super) struct Frames {
     pub(super) name: String,
     pub(super) t: Vec<f64>,
-    pub(super) alpha: Vec<[f64; 2]>,
-    pub(super) alpha_dot: Vec<[f64; 2]>,
+    /// The shape of each frame (m values).
+    pub(super) alpha: Vec<Vec<f64>>,
+    /// Its rate per second (m values).
+    pub(super) alpha_dot: Vec<Vec<f64>>,
     pub(super) xi: Vec<[f64; 3]>,
     pub(super) phase: Vec<f64>,
     pub(super) cycles: f64,
@@ -50,20 +52,26 @@ pub(super) fn frames_of(trial: &Trial, max_frames: usize) -> Frames {
         let a = m.alpha_at(k);
         let d = m.alpha_dot_at(k);
         f.t.push(times[k]);
-        f.alpha.push([a[0], a[1]]);
-        f.alpha_dot.push([d[0], d[1]]);
+        f.alpha.push(a.to_vec());
+        f.alpha_dot.push(d.to_vec());
         f.xi.push(m.body_velocity_model(k));
     }
-    // Gait phase: the angle of α about the centroid of the path, as a fraction of a turn.
+    // Gait phase: the angle of (α₁, α₂) about the centroid of the path, as a fraction of a
+    // turn (in m > 2 shape variables the projection on the first coordinate plane; in one,
+    // the angle of (α − ᾱ, α̇ / (2π · cycles per second)) in the phase plane).
     let n = f.len().max(1) as f64;
-    let c = f
-        .alpha
-        .iter()
-        .fold([0.0, 0.0], |s, a| [s[0] + a[0] / n, s[1] + a[1] / n]);
+    let c = f.alpha.iter().fold([0.0, 0.0], |s, a| {
+        [s[0] + a[0] / n, s[1] + a.get(1).copied().unwrap_or(0.0) / n]
+    });
+    let rate_scale = one_d_rate_scale(&f);
     let mut unwrapped = 0.0;
     let mut prev: Option<f64> = None;
-    for a in &f.alpha {
-        let ang = (a[1] - c[1]).atan2(a[0] - c[0]);
+    for (a, d) in f.alpha.iter().zip(&f.alpha_dot) {
+        let second = match a.get(1) {
+            Some(&a1) => a1 - c[1],
+            None => -d[0] * rate_scale,
+        };
+        let ang = second.atan2(a[0] - c[0]);
         if let Some(p) = prev {
             let mut d = ang - p;
             d -= std::f64::consts::TAU
@@ -76,6 +84,23 @@ pub(super) fn frames_of(trial: &Trial, max_frames: usize) -> Frames {
     }
     f.cycles = (unwrapped / std::f64::consts::TAU).abs().max(1.0);
     f
+}
+
+/// For one shape variable: the factor that turns α̇ into a length comparable with α − ᾱ,
+/// RMS(α − ᾱ) / RMS(α̇) (= 1/ω for a sinusoid of angular frequency ω); 0 otherwise.
+fn one_d_rate_scale(f: &Frames) -> f64 {
+    if f.alpha.first().is_none_or(|a| a.len() != 1) {
+        return 0.0;
+    }
+    let n = f.len().max(1) as f64;
+    let mean = f.alpha.iter().map(|a| a[0]).sum::<f64>() / n;
+    let var_a = f.alpha.iter().map(|a| (a[0] - mean).powi(2)).sum::<f64>() / n;
+    let var_d = f.alpha_dot.iter().map(|d| d[0].powi(2)).sum::<f64>() / n;
+    if var_d > 0.0 {
+        (var_a / var_d).sqrt()
+    } else {
+        0.0
+    }
 }
 
 /// A model: effects and parameters on the nominal spec.
