@@ -60,16 +60,19 @@ pub struct OptimalCoordinates {
     ccf_splines: std::sync::OnceLock<[Spline2; 3]>,
 }
 
-/// Why a shape space of `m` shape variables has no minimum-perturbation coordinates here (the
-/// text the CLI's and Python's m ≠ 2 results carry as `optimal_note`): the construction of this
-/// module (two Poisson-type problems on a rectangle of the plane) is implemented for m = 2
-/// only; for any other m every reported value is in the system's base frame.
+/// Why a base-frame result of `m` ≠ 2 shape variables has no optimal-coordinate values (the
+/// text the CLI's and Python's m ≠ 2 results carry as `optimal_note` where the m-D coordinates
+/// were not solved: `optimize`, `simulate_body`): the construction of this module (two
+/// Poisson-type problems on a rectangle of the plane) and the cBVI need m = 2; the m-D
+/// coordinates of [`crate::OptimalCoordinatesNd`] are solved by `simulate` for its
+/// `displacement_optimal`, which then carries [`crate::optimal_nd_note`] instead.
 pub fn optimal_coordinates_note(m: usize) -> String {
     format!(
-        "minimum-perturbation (optimal) coordinates are implemented for 2 shape variables; \
-         this system has {m}, so displacement, BVI, cost and efficiency are in the system's \
-         base frame and the optimal-coordinate values (displacement_optimal, bvi_optimal, \
-         cbvi) are null"
+        "this result is in the system's base frame (displacement, BVI, cost and efficiency); \
+         this system has {m} shape variables, so its values in minimum-perturbation \
+         coordinates (displacement_optimal, bvi_optimal, cbvi) are null here: the cBVI and the \
+         2-D optimal coordinates need 2, while `geoswim simulate` / `geoswim.simulate` solve the \
+         m-D coordinates for displacement_optimal (physics.md §8.5)"
     )
 }
 

@@ -114,9 +114,10 @@ impl SimulateCommand {
 }
 
 impl SimulateCommand {
-    /// A system with m ≠ 2 shape variables: the body frame only ([`BodySimulationReport`]);
-    /// `--out` writes simulation.json, trajectory.csv (`t, x, y, theta, xi_x, xi_y,
-    /// xi_theta, alpha1 … alpham`), system.toml, the x–y trajectory and the gait's projection
+    /// A system with m ≠ 2 shape variables: the body frame ([`BodySimulationReport`]) and the
+    /// m-D optimal coordinates (commands/simulate_nd.rs); `--out` writes simulation.json,
+    /// trajectory.csv (`t, x, y, theta, xi_x, xi_y, xi_theta, alpha1 … alpham, x_optimal,
+    /// y_optimal, theta_optimal`), system.toml, the x–y trajectory and the gait's projection
     /// on every coordinate plane (`gait_alpha<i><j>.png/svg`).
     fn run_body_frame(
         &self,
@@ -137,7 +138,13 @@ impl SimulateCommand {
         let report =
             BodySimulationReport::new(system.name(), system.n_shapes(), gait, &body, self.periods);
         let mut value = serde_json::to_value(&report)?;
-        crate::commands::simulate_nd::add_optimal(&mut value, system, &self.coords, gait, &body)?;
+        let motion = crate::commands::simulate_nd::add_optimal(
+            &mut value,
+            system,
+            &self.coords,
+            gait,
+            &body,
+        )?;
         if self.json {
             crate::print_json(&value)?;
         } else {
@@ -154,18 +161,22 @@ impl SimulateCommand {
             );
         }
         if let Some(dir) = &self.out {
-            write_body_simulation(system, gait, &body, &value, dir)?;
+            write_body_simulation(system, gait, &body, Some(&motion.trajectory), &value, dir)?;
             eprintln!("wrote {}", dir.display());
         }
         Ok(())
     }
 }
 
-/// `simulate --out DIR` for m ≠ 2 ([`SimulateCommand`]'s body-frame run).
+/// `simulate --out DIR` for m ≠ 2 ([`SimulateCommand`]'s body-frame run); `optimal`, the
+/// pose g_opt(t) = β(α₀)⁻¹ g(t) β(α(t)) as (t, x, y, θ) at the trajectory's times
+/// ([`geoswim_core::OptimalFrameMotion::trajectory`]), adds the columns `x_optimal,
+/// y_optimal, theta_optimal` after the shape.
 pub fn write_body_simulation(
     system: &System,
     gait: &geoswim_core::Gait,
     body: &geoswim_core::Simulation,
+    optimal: Option<&[[f64; 4]]>,
     value: &Value,
     dir: &std::path::Path,
 ) -> Result<()> {
@@ -181,14 +192,25 @@ pub fn write_body_simulation(
         .map(|s| s.to_string())
         .collect();
     header.extend((1..=m).map(|i| format!("alpha{i}")));
+    if let Some(opt) = optimal {
+        if opt.len() != body.trajectory.len() {
+            anyhow::bail!(
+                "the optimal-coordinate trajectory has {} samples, the simulation {}",
+                opt.len(),
+                body.trajectory.len()
+            );
+        }
+        header.extend(["x_optimal", "y_optimal", "theta_optimal"].map(String::from));
+    }
     let mut csv = csv::Writer::from_writer(Vec::new());
     csv.write_record(&header)?;
-    for b in &body.trajectory {
+    for (k, b) in body.trajectory.iter().enumerate() {
         let xi = body_velocity(system, gait, b[0])?;
         let (alpha, _) = gait.sample(b[0]);
         let row: Vec<f64> = [b[0], b[1], b[2], b[3], xi[0], xi[1], xi[2]]
             .into_iter()
             .chain(alpha)
+            .chain(optimal.into_iter().flat_map(|o| o[k][1..].to_vec()))
             .collect();
         csv.write_record(row.iter().map(|v| format!("{v:.17e}")))?;
     }

@@ -88,11 +88,27 @@ fn simulate_four_link_chain_matches_the_lumped_model() {
     // files
     let csv = std::fs::read_to_string(dir.join("trajectory.csv")).expect("trajectory.csv");
     assert!(
-        csv.starts_with("t,x,y,theta,xi_x,xi_y,xi_theta,alpha1,alpha2,alpha3\n"),
+        csv.starts_with(
+            "t,x,y,theta,xi_x,xi_y,xi_theta,alpha1,alpha2,alpha3,x_optimal,y_optimal,theta_optimal\n"
+        ),
         "{}",
-        &csv[..80]
+        &csv[..100]
     );
     assert_eq!(csv.lines().count(), 1 + 101);
+    // the optimal-coordinate pose β(α₀)⁻¹ g(t) β(α(t)) starts at the identity and ends at
+    // displacement_optimal (the gait is closed), and it is not the base frame's pose
+    let rows: Vec<Vec<f64>> = csv
+        .lines()
+        .skip(1)
+        .map(|l| l.split(',').map(|x| x.parse().expect("number")).collect())
+        .collect();
+    let (first, last) = (&rows[0], &rows[rows.len() - 1]);
+    let opt = vec3(&v["displacement_optimal"]);
+    for i in 0..3 {
+        assert!(first[10 + i].abs() < 1e-12, "{first:?}");
+        assert!((last[10 + i] - opt[i]).abs() < 1e-12, "{last:?} vs {opt:?}");
+    }
+    assert!((last[11] - last[2]).abs() > 1e-3, "{last:?}");
     for f in [
         "simulation.json",
         "system.toml",
@@ -436,10 +452,12 @@ fn synth_records_three_shape_variables_and_the_data_path_names_the_dimension() {
         "--out",
         &out,
     ]);
+    // the diagnosis works in 3 shape variables (tests/it/diagnosis_nd.rs at the repository
+    // root); one 5 s period is too short for it, and the error says so, not the dimension
     assert_eq!(o.status.code(), Some(1));
     let e = stderr(&o);
     assert!(
-        e.contains("2 shape variables") && e.contains("has 3"),
+        e.contains("windows") && e.contains("too few") && !e.contains("2 shape variables"),
         "{e}"
     );
 }
