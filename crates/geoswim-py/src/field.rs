@@ -16,9 +16,10 @@ use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
+use crate::arrays::{m3x, matrix};
 use crate::errors::{DataError, data_err};
 use crate::optimal::PyOptimalCoordinates;
-use crate::system::{PySystem, detached, interruptible, shape_vec};
+use crate::system::{PySystem, at_shape, interruptible, shape_vec};
 
 /// A data-defined system (native class; use `geoswim.System.from_empirical`).
 #[pyclass(name = "EmpiricalField", module = "geoswim._geoswim", frozen)]
@@ -135,9 +136,8 @@ impl PyEmpiricalField {
         py: Python<'py>,
         alpha: PyArrayLike1<'py, f64, AllowTypeChange>,
     ) -> PyResult<Bound<'py, PyArray2<f64>>> {
-        let alpha = shape_vec(&alpha);
-        let a = detached(py, || self.inner.connection(&alpha))?;
-        Ok(Array2::from_shape_fn((3, 2), |(r, c)| a[(r, c)]).into_pyarray(py))
+        let a = at_shape(py, &alpha, |a| self.inner.connection(a))?;
+        Ok(m3x(py, &a))
     }
 
     /// The cost metric M(α), shape (2, 2).
@@ -146,9 +146,8 @@ impl PyEmpiricalField {
         py: Python<'py>,
         alpha: PyArrayLike1<'py, f64, AllowTypeChange>,
     ) -> PyResult<Bound<'py, PyArray2<f64>>> {
-        let alpha = shape_vec(&alpha);
-        let m = detached(py, || self.inner.metric(&alpha))?;
-        Ok(Array2::from_shape_fn((2, 2), |(r, c)| m[(r, c)]).into_pyarray(py))
+        let m = at_shape(py, &alpha, |a| self.inner.metric(a))?;
+        Ok(matrix(py, &m))
     }
 
     /// A, its standard errors, DA and its standard errors at α, as a dict of arrays
@@ -158,10 +157,9 @@ impl PyEmpiricalField {
         py: Python<'py>,
         alpha: PyArrayLike1<'py, f64, AllowTypeChange>,
     ) -> PyResult<Bound<'py, PyDict>> {
-        let alpha = shape_vec(&alpha);
-        let v = detached(py, || {
-            self.inner.check_shape(&alpha)?;
-            self.inner.value([alpha[0], alpha[1]])
+        let v = at_shape(py, &alpha, |a| {
+            self.inner.check_shape(a)?;
+            self.inner.value([a[0], a[1]])
         })?;
         let out = PyDict::new(py);
         out.set_item("A", m3x2(py, &v.a))?;

@@ -11,6 +11,7 @@
 //! * [`system`] — the native `System` class, and [`system::detached`] /
 //!   [`system::interruptible`], the helpers through which every core call
 //!   runs (GIL released, panics caught, Ctrl-C honoured by long calls);
+//! * `arrays` — core vectors, matrices, trajectories and grids as new NumPy arrays;
 //! * [`gait`] — the native `Gait` class and its dict form;
 //! * [`optimal`] — the native `OptimalCoordinates` class; [`optimal_nd`] — its m ≠ 2
 //!   counterpart `OptimalCoordinatesNd`, `simulate_nd` and `connection_grid_nd`;
@@ -29,6 +30,7 @@
 //!
 //! Build and test with `scripts/test-python`.
 
+mod arrays;
 pub mod empirical;
 pub mod errors;
 pub mod field;

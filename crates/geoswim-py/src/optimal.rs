@@ -7,16 +7,17 @@ use std::sync::Arc;
 
 use geoswim_core::se2::coordinates;
 use geoswim_core::{OptimalCoordinates, ShapeGrid};
-use numpy::ndarray::{Array1, Array2, Array3, Array4};
+use numpy::ndarray::{Array3, Array4};
 use numpy::{AllowTypeChange, IntoPyArray, PyArray1, PyArray2, PyArray3, PyArrayLike1};
 use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyTuple};
 use rayon::prelude::*;
 
+use crate::arrays::{m3x, mesh, v3};
 use crate::errors::internal_err;
 use crate::gait::PyGait;
-use crate::system::{PySystem, detached, interruptible, shape_vec};
+use crate::system::{PySystem, at_shape, interruptible};
 
 /// Minimum-perturbation coordinates (native class; use `geoswim.OptimalCoordinates`).
 #[pyclass(name = "OptimalCoordinates", module = "geoswim._geoswim", frozen)]
@@ -46,14 +47,6 @@ impl PyOptimalCoordinates {
             ))
         })
     }
-}
-
-fn v3<'py>(py: Python<'py>, v: &nalgebra::Vector3<f64>) -> Bound<'py, PyArray1<f64>> {
-    Array1::from_vec(vec![v.x, v.y, v.z]).into_pyarray(py)
-}
-
-fn m3x<'py>(py: Python<'py>, a: &nalgebra::Matrix3xX<f64>) -> Bound<'py, PyArray2<f64>> {
-    Array2::from_shape_fn((3, a.ncols()), |(r, c)| a[(r, c)]).into_pyarray(py)
 }
 
 #[pymethods]
@@ -122,8 +115,7 @@ impl PyOptimalCoordinates {
         py: Python<'py>,
         alpha: PyArrayLike1<'py, f64, AllowTypeChange>,
     ) -> PyResult<Bound<'py, PyTuple>> {
-        let alpha = shape_vec(&alpha);
-        let (pose, j) = detached(py, || self.inner.beta(&alpha))?;
+        let (pose, j) = at_shape(py, &alpha, |a| self.inner.beta(a))?;
         PyTuple::new(
             py,
             [
@@ -139,8 +131,7 @@ impl PyOptimalCoordinates {
         py: Python<'py>,
         alpha: PyArrayLike1<'py, f64, AllowTypeChange>,
     ) -> PyResult<Bound<'py, PyArray2<f64>>> {
-        let alpha = shape_vec(&alpha);
-        let a = detached(py, || self.inner.connection(&alpha))?;
+        let a = at_shape(py, &alpha, |a| self.inner.connection(a))?;
         Ok(m3x(py, &a))
     }
 
@@ -150,8 +141,7 @@ impl PyOptimalCoordinates {
         py: Python<'py>,
         alpha: PyArrayLike1<'py, f64, AllowTypeChange>,
     ) -> PyResult<Bound<'py, PyArray1<f64>>> {
-        let alpha = shape_vec(&alpha);
-        let d = detached(py, || self.inner.ccf(&alpha))?;
+        let d = at_shape(py, &alpha, |a| self.inner.ccf(a))?;
         Ok(v3(py, &d))
     }
 
@@ -226,15 +216,10 @@ impl PyOptimalCoordinates {
                 }
             }
         }
+        let (alpha1, alpha2) = mesh(py, &ax1, &ax2);
         let out = PyDict::new(py);
-        out.set_item(
-            "alpha1",
-            Array2::from_shape_fn((n, n), |(i, _)| ax1[i]).into_pyarray(py),
-        )?;
-        out.set_item(
-            "alpha2",
-            Array2::from_shape_fn((n, n), |(_, j)| ax2[j]).into_pyarray(py),
-        )?;
+        out.set_item("alpha1", alpha1)?;
+        out.set_item("alpha2", alpha2)?;
         out.set_item("beta", beta.into_pyarray(py))?;
         out.set_item("A", a.into_pyarray(py))?;
         out.set_item("ccf", ccf.into_pyarray(py))?;

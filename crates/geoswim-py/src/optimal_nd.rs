@@ -7,17 +7,18 @@
 use std::sync::Arc;
 
 use geoswim_core::se2::coordinates;
-use geoswim_core::{OptimalCoordinatesNd, ShapeGrid, SimulationSettings, nodes_within_budget};
-use numpy::ndarray::{Array1, Array2, ArrayD, IxDyn};
+use geoswim_core::{OptimalCoordinatesNd, ShapeGrid, nodes_within_budget};
+use numpy::ndarray::{Array1, ArrayD, IxDyn};
 use numpy::{AllowTypeChange, IntoPyArray, PyArray2, PyArrayDyn, PyArrayLike1};
 use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyTuple};
 
+use crate::arrays::{m3x, pairs_array, trajectory, v3};
 use crate::errors::internal_err;
 use crate::gait::PyGait;
-use crate::simulate::{trajectory, v3};
-use crate::system::{PySystem, detached, interruptible, shape_vec};
+use crate::simulate::settings_of;
+use crate::system::{PySystem, at_shape, detached, interruptible};
 
 /// Minimum-perturbation coordinates of m ≠ 2 shape variables (native class; use
 /// `geoswim.OptimalCoordinates`).
@@ -25,14 +26,6 @@ use crate::system::{PySystem, detached, interruptible, shape_vec};
 pub struct PyOptimalCoordinatesNd {
     inner: Arc<OptimalCoordinatesNd>,
     ranges: Vec<(f64, f64)>,
-}
-
-fn m3x<'py>(py: Python<'py>, a: &nalgebra::Matrix3xX<f64>) -> Bound<'py, PyArray2<f64>> {
-    Array2::from_shape_fn((3, a.ncols()), |(r, c)| a[(r, c)]).into_pyarray(py)
-}
-
-fn pairs_array<'py>(py: Python<'py>, d: &[nalgebra::Vector3<f64>]) -> Bound<'py, PyArray2<f64>> {
-    Array2::from_shape_fn((d.len(), 3), |(p, k)| d[p][k]).into_pyarray(py)
 }
 
 impl PyOptimalCoordinatesNd {
@@ -115,8 +108,7 @@ impl PyOptimalCoordinatesNd {
         py: Python<'py>,
         alpha: PyArrayLike1<'py, f64, AllowTypeChange>,
     ) -> PyResult<Bound<'py, PyTuple>> {
-        let alpha = shape_vec(&alpha);
-        let (pose, j) = detached(py, || self.inner.beta(&alpha))?;
+        let (pose, j) = at_shape(py, &alpha, |a| self.inner.beta(a))?;
         PyTuple::new(
             py,
             [
@@ -132,8 +124,7 @@ impl PyOptimalCoordinatesNd {
         py: Python<'py>,
         alpha: PyArrayLike1<'py, f64, AllowTypeChange>,
     ) -> PyResult<Bound<'py, PyArray2<f64>>> {
-        let alpha = shape_vec(&alpha);
-        let a = detached(py, || self.inner.connection(&alpha))?;
+        let a = at_shape(py, &alpha, |a| self.inner.connection(a))?;
         Ok(m3x(py, &a))
     }
 
@@ -143,8 +134,7 @@ impl PyOptimalCoordinatesNd {
         py: Python<'py>,
         alpha: PyArrayLike1<'py, f64, AllowTypeChange>,
     ) -> PyResult<Bound<'py, PyArray2<f64>>> {
-        let alpha = shape_vec(&alpha);
-        let d = detached(py, || self.inner.ccf(&alpha))?;
+        let d = at_shape(py, &alpha, |a| self.inner.ccf(a))?;
         Ok(pairs_array(py, &d))
     }
 
@@ -198,18 +188,7 @@ pub fn simulate_nd<'py>(
     max_steps: usize,
     trajectory_samples: usize,
 ) -> PyResult<Bound<'py, PyDict>> {
-    if !(tolerance.is_finite() && tolerance > 0.0) {
-        return Err(PyValueError::new_err(format!(
-            "tolerance must be finite and > 0, got {tolerance}"
-        )));
-    }
-    let settings = SimulationSettings {
-        tolerance,
-        min_steps,
-        max_steps,
-        periods,
-        trajectory_samples,
-    };
+    let settings = settings_of(periods, tolerance, min_steps, max_steps, trajectory_samples)?;
     let system = coords.system()?.clone();
     let m = system.n_shapes();
     let oc = Arc::clone(&coords.inner);

@@ -2,16 +2,17 @@
 
 use geoswim_core::{
     BodyOptimizationReport, CostBudget, Direction, HessianModel, Objective, OptimizationReport,
-    OptimizeSettings, SimulationSettings, optimize_gait,
+    OptimizeSettings, optimize_gait,
 };
 use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
+use crate::arrays::trajectory;
 use crate::errors::core_err;
 use crate::gait::PyGait;
 use crate::optimal::PyOptimalCoordinates;
-use crate::simulate::{json_text, trajectory};
+use crate::simulate::json_text;
 use crate::system::interruptible;
 
 /// The objective and direction of a call, parsed once from their text.
@@ -53,27 +54,13 @@ pub fn optimize<'py>(
 ) -> PyResult<Bound<'py, PyDict>> {
     let (objective, direction) = target(&objective, &direction)?;
     let mut s = OptimizeSettings::default();
-    if let Some(v) = order {
-        s.order = v;
-    }
-    if let Some(v) = max_iterations {
-        s.max_iterations = v;
-    }
-    if let Some(v) = gradient_tolerance {
-        s.gradient_tolerance = v;
-    }
-    if let Some(v) = initial_radius {
-        s.initial_radius = v;
-    }
-    if let Some(v) = min_radius {
-        s.min_radius = v;
-    }
-    if let Some(v) = panels {
-        s.panels = v;
-    }
-    if let Some(v) = amplitude_fraction {
-        s.amplitude_fraction = v;
-    }
+    set(&mut s.order, order);
+    set(&mut s.max_iterations, max_iterations);
+    set(&mut s.gradient_tolerance, gradient_tolerance);
+    set(&mut s.initial_radius, initial_radius);
+    set(&mut s.min_radius, min_radius);
+    set(&mut s.panels, panels);
+    set(&mut s.amplitude_fraction, amplitude_fraction);
     if let Some(h) = hessian {
         s.hessian = match h.trim().to_ascii_lowercase().as_str() {
             "differences" => HessianModel::Differences,
@@ -95,12 +82,7 @@ pub fn optimize<'py>(
         (None, true) => CostBudget::Unconstrained,
         (None, false) => CostBudget::Seed,
     };
-    if let Some(t) = simulation_tolerance {
-        s.simulation = SimulationSettings {
-            tolerance: t,
-            ..s.simulation
-        };
-    }
+    set(&mut s.simulation.tolerance, simulation_tolerance);
     let coords = coords.shared();
     let seed = seed.map(|g| g.inner().clone());
     let (r, report) = interruptible(py, move || {
@@ -120,6 +102,13 @@ pub fn optimize<'py>(
         trajectory(py, &r.simulation.trajectory),
     )?;
     Ok(out)
+}
+
+/// Overrides `setting` with `value` when one is given.
+fn set<T>(setting: &mut T, value: Option<T>) {
+    if let Some(v) = value {
+        *setting = v;
+    }
 }
 
 /// Optimises a gait of `system` (any number m ≥ 2 of shape variables) in its base frame
@@ -150,33 +139,16 @@ pub fn optimize_body<'py>(
 ) -> PyResult<Bound<'py, PyDict>> {
     let (objective, direction) = target(&objective, &direction)?;
     let mut s = OptimizeSettings::default();
-    if let Some(v) = order {
-        s.order = v;
-    }
-    if let Some(v) = max_iterations {
-        s.max_iterations = v;
-    }
-    if let Some(v) = gradient_tolerance {
-        s.gradient_tolerance = v;
-    }
-    if let Some(v) = initial_radius {
-        s.initial_radius = v;
-    }
-    if let Some(v) = panels {
-        s.panels = v;
-    }
-    if let Some(v) = amplitude_fraction {
-        s.amplitude_fraction = v;
-    }
+    set(&mut s.order, order);
+    set(&mut s.max_iterations, max_iterations);
+    set(&mut s.gradient_tolerance, gradient_tolerance);
+    set(&mut s.initial_radius, initial_radius);
+    set(&mut s.panels, panels);
+    set(&mut s.amplitude_fraction, amplitude_fraction);
     if let Some(l) = cost_budget {
         s.cost_budget = CostBudget::Length(l);
     }
-    if let Some(t) = simulation_tolerance {
-        s.simulation = SimulationSettings {
-            tolerance: t,
-            ..s.simulation
-        };
-    }
+    set(&mut s.simulation.tolerance, simulation_tolerance);
     let system = system.inner().clone();
     let ranges = range.unwrap_or_else(|| system.default_range());
     let seed = seed.map(|g| g.inner().clone());

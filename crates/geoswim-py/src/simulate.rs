@@ -7,24 +7,15 @@ use geoswim_core::{
     BodySimulationReport, ShapeField, SimulationReport, SimulationSettings, analyze_gait,
     analyze_gait_with,
 };
-use numpy::ndarray::{Array1, Array2};
-use numpy::{IntoPyArray, PyArray1, PyArray2};
 use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
+use crate::arrays::trajectory;
 use crate::field::PyEmpiricalField;
 use crate::gait::PyGait;
 use crate::optimal::PyOptimalCoordinates;
 use crate::system::{PySystem, interruptible};
-
-pub(crate) fn v3<'py>(py: Python<'py>, v: &nalgebra::Vector3<f64>) -> Bound<'py, PyArray1<f64>> {
-    Array1::from_vec(vec![v.x, v.y, v.z]).into_pyarray(py)
-}
-
-pub(crate) fn trajectory<'py>(py: Python<'py>, t: &[[f64; 4]]) -> Bound<'py, PyArray2<f64>> {
-    Array2::from_shape_fn((t.len(), 4), |(k, c)| t[k][c]).into_pyarray(py)
-}
 
 /// The serialisation of a typed result as JSON text: the CLI's `--json` object (keys sorted,
 /// floats in their shortest round-trip form, so `json.loads` gives back the same numbers).
@@ -34,7 +25,9 @@ pub(crate) fn json_text<T: serde::Serialize>(value: &T) -> PyResult<String> {
         .map_err(crate::errors::internal_err)
 }
 
-fn settings_of(
+/// The simulation settings of the Python keywords (Err: a tolerance that is not finite and
+/// positive).
+pub(crate) fn settings_of(
     periods: usize,
     tolerance: f64,
     min_steps: usize,

@@ -13,12 +13,13 @@ use geoswim_core::{
     FieldContents, Parallelism, ShapeGrid, System, SystemOverrides, SystemSpec,
     constraint_curvature,
 };
-use numpy::ndarray::{Array1, Array2, Array3, Array4, ArrayD};
-use numpy::{AllowTypeChange, IntoPyArray, PyArray2, PyArrayDyn, PyArrayLike1};
+use numpy::ndarray::{Array3, Array4};
+use numpy::{AllowTypeChange, IntoPyArray, PyArray2, PyArrayDyn, PyArrayLike1, PyArrayMethods};
 use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyTuple};
 
+use crate::arrays::{m3x, matrix, mesh, pairs_array, v3};
 use crate::errors::{core_err, data_err, internal_err};
 
 /// Grid points evaluated between two checks for Ctrl-C (`KeyboardInterrupt`).
@@ -179,6 +180,21 @@ pub(crate) fn shape_vec(alpha: &PyArrayLike1<'_, f64, AllowTypeChange>) -> Vec<f
     alpha.as_array().iter().copied().collect()
 }
 
+/// Runs the point evaluation `f` at the shape `alpha` (copied out of its array first) with
+/// the GIL released ([`detached`]).
+pub(crate) fn at_shape<T, F>(
+    py: Python<'_>,
+    alpha: &PyArrayLike1<'_, f64, AllowTypeChange>,
+    f: F,
+) -> PyResult<T>
+where
+    T: Send,
+    F: FnOnce(&[f64]) -> geoswim_core::Result<T> + Send,
+{
+    let alpha = shape_vec(alpha);
+    detached(py, || f(&alpha))
+}
+
 #[pymethods]
 impl PySystem {
     /// A system from `source` — `"preset"` (`value` is `purcell`, `serpenoid`, `piecewise`,
@@ -241,9 +257,8 @@ impl PySystem {
         py: Python<'py>,
         alpha: PyArrayLike1<'py, f64, AllowTypeChange>,
     ) -> PyResult<Bound<'py, PyArray2<f64>>> {
-        let alpha = shape_vec(&alpha);
-        let a = detached(py, || self.inner.connection(&alpha))?;
-        Ok(Array2::from_shape_fn((3, a.ncols()), |(r, c)| a[(r, c)]).into_pyarray(py))
+        let a = at_shape(py, &alpha, |a| self.inner.connection(a))?;
+        Ok(m3x(py, &a))
     }
 
     /// The power metric M(α), shape (m, m): the Schur complement
@@ -254,9 +269,8 @@ impl PySystem {
         py: Python<'py>,
         alpha: PyArrayLike1<'py, f64, AllowTypeChange>,
     ) -> PyResult<Bound<'py, PyArray2<f64>>> {
-        let alpha = shape_vec(&alpha);
-        let m = detached(py, || self.inner.metric(&alpha))?;
-        Ok(Array2::from_shape_fn((m.nrows(), m.ncols()), |(r, c)| m[(r, c)]).into_pyarray(py))
+        let m = at_shape(py, &alpha, |a| self.inner.metric(a))?;
+        Ok(matrix(py, &m))
     }
 
     /// The constraint curvature DA_ij = −(∂A_j/∂α_i − ∂A_i/∂α_j) + [A_i, A_j].
@@ -268,14 +282,12 @@ impl PySystem {
         py: Python<'py>,
         alpha: PyArrayLike1<'py, f64, AllowTypeChange>,
     ) -> PyResult<Bound<'py, PyArrayDyn<f64>>> {
-        let alpha = shape_vec(&alpha);
-        let d = detached(py, || constraint_curvature(&self.inner, &alpha))?;
-        let out: ArrayD<f64> = if self.inner.n_shapes() == 2 && d.len() == 1 {
-            Array1::from_vec(vec![d[0].x, d[0].y, d[0].z]).into_dyn()
+        let d = at_shape(py, &alpha, |a| constraint_curvature(&self.inner, a))?;
+        Ok(if self.inner.n_shapes() == 2 && d.len() == 1 {
+            v3(py, &d[0]).to_dyn().clone()
         } else {
-            Array2::from_shape_fn((d.len(), 3), |(p, k)| d[p][k]).into_dyn()
-        };
-        Ok(out.into_pyarray(py))
+            pairs_array(py, &d).to_dyn().clone()
+        })
     }
 
     /// Total physical length L ∫₀¹ λ(κ(α, u)) du.
@@ -284,8 +296,7 @@ impl PySystem {
         py: Python<'_>,
         alpha: PyArrayLike1<'_, f64, AllowTypeChange>,
     ) -> PyResult<f64> {
-        let alpha = shape_vec(&alpha);
-        detached(py, || self.inner.total_length(&alpha))
+        at_shape(py, &alpha, |a| self.inner.total_length(a))
     }
 
     /// A, M and the CCF on an n×n uniform grid (systems with m = 2 only).
@@ -362,14 +373,13 @@ impl PySystem {
             }
             py.check_signals()?;
         }
-        let alpha1 = Array2::from_shape_fn((n, n), |(i, _)| axis1[i]);
-        let alpha2 = Array2::from_shape_fn((n, n), |(_, j)| axis2[j]);
+        let (alpha1, alpha2) = mesh(py, &axis1, &axis2);
         let a = Array4::from_shape_vec((n, n, 3, m), connection).map_err(internal_err)?;
         let metric = Array4::from_shape_vec((n, n, m, m), metric).map_err(internal_err)?;
         let ccf = Array3::from_shape_vec((n, n, 3), ccf).map_err(internal_err)?;
         let out = PyDict::new(py);
-        out.set_item("alpha1", alpha1.into_pyarray(py))?;
-        out.set_item("alpha2", alpha2.into_pyarray(py))?;
+        out.set_item("alpha1", alpha1)?;
+        out.set_item("alpha2", alpha2)?;
         out.set_item("A", a.into_pyarray(py))?;
         out.set_item("metric", metric.into_pyarray(py))?;
         out.set_item("ccf", ccf.into_pyarray(py))?;

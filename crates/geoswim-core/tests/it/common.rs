@@ -111,29 +111,33 @@ pub fn rk4_period(
     rate: &dyn Fn(f64) -> [f64; 2],
     steps: usize,
 ) -> ([f64; 3], f64) {
-    let xi = |t: f64| -> (nalgebra::Vector3<f64>, f64) {
-        let (a, m) = field(alpha(t));
-        let r = nalgebra::Vector2::from(rate(t));
-        (-(a * r), (r.transpose() * m * r)[(0, 0)].max(0.0).sqrt())
-    };
-    let f = |t: f64, g: [f64; 3]| -> [f64; 3] {
-        let (v, _) = xi(t);
-        let (s, c) = g[2].sin_cos();
-        [c * v.x - s * v.y, s * v.x + c * v.y, v.z]
-    };
-    let h = 1.0 / steps as f64;
-    let mut g = [0.0; 3];
-    let mut cost = 0.0;
-    for k in 0..steps {
-        let t = k as f64 * h;
-        let add =
-            |g: [f64; 3], d: [f64; 3], s: f64| [g[0] + s * d[0], g[1] + s * d[1], g[2] + s * d[2]];
-        let k1 = f(t, g);
-        let k2 = f(t + h / 2.0, add(g, k1, h / 2.0));
-        let k3 = f(t + h / 2.0, add(g, k2, h / 2.0));
-        let k4 = f(t + h, add(g, k3, h));
-        g = [0, 1, 2].map(|i| g[i] + h / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]));
-        cost += h / 6.0 * (xi(t).1 + 4.0 * xi(t + h / 2.0).1 + xi(t + h).1);
+    crate::lumped_chain::rk4_pose_and_cost(
+        &|t| {
+            let (a, m) = field(alpha(t));
+            let r = nalgebra::Vector2::from(rate(t));
+            let v = -(a * r);
+            (
+                [v.x, v.y, v.z],
+                (r.transpose() * m * r)[(0, 0)].max(0.0).sqrt(),
+            )
+        },
+        steps,
+    )
+}
+
+/// Asserts that geoswim's net displacement `d` (x, y, θ) and `cost` agree with an independent
+/// integration's `(g, g_cost)`: each component within `tol`, the cost within `tol` relative.
+pub fn assert_matches_independent(d: &[f64], cost: f64, (g, g_cost): ([f64; 3], f64), tol: f64) {
+    for i in 0..3 {
+        assert!(
+            (d[i] - g[i]).abs() < tol,
+            "component {i}: geoswim {} vs independent {}",
+            d[i],
+            g[i]
+        );
     }
-    (g, cost)
+    assert!(
+        (cost - g_cost).abs() < tol * g_cost,
+        "cost: geoswim {cost} vs independent {g_cost}"
+    );
 }

@@ -22,26 +22,28 @@ fn unknown_toml_key_is_refused_with_its_name() {
         msg.contains("snake.toml") && msg.contains("drag_raito"),
         "{msg}"
     );
-    let nested = "version = 1\n[curvature]\ntype = \"piecewise\"\nsegmnts = 3\n";
-    let msg = SystemSpec::from_toml_str(nested, Path::new("s.toml"))
-        .expect_err("typo")
-        .to_string();
-    assert!(msg.contains("segmnts"), "{msg}");
-    let bad_type = "version = 1\n[curvature]\ntype = \"spiral\"\n";
-    let msg = SystemSpec::from_toml_str(bad_type, Path::new("s.toml"))
-        .expect_err("bad")
-        .to_string();
-    assert!(msg.contains("spiral"), "{msg}");
-    let version = "version = 2\n[curvature]\ntype = \"serpenoid\"\n";
-    let msg = SystemSpec::from_toml_str(version, Path::new("s.toml"))
-        .expect_err("bad")
-        .to_string();
-    assert!(msg.contains("version 2"), "{msg}");
-    let elong = "version = 1\nelongation = \"quadratc:0.1\"\n[curvature]\ntype = \"serpenoid\"\n";
-    let msg = SystemSpec::from_toml_str(elong, Path::new("s.toml"))
-        .expect_err("bad")
-        .to_string();
-    assert!(msg.contains("quadratc:0.1"), "{msg}");
+    // (file text, the word its error names)
+    let cases = [
+        (
+            "version = 1\n[curvature]\ntype = \"piecewise\"\nsegmnts = 3\n",
+            "segmnts",
+        ),
+        ("version = 1\n[curvature]\ntype = \"spiral\"\n", "spiral"),
+        (
+            "version = 2\n[curvature]\ntype = \"serpenoid\"\n",
+            "version 2",
+        ),
+        (
+            "version = 1\nelongation = \"quadratc:0.1\"\n[curvature]\ntype = \"serpenoid\"\n",
+            "quadratc:0.1",
+        ),
+    ];
+    for (text, word) in cases {
+        let msg = SystemSpec::from_toml_str(text, Path::new("s.toml"))
+            .expect_err(text)
+            .to_string();
+        assert!(msg.contains(word), "{text}: {msg}");
+    }
 }
 
 #[test]

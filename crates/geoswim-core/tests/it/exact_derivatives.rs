@@ -55,17 +55,23 @@ fn shapes(s: &System, rng: &mut Rng) -> Vec<Vec<f64>> {
         .collect()
 }
 
+/// [`shapes`] more than 0.05 from every kink plane of `s`: there the difference oracles are
+/// one-sided (lower order).
+fn shapes_off_kinks(s: &System, rng: &mut Rng) -> Vec<Vec<f64>> {
+    let mut out = shapes(s, rng);
+    out.retain(|alpha| {
+        !s.kink_planes()
+            .iter()
+            .any(|&(k, v)| (alpha[k] - v).abs() < 0.05)
+    });
+    out
+}
+
 #[test]
 fn exact_connection_derivatives_match_fourth_order_differences() {
     let mut rng = Rng(15);
     for (what, s) in systems() {
-        for alpha in shapes(&s, &mut rng) {
-            if s.kink_planes()
-                .iter()
-                .any(|&(k, v)| (alpha[k] - v).abs() < 0.05)
-            {
-                continue; // the difference oracle is one-sided (lower order) there
-            }
+        for alpha in shapes_off_kinks(&s, &mut rng) {
             let jet = s
                 .evaluate_with_derivatives(&alpha)
                 .expect("jet")
@@ -93,13 +99,7 @@ fn exact_connection_derivatives_match_fourth_order_differences() {
 fn exact_metric_derivatives_match_fourth_order_differences() {
     let mut rng = Rng(16);
     for (what, s) in systems() {
-        for alpha in shapes(&s, &mut rng) {
-            if s.kink_planes()
-                .iter()
-                .any(|&(k, v)| (alpha[k] - v).abs() < 0.05)
-            {
-                continue;
-            }
+        for alpha in shapes_off_kinks(&s, &mut rng) {
             let jet = s
                 .evaluate_with_derivatives(&alpha)
                 .expect("jet")
@@ -128,13 +128,7 @@ fn exact_metric_derivatives_match_fourth_order_differences() {
 fn exact_ccf_matches_the_difference_ccf() {
     let mut rng = Rng(17);
     for (what, s) in systems() {
-        for alpha in shapes(&s, &mut rng) {
-            if s.kink_planes()
-                .iter()
-                .any(|&(k, v)| (alpha[k] - v).abs() < 0.05)
-            {
-                continue;
-            }
+        for alpha in shapes_off_kinks(&s, &mut rng) {
             let exact = constraint_curvature(&s, &alpha).expect("ccf")[0];
             let fd = constraint_curvature_by_differences(&s, &alpha).expect("ccf")[0];
             let scale = s.connection(&alpha).expect("A").abs().max().max(1e-3);

@@ -49,15 +49,7 @@ fn purcell_radius_one_circle_matches_the_lumped_model_with_sign() {
         "geoswim {d:?} cost {}; lumped+RK4 {g:?} cost {cost}",
         r.cost
     );
-    for i in 0..3 {
-        assert!(
-            (d[i] - g[i]).abs() < 1e-9,
-            "component {i}: geoswim {} vs lumped RK4 {}",
-            d[i],
-            g[i]
-        );
-    }
-    assert!((r.cost - cost).abs() < 1e-9 * cost, "{} vs {cost}", r.cost);
+    assert_matches_independent(d.as_slice(), r.cost, (g, cost), 1e-9);
     for i in 0..3 {
         assert!(
             (g[i] - PURCELL_R1_DISPLACEMENT[i]).abs() < 2e-8,

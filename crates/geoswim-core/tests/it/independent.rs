@@ -4,59 +4,10 @@ use common::*;
 use geoswim_core::{BaseFrame, Elongation, QuadratureSettings, System};
 use nalgebra::{DMatrix, Matrix2, Matrix3xX, Vector2};
 
-/// Lumped three-link model, as the reference program computes it: each link
-/// drags at its midpoint with diag(l, r l, r l³/12).
+/// A of the lumped three-link model ([`lumped_purcell_a_and_m`]), as the reference program
+/// computes it: each link drags at its midpoint with diag(l, r l, r l³/12).
 fn lumped_purcell(alpha: [f64; 2], r: f64) -> Matrix3xX<f64> {
-    let l = 1.0 / 3.0;
-    let (a1, a2) = (alpha[0], alpha[1]);
-    // link midpoints and angles in the middle-link frame, and their shape derivatives
-    let links = [
-        (
-            (-l / 2.0 - l / 2.0 * a1.cos(), l / 2.0 * a1.sin()),
-            -a1,
-            [(l / 2.0 * a1.sin(), l / 2.0 * a1.cos()), (0.0, 0.0)],
-            [-1.0, 0.0],
-        ),
-        ((0.0, 0.0), 0.0, [(0.0, 0.0), (0.0, 0.0)], [0.0, 0.0]),
-        (
-            (l / 2.0 + l / 2.0 * a2.cos(), l / 2.0 * a2.sin()),
-            a2,
-            [(0.0, 0.0), (-l / 2.0 * a2.sin(), l / 2.0 * a2.cos())],
-            [0.0, 1.0],
-        ),
-    ];
-    let mut omega = DMatrix::<f64>::zeros(3, 5);
-    for ((x, y), th, dpos, dth) in links {
-        // link body velocity (in its own frame) = T (ξ, α̇)
-        let (s, c) = f64::sin_cos(th);
-        let rot_t = Matrix2::new(c, s, -s, c);
-        let mut t = DMatrix::<f64>::zeros(3, 5);
-        // translation: Rᵀ (v + ω × p + ∂p/∂α α̇)
-        let base = rot_t * nalgebra::Matrix2x3::new(1.0, 0.0, -y, 0.0, 1.0, x);
-        for i in 0..2 {
-            for k in 0..3 {
-                t[(i, k)] = base[(i, k)];
-            }
-            for k in 0..2 {
-                let d = rot_t * Vector2::new(dpos[k].0, dpos[k].1);
-                t[(i, 3 + k)] = d[i];
-            }
-        }
-        t[(2, 2)] = 1.0;
-        t[(2, 3)] = dth[0];
-        t[(2, 4)] = dth[1];
-        let drag = DMatrix::from_diagonal(&nalgebra::DVector::from_vec(vec![
-            l,
-            r * l,
-            r * l.powi(3) / 12.0,
-        ]));
-        // wrench on the base = T_ξᵀ (−drag T q̇)
-        let t_xi = t.columns(0, 3).into_owned();
-        omega += t_xi.transpose() * drag * &t;
-    }
-    let w_xi = omega.columns(0, 3).into_owned();
-    let w_a = omega.columns(3, 2).into_owned();
-    let a = w_xi.lu().solve(&w_a).expect("invertible");
+    let (a, _) = lumped_purcell_a_and_m(alpha, r);
     Matrix3xX::from_fn(2, |r, c| a[(r, c)])
 }
 

@@ -148,13 +148,21 @@ pub fn lumped_chain_rk4(
     r: f64,
     steps: usize,
 ) -> ([f64; 3], f64) {
-    let xi = |t: f64| -> (DVector<f64>, f64) {
+    let xi = |t: f64| -> ([f64; 3], f64) {
         let (alpha, rate) = path(t);
         let (a, metric) = lumped_chain_a_and_m(&alpha, r);
         let rate = DVector::from_vec(rate);
         let power = (rate.transpose() * metric * &rate)[(0, 0)];
-        (-(a * rate), power.max(0.0).sqrt())
+        let v = -(a * rate);
+        ([v[0], v[1], v[2]], power.max(0.0).sqrt())
     };
+    rk4_pose_and_cost(&xi, steps)
+}
+
+/// Net displacement (x, y, θ) and cost of one period t ∈ [0, 1] from `xi(t)` = (body velocity
+/// ξ, power density √(α̇ᵀMα̇)): classic RK4 on the pose (ẋ = cos θ ξx − sin θ ξy,
+/// ẏ = sin θ ξx + cos θ ξy, θ̇ = ξθ) and Simpson's rule for the cost, `steps` fixed steps.
+pub fn rk4_pose_and_cost(xi: &dyn Fn(f64) -> ([f64; 3], f64), steps: usize) -> ([f64; 3], f64) {
     let f = |t: f64, g: [f64; 3]| -> [f64; 3] {
         let (v, _) = xi(t);
         let (s, c) = g[2].sin_cos();

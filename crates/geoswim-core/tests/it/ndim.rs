@@ -1,8 +1,8 @@
 //! Shape spaces of more than two dimensions (issue 18): N-link chains against the
 //! independent lumped-link model of `lumped_chain.rs`, simulated along m-D Fourier gaits.
-use crate::common::{Rng, lumped_purcell_a_and_m, preset_with};
+use crate::common::{Rng, assert_matches_independent, lumped_purcell_a_and_m, preset_with};
 use crate::lumped_chain::{fourier_path, lumped_chain_a_and_m, lumped_chain_rk4};
-use geoswim_core::{CurvatureSpec, Gait, SimulationSettings, System};
+use geoswim_core::{CurvatureSpec, Gait, Simulation, SimulationSettings, System};
 
 /// A chain of `n` equal links, drag ratio 2, base frame at the backbone's midpoint.
 pub fn chain(n: usize) -> System {
@@ -76,38 +76,38 @@ fn n_link_chains_match_the_lumped_links() {
     }
 }
 
+/// The Fourier gait (`mean`, `cos`, `sin`), its simulation by geoswim on `s` (tolerance
+/// 1e-11) and the lumped chain of drag ratio 2 integrated by RK4 (2000 steps) along it.
+fn simulated_and_lumped(
+    s: &System,
+    mean: Vec<f64>,
+    cos: Vec<Vec<f64>>,
+    sin: Vec<Vec<f64>>,
+) -> (Gait, Simulation, ([f64; 3], f64)) {
+    let lumped = lumped_chain_rk4(&|t| fourier_path(&mean, &cos, &sin, t), 2.0, 2000);
+    let gait = Gait::Fourier { mean, cos, sin };
+    let settings = SimulationSettings {
+        tolerance: 1e-11,
+        ..SimulationSettings::default()
+    };
+    let r = s.simulate(&gait, &settings).expect("simulate");
+    (gait, r, lumped)
+}
+
 /// Issue 18's "done when": the four-link chain on a 3-D Fourier gait, simulated by geoswim
 /// (Magnus steps on the spectral quadrature), against the lumped links integrated by RK4.
 #[test]
 fn four_link_chain_on_a_3d_fourier_gait_matches_the_lumped_model() {
     let (mean, cos, sin) = four_link_gait();
-    let gait = Gait::Fourier {
-        mean: mean.clone(),
-        cos: cos.clone(),
-        sin: sin.clone(),
-    };
-    let settings = SimulationSettings {
-        tolerance: 1e-11,
-        ..SimulationSettings::default()
-    };
-    let r = chain(4).simulate(&gait, &settings).expect("simulate");
+    let (gait, r, (g, cost)) = simulated_and_lumped(&chain(4), mean, cos, sin);
     assert!(r.converged);
-    let (g, cost) = lumped_chain_rk4(&|t| fourier_path(&mean, &cos, &sin, t), 2.0, 2000);
     let d = r.displacement;
     eprintln!(
         "geoswim {:?} cost {}; lumped + RK4 {g:?} cost {cost}",
         [d.x, d.y, d.z],
         r.cost
     );
-    for i in 0..3 {
-        assert!(
-            (d[i] - g[i]).abs() < 1e-6,
-            "component {i}: geoswim {} vs lumped RK4 {}",
-            d[i],
-            g[i]
-        );
-    }
-    assert!((r.cost - cost).abs() < 1e-6 * cost, "{} vs {cost}", r.cost);
+    assert_matches_independent(d.as_slice(), r.cost, (g, cost), 1e-6);
     // the gait moves the chain: not a vacuous agreement of zeros
     assert!(d.x.abs() > 1e-2, "{d:?}");
     // the example gait file is this gait
@@ -247,10 +247,7 @@ fn four_link_body_frame_optimum_beats_plane_circles_and_is_first_order() {
         panic!("Fourier gait")
     };
     let (g, cost) = lumped_chain_rk4(&|t| fourier_path(&mean, &cos, &sin, t), 2.0, 2000);
-    for i in 0..3 {
-        assert!((best.displacement[i] - g[i]).abs() < 1e-6, "component {i}");
-    }
-    assert!((best.cost - cost).abs() < 1e-6 * cost);
+    assert_matches_independent(best.displacement.as_slice(), best.cost, (g, cost), 1e-6);
 }
 
 #[test]
@@ -343,22 +340,9 @@ fn five_link_and_three_mode_examples() {
     let mean = vec![0.1, 0.0, -0.1, 0.0];
     let cos = vec![vec![0.7], vec![0.0], vec![-0.7], vec![0.0]];
     let sin = vec![vec![0.0], vec![0.7], vec![0.0], vec![-0.7]];
-    let gait = Gait::Fourier {
-        mean: mean.clone(),
-        cos: cos.clone(),
-        sin: sin.clone(),
-    };
-    let settings = SimulationSettings {
-        tolerance: 1e-11,
-        ..SimulationSettings::default()
-    };
-    let r = s.simulate(&gait, &settings).expect("simulate");
-    let (g, cost) = lumped_chain_rk4(&|t| fourier_path(&mean, &cos, &sin, t), 2.0, 2000);
+    let (_, r, (g, cost)) = simulated_and_lumped(&s, mean, cos, sin);
     eprintln!("five links: geoswim {:?}, lumped {g:?}", r.displacement);
-    for i in 0..3 {
-        assert!((r.displacement[i] - g[i]).abs() < 1e-6, "component {i}");
-    }
-    assert!((r.cost - cost).abs() < 1e-6 * cost);
+    assert_matches_independent(r.displacement.as_slice(), r.cost, (g, cost), 1e-6);
     assert!(r.displacement.xy().norm() > 1e-2);
     let s3 = System::from_toml_file(&example("serpenoid3.toml")).expect("serpenoid3");
     assert_eq!(s3.n_shapes(), 3);

@@ -28,16 +28,45 @@ fn for_two_shape_variables_the_nodal_values_are_the_planar_modules() {
     assert!(worst < 1e-10, "{worst}");
 }
 
-/// A field whose A_θ is the gradient of φ = 0.3 α₁α₂ + sin α₃ + 0.2 α₁² (x and y rows arbitrary).
+/// A and M at a shape.
+type AAndM = (Matrix3xX<f64>, DMatrix<f64>);
+
+/// A test field defined everywhere by a closed form: `connection_and_metric` of `m` shape
+/// variables.
 #[derive(Debug)]
-struct Gradient;
+struct ClosedForm {
+    name: &'static str,
+    m: usize,
+    connection_and_metric: fn(&[f64]) -> AAndM,
+}
+
+impl ConnectionSource for ClosedForm {
+    fn connection_and_metric(&self, a: &[f64]) -> Result<AAndM> {
+        Ok((self.connection_and_metric)(a))
+    }
+    fn n_shapes(&self) -> usize {
+        self.m
+    }
+}
+
+impl ShapeField for ClosedForm {
+    fn check_shape(&self, _alpha: &[f64]) -> Result<()> {
+        Ok(())
+    }
+    fn field_name(&self) -> String {
+        self.name.into()
+    }
+}
 
 fn phi(a: &[f64]) -> f64 {
     0.3 * a[0] * a[1] + a[2].sin() + 0.2 * a[0] * a[0]
 }
 
-impl ConnectionSource for Gradient {
-    fn connection_and_metric(&self, a: &[f64]) -> Result<(Matrix3xX<f64>, DMatrix<f64>)> {
+/// A field whose A_θ is the gradient of φ = 0.3 α₁α₂ + sin α₃ + 0.2 α₁² (x and y rows arbitrary).
+const GRADIENT: ClosedForm = ClosedForm {
+    name: "gradient",
+    m: 3,
+    connection_and_metric: |a| {
         let mut m = Matrix3xX::zeros(3);
         let grad = [0.3 * a[1] + 0.4 * a[0], 0.3 * a[0], a[2].cos()];
         for c in 0..3 {
@@ -45,28 +74,16 @@ impl ConnectionSource for Gradient {
             m[(1, c)] = 0.1 * a[(c + 1) % 3];
             m[(2, c)] = grad[c];
         }
-        Ok((m, DMatrix::identity(3, 3)))
-    }
-    fn n_shapes(&self) -> usize {
-        3
-    }
-}
-
-impl ShapeField for Gradient {
-    fn check_shape(&self, _alpha: &[f64]) -> Result<()> {
-        Ok(())
-    }
-    fn field_name(&self) -> String {
-        "gradient".into()
-    }
-}
+        (m, DMatrix::identity(3, 3))
+    },
+};
 
 #[test]
 fn in_three_dimensions_the_rotation_is_the_gradient_part_of_a_theta() {
     // A_θ = ∇φ exactly: β_θ = φ − φ(0), A_opt,θ = 0; the Q1 nodal error falls as h².
     let err = |n: usize| -> f64 {
         let oc =
-            OptimalCoordinatesNd::new(Arc::new(Gradient), n, &[(-1.0, 1.0); 3]).expect("coords");
+            OptimalCoordinatesNd::new(Arc::new(GRADIENT), n, &[(-1.0, 1.0); 3]).expect("coords");
         let h = 2.0 / (n - 1) as f64;
         let mut worst = 0.0_f64;
         for (k, b) in oc.nodal_beta()[2].iter().enumerate() {
@@ -145,27 +162,14 @@ fn the_small_loop_identity_holds_in_every_coordinate_plane() {
 }
 
 /// A field of one shape variable: A(α) = (cos α, 0.3 α, 0.5 + 0.2 α²).
-#[derive(Debug)]
-struct Line;
-
-impl ConnectionSource for Line {
-    fn connection_and_metric(&self, a: &[f64]) -> Result<(Matrix3xX<f64>, DMatrix<f64>)> {
+const LINE: ClosedForm = ClosedForm {
+    name: "line",
+    m: 1,
+    connection_and_metric: |a| {
         let m = Matrix3xX::from_column_slice(&[a[0].cos(), 0.3 * a[0], 0.5 + 0.2 * a[0] * a[0]]);
-        Ok((m, DMatrix::identity(1, 1)))
-    }
-    fn n_shapes(&self) -> usize {
-        1
-    }
-}
-
-impl ShapeField for Line {
-    fn check_shape(&self, _alpha: &[f64]) -> Result<()> {
-        Ok(())
-    }
-    fn field_name(&self) -> String {
-        "line".into()
-    }
-}
+        (m, DMatrix::identity(1, 1))
+    },
+};
 
 #[test]
 fn one_shape_variable_is_gauge_trivial_and_its_optimal_connection_vanishes() {
@@ -173,7 +177,7 @@ fn one_shape_variable_is_gauge_trivial_and_its_optimal_connection_vanishes() {
     // of ∫|A_opt|² is 0; the Q1 minimiser's A_opt falls as h (pointwise, J_β of the piecewise-
     // linear β is constant per cell: first order; 9 → 33 nodes divides h by 4).
     let worst = |n: usize| -> f64 {
-        let oc = OptimalCoordinatesNd::new(Arc::new(Line), n, &[(-1.5, 1.5)]).expect("coords");
+        let oc = OptimalCoordinatesNd::new(Arc::new(LINE), n, &[(-1.5, 1.5)]).expect("coords");
         (0..301)
             .map(|k| {
                 let a = -1.5 + 3.0 * k as f64 / 300.0;

@@ -30,6 +30,28 @@ fn agrees_with_finer_rule(s: &System, fine: &System, alpha: &[f64; 2], label: &s
     s.quadrature_nodes(alpha).expect("nodes")
 }
 
+/// [`agrees_with_finer_rule`] at 60 shapes: the corners (±`corner`, ±`corner`), then random
+/// shapes of `rng` in [−`half`, `half`]²; returns the nodes `s` used over all of them.
+fn nodes_where_rules_agree(
+    s: &System,
+    fine: &System,
+    mut rng: Rng,
+    corner: f64,
+    half: f64,
+    label: &str,
+) -> usize {
+    (0..60)
+        .map(|k| {
+            let alpha = if k < 4 {
+                [corner * [1.0, -1.0][k % 2], corner * [1.0, -1.0][k / 2]]
+            } else {
+                [rng.uniform(-half, half), rng.uniform(-half, half)]
+            };
+            agrees_with_finer_rule(s, fine, &alpha, label)
+        })
+        .sum()
+}
+
 #[test]
 fn coarse_rules_agree_with_a_finer_independent_rule_over_the_window() {
     for e in [Elongation::None, Elongation::Quadratic { b: 0.02 }] {
@@ -43,17 +65,7 @@ fn coarse_rules_agree_with_a_finer_independent_rule_over_the_window() {
         });
         let levels = s.quadrature_levels();
         assert!(!levels.is_empty(), "{e:?}: no coarse rules");
-        let mut rng = Rng(7);
-        let mut nodes = 0;
-        for k in 0..60 {
-            // random shapes, and the window's corners
-            let alpha = if k < 4 {
-                [12.0 * [1.0, -1.0][k % 2], 12.0 * [1.0, -1.0][k / 2]]
-            } else {
-                [rng.uniform(-12.0, 12.0), rng.uniform(-12.0, 12.0)]
-            };
-            nodes += agrees_with_finer_rule(&s, &fine, &alpha, &format!("{e:?}"));
-        }
+        let nodes = nodes_where_rules_agree(&s, &fine, Rng(7), 12.0, 12.0, &format!("{e:?}"));
         let own = s.quadrature_nodes(&[1e3, 1e3]).expect("nodes");
         assert_eq!(
             own, 112,
@@ -87,16 +99,7 @@ fn piecewise_constant_curvature_gets_coarse_rules_that_agree_with_a_finer_rule()
             };
         });
         assert!(!s.quadrature_levels().is_empty(), "{e:?}: no coarse rules");
-        let mut rng = Rng(11);
-        let mut nodes = 0;
-        for k in 0..60 {
-            let alpha = if k < 4 {
-                [5.0 * [1.0, -1.0][k % 2], 5.0 * [1.0, -1.0][k / 2]]
-            } else {
-                [rng.uniform(-7.0, 7.0), rng.uniform(-7.0, 7.0)]
-            };
-            nodes += agrees_with_finer_rule(&s, &fine, &alpha, &format!("{e:?}"));
-        }
+        let nodes = nodes_where_rules_agree(&s, &fine, Rng(11), 5.0, 7.0, &format!("{e:?}"));
         let own = s.quadrature_nodes(&[1e3, 1e3]).expect("nodes");
         assert!(
             nodes < 60 * own / 2,

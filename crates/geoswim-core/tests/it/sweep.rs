@@ -229,55 +229,35 @@ fn window_key_parses_and_bad_windows_are_errors_naming_it() {
 
 #[test]
 fn window_ranges_follow_the_presets_and_the_thesis_system_files() {
-    // preset windows (system-toml.md: piecewise ±5, serpenoid ±12)
-    let p = SweepWindow::Preset;
-    assert_eq!(
-        p.range("piecewise", SweepElongation::Quadratic, 0.07)
-            .expect("p"),
-        (-5.0, 5.0)
-    );
-    assert_eq!(
-        p.range("serpenoid", SweepElongation::Absolute, 0.2)
-            .expect("s"),
-        (-12.0, 12.0)
-    );
+    // preset windows (system-toml.md: piecewise ±5, serpenoid ±12);
     // sysf_piecewise_const_stretch_b_0 / _b_101: ±12 and ±⌈30·0.101 + 12⌉ = ±16;
     // _abs_b_318: ±⌈6 + 12⌉ = ±18; sysf_serpenoid_extendable_*: ±20
-    let t = SweepWindow::Thesis;
-    assert_eq!(
-        t.range("piecewise", SweepElongation::Quadratic, 0.0)
-            .expect("q0"),
-        (-12.0, 12.0)
-    );
-    assert_eq!(
-        t.range("piecewise", SweepElongation::Quadratic, 0.101)
-            .expect("q"),
-        (-16.0, 16.0)
-    );
-    assert_eq!(
-        t.range("piecewise", SweepElongation::Quadratic, 0.05)
-            .expect("q"),
-        (-14.0, 14.0)
-    );
-    assert_eq!(
-        t.range(
+    let (p, t) = (SweepWindow::Preset, SweepWindow::Thesis);
+    let (q, a) = (SweepElongation::Quadratic, SweepElongation::Absolute);
+    let cases = [
+        (p, "piecewise", q, 0.07, 5.0),
+        (p, "serpenoid", a, 0.2, 12.0),
+        (t, "piecewise", q, 0.0, 12.0),
+        (t, "piecewise", q, 0.101, 16.0),
+        (t, "piecewise", q, 0.05, 14.0),
+        (
+            t,
             "piecewise",
-            SweepElongation::Absolute,
-            geoswim_core::BMax::default().absolute
-        )
-        .expect("a"),
-        (-18.0, 18.0)
-    );
-    assert_eq!(
-        t.range("piecewise", SweepElongation::Absolute, 0.1)
-            .expect("a"),
-        (-14.0, 14.0)
-    );
-    assert_eq!(
-        t.range("serpenoid", SweepElongation::Quadratic, 0.101)
-            .expect("s"),
-        (-20.0, 20.0)
-    );
+            a,
+            geoswim_core::BMax::default().absolute,
+            18.0,
+        ),
+        (t, "piecewise", a, 0.1, 14.0),
+        (t, "serpenoid", q, 0.101, 20.0),
+    ];
+    for (window, name, elongation, b, half) in cases {
+        let what = format!("{window:?} {name} {elongation:?} b = {b}");
+        assert_eq!(
+            window.range(name, elongation, b).expect(&what),
+            (-half, half),
+            "{what}"
+        );
+    }
     let e = t
         .range("purcell", SweepElongation::Quadratic, 0.0)
         .expect_err("no thesis window");

@@ -21,6 +21,27 @@ DIRECTIONS = ("x", "y", "theta")
 """Components of the displacement :func:`optimize` can target."""
 
 
+def _shared_fields(r: Mapping[str, Any], d: Mapping[str, Any]) -> Dict[str, Any]:
+    """The attributes :class:`OptimalGaitResult` and :class:`BodyOptimalGaitResult` share, from
+    the native result ``r`` and its parsed report ``d``."""
+    convergence = d["convergence"]
+    return {
+        "system": str(d["system"]),
+        "objective": str(d["objective"]),
+        "direction": str(d["direction"]),
+        "gait": Gait._from_native(r["gait"]),
+        "cost": float(d["cost"]),
+        "efficiency": Efficiency._from_dict(d["efficiency"]),
+        "status": str(convergence["status"]),
+        "iterations": int(convergence["iterations"]),
+        "evaluations": int(convergence["evaluations"]),
+        "gradient_norm": float(convergence["gradient_norm"]),
+        "history": _array(convergence["objective_history"]),
+        "sense": float(r["sense"]),
+        "cost_budget": None if d["cost_budget"] is None else float(d["cost_budget"]),
+    }
+
+
 @dataclass(frozen=True, eq=False)
 class OptimalGaitResult:
     """What :func:`optimize` found (docs/interfaces.md §4).
@@ -79,22 +100,10 @@ class OptimalGaitResult:
     @classmethod
     def _from_native(cls, r: Mapping[str, Any], coords: OptimalCoordinates) -> OptimalGaitResult:
         d = _report(r["report"])
-        convergence, surrogate = d["convergence"], d["surrogate"]
+        surrogate = d["surrogate"]
         return cls(
-            system=str(d["system"]),
-            objective=str(d["objective"]),
-            direction=str(d["direction"]),
-            gait=Gait._from_native(r["gait"]),
+            **_shared_fields(r, d),
             displacement_optimal=_array(d["displacement_optimal"]),
-            cost=float(d["cost"]),
-            efficiency=Efficiency._from_dict(d["efficiency"]),
-            status=str(convergence["status"]),
-            iterations=int(convergence["iterations"]),
-            evaluations=int(convergence["evaluations"]),
-            gradient_norm=float(convergence["gradient_norm"]),
-            history=_array(convergence["objective_history"]),
-            sense=float(r["sense"]),
-            cost_budget=None if d["cost_budget"] is None else float(d["cost_budget"]),
             unconstrained=bool(d["unconstrained"]),
             surrogate_cbvi=_array(surrogate["cbvi"]),
             surrogate_cost=float(surrogate["cost"]),
@@ -243,22 +252,10 @@ def optimize_body(
     d = _report(r["report"])
     convergence, fixed = d["convergence"], d["fixed_steps"]
     return BodyOptimalGaitResult(
-        system=str(d["system"]),
-        objective=str(d["objective"]),
-        direction=str(d["direction"]),
-        gait=Gait._from_native(r["gait"]),
+        **_shared_fields(r, d),
         displacement=_array(d["displacement"]),
-        cost=float(d["cost"]),
-        efficiency=Efficiency._from_dict(d["efficiency"]),
-        status=str(convergence["status"]),
-        iterations=int(convergence["iterations"]),
-        evaluations=int(convergence["evaluations"]),
-        gradient_norm=float(convergence["gradient_norm"]),
         relative_gradient=float(convergence["relative_gradient"]),
         bound_active=bool(convergence["bound_active"]),
-        history=_array(convergence["objective_history"]),
-        sense=float(r["sense"]),
-        cost_budget=None if d["cost_budget"] is None else float(d["cost_budget"]),
         steps=int(fixed["steps"]),
         objective_fixed_steps=float(fixed["objective"]),
         trajectory=r["trajectory"],
