@@ -66,6 +66,24 @@ fn read(path: &str) -> Result<String> {
 }
 
 impl GaitArgs {
+    /// The gait `--gait KIND|FILE.toml` alone, every other flag at its default (as a
+    /// second gait given by one option, e.g. `--race FILE`, is read).
+    pub fn named(gait: &str) -> Result<Gait> {
+        GaitArgs {
+            gait: gait.to_string(),
+            radius: None,
+            center: None,
+            axes: None,
+            tilt: None,
+            coeffs: None,
+            extent: None,
+            lanes: 9,
+            diagonal_axes: None,
+            loops: 8,
+        }
+        .gait()
+    }
+
     /// The gait described by the flags.
     pub fn gait(&self) -> Result<Gait> {
         let center = match &self.center {

@@ -30,12 +30,7 @@ fn log(compression: LogCompression) -> Vec<u8> {
             .expect("frame");
     }
     write_log_bytes(
-        &GeoswimLogOut {
-            markers: &m,
-            states: &[],
-            rig: None,
-            metadata: None,
-        },
+        &GeoswimLogOut::markers_only(&m),
         &LogWriteOptions {
             compression,
             ..LogWriteOptions::default()

@@ -278,7 +278,8 @@ pub fn lane_offsets(tracks: &[Vec<geoswim_core::SwimFrame>]) -> Vec<[f64; 2]> {
 #[allow(clippy::unwrap_used)]
 mod tests {
     use super::*;
-    use geoswim_core::{Gait, SimulationSettings, System, frame_times, swim_frames};
+    use crate::plot::{circle_frames, circle_track};
+    use geoswim_core::frame_times;
 
     /// Composites the decoded GIF frames (disposal "keep", transparent pixels leave the
     /// canvas unchanged) into full RGB frames.
@@ -315,22 +316,7 @@ mod tests {
     /// the drawn ones.
     #[test]
     fn gif_frames_decode_to_the_quantised_frames() {
-        let s = System::preset("piecewise").unwrap();
-        let times = frame_times(1.0, 6);
-        let frames = swim_frames(
-            &s,
-            &Gait::circle([0.0, 0.0], 2.0),
-            &times,
-            &SimulationSettings::default(),
-        )
-        .unwrap();
-        let tracks = [SwimmerTrack {
-            label: "circle".into(),
-            frames,
-            trace: Vec::new(),
-            offset: [0.0, 0.0],
-            ghosts: Vec::new(),
-        }];
+        let tracks = circle_track(circle_frames([0.0, 0.0], 2.0, &frame_times(1.0, 6)));
         let scene = SwimScene {
             swimmers: &tracks,
             title: "swim",
@@ -377,22 +363,9 @@ mod tests {
 
     #[test]
     fn lanes_do_not_overlap() {
-        let s = System::preset("piecewise").unwrap();
         let times = frame_times(1.0, 5);
-        let a = swim_frames(
-            &s,
-            &Gait::circle([0.0, 0.0], 2.0),
-            &times,
-            &SimulationSettings::default(),
-        )
-        .unwrap();
-        let b = swim_frames(
-            &s,
-            &Gait::circle([0.5, 0.0], 1.0),
-            &times,
-            &SimulationSettings::default(),
-        )
-        .unwrap();
+        let a = circle_frames([0.0, 0.0], 2.0, &times);
+        let b = circle_frames([0.5, 0.0], 1.0, &times);
         let off = lane_offsets(&[a.clone(), b.clone()]);
         assert_eq!(off[0], [0.0, 0.0]);
         let low_a = a

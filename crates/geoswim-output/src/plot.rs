@@ -85,6 +85,8 @@ pub use stretched::{StretchedFigure, stretched};
 pub use swimmer::{
     ShapeSpaceField, SwimScene, SwimmerTrack, shape_space, swim_frame_rgb, swim_frame_svg,
 };
+#[cfg(test)]
+pub(crate) use swimmer::{circle_frames, circle_track};
 pub use traces::stacked_line_plots;
 
 /// Image size in pixels (width, height).

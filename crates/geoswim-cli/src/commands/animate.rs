@@ -9,6 +9,7 @@ use serde_json::{Value, json};
 
 use crate::animation::{frames_csv, lane_offsets, write_gif, write_svg_frames};
 use crate::atomic::write_atomic;
+use crate::commands::create_out_dir;
 use crate::gait_args::GaitArgs;
 use crate::plot::{SwimScene, SwimmerTrack};
 use crate::system_args::{SystemArgs, parse_list};
@@ -136,8 +137,7 @@ pub fn write_animation(
         );
     }
     if let Some(dir) = out.parent().filter(|d| !d.as_os_str().is_empty()) {
-        std::fs::create_dir_all(dir)
-            .with_context(|| format!("cannot create output directory {}", dir.display()))?;
+        create_out_dir(dir)?;
     }
     let scene = SwimScene {
         swimmers: tracks,
@@ -180,20 +180,7 @@ impl AnimateCommand {
         let gait = self.gait.gait()?;
         let mut gaits = vec![(gait_label(&gait), gait)];
         if let Some(file) = &self.race {
-            let other = GaitArgs {
-                gait: file.clone(),
-                radius: None,
-                center: None,
-                axes: None,
-                tilt: None,
-                coeffs: None,
-                extent: None,
-                lanes: 9,
-                diagonal_axes: None,
-                loops: 8,
-            }
-            .gait()
-            .context("in --race")?;
+            let other = GaitArgs::named(file).context("in --race")?;
             gaits.push((gait_label(&other), other));
         }
         let size = parse_list(&self.size, "--size")?;

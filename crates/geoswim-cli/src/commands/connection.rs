@@ -13,6 +13,7 @@ use rayon::prelude::*;
 use serde_json::{Value, json};
 
 use crate::atomic::write_atomic;
+use crate::commands::{create_out_dir, write_json};
 use crate::coords_args::CoordsArgs;
 use crate::npz::NpzWriter;
 use crate::plot;
@@ -217,12 +218,8 @@ impl ConnectionCommand {
             eprintln!("{}", serde_json::to_string_pretty(value)?);
         }
         if let Some(dir) = &self.out {
-            std::fs::create_dir_all(dir)
-                .with_context(|| format!("cannot create output directory {}", dir.display()))?;
-            write_atomic(
-                &dir.join("connection.json"),
-                serde_json::to_string_pretty(value)?.as_bytes(),
-            )?;
+            create_out_dir(dir)?;
+            write_json(&dir.join("connection.json"), value)?;
         }
         Ok(())
     }
@@ -532,8 +529,7 @@ pub fn write_field_of_with(
         );
     }
     let grid = ShapeGrid::uniform_ranges(n, ranges)?;
-    std::fs::create_dir_all(dir)
-        .with_context(|| format!("cannot create output directory {}", dir.display()))?;
+    create_out_dir(dir)?;
     let bar = progress::bar(grid.len() as u64, &format!("{} field", system.name()));
     let tick = || bar.inc(1);
     let field = match fields {
@@ -806,10 +802,7 @@ pub fn write_field_of_with(
         summary["stretch"] = stretch_json;
         summary["arrays"]["stretch"] = json!([n, n, 2]);
     }
-    write_atomic(
-        &dir.join("connection.json"),
-        serde_json::to_string_pretty(&summary)?.as_bytes(),
-    )?;
+    write_json(&dir.join("connection.json"), &summary)?;
     Ok(summary)
 }
 

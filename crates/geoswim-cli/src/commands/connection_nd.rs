@@ -24,6 +24,7 @@ use serde_json::{Value, json};
 
 use crate::atomic::write_atomic;
 use crate::commands::connection::{FigureOptions, HEAT_PNG, HEAT_SVG};
+use crate::commands::{create_out_dir, write_json};
 use crate::npz::NpzWriter;
 use crate::plot;
 use crate::progress;
@@ -163,8 +164,7 @@ pub fn write_grid_nd(
         }
     };
     let points = grid.len();
-    std::fs::create_dir_all(dir)
-        .with_context(|| format!("cannot create output directory {}", dir.display()))?;
+    create_out_dir(dir)?;
     let bar = progress::bar(points as u64, &format!("{} field ({m}-D)", system.name()));
     let tick = || bar.inc(1);
     let field = match optimal {
@@ -340,9 +340,6 @@ pub fn write_grid_nd(
         summary["optimal_coords"] = crate::commands::coords_nd::coords_json(oc);
         summary["optimal_note"] = json!(geoswim_core::optimal_nd_note(m));
     }
-    write_atomic(
-        &dir.join("connection.json"),
-        serde_json::to_string_pretty(&summary)?.as_bytes(),
-    )?;
+    write_json(&dir.join("connection.json"), &summary)?;
     Ok(summary)
 }

@@ -2,11 +2,11 @@
 
 use std::path::PathBuf;
 
-use anyhow::{Context, Result};
+use anyhow::Result;
 use clap::Args;
 use serde_json::json;
 
-use crate::atomic::write_atomic;
+use crate::commands::{create_out_dir, write_json};
 use crate::coords_args::CoordsArgs;
 use crate::npz::NpzWriter;
 use crate::plot;
@@ -92,8 +92,7 @@ impl CoordsCommand {
                 }
             }
         }
-        std::fs::create_dir_all(&self.out)
-            .with_context(|| format!("cannot create output directory {}", self.out.display()))?;
+        create_out_dir(&self.out)?;
         let mut npz = NpzWriter::new();
         let alpha1: Vec<f64> = ax1
             .iter()
@@ -146,10 +145,7 @@ impl CoordsCommand {
             summary["support"] = json!(field.describe_support());
             summary["archive"] = json!(self.system.system);
         }
-        write_atomic(
-            &self.out.join("coords.json"),
-            serde_json::to_string_pretty(&summary)?.as_bytes(),
-        )?;
+        write_json(&self.out.join("coords.json"), &summary)?;
         if self.json {
             crate::print_json(&summary)?;
         }

@@ -17,8 +17,8 @@ use geoswim_core::{OptimalCoordinatesNd, ShapeGrid, System, nodes_within_budget}
 use rayon::prelude::*;
 use serde_json::{Value, json};
 
-use crate::atomic::write_atomic;
 use crate::commands::connection_nd::{Slice, pairs};
+use crate::commands::{create_out_dir, write_json};
 use crate::coords_args::CoordsArgs;
 use crate::npz::NpzWriter;
 use crate::plot;
@@ -72,8 +72,7 @@ pub fn run(
     let (body, opt) = oc
         .mean_square_connection()
         .with_context(|| format!("the mean square connection of '{}'", system.name()))?;
-    std::fs::create_dir_all(dir)
-        .with_context(|| format!("cannot create output directory {}", dir.display()))?;
+    create_out_dir(dir)?;
     let dims: Vec<usize> = match &slice {
         Some(_) => vec![n, n],
         None => vec![n; m],
@@ -176,10 +175,7 @@ pub fn run(
         "optimal_note": geoswim_core::optimal_nd_note(m),
         "files": files,
     });
-    write_atomic(
-        &dir.join("coords.json"),
-        serde_json::to_string_pretty(&summary)?.as_bytes(),
-    )?;
+    write_json(&dir.join("coords.json"), &summary)?;
     Ok(summary)
 }
 

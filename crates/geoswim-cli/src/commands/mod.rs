@@ -17,3 +17,18 @@ pub mod simulate;
 pub mod simulate_nd;
 pub mod sweep;
 pub mod synth;
+
+/// Creates the output directory `dir` and its parents (Err names the directory).
+pub fn create_out_dir(dir: &std::path::Path) -> anyhow::Result<()> {
+    use anyhow::Context;
+    std::fs::create_dir_all(dir)
+        .with_context(|| format!("cannot create output directory {}", dir.display()))
+}
+
+/// Writes `value` to `path` as pretty-printed JSON, atomically ([`crate::atomic::write_atomic`]).
+pub fn write_json<T: serde::Serialize + ?Sized>(
+    path: &std::path::Path,
+    value: &T,
+) -> anyhow::Result<()> {
+    crate::atomic::write_atomic(path, serde_json::to_string_pretty(value)?.as_bytes())
+}

@@ -12,6 +12,7 @@ use rayon::prelude::*;
 use serde_json::{Value, json};
 
 use crate::atomic::write_atomic;
+use crate::commands::{create_out_dir, write_json};
 use crate::coords_args::CoordsArgs;
 use crate::plot;
 use crate::system_args::SystemArgs;
@@ -117,20 +118,8 @@ impl OptimizeCommand {
                 };
                 Ok((
                     label.to_string(),
-                    crate::gait_args::GaitArgs {
-                        gait: path.to_string(),
-                        radius: None,
-                        center: None,
-                        axes: None,
-                        tilt: None,
-                        coeffs: None,
-                        extent: None,
-                        lanes: 9,
-                        diagonal_axes: None,
-                        loops: 8,
-                    }
-                    .gait()
-                    .with_context(|| format!("reading --compare {arg}"))?,
+                    crate::gait_args::GaitArgs::named(path)
+                        .with_context(|| format!("reading --compare {arg}"))?,
                 ))
             })
             .collect::<Result<Vec<_>>>()?;
@@ -145,21 +134,7 @@ impl OptimizeCommand {
 
     fn seed_gait(&self) -> Result<Option<Gait>> {
         Ok(match &self.seed {
-            Some(path) => Some(
-                crate::gait_args::GaitArgs {
-                    gait: path.clone(),
-                    radius: None,
-                    center: None,
-                    axes: None,
-                    tilt: None,
-                    coeffs: None,
-                    extent: None,
-                    lanes: 9,
-                    diagonal_axes: None,
-                    loops: 8,
-                }
-                .gait()?,
-            ),
+            Some(path) => Some(crate::gait_args::GaitArgs::named(path)?),
             None => None,
         })
     }
@@ -411,12 +386,8 @@ pub fn optimize_json(system: &System, coords: &OptimalCoordinates, result: &Opti
 
 /// Writes `optimize.json` (`value`) and `gait.toml` (a gait file of `gait`) into `dir`.
 pub fn write_optimize(dir: &Path, value: &Value, gait: &Gait) -> Result<()> {
-    std::fs::create_dir_all(dir)
-        .with_context(|| format!("cannot create output directory {}", dir.display()))?;
-    write_atomic(
-        &dir.join("optimize.json"),
-        serde_json::to_string_pretty(value)?.as_bytes(),
-    )?;
+    create_out_dir(dir)?;
+    write_json(&dir.join("optimize.json"), value)?;
     write_atomic(&dir.join("gait.toml"), gait_toml(gait)?.as_bytes())?;
     Ok(())
 }

@@ -6,6 +6,7 @@ use std::path::{Path, PathBuf};
 use anyhow::{Context, Result, bail};
 use clap::Args;
 
+use crate::commands::create_out_dir;
 use crate::system_args::SystemArgs;
 
 /// Small bodies at an N×N grid of shapes over the system's range, coloured by curvature.
@@ -44,8 +45,7 @@ impl ShapeSpaceCommand {
         if self.bodies < 2 {
             bail!("--bodies {}: draw at least 2 bodies per axis", self.bodies);
         }
-        std::fs::create_dir_all(&self.out)
-            .with_context(|| format!("cannot create output directory {}", self.out.display()))?;
+        create_out_dir(&self.out)?;
         crate::commands::demo::write_shape_space(&system, self.bodies, &self.out)?;
         if self.stretch {
             write_stretched(&system, self.bodies, &self.out)?;

@@ -13,6 +13,7 @@ use serde_json::{Value, json};
 use rayon::prelude::*;
 
 use crate::atomic::write_atomic;
+use crate::commands::{create_out_dir, write_json};
 use crate::coords_args::CoordsArgs;
 use crate::gait_args::GaitArgs;
 use crate::plot;
@@ -169,12 +170,8 @@ pub fn write_body_simulation(
     value: &Value,
     dir: &std::path::Path,
 ) -> Result<()> {
-    std::fs::create_dir_all(dir)
-        .with_context(|| format!("cannot create output directory {}", dir.display()))?;
-    write_atomic(
-        &dir.join("simulation.json"),
-        serde_json::to_string_pretty(value)?.as_bytes(),
-    )?;
+    create_out_dir(dir)?;
+    write_json(&dir.join("simulation.json"), value)?;
     let m = system.n_shapes();
     let mut header: Vec<String> = ["t", "x", "y", "theta", "xi_x", "xi_y", "xi_theta"]
         .iter()
@@ -297,12 +294,8 @@ impl SimulateCommand {
             );
         }
         if let Some(dir) = &self.out {
-            std::fs::create_dir_all(dir)
-                .with_context(|| format!("cannot create output directory {}", dir.display()))?;
-            crate::atomic::write_atomic(
-                &dir.join("simulation.json"),
-                serde_json::to_string_pretty(&value)?.as_bytes(),
-            )?;
+            create_out_dir(dir)?;
+            write_json(&dir.join("simulation.json"), &value)?;
             eprintln!("wrote {}", dir.display());
         }
         Ok(())
@@ -365,12 +358,8 @@ pub fn write_simulation_with(
     dir: &std::path::Path,
     stretch: bool,
 ) -> Result<()> {
-    std::fs::create_dir_all(dir)
-        .with_context(|| format!("cannot create output directory {}", dir.display()))?;
-    write_atomic(
-        &dir.join("simulation.json"),
-        serde_json::to_string_pretty(value)?.as_bytes(),
-    )?;
+    create_out_dir(dir)?;
+    write_json(&dir.join("simulation.json"), value)?;
     let mut csv = csv::Writer::from_writer(Vec::new());
     csv.write_record(TRAJECTORY_COLUMNS)?;
     for (b, o) in report
@@ -397,10 +386,7 @@ pub fn write_simulation_with(
     if let Some(s) = stretch_json {
         let mut value = value.clone();
         value["stretch"] = s;
-        write_atomic(
-            &dir.join("simulation.json"),
-            serde_json::to_string_pretty(&value)?.as_bytes(),
-        )?;
+        write_json(&dir.join("simulation.json"), &value)?;
     }
     Ok(())
 }

@@ -11,6 +11,7 @@ use geoswim_core::{
 use rayon::prelude::*;
 
 use crate::atomic::write_atomic;
+use crate::commands::{create_out_dir, write_json};
 use crate::plot::{self, Curve, HeatmapField, StyledLinePlot, StyledSeries};
 
 /// Sweep the elongation coefficient b and optimise the most efficient gait at each b.
@@ -312,8 +313,7 @@ impl SweepCommand {
             config.window = window.parse::<SweepWindow>().context("in --window")?;
         }
         config.validate().context("checking the sweep")?;
-        std::fs::create_dir_all(&self.out)
-            .with_context(|| format!("cannot create output directory {}", self.out.display()))?;
+        create_out_dir(&self.out)?;
         let bar = crate::progress::bar(
             config.optimisation_count() as u64,
             "optimising gaits over b",
@@ -323,10 +323,7 @@ impl SweepCommand {
         bar.finish_and_clear();
         let value = serde_json::to_value(&table)?;
         write_atomic(&self.out.join("sweep.csv"), &table_csv(&table)?)?;
-        write_atomic(
-            &self.out.join("sweep.json"),
-            serde_json::to_string_pretty(&value)?.as_bytes(),
-        )?;
+        write_json(&self.out.join("sweep.json"), &value)?;
         figures(&table, &self.out)?;
         if self.json {
             crate::print_json(&value)?;

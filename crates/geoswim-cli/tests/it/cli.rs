@@ -3,7 +3,7 @@ use crate::common;
 
 use std::path::PathBuf;
 
-use common::{args, geoswim, json, stderr};
+use common::{args, args_with, fails_with, geoswim, json, stderr, write_file};
 
 fn temp_dir(name: &str) -> PathBuf {
     common::fresh_dir("geoswim-cli-test", name, false)
@@ -42,15 +42,10 @@ fn connection_json_follows_the_interface_contract() {
 #[test]
 fn connection_json_flags_shapes_on_a_kink_plane() {
     let at = |shape: &str| -> serde_json::Value {
-        let o = geoswim(&[
-            "connection",
-            "--system",
-            "piecewise",
-            "--elongation",
-            "absolute:0.2",
-            &format!("--at={shape}"),
-            "--json",
-        ]);
+        let o = geoswim(&args_with(
+            "connection --system piecewise --elongation absolute:0.2 {} --json",
+            &[&format!("--at={shape}")],
+        ));
         assert!(o.status.success(), "{}", stderr(&o));
         serde_json::from_slice(&o.stdout).expect("JSON")
     };
@@ -98,16 +93,10 @@ fn overrides_change_the_system() {
 fn grid_writes_npz_csv_plots_and_the_effective_system() {
     let dir = temp_dir("grid");
     let out = dir.to_string_lossy().to_string();
-    let o = geoswim(&[
-        "connection",
-        "--system",
-        "serpenoid",
-        "--grid",
-        "9",
-        "--out",
-        &out,
-        "--json",
-    ]);
+    let o = geoswim(&args_with(
+        "connection --system serpenoid --grid 9 --out {} --json",
+        &[&out],
+    ));
     let summary = json(&o);
     assert_eq!(summary["arrays"]["A"], serde_json::json!([9, 9, 3, 2]));
     for f in summary["files"].as_array().expect("files") {
@@ -120,7 +109,10 @@ fn grid_writes_npz_csv_plots_and_the_effective_system() {
     assert!(csv.starts_with("alpha1,alpha2,A_x1"));
     // the effective system file reads back as a system
     let toml = dir.join("system.toml").to_string_lossy().to_string();
-    let again = geoswim(&["connection", "--system", &toml, "--at", "1,0.5", "--json"]);
+    let again = geoswim(&args_with(
+        "connection --system {} --at 1,0.5 --json",
+        &[&toml],
+    ));
     assert!(again.status.success(), "{}", stderr(&again));
     let _ = std::fs::remove_dir_all(&dir);
 }
@@ -204,23 +196,16 @@ fn bad_input_gives_a_clear_error_and_a_failing_exit_code() {
     }
     // a typo in a system file names the key and the file
     let dir = temp_dir("typo");
-    std::fs::create_dir_all(&dir).expect("dir");
-    let f = dir.join("snake.toml");
-    std::fs::write(
-        &f,
+    let f = write_file(
+        &dir,
+        "snake.toml",
         "version = 1\ndrag_raito = 2\n[curvature]\ntype = \"piecewise\"\n",
-    )
-    .expect("write");
-    let o = geoswim(&[
-        "connection",
-        "--system",
-        &f.to_string_lossy(),
-        "--at",
-        "0,0",
-    ]);
-    assert_eq!(o.status.code(), Some(1));
-    let e = stderr(&o);
-    assert!(e.contains("drag_raito") && e.contains("snake.toml"), "{e}");
+    );
+    let o = geoswim(&args_with(
+        "connection --system {} --at 0,0",
+        &[&f.to_string_lossy()],
+    ));
+    fails_with(&o, 1, &["drag_raito", "snake.toml"]);
     // usage errors are exit code 2
     assert_eq!(
         geoswim(&["connection", "--at", "0,0"]).status.code(),
@@ -233,7 +218,7 @@ fn bad_input_gives_a_clear_error_and_a_failing_exit_code() {
 fn demo_writes_every_preset_and_an_index() {
     let dir = temp_dir("demo");
     let out = dir.to_string_lossy().to_string();
-    let o = geoswim(&["demo", "--out", &out, "--grid", "7", "--quick"]);
+    let o = geoswim(&args_with("demo --out {} --grid 7 --quick", &[&out]));
     assert!(o.status.success(), "{}", stderr(&o));
     let index = std::fs::read_to_string(dir.join("index.html")).expect("index");
     for p in ["purcell", "serpenoid", "piecewise"] {
@@ -293,21 +278,15 @@ fn simulate_json_follows_the_interface_contract() {
     assert_eq!(v["integration"]["converged"], true);
     // ellipse and gait-file forms
     let dir = temp_dir("gaitfile");
-    std::fs::create_dir_all(&dir).expect("dir");
-    let f = dir.join("gait.toml");
-    std::fs::write(
-        &f,
+    let f = write_file(
+        &dir,
+        "gait.toml",
         "version = 1\n[gait]\ntype = \"circle\"\ncenter = [0.0, 0.0]\nradius = 1.0\n",
-    )
-    .expect("write");
-    let o2 = geoswim(&[
-        "simulate",
-        "--system",
-        "purcell",
-        "--gait",
-        &f.to_string_lossy(),
-        "--json",
-    ]);
+    );
+    let o2 = geoswim(&args_with(
+        "simulate --system purcell --gait {} --json",
+        &[&f.to_string_lossy()],
+    ));
     let v2 = json(&o2);
     assert_eq!(v2["displacement"], v["displacement"]);
     let e = geoswim(&args(
@@ -317,12 +296,7 @@ fn simulate_json_follows_the_interface_contract() {
     let bad = geoswim(&args(
         "simulate --system purcell --gait circle --radius 9 --json",
     ));
-    assert_eq!(bad.status.code(), Some(1));
-    assert!(
-        stderr(&bad).contains("outside the domain"),
-        "{}",
-        stderr(&bad)
-    );
+    fails_with(&bad, 1, &["outside the domain"]);
     let _ = std::fs::remove_dir_all(&dir);
 }
 
@@ -334,7 +308,7 @@ fn optimal_coordinates_from_the_command_line() {
     let v = json(&o);
     assert_eq!(v["coords"], "optimal");
     // the rotational CCF does not depend on the frame
-    let body = geoswim(&["ccf", "--system", "purcell", "--at", "0.5,-0.3", "--json"]);
+    let body = geoswim(&args("ccf --system purcell --at 0.5,-0.3 --json"));
     let b: serde_json::Value = serde_json::from_slice(&body.stdout).expect("json");
     let (t_opt, t_body) = (
         v["ccf"][2].as_f64().expect("f"),
@@ -350,16 +324,10 @@ fn optimal_coordinates_from_the_command_line() {
     );
     let dir = temp_dir("coords");
     let out = dir.to_string_lossy().to_string();
-    let c = geoswim(&[
-        "coords",
-        "--system",
-        "piecewise",
-        "--coords-nodes",
-        "15",
-        "--out",
-        &out,
-        "--json",
-    ]);
+    let c = geoswim(&args_with(
+        "coords --system piecewise --coords-nodes 15 --out {} --json",
+        &[&out],
+    ));
     let s = json(&c);
     for row in ["x", "y", "theta"] {
         let (b, o) = (
@@ -380,37 +348,33 @@ fn optimal_coordinates_from_the_command_line() {
 fn optimize_finds_a_converged_gait_that_beats_circles() {
     let dir = temp_dir("optimize");
     let out = dir.to_string_lossy().to_string();
-    let o = geoswim(&[
-        "optimize",
-        "--system",
-        "purcell",
-        "--objective",
-        "efficiency",
-        "--direction",
-        "x",
-        "--json",
-        "--out",
-        &out,
-    ]);
+    let o = geoswim(&args_with(
+        "optimize --system purcell --objective efficiency --direction x --json \
+         --out {}",
+        &[&out],
+    ));
     let v = json(&o);
     assert_eq!(v["convergence"]["status"], "converged");
     let best = v["efficiency"]["x"].as_f64().expect("f").abs();
     for r in ["0.75", "1.25", "1.75"] {
-        let c = geoswim(&[
-            "simulate", "--system", "purcell", "--gait", "circle", "--radius", r, "--json",
-        ]);
+        let c = geoswim(&args_with(
+            "simulate --system purcell --gait circle --radius {} --json",
+            &[r],
+        ));
         let cv: serde_json::Value = serde_json::from_slice(&c.stdout).expect("json");
         let e = cv["efficiency"]["x"].as_f64().expect("f").abs();
         assert!(best > e, "optimum {best} vs circle r={r} {e}");
     }
     // the written gait file simulates to the same efficiency
     let gait = dir.join("gait.toml").to_string_lossy().to_string();
-    let s = geoswim(&["simulate", "--system", "purcell", "--gait", &gait, "--json"]);
+    let s = geoswim(&args_with(
+        "simulate --system purcell --gait {} --json",
+        &[&gait],
+    ));
     let sv: serde_json::Value = serde_json::from_slice(&s.stdout).expect("json");
     assert!((sv["efficiency"]["x"].as_f64().expect("f").abs() - best).abs() < 1e-6);
     let bad = geoswim(&args("optimize --system purcell --objective speed --json"));
-    assert_eq!(bad.status.code(), Some(1));
-    assert!(stderr(&bad).contains("objective"), "{}", stderr(&bad));
+    fails_with(&bad, 1, &["objective"]);
     let _ = std::fs::remove_dir_all(&dir);
 }
 
@@ -423,28 +387,19 @@ fn optimize_unconstrained_displacement_beats_the_efficient_gait_and_draws_both()
         eff.to_string_lossy().to_string(),
         free.to_string_lossy().to_string(),
     );
-    let o = geoswim(&[
-        "optimize", "--system", "purcell", "--order", "2", "--json", "--out", &eff_s,
-    ]);
+    let o = geoswim(&args_with(
+        "optimize --system purcell --order 2 --json --out {}",
+        &[&eff_s],
+    ));
     let ev = json(&o);
     assert_eq!(ev["unconstrained"], false);
     assert!(ev["cost_budget"].is_null());
     let compare = format!("maximum efficiency={}", eff.join("gait.toml").display());
-    let o = geoswim(&[
-        "optimize",
-        "--system",
-        "purcell",
-        "--order",
-        "2",
-        "--objective",
-        "displacement",
-        "--unconstrained",
-        "--json",
-        "--out",
-        &free_s,
-        "--compare",
-        &compare,
-    ]);
+    let o = geoswim(&args_with(
+        "optimize --system purcell --order 2 --objective displacement \
+         --unconstrained --json --out {} --compare {}",
+        &[&free_s, &compare],
+    ));
     let fv = json(&o);
     assert_eq!(fv["objective"], "displacement");
     assert_eq!(fv["unconstrained"], true);
@@ -468,13 +423,8 @@ fn optimize_unconstrained_displacement_beats_the_efficient_gait_and_draws_both()
     let svg = std::fs::read_to_string(free.join("ccf.svg")).expect("svg");
     assert!(svg.contains("maximum efficiency") && svg.contains("no cost constraint"));
     // the budget flags belong to the displacement objective
-    let bad = geoswim(&["optimize", "--system", "purcell", "--unconstrained"]);
-    assert_eq!(bad.status.code(), Some(1));
-    assert!(
-        stderr(&bad).contains("--objective displacement"),
-        "{}",
-        stderr(&bad)
-    );
+    let bad = geoswim(&args("optimize --system purcell --unconstrained"));
+    fails_with(&bad, 1, &["--objective displacement"]);
     let bad = geoswim(&args(
         "optimize --system purcell --objective displacement --unconstrained --cost-budget 1",
     ));
@@ -485,9 +435,7 @@ fn optimize_unconstrained_displacement_beats_the_efficient_gait_and_draws_both()
 /// A fresh directory for a sweep test with `sweep.toml` holding `toml`: (dir, config, out).
 fn sweep_setup(name: &str, toml: &str) -> (PathBuf, PathBuf, PathBuf) {
     let dir = temp_dir(name);
-    std::fs::create_dir_all(&dir).expect("temp dir");
-    let config = dir.join("sweep.toml");
-    std::fs::write(&config, toml).expect("config file");
+    let config = write_file(&dir, "sweep.toml", toml);
     let out = dir.join("out");
     (dir, config, out)
 }
@@ -503,9 +451,10 @@ fn sweep_writes_the_table_and_figures() {
         "version = 1\nsystems = [\"piecewise\"]\nelongations = [\"absolute\"]\ncoords_nodes = 15\n",
     );
     let (config_s, out_s) = (text(&config), text(&out));
-    let o = geoswim(&[
-        "sweep", "--config", &config_s, "--steps", "2", "--out", &out_s, "--json",
-    ]);
+    let o = geoswim(&args_with(
+        "sweep --config {} --steps 2 --out {} --json",
+        &[&config_s, &out_s],
+    ));
     assert!(o.status.success(), "{}", stderr(&o));
     for f in [
         "sweep.csv",
@@ -549,9 +498,11 @@ fn sweep_writes_the_table_and_figures() {
     assert_eq!(header[..3], ["system", "elongation", "b"]);
     assert_eq!(header[header.len() - 2..], ["window_lo", "window_hi"]);
     std::fs::write(&config, "version = 1\nsytems = [\"piecewise\"]\n").expect("bad file");
-    let bad = geoswim(&["sweep", "--config", &config_s, "--out", &out_s]);
-    assert_eq!(bad.status.code(), Some(1));
-    assert!(stderr(&bad).contains("sytems"), "{}", stderr(&bad));
+    let bad = geoswim(&args_with(
+        "sweep --config {} --out {}",
+        &[&config_s, &out_s],
+    ));
+    fails_with(&bad, 1, &["sytems"]);
     let _ = std::fs::remove_dir_all(&dir);
 }
 
@@ -593,14 +544,16 @@ fn sweep_window_flag_sets_and_records_the_window() {
             .expect("json");
     assert_eq!(json["config"]["window"], serde_json::json!([-6.0, 6.5]));
     for bad in ["5,5", "sysplotter"] {
-        let o = geoswim(&["sweep", "--window", bad, "--out", &out_s]);
+        let o = geoswim(&args_with("sweep --window {} --out {}", &[bad, &out_s]));
         assert_eq!(o.status.code(), Some(1), "{bad}");
         assert!(stderr(&o).contains("window"), "{bad}: {}", stderr(&o));
     }
     std::fs::write(&config, "version = 1\nwindow = [4, -4]\n").expect("bad file");
-    let o = geoswim(&["sweep", "--config", &config_s, "--out", &out_s]);
-    assert_eq!(o.status.code(), Some(1));
-    assert!(stderr(&o).contains("window"), "{}", stderr(&o));
+    let o = geoswim(&args_with(
+        "sweep --config {} --out {}",
+        &[&config_s, &out_s],
+    ));
+    fails_with(&o, 1, &["window"]);
     let _ = std::fs::remove_dir_all(&dir);
 }
 
@@ -634,22 +587,18 @@ fn png_colours(path: &std::path::Path) -> (u32, u32, usize) {
 
 #[test]
 fn sweep_draws_the_thesis_figures() {
-    let dir = temp_dir("sweep_figures");
-    std::fs::create_dir_all(&dir).expect("temp dir");
-    let config = dir.join("sweep.toml");
-    std::fs::write(
-        &config,
+    let (dir, config, out) = sweep_setup(
+        "sweep_figures",
         "version = 1\nsystems = [\"piecewise\", \"serpenoid\"]\nelongations = [\"quadratic\"]\ncoords_nodes = 11\n",
-    )
-    .expect("config file");
-    let out = dir.join("out");
+    );
     let (config_s, out_s) = (
         config.to_string_lossy().to_string(),
         out.to_string_lossy().to_string(),
     );
-    let o = geoswim(&[
-        "sweep", "--config", &config_s, "--steps", "3", "--out", &out_s,
-    ]);
+    let o = geoswim(&args_with(
+        "sweep --config {} --steps 3 --out {}",
+        &[&config_s, &out_s],
+    ));
     assert!(o.status.success(), "{}", stderr(&o));
     let mut names = vec![
         "displacement_vs_cost".to_string(),

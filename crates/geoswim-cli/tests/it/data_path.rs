@@ -3,7 +3,7 @@ use crate::common;
 
 use std::path::PathBuf;
 
-use common::{geoswim, ok};
+use common::{args, args_with, geoswim, ok};
 
 fn temp_dir(name: &str) -> PathBuf {
     common::fresh_dir("geoswim-data-test", name, true)
@@ -14,67 +14,24 @@ fn synth_empirical_and_diagnose_write_what_the_interfaces_promise() {
     let d = temp_dir("pipeline");
     let (lm, circle) = (d.join("lm.mcap"), d.join("circle.mcap"));
     let s = |x: &PathBuf| x.display().to_string();
-    ok(&geoswim(&[
-        "synth",
-        "--system",
-        "piecewise",
-        "--elongation",
-        "quadratic:0.04",
-        "--gait",
-        "lawnmower",
-        "--extent",
-        "4",
-        "--lanes",
-        "9",
-        "--period",
-        "16",
-        "--periods",
-        "1",
-        "--noise-mm",
-        "0.3",
-        "--out",
-        &s(&lm),
-    ]));
-    ok(&geoswim(&[
-        "synth",
-        "--system",
-        "piecewise",
-        "--elongation",
-        "quadratic:0.04",
-        "--gait",
-        "circle",
-        "--radius",
-        "2.5",
-        "--periods",
-        "6",
-        "--noise-mm",
-        "0.3",
-        "--seed",
-        "2",
-        "--out",
-        &s(&circle),
-        "--truth",
-        &s(&d.join("truth.csv")),
-    ]));
+    ok(&geoswim(&args_with(
+        "synth --system piecewise --elongation quadratic:0.04 --gait lawnmower \
+         --extent 4 --lanes 9 --period 16 --periods 1 --noise-mm 0.3 --out {}",
+        &[&s(&lm)],
+    )));
+    ok(&geoswim(&args_with(
+        "synth --system piecewise --elongation quadratic:0.04 --gait circle \
+         --radius 2.5 --periods 6 --noise-mm 0.3 --seed 2 --out {} --truth {}",
+        &[&s(&circle), &s(&d.join("truth.csv"))],
+    )));
     assert!(d.join("truth.csv").exists());
     // empirical: docs/interfaces.md §6 arrays and the plots
     let emp = d.join("emp");
-    let o = geoswim(&[
-        "empirical",
-        "--data",
-        &s(&lm),
-        "--grid",
-        "9",
-        "--range",
-        "-3.5,3.5",
-        "--system",
-        "piecewise",
-        "--holdout",
-        &s(&circle),
-        "--out",
-        &s(&emp),
-        "--json",
-    ]);
+    let o = geoswim(&args_with(
+        "empirical --data {} --grid 9 --range -3.5,3.5 --system piecewise \
+         --holdout {} --out {} --json",
+        &[&s(&lm), &s(&circle), &s(&emp)],
+    ));
     ok(&o);
     let v: serde_json::Value = serde_json::from_slice(&o.stdout).expect("JSON");
     assert!(v["supported"].as_u64().unwrap_or(0) > 40, "{v}");
@@ -146,19 +103,11 @@ fn synth_empirical_and_diagnose_write_what_the_interfaces_promise() {
     }
     // diagnose: docs/interfaces.md §7 keys, diagnosis.json, report.html with inline figures
     let diag = d.join("diag");
-    let o = geoswim(&[
-        "diagnose",
-        "--system",
-        "piecewise",
-        "--data",
-        &s(&lm),
-        &s(&circle),
-        "--out",
-        &s(&diag),
-        "--json",
-        "--optimize-gait",
-        "efficiency:x",
-    ]);
+    let o = geoswim(&args_with(
+        "diagnose --system piecewise --data {} {} --out {} --json --optimize-gait \
+         efficiency:x",
+        &[&s(&lm), &s(&circle), &s(&diag)],
+    ));
     ok(&o);
     let v: serde_json::Value = serde_json::from_slice(&o.stdout).expect("JSON");
     for key in [
@@ -208,16 +157,13 @@ fn synth_empirical_and_diagnose_write_what_the_interfaces_promise() {
     // re-planning on the corrected model is no worse than the nominal plan on it.
     let r = &v["replan"];
     assert_eq!(r["objective"], "efficiency", "{r}");
-    let o = geoswim(&[
-        "simulate",
-        "--system",
-        &s(&diag.join("corrected_system.toml")),
-        "--gait",
-        &s(&diag.join("gait_corrected_optimal.toml")),
-        "--coords-nodes",
-        "31",
-        "--json",
-    ]);
+    let o = geoswim(&args_with(
+        "simulate --system {} --gait {} --coords-nodes 31 --json",
+        &[
+            &s(&diag.join("corrected_system.toml")),
+            &s(&diag.join("gait_corrected_optimal.toml")),
+        ],
+    ));
     ok(&o);
     let sim: serde_json::Value = serde_json::from_slice(&o.stdout).expect("JSON");
     let reported = r["corrected_optimal"]["on_corrected"]["efficiency"][0]
@@ -243,27 +189,18 @@ fn synth_empirical_and_diagnose_write_what_the_interfaces_promise() {
     // every separating gait the report names is a gait file the CLI can simulate
     for x in v["evidence"]["separating_gaits"].as_array().expect("array") {
         let file = diag.join(x["file"].as_str().expect("file"));
-        let o = geoswim(&[
-            "simulate",
-            "--system",
-            "piecewise",
-            "--gait",
-            &s(&file),
-            "--json",
-        ]);
+        let o = geoswim(&args_with(
+            "simulate --system piecewise --gait {} --json",
+            &[&s(&file)],
+        ));
         ok(&o);
     }
     assert!(html.contains("id=\"replan\"") && html.contains("replan_gaits"));
     // bad input: a nominal model with three shape variables, and a missing log
-    let o = geoswim(&[
-        "diagnose",
-        "--system",
-        "piecewise",
-        "--data",
-        &s(&d.join("missing.mcap")),
-        "--out",
-        &s(&diag),
-    ]);
+    let o = geoswim(&args_with(
+        "diagnose --system piecewise --data {} --out {}",
+        &[&s(&d.join("missing.mcap")), &s(&diag)],
+    ));
     assert_eq!(o.status.code(), Some(1));
     assert!(String::from_utf8_lossy(&o.stderr).contains("missing.mcap"));
     let _ = std::fs::remove_dir_all(&d);
@@ -306,14 +243,9 @@ fn head_drag_override_changes_the_connection() {
     };
     let (plain, head) = (at(&[]), at(&["--head-drag", "0.4"]));
     assert_ne!(plain["local_connection"], head["local_connection"]);
-    let o = geoswim(&[
-        "connection",
-        "--system",
-        "piecewise",
-        "--at",
-        "1,0.5",
-        "--head-drag=-1",
-    ]);
+    let o = geoswim(&args(
+        "connection --system piecewise --at 1,0.5 --head-drag=-1",
+    ));
     assert_eq!(o.status.code(), Some(1));
     assert!(String::from_utf8_lossy(&o.stderr).contains("head_drag"));
 }
@@ -412,51 +344,23 @@ fn an_empirical_npz_is_a_system_for_optimize() {
     let d = temp_dir("emp-system");
     let lm = d.join("lm.mcap");
     let s = |x: &PathBuf| x.display().to_string();
-    ok(&geoswim(&[
-        "synth",
-        "--system",
-        "piecewise",
-        "--gait",
-        "lawnmower",
-        "--extent",
-        "4",
-        "--lanes",
-        "17",
-        "--period",
-        "60",
-        "--periods",
-        "1",
-        "--noise-mm",
-        "0.2",
-        "--out",
-        &s(&lm),
-    ]));
+    ok(&geoswim(&args_with(
+        "synth --system piecewise --gait lawnmower --extent 4 --lanes 17 --period \
+         60 --periods 1 --noise-mm 0.2 --out {}",
+        &[&s(&lm)],
+    )));
     let emp = d.join("emp");
-    ok(&geoswim(&[
-        "empirical",
-        "--data",
-        &s(&lm),
-        "--grid",
-        "21",
-        "--out",
-        &s(&emp),
-    ]));
+    ok(&geoswim(&args_with(
+        "empirical --data {} --grid 21 --out {}",
+        &[&s(&lm), &s(&emp)],
+    )));
     let npz = s(&emp.join("empirical.npz"));
     let opt = d.join("opt");
-    let o = geoswim(&[
-        "optimize",
-        "--system",
-        &npz,
-        "--metric",
-        "piecewise",
-        "--objective",
-        "efficiency",
-        "--direction",
-        "x",
-        "--json",
-        "--out",
-        &s(&opt),
-    ]);
+    let o = geoswim(&args_with(
+        "optimize --system {} --metric piecewise --objective efficiency \
+         --direction x --json --out {}",
+        &[&npz, &s(&opt)],
+    ));
     ok(&o);
     let v: serde_json::Value = serde_json::from_slice(&o.stdout).expect("JSON");
     assert!(
@@ -470,14 +374,10 @@ fn an_empirical_npz_is_a_system_for_optimize() {
     let claimed = v["efficiency"]["x"].as_f64().expect("efficiency");
     assert!(opt.join("gait.toml").exists() && opt.join("ccf.png").exists());
     // The same gait on the true model (the preset that made the log).
-    let o = geoswim(&[
-        "simulate",
-        "--system",
-        "piecewise",
-        "--gait",
-        &s(&opt.join("gait.toml")),
-        "--json",
-    ]);
+    let o = geoswim(&args_with(
+        "simulate --system piecewise --gait {} --json",
+        &[&s(&opt.join("gait.toml"))],
+    ));
     ok(&o);
     let t: serde_json::Value = serde_json::from_slice(&o.stdout).expect("JSON");
     let actual = t["efficiency"]["x"].as_f64().expect("efficiency");
@@ -486,16 +386,10 @@ fn an_empirical_npz_is_a_system_for_optimize() {
         "claimed {claimed}, on the true model {actual}"
     );
     // simulate on the archive: the gait's efficiency on the data, as the optimiser reported.
-    let o = geoswim(&[
-        "simulate",
-        "--system",
-        &npz,
-        "--metric",
-        "piecewise",
-        "--gait",
-        &s(&opt.join("gait.toml")),
-        "--json",
-    ]);
+    let o = geoswim(&args_with(
+        "simulate --system {} --metric piecewise --gait {} --json",
+        &[&npz, &s(&opt.join("gait.toml"))],
+    ));
     ok(&o);
     let e: serde_json::Value = serde_json::from_slice(&o.stdout).expect("JSON");
     let on_data = e["efficiency"]["x"].as_f64().expect("efficiency");
@@ -505,14 +399,10 @@ fn an_empirical_npz_is_a_system_for_optimize() {
     );
     assert!(e["support"].as_str().is_some(), "{e}");
     // Outside the support: an error naming the shape and the support.
-    let o = geoswim(&[
-        "optimize",
-        "--system",
-        &npz,
-        "--coords-range",
-        "-9,9",
-        "--json",
-    ]);
+    let o = geoswim(&args_with(
+        "optimize --system {} --coords-range -9,9 --json",
+        &[&npz],
+    ));
     assert!(!o.status.success());
     let err = String::from_utf8_lossy(&o.stderr);
     assert!(
@@ -520,7 +410,7 @@ fn an_empirical_npz_is_a_system_for_optimize() {
         "{err}"
     );
     // Overrides of a physical system do not apply.
-    let o = geoswim(&["optimize", "--system", &npz, "--drag-ratio", "3"]);
+    let o = geoswim(&args_with("optimize --system {} --drag-ratio 3", &[&npz]));
     assert!(!o.status.success());
     assert!(String::from_utf8_lossy(&o.stderr).contains("data-defined"));
 }
@@ -531,34 +421,16 @@ fn a_poorly_excited_log_gets_advice_and_a_gait_that_covers_the_gap() {
     let d = temp_dir("advice");
     let log = d.join("circle.mcap");
     let s = |x: &PathBuf| x.display().to_string();
-    ok(&geoswim(&[
-        "synth",
-        "--system",
-        "piecewise",
-        "--gait",
-        "circle",
-        "--radius",
-        "1",
-        "--periods",
-        "8",
-        "--noise-mm",
-        "0.2",
-        "--out",
-        &s(&log),
-    ]));
+    ok(&geoswim(&args_with(
+        "synth --system piecewise --gait circle --radius 1 --periods 8 --noise-mm \
+         0.2 --out {}",
+        &[&s(&log)],
+    )));
     let out = d.join("emp");
-    let o = geoswim(&[
-        "empirical",
-        "--data",
-        &s(&log),
-        "--grid",
-        "9",
-        "--range",
-        "-3,3",
-        "--out",
-        &s(&out),
-        "--json",
-    ]);
+    let o = geoswim(&args_with(
+        "empirical --data {} --grid 9 --range -3,3 --out {} --json",
+        &[&s(&log), &s(&out)],
+    ));
     ok(&o);
     let v: serde_json::Value = serde_json::from_slice(&o.stdout).expect("JSON");
     let advice = &v["advice"];
@@ -580,16 +452,10 @@ fn a_poorly_excited_log_gets_advice_and_a_gait_that_covers_the_gap() {
     let gait = out.join("excitation_gait.toml");
     let text = std::fs::read_to_string(&gait).expect("excitation_gait.toml");
     assert!(text.contains("polygon"), "{text}");
-    ok(&geoswim(&[
-        "simulate",
-        "--system",
-        "piecewise",
-        "--gait",
-        &s(&gait),
-        "--coords-range",
-        "-3.5,3.5",
-        "--json",
-    ]));
+    ok(&geoswim(&args_with(
+        "simulate --system piecewise --gait {} --coords-range -3.5,3.5 --json",
+        &[&s(&gait)],
+    )));
 }
 
 /// A `link-modes` rig (examples/rigs/cmu_snake.toml, issue 18): `synth` films the 12-link chain
@@ -604,31 +470,12 @@ fn a_modal_snake_is_synthesised_and_fitted_from_its_log() {
         .into_owned();
     let log = dir.join("snake.mcap").to_string_lossy().into_owned();
     let truth = dir.join("truth.csv");
-    ok(&geoswim(&[
-        "synth",
-        "--system",
-        "serpenoid",
-        "--rig",
-        &rig,
-        "--gait",
-        "lawnmower",
-        "--extent",
-        "5",
-        "--lanes",
-        "7",
-        "--period",
-        "20",
-        "--periods",
-        "1",
-        "--noise-mm",
-        "0.2",
-        "--marker-height-mm",
-        "50",
-        "--out",
-        &log,
-        "--truth",
-        &truth.to_string_lossy(),
-    ]));
+    ok(&geoswim(&args_with(
+        "synth --system serpenoid --rig {} --gait lawnmower --extent 5 --lanes 7 \
+         --period 20 --periods 1 --noise-mm 0.2 --marker-height-mm 50 --out {} \
+         --truth {}",
+        &[&rig, &log, &truth.to_string_lossy()],
+    )));
     let text = std::fs::read_to_string(&truth).expect("truth");
     let header = text.lines().next().expect("header");
     assert_eq!(
@@ -636,18 +483,10 @@ fn a_modal_snake_is_synthesised_and_fitted_from_its_log() {
         "stamp_ns,x,y,theta,vx,vy,omega,alpha1,alpha2,alpha_dot1,alpha_dot2"
     );
     let out = dir.join("emp").to_string_lossy().into_owned();
-    let o = geoswim(&[
-        "empirical",
-        "--data",
-        &log,
-        "--system",
-        "serpenoid",
-        "--grid",
-        "11",
-        "--json",
-        "--out",
-        &out,
-    ]);
+    let o = geoswim(&args_with(
+        "empirical --data {} --system serpenoid --grid 11 --json --out {}",
+        &[&log, &out],
+    ));
     ok(&o);
     let v: serde_json::Value = serde_json::from_slice(&o.stdout).expect("json");
     assert!(

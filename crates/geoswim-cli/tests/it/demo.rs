@@ -5,7 +5,7 @@ use crate::common;
 
 use std::path::{Path, PathBuf};
 
-use common::{geoswim, ok};
+use common::{args_with, geoswim, ok, write_file};
 
 fn temp_dir(name: &str) -> PathBuf {
     common::fresh_dir("geoswim-demo-test", name, false)
@@ -183,7 +183,7 @@ fn check_png(path: &Path) {
 fn quick_demo_runs_the_whole_story() {
     let dir = temp_dir("quick");
     let out = dir.to_string_lossy().to_string();
-    let o = geoswim(&["demo", "--out", &out, "--grid", "7", "--quick", "--json"]);
+    let o = geoswim(&args_with("demo --out {} --grid 7 --quick --json", &[&out]));
     ok(&o);
     let stderr = String::from_utf8_lossy(&o.stderr);
     assert!(stderr.contains("found the withheld elongation"), "{stderr}");
@@ -258,39 +258,23 @@ fn quick_demo_runs_the_whole_story() {
 #[test]
 fn animate_writes_the_requested_frames_and_races_two_gaits() {
     let dir = temp_dir("animate");
-    std::fs::create_dir_all(&dir).expect("dir");
-    let gait_file = dir.join("circle.toml");
-    std::fs::write(
-        &gait_file,
+    let gait_file = write_file(
+        &dir,
+        "circle.toml",
         "version = 1\n[gait]\ntype = \"circle\"\ncenter = [0.0, 0.0]\nradius = 1.5\n",
-    )
-    .expect("gait file");
+    );
     let gif = dir.join("race.gif");
     let svg = dir.join("svg");
-    let o = geoswim(&[
-        "animate",
-        "--system",
-        "piecewise",
-        "--gait",
-        "ellipse",
-        "--axes",
-        "2.5,1.5",
-        "--tilt",
-        "45",
-        "--race",
-        &gait_file.to_string_lossy(),
-        "--periods",
-        "2",
-        "--frames",
-        "7",
-        "--size",
-        "480,360",
-        "--svg-frames",
-        &svg.to_string_lossy(),
-        "--out",
-        &gif.to_string_lossy(),
-        "--json",
-    ]);
+    let o = geoswim(&args_with(
+        "animate --system piecewise --gait ellipse --axes 2.5,1.5 --tilt 45 \
+         --race {} --periods 2 --frames 7 --size 480,360 --svg-frames {} --out {} \
+         --json",
+        &[
+            &gait_file.to_string_lossy(),
+            &svg.to_string_lossy(),
+            &gif.to_string_lossy(),
+        ],
+    ));
     ok(&o);
     let v: serde_json::Value = serde_json::from_slice(&o.stdout).expect("JSON");
     assert_eq!(v["frames"], 7);

@@ -5,7 +5,7 @@ use crate::common;
 
 use std::path::{Path, PathBuf};
 
-use common::{geoswim, json, ok, stderr};
+use common::{args, args_with, fails_with, geoswim, json, ok, stderr};
 
 #[path = "../../../geoswim-core/tests/it/lumped_chain.rs"]
 mod lumped_chain;
@@ -44,16 +44,14 @@ fn four_link_path(t: f64) -> (Vec<f64>, Vec<f64>) {
 fn simulate_four_link_chain_matches_the_lumped_model() {
     let dir = temp_dir("simulate");
     let d = dir.to_string_lossy().into_owned();
-    let o = geoswim(&[
-        "simulate",
-        "--system",
-        &example("four_link.toml"),
-        "--gait",
-        &example("four_link_gait.toml"),
-        "--json",
-        "--out",
-        &d,
-    ]);
+    let o = geoswim(&args_with(
+        "simulate --system {} --gait {} --json --out {}",
+        &[
+            &example("four_link.toml"),
+            &example("four_link_gait.toml"),
+            &d,
+        ],
+    ));
     let v = json(&o);
     let (g, cost) = lumped_chain::lumped_chain_rk4(&four_link_path, 2.0, 2000);
     let disp = vec3(&v["displacement"]);
@@ -104,26 +102,23 @@ fn simulate_four_link_chain_matches_the_lumped_model() {
         assert!(dir.join(f).is_file(), "{f}");
     }
     // --stretch is 2-D only, and says so
-    let o = geoswim(&[
-        "simulate",
-        "--system",
-        &example("four_link.toml"),
-        "--gait",
-        &example("four_link_gait.toml"),
-        "--out",
-        &d,
-        "--stretch",
-    ]);
-    assert_eq!(o.status.code(), Some(1));
-    assert!(stderr(&o).contains("has 3"), "{}", stderr(&o));
+    let o = geoswim(&args_with(
+        "simulate --system {} --gait {} --out {} --stretch",
+        &[
+            &example("four_link.toml"),
+            &example("four_link_gait.toml"),
+            &d,
+        ],
+    ));
+    fails_with(&o, 1, &["has 3"]);
 }
 
 /// The m = 2 contract is unchanged: no m-D keys in the JSON of a two-variable system.
 #[test]
 fn two_dimensional_simulate_json_is_unchanged() {
-    let v = json(&geoswim(&[
-        "simulate", "--system", "purcell", "--gait", "circle", "--radius", "1", "--json",
-    ]));
+    let v = json(&geoswim(&args(
+        "simulate --system purcell --gait circle --radius 1 --json",
+    )));
     for key in [
         "optimal_note",
         "efficiency_frame",
@@ -142,17 +137,10 @@ fn two_dimensional_simulate_json_is_unchanged() {
 fn optimize_four_link_chain_in_the_base_frame() {
     let dir = temp_dir("optimize");
     let d = dir.to_string_lossy().into_owned();
-    let v = json(&geoswim(&[
-        "optimize",
-        "--system",
-        &example("four_link.toml"),
-        "--coords-range=-3,3",
-        "--order",
-        "1",
-        "--json",
-        "--out",
-        &d,
-    ]));
+    let v = json(&geoswim(&args_with(
+        "optimize --system {} --coords-range=-3,3 --order 1 --json --out {}",
+        &[&example("four_link.toml"), &d],
+    )));
     assert_eq!(v["frame"], "body");
     assert_eq!(v["shape_variables"], 3);
     assert!(v["displacement_optimal"].is_null() && v["surrogate"].is_null());
@@ -178,14 +166,10 @@ fn optimize_four_link_chain_in_the_base_frame() {
         assert!(dir.join(f).is_file(), "{f}");
     }
     let gait = dir.join("gait.toml").to_string_lossy().into_owned();
-    let s = json(&geoswim(&[
-        "simulate",
-        "--system",
-        &example("four_link.toml"),
-        "--gait",
-        &gait,
-        "--json",
-    ]));
+    let s = json(&geoswim(&args_with(
+        "simulate --system {} --gait {} --json",
+        &[&example("four_link.toml"), &gait],
+    )));
     let (a, b) = (vec3(&v["displacement"]), vec3(&s["displacement"]));
     for i in 0..3 {
         assert!(
@@ -227,29 +211,21 @@ fn optimize_four_link_chain_in_the_base_frame() {
         assert!((a[i] - lumped[i]).abs() < 1e-6, "component {i}");
     }
     // what is 2-D only says so
-    let o = geoswim(&[
-        "optimize",
-        "--system",
-        &example("four_link.toml"),
-        "--objective",
-        "displacement",
-        "--unconstrained",
-    ]);
-    assert_eq!(o.status.code(), Some(1));
-    assert!(stderr(&o).contains("has 3"), "{}", stderr(&o));
+    let o = geoswim(&args_with(
+        "optimize --system {} --objective displacement --unconstrained",
+        &[&example("four_link.toml")],
+    ));
+    fails_with(&o, 1, &["has 3"]);
 }
 
 /// `connection --at` and `ccf --at` for m = 3: A is 3 × 3, M 3 × 3, and the CCF has one twist
 /// per pair, named; A is the lumped model's.
 #[test]
 fn connection_and_ccf_at_a_point_name_every_pair() {
-    let v = json(&geoswim(&[
-        "connection",
-        "--system",
-        &example("four_link.toml"),
-        "--at=0.3,-0.2,0.5",
-        "--json",
-    ]));
+    let v = json(&geoswim(&args_with(
+        "connection --system {} --at=0.3,-0.2,0.5 --json",
+        &[&example("four_link.toml")],
+    )));
     let (a, m) = lumped_chain::lumped_chain_a_and_m(&[0.3, -0.2, 0.5], 2.0);
     for r in 0..3 {
         for c in 0..3 {
@@ -259,13 +235,10 @@ fn connection_and_ccf_at_a_point_name_every_pair() {
             assert!((y - m[(r, c)]).abs() < 1e-12, "M[{r}][{c}]");
         }
     }
-    let c = json(&geoswim(&[
-        "ccf",
-        "--system",
-        &example("four_link.toml"),
-        "--at=0.3,-0.2,0.5",
-        "--json",
-    ]));
+    let c = json(&geoswim(&args_with(
+        "ccf --system {} --at=0.3,-0.2,0.5 --json",
+        &[&example("four_link.toml")],
+    )));
     let pairs = c["ccf_pairs"].as_array().expect("pairs");
     assert_eq!(pairs.len(), 3);
     for (k, p) in [[1, 2], [1, 3], [2, 3]].iter().enumerate() {
@@ -274,17 +247,11 @@ fn connection_and_ccf_at_a_point_name_every_pair() {
         assert_eq!(pairs[k]["ccf"], v["ccf_pairs"][k]["ccf"]);
     }
     // in optimal coordinates: every pair too (tests/it/optimal_nd.rs checks the values)
-    let o = json(&geoswim(&[
-        "ccf",
-        "--system",
-        &example("four_link.toml"),
-        "--at=0.3,-0.2,0.5",
-        "--coords",
-        "optimal",
-        "--coords-nodes",
-        "9",
-        "--json",
-    ]));
+    let o = json(&geoswim(&args_with(
+        "ccf --system {} --at=0.3,-0.2,0.5 --coords optimal --coords-nodes 9 \
+         --json",
+        &[&example("four_link.toml")],
+    )));
     assert_eq!(o["coords"], "optimal");
     assert_eq!(o["ccf_pairs"].as_array().expect("pairs").len(), 3);
 }
@@ -295,19 +262,10 @@ fn connection_and_ccf_at_a_point_name_every_pair() {
 fn connection_grid_of_three_shape_variables() {
     let dir = temp_dir("grid");
     let d = dir.to_string_lossy().into_owned();
-    let v = json(&geoswim(&[
-        "connection",
-        "--system",
-        &example("four_link.toml"),
-        "--grid",
-        "5",
-        "--range=-1,1",
-        "--plots",
-        "png",
-        "--json",
-        "--out",
-        &d,
-    ]));
+    let v = json(&geoswim(&args_with(
+        "connection --system {} --grid 5 --range=-1,1 --plots png --json --out {}",
+        &[&example("four_link.toml"), &d],
+    )));
     assert_eq!(v["shape_variables"], 3);
     assert_eq!(v["grid"]["points"], 125);
     assert_eq!(v["arrays"]["A"], serde_json::json!([5, 5, 5, 3, 3]));
@@ -337,13 +295,10 @@ fn connection_grid_of_three_shape_variables() {
         .map(|x| x.parse().expect("number"))
         .collect();
     assert_eq!(&row[..3], &[-0.5, 0.5, 0.0]);
-    let p = json(&geoswim(&[
-        "connection",
-        "--system",
-        &example("four_link.toml"),
-        "--at=-0.5,0.5,0",
-        "--json",
-    ]));
+    let p = json(&geoswim(&args_with(
+        "connection --system {} --at=-0.5,0.5,0 --json",
+        &[&example("four_link.toml")],
+    )));
     for r in 0..3 {
         for c in 0..3 {
             assert_eq!(
@@ -367,19 +322,14 @@ fn other_commands_work_or_name_the_dimension() {
     let dir = temp_dir("others");
     std::fs::create_dir_all(&dir).expect("dir");
     let gif = dir.join("swim.gif").to_string_lossy().into_owned();
-    ok(&geoswim(&[
-        "animate",
-        "--system",
-        &example("four_link.toml"),
-        "--gait",
-        &example("four_link_gait.toml"),
-        "--frames",
-        "6",
-        "--size",
-        "160,120",
-        "--out",
-        &gif,
-    ]));
+    ok(&geoswim(&args_with(
+        "animate --system {} --gait {} --frames 6 --size 160,120 --out {}",
+        &[
+            &example("four_link.toml"),
+            &example("four_link_gait.toml"),
+            &gif,
+        ],
+    )));
     assert!(Path::new(&gif).is_file());
     let out = dir.join("c").to_string_lossy().into_owned();
     let args = [
@@ -406,42 +356,25 @@ fn synth_records_three_shape_variables_and_the_data_path_names_the_dimension() {
     let dir = temp_dir("data");
     std::fs::create_dir_all(&dir).expect("dir");
     let log = dir.join("four.mcap").to_string_lossy().into_owned();
-    ok(&geoswim(&[
-        "synth",
-        "--system",
-        &example("four_link.toml"),
-        "--gait",
-        &example("four_link_gait.toml"),
-        "--period",
-        "5",
-        "--periods",
-        "1",
-        "--out",
-        &log,
-    ]));
+    ok(&geoswim(&args_with(
+        "synth --system {} --gait {} --period 5 --periods 1 --out {}",
+        &[
+            &example("four_link.toml"),
+            &example("four_link_gait.toml"),
+            &log,
+        ],
+    )));
     let out = dir.join("emp").to_string_lossy().into_owned();
-    let o = geoswim(&["empirical", "--data", &log, "--grid", "5", "--out", &out]);
-    assert_eq!(o.status.code(), Some(1));
-    let e = stderr(&o);
-    assert!(
-        e.contains("2 shape variables") && e.contains("has 3"),
-        "{e}"
-    );
-    let o = geoswim(&[
-        "diagnose",
-        "--system",
-        &example("four_link.toml"),
-        "--data",
-        &log,
-        "--out",
-        &out,
-    ]);
-    assert_eq!(o.status.code(), Some(1));
-    let e = stderr(&o);
-    assert!(
-        e.contains("2 shape variables") && e.contains("has 3"),
-        "{e}"
-    );
+    let o = geoswim(&args_with(
+        "empirical --data {} --grid 5 --out {}",
+        &[&log, &out],
+    ));
+    fails_with(&o, 1, &["2 shape variables", "has 3"]);
+    let o = geoswim(&args_with(
+        "diagnose --system {} --data {} --out {}",
+        &[&example("four_link.toml"), &log, &out],
+    ));
+    fails_with(&o, 1, &["2 shape variables", "has 3"]);
 }
 
 /// `connection --grid N --slice I,J --at-fixed aK=V` (issue 18): the N×N slice of the m-D grid.
@@ -551,34 +484,19 @@ fn connection_grid_slice_is_the_full_grids_plane() {
     // m = 2: a slice is refused; the plane's grid is written as before (no "slice" key)
     let two = temp_dir("slice-two");
     let t = two.to_string_lossy().into_owned();
-    let o = geoswim(&[
-        "connection",
-        "--system",
-        "purcell",
-        "--grid",
-        "5",
-        "--slice",
-        "1,2",
-        "--out",
-        &t,
-    ]);
+    let o = geoswim(&args_with(
+        "connection --system purcell --grid 5 --slice 1,2 --out {}",
+        &[&t],
+    ));
     assert!(!o.status.success());
     assert!(
         stderr(&o).contains("3 or more shape variables"),
         "{}",
         stderr(&o)
     );
-    let v = json(&geoswim(&[
-        "connection",
-        "--system",
-        "purcell",
-        "--grid",
-        "5",
-        "--plots",
-        "none",
-        "--json",
-        "--out",
-        &t,
-    ]));
+    let v = json(&geoswim(&args_with(
+        "connection --system purcell --grid 5 --plots none --json --out {}",
+        &[&t],
+    )));
     assert!(v.get("slice").is_none(), "{v}");
 }

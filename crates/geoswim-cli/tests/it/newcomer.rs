@@ -4,7 +4,7 @@ use crate::common;
 
 use std::path::{Path, PathBuf};
 
-use common::{args, geoswim, geoswim_in, json, stderr};
+use common::{args, args_with, fails_with, geoswim, geoswim_in, json, stderr};
 
 fn temp_dir(name: &str) -> PathBuf {
     common::fresh_dir("geoswim-newcomer", name, true)
@@ -36,12 +36,10 @@ fn numeric_flags_take_a_leading_minus() {
     assert!(sim["displacement"][0].is_number());
     // a negative radius reaches the gait's own range check (exit 1), not a usage error
     let o = geoswim(&args("simulate --system purcell --gait circle --radius -1"));
-    assert_eq!(o.status.code(), Some(1), "{}", stderr(&o));
-    assert!(stderr(&o).contains("radius"), "{}", stderr(&o));
+    fails_with(&o, 1, &["radius"]);
     // a negative grid size: a usage error that says what a grid needs
     let o = geoswim(&args("connection --system purcell --grid -5 --out x"));
-    assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
-    assert!(stderr(&o).contains("at least 2"), "{}", stderr(&o));
+    fails_with(&o, 2, &["at least 2"]);
     // a flag where a value belongs is still a usage error
     let o = geoswim(&args("connection --system purcell --grid 5 --out --json"));
     assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
@@ -50,20 +48,13 @@ fn numeric_flags_take_a_leading_minus() {
 #[test]
 fn connection_without_at_or_grid_names_both() {
     let o = geoswim(&["connection", "--system", "purcell"]);
-    assert_eq!(o.status.code(), Some(2));
-    let e = stderr(&o);
-    assert!(e.contains("--at") && e.contains("--grid"), "{e}");
+    fails_with(&o, 2, &["--at", "--grid"]);
 }
 
 #[test]
 fn gait_typos_and_degrees_in_a_gait_file() {
     let o = geoswim(&args("simulate --system purcell --gait cirlce --radius 1"));
-    assert_eq!(o.status.code(), Some(1));
-    assert!(
-        stderr(&o).contains("did you mean 'circle'"),
-        "{}",
-        stderr(&o)
-    );
+    fails_with(&o, 1, &["did you mean 'circle'"]);
     let dir = temp_dir("tilt");
     let gait = dir.join("tilted.toml");
     std::fs::write(
@@ -71,35 +62,22 @@ fn gait_typos_and_degrees_in_a_gait_file() {
         "version = 1\n[gait]\ntype = \"ellipse\"\ncenter = [0.0, 0.0]\naxes = [1.0, 0.5]\ntilt = 45\n",
     )
     .expect("write");
-    let o = geoswim(&[
-        "simulate",
-        "--system",
-        "purcell",
-        "--gait",
-        &gait.display().to_string(),
-    ]);
-    assert_eq!(o.status.code(), Some(1), "{}", stderr(&o));
-    let e = stderr(&o);
-    assert!(e.contains("radians") && e.contains("0.785398"), "{e}");
+    let o = geoswim(&args_with(
+        "simulate --system purcell --gait {}",
+        &[&gait.display().to_string()],
+    ));
+    fails_with(&o, 1, &["radians", "0.785398"]);
 }
 
 #[test]
 fn logs_are_not_written_under_a_csv_name() {
     let dir = temp_dir("csvname");
     let out = dir.join("o.csv");
-    let o = geoswim(&[
-        "synth",
-        "--system",
-        "piecewise",
-        "--gait",
-        "circle",
-        "--radius",
-        "1",
-        "--out",
-        &out.display().to_string(),
-    ]);
-    assert_eq!(o.status.code(), Some(1));
-    assert!(stderr(&o).contains("o.mcap"), "{}", stderr(&o));
+    let o = geoswim(&args_with(
+        "synth --system piecewise --gait circle --radius 1 --out {}",
+        &[&out.display().to_string()],
+    ));
+    fails_with(&o, 1, &["o.mcap"]);
     assert!(!out.exists());
     let o = geoswim(&[
         "convert",
@@ -114,8 +92,7 @@ fn logs_are_not_written_under_a_csv_name() {
 fn man_outside_a_checkout_asks_for_out() {
     let dir = temp_dir("man");
     let o = geoswim_in(&["man"], Some(&dir));
-    assert_eq!(o.status.code(), Some(1), "{}", stderr(&o));
-    assert!(stderr(&o).contains("--out FILE"), "{}", stderr(&o));
+    fails_with(&o, 1, &["--out FILE"]);
     assert!(!dir.join("docs").exists(), "nothing written");
     let o = geoswim_in(&["man", "--out", "cli.md"], Some(&dir));
     assert!(o.status.success(), "{}", stderr(&o));
@@ -125,15 +102,10 @@ fn man_outside_a_checkout_asks_for_out() {
 #[test]
 fn purcell_plots_label_joint_angles_in_radians() {
     let dir = temp_dir("purcell");
-    let o = geoswim(&[
-        "connection",
-        "--system",
-        "purcell",
-        "--grid",
-        "5",
-        "--out",
-        &dir.display().to_string(),
-    ]);
+    let o = geoswim(&args_with(
+        "connection --system purcell --grid 5 --out {}",
+        &[&dir.display().to_string()],
+    ));
     assert!(o.status.success(), "{}", stderr(&o));
     let svg = std::fs::read_to_string(dir.join("metric.svg")).expect("svg");
     assert!(
@@ -141,15 +113,10 @@ fn purcell_plots_label_joint_angles_in_radians() {
         "purcell axes"
     );
     let dir = temp_dir("piecewise");
-    let o = geoswim(&[
-        "connection",
-        "--system",
-        "piecewise",
-        "--grid",
-        "5",
-        "--out",
-        &dir.display().to_string(),
-    ]);
+    let o = geoswim(&args_with(
+        "connection --system piecewise --grid 5 --out {}",
+        &[&dir.display().to_string()],
+    ));
     assert!(o.status.success(), "{}", stderr(&o));
     let svg = std::fs::read_to_string(dir.join("metric.svg")).expect("svg");
     assert!(svg.contains("rad / body length"), "curvature axes");
@@ -160,12 +127,10 @@ fn convert_reads_every_vendor_layout_or_says_why_not() {
     let dir = temp_dir("vendors");
     let run = |name: &str| {
         let out = dir.join(format!("{name}.mcap"));
-        geoswim(&[
-            "convert",
-            &vendor(name),
-            &out.display().to_string(),
-            "--json",
-        ])
+        geoswim(&args_with(
+            "convert {} {} --json",
+            &[&vendor(name), &out.display().to_string()],
+        ))
     };
     let v = json(&run("motive_fmt1.27_parent_activeid.csv"));
     assert_eq!(
@@ -191,8 +156,7 @@ fn convert_reads_every_vendor_layout_or_says_why_not() {
     let v = json(&run("wide_time_xyz.csv"));
     assert_eq!(v["format"], "wide-csv");
     let o = run("no_points.c3d");
-    assert_eq!(o.status.code(), Some(1));
-    assert!(stderr(&o).contains("no 3-D points"), "{}", stderr(&o));
+    fails_with(&o, 1, &["no 3-D points"]);
     // a damaged MCAP: the error names MCAP
     let bad = dir.join("damaged.mcap");
     std::fs::write(&bad, b"\x89MCAX garbage").expect("write");
@@ -201,24 +165,16 @@ fn convert_reads_every_vendor_layout_or_says_why_not() {
         &bad.display().to_string(),
         &dir.join("d.mcap").display().to_string(),
     ]);
-    assert_eq!(o.status.code(), Some(1));
-    assert!(stderr(&o).contains("MCAP"), "{}", stderr(&o));
+    fails_with(&o, 1, &["MCAP"]);
 }
 
 #[test]
 fn simulate_writes_the_body_velocity_and_it_moves_the_pose() {
     let dir = temp_dir("xi");
-    let o = geoswim(&[
-        "simulate",
-        "--system",
-        "piecewise",
-        "--gait",
-        "circle",
-        "--radius",
-        "2",
-        "--out",
-        &dir.display().to_string(),
-    ]);
+    let o = geoswim(&args_with(
+        "simulate --system piecewise --gait circle --radius 2 --out {}",
+        &[&dir.display().to_string()],
+    ));
     assert!(o.status.success(), "{}", stderr(&o));
     let text = std::fs::read_to_string(dir.join("trajectory.csv")).expect("csv");
     let mut lines = text.lines();
@@ -260,15 +216,10 @@ fn simulate_writes_the_body_velocity_and_it_moves_the_pose() {
 #[test]
 fn shape_space_draws_the_icon_figure_of_any_system() {
     let dir = temp_dir("shapes");
-    let o = geoswim(&[
-        "shape-space",
-        "--system",
-        "serpenoid",
-        "--bodies",
-        "3",
-        "--out",
-        &dir.display().to_string(),
-    ]);
+    let o = geoswim(&args_with(
+        "shape-space --system serpenoid --bodies 3 --out {}",
+        &[&dir.display().to_string()],
+    ));
     assert!(o.status.success(), "{}", stderr(&o));
     for f in ["shape_space.png", "shape_space.svg"] {
         assert!(dir.join(f).metadata().expect(f).len() > 1000, "{f}");

@@ -7,7 +7,7 @@ use crate::common;
 
 use std::path::{Path, PathBuf};
 
-use common::{geoswim, json, stderr};
+use common::{args_with, fails_with, geoswim, json};
 use geoswim_cli::empirical_system::read_npz;
 
 fn four_link() -> String {
@@ -62,7 +62,10 @@ fn small_loops_move_the_body_by_area_times_da_opt_in_every_plane() {
         ]
         .concat(),
     ));
-    let body = json(&geoswim(&["ccf", "--system", &system, at, "--json"]));
+    let body = json(&geoswim(&args_with(
+        "ccf --system {} {} --json",
+        &[&system, at],
+    )));
     assert_eq!(opt["coords"], "optimal");
     assert_eq!(opt["optimal_coords"]["nodes"], 9);
     for (p, (i, j)) in [(0, 1), (0, 2), (1, 2)].into_iter().enumerate() {
@@ -181,11 +184,11 @@ fn coords_on_the_cube_and_on_a_slice_agree_at_the_nodes() {
         }
     }
     // what does not apply says so
-    let o = geoswim(&[
-        "coords", "--system", "purcell", "--slice", "1,2", "--out", &sliced,
-    ]);
-    assert_eq!(o.status.code(), Some(1));
-    assert!(stderr(&o).contains("has 2"), "{}", stderr(&o));
+    let o = geoswim(&args_with(
+        "coords --system purcell --slice 1,2 --out {}",
+        &[&sliced],
+    ));
+    fails_with(&o, 1, &["has 2"]);
 }
 
 #[test]

@@ -12,6 +12,8 @@ use std::process::Command;
 use clap::CommandFactory;
 use geoswim_cli::cli::Cli;
 
+use crate::common::args;
+
 /// Help texts are rendered from the library's command tree (no process per subcommand).
 #[test]
 fn help_texts() {
@@ -102,10 +104,7 @@ fn ok(dir: &Path, args: &[&str]) {
 #[test]
 fn error_unknown_system() {
     let s = Scratch::new("unknown-system");
-    insta::assert_snapshot!(failure(
-        &s.0,
-        &["connection", "--system", "purcel", "--at", "0,0"]
-    ));
+    insta::assert_snapshot!(failure(&s.0, &args("connection --system purcel --at 0,0")));
 }
 
 #[test]
@@ -125,7 +124,7 @@ fn error_system_file_with_a_typo() {
     );
     insta::assert_snapshot!(failure(
         &s.0,
-        &["connection", "--system", "snake.toml", "--at", "0,0"]
+        &args("connection --system snake.toml --at 0,0")
     ));
 }
 
@@ -138,7 +137,7 @@ fn error_gait_file_with_a_typo() {
     );
     insta::assert_snapshot!(failure(
         &s.0,
-        &["simulate", "--system", "purcell", "--gait", "gait.toml"]
+        &args("simulate --system purcell --gait gait.toml")
     ));
 }
 
@@ -147,7 +146,7 @@ fn error_missing_system_file() {
     let s = Scratch::new("missing");
     insta::assert_snapshot!(failure(
         &s.0,
-        &["connection", "--system", "missing.toml", "--at", "0,0"]
+        &args("connection --system missing.toml --at 0,0")
     ));
 }
 
@@ -156,15 +155,7 @@ fn error_bad_override_value() {
     let s = Scratch::new("override");
     insta::assert_snapshot!(failure(
         &s.0,
-        &[
-            "connection",
-            "--system",
-            "piecewise",
-            "--elongation",
-            "cubic:1",
-            "--at",
-            "0,0"
-        ]
+        &args("connection --system piecewise --elongation cubic:1 --at 0,0")
     ));
 }
 
@@ -173,9 +164,7 @@ fn error_gait_leaves_the_shape_domain() {
     let s = Scratch::new("domain");
     insta::assert_snapshot!(failure(
         &s.0,
-        &[
-            "simulate", "--system", "purcell", "--gait", "circle", "--radius", "9"
-        ]
+        &args("simulate --system purcell --gait circle --radius 9")
     ));
 }
 
@@ -185,41 +174,22 @@ fn error_truncated_and_missing_logs() {
     let s = Scratch::new("mcap");
     ok(
         &s.0,
-        &[
-            "synth",
-            "--system",
-            "piecewise",
-            "--gait",
-            "circle",
-            "--radius",
-            "1",
-            "--period",
-            "2",
-            "--periods",
-            "1",
-            "--out",
-            "whole.mcap",
-        ],
+        &args(
+            "synth --system piecewise --gait circle --radius 1 --period 2 --periods 1 \
+               --out whole.mcap",
+        ),
     );
     let whole = std::fs::read(s.0.join("whole.mcap")).expect("log");
     s.write("cut.mcap", &whole[..whole.len() / 2]);
     insta::assert_snapshot!(
         "error_truncated_log",
-        failure(&s.0, &["empirical", "--data", "cut.mcap", "--out", "emp"])
+        failure(&s.0, &args("empirical --data cut.mcap --out emp"))
     );
     insta::assert_snapshot!(
         "error_missing_log",
         failure(
             &s.0,
-            &[
-                "diagnose",
-                "--system",
-                "piecewise",
-                "--data",
-                "missing.mcap",
-                "--out",
-                "diag"
-            ]
+            &args("diagnose --system piecewise --data missing.mcap --out diag")
         )
     );
 }
@@ -251,7 +221,7 @@ fn error_tidy_csv_nan_and_log_without_rig() {
     ok(&s.0, &["convert", "good.csv", "norig.mcap"]);
     insta::assert_snapshot!(
         "error_log_without_rig",
-        failure(&s.0, &["empirical", "--data", "norig.mcap", "--out", "emp"])
+        failure(&s.0, &args("empirical --data norig.mcap --out emp"))
     );
 }
 

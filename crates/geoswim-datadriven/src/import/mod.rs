@@ -350,6 +350,25 @@ pub(crate) fn line_of(rec: &csv::ByteRecord) -> u64 {
     rec.position().map_or(0, |p| p.line())
 }
 
+/// A CSV reader of `reader` that takes no row as the header and rows of any length (each
+/// format's parser reads its own header rows).
+pub(crate) fn flexible_csv<R: std::io::Read>(reader: R) -> csv::Reader<R> {
+    csv::ReaderBuilder::new()
+        .has_headers(false)
+        .flexible(true)
+        .from_reader(reader)
+}
+
+/// Reads the next record of `rdr` into `rec`: false at the end of the file (errors by
+/// [`csv_error`]).
+pub(crate) fn next_record<R: std::io::Read>(
+    rdr: &mut csv::Reader<R>,
+    rec: &mut csv::ByteRecord,
+    name: &str,
+) -> Result<bool> {
+    rdr.read_byte_record(rec).map_err(|e| csv_error(name, e))
+}
+
 /// Convert a csv-crate error into a [`Error::Format`] naming the line.
 pub(crate) fn csv_error(name: &str, e: csv::Error) -> Error {
     let position = match e.position() {

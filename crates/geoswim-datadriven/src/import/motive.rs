@@ -49,8 +49,8 @@ use std::collections::BTreeMap;
 use std::io::Read;
 
 use super::{
-    ImportOptions, LengthUnit, csv_error, frame_number, line_of, parse_cell, seconds_to_ns,
-    show_cell,
+    ImportOptions, LengthUnit, flexible_csv, frame_number, line_of, next_record, parse_cell,
+    seconds_to_ns, show_cell,
 };
 use crate::error::{Error, Result};
 use crate::markers::{MarkerTrajectories, Provenance};
@@ -133,17 +133,11 @@ fn read_take<R: Read>(
     options: &ImportOptions,
     require_markers: bool,
 ) -> Result<MotiveTake> {
-    let mut rdr = csv::ReaderBuilder::new()
-        .has_headers(false)
-        .flexible(true)
-        .from_reader(reader);
+    let mut rdr = flexible_csv(reader);
     let mut rec = csv::ByteRecord::new();
 
     // --- line 1: metadata pairs
-    if !rdr
-        .read_byte_record(&mut rec)
-        .map_err(|e| csv_error(name, e))?
-    {
+    if !next_record(&mut rdr, &mut rec, name)? {
         return Err(Error::format(name, "line 1", "empty file"));
     }
     let meta_line = line_of(&rec);
@@ -171,10 +165,7 @@ fn read_take<R: Read>(
     // --- header rows up to the `Frame,Time` axis row
     let mut header_rows: Vec<HeaderRow> = Vec::new();
     let axis_row = loop {
-        if !rdr
-            .read_byte_record(&mut rec)
-            .map_err(|e| csv_error(name, e))?
-        {
+        if !next_record(&mut rdr, &mut rec, name)? {
             return Err(Error::format(
                 name,
                 format!("line {}", meta_line + header_rows.len() as u64 + 2),
@@ -472,10 +463,7 @@ fn read_take<R: Read>(
     let mut frame_buf: Vec<[f64; 3]> = vec![[f64::NAN; 3]; marker_cols.len()];
     let mut time_offset: Option<f64> = None;
     let mut time_disagreements = 0usize;
-    while rdr
-        .read_byte_record(&mut rec)
-        .map_err(|e| csv_error(name, e))?
-    {
+    while next_record(&mut rdr, &mut rec, name)? {
         let line = line_of(&rec);
         let frame = frame_number(name, &rec)?;
         let tcell = rec.get(1).unwrap_or(b"");

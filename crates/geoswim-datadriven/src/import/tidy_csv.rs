@@ -25,7 +25,10 @@
 use std::collections::{BTreeMap, HashMap};
 use std::io::Read;
 
-use super::{ImportOptions, LengthUnit, csv_error, line_of, parse_cell, seconds_to_ns, show_cell};
+use super::{
+    ImportOptions, LengthUnit, flexible_csv, line_of, next_record, parse_cell, seconds_to_ns,
+    show_cell,
+};
 use crate::error::{Error, Result};
 use crate::markers::{MarkerTrajectories, Provenance};
 
@@ -53,10 +56,7 @@ pub fn read_tidy_csv_from<R: Read>(
     name: &str,
     options: &ImportOptions,
 ) -> Result<MarkerTrajectories> {
-    let mut rdr = csv::ReaderBuilder::new()
-        .has_headers(false)
-        .flexible(true)
-        .from_reader(reader);
+    let mut rdr = flexible_csv(reader);
     let mut rec = csv::ByteRecord::new();
     let mut unit: Option<LengthUnit> = None;
     let mut up_axis = "unknown".to_string();
@@ -64,10 +64,7 @@ pub fn read_tidy_csv_from<R: Read>(
 
     // --- comments and header
     let cols = loop {
-        if !rdr
-            .read_byte_record(&mut rec)
-            .map_err(|e| csv_error(name, e))?
-        {
+        if !next_record(&mut rdr, &mut rec, name)? {
             return Err(Error::format(
                 name,
                 "end of file",
@@ -140,10 +137,7 @@ pub fn read_tidy_csv_from<R: Read>(
     let mut index: HashMap<String, usize> = HashMap::new();
     let mut frames: BTreeMap<i64, FrameRows> = BTreeMap::new();
     let mut seen: HashMap<(i64, usize), u64> = HashMap::new();
-    while rdr
-        .read_byte_record(&mut rec)
-        .map_err(|e| csv_error(name, e))?
-    {
+    while next_record(&mut rdr, &mut rec, name)? {
         let line = line_of(&rec);
         if let Some(text) = comment_text(&rec) {
             if directive(&text).is_some_and(|(k, _)| k == "units" || k == "unit") {

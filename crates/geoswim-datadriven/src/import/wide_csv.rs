@@ -23,7 +23,10 @@
 use std::collections::BTreeMap;
 use std::io::Read;
 
-use super::{ImportOptions, LengthUnit, csv_error, line_of, parse_cell, seconds_to_ns, show_cell};
+use super::{
+    ImportOptions, LengthUnit, flexible_csv, line_of, next_record, parse_cell, seconds_to_ns,
+    show_cell,
+};
 use crate::error::{Error, Result};
 use crate::markers::{MarkerTrajectories, Provenance};
 
@@ -75,17 +78,11 @@ pub fn read_wide_csv_from<R: Read>(
     name: &str,
     options: &ImportOptions,
 ) -> Result<MarkerTrajectories> {
-    let mut rdr = csv::ReaderBuilder::new()
-        .has_headers(false)
-        .flexible(true)
-        .from_reader(reader);
+    let mut rdr = flexible_csv(reader);
     let mut rec = csv::ByteRecord::new();
     let mut file_unit: Option<LengthUnit> = None;
     let header = loop {
-        if !rdr
-            .read_byte_record(&mut rec)
-            .map_err(|e| csv_error(name, e))?
-        {
+        if !next_record(&mut rdr, &mut rec, name)? {
             return Err(Error::format(
                 name,
                 "end of file",
@@ -206,10 +203,7 @@ pub fn read_wide_csv_from<R: Read>(
     let mut out = MarkerTrajectories::new(labels);
     let mut buf = vec![[f64::NAN; 3]; cols.len()];
     let mut row = 0u64;
-    while rdr
-        .read_byte_record(&mut rec)
-        .map_err(|e| csv_error(name, e))?
-    {
+    while next_record(&mut rdr, &mut rec, name)? {
         let line = line_of(&rec);
         let num = |i: usize| -> Result<Option<f64>> {
             let cell = rec.get(i).unwrap_or(b"");

@@ -118,6 +118,18 @@ pub struct GeoswimLogOut<'a> {
     pub metadata: Option<&'a BTreeMap<String, String>>,
 }
 
+impl<'a> GeoswimLogOut<'a> {
+    /// The markers alone: no states, no rig, no extra metadata.
+    pub fn markers_only(markers: &'a MarkerTrajectories) -> Self {
+        Self {
+            markers,
+            states: &[],
+            rig: None,
+            metadata: None,
+        }
+    }
+}
+
 fn stamp_parts(stamp: i64) -> Option<(i32, u32)> {
     let sec = i32::try_from(stamp.div_euclid(1_000_000_000)).ok()?;
     Some((sec, stamp.rem_euclid(1_000_000_000) as u32))

@@ -17,7 +17,8 @@ fn fixture(name: &str) -> PathBuf {
         .join(name)
 }
 
-fn p_m(m: usize, f: usize) -> [f64; 3] {
+/// The generators' ground truth P(m, f) in metres (here and in `import_vendor_layouts`).
+pub(crate) fn p_m(m: usize, f: usize) -> [f64; 3] {
     let (m, f) = (m as f64, f as f64);
     [
         (100.0 * m + f) * 1e-3,
@@ -26,16 +27,28 @@ fn p_m(m: usize, f: usize) -> [f64; 3] {
     ]
 }
 
-fn assert_at(r: &MarkerTrajectories, f: usize, m: usize, tol_m: f64) {
-    let (a, b) = (r.position(f, m), p_m(m, f));
+/// Asserts that `marker` at frame `f` of `r` is within `tol_m` metres of the ground truth of
+/// marker `truth`.
+pub(crate) fn assert_is_truth(
+    r: &MarkerTrajectories,
+    f: usize,
+    marker: usize,
+    truth: usize,
+    tol_m: f64,
+) {
+    let (a, b) = (r.position(f, marker), p_m(truth, f));
     for k in 0..3 {
         assert!(
             (a[k] - b[k]).abs() <= tol_m,
-            "frame {f} marker {m} axis {k}: {} vs {}",
+            "frame {f} marker {marker} axis {k}: {} vs {}",
             a[k],
             b[k]
         );
     }
+}
+
+fn assert_at(r: &MarkerTrajectories, f: usize, m: usize, tol_m: f64) {
+    assert_is_truth(r, f, m, m, tol_m);
 }
 
 fn read(name: &str) -> MarkerTrajectories {

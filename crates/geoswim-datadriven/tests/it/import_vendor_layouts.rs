@@ -12,19 +12,12 @@ use geoswim_datadriven::MarkerTrajectories;
 use geoswim_datadriven::clean::{CleanSettings, clean};
 use geoswim_datadriven::import::{Format, detect_format, read_recording};
 
+use crate::import_fixtures::assert_is_truth;
+
 fn fixture(name: &str) -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR"))
         .join("tests/fixtures/import/vendor")
         .join(name)
-}
-
-fn p_m(m: usize, f: usize) -> [f64; 3] {
-    let (m, f) = (m as f64, f as f64);
-    [
-        (100.0 * m + f) * 1e-3,
-        (-50.0 * m + 0.25 * f) * 1e-3,
-        (1000.0 + 0.5 * f) * 1e-3,
-    ]
 }
 
 fn read(name: &str) -> MarkerTrajectories {
@@ -34,15 +27,7 @@ fn read(name: &str) -> MarkerTrajectories {
 }
 
 fn assert_at(r: &MarkerTrajectories, f: usize, marker: usize, truth: usize) {
-    let (a, b) = (r.position(f, marker), p_m(truth, f));
-    for k in 0..3 {
-        assert!(
-            (a[k] - b[k]).abs() <= 1e-7,
-            "frame {f} marker {marker} axis {k}: {} vs {}",
-            a[k],
-            b[k]
-        );
-    }
+    assert_is_truth(r, f, marker, truth, 1e-7);
 }
 
 fn warnings(r: &MarkerTrajectories) -> Vec<String> {

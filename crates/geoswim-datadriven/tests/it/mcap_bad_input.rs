@@ -32,12 +32,7 @@ fn markers(n_frames: usize) -> MarkerTrajectories {
 fn log_bytes(compression: LogCompression, n_frames: usize) -> Vec<u8> {
     let m = markers(n_frames);
     write_log_bytes(
-        &GeoswimLogOut {
-            markers: &m,
-            states: &[],
-            rig: None,
-            metadata: None,
-        },
+        &GeoswimLogOut::markers_only(&m),
         &LogWriteOptions {
             compression,
             chunk_size: 2048,

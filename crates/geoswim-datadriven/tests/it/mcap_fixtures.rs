@@ -25,8 +25,9 @@ fn expected(name: &str) -> Json {
     serde_json::from_str(&text).expect("valid JSON")
 }
 
-fn f(v: &Json) -> f64 {
-    v.as_f64().expect("number")
+/// The JSON array `v` as a `Vec<T>` (a panic naming `what` if it is not one).
+fn list<T: serde::de::DeserializeOwned>(v: &Json, what: &str) -> Vec<T> {
+    serde_json::from_value(v.clone()).unwrap_or_else(|e| panic!("{what}: {e}"))
 }
 
 fn check_channels(rec: &Recording, exp: &Json, name: &str) {
@@ -53,26 +54,11 @@ fn check_markers(rec: &Recording, exp: &Json, name: &str) {
         return;
     }
     let m = rec.markers.as_ref().expect("markers");
-    let labels: Vec<&str> = e["labels"]
-        .as_array()
-        .expect("labels")
-        .iter()
-        .map(|l| l.as_str().expect("label"))
-        .collect();
+    let labels: Vec<String> = list(&e["labels"], "labels");
     assert_eq!(m.labels, labels, "{name}: labels");
-    let stamps: Vec<i64> = e["stamps_ns"]
-        .as_array()
-        .expect("stamps")
-        .iter()
-        .map(|s| s.as_i64().expect("stamp"))
-        .collect();
+    let stamps: Vec<i64> = list(&e["stamps_ns"], "stamps");
     assert_eq!(m.stamps_ns, stamps, "{name}: header.stamp, not log_time");
-    let fns: Vec<u64> = e["frame_numbers"]
-        .as_array()
-        .expect("fns")
-        .iter()
-        .map(|s| s.as_u64().expect("fn"))
-        .collect();
+    let fns: Vec<u64> = list(&e["frame_numbers"], "fns");
     assert_eq!(m.frame_numbers, fns, "{name}: frame numbers");
     assert_eq!(
         m.labels_stable,
@@ -90,7 +76,7 @@ fn check_markers(rec: &Recording, exp: &Json, name: &str) {
                     "{name}: frame {fi} marker {k} should be absent, got {got:?}"
                 );
             } else {
-                let want: Vec<f64> = p.as_array().expect("xyz").iter().map(f).collect();
+                let want: Vec<f64> = list(p, "xyz");
                 for a in 0..3 {
                     assert_eq!(
                         got[a].to_bits(),
@@ -120,15 +106,10 @@ fn check_poses(rec: &Recording, exp: &Json, name: &str) {
             .iter()
             .find(|t| t.name == tname)
             .unwrap_or_else(|| panic!("{name}: track {tname} missing"));
-        let stamps: Vec<i64> = e["stamps_ns"]
-            .as_array()
-            .expect("stamps")
-            .iter()
-            .map(|s| s.as_i64().expect("i64"))
-            .collect();
+        let stamps: Vec<i64> = list(&e["stamps_ns"], "stamps");
         assert_eq!(t.stamps_ns, stamps, "{name}/{tname}");
         for (i, p) in e["positions"].as_array().expect("pos").iter().enumerate() {
-            let want: Vec<f64> = p.as_array().expect("xyz").iter().map(f).collect();
+            let want: Vec<f64> = list(p, "xyz");
             assert_eq!(t.positions[i].to_vec(), want, "{name}/{tname} position {i}");
         }
         for (i, q) in e["orientations_xyzw"]
@@ -137,7 +118,7 @@ fn check_poses(rec: &Recording, exp: &Json, name: &str) {
             .iter()
             .enumerate()
         {
-            let want: Vec<f64> = q.as_array().expect("xyzw").iter().map(f).collect();
+            let want: Vec<f64> = list(q, "xyzw");
             assert_eq!(
                 t.orientations_xyzw[i].to_vec(),
                 want,

@@ -163,12 +163,7 @@ fn round_trip_is_bit_identical_for_every_compression() {
 fn written_file_has_ros2_profile_schemas_and_qos() {
     let markers = sample_markers(3);
     let bytes = write_log_bytes(
-        &GeoswimLogOut {
-            markers: &markers,
-            states: &[],
-            rig: None,
-            metadata: None,
-        },
+        &GeoswimLogOut::markers_only(&markers),
         &LogWriteOptions::default(),
     )
     .expect("encodes");
@@ -232,12 +227,7 @@ fn partly_nan_points_are_refused_and_nothing_is_written() {
     let path = dir.join("bad.mcap");
     let e = write_log(
         &path,
-        &GeoswimLogOut {
-            markers: &markers,
-            states: &[],
-            rig: None,
-            metadata: None,
-        },
+        &GeoswimLogOut::markers_only(&markers),
         &LogWriteOptions::default(),
     )
     .expect_err("partly NaN");
@@ -255,12 +245,7 @@ fn existing_file_is_replaced_only_when_complete() {
     std::fs::write(&path, b"old content").expect("seed");
     let mut markers = sample_markers(4);
     markers.positions[0][0] = f64::INFINITY;
-    let log = GeoswimLogOut {
-        markers: &markers,
-        states: &[],
-        rig: None,
-        metadata: None,
-    };
+    let log = GeoswimLogOut::markers_only(&markers);
     write_log(&path, &log, &LogWriteOptions::default()).expect_err("infinite");
     assert_eq!(std::fs::read(&path).expect("old file"), b"old content");
     let markers = sample_markers(4);

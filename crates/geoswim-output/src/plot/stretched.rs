@@ -257,33 +257,21 @@ fn draw<DB: DrawingBackend>(root: &DrawingArea<DB, Shift>, fig: &StretchedFigure
 
     // Deformed grid lines (the window's boundary darker).
     let grey = RGBColor(150, 150, 150);
-    for (k, l) in a1_lines.iter().enumerate() {
-        let edge = k == 0 || k + 1 == a1_lines.len();
-        let style = if edge {
-            BLACK.stroke_width(2)
-        } else {
-            grey.stroke_width(1)
-        };
-        chart
-            .draw_series(std::iter::once(PathElement::new(
-                l.iter().map(|p| (p[0], p[1])).collect::<Vec<_>>(),
-                style,
-            )))
-            .map_err(drawing)?;
-    }
-    for (k, l) in a2_lines.iter().enumerate() {
-        let edge = k == 0 || k + 1 == a2_lines.len();
-        let style = if edge {
-            BLACK.stroke_width(2)
-        } else {
-            grey.stroke_width(1)
-        };
-        chart
-            .draw_series(std::iter::once(PathElement::new(
-                l.iter().map(|p| (p[0], p[1])).collect::<Vec<_>>(),
-                style,
-            )))
-            .map_err(drawing)?;
+    for lines in [&a1_lines, &a2_lines] {
+        for (k, l) in lines.iter().enumerate() {
+            let edge = k == 0 || k + 1 == lines.len();
+            let style = if edge {
+                BLACK.stroke_width(2)
+            } else {
+                grey.stroke_width(1)
+            };
+            chart
+                .draw_series(std::iter::once(PathElement::new(
+                    l.iter().map(|p| (p[0], p[1])).collect::<Vec<_>>(),
+                    style,
+                )))
+                .map_err(drawing)?;
+        }
     }
     // Ellipses.
     for (k, pts) in unit_ellipses.iter().enumerate() {

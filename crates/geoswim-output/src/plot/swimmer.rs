@@ -540,6 +540,28 @@ fn trace_colour(n: usize) -> RGBColor {
     [OKABE_ITO[3], OKABE_ITO[1], OKABE_ITO[6], OKABE_ITO[0]][n % 4]
 }
 
+/// Test support: the piecewise swimmer's frames at `times` on the circle of radius `r` about
+/// `center`.
+#[cfg(test)]
+#[allow(clippy::unwrap_used)]
+pub(crate) fn circle_frames(center: [f64; 2], r: f64, times: &[f64]) -> Vec<SwimFrame> {
+    let s = geoswim_core::System::preset("piecewise").unwrap();
+    let settings = geoswim_core::SimulationSettings::default();
+    geoswim_core::swim_frames(&s, &geoswim_core::Gait::circle(center, r), times, &settings).unwrap()
+}
+
+/// Test support: `frames` as the one track "circle" of a scene (no trace, offset or ghosts).
+#[cfg(test)]
+pub(crate) fn circle_track(frames: Vec<SwimFrame>) -> [SwimmerTrack; 1] {
+    [SwimmerTrack {
+        label: "circle".into(),
+        frames,
+        trace: Vec::new(),
+        offset: [0.0, 0.0],
+        ghosts: Vec::new(),
+    }]
+}
+
 #[cfg(test)]
 #[allow(clippy::unwrap_used)]
 mod tests {
@@ -585,22 +607,7 @@ mod tests {
 
     #[test]
     fn frames_differ_and_bad_frame_numbers_are_errors() {
-        let s = geoswim_core::System::preset("piecewise").unwrap();
-        let gait = geoswim_core::Gait::circle([0.0, 0.0], 2.0);
-        let frames = geoswim_core::swim_frames(
-            &s,
-            &gait,
-            &[0.0, 0.5, 1.0],
-            &geoswim_core::SimulationSettings::default(),
-        )
-        .unwrap();
-        let tracks = [SwimmerTrack {
-            label: "circle".into(),
-            frames,
-            trace: Vec::new(),
-            offset: [0.0, 0.0],
-            ghosts: Vec::new(),
-        }];
+        let tracks = circle_track(circle_frames([0.0, 0.0], 2.0, &[0.0, 0.5, 1.0]));
         let scene = SwimScene {
             swimmers: &tracks,
             title: "swim",

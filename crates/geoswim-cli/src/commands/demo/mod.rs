@@ -42,6 +42,7 @@ use crate::commands::empirical::empirical_to_dir;
 use crate::commands::optimize::{optimize_json, write_optimize};
 use crate::commands::simulate::{report_json, write_simulation};
 use crate::commands::synth::synth_log;
+use crate::commands::{create_out_dir, write_json};
 use crate::plot;
 use geoswim_output::html::esc;
 
@@ -137,8 +138,7 @@ impl DemoCommand {
             bail!("--grid must be at least 3, got {}", self.grid);
         }
         let out = &self.out;
-        std::fs::create_dir_all(out)
-            .with_context(|| format!("cannot create output directory {}", out.display()))?;
+        create_out_dir(out)?;
         let mut steps = Steps {
             total: 7,
             done: 0,
@@ -277,10 +277,7 @@ impl DemoCommand {
         let page = page(&html, &verdict, found);
         let index = out.join("index.html");
         write_atomic(&index, page.as_bytes())?;
-        write_atomic(
-            &out.join("demo.json"),
-            serde_json::to_string_pretty(&summary)?.as_bytes(),
-        )?;
+        write_json(&out.join("demo.json"), &summary)?;
         if self.json {
             crate::print_json(&summary)?;
         }
@@ -626,8 +623,7 @@ fn animate_optimal(dir: &Path, optimal: &Optimal, sizes: &Sizes) -> Result<()> {
 
 /// The robot's three logs: (gait name, path, synth summary).
 fn synth_robot(dir: &Path, sizes: &Sizes) -> Result<Vec<(String, PathBuf, Value)>> {
-    std::fs::create_dir_all(dir)
-        .with_context(|| format!("cannot create output directory {}", dir.display()))?;
+    create_out_dir(dir)?;
     let robot = System::preset("piecewise")?.modified(|s| {
         s.elongation = Elongation::Quadratic { b: WITHHELD_B };
     })?;

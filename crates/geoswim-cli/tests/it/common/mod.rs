@@ -11,6 +11,21 @@ pub fn args(cmd: &str) -> Vec<&str> {
     cmd.split_whitespace().collect()
 }
 
+/// [`args`] with each `{}` word replaced by the next of `values` (a path or a text with
+/// spaces stays one argument): `args_with("simulate --gait circle --out {}", &[&dir])`.
+pub fn args_with<'a>(cmd: &'a str, values: &[&'a str]) -> Vec<&'a str> {
+    let mut values = values.iter();
+    let out = cmd
+        .split_whitespace()
+        .map(|w| match w {
+            "{}" => *values.next().expect("a value for every {}"),
+            w => w,
+        })
+        .collect();
+    assert!(values.next().is_none(), "a {{}} for every value");
+    out
+}
+
 /// Run the built `geoswim` binary with `args` (no backtraces, so errors read as users see them).
 pub fn geoswim(args: &[&str]) -> Output {
     geoswim_in(args, None)
@@ -36,6 +51,17 @@ pub fn ok(o: &Output) {
     assert!(o.status.success(), "{}", stderr(o));
 }
 
+/// Assert that the process exited with `code` and that its stderr holds every one of
+/// `needles`; returns the stderr.
+pub fn fails_with(o: &Output, code: i32, needles: &[&str]) -> String {
+    let e = stderr(o);
+    assert_eq!(o.status.code(), Some(code), "{e}");
+    for n in needles {
+        assert!(e.contains(n), "expected '{n}' in:\n{e}");
+    }
+    e
+}
+
 /// Assert that the process succeeded and parse its stdout as JSON.
 pub fn json(o: &Output) -> serde_json::Value {
     ok(o);
@@ -50,4 +76,13 @@ pub fn fresh_dir(prefix: &str, name: &str, create: bool) -> PathBuf {
         std::fs::create_dir_all(&d).expect("temp dir");
     }
     d
+}
+
+/// Writes `text` to the file `name` in `dir` (created with its parents if missing) and returns
+/// the file's path.
+pub fn write_file(dir: &Path, name: &str, text: &str) -> PathBuf {
+    std::fs::create_dir_all(dir).expect("temp dir");
+    let f = dir.join(name);
+    std::fs::write(&f, text).unwrap_or_else(|e| panic!("{}: {e}", f.display()));
+    f
 }
