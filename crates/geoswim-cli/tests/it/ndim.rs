@@ -5,25 +5,13 @@ use crate::common;
 
 use std::path::{Path, PathBuf};
 
-use common::{args, args_with, fails_with, geoswim, json, ok, stderr};
+use common::{args, args_with, example, fails_with, geoswim, json, ok, stderr, vec3};
 
 #[path = "../../../geoswim-core/tests/it/lumped_chain.rs"]
 mod lumped_chain;
 
-fn example(name: &str) -> String {
-    Path::new(env!("CARGO_MANIFEST_DIR"))
-        .join("../../examples/systems")
-        .join(name)
-        .to_string_lossy()
-        .into_owned()
-}
-
 fn temp_dir(name: &str) -> PathBuf {
     common::fresh_dir("geoswim-cli-ndim", name, false)
-}
-
-fn vec3(v: &serde_json::Value) -> [f64; 3] {
-    [0, 1, 2].map(|i| v[i].as_f64().expect("number"))
 }
 
 /// The gait of examples/systems/four_link_gait.toml.
@@ -389,35 +377,17 @@ fn connection_grid_slice_is_the_full_grids_plane() {
         cut.to_string_lossy().into_owned(),
     );
     let system = example("four_link.toml");
-    let base = [
-        "connection",
-        "--system",
-        &system,
-        "--grid",
-        "5",
-        "--range=-1,1",
-    ];
-    let _ = json(&geoswim(
-        &[&base[..], &["--plots", "none", "--json", "--out", &f]].concat(),
-    ));
+    // `connection --grid 5` over [−1, 1]³ with the further arguments `more`
+    let grid = |more: Vec<&str>| {
+        let base = args_with("connection --system {} --grid 5 --range=-1,1", &[&system]);
+        geoswim(&[base, more].concat())
+    };
+    let _ = json(&grid(args_with("--plots none --json --out {}", &[&f])));
     // held a2 = 0.5, the node of index 3 of the full grid's axis (−1, −0.5, 0, 0.5, 1)
-    let v = json(&geoswim(
-        &[
-            &base[..],
-            &[
-                "--slice",
-                "1,3",
-                "--at-fixed",
-                "a2=0.5",
-                "--plots",
-                "png",
-                "--json",
-                "--out",
-                &c,
-            ],
-        ]
-        .concat(),
-    ));
+    let v = json(&grid(args_with(
+        "--slice 1,3 --at-fixed a2=0.5 --plots png --json --out {}",
+        &[&c],
+    )));
     assert_eq!(v["grid"]["points"], 25);
     assert_eq!(v["arrays"]["A"], serde_json::json!([5, 5, 3, 3]));
     assert_eq!(v["arrays"]["ccf"], serde_json::json!([5, 5, 3, 3]));
@@ -448,13 +418,10 @@ fn connection_grid_slice_is_the_full_grids_plane() {
         }
     }
     // the default held value is the middle node
-    let v = json(&geoswim(
-        &[
-            &base[..],
-            &["--slice", "2,3", "--plots", "none", "--json", "--out", &c],
-        ]
-        .concat(),
-    ));
+    let v = json(&grid(args_with(
+        "--slice 2,3 --plots none --json --out {}",
+        &[&c],
+    )));
     assert_eq!(v["slice"]["fixed"]["alpha1"], 0.0);
     let rc = rows(&cut);
     for p in 0..5 {
@@ -477,7 +444,7 @@ fn connection_grid_slice_is_the_full_grids_plane() {
         ),
         (vec!["--slice", "1,2", "--at-fixed", "a3=x"], "not a number"),
     ] {
-        let o = geoswim(&[&base[..], &args[..], &["--out", &c]].concat());
+        let o = grid([&args[..], &["--out", &c]].concat());
         assert!(!o.status.success(), "{args:?}");
         assert!(stderr(&o).contains(says), "{args:?}: {}", stderr(&o));
     }

@@ -6,23 +6,17 @@
 use crate::common;
 
 use std::path::{Path, PathBuf};
+use std::process::Output;
 
-use common::{args_with, fails_with, geoswim, json};
+use common::{args_with, example, fails_with, geoswim, json, vec3};
 use geoswim_cli::empirical_system::read_npz;
 
 fn four_link() -> String {
-    Path::new(env!("CARGO_MANIFEST_DIR"))
-        .join("../../examples/systems/four_link.toml")
-        .to_string_lossy()
-        .into_owned()
+    example("four_link.toml")
 }
 
 fn temp_dir(name: &str) -> PathBuf {
     common::fresh_dir("geoswim-cli-optimal-nd", name, true)
-}
-
-fn vec3(v: &serde_json::Value) -> [f64; 3] {
-    [0, 1, 2].map(|i| v[i].as_f64().expect("number"))
 }
 
 fn norm(v: [f64; 3]) -> f64 {
@@ -31,6 +25,11 @@ fn norm(v: [f64; 3]) -> f64 {
 
 /// The coordinates every run here shares: 9³ nodes over [−2, 2]³ (cells of 0.5).
 const COORDS: [&str; 3] = ["--coords-nodes", "9", "--coords-range=-2,2"];
+
+/// [`geoswim`] with the arguments [`args_with`]`(cmd, values)` and then [`COORDS`].
+fn with_coords(cmd: &str, values: &[&str]) -> Output {
+    geoswim(&[args_with(cmd, values), COORDS.to_vec()].concat())
+}
 
 /// A counter-clockwise circle of radius r about c in the plane (αᵢ, αⱼ), as a gait file.
 fn loop_file(dir: &Path, c: [f64; 3], (i, j): (usize, usize), r: f64) -> String {
@@ -53,14 +52,9 @@ fn small_loops_move_the_body_by_area_times_da_opt_in_every_plane() {
     let c = [0.25, -0.25, 0.75];
     let at = "--at=0.25,-0.25,0.75";
     let system = four_link();
-    let opt = json(&geoswim(
-        &[
-            &[
-                "ccf", "--system", &system, at, "--coords", "optimal", "--json",
-            ][..],
-            &COORDS[..],
-        ]
-        .concat(),
+    let opt = json(&with_coords(
+        "ccf --system {} {} --coords optimal --json",
+        &[&system, at],
     ));
     let body = json(&geoswim(&args_with(
         "ccf --system {} {} --json",
@@ -78,12 +72,9 @@ fn small_loops_move_the_body_by_area_times_da_opt_in_every_plane() {
         let mut rel = Vec::new();
         for r in [0.04, 0.02] {
             let gait = loop_file(&dir, c, (i, j), r);
-            let s = json(&geoswim(
-                &[
-                    &["simulate", "--system", &system, "--gait", &gait, "--json"][..],
-                    &COORDS[..],
-                ]
-                .concat(),
+            let s = json(&with_coords(
+                "simulate --system {} --gait {} --json",
+                &[&system, &gait],
             ));
             let got = vec3(&s["displacement_optimal"]);
             let area = std::f64::consts::PI * r * r;
@@ -120,12 +111,9 @@ fn coords_on_the_cube_and_on_a_slice_agree_at_the_nodes() {
     let dir = temp_dir("coords");
     let system = four_link();
     let full = dir.join("full").to_string_lossy().into_owned();
-    let v = json(&geoswim(
-        &[
-            &["coords", "--system", &system, "--json", "--out", &full][..],
-            &COORDS[..],
-        ]
-        .concat(),
+    let v = json(&with_coords(
+        "coords --system {} --json --out {}",
+        &[&system, &full],
     ));
     assert_eq!(v["shape_variables"], 3);
     assert_eq!(v["nodes"], 9);
@@ -148,23 +136,9 @@ fn coords_on_the_cube_and_on_a_slice_agree_at_the_nodes() {
         assert!(Path::new(&full).join(file).is_file(), "{file}");
     }
     let sliced = dir.join("slice").to_string_lossy().into_owned();
-    let s = json(&geoswim(
-        &[
-            &[
-                "coords",
-                "--system",
-                &system,
-                "--slice",
-                "1,3",
-                "--at-fixed",
-                "a2=0.5",
-                "--json",
-                "--out",
-                &sliced,
-            ][..],
-            &COORDS[..],
-        ]
-        .concat(),
+    let s = json(&with_coords(
+        "coords --system {} --slice 1,3 --at-fixed a2=0.5 --json --out {}",
+        &[&system, &sliced],
     ));
     assert_eq!(s["slice"]["pair"], serde_json::json!([1, 3]));
     assert_eq!(s["arrays"]["beta"], serde_json::json!([9, 9, 3]));
@@ -196,30 +170,10 @@ fn the_optimal_grid_and_its_slice_are_the_point_values() {
     let dir = temp_dir("grid");
     let system = four_link();
     let out = dir.join("slice").to_string_lossy().into_owned();
-    let v = json(&geoswim(
-        &[
-            &[
-                "ccf",
-                "--system",
-                &system,
-                "--coords",
-                "optimal",
-                "--grid",
-                "5",
-                "--range=-1,1",
-                "--slice",
-                "2,3",
-                "--at-fixed",
-                "a1=0.3",
-                "--plots",
-                "none",
-                "--json",
-                "--out",
-                &out,
-            ][..],
-            &COORDS[..],
-        ]
-        .concat(),
+    let v = json(&with_coords(
+        "ccf --system {} --coords optimal --grid 5 --range=-1,1 --slice 2,3 \
+                               --at-fixed a1=0.3 --plots none --json --out {}",
+        &[&system, &out],
     ));
     assert_eq!(v["coords"], "optimal");
     assert_eq!(v["optimal_coords"]["nodes"], 9);
@@ -233,20 +187,9 @@ fn the_optimal_grid_and_its_slice_are_the_point_values() {
         .map(|x| x.parse().expect("number"))
         .collect();
     assert_eq!(&row[..3], &[0.3, 0.0, 1.0]);
-    let p = json(&geoswim(
-        &[
-            &[
-                "connection",
-                "--system",
-                &system,
-                "--at=0.3,0,1",
-                "--coords",
-                "optimal",
-                "--json",
-            ][..],
-            &COORDS[..],
-        ]
-        .concat(),
+    let p = json(&with_coords(
+        "connection --system {} --at=0.3,0,1 --coords optimal --json",
+        &[&system],
     ));
     for r in 0..3 {
         for c in 0..3 {

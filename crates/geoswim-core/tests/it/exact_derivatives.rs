@@ -7,7 +7,7 @@ use common::*;
 use geoswim_core::ccf::connection_derivatives_by_differences;
 use geoswim_core::se2::{adjoint, log};
 use geoswim_core::{
-    BaseFrame, Elongation, Gait, SimulationSettings, System, constraint_curvature,
+    BaseFrame, ConnectionJet, Elongation, Gait, SimulationSettings, System, constraint_curvature,
     constraint_curvature_by_differences,
 };
 use nalgebra::DMatrix;
@@ -67,15 +67,19 @@ fn shapes_off_kinks(s: &System, rng: &mut Rng) -> Vec<Vec<f64>> {
     out
 }
 
+/// The exact jet of `s` at `alpha` (every system of [`systems`] supports it).
+fn jet(s: &System, alpha: &[f64]) -> ConnectionJet {
+    s.evaluate_with_derivatives(alpha)
+        .expect("jet")
+        .expect("supported")
+}
+
 #[test]
 fn exact_connection_derivatives_match_fourth_order_differences() {
     let mut rng = Rng(15);
     for (what, s) in systems() {
         for alpha in shapes_off_kinks(&s, &mut rng) {
-            let jet = s
-                .evaluate_with_derivatives(&alpha)
-                .expect("jet")
-                .expect("supported");
+            let jet = jet(&s, &alpha);
             let plain = s.evaluate(&alpha).expect("A");
             // the value path is unchanged, bit for bit
             assert_eq!(jet.point.connection, plain.connection, "{what}");
@@ -100,10 +104,7 @@ fn exact_metric_derivatives_match_fourth_order_differences() {
     let mut rng = Rng(16);
     for (what, s) in systems() {
         for alpha in shapes_off_kinks(&s, &mut rng) {
-            let jet = s
-                .evaluate_with_derivatives(&alpha)
-                .expect("jet")
-                .expect("supported");
+            let jet = jet(&s, &alpha);
             let scale = jet.point.metric.abs().max();
             for k in 0..alpha.len() {
                 let h = 1e-3 * alpha[k].abs().max(1.0);

@@ -2,6 +2,24 @@
 use crate::common;
 use common::*;
 use geoswim_core::System;
+use nalgebra::Matrix3xX;
+
+/// The head–tail exchange: `a` = A(α₁, α₂) and `swap` = A(−α₂, −α₁) have A_x1 = A_x2,
+/// A_y1 = A_y2 and A_θ1 = −A_θ2.
+fn assert_head_tail_exchange(a: &Matrix3xX<f64>, swap: &Matrix3xX<f64>) {
+    assert!(
+        (a[(0, 0)] - swap[(0, 1)]).abs() < 1e-10,
+        "A_x1(α1,α2) = A_x2(−α2,−α1)"
+    );
+    assert!(
+        (a[(1, 0)] - swap[(1, 1)]).abs() < 1e-10,
+        "A_y1(α1,α2) = A_y2(−α2,−α1)"
+    );
+    assert!(
+        (a[(2, 0)] + swap[(2, 1)]).abs() < 1e-10,
+        "A_θ1(α1,α2) = −A_θ2(−α2,−α1)"
+    );
+}
 
 #[test]
 fn purcell_symmetries_at_random_shapes() {
@@ -21,19 +39,7 @@ fn purcell_symmetries_at_random_shapes() {
             assert!((a[(1, c)] - neg[(1, c)]).abs() < 1e-10);
             assert!((a[(2, c)] - neg[(2, c)]).abs() < 1e-10);
         }
-        // head–tail exchange
-        assert!(
-            (a[(0, 0)] - swap[(0, 1)]).abs() < 1e-10,
-            "A_x1(α1,α2) = A_x2(−α2,−α1)"
-        );
-        assert!(
-            (a[(1, 0)] - swap[(1, 1)]).abs() < 1e-10,
-            "A_y1(α1,α2) = A_y2(−α2,−α1)"
-        );
-        assert!(
-            (a[(2, 0)] + swap[(2, 1)]).abs() < 1e-10,
-            "A_θ1(α1,α2) = −A_θ2(−α2,−α1)"
-        );
+        assert_head_tail_exchange(&a, &swap);
     }
 }
 
@@ -45,9 +51,7 @@ fn piecewise_has_the_same_symmetries() {
         let (a1, a2) = (rng.uniform(-5.0, 5.0), rng.uniform(-5.0, 5.0));
         let a = s.connection(&[a1, a2]).expect("A");
         let swap = s.connection(&[-a2, -a1]).expect("A");
-        assert!((a[(0, 0)] - swap[(0, 1)]).abs() < 1e-10);
-        assert!((a[(1, 0)] - swap[(1, 1)]).abs() < 1e-10);
-        assert!((a[(2, 0)] + swap[(2, 1)]).abs() < 1e-10);
+        assert_head_tail_exchange(&a, &swap);
     }
 }
 

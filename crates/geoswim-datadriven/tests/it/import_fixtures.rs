@@ -47,6 +47,27 @@ pub(crate) fn assert_is_truth(
     }
 }
 
+/// Asserts that every marker of the first `frames` frames of `r` (`(frames, markers)`) is its
+/// ground truth within `tol_m` metres, except marker `absent.0` at frame `absent.1`, which is
+/// not visible.
+fn assert_truth_but(
+    r: &MarkerTrajectories,
+    (frames, markers): (usize, usize),
+    absent: (usize, usize),
+    tol_m: f64,
+    what: &str,
+) {
+    for f in 0..frames {
+        for m in 0..markers {
+            if (m, f) == absent {
+                assert!(!r.visible(f, m), "{what}: marker {m} frame {f} is absent");
+            } else {
+                assert_at(r, f, m, tol_m);
+            }
+        }
+    }
+}
+
 fn assert_at(r: &MarkerTrajectories, f: usize, m: usize, tol_m: f64) {
     assert_is_truth(r, f, m, m, tol_m);
 }
@@ -80,15 +101,8 @@ fn c3d_written_by_ezc3d() {
         r.stamps_ns,
         [0, 10_000_000, 20_000_000, 30_000_000, 40_000_000]
     );
-    for f in 0..5 {
-        for m in 0..3 {
-            if (m, f) == (1, 2) {
-                assert!(!r.visible(f, m), "the NaN point is invalid, not zero");
-            } else {
-                assert_at(&r, f, m, 1e-7);
-            }
-        }
-    }
+    // the NaN point is invalid, not zero
+    assert_truth_but(&r, (5, 3), (1, 2), 1e-7, "ezc3d_intel_float.c3d");
 }
 
 #[test]
@@ -104,16 +118,8 @@ fn c3d_big_endian_and_int_variants() {
         assert_eq!(r.stamps_ns[0], 180_000_000, "{name}: (10 − 1) / 50 Hz");
         assert_eq!(r.nominal_rate_hz, Some(50.0));
         assert_eq!(r.provenance.source_units, "mm");
-        for f in 0..4 {
-            for m in 0..2 {
-                if (m, f) == (1, 1) {
-                    assert!(!r.visible(f, m), "{name}");
-                } else {
-                    // int scale 0.25 mm: every value is an exact multiple
-                    assert_at(&r, f, m, 1e-9);
-                }
-            }
-        }
+        // int scale 0.25 mm: every value is an exact multiple
+        assert_truth_but(&r, (4, 2), (1, 1), 1e-9, name);
     }
 }
 

@@ -86,3 +86,17 @@ pub fn write_file(dir: &Path, name: &str, text: &str) -> PathBuf {
     std::fs::write(&f, text).unwrap_or_else(|e| panic!("{}: {e}", f.display()));
     f
 }
+
+/// The path of the repository's example system or gait file `name` (examples/systems/).
+pub fn example(name: &str) -> String {
+    Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("../../examples/systems")
+        .join(name)
+        .to_string_lossy()
+        .into_owned()
+}
+
+/// The three numbers of a JSON array (x, y, θ).
+pub fn vec3(v: &serde_json::Value) -> [f64; 3] {
+    [0, 1, 2].map(|i| v[i].as_f64().expect("number"))
+}
