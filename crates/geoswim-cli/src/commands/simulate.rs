@@ -194,13 +194,27 @@ pub fn write_body_simulation(
         &csv.into_inner().context("cannot finish the CSV table")?,
     )?;
     write_atomic(&dir.join("system.toml"), system.spec().to_toml().as_bytes())?;
-    let name = system.name();
+    write_trajectory_plot(&system.name(), &[(&body.trajectory, "base frame")], dir)?;
+    write_gait_projections(system, gait, dir)?;
+    Ok(())
+}
+
+/// `trajectory.png` and `.svg`: the (x, y) path of each (trajectory of (t, x, y, θ) rows,
+/// label) in `tracks`, at equal scales.
+fn write_trajectory_plot(
+    name: &str,
+    tracks: &[(&[[f64; 4]], &str)],
+    dir: &std::path::Path,
+) -> Result<()> {
     let trajectory = plot::LinePlot {
-        series: vec![plot::Series {
-            points: body.trajectory.iter().map(|p| [p[1], p[2]]).collect(),
-            label: "base frame".into(),
-            markers: false,
-        }],
+        series: tracks
+            .iter()
+            .map(|(traj, label)| plot::Series {
+                points: traj.iter().map(|p| [p[1], p[2]]).collect(),
+                label: label.to_string(),
+                markers: false,
+            })
+            .collect(),
         title: format!("{name}: body-frame position over the gait"),
         x_label: "x (body lengths)".into(),
         y_label: "y (body lengths)".into(),
@@ -209,7 +223,6 @@ pub fn write_body_simulation(
     for ext in ["png", "svg"] {
         plot::line_plot(&trajectory, &dir.join(format!("trajectory.{ext}")))?;
     }
-    write_gait_projections(system, gait, dir)?;
     Ok(())
 }
 
@@ -402,24 +415,14 @@ fn write_plots(
     stretch: bool,
 ) -> Result<Option<Value>> {
     let name = system.name();
-    let series = |traj: &[[f64; 4]], label: &str| plot::Series {
-        points: traj.iter().map(|p| [p[1], p[2]]).collect(),
-        label: label.to_string(),
-        markers: false,
-    };
-    let trajectory = plot::LinePlot {
-        series: vec![
-            series(&report.body.trajectory, "base frame"),
-            series(&report.optimal.trajectory, "optimal coordinates"),
+    write_trajectory_plot(
+        &name,
+        &[
+            (&report.body.trajectory, "base frame"),
+            (&report.optimal.trajectory, "optimal coordinates"),
         ],
-        title: format!("{name}: body-frame position over the gait"),
-        x_label: "x (body lengths)".into(),
-        y_label: "y (body lengths)".into(),
-        equal_aspect: true,
-    };
-    for ext in ["png", "svg"] {
-        plot::line_plot(&trajectory, &dir.join(format!("trajectory.{ext}")))?;
-    }
+        dir,
+    )?;
     // DA_opt on a grid over the coordinates' domain, with the gait on top
     let n = 41;
     let grid = geoswim_core::ShapeGrid::uniform_ranges(n, &coords.domain())?;
