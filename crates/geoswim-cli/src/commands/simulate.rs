@@ -13,6 +13,7 @@ use serde_json::{Value, json};
 use rayon::prelude::*;
 
 use crate::atomic::write_atomic;
+use crate::commands::{create_out_dir, write_json};
 use crate::coords_args::CoordsArgs;
 use crate::gait_args::GaitArgs;
 use crate::plot;
@@ -180,12 +181,8 @@ pub fn write_body_simulation(
     value: &Value,
     dir: &std::path::Path,
 ) -> Result<()> {
-    std::fs::create_dir_all(dir)
-        .with_context(|| format!("cannot create output directory {}", dir.display()))?;
-    write_atomic(
-        &dir.join("simulation.json"),
-        serde_json::to_string_pretty(value)?.as_bytes(),
-    )?;
+    create_out_dir(dir)?;
+    write_json(&dir.join("simulation.json"), value)?;
     let m = system.n_shapes();
     let mut header: Vec<String> = ["t", "x", "y", "theta", "xi_x", "xi_y", "xi_theta"]
         .iter()
@@ -219,13 +216,27 @@ pub fn write_body_simulation(
         &csv.into_inner().context("cannot finish the CSV table")?,
     )?;
     write_atomic(&dir.join("system.toml"), system.spec().to_toml().as_bytes())?;
-    let name = system.name();
+    write_trajectory_plot(&system.name(), &[(&body.trajectory, "base frame")], dir)?;
+    write_gait_projections(system, gait, dir)?;
+    Ok(())
+}
+
+/// `trajectory.png` and `.svg`: the (x, y) path of each (trajectory of (t, x, y, θ) rows,
+/// label) in `tracks`, at equal scales.
+fn write_trajectory_plot(
+    name: &str,
+    tracks: &[(&[[f64; 4]], &str)],
+    dir: &std::path::Path,
+) -> Result<()> {
     let trajectory = plot::LinePlot {
-        series: vec![plot::Series {
-            points: body.trajectory.iter().map(|p| [p[1], p[2]]).collect(),
-            label: "base frame".into(),
-            markers: false,
-        }],
+        series: tracks
+            .iter()
+            .map(|(traj, label)| plot::Series {
+                points: traj.iter().map(|p| [p[1], p[2]]).collect(),
+                label: label.to_string(),
+                markers: false,
+            })
+            .collect(),
         title: format!("{name}: body-frame position over the gait"),
         x_label: "x (body lengths)".into(),
         y_label: "y (body lengths)".into(),
@@ -234,7 +245,6 @@ pub fn write_body_simulation(
     for ext in ["png", "svg"] {
         plot::line_plot(&trajectory, &dir.join(format!("trajectory.{ext}")))?;
     }
-    write_gait_projections(system, gait, dir)?;
     Ok(())
 }
 
@@ -319,12 +329,8 @@ impl SimulateCommand {
             );
         }
         if let Some(dir) = &self.out {
-            std::fs::create_dir_all(dir)
-                .with_context(|| format!("cannot create output directory {}", dir.display()))?;
-            crate::atomic::write_atomic(
-                &dir.join("simulation.json"),
-                serde_json::to_string_pretty(&value)?.as_bytes(),
-            )?;
+            create_out_dir(dir)?;
+            write_json(&dir.join("simulation.json"), &value)?;
             eprintln!("wrote {}", dir.display());
         }
         Ok(())
@@ -387,12 +393,8 @@ pub fn write_simulation_with(
     dir: &std::path::Path,
     stretch: bool,
 ) -> Result<()> {
-    std::fs::create_dir_all(dir)
-        .with_context(|| format!("cannot create output directory {}", dir.display()))?;
-    write_atomic(
-        &dir.join("simulation.json"),
-        serde_json::to_string_pretty(value)?.as_bytes(),
-    )?;
+    create_out_dir(dir)?;
+    write_json(&dir.join("simulation.json"), value)?;
     let mut csv = csv::Writer::from_writer(Vec::new());
     csv.write_record(TRAJECTORY_COLUMNS)?;
     for (b, o) in report
@@ -419,10 +421,7 @@ pub fn write_simulation_with(
     if let Some(s) = stretch_json {
         let mut value = value.clone();
         value["stretch"] = s;
-        write_atomic(
-            &dir.join("simulation.json"),
-            serde_json::to_string_pretty(&value)?.as_bytes(),
-        )?;
+        write_json(&dir.join("simulation.json"), &value)?;
     }
     Ok(())
 }
@@ -438,24 +437,14 @@ fn write_plots(
     stretch: bool,
 ) -> Result<Option<Value>> {
     let name = system.name();
-    let series = |traj: &[[f64; 4]], label: &str| plot::Series {
-        points: traj.iter().map(|p| [p[1], p[2]]).collect(),
-        label: label.to_string(),
-        markers: false,
-    };
-    let trajectory = plot::LinePlot {
-        series: vec![
-            series(&report.body.trajectory, "base frame"),
-            series(&report.optimal.trajectory, "optimal coordinates"),
+    write_trajectory_plot(
+        &name,
+        &[
+            (&report.body.trajectory, "base frame"),
+            (&report.optimal.trajectory, "optimal coordinates"),
         ],
-        title: format!("{name}: body-frame position over the gait"),
-        x_label: "x (body lengths)".into(),
-        y_label: "y (body lengths)".into(),
-        equal_aspect: true,
-    };
-    for ext in ["png", "svg"] {
-        plot::line_plot(&trajectory, &dir.join(format!("trajectory.{ext}")))?;
-    }
+        dir,
+    )?;
     // DA_opt on a grid over the coordinates' domain, with the gait on top
     let n = 41;
     let grid = geoswim_core::ShapeGrid::uniform_ranges(n, &coords.domain())?;

@@ -5,25 +5,13 @@ use crate::common;
 
 use std::path::{Path, PathBuf};
 
-use common::{geoswim, json, ok, stderr};
+use common::{args, args_with, example, fails_with, geoswim, json, ok, stderr, vec3};
 
 #[path = "../../../geoswim-core/tests/it/lumped_chain.rs"]
 mod lumped_chain;
 
-fn example(name: &str) -> String {
-    Path::new(env!("CARGO_MANIFEST_DIR"))
-        .join("../../examples/systems")
-        .join(name)
-        .to_string_lossy()
-        .into_owned()
-}
-
 fn temp_dir(name: &str) -> PathBuf {
     common::fresh_dir("geoswim-cli-ndim", name, false)
-}
-
-fn vec3(v: &serde_json::Value) -> [f64; 3] {
-    [0, 1, 2].map(|i| v[i].as_f64().expect("number"))
 }
 
 /// The gait of examples/systems/four_link_gait.toml.
@@ -44,16 +32,14 @@ fn four_link_path(t: f64) -> (Vec<f64>, Vec<f64>) {
 fn simulate_four_link_chain_matches_the_lumped_model() {
     let dir = temp_dir("simulate");
     let d = dir.to_string_lossy().into_owned();
-    let o = geoswim(&[
-        "simulate",
-        "--system",
-        &example("four_link.toml"),
-        "--gait",
-        &example("four_link_gait.toml"),
-        "--json",
-        "--out",
-        &d,
-    ]);
+    let o = geoswim(&args_with(
+        "simulate --system {} --gait {} --json --out {}",
+        &[
+            &example("four_link.toml"),
+            &example("four_link_gait.toml"),
+            &d,
+        ],
+    ));
     let v = json(&o);
     let (g, cost) = lumped_chain::lumped_chain_rk4(&four_link_path, 2.0, 2000);
     let disp = vec3(&v["displacement"]);
@@ -120,26 +106,23 @@ fn simulate_four_link_chain_matches_the_lumped_model() {
         assert!(dir.join(f).is_file(), "{f}");
     }
     // --stretch is 2-D only, and says so
-    let o = geoswim(&[
-        "simulate",
-        "--system",
-        &example("four_link.toml"),
-        "--gait",
-        &example("four_link_gait.toml"),
-        "--out",
-        &d,
-        "--stretch",
-    ]);
-    assert_eq!(o.status.code(), Some(1));
-    assert!(stderr(&o).contains("has 3"), "{}", stderr(&o));
+    let o = geoswim(&args_with(
+        "simulate --system {} --gait {} --out {} --stretch",
+        &[
+            &example("four_link.toml"),
+            &example("four_link_gait.toml"),
+            &d,
+        ],
+    ));
+    fails_with(&o, 1, &["has 3"]);
 }
 
 /// The m = 2 contract is unchanged: no m-D keys in the JSON of a two-variable system.
 #[test]
 fn two_dimensional_simulate_json_is_unchanged() {
-    let v = json(&geoswim(&[
-        "simulate", "--system", "purcell", "--gait", "circle", "--radius", "1", "--json",
-    ]));
+    let v = json(&geoswim(&args(
+        "simulate --system purcell --gait circle --radius 1 --json",
+    )));
     for key in [
         "optimal_note",
         "efficiency_frame",
@@ -158,17 +141,10 @@ fn two_dimensional_simulate_json_is_unchanged() {
 fn optimize_four_link_chain_in_the_base_frame() {
     let dir = temp_dir("optimize");
     let d = dir.to_string_lossy().into_owned();
-    let v = json(&geoswim(&[
-        "optimize",
-        "--system",
-        &example("four_link.toml"),
-        "--coords-range=-3,3",
-        "--order",
-        "1",
-        "--json",
-        "--out",
-        &d,
-    ]));
+    let v = json(&geoswim(&args_with(
+        "optimize --system {} --coords-range=-3,3 --order 1 --json --out {}",
+        &[&example("four_link.toml"), &d],
+    )));
     assert_eq!(v["frame"], "body");
     assert_eq!(v["shape_variables"], 3);
     assert!(v["displacement_optimal"].is_null() && v["surrogate"].is_null());
@@ -194,14 +170,10 @@ fn optimize_four_link_chain_in_the_base_frame() {
         assert!(dir.join(f).is_file(), "{f}");
     }
     let gait = dir.join("gait.toml").to_string_lossy().into_owned();
-    let s = json(&geoswim(&[
-        "simulate",
-        "--system",
-        &example("four_link.toml"),
-        "--gait",
-        &gait,
-        "--json",
-    ]));
+    let s = json(&geoswim(&args_with(
+        "simulate --system {} --gait {} --json",
+        &[&example("four_link.toml"), &gait],
+    )));
     let (a, b) = (vec3(&v["displacement"]), vec3(&s["displacement"]));
     for i in 0..3 {
         assert!(
@@ -243,29 +215,21 @@ fn optimize_four_link_chain_in_the_base_frame() {
         assert!((a[i] - lumped[i]).abs() < 1e-6, "component {i}");
     }
     // what is 2-D only says so
-    let o = geoswim(&[
-        "optimize",
-        "--system",
-        &example("four_link.toml"),
-        "--objective",
-        "displacement",
-        "--unconstrained",
-    ]);
-    assert_eq!(o.status.code(), Some(1));
-    assert!(stderr(&o).contains("has 3"), "{}", stderr(&o));
+    let o = geoswim(&args_with(
+        "optimize --system {} --objective displacement --unconstrained",
+        &[&example("four_link.toml")],
+    ));
+    fails_with(&o, 1, &["has 3"]);
 }
 
 /// `connection --at` and `ccf --at` for m = 3: A is 3 × 3, M 3 × 3, and the CCF has one twist
 /// per pair, named; A is the lumped model's.
 #[test]
 fn connection_and_ccf_at_a_point_name_every_pair() {
-    let v = json(&geoswim(&[
-        "connection",
-        "--system",
-        &example("four_link.toml"),
-        "--at=0.3,-0.2,0.5",
-        "--json",
-    ]));
+    let v = json(&geoswim(&args_with(
+        "connection --system {} --at=0.3,-0.2,0.5 --json",
+        &[&example("four_link.toml")],
+    )));
     let (a, m) = lumped_chain::lumped_chain_a_and_m(&[0.3, -0.2, 0.5], 2.0);
     for r in 0..3 {
         for c in 0..3 {
@@ -275,13 +239,10 @@ fn connection_and_ccf_at_a_point_name_every_pair() {
             assert!((y - m[(r, c)]).abs() < 1e-12, "M[{r}][{c}]");
         }
     }
-    let c = json(&geoswim(&[
-        "ccf",
-        "--system",
-        &example("four_link.toml"),
-        "--at=0.3,-0.2,0.5",
-        "--json",
-    ]));
+    let c = json(&geoswim(&args_with(
+        "ccf --system {} --at=0.3,-0.2,0.5 --json",
+        &[&example("four_link.toml")],
+    )));
     let pairs = c["ccf_pairs"].as_array().expect("pairs");
     assert_eq!(pairs.len(), 3);
     for (k, p) in [[1, 2], [1, 3], [2, 3]].iter().enumerate() {
@@ -290,17 +251,11 @@ fn connection_and_ccf_at_a_point_name_every_pair() {
         assert_eq!(pairs[k]["ccf"], v["ccf_pairs"][k]["ccf"]);
     }
     // in optimal coordinates: every pair too (tests/it/optimal_nd.rs checks the values)
-    let o = json(&geoswim(&[
-        "ccf",
-        "--system",
-        &example("four_link.toml"),
-        "--at=0.3,-0.2,0.5",
-        "--coords",
-        "optimal",
-        "--coords-nodes",
-        "9",
-        "--json",
-    ]));
+    let o = json(&geoswim(&args_with(
+        "ccf --system {} --at=0.3,-0.2,0.5 --coords optimal --coords-nodes 9 \
+         --json",
+        &[&example("four_link.toml")],
+    )));
     assert_eq!(o["coords"], "optimal");
     assert_eq!(o["ccf_pairs"].as_array().expect("pairs").len(), 3);
 }
@@ -311,19 +266,10 @@ fn connection_and_ccf_at_a_point_name_every_pair() {
 fn connection_grid_of_three_shape_variables() {
     let dir = temp_dir("grid");
     let d = dir.to_string_lossy().into_owned();
-    let v = json(&geoswim(&[
-        "connection",
-        "--system",
-        &example("four_link.toml"),
-        "--grid",
-        "5",
-        "--range=-1,1",
-        "--plots",
-        "png",
-        "--json",
-        "--out",
-        &d,
-    ]));
+    let v = json(&geoswim(&args_with(
+        "connection --system {} --grid 5 --range=-1,1 --plots png --json --out {}",
+        &[&example("four_link.toml"), &d],
+    )));
     assert_eq!(v["shape_variables"], 3);
     assert_eq!(v["grid"]["points"], 125);
     assert_eq!(v["arrays"]["A"], serde_json::json!([5, 5, 5, 3, 3]));
@@ -353,13 +299,10 @@ fn connection_grid_of_three_shape_variables() {
         .map(|x| x.parse().expect("number"))
         .collect();
     assert_eq!(&row[..3], &[-0.5, 0.5, 0.0]);
-    let p = json(&geoswim(&[
-        "connection",
-        "--system",
-        &example("four_link.toml"),
-        "--at=-0.5,0.5,0",
-        "--json",
-    ]));
+    let p = json(&geoswim(&args_with(
+        "connection --system {} --at=-0.5,0.5,0 --json",
+        &[&example("four_link.toml")],
+    )));
     for r in 0..3 {
         for c in 0..3 {
             assert_eq!(
@@ -383,19 +326,14 @@ fn other_commands_work_or_name_the_dimension() {
     let dir = temp_dir("others");
     std::fs::create_dir_all(&dir).expect("dir");
     let gif = dir.join("swim.gif").to_string_lossy().into_owned();
-    ok(&geoswim(&[
-        "animate",
-        "--system",
-        &example("four_link.toml"),
-        "--gait",
-        &example("four_link_gait.toml"),
-        "--frames",
-        "6",
-        "--size",
-        "160,120",
-        "--out",
-        &gif,
-    ]));
+    ok(&geoswim(&args_with(
+        "animate --system {} --gait {} --frames 6 --size 160,120 --out {}",
+        &[
+            &example("four_link.toml"),
+            &example("four_link_gait.toml"),
+            &gif,
+        ],
+    )));
     assert!(Path::new(&gif).is_file());
     let out = dir.join("c").to_string_lossy().into_owned();
     let args = [
@@ -422,36 +360,24 @@ fn synth_records_three_shape_variables_and_the_data_path_names_the_dimension() {
     let dir = temp_dir("data");
     std::fs::create_dir_all(&dir).expect("dir");
     let log = dir.join("four.mcap").to_string_lossy().into_owned();
-    ok(&geoswim(&[
-        "synth",
-        "--system",
-        &example("four_link.toml"),
-        "--gait",
-        &example("four_link_gait.toml"),
-        "--period",
-        "5",
-        "--periods",
-        "1",
-        "--out",
-        &log,
-    ]));
+    ok(&geoswim(&args_with(
+        "synth --system {} --gait {} --period 5 --periods 1 --out {}",
+        &[
+            &example("four_link.toml"),
+            &example("four_link_gait.toml"),
+            &log,
+        ],
+    )));
     let out = dir.join("emp").to_string_lossy().into_owned();
-    let o = geoswim(&["empirical", "--data", &log, "--grid", "5", "--out", &out]);
-    assert_eq!(o.status.code(), Some(1));
-    let e = stderr(&o);
-    assert!(
-        e.contains("2 shape variables") && e.contains("has 3"),
-        "{e}"
-    );
-    let o = geoswim(&[
-        "diagnose",
-        "--system",
-        &example("four_link.toml"),
-        "--data",
-        &log,
-        "--out",
-        &out,
-    ]);
+    let o = geoswim(&args_with(
+        "empirical --data {} --grid 5 --out {}",
+        &[&log, &out],
+    ));
+    fails_with(&o, 1, &["2 shape variables", "has 3"]);
+    let o = geoswim(&args_with(
+        "diagnose --system {} --data {} --out {}",
+        &[&example("four_link.toml"), &log, &out],
+    ));
     // the diagnosis works in 3 shape variables (tests/it/diagnosis_nd.rs at the repository
     // root); one 5 s period is too short for it, and the error says so, not the dimension
     assert_eq!(o.status.code(), Some(1));
@@ -474,35 +400,17 @@ fn connection_grid_slice_is_the_full_grids_plane() {
         cut.to_string_lossy().into_owned(),
     );
     let system = example("four_link.toml");
-    let base = [
-        "connection",
-        "--system",
-        &system,
-        "--grid",
-        "5",
-        "--range=-1,1",
-    ];
-    let _ = json(&geoswim(
-        &[&base[..], &["--plots", "none", "--json", "--out", &f]].concat(),
-    ));
+    // `connection --grid 5` over [−1, 1]³ with the further arguments `more`
+    let grid = |more: Vec<&str>| {
+        let base = args_with("connection --system {} --grid 5 --range=-1,1", &[&system]);
+        geoswim(&[base, more].concat())
+    };
+    let _ = json(&grid(args_with("--plots none --json --out {}", &[&f])));
     // held a2 = 0.5, the node of index 3 of the full grid's axis (−1, −0.5, 0, 0.5, 1)
-    let v = json(&geoswim(
-        &[
-            &base[..],
-            &[
-                "--slice",
-                "1,3",
-                "--at-fixed",
-                "a2=0.5",
-                "--plots",
-                "png",
-                "--json",
-                "--out",
-                &c,
-            ],
-        ]
-        .concat(),
-    ));
+    let v = json(&grid(args_with(
+        "--slice 1,3 --at-fixed a2=0.5 --plots png --json --out {}",
+        &[&c],
+    )));
     assert_eq!(v["grid"]["points"], 25);
     assert_eq!(v["arrays"]["A"], serde_json::json!([5, 5, 3, 3]));
     assert_eq!(v["arrays"]["ccf"], serde_json::json!([5, 5, 3, 3]));
@@ -533,13 +441,10 @@ fn connection_grid_slice_is_the_full_grids_plane() {
         }
     }
     // the default held value is the middle node
-    let v = json(&geoswim(
-        &[
-            &base[..],
-            &["--slice", "2,3", "--plots", "none", "--json", "--out", &c],
-        ]
-        .concat(),
-    ));
+    let v = json(&grid(args_with(
+        "--slice 2,3 --plots none --json --out {}",
+        &[&c],
+    )));
     assert_eq!(v["slice"]["fixed"]["alpha1"], 0.0);
     let rc = rows(&cut);
     for p in 0..5 {
@@ -562,41 +467,26 @@ fn connection_grid_slice_is_the_full_grids_plane() {
         ),
         (vec!["--slice", "1,2", "--at-fixed", "a3=x"], "not a number"),
     ] {
-        let o = geoswim(&[&base[..], &args[..], &["--out", &c]].concat());
+        let o = grid([&args[..], &["--out", &c]].concat());
         assert!(!o.status.success(), "{args:?}");
         assert!(stderr(&o).contains(says), "{args:?}: {}", stderr(&o));
     }
     // m = 2: a slice is refused; the plane's grid is written as before (no "slice" key)
     let two = temp_dir("slice-two");
     let t = two.to_string_lossy().into_owned();
-    let o = geoswim(&[
-        "connection",
-        "--system",
-        "purcell",
-        "--grid",
-        "5",
-        "--slice",
-        "1,2",
-        "--out",
-        &t,
-    ]);
+    let o = geoswim(&args_with(
+        "connection --system purcell --grid 5 --slice 1,2 --out {}",
+        &[&t],
+    ));
     assert!(!o.status.success());
     assert!(
         stderr(&o).contains("3 or more shape variables"),
         "{}",
         stderr(&o)
     );
-    let v = json(&geoswim(&[
-        "connection",
-        "--system",
-        "purcell",
-        "--grid",
-        "5",
-        "--plots",
-        "none",
-        "--json",
-        "--out",
-        &t,
-    ]));
+    let v = json(&geoswim(&args_with(
+        "connection --system purcell --grid 5 --plots none --json --out {}",
+        &[&t],
+    )));
     assert!(v.get("slice").is_none(), "{v}");
 }

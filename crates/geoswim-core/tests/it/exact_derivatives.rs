@@ -7,7 +7,7 @@ use common::*;
 use geoswim_core::ccf::connection_derivatives_by_differences;
 use geoswim_core::se2::{adjoint, log};
 use geoswim_core::{
-    BaseFrame, Elongation, Gait, SimulationSettings, System, constraint_curvature,
+    BaseFrame, ConnectionJet, Elongation, Gait, SimulationSettings, System, constraint_curvature,
     constraint_curvature_by_differences,
 };
 use nalgebra::DMatrix;
@@ -55,21 +55,31 @@ fn shapes(s: &System, rng: &mut Rng) -> Vec<Vec<f64>> {
         .collect()
 }
 
+/// [`shapes`] more than 0.05 from every kink plane of `s`: there the difference oracles are
+/// one-sided (lower order).
+fn shapes_off_kinks(s: &System, rng: &mut Rng) -> Vec<Vec<f64>> {
+    let mut out = shapes(s, rng);
+    out.retain(|alpha| {
+        !s.kink_planes()
+            .iter()
+            .any(|&(k, v)| (alpha[k] - v).abs() < 0.05)
+    });
+    out
+}
+
+/// The exact jet of `s` at `alpha` (every system of [`systems`] supports it).
+fn jet(s: &System, alpha: &[f64]) -> ConnectionJet {
+    s.evaluate_with_derivatives(alpha)
+        .expect("jet")
+        .expect("supported")
+}
+
 #[test]
 fn exact_connection_derivatives_match_fourth_order_differences() {
     let mut rng = Rng(15);
     for (what, s) in systems() {
-        for alpha in shapes(&s, &mut rng) {
-            if s.kink_planes()
-                .iter()
-                .any(|&(k, v)| (alpha[k] - v).abs() < 0.05)
-            {
-                continue; // the difference oracle is one-sided (lower order) there
-            }
-            let jet = s
-                .evaluate_with_derivatives(&alpha)
-                .expect("jet")
-                .expect("supported");
+        for alpha in shapes_off_kinks(&s, &mut rng) {
+            let jet = jet(&s, &alpha);
             let plain = s.evaluate(&alpha).expect("A");
             // the value path is unchanged, bit for bit
             assert_eq!(jet.point.connection, plain.connection, "{what}");
@@ -93,17 +103,8 @@ fn exact_connection_derivatives_match_fourth_order_differences() {
 fn exact_metric_derivatives_match_fourth_order_differences() {
     let mut rng = Rng(16);
     for (what, s) in systems() {
-        for alpha in shapes(&s, &mut rng) {
-            if s.kink_planes()
-                .iter()
-                .any(|&(k, v)| (alpha[k] - v).abs() < 0.05)
-            {
-                continue;
-            }
-            let jet = s
-                .evaluate_with_derivatives(&alpha)
-                .expect("jet")
-                .expect("supported");
+        for alpha in shapes_off_kinks(&s, &mut rng) {
+            let jet = jet(&s, &alpha);
             let scale = jet.point.metric.abs().max();
             for k in 0..alpha.len() {
                 let h = 1e-3 * alpha[k].abs().max(1.0);
@@ -128,13 +129,7 @@ fn exact_metric_derivatives_match_fourth_order_differences() {
 fn exact_ccf_matches_the_difference_ccf() {
     let mut rng = Rng(17);
     for (what, s) in systems() {
-        for alpha in shapes(&s, &mut rng) {
-            if s.kink_planes()
-                .iter()
-                .any(|&(k, v)| (alpha[k] - v).abs() < 0.05)
-            {
-                continue;
-            }
+        for alpha in shapes_off_kinks(&s, &mut rng) {
             let exact = constraint_curvature(&s, &alpha).expect("ccf")[0];
             let fd = constraint_curvature_by_differences(&s, &alpha).expect("ccf")[0];
             let scale = s.connection(&alpha).expect("A").abs().max().max(1e-3);
