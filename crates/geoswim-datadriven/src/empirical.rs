@@ -39,6 +39,7 @@ mod holdout;
 mod knn_nd;
 mod optimal;
 mod smooth;
+mod smooth_nd;
 pub use advice::{POOR_SUPPORT, excitation_advice};
 pub use field::{EmpiricalField, EmpiricalValue};
 pub use holdout::{
@@ -48,6 +49,10 @@ pub use knn_nd::{
     EmpiricalConnectionNd, ModelComparisonNd, NodeFitNd, SamplesNd, fit_empirical_nd, unknowns,
 };
 pub use optimal::{EmpiricalOptimal, OptimalSettings, optimal_with_uncertainty};
+pub use smooth_nd::{
+    DEFAULT_UNKNOWNS, MAX_UNKNOWNS, SmoothConnectionNd, SmoothValueNd, default_segments,
+    fit_smooth_nd, smooth_unknowns,
+};
 pub use smooth::{
     Domain, MIN_WINDOWS, SmoothConnection, SmoothParts, SmoothSettings, SmoothValue,
     fit_empirical_smooth, fit_smooth,
@@ -352,6 +357,9 @@ pub enum Support {
     LowRcond,
     /// The design matrix is singular (samples without spread in α).
     Singular,
+    /// The smooth fit's ±2 se interval of an entry of A is wider than half its row's scale
+    /// (the fit's own support, [`EmpiricalField::fit_support`], [`SmoothConnectionNd::node_support`]).
+    Imprecise,
 }
 
 impl Support {
@@ -362,6 +370,7 @@ impl Support {
             Support::TooFewSamples => "too-few-samples",
             Support::LowRcond => "low-rcond",
             Support::Singular => "singular",
+            Support::Imprecise => "imprecise",
         }
     }
 }

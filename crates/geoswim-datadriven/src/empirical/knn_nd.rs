@@ -55,6 +55,11 @@ pub struct SamplesNd {
     pub xi: Vec<[f64; 3]>,
     /// Run id of each sample (consecutive frames of one log share it).
     pub segment: Vec<u32>,
+    /// Smoothed body pose of each sample (x/L, y/L, θ unwrapped), for the position-domain smooth
+    /// fit; empty (or shorter than the samples): not recorded (see [`Samples::pose`]).
+    pub pose: Vec<[f64; 3]>,
+    /// Time of each sample, seconds (recorded with `pose`).
+    pub time: Vec<f64>,
     new_run: bool,
 }
 
@@ -82,12 +87,17 @@ impl SamplesNd {
                 ));
             }
             s.break_run();
+            let times = mo.times_s();
+            let l = mo.body_length_m;
             for k in 0..mo.len() {
-                if mo.usable(k) {
-                    s.push(
+                let pose = mo.pose.get(k).copied().unwrap_or([f64::NAN; 3]);
+                if mo.usable(k) && pose.iter().all(|v| v.is_finite()) {
+                    s.push_with_pose(
                         mo.alpha_at(k),
                         mo.alpha_dot_at(k),
                         mo.body_velocity_model(k),
+                        [pose[0] / l, pose[1] / l, pose[2]],
+                        times[k],
                     );
                 } else {
                     s.break_run();
@@ -97,16 +107,53 @@ impl SamplesNd {
         s.ok_or_else(|| Error::data("samples", "no recordings"))
     }
 
-    /// The 2-D samples as m = 2 samples (the same runs).
+    /// The 2-D samples as m = 2 samples (the same runs, poses and times).
     pub fn from_planar(s: &Samples) -> Self {
         let mut out = SamplesNd::new(2);
+        let poses = s.has_poses();
+        out.alpha.reserve(2 * s.len());
+        out.alpha_dot.reserve(2 * s.len());
         for p in 0..s.len() {
             if p > 0 && s.run_of(p) != s.run_of(p - 1) {
                 out.break_run();
             }
-            out.push(&s.alpha[p], &s.alpha_dot[p], s.xi[p]);
+            if poses {
+                out.push_with_pose(&s.alpha[p], &s.alpha_dot[p], s.xi[p], s.pose[p], s.time[p]);
+            } else {
+                out.push(&s.alpha[p], &s.alpha_dot[p], s.xi[p]);
+            }
         }
         out
+    }
+
+    /// Adds one sample with its smoothed body pose (x/L, y/L, θ) and time (seconds), which the
+    /// position-domain smooth fit needs (all samples must have them, or none).
+    pub fn push_with_pose(
+        &mut self,
+        alpha: &[f64],
+        alpha_dot: &[f64],
+        xi: [f64; 3],
+        pose: [f64; 3],
+        time: f64,
+    ) {
+        self.pose.resize(self.len(), [f64::NAN; 3]);
+        self.time.resize(self.len(), f64::NAN);
+        self.push(alpha, alpha_dot, xi);
+        self.pose.push(pose);
+        self.time.push(time);
+    }
+
+    /// Whether every sample has a finite pose and time (the position-domain fit is possible).
+    pub fn has_poses(&self) -> bool {
+        self.pose.len() == self.len()
+            && self.time.len() == self.len()
+            && self.pose.iter().all(|p| p.iter().all(|v| v.is_finite()))
+            && self.time.iter().all(|t| t.is_finite())
+    }
+
+    /// Whether samples `p` and `p + 1` are consecutive frames of one run.
+    pub fn consecutive(&self, p: usize) -> bool {
+        p + 1 < self.len() && self.run_of(p) == self.run_of(p + 1)
     }
 
     /// Adds one sample (the frame after the previous one unless [`SamplesNd::break_run`]).
@@ -148,11 +195,11 @@ impl SamplesNd {
         &self.alpha_dot[p * self.m..(p + 1) * self.m]
     }
 
-    fn run_of(&self, p: usize) -> u32 {
+    pub(super) fn run_of(&self, p: usize) -> u32 {
         self.segment.get(p).copied().unwrap_or(0)
     }
 
-    fn check(&self) -> Result<()> {
+    pub(super) fn check(&self) -> Result<()> {
         let m = self.m;
         if m == 0 {
             return Err(Error::invalid("shape", "no shape variables"));
@@ -222,7 +269,7 @@ pub struct NodeFitNd {
 }
 
 impl NodeFitNd {
-    fn unsupported(m: usize, support: Support, k: usize, radius: f64, rcond: f64) -> Self {
+    pub(super) fn unsupported(m: usize, support: Support, k: usize, radius: f64, rcond: f64) -> Self {
         let pairs = m * m.saturating_sub(1) / 2;
         NodeFitNd {
             a: vec![f64::NAN; 3 * m],
@@ -350,7 +397,7 @@ impl EmpiricalConnectionNd {
 }
 
 /// rcond(G) = 1/(‖G‖₁‖G⁻¹‖₁) of a symmetric m × m matrix (0 if singular).
-fn rcond(g: &DMatrix<f64>) -> f64 {
+pub(super) fn rcond(g: &DMatrix<f64>) -> f64 {
     let norm1 = |a: &DMatrix<f64>| -> f64 {
         (0..a.ncols())
             .map(|c| a.column(c).iter().map(|v| v.abs()).sum::<f64>())
@@ -396,7 +443,7 @@ fn hac_inflation(samples: &SamplesNd, order: &[usize], e: &[[f64; 3]]) -> [f64; 
 
 /// Delta-method variance of [a, b] = (a_y b_θ − b_y a_θ, b_x a_θ − a_x b_θ, 0) from independent
 /// entry variances.
-fn bracket_variance(a: [f64; 3], b: [f64; 3], va: [f64; 3], vb: [f64; 3]) -> [f64; 3] {
+pub(super) fn bracket_variance(a: [f64; 3], b: [f64; 3], va: [f64; 3], vb: [f64; 3]) -> [f64; 3] {
     [
         b[2] * b[2] * va[1] + a[1] * a[1] * vb[2] + a[2] * a[2] * vb[1] + b[1] * b[1] * va[2],
         a[2] * a[2] * vb[0] + b[0] * b[0] * va[2] + b[2] * b[2] * va[0] + a[0] * a[0] * vb[2],
@@ -675,6 +722,42 @@ fn adaptive_node(
     }
 }
 
+/// The grid's range per shape variable: `range` (one (lo, hi) per variable) or the samples'
+/// bounding box; an error if a variable does not vary or the count is wrong.
+pub(super) fn ranges_of(samples: &SamplesNd, range: Option<&[(f64, f64)]>) -> Result<Vec<(f64, f64)>> {
+    let m = samples.m;
+    let ranges: Vec<(f64, f64)> = match range {
+        Some(r) if r.len() == m => r.to_vec(),
+        Some(r) => {
+            return Err(Error::invalid(
+                "range",
+                format!("{} ranges for {m} shape variables", r.len()),
+            ));
+        }
+        None => (0..m)
+            .map(|d| {
+                (0..samples.len())
+                    .map(|p| samples.alpha_of(p)[d])
+                    .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), v| {
+                        (lo.min(v), hi.max(v))
+                    })
+            })
+            .collect(),
+    };
+    for (d, (lo, hi)) in ranges.iter().enumerate() {
+        if !(lo.is_finite() && hi.is_finite() && hi > lo) {
+            return Err(Error::data(
+                "samples",
+                format!(
+                    "shape variable {} spans ({lo}, {hi}): no grid to fit (it must vary)",
+                    d + 1
+                ),
+            ));
+        }
+    }
+    Ok(ranges)
+}
+
 /// Fits the m-D empirical connection (module docs) on the n^m grid over `range` (one (lo, hi)
 /// per shape variable; None: the samples' bounding box), in parallel over nodes. Only the
 /// rcond-adaptive kNN neighbourhood ([`Neighbourhood::AdaptiveKnn`]) is implemented in m-D.
@@ -705,35 +788,7 @@ pub fn fit_empirical_nd(
                 format!("{n}^{m} nodes is more than {MAX_NODES}; use fewer nodes per axis"),
             )
         })?;
-    let ranges: Vec<(f64, f64)> = match range {
-        Some(r) if r.len() == m => r.to_vec(),
-        Some(r) => {
-            return Err(Error::invalid(
-                "range",
-                format!("{} ranges for {m} shape variables", r.len()),
-            ));
-        }
-        None => (0..m)
-            .map(|d| {
-                (0..samples.len())
-                    .map(|p| samples.alpha_of(p)[d])
-                    .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), v| {
-                        (lo.min(v), hi.max(v))
-                    })
-            })
-            .collect(),
-    };
-    for (d, (lo, hi)) in ranges.iter().enumerate() {
-        if !(lo.is_finite() && hi.is_finite() && hi > lo) {
-            return Err(Error::data(
-                "samples",
-                format!(
-                    "shape variable {} spans ({lo}, {hi}): no grid to fit (it must vary)",
-                    d + 1
-                ),
-            ));
-        }
-    }
+    let ranges = ranges_of(samples, range)?;
     let axes: Vec<Vec<f64>> = ranges
         .iter()
         .map(|&(lo, hi)| {

@@ -125,7 +125,7 @@ impl Default for SmoothSettings {
 }
 
 impl SmoothSettings {
-    fn validate(&self) -> Result<()> {
+    pub(super) fn validate(&self) -> Result<()> {
         if self.segments < 1 || self.segments > 60 {
             return Err(Error::invalid(
                 "segments",
@@ -178,20 +178,20 @@ impl SmoothSettings {
 
 /// Uniform cubic B-spline basis on [lo, hi] with `segments` segments.
 #[derive(Debug, Clone, Copy, PartialEq)]
-struct Basis {
-    lo: f64,
-    h: f64,
-    segments: usize,
+pub(super) struct Basis {
+    pub(super) lo: f64,
+    pub(super) h: f64,
+    pub(super) segments: usize,
 }
 
 impl Basis {
-    fn n(&self) -> usize {
+    pub(super) fn n(&self) -> usize {
         self.segments + 3
     }
 
     /// First basis index and the values and derivatives of the four non-zero functions at x
     /// (the end segments are extended polynomially outside [lo, hi]).
-    fn eval(&self, x: f64) -> (usize, [f64; 4], [f64; 4]) {
+    pub(super) fn eval(&self, x: f64) -> (usize, [f64; 4], [f64; 4]) {
         let t = (x - self.lo) / self.h;
         let s = (t.floor().max(0.0) as usize).min(self.segments - 1);
         let u = t - s as f64;
@@ -281,8 +281,8 @@ fn design_row(
 }
 
 /// Per-fold normal equations.
-struct Normal {
-    xtx: Vec<f64>,
+pub(super) struct Normal {
+    pub(super) xtx: Vec<f64>,
     xty: [Vec<f64>; 3],
     yty: [f64; 3],
     count: usize,
@@ -376,7 +376,7 @@ fn to_matrix(v: &[f64], p: usize) -> DMatrix<f64> {
 
 /// Cholesky factor of a symmetric positive definite matrix (faer's blocked LLᵀ; None if not
 /// positive definite).
-struct Chol(faer::linalg::solvers::Llt<f64>);
+pub(super) struct Chol(faer::linalg::solvers::Llt<f64>);
 
 impl Chol {
     fn new(h: &DMatrix<f64>) -> Option<Self> {
@@ -400,7 +400,7 @@ impl Chol {
 
 /// The observations of a linear regression y_q = x_q · c_i + e_q,i shared by the three
 /// components: a sparse design row (indices strictly ascending) and the three responses.
-trait Observations: Sync {
+pub(super) trait Observations: Sync {
     /// Writes the design row of observation q into `row` (cleared first) and returns y_q.
     fn row(&self, q: usize, row: &mut Vec<(usize, f64)>) -> [f64; 3];
 }
@@ -594,7 +594,7 @@ fn corrections(
 /// Per-fold normal equations of the observations, block b in fold b mod k (in parallel).
 /// With `xtx` false only Xᵀy and yᵀy are accumulated (XᵀX left zero: the design of a later
 /// pass of the position domain is the same, only its responses change).
-fn accumulate(
+pub(super) fn accumulate(
     obs: &dyn Observations,
     blk: &[(usize, usize)],
     p: usize,
@@ -644,7 +644,7 @@ fn accumulate(
         )
 }
 
-fn sum_folds(folds: &[Normal], p: usize) -> Normal {
+pub(super) fn sum_folds(folds: &[Normal], p: usize) -> Normal {
     let mut total = Normal::new(p);
     for f in folds {
         total.add(f);
@@ -654,7 +654,7 @@ fn sum_folds(folds: &[Normal], p: usize) -> Normal {
 
 /// Blocked cross-validation over `lambdas`: the best index per component and the curve.
 #[allow(clippy::type_complexity)]
-fn cross_validate(
+pub(super) fn cross_validate(
     folds: &[Normal],
     total: &Normal,
     pen: &DMatrix<f64>,
@@ -723,10 +723,10 @@ fn cross_validate(
 }
 
 /// Coefficients per component and (if asked) the inverse Hessians.
-type Solution = (Vec<DVector<f64>>, Vec<DMatrix<f64>>);
+pub(super) type Solution = (Vec<DVector<f64>>, Vec<DMatrix<f64>>);
 
 /// The penalised solutions ĉ_i = (XᵀX + λ_i P + ridge)⁻¹ Xᵀy_i and, if asked, the inverses.
-fn solve_all(
+pub(super) fn solve_all(
     total: &Normal,
     pen: &DMatrix<f64>,
     lambda: [f64; 3],
@@ -756,7 +756,7 @@ fn solve_all(
 /// Residual statistics of the observations at `coef`: the block-score outer products
 /// Σ_b s_b s_bᵀ (if `scores`), Σ e² and Σ_b (Σ_{q∈b} e_q)², per component.
 #[allow(clippy::type_complexity)]
-fn residual_stats(
+pub(super) fn residual_stats(
     obs: &dyn Observations,
     blk: &[(usize, usize)],
     coef: &[DVector<f64>],

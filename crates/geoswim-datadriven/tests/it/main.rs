@@ -4,6 +4,7 @@
 mod empirical_accuracy;
 mod empirical_model;
 mod empirical_optimal;
+mod empirical_smooth_nd;
 mod fuzz_regressions;
 mod identity;
 mod import_fixtures;
