@@ -49,13 +49,13 @@ pub use knn_nd::{
     EmpiricalConnectionNd, ModelComparisonNd, NodeFitNd, SamplesNd, fit_empirical_nd, unknowns,
 };
 pub use optimal::{EmpiricalOptimal, OptimalSettings, optimal_with_uncertainty};
-pub use smooth_nd::{
-    DEFAULT_UNKNOWNS, MAX_UNKNOWNS, SmoothConnectionNd, SmoothValueNd, default_segments,
-    fit_smooth_nd, smooth_unknowns,
-};
 pub use smooth::{
     Domain, MIN_WINDOWS, SmoothConnection, SmoothParts, SmoothSettings, SmoothValue,
     fit_empirical_smooth, fit_smooth,
+};
+pub use smooth_nd::{
+    DEFAULT_UNKNOWNS, MAX_UNKNOWNS, SmoothConnectionNd, SmoothValueNd, default_segments,
+    fit_smooth_nd, smooth_unknowns,
 };
 
 /// Shape-space samples of (α, α̇, ξ), ξ in body lengths per second and rad/s.

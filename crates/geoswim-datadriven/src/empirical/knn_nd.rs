@@ -269,7 +269,13 @@ pub struct NodeFitNd {
 }
 
 impl NodeFitNd {
-    pub(super) fn unsupported(m: usize, support: Support, k: usize, radius: f64, rcond: f64) -> Self {
+    pub(super) fn unsupported(
+        m: usize,
+        support: Support,
+        k: usize,
+        radius: f64,
+        rcond: f64,
+    ) -> Self {
         let pairs = m * m.saturating_sub(1) / 2;
         NodeFitNd {
             a: vec![f64::NAN; 3 * m],
@@ -724,7 +730,10 @@ fn adaptive_node(
 
 /// The grid's range per shape variable: `range` (one (lo, hi) per variable) or the samples'
 /// bounding box; an error if a variable does not vary or the count is wrong.
-pub(super) fn ranges_of(samples: &SamplesNd, range: Option<&[(f64, f64)]>) -> Result<Vec<(f64, f64)>> {
+pub(super) fn ranges_of(
+    samples: &SamplesNd,
+    range: Option<&[(f64, f64)]>,
+) -> Result<Vec<(f64, f64)>> {
     let m = samples.m;
     let ranges: Vec<(f64, f64)> = match range {
         Some(r) if r.len() == m => r.to_vec(),

@@ -46,7 +46,10 @@
 use nalgebra::{DMatrix, DVector};
 use rayon::prelude::*;
 
-use super::{EmpiricalConnection, EmpiricalSettings, NodeFit, Samples, Support, rcond_2x2};
+use super::smooth_nd::SmoothConnectionNd;
+use super::{
+    EmpiricalConnection, EmpiricalSettings, NodeFit, Samples, SamplesNd, Support, rcond_2x2,
+};
 use crate::error::{Error, Result};
 
 /// What the smooth fit regresses.
@@ -317,52 +320,6 @@ impl Normal {
     }
 }
 
-/// Contiguous blocks of at most `len` samples of one run: (start, end) pairs.
-fn blocks(samples: &Samples, len: usize) -> Vec<(usize, usize)> {
-    let mut out = Vec::new();
-    let mut start = 0;
-    for p in 0..samples.len() {
-        let last = p + 1 == samples.len() || !samples.consecutive(p);
-        if last || p + 1 - start >= len {
-            out.push((start, p + 1));
-            start = p + 1;
-        }
-    }
-    out
-}
-
-/// The second-difference penalty P (p × p) over both coefficient grids.
-fn penalty(n: usize) -> DMatrix<f64> {
-    let p = 2 * n * n;
-    let mut m = DMatrix::<f64>::zeros(p, p);
-    let d2 = [1.0, -2.0, 1.0];
-    for j in 0..2 {
-        let id = |a: usize, b: usize| j * n * n + a * n + b;
-        for fixed in 0..n {
-            for start in 0..n.saturating_sub(2) {
-                // Along α₁ (a varies) and along α₂ (b varies).
-                for along in 0..2 {
-                    let ix: Vec<usize> = (0..3)
-                        .map(|t| {
-                            if along == 0 {
-                                id(start + t, fixed)
-                            } else {
-                                id(fixed, start + t)
-                            }
-                        })
-                        .collect();
-                    for r in 0..3 {
-                        for c in 0..3 {
-                            m[(ix[r], ix[c])] += d2[r] * d2[c];
-                        }
-                    }
-                }
-            }
-        }
-    }
-    m
-}
-
 fn to_matrix(v: &[f64], p: usize) -> DMatrix<f64> {
     // Only the upper triangle was accumulated.
     let mut m = DMatrix::<f64>::from_row_slice(p, p, v);
@@ -403,192 +360,6 @@ impl Chol {
 pub(super) trait Observations: Sync {
     /// Writes the design row of observation q into `row` (cleared first) and returns y_q.
     fn row(&self, q: usize, row: &mut Vec<(usize, f64)>) -> [f64; 3];
-}
-
-/// Per-frame velocity observations: x_p = design_row(α_p, α̇_p), y_p = ξ_p.
-struct VelocityObs<'a> {
-    basis: [Basis; 2],
-    samples: &'a Samples,
-}
-
-impl Observations for VelocityObs<'_> {
-    fn row(&self, q: usize, row: &mut Vec<(usize, f64)>) -> [f64; 3] {
-        row.clear();
-        let (idx, val) = design_row(
-            &self.basis,
-            self.samples.alpha[q],
-            self.samples.alpha_dot[q],
-        );
-        row.extend(idx.iter().copied().zip(val));
-        self.samples.xi[q]
-    }
-}
-
-/// One position-domain window: the sample indices of its path (at the stride, ends included)
-/// and the measured pose change in its start frame (x/L, y/L, θ).
-#[derive(Debug, Clone)]
-struct Window {
-    frames: Vec<usize>,
-    measured: [f64; 3],
-}
-
-/// Position-domain observations: x_w = Σ_k design_row(ᾱ_k, Δα_k), y_w = z_w − c_w, with c_w
-/// the correction of the previous pass.
-struct PositionObs<'a> {
-    basis: [Basis; 2],
-    samples: &'a Samples,
-    windows: &'a [Window],
-    correction: &'a [[f64; 3]],
-}
-
-/// Midpoint and step of the shape path between samples a and b.
-fn step_of(samples: &Samples, a: usize, b: usize) -> ([f64; 2], [f64; 2]) {
-    let (p, q) = (samples.alpha[a], samples.alpha[b]);
-    (
-        [0.5 * (p[0] + q[0]), 0.5 * (p[1] + q[1])],
-        [q[0] - p[0], q[1] - p[1]],
-    )
-}
-
-impl Observations for PositionObs<'_> {
-    /// x_w = Σ_k design_row(ᾱ_k, Δα_k), summed on the dense patch of coefficients the window's
-    /// steps touch (their 4 × 4 supports), emitted in ascending index order j·n² + a·n + b.
-    fn row(&self, q: usize, row: &mut Vec<(usize, f64)>) -> [f64; 3] {
-        row.clear();
-        let w = &self.windows[q];
-        let n = self.basis[0].n();
-        let first = |axis: usize, x: f64| {
-            let b = &self.basis[axis];
-            let t = (x - b.lo) / b.h;
-            (t.floor().max(0.0) as usize).min(b.segments - 1)
-        };
-        let (mut lo, mut hi) = ([usize::MAX; 2], [0usize; 2]);
-        for k in w.frames.windows(2) {
-            let (mid, _) = step_of(self.samples, k[0], k[1]);
-            for axis in 0..2 {
-                let s = first(axis, mid[axis]);
-                lo[axis] = lo[axis].min(s);
-                hi[axis] = hi[axis].max(s);
-            }
-        }
-        if lo[0] == usize::MAX {
-            let c = self.correction[q];
-            return [0, 1, 2].map(|i| w.measured[i] - c[i]);
-        }
-        let (na, nb) = (hi[0] - lo[0] + 4, hi[1] - lo[1] + 4);
-        let mut patch = vec![0.0; 2 * na * nb];
-        let mut touched = vec![false; 2 * na * nb];
-        for k in w.frames.windows(2) {
-            let (mid, d) = step_of(self.samples, k[0], k[1]);
-            let (s1, b1, _) = self.basis[0].eval(mid[0]);
-            let (s2, b2, _) = self.basis[1].eval(mid[1]);
-            let (o1, o2) = (s1 - lo[0], s2 - lo[1]);
-            for (j, &dj) in d.iter().enumerate() {
-                for (a, &ba) in b1.iter().enumerate() {
-                    let base = (j * na + o1 + a) * nb + o2;
-                    for (b, &bb) in b2.iter().enumerate() {
-                        patch[base + b] += -dj * ba * bb;
-                        touched[base + b] = true;
-                    }
-                }
-            }
-        }
-        for j in 0..2 {
-            for a in 0..na {
-                for b in 0..nb {
-                    let e = (j * na + a) * nb + b;
-                    if touched[e] {
-                        row.push((j * n * n + (lo[0] + a) * n + lo[1] + b, patch[e]));
-                    }
-                }
-            }
-        }
-        let c = self.correction[q];
-        [0, 1, 2].map(|i| w.measured[i] - c[i])
-    }
-}
-
-/// Cuts the runs of `samples` into consecutive windows of about `window_s` seconds (the end of
-/// one is the start of the next), the path at every `stride`-th sample, and groups them into
-/// blocks of about `block_frames` frames of one run. Returns (windows, blocks over windows).
-fn cut_windows(samples: &Samples, settings: &SmoothSettings) -> (Vec<Window>, Vec<(usize, usize)>) {
-    let mut windows = Vec::new();
-    let mut blk = Vec::new();
-    let n = samples.len();
-    let mut run_start = 0;
-    while run_start < n {
-        let mut run_end = run_start;
-        while samples.consecutive(run_end) {
-            run_end += 1;
-        }
-        // Windows of the run [run_start, run_end].
-        let mut block_start = windows.len();
-        let mut block_frames = 0usize;
-        let mut k = run_start;
-        loop {
-            let mut frames = vec![k];
-            let mut j = k;
-            while j + settings.stride <= run_end
-                && samples.time[j + settings.stride] - samples.time[k] <= settings.window_s + 1e-9
-            {
-                j += settings.stride;
-                frames.push(j);
-            }
-            if frames.len() < 3 || samples.time[j] - samples.time[k] < 0.75 * settings.window_s {
-                break;
-            }
-            let (p0, p1) = (samples.pose[k], samples.pose[j]);
-            let (s, c) = p0[2].sin_cos();
-            let (dx, dy) = (p1[0] - p0[0], p1[1] - p0[1]);
-            windows.push(Window {
-                frames,
-                measured: [c * dx + s * dy, -s * dx + c * dy, p1[2] - p0[2]],
-            });
-            block_frames += j - k;
-            if block_frames >= settings.block_frames {
-                blk.push((block_start, windows.len()));
-                block_start = windows.len();
-                block_frames = 0;
-            }
-            k = j;
-        }
-        if windows.len() > block_start {
-            blk.push((block_start, windows.len()));
-        }
-        run_start = run_end + 1;
-    }
-    (windows, blk)
-}
-
-/// The correction c_w = z(Π_k exp ζ_k) − Σ_k ζ_k of every window at coefficients `coef`,
-/// ζ_k = −A(ᾱ_k) Δα_k, z the (x, y, θ) coordinates of a pose (θ summed, not wrapped).
-fn corrections(
-    basis: &[Basis; 2],
-    samples: &Samples,
-    windows: &[Window],
-    coef: &[DVector<f64>; 3],
-) -> Vec<[f64; 3]> {
-    windows
-        .par_iter()
-        .map(|w| {
-            let (mut x, mut y, mut th) = (0.0f64, 0.0f64, 0.0f64);
-            let mut sum = [0.0; 3];
-            for k in w.frames.windows(2) {
-                let (mid, d) = step_of(samples, k[0], k[1]);
-                let (idx, val) = design_row(basis, mid, d);
-                let z = [0, 1, 2].map(|i| (0..32).map(|a| val[a] * coef[i][idx[a]]).sum::<f64>());
-                for i in 0..3 {
-                    sum[i] += z[i];
-                }
-                let step = geoswim_core::se2::exp(&nalgebra::Vector3::new(z[0], z[1], z[2]));
-                let (s, c) = th.sin_cos();
-                x += c * step.translation.x - s * step.translation.y;
-                y += s * step.translation.x + c * step.translation.y;
-                th += z[2];
-            }
-            [x - sum[0], y - sum[1], th - sum[2]]
-        })
-        .collect()
 }
 
 /// Per-fold normal equations of the observations, block b in fold b mod k (in parallel).
@@ -843,7 +614,8 @@ pub(super) fn residual_stats(
         )
 }
 
-/// Fits the smooth empirical connection (see the module documentation).
+/// Fits the smooth empirical connection (see the module documentation): the m = 2 case of
+/// [`super::fit_smooth_nd`] (one implementation; this type keeps the fixed-size evaluation).
 pub fn fit_smooth(samples: &Samples, settings: &SmoothSettings) -> Result<SmoothConnection> {
     settings.validate()?;
     samples.check()?;
@@ -851,171 +623,39 @@ pub fn fit_smooth(samples: &Samples, settings: &SmoothSettings) -> Result<Smooth
         Some(r) => r,
         None => super::bounding_box(samples)?,
     };
-    let basis = [0, 1].map(|i| Basis {
-        lo: range[i].0,
-        h: (range[i].1 - range[i].0) / settings.segments as f64,
-        segments: settings.segments,
-    });
-    let n = basis[0].n();
-    let p = 2 * n * n;
-    let k = settings.folds;
-    let pen = penalty(n);
-    let frame_blocks = blocks(samples, settings.block_frames);
-    let velocity = VelocityObs { basis, samples };
-    // The position domain's windows (if possible).
-    let (windows, window_blocks) = if settings.domain == Domain::Position && samples.has_poses() {
-        cut_windows(samples, settings)
-    } else {
-        (Vec::new(), Vec::new())
-    };
-    let position = windows.len() >= MIN_WINDOWS && window_blocks.len() >= k;
-    let lambdas_for = |total: &Normal| -> (Vec<f64>, f64) {
-        let xtx_trace: f64 = (0..p).map(|d| total.xtx[d * p + d]).sum();
-        let scale = xtx_trace / pen.trace();
-        // A tiny ridge keeps coefficients without data (outside the support) determined.
-        let ridge = 1e-9 * xtx_trace / p as f64;
-        let lambdas = (0..settings.n_lambda)
-            .map(|t| {
-                let (lo, hi) = settings.log_lambda;
-                let x = if settings.n_lambda == 1 {
-                    hi
-                } else {
-                    lo + (hi - lo) * t as f64 / (settings.n_lambda - 1) as f64
-                };
-                10f64.powf(x) * scale
-            })
+    let nd = super::fit_smooth_nd(&SamplesNd::from_planar(samples), settings, Some(&range))?;
+    Ok(SmoothConnection::from_nd(nd))
+}
+
+impl SmoothConnection {
+    /// The planar view of an m = 2 fit of [`super::fit_smooth_nd`] (the same coefficients,
+    /// covariances and record of where the data are).
+    fn from_nd(nd: SmoothConnectionNd) -> Self {
+        let cell_data = nd
+            .cell_data
+            .chunks_exact(4)
+            .map(|c| [c[0], c[1], c[2], c[3]])
             .collect();
-        (lambdas, ridge)
-    };
-    let mut correction = vec![[0.0; 3]; windows.len()];
-    let mut design: Option<Vec<Vec<f64>>> = None;
-    let passes = if position { settings.passes } else { 1 };
-    let mut lambda = [0.0; 3];
-    type Curve = Vec<(f64, [f64; 3])>;
-    let mut fitted: Option<(Solution, [f64; 3], Curve)> = None;
-    for pass in 0..passes {
-        let pos = PositionObs {
+        let basis = [nd.tensor.axes[0], nd.tensor.axes[1]];
+        SmoothConnection {
             basis,
-            samples,
-            windows: &windows,
-            correction: &correction,
-        };
-        let (obs, blk): (&dyn Observations, &[(usize, usize)]) = if position {
-            (&pos, &window_blocks)
-        } else {
-            (&velocity, &frame_blocks)
-        };
-        let mut folds = accumulate(obs, blk, p, k, design.is_none());
-        match &design {
-            // The design is that of the first pass: reuse its XᵀX.
-            Some(d) => {
-                for (f, x) in folds.iter_mut().zip(d) {
-                    f.xtx.clone_from(x);
-                }
-            }
-            None => design = Some(folds.iter().map(|f| f.xtx.clone()).collect()),
-        }
-        let total = sum_folds(&folds, p);
-        let (lambdas, ridge) = lambdas_for(&total);
-        let last = pass + 1 == passes;
-        let mut cv_mse = [0.0; 3];
-        let mut curve = Vec::new();
-        if pass == 0 || last {
-            // The first of several passes only needs a λ for its correction: a coarse search.
-            let candidates: Vec<f64> = if last {
-                lambdas
-            } else {
-                lambdas.iter().copied().step_by(4).collect()
-            };
-            let lambdas = candidates;
-            let (best, c) = cross_validate(&folds, &total, &pen, &lambdas, ridge)?;
-            lambda = best.map(|b| lambdas[b.1]);
-            cv_mse = best.map(|b| b.0);
-            curve = c;
-        }
-        let (coef, hinv) = solve_all(&total, &pen, lambda, ridge, last)?;
-        if last {
-            fitted = Some(((coef, hinv), cv_mse, curve));
-        } else {
-            let c3 = [coef[0].clone(), coef[1].clone(), coef[2].clone()];
-            correction = corrections(&basis, samples, &windows, &c3);
+            coef: nd.coef,
+            cov: nd.cov,
+            lambda: nd.lambda,
+            cv_mse: nd.cv_mse,
+            cv_curve: nd.cv_curve,
+            residual_rms: nd.residual_rms,
+            inflation: nd.inflation,
+            domain: nd.domain,
+            n_windows: nd.n_windows,
+            fit_residual_rms: nd.fit_residual_rms,
+            n_blocks: nd.n_blocks,
+            n_samples: nd.n_samples,
+            cell_data,
+            scale: nd.scale,
+            settings: nd.settings,
         }
     }
-    let Some(((coef, hinv), cv_mse, cv_curve)) = fitted else {
-        return Err(Error::data("samples", "the smooth fit made no pass"));
-    };
-    // Covariance from the regression's own residuals (block sandwich + Bayesian bias term).
-    let pos = PositionObs {
-        basis,
-        samples,
-        windows: &windows,
-        correction: &correction,
-    };
-    let (obs, blk): (&dyn Observations, &[(usize, usize)]) = if position {
-        (&pos, &window_blocks)
-    } else {
-        (&velocity, &frame_blocks)
-    };
-    let (omega, ee, be) = residual_stats(obs, blk, &coef, p, true);
-    let n_obs = if position {
-        windows.len()
-    } else {
-        samples.len()
-    } as f64;
-    let g = blk.len() as f64;
-    let small = if g > 1.0 { g / (g - 1.0) } else { 1.0 };
-    let infl = |ee: [f64; 3], be: [f64; 3]| {
-        [0, 1, 2].map(|i| {
-            if ee[i] > 0.0 {
-                (be[i] / ee[i]).max(1.0)
-            } else {
-                1.0
-            }
-        })
-    };
-    let fit_inflation = infl(ee, be);
-    let cov: Vec<DMatrix<f64>> = (0..3)
-        .map(|i| {
-            // Noise (block sandwich) plus the smoothing bias in the Bayesian sense (Wahba,
-            // Nychka): the prior variance f σ² (λP)⁻ of the penalised directions.
-            let sigma2 = ee[i] / n_obs;
-            let omega = DMatrix::from_row_slice(p, p, &omega[i]) * small
-                + &pen * (lambda[i] * fit_inflation[i] * sigma2);
-            &hinv[i] * omega * &hinv[i]
-        })
-        .collect();
-    let fit_residual_rms = ee.map(|e| (e / n_obs).sqrt());
-    // Per-frame velocity residuals (prediction noise and n_eff).
-    let (residual_rms, inflation) = if position {
-        let (_, ve, vb) = residual_stats(&velocity, &frame_blocks, &coef, p, false);
-        (ve.map(|e| (e / samples.len() as f64).sqrt()), infl(ve, vb))
-    } else {
-        (fit_residual_rms, fit_inflation)
-    };
-    let mut fit = SmoothConnection {
-        basis,
-        coef: [coef[0].clone(), coef[1].clone(), coef[2].clone()],
-        cov: [cov[0].clone(), cov[1].clone(), cov[2].clone()],
-        lambda,
-        cv_mse,
-        cv_curve,
-        residual_rms,
-        inflation,
-        domain: if position {
-            Domain::Position
-        } else {
-            Domain::Velocity
-        },
-        n_windows: if position { windows.len() } else { 0 },
-        fit_residual_rms,
-        n_blocks: blk.len(),
-        n_samples: samples.len(),
-        cell_data: Vec::new(),
-        scale: [f64::NAN; 3],
-        settings: *settings,
-    };
-    fit.locate_data(samples);
-    Ok(fit)
 }
 
 /// Value and gradient of the smooth A at one shape, with standard errors.
@@ -1378,54 +1018,6 @@ impl SmoothConnection {
             }
             s
         })
-    }
-
-    /// Fills [`SmoothConnection::cell_data`] and [`SmoothConnection::scale`] from the samples.
-    fn locate_data(&mut self, samples: &Samples) {
-        let seg = self.basis[0].segments;
-        let mut cells = vec![[0.0; 4]; seg * seg];
-        let cell = |b: &Basis, x: f64| -> usize {
-            (((x - b.lo) / b.h).floor().max(0.0) as usize).min(seg - 1)
-        };
-        // Directions from chords of the shape path over one window (the position domain's
-        // window_s, at least one frame) within one run, at the chord's midpoint: the per-frame
-        // α̇ is differentiated noise in every direction where the shape moves slowly.
-        let mut dts: Vec<f64> = samples
-            .time
-            .windows(2)
-            .map(|w| w[1] - w[0])
-            .filter(|d| d.is_finite() && *d > 0.0)
-            .collect();
-        dts.sort_by(f64::total_cmp);
-        let dt = dts.get(dts.len() / 2).copied().unwrap_or(1.0 / 120.0);
-        let lag = ((self.settings.window_s / dt).round() as usize).max(1);
-        let run = |p: usize| samples.segment.get(p).copied().unwrap_or(0);
-        for (p, a) in samples.alpha.iter().enumerate() {
-            let c = &mut cells[cell(&self.basis[0], a[0]) * seg + cell(&self.basis[1], a[1])];
-            c[0] += 1.0;
-            let q = p + lag;
-            if q < samples.alpha.len() && run(q) == run(p) {
-                let b = samples.alpha[q];
-                let m = [0.5 * (a[0] + b[0]), 0.5 * (a[1] + b[1])];
-                let d = [b[0] - a[0], b[1] - a[1]];
-                let c = &mut cells[cell(&self.basis[0], m[0]) * seg + cell(&self.basis[1], m[1])];
-                c[1] += d[0] * d[0];
-                c[2] += d[0] * d[1];
-                c[3] += d[1] * d[1];
-            }
-        }
-        // The scale from at most ~20 000 samples spread over the log.
-        let stride = (samples.alpha.len() / 20_000).max(1);
-        let (mut sum, mut m) = ([0.0; 3], 0.0);
-        for a in samples.alpha.iter().step_by(stride) {
-            let v = self.eval(*a);
-            for (i, s) in sum.iter_mut().enumerate() {
-                *s += v.a[i][0].powi(2) + v.a[i][1].powi(2);
-            }
-            m += 1.0;
-        }
-        self.cell_data = cells;
-        self.scale = sum.map(|s| if m > 0.0 { (s / m).sqrt() } else { f64::NAN });
     }
 
     /// The samples within two segments (the half-width of a cubic B-spline's support) of α

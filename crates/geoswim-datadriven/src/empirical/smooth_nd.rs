@@ -134,7 +134,10 @@ impl Tensor {
                 .collect();
             for (k, dk) in d.iter_mut().enumerate() {
                 let f = if k == l { dv } else { v };
-                *dk = dk.iter().flat_map(|&x| f.iter().map(move |&y| x * y)).collect();
+                *dk = dk
+                    .iter()
+                    .flat_map(|&x| f.iter().map(move |&y| x * y))
+                    .collect();
             }
         }
         Local { off, w, deriv: d }
@@ -177,11 +180,8 @@ struct VelocityObs<'a> {
 impl Observations for VelocityObs<'_> {
     fn row(&self, q: usize, row: &mut Vec<(usize, f64)>) -> [f64; 3] {
         row.clear();
-        self.tensor.design_row(
-            self.samples.alpha_of(q),
-            self.samples.alpha_dot_of(q),
-            row,
-        );
+        self.tensor
+            .design_row(self.samples.alpha_of(q), self.samples.alpha_dot_of(q), row);
         self.samples.xi[q]
     }
 }
@@ -640,7 +640,10 @@ impl SmoothConnectionNd {
         let mut idx: Vec<usize> = spans.iter().map(|s| s.0).collect();
         loop {
             let cell = idx.iter().fold(0, |acc, &c| acc * seg + c);
-            for (s, v) in sum.iter_mut().zip(&self.cell_data[cell * width..(cell + 1) * width]) {
+            for (s, v) in sum
+                .iter_mut()
+                .zip(&self.cell_data[cell * width..(cell + 1) * width])
+            {
                 *s += v;
             }
             // next multi-index (last axis fastest)

@@ -8,7 +8,8 @@
 mod lumped_chain;
 
 use geoswim_datadriven::empirical::{
-    EmpiricalSettings, Samples, SamplesNd, SmoothSettings, Support, fit_smooth, fit_smooth_nd,
+    Domain, EmpiricalSettings, Samples, SamplesNd, SmoothSettings, Support, fit_smooth,
+    fit_smooth_nd,
 };
 
 /// Drag ratio of the chain.
@@ -114,64 +115,171 @@ fn to_planar(s: &SamplesNd) -> Samples {
     out
 }
 
+/// The planar smooth fit of the recording below as its own implementation (commit 811c6ae,
+/// before it became the m = 2 case of the m-D fit) computed it: per domain, λ, the per-frame
+/// residual RMS, and A with its standard errors at three shapes.
+struct Pin {
+    lambda: [f64; 3],
+    rms: [f64; 3],
+    at: [([f64; 2], [[f64; 2]; 3], [[f64; 2]; 3]); 3],
+}
+
+fn pins() -> [Pin; 2] {
+    [
+        Pin {
+            lambda: [
+                0.05319826377370945,
+                0.01682276810913462,
+                0.05319826377370945,
+            ],
+            rms: [
+                0.03026533012882542,
+                0.029931859973980412,
+                0.02989438676035901,
+            ],
+            at: [
+                (
+                    [0.2, -0.3],
+                    [
+                        [0.017129572498673737, 0.019385972111593618],
+                        [0.053715373708950576, 0.05347172494864784],
+                        [-0.26189963183260645, 0.2595074758529245],
+                    ],
+                    [
+                        [0.0003897941689777669, 0.0003384072852621251],
+                        [0.0005249663301990967, 0.0004391775528235471],
+                        [0.001434197962388896, 0.0012444788713043243],
+                    ],
+                ),
+                (
+                    [-0.6, 0.5],
+                    [
+                        [-0.038235715012457455, -0.036317339498645004],
+                        [0.0455598063223173, 0.04656050124798434],
+                        [-0.26346840030013957, 0.2709330962592013],
+                    ],
+                    [
+                        [0.000415697414046103, 0.0003108608055020637],
+                        [0.0005111649348929893, 0.00035906874971373064],
+                        [0.00152340370280423, 0.0011086394982926715],
+                    ],
+                ),
+                (
+                    [0.7, 0.7],
+                    [
+                        [0.01732323735843757, -0.017135811172852757],
+                        [0.04942460619586452, 0.049079985979993315],
+                        [-0.2517134143296781, 0.2501065155224085],
+                    ],
+                    [
+                        [0.0003608700694086718, 0.0003147397428514446],
+                        [0.0005186390525701229, 0.00042455298808524554],
+                        [0.001441545130219875, 0.001245227392595986],
+                    ],
+                ),
+            ],
+        },
+        Pin {
+            lambda: [211.7297671671796, 66.95483127054244, 21.17297671671796],
+            rms: [
+                0.030200783911971396,
+                0.029863862834419323,
+                0.029708932796741385,
+            ],
+            at: [
+                (
+                    [0.2, -0.3],
+                    [
+                        [0.015302686089988783, 0.0183934955663587],
+                        [0.0531961210377058, 0.052729429609616366],
+                        [-0.2630124438328109, 0.2590030384992035],
+                    ],
+                    [
+                        [0.0008269420411435343, 0.0006782305706843508],
+                        [0.0009544060488166649, 0.0007255397650388852],
+                        [0.0012316673427361109, 0.0009502320868679766],
+                    ],
+                ),
+                (
+                    [-0.6, 0.5],
+                    [
+                        [-0.039644760247673855, -0.03563768206308389],
+                        [0.04690853840577137, 0.04561579658295606],
+                        [-0.2651687152177059, 0.2705637133025986],
+                    ],
+                    [
+                        [0.0009732808435517356, 0.0006484472388440346],
+                        [0.0011605671133150146, 0.0008564458706443261],
+                        [0.0015211409587447952, 0.0009267146117941084],
+                    ],
+                ),
+                (
+                    [0.7, 0.7],
+                    [
+                        [0.016397036925519425, -0.01653155362978319],
+                        [0.04878002925583021, 0.04959854213863505],
+                        [-0.24850248565526362, 0.25152770276952735],
+                    ],
+                    [
+                        [0.0013824534948452367, 0.0007753791347639241],
+                        [0.0014071348667571923, 0.001008719367245706],
+                        [0.0017588341348358585, 0.0012013688499782566],
+                    ],
+                ),
+            ],
+        },
+    ]
+}
+
 #[test]
 fn for_two_shape_variables_the_m_d_fit_is_the_planar_fit() {
     let nd = record(2, &[0.23, 0.37], 3, 40.0, 0.003, 5);
     let planar = to_planar(&nd);
-    for domain in ["position", "velocity"] {
+    let close = |x: f64, y: f64| (x - y).abs() <= 1e-9 * x.abs().max(1.0);
+    for (domain, pin) in [Domain::Position, Domain::Velocity].into_iter().zip(pins()) {
         let settings = SmoothSettings {
             segments: 8,
-            domain: if domain == "position" {
-                geoswim_datadriven::empirical::Domain::Position
-            } else {
-                geoswim_datadriven::empirical::Domain::Velocity
-            },
+            domain,
             ..Default::default()
         };
         let a = fit_smooth(&planar, &settings).expect("planar");
         let b = fit_smooth_nd(&nd, &settings, None).expect("m-D");
-        assert_eq!(a.domain, b.domain, "{domain}");
-        assert_eq!(a.lambda, b.lambda, "{domain}");
-        let parts = a.to_parts();
-        let mut worst = 0.0_f64;
-        let mut size = 0.0_f64;
+        assert_eq!((a.domain, b.domain), (domain, domain));
         for i in 0..3 {
-            for (x, y) in parts.coef[i].iter().zip(b.coefficients(i)) {
-                worst = worst.max((x - y).abs());
-                size = size.max(x.abs());
+            assert!(close(a.lambda[i], pin.lambda[i]) && close(b.lambda[i], pin.lambda[i]));
+            assert!(close(a.residual_rms[i], pin.rms[i]) && close(b.residual_rms[i], pin.rms[i]));
+        }
+        for (alpha, a_pin, se_pin) in pin.at {
+            // the planar evaluation (fixed-size code) and the m-D one, against the pins
+            let (va, vb) = (a.eval(alpha), b.eval(&alpha));
+            for r in 0..3 {
+                for j in 0..2 {
+                    assert!(close(va.a[r][j], a_pin[r][j]), "{domain:?} {alpha:?}");
+                    assert!(close(vb.a[r * 2 + j], a_pin[r][j]), "{domain:?} {alpha:?}");
+                    assert!(close(va.stderr[r][j], se_pin[r][j]), "{domain:?} {alpha:?}");
+                    assert!(
+                        close(vb.stderr[r * 2 + j], se_pin[r][j]),
+                        "{domain:?} {alpha:?}"
+                    );
+                }
             }
-            let cov = b.covariance(i);
-            let p = cov.nrows();
-            for (k, x) in parts.cov[i].iter().enumerate() {
-                worst = worst.max((x - cov[(k / p, k % p)]).abs());
+            // DA = −(∂A₂/∂α₁ − ∂A₁/∂α₂) + [A₁, A₂] from the planar value, and the curl's se
+            let col = |c: usize| [va.a[0][c], va.a[1][c], va.a[2][c]];
+            let (a1, a2) = (col(0), col(1));
+            let br = [
+                a1[1] * a2[2] - a2[1] * a1[2],
+                a2[0] * a1[2] - a1[0] * a2[2],
+                0.0,
+            ];
+            for r in 0..3 {
+                let da = -(va.gradient[r][1][0] - va.gradient[r][0][1]) + br[r];
+                assert!(close(da, vb.ccf[0][r]), "{domain:?} {da} {:?}", vb.ccf);
+                assert!(vb.ccf_stderr[0][r] >= va.curl_stderr[r] - 1e-12);
             }
         }
-        assert!(size > 0.1 && worst < 1e-9 * size, "{domain}: {worst} of {size}");
-        for (x, y) in a.residual_rms.iter().zip(&b.residual_rms) {
-            assert!((x - y).abs() < 1e-12, "{domain}");
-        }
+        // the record of where the data are, for the fit's own support
         let cells: Vec<f64> = a.cell_data.iter().flatten().copied().collect();
-        assert_eq!(cells.len(), b.cell_data.len());
-        for (x, y) in cells.iter().zip(&b.cell_data) {
-            assert!((x - y).abs() <= 1e-12 * x.abs().max(1.0), "{domain}");
-        }
-        // A, its standard errors and the CCF at a shape: the planar evaluation and the m-D one
-        let (va, vb) = (a.eval([0.2, -0.3]), b.eval(&[0.2, -0.3]));
-        // DA = −(∂A₂/∂α₁ − ∂A₁/∂α₂) + [A₁, A₂] from the planar value
-        let col = |c: usize| [va.a[0][c], va.a[1][c], va.a[2][c]];
-        let (a1, a2) = (col(0), col(1));
-        let br = [a1[1] * a2[2] - a2[1] * a1[2], a2[0] * a1[2] - a1[0] * a2[2], 0.0];
-        let da: Vec<f64> = (0..3)
-            .map(|r| -(va.gradient[r][1][0] - va.gradient[r][0][1]) + br[r])
-            .collect();
-        for r in 0..3 {
-            for j in 0..2 {
-                assert!((va.a[r][j] - vb.a[r * 2 + j]).abs() < 1e-9);
-                assert!((va.stderr[r][j] - vb.stderr[r * 2 + j]).abs() < 1e-9);
-            }
-            assert!((da[r] - vb.ccf[0][r]).abs() < 1e-9, "{domain} {da:?} {:?}", vb.ccf);
-            assert!((va.curl_stderr[r] - vb.ccf_stderr[0][r]).abs() <= va.curl_stderr[r] + 1e-9);
-        }
+        assert_eq!(cells, b.cell_data);
     }
 }
 
@@ -263,4 +371,3 @@ fn the_cost_of_dimension_is_refused_above_the_cap_naming_m_and_the_count() {
         "{e}"
     );
 }
-
