@@ -1,7 +1,8 @@
 //! The empirical connection of m ≠ 2 shape variables from the command line (issue 18): `geoswim
 //! synth` films the four-link chain (examples/rigs/four_link.toml, link angles) on six
 //! volume-filling Fourier gaits, `geoswim empirical --method knn` regresses A with m + m² = 12
-//! unknowns per component, and its A is compared with the model's at the supported nodes.
+//! unknowns per component, the default smooth estimator fits it with 3·3·8³ spline unknowns, and
+//! both are compared with the model's A at their supported nodes.
 use crate::common;
 
 use std::path::{Path, PathBuf};
@@ -108,8 +109,50 @@ fn knn_recovers_the_four_link_chains_connection_from_synthetic_logs() {
     // standard errors are too small by a factor ~1.9, docs/empirical.md), so only a floor
     assert!(f("within_2se") > 0.5 && f("rms_z") < 3.0, "{c}");
     assert!(Path::new(&out).join("empirical.npz").is_file());
-    // the smooth estimator and the square window are 2-D, and say so
-    for method in ["smooth", "window"] {
+    // the default estimator: the smooth fit in 3-D, the kNN beside it
+    let out_smooth = dir.join("smooth").to_string_lossy().into_owned();
+    let mut args: Vec<&str> = vec!["empirical", "--data"];
+    args.extend(logs.iter().map(String::as_str));
+    args.extend([
+        "--grid",
+        "5",
+        "--system",
+        &system,
+        "--json",
+        "--out",
+        &out_smooth,
+    ]);
+    let v = json(&geoswim(&args));
+    assert_eq!(v["estimator"], "smooth");
+    assert_eq!(v["shape_variables"], 3);
+    let cost = &v["cost_of_dimension"];
+    // 5 segments per axis: 3 · 3 · 8³ unknowns
+    assert_eq!(v["smooth"]["segments"], 5);
+    assert_eq!(cost["smooth_unknowns"], 4608, "{cost}");
+    let c = &v["comparison"];
+    let f = |k: &str| c[k].as_f64().expect("number");
+    eprintln!(
+        "smooth: supported {} of 125; comparison {c}; knn {}",
+        v["supported"], v["knn"]
+    );
+    assert!(v["supported"].as_u64().expect("count") >= 10, "{v}");
+    assert!(f("within_2se") >= 0.9, "{c}");
+    assert!(f("max_abs_error") < 0.5 * f("rms_model"), "{c}");
+    assert!(v["knn"]["comparison"]["nodes"].as_u64().is_some(), "{v}");
+    for key in [
+        "A",
+        "A_stderr",
+        "ccf",
+        "supported",
+        "smooth_coef",
+        "A_knn",
+        "A_model",
+    ] {
+        assert!(v["arrays"][key].is_array(), "{key}: {}", v["arrays"]);
+    }
+    assert_eq!(v["arrays"]["smooth_basis"], serde_json::json!([7]));
+    // the square window and --holdout are 2-D, and say so
+    for method in ["window"] {
         let o = geoswim(&[
             "empirical",
             "--data",
