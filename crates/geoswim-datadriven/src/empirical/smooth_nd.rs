@@ -143,33 +143,39 @@ impl Tensor {
         Local { off, w, deriv: d }
     }
 
-    /// Appends the design row of (α, α̇): (j·nᵐ + offset, −α̇_j Π_l B_{a_l}(α_l)), ascending.
-    fn design_row(&self, alpha: &[f64], alpha_dot: &[f64], row: &mut Vec<(usize, f64)>) {
-        let mut off = vec![0usize];
-        let mut parts: Vec<(usize, [f64; 4])> = Vec::with_capacity(self.m());
+    /// The first basis index and the four values per axis at α.
+    fn axes_at(&self, alpha: &[f64]) -> [(usize, [f64; 4]); MAX_M] {
+        let mut out = [(0usize, [0.0; 4]); MAX_M];
         for (l, b) in self.axes.iter().enumerate() {
             let (s, v, _) = b.eval(alpha[l]);
-            let stride = self.strides[l];
-            off = off
-                .iter()
-                .flat_map(|&o| (0..4).map(move |a| o + (s + a) * stride))
-                .collect();
-            parts.push((s, v));
+            out[l] = (s, v);
         }
+        out
+    }
+
+    /// Appends the design row of (α, α̇): (j·nᵐ + offset, −α̇_j Π_l B_{a_l}(α_l)), ascending
+    /// (the products in the planar module's order, ((−α̇_j · B_a₁) · B_a₂) ⋯).
+    fn design_row(&self, alpha: &[f64], alpha_dot: &[f64], row: &mut Vec<(usize, f64)>) {
+        let m = self.m();
+        let parts = self.axes_at(alpha);
+        let combos = 1usize << (2 * m);
         for (j, &ad) in alpha_dot.iter().enumerate() {
-            // ((−α̇_j · B_a₁) · B_a₂) ⋯, the planar module's order of the products
-            let mut w = vec![-ad];
-            for (_, v) in &parts {
-                w = w
-                    .iter()
-                    .flat_map(|&x| v.iter().map(move |&y| x * y))
-                    .collect();
-            }
             let base = j * self.block;
-            row.extend(off.iter().zip(&w).map(|(&o, &v)| (base + o, v)));
+            for c in 0..combos {
+                let (mut off, mut w) = (base, -ad);
+                for (l, (s, v)) in parts.iter().enumerate().take(m) {
+                    let a = (c >> (2 * (m - 1 - l))) & 3;
+                    off += (s + a) * self.strides[l];
+                    w *= v[a];
+                }
+                row.push((off, w));
+            }
         }
     }
 }
+
+/// Largest number of shape variables of a tensor (the unknowns' cap admits m ≤ 5).
+const MAX_M: usize = 8;
 
 /// Per-frame velocity observations.
 struct VelocityObs<'a> {
@@ -211,27 +217,73 @@ fn step_of(samples: &SamplesNd, a: usize, b: usize) -> (Vec<f64>, Vec<f64>) {
 }
 
 impl Observations for PositionObs<'_> {
+    /// x_w = Σ_k design_row(ᾱ_k, Δα_k), summed on the dense patch of coefficients the window's
+    /// steps touch (their 4ᵐ supports), emitted in ascending index order.
     fn row(&self, q: usize, row: &mut Vec<(usize, f64)>) -> [f64; 3] {
         row.clear();
         let w = &self.windows[q];
+        let t = self.tensor;
+        let m = t.m();
+        let mut steps: Vec<([(usize, [f64; 4]); MAX_M], [f64; MAX_M])> =
+            Vec::with_capacity(w.frames.len());
+        let (mut lo, mut hi) = ([usize::MAX; MAX_M], [0usize; MAX_M]);
         for k in w.frames.windows(2) {
-            let (mid, d) = step_of(self.samples, k[0], k[1]);
-            self.tensor.design_row(&mid, &d, row);
+            let (p, r) = (self.samples.alpha_of(k[0]), self.samples.alpha_of(k[1]));
+            let mut mid = [0.0; MAX_M];
+            let mut d = [0.0; MAX_M];
+            for l in 0..m {
+                mid[l] = 0.5 * (p[l] + r[l]);
+                d[l] = r[l] - p[l];
+            }
+            let parts = t.axes_at(&mid[..m]);
+            for l in 0..m {
+                lo[l] = lo[l].min(parts[l].0);
+                hi[l] = hi[l].max(parts[l].0);
+            }
+            steps.push((parts, d));
         }
-        // Sum equal indices in step order (stable sort), ascending.
-        row.sort_by_key(|e| e.0);
-        let mut out = 0;
-        for r in 0..row.len() {
-            if out > 0 && row[out - 1].0 == row[r].0 {
-                row[out - 1].1 += row[r].1;
-            } else {
-                row[out] = (row[r].0, 0.0 + row[r].1);
-                out += 1;
+        let c = self.correction[q];
+        let y = [0, 1, 2].map(|i| w.measured[i] - c[i]);
+        if steps.is_empty() {
+            return y;
+        }
+        let mut dims = [0usize; MAX_M];
+        let mut pstride = [0usize; MAX_M];
+        let mut size = 1;
+        for l in (0..m).rev() {
+            dims[l] = hi[l] - lo[l] + 4;
+            pstride[l] = size;
+            size *= dims[l];
+        }
+        let mut patch = vec![0.0; m * size];
+        let mut touched = vec![false; m * size];
+        let combos = 1usize << (2 * m);
+        for (parts, d) in &steps {
+            for (j, &dj) in d.iter().enumerate().take(m) {
+                for cb in 0..combos {
+                    let (mut e, mut v) = (j * size, -dj);
+                    for (l, (s, b)) in parts.iter().enumerate().take(m) {
+                        let a = (cb >> (2 * (m - 1 - l))) & 3;
+                        e += (s - lo[l] + a) * pstride[l];
+                        v *= b[a];
+                    }
+                    patch[e] += v;
+                    touched[e] = true;
+                }
             }
         }
-        row.truncate(out);
-        let c = self.correction[q];
-        [0, 1, 2].map(|i| w.measured[i] - c[i])
+        for j in 0..m {
+            for e in 0..size {
+                if touched[j * size + e] {
+                    let mut global = j * t.block;
+                    for l in 0..m {
+                        global += (lo[l] + (e / pstride[l]) % dims[l]) * t.strides[l];
+                    }
+                    row.push((global, patch[j * size + e]));
+                }
+            }
+        }
+        y
     }
 }
 
