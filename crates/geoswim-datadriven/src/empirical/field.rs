@@ -12,7 +12,10 @@
 //!   n(α) ≥ k_min   and   2 se(Â_ij(α)) ≤ ½ S_i  for every entry (i, j),
 //!
 //! n(α) the samples within two spline segments of α along each axis (the half-width of a cubic
-//! B-spline's support: the data that touch the coefficients of α's basis functions), se the fit's
+//! B-spline's support: the data that touch the coefficients of α's basis functions), moving in
+//! both directions there (rcond of D⁻¹ Σ Δα Δαᵀ D⁻¹ ≥ ½ over the chords Δα of the path over one
+//! window, D = diag of the RMS chord per axis over the log: independent of the gait's speed
+//! ratio between the axes, [`SmoothConnection::data_near`]), se the fit's
 //! block-sandwich standard error (serial correlation and smoothing bias included) and
 //! S_i = √(mean_p ‖Â_i·(α_p)‖²) the row's scale over the samples: the ±2 se interval is narrower
 //! than half the field's own scale, so the estimate resolves A. This replaces the kNN's rule
@@ -76,7 +79,8 @@ impl EmpiricalField {
 
     /// The smooth fit's own support on the nodes of `grid` (module documentation),
     /// `q = i·n₂ + j`: at least `grid.settings.k_min` (≥ 6) samples within two spline segments
-    /// along each axis, moving in two directions (rcond of their Σ α̇ α̇ᵀ ≥
+    /// along each axis, moving in two directions (rcond of their chords' Σ Δα Δαᵀ, per-axis
+    /// scaled, ≥
     /// [`EmpiricalField::MIN_REACH_RCOND`]), and 2 se(Â_ij) ≤
     /// [`EmpiricalField::MAX_RELATIVE_HALF_WIDTH`] · S_i for every entry. For a fit read back
     /// from its parts (no record of where the data are) the grid's own node support.

@@ -252,6 +252,9 @@ pub struct SmoothConnection {
     /// read back from its parts. Where the data are and which way they move, for the fit's own
     /// support ([`super::EmpiricalField::fit_support`]).
     pub cell_data: Vec<[f64; 4]>,
+    /// RMS chord component per axis over the whole log (s₁, s₂; NaN for a fit read back from
+    /// its parts): the direction test of [`SmoothConnection::data_near`] scales each axis by it.
+    pub chord_scale: [f64; 2],
     /// Scale of each row of A over the data, S_i = √(mean_p ‖Â_i·(α_p)‖²) (NaN for a fit read
     /// back from its parts).
     pub scale: [f64; 3],
@@ -652,6 +655,7 @@ impl SmoothConnection {
             n_blocks: nd.n_blocks,
             n_samples: nd.n_samples,
             cell_data,
+            chord_scale: [nd.chord_scale[0], nd.chord_scale[1]],
             scale: nd.scale,
             settings: nd.settings,
         }
@@ -769,6 +773,7 @@ impl SmoothConnection {
             n_blocks: 0,
             n_samples: 0,
             cell_data: Vec::new(),
+            chord_scale: [f64::NAN; 2],
             scale: [f64::NAN; 3],
             settings: SmoothSettings {
                 segments: seg,
@@ -1022,7 +1027,8 @@ impl SmoothConnection {
 
     /// The samples within two segments (the half-width of a cubic B-spline's support) of α
     /// along each axis, from [`SmoothConnection::cell_data`] (the cells overlapping that
-    /// square): their number and the rcond of the Gram matrix Σ Δα Δαᵀ of the path's chords
+    /// square): their number and the rcond of D⁻¹ (Σ Δα Δαᵀ) D⁻¹, D = diag(`chord_scale`), the
+    /// Gram matrix of the path's chords, each axis scaled by its RMS chord over the log
     /// there (the directions the shape moves in). None
     /// for a fit read back from its parts.
     pub fn data_near(&self, alpha: [f64; 2]) -> Option<(f64, f64)> {
@@ -1049,7 +1055,16 @@ impl SmoothConnection {
                 }
             }
         }
-        Some((sum[0], rcond_2x2([sum[1], sum[2], sum[3]])))
+        // Each axis scaled by its RMS chord over the log, D⁻¹ G D⁻¹: the test asks that the
+        // path move in both directions near α about as much as it does on average, whatever the
+        // gait's speed ratio between the axes.
+        let [s1, s2] = self.chord_scale;
+        let g = if s1 > 0.0 && s2 > 0.0 {
+            [sum[1] / (s1 * s1), sum[2] / (s1 * s2), sum[3] / (s2 * s2)]
+        } else {
+            [sum[1], sum[2], sum[3]]
+        };
+        Some((sum[0], rcond_2x2(g)))
     }
 
     /// The same fit with coefficients ĉ_i + δ_i (covariance, penalties and residuals kept).

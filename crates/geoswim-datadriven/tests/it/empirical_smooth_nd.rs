@@ -371,3 +371,56 @@ fn the_cost_of_dimension_is_refused_above_the_cap_naming_m_and_the_count() {
         "{e}"
     );
 }
+
+/// The planar fit's own support on a 15 × 15 grid and the truth's ±2 se coverage there:
+/// (supported nodes, coverage).
+fn planar_support(s: &SamplesNd) -> (usize, f64) {
+    use geoswim_datadriven::empirical::{EmpiricalField, fit_empirical_smooth};
+    let planar = to_planar(s);
+    let settings = EmpiricalSettings {
+        grid: 15,
+        ..Default::default()
+    };
+    let (grid, fit) =
+        fit_empirical_smooth(&planar, &settings, &SmoothSettings::default()).expect("fit");
+    let field = EmpiricalField::new(fit, &grid, None).expect("field");
+    let n2 = grid.alpha2.len();
+    let (mut inside, mut n) = (0usize, 0usize);
+    for (q, &sup) in field.supported_mask().iter().enumerate() {
+        if !sup {
+            continue;
+        }
+        let alpha = [grid.alpha1[q / n2], grid.alpha2[q % n2]];
+        let v = field.smooth().eval(alpha);
+        let t = truth(&alpha);
+        for r in 0..3 {
+            for j in 0..2 {
+                inside += usize::from((v.a[r][j] - t[r * 2 + j]).abs() <= 2.0 * v.stderr[r][j]);
+                n += 1;
+            }
+        }
+    }
+    (field.n_supported(), inside as f64 / n.max(1) as f64)
+}
+
+#[test]
+fn the_direction_test_does_not_depend_on_the_gaits_speed_ratio() {
+    // The same Lissajous figure traced with the axes' speeds in the ratio 1.2 and 2.5 (the
+    // bench's `empirical_scale` path): the fit's own support and its truth coverage
+    let even = record(2, &[0.131, 0.109], 4, 60.0, 0.003, 21);
+    let uneven = record(2, &[0.131, 0.0517], 4, 60.0, 0.003, 21);
+    let (n_even, c_even) = planar_support(&even);
+    let (n_uneven, c_uneven) = planar_support(&uneven);
+    eprintln!(
+        "speed ratio 1.2: {n_even} of 225 supported, coverage {c_even:.3}; ratio 2.5: \
+         {n_uneven}, coverage {c_uneven:.3}"
+    );
+    // measured: 80 (coverage 1.000) and 128 (0.993); with the unscaled chords (before issue
+    // 18's change) 59 and 0: the slow axis's chords fell below half the fast one's everywhere
+    assert!(c_even >= 0.9 && c_uneven >= 0.9, "{c_even} {c_uneven}");
+    assert!(n_even >= 60 && n_uneven >= 60, "{n_even} {n_uneven}");
+    assert!(
+        n_uneven as f64 >= 0.8 * n_even as f64,
+        "{n_uneven} vs {n_even}"
+    );
+}
