@@ -36,6 +36,7 @@ use crate::motion::Motion;
 mod advice;
 mod field;
 mod holdout;
+mod holdout_nd;
 mod knn_nd;
 mod optimal;
 mod smooth;
@@ -45,6 +46,7 @@ pub use field::{EmpiricalField, EmpiricalValue};
 pub use holdout::{
     HoldoutPrediction, HoldoutSettings, HoldoutSummary, predict_holdout, predict_holdout_field,
 };
+pub use holdout_nd::{ND_NO_TRAJECTORY, predict_holdout_nd};
 pub use knn_nd::{
     EmpiricalConnectionNd, ModelComparisonNd, NodeFitNd, SamplesNd, fit_empirical_nd, unknowns,
 };

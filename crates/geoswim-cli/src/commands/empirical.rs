@@ -202,7 +202,7 @@ pub fn empirical_to_dir_with(
             settings,
             smooth,
             system,
-            holdout_log,
+            holdout_log.map(|h| (h, &options)),
             out,
         );
     }
@@ -509,7 +509,7 @@ fn compare_optimal(o: &EmpiricalOptimal, m: &ModelOptimal, system: &System) -> V
 }
 
 /// holdout.npz: the per-frame arrays of a held-out prediction (NaN: none).
-fn write_holdout_npz(
+pub(crate) fn write_holdout_npz(
     p: &geoswim_datadriven::empirical::HoldoutPrediction,
     path: &Path,
 ) -> Result<()> {

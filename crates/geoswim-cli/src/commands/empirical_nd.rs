@@ -2,7 +2,9 @@
 //! in m dimensions (the default `--method smooth`, [`fit_smooth_nd`]: tensor-product splines,
 //! 3·m·(segments + 3)^m unknowns, segments [`default_segments`]) with the rcond-adaptive kNN
 //! regression beside it ([`fit_empirical_nd`]; m + m² unknowns per component), or the kNN alone
-//! (`--method knn`). The square window and `--holdout` are 2-D and refuse, naming the dimension.
+//! (`--method knn`). The square window is 2-D and refuses, naming the dimension; `--holdout`
+//! predicts the held-out log's body velocity from the smooth fit ([`predict_holdout_nd`],
+//! `holdout.npz` as in 2-D with NaN predicted poses; `"holdout"` in the JSON).
 //!
 //! Files in DIR: `empirical.npz` with `alpha` (P × m, the n^m nodes in C order); the smooth
 //! fit's `A` (n, …, n, 3, m), `A_stderr`, `gradient` (n, …, n, 3, m, m), `ccf` (n, …, n, pairs,
@@ -18,11 +20,11 @@ use std::path::Path;
 use anyhow::{Context, Result, bail};
 use geoswim_core::System;
 use geoswim_datadriven::empirical::{
-    EmpiricalConnectionNd, EmpiricalSettings, MAX_UNKNOWNS, Neighbourhood, NodeFitNd, SamplesNd,
-    SmoothConnectionNd, SmoothSettings, Support, default_segments, fit_empirical_nd, fit_smooth_nd,
-    smooth_unknowns, unknowns,
+    EmpiricalConnectionNd, EmpiricalSettings, HoldoutSettings, MAX_UNKNOWNS, Neighbourhood,
+    NodeFitNd, SamplesNd, SmoothConnectionNd, SmoothSettings, Support, default_segments,
+    fit_empirical_nd, fit_smooth_nd, predict_holdout_nd, smooth_unknowns, unknowns,
 };
-use geoswim_datadriven::trial::Trial;
+use geoswim_datadriven::trial::{Trial, TrialOptions, load_trial};
 use serde_json::{Value, json};
 
 use crate::atomic::write_atomic;
@@ -35,7 +37,7 @@ pub fn write(
     settings: &EmpiricalSettings,
     smooth: bool,
     system: Option<&System>,
-    holdout: Option<&Path>,
+    holdout: Option<(&Path, &TrialOptions)>,
     out: &Path,
 ) -> Result<Value> {
     if settings.neighbourhood != Neighbourhood::AdaptiveKnn {
@@ -44,8 +46,11 @@ pub fn write(
              --method knn"
         );
     }
-    if holdout.is_some() {
-        bail!("--holdout is implemented for 2 shape variables; the recording has {m}");
+    if holdout.is_some() && !smooth {
+        bail!(
+            "--holdout in {m} shape variables predicts from the smooth estimator; drop --method \
+             knn"
+        );
     }
     let range: Option<Vec<(f64, f64)>> = match settings.range {
         None => None,
@@ -172,7 +177,6 @@ pub fn write(
         "unsupported": {"too_few_samples": count(Support::TooFewSamples), "low_rcond": count(Support::LowRcond), "singular": count(Support::Singular), "imprecise": count(Support::Imprecise)},
         "comparison": comparison,
         "arrays": arrays,
-        "files": ["empirical.npz", "empirical.json"],
     });
     if let Some((f, _)) = &smooth_fit {
         let segments = f.segments();
@@ -197,6 +201,19 @@ pub fn write(
         summary["knn"] = json!({"supported": fit.n_supported(),
             "min_effective": settings.min_effective, "comparison": comparison_knn});
     }
+    let mut files = vec!["empirical.npz".to_string(), "empirical.json".to_string()];
+    if let (Some((h, options)), Some((f, g))) = (holdout, &smooth_fit) {
+        let trial = load_trial(h, options)
+            .with_context(|| format!("loading the held-out log {}", h.display()))?;
+        let p = predict_holdout_nd(f, g, &trial.motion, &HoldoutSettings::default())
+            .with_context(|| format!("predicting the held-out log {}", h.display()))?;
+        let mut value = serde_json::to_value(&p.summary)?;
+        value["path"] = json!(trial.path);
+        summary["holdout"] = value;
+        crate::commands::empirical::write_holdout_npz(&p, &out.join("holdout.npz"))?;
+        files.push("holdout.npz".into());
+    }
+    summary["files"] = json!(files);
     write_atomic(
         &out.join("empirical.json"),
         serde_json::to_string_pretty(&summary)?.as_bytes(),

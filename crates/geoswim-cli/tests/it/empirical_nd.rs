@@ -111,6 +111,28 @@ fn knn_recovers_the_four_link_chains_connection_from_synthetic_logs() {
     assert!(Path::new(&out).join("empirical.npz").is_file());
     // the default estimator: the smooth fit in 3-D, the kNN beside it
     let out_smooth = dir.join("smooth").to_string_lossy().into_owned();
+    // a held-out log: gait 5 filmed again with another seed
+    let held = dir.join("held.mcap").to_string_lossy().into_owned();
+    let gait = gait_file(&dir, 5);
+    ok(&geoswim(&[
+        "synth",
+        "--system",
+        &system,
+        "--rig",
+        &rig,
+        "--gait",
+        &gait,
+        "--period",
+        "60",
+        "--periods",
+        "1",
+        "--noise-mm",
+        "0.1",
+        "--seed",
+        "77",
+        "--out",
+        &held,
+    ]));
     let mut args: Vec<&str> = vec!["empirical", "--data"];
     args.extend(logs.iter().map(String::as_str));
     args.extend([
@@ -118,6 +140,8 @@ fn knn_recovers_the_four_link_chains_connection_from_synthetic_logs() {
         "5",
         "--system",
         &system,
+        "--holdout",
+        &held,
         "--json",
         "--out",
         &out_smooth,
@@ -151,7 +175,16 @@ fn knn_recovers_the_four_link_chains_connection_from_synthetic_logs() {
         assert!(v["arrays"][key].is_array(), "{key}: {}", v["arrays"]);
     }
     assert_eq!(v["arrays"]["smooth_basis"], serde_json::json!([7]));
-    // the square window and --holdout are 2-D, and say so
+    // the held-out log's body velocity, predicted inside the support with ±2σ intervals
+    let h = &v["holdout"];
+    eprintln!("holdout {h}");
+    assert!(h["frames_predicted"].as_u64().expect("count") > 100, "{h}");
+    for c in 0..3 {
+        let cov = h["interval_coverage_2sigma"][c].as_f64().expect("coverage");
+        assert!(cov >= 0.85, "{h}");
+    }
+    assert!(Path::new(&out_smooth).join("holdout.npz").is_file());
+    // the square window is 2-D, and says so
     for method in ["window"] {
         let o = geoswim(&[
             "empirical",
