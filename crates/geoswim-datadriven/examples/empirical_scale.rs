@@ -73,17 +73,21 @@ fn main() {
     );
     // The data's optimal coordinates with the bootstrap (`geoswim empirical` runs it by default).
     let t = Instant::now();
-    // The bootstrap's cost depends on the grid and the finite-element nodes, not on the support:
-    // where the fit's own support leaves no rectangle (this run's Lissajous path moves 2.5 times
-    // faster along α₁ than α₂, below the support's direction test), time it on the whole grid.
+    // The fit's own support (EmpiricalField::fit_support; its direction test scales each axis
+    // by its RMS chord, so this Lissajous path, 2.5 times faster along α₁ than α₂, is not
+    // penalised for its speed ratio; before that scaling no rectangle of its cells was supported).
     let own = EmpiricalField::new(smooth.clone(), &g, None).expect("field");
+    println!(
+        "the fit's own support: {} of {} nodes",
+        own.n_supported(),
+        g.nodes.len()
+    );
+    // The bootstrap's cost depends on the grid and the finite-element nodes, not on the support:
+    // time it on the whole grid (one cell inside it: room for the difference stencils).
     let mut settings = OptimalSettings::default();
-    let field = if own.supported_rectangle().is_some() {
-        own
-    } else {
+    let field = {
         let (a1, a2) = (g.alpha1.clone(), g.alpha2.clone());
         let n = a1.len() * a2.len();
-        // One cell inside the grid: room for the coordinates' difference stencils.
         let h = (a1[n.isqrt() - 1] - a1[0]) / (a1.len() - 1) as f64;
         settings.domain = Some([
             (a1[0] + h, a1[a1.len() - 1] - h),

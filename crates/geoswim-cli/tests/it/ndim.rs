@@ -399,8 +399,8 @@ fn other_commands_work_or_name_the_dimension() {
 }
 
 /// The data path for m = 3: `synth` records the four-link chain (link-angle rig); the
-/// empirical connection and the diagnosis are two-dimensional and refuse it, naming the
-/// dimension.
+/// empirical connection fits it (empirical_nd.rs has the accuracy), the diagnosis is
+/// two-dimensional and refuses it, naming the dimension.
 #[test]
 fn synth_records_three_shape_variables_and_the_data_path_names_the_dimension() {
     let dir = temp_dir("data");
@@ -420,12 +420,22 @@ fn synth_records_three_shape_variables_and_the_data_path_names_the_dimension() {
         &log,
     ]));
     let out = dir.join("emp").to_string_lossy().into_owned();
-    let o = geoswim(&["empirical", "--data", &log, "--grid", "5", "--out", &out]);
-    assert_eq!(o.status.code(), Some(1));
-    let e = stderr(&o);
-    assert!(
-        e.contains("2 shape variables") && e.contains("has 3"),
-        "{e}"
+    // the empirical connection fits m = 3 (the smooth estimator by default, issue 18)
+    let o = geoswim(&[
+        "empirical",
+        "--data",
+        &log,
+        "--grid",
+        "5",
+        "--json",
+        "--out",
+        &out,
+    ]);
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout).expect("json");
+    assert_eq!(
+        (v["shape_variables"].as_u64(), v["estimator"].as_str()),
+        (Some(3), Some("smooth"))
     );
     let o = geoswim(&[
         "diagnose",
