@@ -188,6 +188,7 @@ fn support_code(s: Support) -> u8 {
         Support::TooFewSamples => 1,
         Support::LowRcond => 2,
         Support::Singular => 3,
+        Support::Imprecise => 4,
     }
 }
 
@@ -196,10 +197,11 @@ fn support_of(code: u8) -> PyResult<Support> {
         0 => Support::Supported,
         1 => Support::TooFewSamples,
         2 => Support::LowRcond,
+        4 => Support::Imprecise,
         3 => Support::Singular,
         other => {
             return Err(PyValueError::new_err(format!(
-                "support code {other} is not 0..=3"
+                "support code {other} is not 0..=4"
             )));
         }
     })

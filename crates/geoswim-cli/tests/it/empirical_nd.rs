@@ -185,20 +185,18 @@ fn knn_recovers_the_four_link_chains_connection_from_synthetic_logs() {
     }
     assert!(Path::new(&out_smooth).join("holdout.npz").is_file());
     // the square window is 2-D, and says so
-    for method in ["window"] {
-        let o = geoswim(&[
-            "empirical",
-            "--data",
-            &logs[0],
-            "--method",
-            method,
-            "--grid",
-            "5",
-            "--out",
-            &out,
-        ]);
-        assert_eq!(o.status.code(), Some(1), "{method}");
-        let e = stderr(&o);
-        assert!(e.contains("has 3") && e.contains("--method knn"), "{e}");
-    }
+    let o = geoswim(&[
+        "empirical",
+        "--data",
+        &logs[0],
+        "--method",
+        "window",
+        "--grid",
+        "5",
+        "--out",
+        &out,
+    ]);
+    assert_eq!(o.status.code(), Some(1), "window");
+    let e = stderr(&o);
+    assert!(e.contains("has 3") && e.contains("--method knn"), "{e}");
 }

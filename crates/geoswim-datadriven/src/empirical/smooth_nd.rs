@@ -144,7 +144,7 @@ impl Tensor {
     }
 
     /// The first basis index and the four values per axis at α.
-    fn axes_at(&self, alpha: &[f64]) -> [(usize, [f64; 4]); MAX_M] {
+    fn axes_at(&self, alpha: &[f64]) -> AxesAt {
         let mut out = [(0usize, [0.0; 4]); MAX_M];
         for (l, b) in self.axes.iter().enumerate() {
             let (s, v, _) = b.eval(alpha[l]);
@@ -176,6 +176,9 @@ impl Tensor {
 
 /// Largest number of shape variables of a tensor (the unknowns' cap admits m ≤ 5).
 const MAX_M: usize = 8;
+
+/// The first basis index and the four values of each axis at one shape.
+type AxesAt = [(usize, [f64; 4]); MAX_M];
 
 /// Per-frame velocity observations.
 struct VelocityObs<'a> {
@@ -224,8 +227,7 @@ impl Observations for PositionObs<'_> {
         let w = &self.windows[q];
         let t = self.tensor;
         let m = t.m();
-        let mut steps: Vec<([(usize, [f64; 4]); MAX_M], [f64; MAX_M])> =
-            Vec::with_capacity(w.frames.len());
+        let mut steps: Vec<(AxesAt, [f64; MAX_M])> = Vec::with_capacity(w.frames.len());
         let (mut lo, mut hi) = ([usize::MAX; MAX_M], [0usize; MAX_M]);
         for k in w.frames.windows(2) {
             let (p, r) = (self.samples.alpha_of(k[0]), self.samples.alpha_of(k[1]));

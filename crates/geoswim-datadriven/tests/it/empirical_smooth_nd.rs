@@ -4,7 +4,6 @@
 //! the pose; the truth is the lumped model's A. For m = 2 the m-D fit is the planar fit.
 
 #[path = "../../../geoswim-core/tests/it/lumped_chain.rs"]
-#[allow(dead_code)]
 mod lumped_chain;
 
 use geoswim_datadriven::empirical::{
@@ -121,8 +120,11 @@ fn to_planar(s: &SamplesNd) -> Samples {
 struct Pin {
     lambda: [f64; 3],
     rms: [f64; 3],
-    at: [([f64; 2], [[f64; 2]; 3], [[f64; 2]; 3]); 3],
+    at: [PinAt; 3],
 }
+
+/// A shape, A and its standard errors there.
+type PinAt = ([f64; 2], [[f64; 2]; 3], [[f64; 2]; 3]);
 
 fn pins() -> [Pin; 2] {
     [

@@ -141,7 +141,7 @@ class EmpiricalResult:
         A: (N1, N2, 3, 2) local connection; NaN where unsupported.
         gradient: (N1, N2, 3, 2, 2) ``dA_rc/dalpha_l``.
         supported: (N1, N2) bool.
-        support: (N1, N2) str: ``supported``, ``too-few-samples``, ``low-rcond``, ``singular``.
+        support: (N1, N2) str: ``supported``, ``too-few-samples``, ``low-rcond``, ``singular`` (``imprecise``: an m-D smooth fit's own support).
         k: (N1, N2) int64 neighbourhood sizes; radius: (N1, N2) neighbourhood radius.
         rcond: (N1, N2) rcond of G.
         stderr: (N1, N2, 3, 2) standard errors of A.
@@ -171,7 +171,7 @@ class EmpiricalResult:
         "settings",
     )
 
-    _SUPPORT = np.array(["supported", "too-few-samples", "low-rcond", "singular"])
+    _SUPPORT = np.array(["supported", "too-few-samples", "low-rcond", "singular", "imprecise"])
 
     def __init__(self, native: _geoswim.EmpiricalConnection, logs: List[Dict[str, Any]]) -> None:
         a = native.arrays()
