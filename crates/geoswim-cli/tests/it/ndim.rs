@@ -353,8 +353,8 @@ fn other_commands_work_or_name_the_dimension() {
 }
 
 /// The data path for m = 3: `synth` records the four-link chain (link-angle rig); the
-/// empirical connection and the diagnosis are two-dimensional and refuse it, naming the
-/// dimension.
+/// empirical connection fits it (empirical_nd.rs has the accuracy), the diagnosis is
+/// two-dimensional and refuses it, naming the dimension.
 #[test]
 fn synth_records_three_shape_variables_and_the_data_path_names_the_dimension() {
     let dir = temp_dir("data");
@@ -369,11 +369,17 @@ fn synth_records_three_shape_variables_and_the_data_path_names_the_dimension() {
         ],
     )));
     let out = dir.join("emp").to_string_lossy().into_owned();
+    // the empirical connection fits m = 3 (the smooth estimator by default, issue 18)
     let o = geoswim(&args_with(
-        "empirical --data {} --grid 5 --out {}",
+        "empirical --data {} --grid 5 --json --out {}",
         &[&log, &out],
     ));
-    fails_with(&o, 1, &["2 shape variables", "has 3"]);
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout).expect("json");
+    assert_eq!(
+        (v["shape_variables"].as_u64(), v["estimator"].as_str()),
+        (Some(3), Some("smooth"))
+    );
     let o = geoswim(&args_with(
         "diagnose --system {} --data {} --out {}",
         &[&example("four_link.toml"), &log, &out],
