@@ -128,6 +128,44 @@ pub struct HoldoutPrediction {
     pub settings: HoldoutSettings,
 }
 
+impl HoldoutPrediction {
+    /// A prediction of `frames` frames at `time` with nothing predicted yet: every per-frame
+    /// value NaN, every run −1, the scores NaN, and `trajectory_interval` the interval's method
+    /// or why there is none.
+    pub(super) fn unpredicted(
+        time: Vec<f64>,
+        trajectory_interval: String,
+        settings: HoldoutSettings,
+    ) -> Self {
+        let n = time.len();
+        let nan = [f64::NAN; 3];
+        HoldoutPrediction {
+            time,
+            measured_velocity: vec![nan; n],
+            predicted_velocity: vec![nan; n],
+            velocity_sd: vec![nan; n],
+            measured_pose: vec![nan; n],
+            predicted_pose: vec![nan; n],
+            pose_sd: vec![nan; n],
+            run: vec![-1; n],
+            summary: HoldoutSummary {
+                frames: n,
+                frames_predicted: 0,
+                runs: 0,
+                rmse: nan,
+                rmse_relative: nan,
+                interval_coverage_2sigma: nan,
+                trajectory_rmse: nan,
+                trajectory_max_error: nan,
+                trajectory_coverage_2sigma: nan,
+                trajectory_interval,
+                measured_travel: nan,
+            },
+            settings,
+        }
+    }
+}
+
 /// The kNN grid's prediction at one frame: ξ̂ = −Â(α) α̇ (A bilinear between the four
 /// corners of α's cell, all supported) and its standard deviation
 /// σ_i² = Σ_c w_c² Σ_j se_c,ij² α̇_j² + f_i r_i² (independent node errors, w_c the bilinear
@@ -264,34 +302,14 @@ fn predict_with(
     let n = motion.len();
     let time = motion.times_s();
     let l = motion.body_length_m;
-    let nan = [f64::NAN; 3];
-    let mut out = HoldoutPrediction {
-        time: time.clone(),
-        measured_velocity: vec![nan; n],
-        predicted_velocity: vec![nan; n],
-        velocity_sd: vec![nan; n],
-        measured_pose: vec![nan; n],
-        predicted_pose: vec![nan; n],
-        pose_sd: vec![nan; n],
-        run: vec![-1; n],
-        summary: HoldoutSummary {
-            frames: n,
-            frames_predicted: 0,
-            runs: 0,
-            rmse: nan,
-            rmse_relative: nan,
-            interval_coverage_2sigma: nan,
-            trajectory_rmse: nan,
-            trajectory_max_error: nan,
-            trajectory_coverage_2sigma: nan,
-            trajectory_interval: match errors {
-                Errors::Smooth(_) => "monte-carlo".to_string(),
-                Errors::Knn => HoldoutSummary::KNN_NO_INTERVAL.to_string(),
-            },
-            measured_travel: nan,
+    let mut out = HoldoutPrediction::unpredicted(
+        time.clone(),
+        match errors {
+            Errors::Smooth(_) => "monte-carlo".to_string(),
+            Errors::Knn => HoldoutSummary::KNN_NO_INTERVAL.to_string(),
         },
-        settings: *settings,
-    };
+        *settings,
+    );
     let mut alpha = vec![[f64::NAN; 2]; n];
     let mut alpha_dot = vec![[f64::NAN; 2]; n];
     let mut predicted = vec![false; n];

@@ -11,7 +11,7 @@
 
 use super::knn_nd::EmpiricalConnectionNd;
 use super::smooth_nd::SmoothConnectionNd;
-use super::{HoldoutPrediction, HoldoutSettings, HoldoutSummary, Support};
+use super::{HoldoutPrediction, HoldoutSettings, Support};
 use crate::error::{Error, Result};
 use crate::motion::Motion;
 
@@ -100,31 +100,8 @@ pub fn predict_holdout_nd(
     }
     let n = motion.len();
     let l = motion.body_length_m;
-    let nan = [f64::NAN; 3];
-    let mut out = HoldoutPrediction {
-        time: motion.times_s(),
-        measured_velocity: vec![nan; n],
-        predicted_velocity: vec![nan; n],
-        velocity_sd: vec![nan; n],
-        measured_pose: vec![nan; n],
-        predicted_pose: vec![nan; n],
-        pose_sd: vec![nan; n],
-        run: vec![-1; n],
-        summary: HoldoutSummary {
-            frames: n,
-            frames_predicted: 0,
-            runs: 0,
-            rmse: nan,
-            rmse_relative: nan,
-            interval_coverage_2sigma: nan,
-            trajectory_rmse: nan,
-            trajectory_max_error: nan,
-            trajectory_coverage_2sigma: nan,
-            trajectory_interval: ND_NO_TRAJECTORY.to_string(),
-            measured_travel: nan,
-        },
-        settings: *settings,
-    };
+    let mut out =
+        HoldoutPrediction::unpredicted(motion.times_s(), ND_NO_TRAJECTORY.to_string(), *settings);
     let (mut se, mut ss, mut covered, mut count) = ([0.0; 3], [0.0; 3], [0usize; 3], 0usize);
     let (mut runs, mut previous) = (0i64, false);
     for k in 0..n {
