@@ -138,6 +138,8 @@ def test_the_datas_connection_and_ccf_draw_with_the_models_arrows_and_scale(
     # the data's CCF on the model's colour scale, unsupported nodes masked
     g = system.connection_grid(9, range=(-3.0, 3.0))
     limit = float(np.abs(g.ccf).max())
+    with pytest.raises(ValueError, match="has none"):
+        gplot.metric(fit)
     fig = gplot.ccf(fit, "x", limit=limit)
     quad = fig.axes[0].collections[0]
     assert quad.get_clim() == (-limit, limit)

@@ -209,21 +209,23 @@ def metric(
     One radius r for every ellipse, chosen so that the widest fits its cell: a small ellipse is
     an expensive direction of shape change, a long one a cheap direction.
     """
-    if np.asarray(grid.A).shape[2:] != (3, 2):
+    mesh = _Mesh(grid)
+    if mesh.metric is None:
         raise ValueError(
-            f"geoswim.plot draws two shape variables: A has shape {np.asarray(grid.A).shape}"
+            f"metric draws a model's power metric; a {type(grid).__name__} has none "
+            "(use System.connection_grid)"
         )
-    n = grid.metric.shape[0]
+    n = mesh.metric.shape[0]
     pick = _subgrid(n, ellipses)
     fig, axes = _panels(1, title)
     ax = axes[0]
     spacing = min(
-        float(np.ptp(grid.alpha1[:, 0])), float(np.ptp(grid.alpha2[0, :]))
+        float(np.ptp(mesh.alpha1[:, 0])), float(np.ptp(mesh.alpha2[0, :]))
     ) / max(len(pick) - 1, 1)
     shapes = []
     for i in pick:
         for j in pick:
-            m = np.asarray(grid.metric[i, j], dtype=np.float64)
+            m = np.asarray(mesh.metric[i, j], dtype=np.float64)
             w, vecs = np.linalg.eigh(0.5 * (m + m.T))
             if not np.all(np.isfinite(w)) or w.min() <= 0:
                 continue
@@ -236,15 +238,15 @@ def metric(
             angle = float(np.degrees(np.arctan2(vecs[1, 0], vecs[0, 0])))
             ax.add_patch(
                 Ellipse(
-                    (float(grid.alpha1[i, j]), float(grid.alpha2[i, j])),
+                    (float(mesh.alpha1[i, j]), float(mesh.alpha2[i, j])),
                     width=2 * scale * float(semi[0]),
                     height=2 * scale * float(semi[1]),
                     angle=angle,
                     fill=False,
                 )
             )
-    ax.set_xlim(float(grid.alpha1.min()) - spacing / 2, float(grid.alpha1.max()) + spacing / 2)
-    ax.set_ylim(float(grid.alpha2.min()) - spacing / 2, float(grid.alpha2.max()) + spacing / 2)
+    ax.set_xlim(float(mesh.alpha1.min()) - spacing / 2, float(mesh.alpha1.max()) + spacing / 2)
+    ax.set_ylim(float(mesh.alpha2.min()) - spacing / 2, float(mesh.alpha2.max()) + spacing / 2)
     ax.set_title("power metric (unit-cost shape changes)")
     return fig
 
