@@ -16,9 +16,9 @@ use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
-use crate::arrays::{m3x, matrix};
 use crate::errors::{DataError, data_err};
 use crate::optimal::PyOptimalCoordinates;
+use crate::point::{connection_method, metric_method};
 use crate::system::{PySystem, at_shape, interruptible, shape_vec};
 
 /// A data-defined system (native class; use `geoswim.System.from_empirical`).
@@ -37,6 +37,12 @@ impl PyEmpiricalField {
 fn m3x2<'py>(py: Python<'py>, a: &[[f64; 2]; 3]) -> Bound<'py, PyArray2<f64>> {
     Array2::from_shape_fn((3, 2), |(r, c)| a[r][c]).into_pyarray(py)
 }
+
+connection_method!(
+    PyEmpiricalField,
+    "A(α), shape (3, 2): ξ = −A α̇ (ShapeError outside the support)."
+);
+metric_method!(PyEmpiricalField, "The cost metric M(α), shape (2, 2).");
 
 #[pymethods]
 impl PyEmpiricalField {
@@ -128,26 +134,6 @@ impl PyEmpiricalField {
     fn inside(&self, alpha: PyArrayLike1<'_, f64, AllowTypeChange>) -> bool {
         let a = shape_vec(&alpha);
         a.len() == 2 && self.inner.inside([a[0], a[1]])
-    }
-
-    /// A(α), shape (3, 2): ξ = −A α̇ (ShapeError outside the support).
-    fn connection<'py>(
-        &self,
-        py: Python<'py>,
-        alpha: PyArrayLike1<'py, f64, AllowTypeChange>,
-    ) -> PyResult<Bound<'py, PyArray2<f64>>> {
-        let a = at_shape(py, &alpha, |a| self.inner.connection(a))?;
-        Ok(m3x(py, &a))
-    }
-
-    /// The cost metric M(α), shape (2, 2).
-    fn metric<'py>(
-        &self,
-        py: Python<'py>,
-        alpha: PyArrayLike1<'py, f64, AllowTypeChange>,
-    ) -> PyResult<Bound<'py, PyArray2<f64>>> {
-        let m = at_shape(py, &alpha, |a| self.inner.metric(a))?;
-        Ok(matrix(py, &m))
     }
 
     /// A, its standard errors, DA and its standard errors at α, as a dict of arrays

@@ -39,6 +39,7 @@ pub mod logs;
 pub mod optimal;
 pub mod optimal_nd;
 pub mod optimize;
+mod point;
 pub mod simulate;
 pub mod sweep;
 pub mod synth;

@@ -8,15 +8,16 @@ use std::sync::Arc;
 use geoswim_core::se2::coordinates;
 use geoswim_core::{OptimalCoordinates, ShapeGrid};
 use numpy::ndarray::{Array3, Array4};
-use numpy::{AllowTypeChange, IntoPyArray, PyArray1, PyArray2, PyArray3, PyArrayLike1};
+use numpy::{AllowTypeChange, IntoPyArray, PyArray1, PyArray3, PyArrayLike1};
 use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyTuple};
 use rayon::prelude::*;
 
-use crate::arrays::{m3x, mesh, v3};
+use crate::arrays::{mesh, v3};
 use crate::errors::internal_err;
 use crate::gait::PyGait;
+use crate::point::{beta_method, connection_method};
 use crate::system::{PySystem, at_shape, interruptible};
 
 /// Minimum-perturbation coordinates (native class; use `geoswim.OptimalCoordinates`).
@@ -48,6 +49,15 @@ impl PyOptimalCoordinates {
         })
     }
 }
+
+beta_method!(
+    PyOptimalCoordinates,
+    "β(α) as (x, y, θ), and its body-velocity Jacobian J_β (3, 2)."
+);
+connection_method!(
+    PyOptimalCoordinates,
+    "A_opt(α) = Ad_{β⁻¹} A − J_β, shape (3, 2)."
+);
 
 #[pymethods]
 impl PyOptimalCoordinates {
@@ -107,32 +117,6 @@ impl PyOptimalCoordinates {
         let n = self.inner.nodes();
         let nodal = self.inner.nodal_beta();
         Array3::from_shape_fn((n, n, 3), |(i, j, c)| nodal[c][i * n + j]).into_pyarray(py)
-    }
-
-    /// β(α) as (x, y, θ), and its body-velocity Jacobian J_β (3, 2).
-    fn beta<'py>(
-        &self,
-        py: Python<'py>,
-        alpha: PyArrayLike1<'py, f64, AllowTypeChange>,
-    ) -> PyResult<Bound<'py, PyTuple>> {
-        let (pose, j) = at_shape(py, &alpha, |a| self.inner.beta(a))?;
-        PyTuple::new(
-            py,
-            [
-                v3(py, &coordinates(&pose)).into_any(),
-                m3x(py, &j).into_any(),
-            ],
-        )
-    }
-
-    /// A_opt(α) = Ad_{β⁻¹} A − J_β, shape (3, 2).
-    fn connection<'py>(
-        &self,
-        py: Python<'py>,
-        alpha: PyArrayLike1<'py, f64, AllowTypeChange>,
-    ) -> PyResult<Bound<'py, PyArray2<f64>>> {
-        let a = at_shape(py, &alpha, |a| self.inner.connection(a))?;
-        Ok(m3x(py, &a))
     }
 
     /// DA_opt(α), shape (3,).

@@ -6,7 +6,6 @@
 
 use std::sync::Arc;
 
-use geoswim_core::se2::coordinates;
 use geoswim_core::{OptimalCoordinatesNd, ShapeGrid, nodes_within_budget};
 use numpy::ndarray::{Array1, ArrayD, IxDyn};
 use numpy::{AllowTypeChange, IntoPyArray, PyArray2, PyArrayDyn, PyArrayLike1};
@@ -14,9 +13,10 @@ use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyTuple};
 
-use crate::arrays::{m3x, pairs_array, trajectory, v3};
+use crate::arrays::{pairs_array, trajectory, v3};
 use crate::errors::internal_err;
 use crate::gait::PyGait;
+use crate::point::{beta_method, connection_method};
 use crate::simulate::settings_of;
 use crate::system::{PySystem, at_shape, detached, interruptible};
 
@@ -35,6 +35,15 @@ impl PyOptimalCoordinatesNd {
             .ok_or_else(|| internal_err("m-D optimal coordinates without a system"))
     }
 }
+
+beta_method!(
+    PyOptimalCoordinatesNd,
+    "β(α) as (x, y, θ) (θ wrapped), and J_β (3, m)."
+);
+connection_method!(
+    PyOptimalCoordinatesNd,
+    "A_opt(α) = Ad_{β⁻¹} A − J_β, shape (3, m)."
+);
 
 #[pymethods]
 impl PyOptimalCoordinatesNd {
@@ -100,32 +109,6 @@ impl PyOptimalCoordinatesNd {
         let dims: Vec<usize> = std::iter::repeat_n(n, m).chain([3]).collect();
         let a = ArrayD::from_shape_vec(IxDyn(&dims), flat).map_err(internal_err)?;
         Ok(a.into_pyarray(py))
-    }
-
-    /// β(α) as (x, y, θ) (θ wrapped), and J_β (3, m).
-    fn beta<'py>(
-        &self,
-        py: Python<'py>,
-        alpha: PyArrayLike1<'py, f64, AllowTypeChange>,
-    ) -> PyResult<Bound<'py, PyTuple>> {
-        let (pose, j) = at_shape(py, &alpha, |a| self.inner.beta(a))?;
-        PyTuple::new(
-            py,
-            [
-                v3(py, &coordinates(&pose)).into_any(),
-                m3x(py, &j).into_any(),
-            ],
-        )
-    }
-
-    /// A_opt(α), shape (3, m).
-    fn connection<'py>(
-        &self,
-        py: Python<'py>,
-        alpha: PyArrayLike1<'py, f64, AllowTypeChange>,
-    ) -> PyResult<Bound<'py, PyArray2<f64>>> {
-        let a = at_shape(py, &alpha, |a| self.inner.connection(a))?;
-        Ok(m3x(py, &a))
     }
 
     /// DA_opt(α) = Ad_{β⁻¹} DA for every pair, shape (pairs, 3).

@@ -16,13 +16,14 @@ use geoswim_core::{
     SystemOverrides, SystemSpec, constraint_curvature,
 };
 use numpy::ndarray::{Array3, Array4};
-use numpy::{AllowTypeChange, IntoPyArray, PyArray2, PyArrayDyn, PyArrayLike1, PyArrayMethods};
+use numpy::{AllowTypeChange, IntoPyArray, PyArrayDyn, PyArrayLike1, PyArrayMethods};
 use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyTuple};
 
-use crate::arrays::{m3x, matrix, mesh, pairs_array, v3};
+use crate::arrays::{mesh, pairs_array, v3};
 use crate::errors::{core_err, data_err, internal_err};
+use crate::point::{connection_method, metric_method};
 
 /// Runs `f` with the GIL released (`py.detach`), converting a core error with
 /// [`core_err`] and a panic into an internal `GeoswimError`, so no panic
@@ -268,6 +269,15 @@ where
     detached(py, || f(&alpha))
 }
 
+connection_method!(
+    PySystem,
+    "The local connection A(α), shape (3, m): ξ = −A(α) α̇, rows (x, y, θ)."
+);
+metric_method!(
+    PySystem,
+    "The power metric M(α), shape (m, m): the Schur complement M = M_αα − ω_αᵀ ω_ξ⁻¹ ω_α of the dissipation matrix [[ω_ξ, ω_α], [ω_αᵀ, M_αα]], so the dissipated power is α̇ᵀ M α̇."
+);
+
 #[pymethods]
 impl PySystem {
     /// A system from `source` — `"preset"` (`value` is `purcell`, `serpenoid`, `piecewise`,
@@ -322,28 +332,6 @@ impl PySystem {
     #[getter]
     fn default_range(&self) -> Vec<(f64, f64)> {
         self.inner.default_range()
-    }
-
-    /// The local connection A(α), shape (3, m): ξ = −A(α) α̇, rows (x, y, θ).
-    fn connection<'py>(
-        &self,
-        py: Python<'py>,
-        alpha: PyArrayLike1<'py, f64, AllowTypeChange>,
-    ) -> PyResult<Bound<'py, PyArray2<f64>>> {
-        let a = at_shape(py, &alpha, |a| self.inner.connection(a))?;
-        Ok(m3x(py, &a))
-    }
-
-    /// The power metric M(α), shape (m, m): the Schur complement
-    /// M = M_αα − ω_αᵀ ω_ξ⁻¹ ω_α of the dissipation matrix
-    /// [[ω_ξ, ω_α], [ω_αᵀ, M_αα]], so the dissipated power is α̇ᵀ M α̇.
-    fn metric<'py>(
-        &self,
-        py: Python<'py>,
-        alpha: PyArrayLike1<'py, f64, AllowTypeChange>,
-    ) -> PyResult<Bound<'py, PyArray2<f64>>> {
-        let m = at_shape(py, &alpha, |a| self.inner.metric(a))?;
-        Ok(matrix(py, &m))
     }
 
     /// The constraint curvature DA_ij = −(∂A_j/∂α_i − ∂A_i/∂α_j) + [A_i, A_j].
