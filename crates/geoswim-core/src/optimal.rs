@@ -383,6 +383,78 @@ fn sparse(dim: usize, triplets: &[Triplet<usize, usize, f64>]) -> Result<SparseC
     })
 }
 
+/// The rotation problem's solve, for any m: K φ = b with the node 0 held at φ₀ = 0 (its row
+/// and column removed, which leaves K symmetric positive definite on a connected mesh).
+pub(crate) fn solve_held_at_node0(
+    dofs: usize,
+    trip: &[(usize, usize, f64)],
+    rhs: &[f64],
+) -> Result<Vec<f64>> {
+    let reduced: Vec<Triplet<usize, usize, f64>> = trip
+        .iter()
+        .filter(|(i, j, _)| *i != 0 && *j != 0)
+        .map(|&(i, j, v)| Triplet::new(i - 1, j - 1, v))
+        .collect();
+    let llt = sparse(dofs - 1, &reduced)?
+        .sp_cholesky(faer::Side::Lower)
+        .map_err(|e| {
+            Error::invalid(
+                "coords",
+                format!("rotation system is not positive definite: {e:?}"),
+            )
+        })?;
+    let x = llt.solve(&Mat::from_fn(dofs - 1, 1, |i, _| rhs[i + 1]));
+    let mut phi = vec![0.0; dofs];
+    for i in 1..dofs {
+        phi[i] = x[(i - 1, 0)];
+    }
+    Ok(phi)
+}
+
+/// The translation problem's solve, for any m: z = (β_x nodes, β_y nodes) minimising
+/// ½ zᵀK z − bᵀz subject to C z = 0, C = [wᵀ 0; 0 wᵀ] (β_x(α_ref) = β_y(α_ref) = 0 through the
+/// interpolation weights w of the reference shape), by Lagrange multipliers:
+/// S = C K⁻¹ Cᵀ (2×2), λ = S⁻¹ C K⁻¹ b, z = K⁻¹ b − K⁻¹ Cᵀ λ.
+pub(crate) fn solve_pinned_pair(
+    trip: &[Triplet<usize, usize, f64>],
+    rhs: &[f64],
+    weights: &[f64],
+) -> Result<Vec<f64>> {
+    let nn = weights.len();
+    let dofs = 2 * nn;
+    let llt = sparse(dofs, trip)?
+        .sp_cholesky(faer::Side::Lower)
+        .map_err(|e| {
+            Error::invalid(
+                "coords",
+                format!(
+                    "the translation part of the optimal coordinates is singular ({e:?}): \
+                     A_θ vanishes on the whole domain"
+                ),
+            )
+        })?;
+    // columns: b, Cᵀ's column for β_x, Cᵀ's column for β_y
+    let b = Mat::from_fn(dofs, 3, |i, c| match c {
+        0 => rhs[i],
+        1 if i < nn => weights[i],
+        2 if i >= nn => weights[i - nn],
+        _ => 0.0,
+    });
+    let x = llt.solve(&b);
+    let c_dot = |col: usize, part: usize| -> f64 {
+        (0..nn).map(|i| weights[i] * x[(part * nn + i, col)]).sum()
+    };
+    let s = nalgebra::Matrix2::new(c_dot(1, 0), c_dot(2, 0), c_dot(1, 1), c_dot(2, 1));
+    let cz = nalgebra::Vector2::new(c_dot(0, 0), c_dot(0, 1));
+    let lambda = s
+        .try_inverse()
+        .ok_or_else(|| Error::invalid("coords", "cannot pin β at the reference shape"))?
+        * cz;
+    Ok((0..dofs)
+        .map(|i| x[(i, 0)] - x[(i, 1)] * lambda[0] - x[(i, 2)] * lambda[1])
+        .collect())
+}
+
 /// Rotation: K φ = b with K_ij = ∫∇Nᵢ·∇Nⱼ, bᵢ = ∫∇Nᵢ·A_θ; node 0 held at 0.
 fn solve_rotation(n: usize, h: [f64; 2], a_q: &[Matrix3xX<f64>]) -> Result<Vec<f64>> {
     let dofs = n * n;
@@ -407,26 +479,8 @@ fn solve_rotation(n: usize, h: [f64; 2], a_q: &[Matrix3xX<f64>]) -> Result<Vec<f
             }
         }
     }
-    // hold node 0 (remove its row and column); the constant is shifted later
-    let reduced: Vec<Triplet<usize, usize, f64>> = trip
-        .iter()
-        .filter(|(i, j, _)| *i != 0 && *j != 0)
-        .map(|&(i, j, v)| Triplet::new(i - 1, j - 1, v))
-        .collect();
-    let k = sparse(dofs - 1, &reduced)?;
-    let llt = k.sp_cholesky(faer::Side::Lower).map_err(|e| {
-        Error::invalid(
-            "coords",
-            format!("rotation system is not positive definite: {e:?}"),
-        )
-    })?;
-    let b = Mat::from_fn(dofs - 1, 1, |i, _| rhs[i + 1]);
-    let x = llt.solve(&b);
-    let mut phi = vec![0.0; dofs];
-    for i in 1..dofs {
-        phi[i] = x[(i - 1, 0)];
-    }
-    Ok(phi)
+    // node 0 held; the constant is shifted later
+    solve_held_at_node0(dofs, &trip, &rhs)
 }
 
 /// Translation: the normal equations of
@@ -471,47 +525,6 @@ fn solve_translation(
             }
         }
     }
-    let k = sparse(dofs, &trip)?;
-    let llt = k.sp_cholesky(faer::Side::Lower).map_err(|e| {
-        Error::invalid(
-            "coords",
-            format!(
-                "the translation part of the optimal coordinates is singular ({e:?}): \
-                 A_θ vanishes on the whole domain"
-            ),
-        )
-    })?;
-    // columns: rhs, constraint for β_x, constraint for β_y
-    let b = Mat::from_fn(dofs, 3, |i, c| match c {
-        0 => rhs[i],
-        1 => {
-            if i < nn {
-                weights[i]
-            } else {
-                0.0
-            }
-        }
-        _ => {
-            if i >= nn {
-                weights[i - nn]
-            } else {
-                0.0
-            }
-        }
-    });
-    let x = llt.solve(&b);
-    // Schur complement S = C K⁻¹ Cᵀ (2×2), λ = S⁻¹ C z, β = z − K⁻¹Cᵀ λ
-    let c_dot = |col: usize, part: usize| -> f64 {
-        (0..nn).map(|i| weights[i] * x[(part * nn + i, col)]).sum()
-    };
-    let s = nalgebra::Matrix2::new(c_dot(1, 0), c_dot(2, 0), c_dot(1, 1), c_dot(2, 1));
-    let cz = nalgebra::Vector2::new(c_dot(0, 0), c_dot(0, 1));
-    let lambda = s
-        .try_inverse()
-        .ok_or_else(|| Error::invalid("coords", "cannot pin β at the reference shape"))?
-        * cz;
-    let sol: Vec<f64> = (0..dofs)
-        .map(|i| x[(i, 0)] - x[(i, 1)] * lambda[0] - x[(i, 2)] * lambda[1])
-        .collect();
+    let sol = solve_pinned_pair(&trip, &rhs, weights)?;
     Ok((sol[..nn].to_vec(), sol[nn..].to_vec()))
 }

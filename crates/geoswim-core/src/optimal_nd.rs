@@ -41,9 +41,7 @@
 
 use std::sync::Arc;
 
-use faer::Mat;
-use faer::linalg::solvers::Solve;
-use faer::sparse::{SparseColMat, Triplet};
+use faer::sparse::Triplet;
 use nalgebra::{Isometry2, Matrix3xX, Vector3};
 use rayon::prelude::*;
 use serde::Serialize;
@@ -51,6 +49,7 @@ use serde::Serialize;
 use crate::error::{Error, Result};
 use crate::field::ShapeField;
 use crate::gait::Gait;
+use crate::optimal::{solve_held_at_node0, solve_pinned_pair};
 use crate::se2;
 use crate::simulate::Simulation;
 use crate::system::System;
@@ -104,15 +103,6 @@ fn q1(xi: &[f64], h: &[f64]) -> Vec<(f64, Vec<f64>)> {
             (value, grad)
         })
         .collect()
-}
-
-fn sparse(dim: usize, triplets: &[Triplet<usize, usize, f64>]) -> Result<SparseColMat<usize, f64>> {
-    SparseColMat::try_new_from_triplets(dim, dim, triplets).map_err(|e| {
-        Error::invalid(
-            "coords",
-            format!("cannot assemble the finite-element system: {e:?}"),
-        )
-    })
 }
 
 fn dot(u: &[f64], v: &[f64]) -> f64 {
@@ -219,24 +209,7 @@ impl OptimalCoordinatesNd {
                 }
             }
         }
-        let reduced: Vec<Triplet<usize, usize, f64>> = trip
-            .iter()
-            .filter(|(i, j, _)| *i != 0 && *j != 0)
-            .map(|&(i, j, v)| Triplet::new(i - 1, j - 1, v))
-            .collect();
-        let llt = sparse(nodes - 1, &reduced)?
-            .sp_cholesky(faer::Side::Lower)
-            .map_err(|e| {
-                Error::invalid(
-                    "coords",
-                    format!("rotation system is not positive definite: {e:?}"),
-                )
-            })?;
-        let x = llt.solve(&Mat::from_fn(nodes - 1, 1, |i, _| rhs[i + 1]));
-        let mut theta = vec![0.0; nodes];
-        for i in 1..nodes {
-            theta[i] = x[(i - 1, 0)];
-        }
+        let theta = solve_held_at_node0(nodes, &trip, &rhs)?;
         let mut oc = OptimalCoordinatesNd {
             field: field.clone(),
             system: None,
@@ -279,40 +252,12 @@ impl OptimalCoordinatesNd {
                 }
             }
         }
-        let llt = sparse(dofs, &trip)?
-            .sp_cholesky(faer::Side::Lower)
-            .map_err(|e| {
-                Error::invalid(
-                    "coords",
-                    format!(
-                        "the translation part of the optimal coordinates is singular ({e:?}): \
-                         A_θ vanishes on the whole domain"
-                    ),
-                )
-            })?;
         let mut cw = vec![0.0; nodes];
         for &(k, c) in &weights {
             cw[k] += c;
         }
-        let b = Mat::from_fn(dofs, 3, |i, c| match c {
-            0 => rhs[i],
-            1 if i < nodes => cw[i],
-            2 if i >= nodes => cw[i - nodes],
-            _ => 0.0,
-        });
-        let x = llt.solve(&b);
-        // Schur complement S = C K⁻¹ Cᵀ (2×2), λ = S⁻¹ C z, β = z − K⁻¹Cᵀ λ
-        let c_dot = |col: usize, part: usize| -> f64 {
-            (0..nodes).map(|i| cw[i] * x[(part * nodes + i, col)]).sum()
-        };
-        let s = nalgebra::Matrix2::new(c_dot(1, 0), c_dot(2, 0), c_dot(1, 1), c_dot(2, 1));
-        let cz = nalgebra::Vector2::new(c_dot(0, 0), c_dot(0, 1));
-        let lambda = s
-            .try_inverse()
-            .ok_or_else(|| Error::invalid("coords", "cannot pin β at the reference shape"))?
-            * cz;
-        for i in 0..dofs {
-            let v = x[(i, 0)] - x[(i, 1)] * lambda[0] - x[(i, 2)] * lambda[1];
+        let sol = solve_pinned_pair(&trip, &rhs, &cw)?;
+        for (i, v) in sol.into_iter().enumerate() {
             oc.nodal[i / nodes][i % nodes] = v;
         }
         Ok(oc)

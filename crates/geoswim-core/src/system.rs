@@ -295,14 +295,7 @@ impl System {
     pub fn new(spec: SystemSpec) -> Result<Self> {
         spec.validate()?;
         let basis = spec.curvature.build()?;
-        let gauss = Arc::new(GaussLegendre::new(spec.quadrature.nodes));
-        let table = Arc::new(NodeTable::new(basis.as_ref(), &[], &spec.quadrature, gauss));
-        Ok(Self {
-            spec,
-            basis,
-            table,
-            coarse: Arc::default(),
-        })
+        Self::with_basis(spec, basis)
     }
 
     /// A preset by name.
