@@ -42,8 +42,41 @@ def _shared_fields(r: Mapping[str, Any], d: Mapping[str, Any]) -> Dict[str, Any]
     }
 
 
+class _OptimumMixin:
+    """What :class:`OptimalGaitResult` and :class:`BodyOptimalGaitResult` compute alike from
+    their attributes (each names the array its objective reads in ``_displacement_key``)."""
+
+    _displacement_key = "displacement_optimal"
+    status: str
+    objective: str
+    direction: str
+    efficiency: Efficiency
+    _json: str
+
+    @property
+    def converged(self) -> bool:
+        """Whether the optimiser reached a first-order optimum."""
+        return self.status == "converged"
+
+    @property
+    def objective_value(self) -> float:
+        """The exact objective: ``efficiency[direction]``, or the direction's component of the
+        displacement (``displacement_optimal``, or ``displacement`` in the base frame for
+        m != 2)."""
+        if self.objective == "efficiency":
+            return self.efficiency[self.direction]
+        displacement: FloatArray = getattr(self, self._displacement_key)
+        return float(displacement[DIRECTIONS.index(self.direction)])
+
+    def to_dict(self) -> Dict[str, Any]:
+        """The JSON object of ``geoswim optimize --json`` (same keys, same numbers): the
+        serialisation of the core's ``OptimizationReport`` (``BodyOptimizationReport`` for
+        m != 2), with ``"support"`` for a data-defined system."""
+        return _report(self._json)
+
+
 @dataclass(frozen=True, eq=False)
-class OptimalGaitResult:
+class OptimalGaitResult(_OptimumMixin):
     """What :func:`optimize` found (docs/interfaces.md §4).
 
     Every value but ``gait``, ``sense``, ``trajectory_optimal`` and ``coords`` is read from the
@@ -114,27 +147,9 @@ class OptimalGaitResult:
             _json=str(r["report"]),
         )
 
-    @property
-    def converged(self) -> bool:
-        """Whether the optimiser reached a first-order optimum."""
-        return self.status == "converged"
-
-    @property
-    def objective_value(self) -> float:
-        """The exact objective: ``efficiency[direction]`` or ``displacement_optimal[direction]``."""
-        if self.objective == "efficiency":
-            return self.efficiency[self.direction]
-        return float(self.displacement_optimal[DIRECTIONS.index(self.direction)])
-
-    def to_dict(self) -> Dict[str, Any]:
-        """The JSON object of ``geoswim optimize --json`` (same keys, same numbers): the
-        serialisation of the core's ``OptimizationReport``, with ``"support"`` for a
-        data-defined system."""
-        return _report(self._json)
-
 
 @dataclass(frozen=True, eq=False)
-class BodyOptimalGaitResult:
+class BodyOptimalGaitResult(_OptimumMixin):
     """What :func:`optimize` found for a system of m != 2 shape variables (docs/interfaces.md §9):
     the gait maximising the exact net displacement of one period in the system's base frame
     (``efficiency``: per unit metric cost; ``displacement``: at the seed's cost or
@@ -180,23 +195,7 @@ class BodyOptimalGaitResult:
     optimal_note: str
     frame: str = "body"
     _json: str = field(default="", repr=False)
-
-    @property
-    def converged(self) -> bool:
-        """Whether the optimiser reached a first-order optimum."""
-        return self.status == "converged"
-
-    @property
-    def objective_value(self) -> float:
-        """The exact objective: ``efficiency[direction]`` or ``displacement[direction]``."""
-        if self.objective == "efficiency":
-            return self.efficiency[self.direction]
-        return float(self.displacement[DIRECTIONS.index(self.direction)])
-
-    def to_dict(self) -> Dict[str, Any]:
-        """The JSON object of ``geoswim optimize --json`` for m != 2 (same keys, same numbers):
-        the serialisation of the core's ``BodyOptimizationReport``."""
-        return _report(self._json)
+    _displacement_key = "displacement"
 
 
 def optimize_body(

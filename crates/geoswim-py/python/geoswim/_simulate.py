@@ -26,6 +26,26 @@ __all__ = [
 CONVENTION = "xi = -A alpha_dot"
 
 
+def _shared_fields(r: Mapping[str, Any], d: Mapping[str, Any], gait: Gait) -> Dict[str, Any]:
+    """The attributes :class:`SimulationResult` and :class:`BodySimulationResult` share, from
+    the native result ``r`` and its parsed report ``d``."""
+    integration = d["integration"]
+    return {
+        "system": str(d["system"]),
+        "gait": gait,
+        "displacement": _array(d["displacement"]),
+        "bvi": _array(d["bvi"]),
+        "cost": float(d["cost"]),
+        "efficiency": Efficiency._from_dict(d["efficiency"]),
+        "trajectory": r["trajectory"],
+        "periods": int(d["periods"]),
+        "steps_per_period": int(integration["steps_per_period"]),
+        "error_estimate": float(integration["error_estimate"]),
+        "converged": bool(integration["converged"]),
+        "_json": str(r["report"]),
+    }
+
+
 @dataclass(frozen=True, eq=False)
 class SimulationResult:
     """What :func:`simulate` found (docs/interfaces.md §3; all vectors are (x, y, theta)).
@@ -78,26 +98,14 @@ class SimulationResult:
     @classmethod
     def _from_native(cls, r: Mapping[str, Any], gait: Gait, coords: OptimalCoordinates) -> SimulationResult:
         d = _report(r["report"])
-        integration = d["integration"]
         return cls(
-            system=str(d["system"]),
-            gait=gait,
-            displacement=_array(d["displacement"]),
+            **_shared_fields(r, d, gait),
             displacement_optimal=_array(d["displacement_optimal"]),
-            bvi=_array(d["bvi"]),
             bvi_optimal=_array(d["bvi_optimal"]),
             cbvi=_array(d["cbvi"]),
-            cost=float(d["cost"]),
-            efficiency=Efficiency._from_dict(d["efficiency"]),
-            trajectory=r["trajectory"],
             trajectory_optimal=r["trajectory_optimal"],
-            periods=int(d["periods"]),
-            steps_per_period=int(integration["steps_per_period"]),
-            error_estimate=float(integration["error_estimate"]),
-            converged=bool(integration["converged"]),
             coords=coords,
             support=None if d.get("support") is None else str(d["support"]),
-            _json=str(r["report"]),
         )
 
     def to_dict(self) -> Dict[str, Any]:
@@ -369,20 +377,8 @@ def simulate_body(
         trajectory_samples=operator.index(trajectory_samples),
     )
     d = _report(r["report"])
-    integration = d["integration"]
     return BodySimulationResult(
-        system=str(d["system"]),
-        gait=gait,
-        displacement=_array(d["displacement"]),
-        bvi=_array(d["bvi"]),
-        cost=float(d["cost"]),
-        efficiency=Efficiency._from_dict(d["efficiency"]),
-        trajectory=r["trajectory"],
-        periods=int(d["periods"]),
-        steps_per_period=int(integration["steps_per_period"]),
-        error_estimate=float(integration["error_estimate"]),
-        converged=bool(integration["converged"]),
+        **_shared_fields(r, d, gait),
         shape_variables=int(d["shape_variables"]),
         optimal_note=str(d["optimal_note"]),
-        _json=str(r["report"]),
     )
