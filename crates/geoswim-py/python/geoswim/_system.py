@@ -16,7 +16,7 @@ from __future__ import annotations
 import operator
 import os
 from dataclasses import dataclass
-from typing import TYPE_CHECKING, Any, Callable, Dict, List, Optional, Sequence, Tuple, Union
+from typing import TYPE_CHECKING, Any, Callable, ClassVar, Dict, List, Optional, Sequence, Tuple, Union
 
 import numpy as np
 import numpy.typing as npt
@@ -86,20 +86,16 @@ class ConnectionGrid:
     metric: FloatArray
     ccf: FloatArray
 
+    _npz_keys: ClassVar[Tuple[str, ...]] = ("alpha1", "alpha2", "A", "metric", "ccf")
+
     @property
     def n(self) -> int:
         """Points per axis."""
-        return int(self.alpha1.shape[0])
+        return int(self.A.shape[0])
 
     def to_dict(self) -> Dict[str, FloatArray]:
-        """The arrays by name (the same objects, not copies)."""
-        return {
-            "alpha1": self.alpha1,
-            "alpha2": self.alpha2,
-            "A": self.A,
-            "metric": self.metric,
-            "ccf": self.ccf,
-        }
+        """The arrays of ``connection.npz`` by name (the same objects, not copies)."""
+        return {key: getattr(self, key) for key in self._npz_keys}
 
 
 @dataclass(frozen=True, eq=False)
@@ -127,20 +123,7 @@ class ConnectionGridNd(ConnectionGrid):
     slice: Optional[Tuple[int, int]]
     coords: str
 
-    @property
-    def n(self) -> int:
-        """Points per axis."""
-        return int(self.A.shape[0])
-
-    def to_dict(self) -> Dict[str, FloatArray]:
-        """The arrays of ``connection.npz`` by name (the same objects, not copies)."""
-        return {
-            "alpha": self.alpha,
-            "A": self.A,
-            "metric": self.metric,
-            "ccf": self.ccf,
-            "ccf_pairs": self.ccf_pairs,
-        }
+    _npz_keys: ClassVar[Tuple[str, ...]] = ("alpha", "A", "metric", "ccf", "ccf_pairs")
 
 
 class System:
