@@ -213,18 +213,8 @@ impl PyOptimalCoordinates {
     /// Pickle support: solved again from (system, nodes, ranges) — the
     /// solution is deterministic, so the copy is equal bit for bit.
     fn __reduce__<'py>(slf: &Bound<'py, Self>) -> PyResult<Bound<'py, PyTuple>> {
-        let py = slf.py();
         let me = slf.get();
-        let system = Bound::new(py, PySystem::from_core(me.core_system()?))?;
-        let args = PyTuple::new(
-            py,
-            [
-                system.into_any(),
-                me.inner.nodes().into_pyobject(py)?.into_any(),
-                me.ranges.clone().into_pyobject(py)?.into_any(),
-            ],
-        )?;
-        PyTuple::new(py, [py.get_type::<Self>().into_any(), args.into_any()])
+        reduce_coords::<Self>(slf.py(), me.core_system()?, me.inner.nodes(), &me.ranges)
     }
 
     fn __repr__(&self) -> String {
@@ -235,4 +225,24 @@ impl PyOptimalCoordinates {
             n = self.inner.nodes()
         )
     }
+}
+
+/// Pickle support of both coordinate classes: `(cls, (system, nodes, ranges))`, so unpickling
+/// solves the coordinates again (deterministic, so the copy is equal bit for bit).
+pub(crate) fn reduce_coords<'py, T: pyo3::PyTypeInfo>(
+    py: Python<'py>,
+    system: geoswim_core::System,
+    nodes: usize,
+    ranges: &[(f64, f64)],
+) -> PyResult<Bound<'py, PyTuple>> {
+    let system = Bound::new(py, PySystem::from_core(system))?;
+    let args = PyTuple::new(
+        py,
+        [
+            system.into_any(),
+            nodes.into_pyobject(py)?.into_any(),
+            ranges.to_vec().into_pyobject(py)?.into_any(),
+        ],
+    )?;
+    PyTuple::new(py, [py.get_type::<T>().into_any(), args.into_any()])
 }

@@ -16,6 +16,7 @@ use pyo3::types::{PyDict, PyTuple};
 use crate::arrays::{pairs_array, trajectory, v3};
 use crate::errors::internal_err;
 use crate::gait::PyGait;
+use crate::optimal::reduce_coords;
 use crate::point::{beta_method, connection_method};
 use crate::simulate::settings_of;
 use crate::system::{PySystem, at_shape, detached, interruptible};
@@ -123,18 +124,8 @@ impl PyOptimalCoordinatesNd {
 
     /// Pickle support: solved again from (system, nodes, ranges).
     fn __reduce__<'py>(slf: &Bound<'py, Self>) -> PyResult<Bound<'py, PyTuple>> {
-        let py = slf.py();
         let me = slf.get();
-        let system = Bound::new(py, PySystem::from_core(me.system()?.clone()))?;
-        let args = PyTuple::new(
-            py,
-            [
-                system.into_any(),
-                me.inner.nodes().into_pyobject(py)?.into_any(),
-                me.ranges.clone().into_pyobject(py)?.into_any(),
-            ],
-        )?;
-        PyTuple::new(py, [py.get_type::<Self>().into_any(), args.into_any()])
+        reduce_coords::<Self>(slf.py(), me.system()?.clone(), me.inner.nodes(), &me.ranges)
     }
 
     fn __repr__(&self) -> String {
