@@ -3,6 +3,7 @@
 
 mod convert;
 mod diagnosis;
+mod diagnosis_1d;
 mod diagnosis_nd;
 mod doc_commands;
 mod docs;

@@ -113,7 +113,7 @@ pub use grid::{ConnectionField, FieldContents, Parallelism, ShapeGrid};
 pub use observe::{CancelFlag, Event, Flow, Observer, Silent, Watch};
 pub use optimal::{OptimalCoordinates, optimal_coordinates_note};
 pub use optimal_nd::{
-    OptimalCoordinatesNd, OptimalFrameMotion, nodes_within_budget, optimal_nd_note,
+    NODE_BUDGET, OptimalCoordinatesNd, OptimalFrameMotion, nodes_within_budget, optimal_nd_note,
 };
 pub use optimize::{
     CostBudget, Direction, GaitOptimizer, HessianModel, Objective, OptimalGait, OptimizationStatus,

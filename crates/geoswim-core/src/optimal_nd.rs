@@ -68,6 +68,8 @@ pub struct OptimalCoordinatesNd {
     system: Option<System>,
     m: usize,
     n: usize,
+    /// The nodes per axis asked for ([`OptimalCoordinatesNd::within_budget`]; else n).
+    requested: usize,
     lo: Vec<f64>,
     h: Vec<f64>,
     reference: Vec<f64>,
@@ -242,6 +244,7 @@ impl OptimalCoordinatesNd {
             system: None,
             m,
             n,
+            requested: n,
             lo,
             h,
             reference,
@@ -323,6 +326,26 @@ impl OptimalCoordinatesNd {
         let mut oc = Self::new(Arc::new(system.clone()), n, ranges)?;
         oc.system = Some(system.clone());
         Ok(oc)
+    }
+
+    /// [`OptimalCoordinatesNd::from_system`] with [`nodes_within_budget`]`(requested, m)` nodes
+    /// per axis (the front ends' coordinates), remembering `requested`
+    /// ([`OptimalCoordinatesNd::capped`]).
+    pub fn within_budget(system: &System, requested: usize, ranges: &[(f64, f64)]) -> Result<Self> {
+        let n = nodes_within_budget(requested, system.n_shapes());
+        let mut oc = Self::from_system(system, n, ranges)?;
+        oc.requested = requested;
+        Ok(oc)
+    }
+
+    /// The nodes per axis asked for (n unless built by [`OptimalCoordinatesNd::within_budget`]).
+    pub fn requested_nodes(&self) -> usize {
+        self.requested
+    }
+
+    /// True when [`NODE_BUDGET`] lowered the nodes per axis below the ones asked for.
+    pub fn capped(&self) -> bool {
+        self.n < self.requested
     }
 
     /// The physical system, if the coordinates were built on one.

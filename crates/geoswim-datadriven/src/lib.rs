@@ -70,6 +70,7 @@
 //! - [`modal`]: robots measured in a mode space (link chains driven along curvature modes);
 //! - [`motion`]: shape, pose and their rates over a recording ([`differentiate`]: the smoother);
 //! - [`empirical`]: the rcond-adaptive kNN regression of the local connection;
+//! - [`empirical_nd`]: the m-D empirical connection as the CLI and Python report it;
 //! - [`state`]: the per-frame swimmer state written as `/geoswim/state`;
 //! - [`diagnose`]: where the sim-to-real gap lies, which effect causes it, how far it shrinks;
 //! - [`trial`]: one recording from its file to measured motion;
@@ -84,6 +85,7 @@ pub mod convert;
 pub mod diagnose;
 pub mod differentiate;
 pub mod empirical;
+pub mod empirical_nd;
 pub mod error;
 pub mod identity;
 pub mod import;

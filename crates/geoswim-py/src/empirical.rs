@@ -182,7 +182,8 @@ pub struct PyEmpiricalConnection {
     inner: Arc<EmpiricalConnection>,
 }
 
-fn support_code(s: Support) -> u8 {
+/// The support code of `EmpiricalConnection.arrays()['support_code']`.
+pub(crate) fn support_code(s: Support) -> u8 {
     match s {
         Support::Supported => 0,
         Support::TooFewSamples => 1,
@@ -519,16 +520,25 @@ impl PyEmpiricalConnection {
     }
 }
 
+/// What [`empirical`] fitted: the planar connection (m = 2) or the m-D arrays and summary.
+enum Fitted {
+    Planar(EmpiricalConnection),
+    Nd(crate::empirical_nd::FittedNd),
+}
+
 /// `_geoswim.empirical(sources, ...)`: the trials of `sources` (paths or log
 /// dicts) and the empirical connection fitted to their usable frames.
-/// Returns `(connection, [trial summary dicts])`.
+/// Returns `(connection, [trial summary dicts])`; for recordings of m ≠ 2 shape variables the
+/// connection is `{"arrays": {name: ndarray}, "summary": dict}` (`crate::empirical_nd`).
+/// `range`: none, one (lo, hi) for every axis, or one per axis. `method`: `knn`, `window`
+/// (2-D) or `smooth` (m ≠ 2: the spline fit with the kNN beside it).
 #[pyfunction]
 #[pyo3(signature = (sources, *, grid=21, range=None, rcond=0.7, k_min=6, max_radius=None, method="knn", rig=None, base_frame=None, lenient=false))]
 pub fn empirical<'py>(
     py: Python<'py>,
     sources: Vec<Bound<'py, PyAny>>,
     grid: usize,
-    range: Option<[(f64, f64); 2]>,
+    range: Option<Vec<(f64, f64)>>,
     rcond: f64,
     k_min: usize,
     max_radius: Option<f64>,
@@ -537,18 +547,19 @@ pub fn empirical<'py>(
     base_frame: Option<String>,
     lenient: bool,
 ) -> PyResult<Bound<'py, PyTuple>> {
-    let neighbourhood = match method {
-        "knn" => Neighbourhood::AdaptiveKnn,
-        "window" => Neighbourhood::SquareWindow { factor: 0.9 },
+    let (neighbourhood, smooth) = match method {
+        "knn" => (Neighbourhood::AdaptiveKnn, false),
+        "smooth" => (Neighbourhood::AdaptiveKnn, true),
+        "window" => (Neighbourhood::SquareWindow { factor: 0.9 }, false),
         other => {
             return Err(crate::errors::ConfigError::new_err(format!(
-                "method takes knn or window, not '{other}'"
+                "method takes knn, window or smooth (m != 2), not '{other}'"
             )));
         }
     };
     let settings = EmpiricalSettings {
         grid,
-        range,
+        range: None,
         rcond,
         k_min,
         max_radius,
@@ -565,8 +576,6 @@ pub fn empirical<'py>(
             .iter()
             .map(|s| load(s, &options))
             .collect::<DataResult<_>>()?;
-        let samples = Samples::from_motions(trials.iter().map(|t| &t.motion))?;
-        let fit = fit_empirical(&samples, &settings)?;
         let logs: Vec<(String, usize, usize, String, usize)> = trials
             .iter()
             .map(|t| {
@@ -579,7 +588,38 @@ pub fn empirical<'py>(
                 )
             })
             .collect();
-        Ok((fit, logs))
+        let m = trials.first().map_or(2, |t| t.motion.n_shape);
+        if m != 2 {
+            let f = crate::empirical_nd::fit(&trials, &settings, smooth, range.as_deref())?;
+            return Ok((Fitted::Nd(f), logs));
+        }
+        if smooth {
+            return Err(geoswim_datadriven::Error::invalid(
+                "method",
+                "'smooth' is the m != 2 estimator here; for 2 shape variables empirical() is the \
+                 kNN (knn) or the square window (window); the 2-D smooth fit: `geoswim \
+                 empirical --out DIR` and System.from_empirical(DIR/empirical.npz)",
+            ));
+        }
+        let mut settings = settings;
+        settings.range = match range.as_deref() {
+            None => None,
+            Some([r]) => Some([*r, *r]),
+            Some([a, b]) => Some([*a, *b]),
+            Some(r) => {
+                return Err(geoswim_datadriven::Error::invalid(
+                    "range",
+                    format!(
+                        "{} (lo, hi) pairs for 2 shape variables: give one pair for both axes, or \
+                         two",
+                        r.len()
+                    ),
+                ));
+            }
+        };
+        let samples = Samples::from_motions(trials.iter().map(|t| &t.motion))?;
+        let fit = fit_empirical(&samples, &settings)?;
+        Ok((Fitted::Planar(fit), logs))
     })?;
     let list = PyList::empty(py);
     for (path, frames, usable, axis_map, filled) in logs {
@@ -591,13 +631,17 @@ pub fn empirical<'py>(
         d.set_item("filled", filled)?;
         list.append(d)?;
     }
-    let conn = Bound::new(
-        py,
-        PyEmpiricalConnection {
-            inner: Arc::new(fit),
-        },
-    )?;
-    PyTuple::new(py, [conn.into_any(), list.into_any()])
+    let conn = match fit {
+        Fitted::Planar(fit) => Bound::new(
+            py,
+            PyEmpiricalConnection {
+                inner: Arc::new(fit),
+            },
+        )?
+        .into_any(),
+        Fitted::Nd(f) => crate::empirical_nd::to_py(py, f)?.into_any(),
+    };
+    PyTuple::new(py, [conn, list.into_any()])
 }
 
 /// `_geoswim.diagnose(system, sources, ...)`: the sim-to-real diagnosis of

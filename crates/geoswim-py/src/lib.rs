@@ -21,7 +21,7 @@
 //!   and the marker rig ([`geoswim_datadriven`]);
 //! * [`synth`] — the simulated robot and recorder behind `geoswim.synth`;
 //! * [`empirical`] — trials and the empirical connection (native
-//!   `EmpiricalConnection` class);
+//!   `EmpiricalConnection` class); [`empirical_nd`] — its arrays and summary for m ≠ 2;
 //! * [`field`] — the empirical connection as a data-defined system (native
 //!   `EmpiricalField` class);
 //! * [`errors`] — the exception hierarchy, [`errors::core_err`] and
@@ -32,6 +32,7 @@
 
 mod arrays;
 pub mod empirical;
+pub mod empirical_nd;
 pub mod errors;
 pub mod field;
 pub mod gait;

@@ -58,7 +58,10 @@ COMPARED: Dict[str, List[Tuple[str, str]]] = {
         ("test_cli_parity_commands.py", "test_synth_every_key"),
         ("test_synth.py", "test_synth_equals_cli"),
     ],
-    "empirical": [("test_empirical.py", "test_empirical_equals_cli_npz")],
+    "empirical": [
+        ("test_empirical.py", "test_empirical_equals_cli_npz"),
+        ("test_empirical_nd.py", "test_python_equals_cli"),
+    ],
     "diagnose": [("test_diagnose.py", "test_diagnose_finds_the_withheld_elongation_and_matches_the_cli")],
     "convert": [("test_logs.py", "test_convert_equals_cli")],
 }

@@ -145,3 +145,17 @@ def test_connection_grid_in_three_dimensions_equals_cli(
     assert np.array_equal(body.A, g.A[3]) and np.array_equal(body.ccf, g.ccf[3])
     with pytest.raises(ValueError, match="slice"):
         geoswim.System.preset("purcell").connection_grid(5, slice=(0, 1))
+
+
+def test_the_coordinates_node_budget_says_when_it_applied(four_link: geoswim.System) -> None:
+    # 33^3 = 35,937 nodes is over the budget of 32,768: 32 per axis (32^3 = 32,768)
+    capped = geoswim.simulate(four_link, gait(), coords_nodes=33)
+    assert isinstance(capped, geoswim.SimulationResultNd)
+    assert capped.coords.nodes == 32 and capped.coords_capped and capped.coords_nodes_requested == 33
+    c = capped.to_dict()["coords"]
+    assert c["nodes"] == 32 and c["nodes_requested"] == 33 and c["capped"] is True
+    # 9^3 is within it
+    free = geoswim.simulate(four_link, gait(), coords_nodes=9)
+    assert isinstance(free, geoswim.SimulationResultNd)
+    assert free.coords.nodes == 9 and not free.coords_capped
+    assert free.to_dict()["coords"]["capped"] is False

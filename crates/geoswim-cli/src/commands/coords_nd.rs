@@ -28,7 +28,7 @@ pub fn build(system: &System, args: &CoordsArgs) -> Result<OptimalCoordinatesNd>
     let ranges = args.ranges(system)?;
     let m = system.n_shapes();
     let n = nodes_within_budget(args.coords_nodes, m);
-    OptimalCoordinatesNd::from_system(system, n, &ranges).with_context(|| {
+    OptimalCoordinatesNd::within_budget(system, args.coords_nodes, &ranges).with_context(|| {
         format!(
             "computing optimal coordinates of '{}' ({n}^{m} nodes over {ranges:?})",
             system.name()
@@ -36,9 +36,12 @@ pub fn build(system: &System, args: &CoordsArgs) -> Result<OptimalCoordinatesNd>
     })
 }
 
-/// `{"nodes", "domain", "reference"}` of the coordinates (as the 2-D `coords` key).
+/// `{"nodes", "domain", "reference"}` of the coordinates (as the 2-D `coords` key), with
+/// `nodes_requested` (`--coords-nodes`) and `capped` (true when the budget of
+/// [`geoswim_core::NODE_BUDGET`] nodes lowered `nodes` below it).
 pub fn coords_json(oc: &OptimalCoordinatesNd) -> Value {
-    json!({"nodes": oc.nodes(), "domain": oc.domain(), "reference": oc.reference()})
+    json!({"nodes": oc.nodes(), "domain": oc.domain(), "reference": oc.reference(),
+           "nodes_requested": oc.requested_nodes(), "capped": oc.capped()})
 }
 
 /// `geoswim coords` for m ≠ 2 (the module docs); returns the summary (coords.json).
@@ -152,6 +155,8 @@ pub fn run(
         "system": system.name(),
         "shape_variables": m,
         "nodes": n,
+        "nodes_requested": oc.requested_nodes(),
+        "capped": oc.capped(),
         "domain": oc.domain(),
         "reference": oc.reference(),
         "convention": "g_opt = g beta(alpha); A_opt = Ad_{beta^-1} A - J_beta; xi = -A alpha_dot",

@@ -61,6 +61,9 @@ fn simulate_four_link_chain_matches_the_lumped_model() {
     assert!(v["displacement_optimal"].is_array());
     assert!(v["cbvi"].is_null() && v["bvi_optimal"].is_null() && v["optimal"].is_null());
     assert_eq!(v["coords"]["nodes"], 31);
+    // 31³ = 29,791 nodes: within the budget of 32,768, so not capped
+    assert_eq!(v["coords"]["nodes_requested"], 31);
+    assert_eq!(v["coords"]["capped"], false);
     assert_eq!(
         v["coords"]["domain"],
         serde_json::json!([[-3.0, 3.0], [-3.0, 3.0], [-3.0, 3.0]])
@@ -258,6 +261,22 @@ fn connection_and_ccf_at_a_point_name_every_pair() {
     )));
     assert_eq!(o["coords"], "optimal");
     assert_eq!(o["ccf_pairs"].as_array().expect("pairs").len(), 3);
+    assert_eq!(o["optimal_coords"]["nodes"], 9);
+    assert_eq!(o["optimal_coords"]["capped"], false);
+}
+
+/// The m-D optimal coordinates have at most 32,768 nodes: asked for 33 per axis in 3-D (35,937
+/// nodes) they get 32 (32³ = 32,768), and the JSON says so (`capped`, `nodes_requested`).
+#[test]
+fn the_coordinates_node_budget_says_when_it_applied() {
+    let o = json(&geoswim(&args_with(
+        "ccf --system {} --at=0.3,-0.2,0.5 --coords optimal --coords-nodes 33 --json",
+        &[&example("four_link.toml")],
+    )));
+    let c = &o["optimal_coords"];
+    assert_eq!(c["nodes"], 32, "{c}");
+    assert_eq!(c["nodes_requested"], 33, "{c}");
+    assert_eq!(c["capped"], true, "{c}");
 }
 
 /// `connection --grid N` for m = 3: the N³ grid (NPZ arrays of the documented shapes, CSV, JSON)

@@ -41,7 +41,7 @@ from ._geoswim import (
     __version__,
 )
 from ._diagnose import Diagnosis, ParameterEstimate, diagnose
-from ._empirical import EmpiricalResult, Trial, empirical, load_trial
+from ._empirical import EmpiricalResult, EmpiricalResultNd, Trial, empirical, load_trial
 from ._empirical_system import EmpiricalSystem
 from ._gait import Gait
 from ._logs import (
@@ -77,6 +77,7 @@ __all__ = [
     "DataError",
     "Efficiency",
     "EmpiricalResult",
+    "EmpiricalResultNd",
     "EmpiricalSystem",
     "Gait",
     "GeoswimError",

@@ -5,6 +5,7 @@ geoswim-datadriven exactly as ``geoswim empirical`` computes them.
 
 from __future__ import annotations
 
+import copy
 import os
 from dataclasses import dataclass
 from typing import Any, Dict, List, Optional, Sequence, Tuple, Union
@@ -16,7 +17,7 @@ from . import _geoswim
 from ._logs import BoolArray, IntArray, Log, Markers, Rig, RigLike, U8Array, UIntArray, _rig_dict
 from ._system import FloatArray, StrPath
 
-__all__ = ["EmpiricalResult", "Trial", "empirical", "load_trial"]
+__all__ = ["EmpiricalResult", "EmpiricalResultNd", "Trial", "empirical", "load_trial"]
 
 LogLike = Union[StrPath, Log]
 """A log: the path of a recording (any format ``geoswim convert`` reads), or a :class:`Log`."""
@@ -259,15 +260,130 @@ def _rebuild(state: Dict[str, Any], logs: List[Dict[str, Any]]) -> EmpiricalResu
     return EmpiricalResult(_geoswim.EmpiricalConnection.from_arrays(state), logs)
 
 
+class EmpiricalResultNd(EmpiricalResult):
+    """The empirical connection of a recording of m != 2 shape variables on its n^m node grid
+    (C order: the first shape variable varies slowest), the numbers of ``geoswim empirical``'s
+    ``empirical.npz`` and ``empirical.json`` for the same logs and settings (docs/interfaces.md
+    section 6, "Shape spaces of m != 2 dimensions").
+
+    Estimators: ``method="smooth"`` the tensor-product spline fit (3 m (segments + 3)^m unknowns)
+    with the rcond-adaptive kNN beside it (the CLI's default), ``method="knn"`` the kNN alone:
+    at each node ``xi_r = -sum_j (A_rj + dA_rj/dalpha . delta) alpha_dot_j``, m + m^2 unknowns
+    per component, k from ``max(k_min, m + m^2)`` until the shape velocities span all m
+    directions (rcond >= tau).
+
+    Attributes (of the primary estimate: the smooth fit's, or the kNN's for ``knn``):
+        shape_variables: m.
+        estimator: ``"smooth"`` or ``"knn"``.
+        alpha: (P, m) the nodes, P = n^m; axes: the m node coordinates per axis, (n,) each.
+        alpha1, alpha2: the first and second axis (alpha2 empty for m = 1).
+        A: (n, ..., n, 3, m) local connection, NaN where unsupported; stderr: its standard errors.
+        gradient: (n, ..., n, 3, m, m) ``dA_rj/dalpha_l``.
+        ccf: (n, ..., n, pairs, 3) DA of every pair (i, j), i < j, lexicographic
+            (``ccf_pairs``, 1-based); ccf_stderr: its standard errors.
+        supported: (n, ..., n) bool; support: its reason as :class:`EmpiricalResult`'s.
+        k, rcond: (n, ..., n) samples near the node (the kNN: neighbours) and the direction
+            test's rcond; radius, residual_rms (n, ..., n, 3): the neighbourhood (the smooth
+            fit: its reach) and the residual RMS per component.
+        n_samples, settings, logs: as :class:`EmpiricalResult`.
+
+    :meth:`arrays` has every array of ``empirical.npz`` (``A_knn``, ``smooth_coef``, ...);
+    :meth:`to_dict` is ``empirical.json`` without ``files`` and ``holdout`` (``comparison`` null:
+    compare with a model through ``System.connection`` at ``alpha``). :meth:`predict` and
+    :meth:`connection_at` are 2-D. Pickles.
+    """
+
+    __slots__ = ("shape_variables", "estimator", "alpha", "axes", "ccf_stderr", "ccf_pairs", "_fitted")
+
+    def __init__(self, fitted: Dict[str, Any], logs: List[Dict[str, Any]]) -> None:
+        arrays: Dict[str, FloatArray] = dict(fitted["arrays"])
+        summary: Dict[str, Any] = dict(fitted["summary"])
+        m = int(summary["shape_variables"])
+        smooth = summary["estimator"] == "smooth"
+        self._fitted: Dict[str, Any] = {
+            "arrays": arrays, "summary": summary, "support_code": fitted["support_code"],
+            "radius": fitted["radius"], "residual_rms": fitted["residual_rms"],
+            "rcond": fitted["rcond"], "gradient": fitted["gradient"],
+        }
+        self.logs = logs
+        self.shape_variables: int = m
+        self.estimator: str = str(summary["estimator"])
+        self.alpha: FloatArray = arrays["alpha"]
+        n = int(summary["grid"]["nodes"])
+        grid = self.alpha.reshape((n,) * m + (m,))
+        self.axes: Tuple[FloatArray, ...] = tuple(
+            np.ascontiguousarray(grid[(0,) * d + (slice(None),) + (0,) * (m - 1 - d) + (d,)])
+            for d in range(m)
+        )
+        self.alpha1 = self.axes[0]
+        self.alpha2 = self.axes[1] if m > 1 else np.empty(0)
+
+        def pick(smooth_name: str, knn_name: str) -> FloatArray:
+            return arrays[smooth_name if smooth else knn_name]
+
+        self.A = pick("A", "A_knn")
+        self.stderr = pick("A_stderr", "A_knn_stderr")
+        self.ccf = pick("ccf", "ccf_knn")
+        self.ccf_stderr: FloatArray = pick("ccf_stderr", "ccf_knn_stderr")
+        self.supported = pick("supported", "supported_knn") > 0.5
+        self.k = pick("k", "k_knn").astype(np.int64)
+        self.gradient = fitted["gradient"]
+        self.rcond = fitted["rcond"]
+        self.support = self._SUPPORT[fitted["support_code"]]
+        self.radius = fitted["radius"]
+        self.residual_rms = fitted["residual_rms"]
+        self.ccf_pairs: IntArray = np.array(
+            [(i + 1, j + 1) for i in range(m) for j in range(i + 1, m)], dtype=np.int64
+        ).reshape(-1, 2)
+        self.n_samples = int(summary["samples"])
+        self.settings = dict(summary["settings"])
+
+    def predict(self, alpha: npt.ArrayLike, alpha_dot: npt.ArrayLike) -> FloatArray:
+        """2-D only (raises ValueError): evaluate ``A`` at the nodes for m != 2."""
+        raise ValueError(
+            f"predict interpolates a 2-D grid; this result has {self.shape_variables} shape "
+            "variables (use A at the nodes alpha)"
+        )
+
+    def connection_at(self, alpha: npt.ArrayLike) -> FloatArray:
+        """2-D only (raises ValueError): evaluate ``A`` at the nodes for m != 2."""
+        raise ValueError(
+            f"connection_at interpolates a 2-D grid; this result has {self.shape_variables} shape "
+            "variables (use A at the nodes alpha)"
+        )
+
+    def to_dict(self) -> Dict[str, Any]:
+        """``empirical.json`` of ``geoswim empirical`` for the same logs and settings, without
+        ``files`` and ``holdout`` (``comparison`` null, as without ``--system``)."""
+        return copy.deepcopy(self._fitted["summary"])
+
+    def arrays(self) -> Dict[str, Any]:
+        """Every array of the CLI's ``empirical.npz`` by name (module docs of
+        geoswim_datadriven::empirical_nd; ``supported*`` and ``k*`` as 0/1 and counts)."""
+        return dict(self._fitted["arrays"])
+
+    def __reduce__(self) -> Tuple[Any, Tuple[Any, ...]]:
+        return (EmpiricalResultNd, (self._fitted, self.logs))
+
+    def __repr__(self) -> str:
+        return (
+            f"<geoswim.EmpiricalResultNd m={self.shape_variables}, {self.alpha.shape[0]} nodes, "
+            f"{int(self.supported.sum())} supported ({self.estimator}), {self.n_samples} samples>"
+        )
+
+
 def _range(rng: Any) -> Optional[List[Tuple[float, float]]]:
     if rng is None:
         return None
     r = np.asarray(rng, dtype=np.float64)
     if r.shape == (2,):
-        return [(float(r[0]), float(r[1]))] * 2
-    if r.shape == (2, 2):
-        return [(float(r[0, 0]), float(r[0, 1])), (float(r[1, 0]), float(r[1, 1]))]
-    raise ValueError(f"range must be (lo, hi) or ((lo1, hi1), (lo2, hi2)), got shape {r.shape}")
+        return [(float(r[0]), float(r[1]))]
+    if r.ndim == 2 and r.shape[1] == 2 and r.shape[0] >= 1:
+        return [(float(lo), float(hi)) for lo, hi in r]
+    raise ValueError(
+        f"range must be (lo, hi) or one (lo, hi) per shape variable, ((lo1, hi1), (lo2, hi2), ...), "
+        f"got shape {r.shape}"
+    )
 
 
 def empirical(
@@ -286,26 +402,34 @@ def empirical(
     --data LOG ... --grid N --rcond TAU`` (bit for bit the arrays of its ``empirical.npz``).
 
     Every usable frame of every log (see :class:`Trial`) is a sample
-    (alpha, alpha_dot, xi); see :class:`EmpiricalResult` for the regression.
+    (alpha, alpha_dot, xi); see :class:`EmpiricalResult` for the regression. Recordings of
+    m != 2 shape variables (link chains, three or more modes; m >= 1) give an
+    :class:`EmpiricalResultNd` on the n^m grid: ``method="knn"`` is ``geoswim empirical
+    --method knn``, ``method="smooth"`` the CLI's default (the spline fit, the kNN beside it);
+    its :meth:`~EmpiricalResultNd.to_dict` is the CLI's ``empirical.json`` and its
+    :meth:`~EmpiricalResultNd.arrays` the CLI's ``empirical.npz``.
 
     Args:
         logs: paths (any format ``geoswim convert`` reads) or :class:`Log` objects.
         grid: nodes per axis.
-        range: ``(lo, hi)`` for both axes or ``((lo1, hi1), (lo2, hi2))``;
-            default the samples' bounding box.
+        range: ``(lo, hi)`` for every axis or one ``(lo, hi)`` per shape variable
+            (``((lo1, hi1), (lo2, hi2), ...)``); default the samples' bounding box.
         rcond: threshold tau in (0, 1] of ``rcond(G) = 1 / (||G||_1 ||G^-1||_1)``.
         k_min: smallest neighbourhood (>= 6).
         max_radius: largest neighbourhood radius (default: the grid spacing).
-        method: ``"knn"`` (rcond-adaptive) or ``"window"`` (sysplotter's square
-            window of 0.9 grid spacings).
+        method: ``"knn"`` (rcond-adaptive), ``"window"`` (sysplotter's square
+            window of 0.9 grid spacings; 2-D only) or ``"smooth"`` (m != 2 only: the m-D
+            spline fit with the kNN beside it).
         rig: overrides the logs' ``geoswim.rig`` records.
         base_frame: body frame measured (``center`` by default; the CLI uses the
             ``--system``'s base frame).
         lenient: ``--lenient`` (see :func:`load_trial`).
 
     Raises:
-        DataError (too few usable samples), ConfigError (a bad setting), and the
-        errors of :func:`load_trial`.
+        DataError (too few usable samples, logs of different dimensions), ConfigError (a bad
+        setting: ``window`` for m != 2, ``smooth`` for m = 2, a range of the wrong length, a
+        grid of more than 10^6 nodes), ValueError (a range that is not pairs), and the errors
+        of :func:`load_trial`.
     """
     items: Sequence[LogLike]
     if isinstance(logs, (str, os.PathLike, Log)):
@@ -324,4 +448,6 @@ def empirical(
         base_frame=base_frame,
         lenient=lenient,
     )
+    if isinstance(native, dict):
+        return EmpiricalResultNd(native, [dict(s) for s in summaries])
     return EmpiricalResult(native, [dict(s) for s in summaries])

@@ -125,11 +125,17 @@ class SimulationResultNd(SimulationResult):
         shape_variables: m.
         optimal_note: what is exact and what is approximate (the CLI's ``optimal_note``).
         efficiency_frame: ``"body"``.
+        coords_nodes_requested: the nodes per axis asked for (``coords_nodes``; ``coords.nodes``
+            when ``coords`` was given); ``coords_capped``: True when the budget of 32,768 nodes
+            lowered them to ``coords.nodes`` (the CLI's ``coords.nodes_requested`` and
+            ``coords.capped``).
     """
 
     shape_variables: int = 0
     optimal_note: str = ""
     efficiency_frame: str = "body"
+    coords_nodes_requested: int = 0
+    coords_capped: bool = False
 
     def to_dict(self) -> Dict[str, Any]:
         """The JSON object of ``geoswim simulate --json`` for m != 2 (same keys, same numbers)."""
@@ -157,6 +163,8 @@ class SimulationResultNd(SimulationResult):
                 "nodes": self.coords.nodes,
                 "domain": _pairs(self.coords.domain),
                 "reference": list(self.coords.reference),
+                "nodes_requested": self.coords_nodes_requested,
+                "capped": self.coords_capped,
             },
             "periods": self.periods,
         }
@@ -257,8 +265,11 @@ def _simulate_nd(
 ) -> "SimulationResultNd":
     """:func:`simulate` for m != 2 shape variables (see :class:`SimulationResultNd`)."""
     m = system.n_shapes
-    nodes = _geoswim.coords_nodes_nd(operator.index(coords_nodes), m)
+    requested = operator.index(coords_nodes)
+    nodes = _geoswim.coords_nodes_nd(requested, m)
     oc = _coords_for(system, coords, nodes, coords_range)
+    if coords is not None:
+        requested = oc.nodes
     if not isinstance(oc._inner, _geoswim.OptimalCoordinatesNd):
         raise ValueError("coords belong to another system than the one given")
     periods = operator.index(periods)
@@ -287,6 +298,8 @@ def _simulate_nd(
         coords=oc,
         shape_variables=m,
         optimal_note=str(d["optimal_note"]),
+        coords_nodes_requested=requested,
+        coords_capped=oc.nodes < requested,
     )
 
 
