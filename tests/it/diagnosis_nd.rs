@@ -357,9 +357,17 @@ fn the_where_map_in_three_shape_variables_finds_a_localised_gap_where_it_is() {
         w.identifiable_cells,
         w.cells
     );
-    assert!(w.significant_cells >= 10, "{} significant", w.significant_cells);
+    assert!(
+        w.significant_cells >= 10,
+        "{} significant",
+        w.significant_cells
+    );
     for c in &w.shape_cells_detail {
-        assert!(c.alpha[0] > -h, "a listed cell outside the gap: {:?}", c.alpha);
+        assert!(
+            c.alpha[0] > -h,
+            "a listed cell outside the gap: {:?}",
+            c.alpha
+        );
     }
     assert!(w.shape_cells_detail[0].alpha[0] >= 0.3 - h);
     // per α₁ column of the (α₁, α₂) and (α₁, α₃) projections: significant cells in the

@@ -46,6 +46,8 @@ pub fn fit(
                 crate::empirical::support_code(q.support),
                 q.radius,
                 q.residual_rms,
+                q.rcond,
+                q.gradient.clone(),
             )
         })
         .collect();

@@ -207,9 +207,13 @@ def test_one_shape_variable(tmp_path: Path, geoswim_cli: CliRunner) -> None:
     assert r.A.shape == (9, 3, 1) and r.ccf.shape == (9, 0, 3) and r.alpha2.size == 0
     sup = r.supported
     assert sup.sum() >= 5, r
-    truth = _truth(system, r.alpha[sup])
-    err = np.abs(r.A[sup] - truth)
-    assert err.max() < 0.2 * np.sqrt(np.mean(truth**2)), (err.max(), np.sqrt(np.mean(truth**2)))
+    # the interior nodes (the end nodes of the samples' range see one-sided neighbourhoods,
+    # where the thesis finds the worst errors too)
+    inner = sup.copy()
+    inner[[0, -1]] = False
+    truth = _truth(system, r.alpha[inner])
+    err = np.abs(r.A[inner] - truth)
+    assert err.max() < 0.1 * np.sqrt(np.mean(truth**2)), (err.max(), np.sqrt(np.mean(truth**2)))
     cli = geoswim_cli("empirical", "--data", str(log), "--method", "knn", "--grid", "9",
                       "--out", str(tmp_path / "cli"), "--json")
     cli.pop("files")

@@ -355,7 +355,8 @@ class EmpiricalResultNd(EmpiricalResult):
     def to_dict(self) -> Dict[str, Any]:
         """``empirical.json`` of ``geoswim empirical`` for the same logs and settings, without
         ``files`` and ``holdout`` (``comparison`` null, as without ``--system``)."""
-        return copy.deepcopy(self._fitted["summary"])
+        summary: Dict[str, Any] = copy.deepcopy(self._fitted["summary"])
+        return summary
 
     def arrays(self) -> Dict[str, Any]:
         """Every array of the CLI's ``empirical.npz`` by name (module docs of
