@@ -81,8 +81,23 @@ fn a_withheld_drag_ratio_in_one_shape_variable_is_named_and_estimated() {
     assert_eq!(d.report.effect, "drag-ratio", "{}", report["why"]);
     let r = report["parameters"]["r"].as_f64().expect("r");
     assert!((r - 3.0).abs() < 0.05 * 3.0, "r = {r}");
+    let ci = report["parameters"]["r_ci95"].as_array().expect("ci");
+    let (lo, hi) = (ci[0].as_f64().expect("lo"), ci[1].as_f64().expect("hi"));
+    assert!(lo <= 3.0 && 3.0 <= hi, "r_ci95 [{lo}, {hi}]");
+    // one joint moves the body little beyond the marker noise (the gap is in y only), but the
+    // verdict's held-out predictions close it to the noise floor
     let (before, after) = (d.report.gap.before.gap_ratio, d.report.gap.after.gap_ratio);
-    assert!(before > 2.0 && after < 1.3, "gap ratio {before} -> {after}");
+    assert!(
+        after < before && after < 1.3,
+        "gap ratio {before} -> {after}"
+    );
+    let y = |k: &str| report["gap"][k]["rmse"][1].as_f64().expect("rmse y");
+    assert!(
+        y("after") < 0.9 * y("before"),
+        "y rmse {} -> {}",
+        y("before"),
+        y("after")
+    );
 }
 
 #[test]
