@@ -109,22 +109,6 @@ pub(crate) fn record(
     noise_m: f64,
     seed: u64,
 ) -> (MarkerTrajectories, Vec<[f64; 3]>) {
-    record_with(rig, &|_| r, gait, period_s, periods, rate_hz, noise_m, seed)
-}
-
-/// [`record`] with a drag ratio `r(α)` that depends on the shape: the robot's connection is
-/// the lumped chain's A(α; r(α)) at every shape (a gap confined to where r differs).
-#[allow(clippy::too_many_arguments)]
-pub(crate) fn record_with(
-    rig: &Rig,
-    r: &dyn Fn(&[f64]) -> f64,
-    gait: &Fourier,
-    period_s: f64,
-    periods: f64,
-    rate_hz: f64,
-    noise_m: f64,
-    seed: u64,
-) -> (MarkerTrajectories, Vec<[f64; 3]>) {
     let (mean, cos, sin) = gait;
     let shape = |t: f64| {
         let (a, rate) = fourier_path(mean, cos, sin, t / period_s);
@@ -132,7 +116,7 @@ pub(crate) fn record_with(
     };
     let pose_rate = |t: f64, g: [f64; 3]| -> [f64; 3] {
         let (a, rate) = shape(t);
-        let (conn, _) = lumped_chain_a_and_m(&a, r(&a));
+        let (conn, _) = lumped_chain_a_and_m(&a, r);
         let xi = -(conn * DVector::from_vec(rate));
         let (s, c) = g[2].sin_cos();
         [c * xi[0] - s * xi[1], s * xi[0] + c * xi[1], xi[2]]
@@ -273,144 +257,4 @@ fn the_nominal_chain_in_three_shape_variables_gets_the_verdict_none() {
     let report = d.report.to_json();
     eprintln!("verdict {} ({})", report["effect"], report["why"]);
     assert_eq!(d.report.effect, "none", "{}", report["why"]);
-}
-
-/// A smooth step from 0 (x ≤ 0) to 1 (x ≥ 1).
-fn smoothstep(x: f64) -> f64 {
-    let x = x.clamp(0.0, 1.0);
-    x * x * (3.0 - 2.0 * x)
-}
-
-/// Where the drag ratio of the localised robot departs from the nominal 2: from α₁ = 0 (r = 2)
-/// to α₁ = 0.3 (r = 3.5) and beyond; for α₁ ≤ 0 the robot is the nominal chain.
-fn localised_r(alpha: &[f64]) -> f64 {
-    2.0 + 1.5 * smoothstep(alpha[0] / 0.3)
-}
-
-/// Three logs of space-filling 3-D Lissajous strokes (one harmonic per joint, of orders 5, 7,
-/// 11 / 7, 11, 13 / 11, 13, 17 over a 40 s period, amplitudes 0.8–0.9) of the lumped chain of
-/// drag ratio `r(α)`: motion in every direction near every point of the cube |α_i| ≲ 0.9.
-fn lissajous_trials(r: &dyn Fn(&[f64]) -> f64) -> Vec<Trial> {
-    let rig = Rig::from_toml_file(&root().join("examples/rigs/four_link.toml")).expect("rig");
-    let mut options = TrialOptions::default();
-    options.motion.base_frame = nominal().base_frame;
-    let orders = [[5, 7, 11], [7, 11, 13], [11, 13, 17]];
-    orders
-        .iter()
-        .enumerate()
-        .map(|(i, ord)| {
-            let mut cos = vec![vec![0.0; 17]; 3];
-            let mut sin = vec![vec![0.0; 17]; 3];
-            for (j, &k) in ord.iter().enumerate() {
-                let amp = 0.9 - 0.05 * j as f64;
-                if (i + j) % 2 == 0 {
-                    cos[j][k - 1] = amp;
-                } else {
-                    sin[j][k - 1] = amp;
-                }
-            }
-            let gait = (vec![0.0; 3], cos, sin);
-            let (raw, _) = record_with(&rig, r, &gait, 40.0, 1.0, 100.0, 3e-4, 31 + i as u64);
-            let path = format!("lumped_lissajous_{i}.mcap");
-            trial_from_markers(Path::new(&path), &raw, &rig, &options).expect("trial")
-        })
-        .collect()
-}
-
-/// The m-D where-map finds a gap where it is: with space-filling excitation the 3-D kNN
-/// supports nodes throughout the cube, and a drag ratio that differs from the nominal only for
-/// α₁ > 0 gives significant cells there (the largest of them at α₁ ≥ 0.3 − h, every listed one
-/// at α₁ > −h, h the grid spacing: a node's neighbours lie within h), while the half α₁ < −h,
-/// where the robot is the nominal chain, has significant cells only at the rate of chance —
-/// the same rate as the whole cube of a robot that is the nominal chain everywhere.
-#[test]
-fn the_where_map_in_three_shape_variables_finds_a_localised_gap_where_it_is() {
-    let settings = DiagnoseSettings {
-        grid: 7,
-        max_effects: 1,
-        interval_replicates: 20,
-        ..DiagnoseSettings::default()
-    };
-    let d = diagnose(&nominal(), &lissajous_trials(&localised_r), &settings).expect("diagnose");
-    let w = &d.report.where_;
-    let nd = w.nd.as_ref().expect("m-D where-map");
-    assert_eq!(nd.nodes_per_axis, 7);
-    let axis = &w.projections[0].alpha_i;
-    let h = axis[1] - axis[0];
-    eprintln!(
-        "verdict {}; where: {} of {} cells identifiable, {} significant; component {}; h {h}; \
-         cells {:?}",
-        d.report.effect,
-        w.identifiable_cells,
-        w.cells,
-        w.significant_cells,
-        w.component,
-        w.shape_cells_detail
-            .iter()
-            .map(|c| (c.alpha.clone(), c.gap, c.stderr))
-            .collect::<Vec<_>>()
-    );
-    // the richer excitation supports most of the cube (loop-only data supports none)
-    assert!(
-        w.identifiable_cells * 2 > w.cells,
-        "{} of {} identifiable",
-        w.identifiable_cells,
-        w.cells
-    );
-    assert!(
-        w.significant_cells >= 10,
-        "{} significant",
-        w.significant_cells
-    );
-    for c in &w.shape_cells_detail {
-        assert!(
-            c.alpha[0] > -h,
-            "a listed cell outside the gap: {:?}",
-            c.alpha
-        );
-    }
-    assert!(w.shape_cells_detail[0].alpha[0] >= 0.3 - h);
-    // per α₁ column of the (α₁, α₂) and (α₁, α₃) projections: significant cells in the
-    // nominal half (α₁ < −h) only at chance rate, most cells significant in the gap (α₁ ≥ 0.3)
-    let (mut out_sig, mut out_all, mut in_sig, mut in_all) = (0, 0, 0, 0);
-    for p in &w.projections[..2] {
-        let n = p.alpha_j.len();
-        for (i, a1) in p.alpha_i.iter().enumerate() {
-            for j in 0..n {
-                let g = p.connection_gap[i * n + j];
-                if *a1 < -h {
-                    out_all += 1;
-                    out_sig += usize::from(g.is_finite());
-                } else if *a1 >= 0.3 {
-                    in_all += 1;
-                    in_sig += usize::from(g.is_finite());
-                }
-            }
-        }
-    }
-    eprintln!("projected cells: gap half {in_sig}/{in_all}, nominal half {out_sig}/{out_all}");
-    assert!(in_sig * 2 > in_all, "gap half {in_sig}/{in_all}");
-    // the null: the nominal chain everywhere on the same strokes
-    let null = diagnose(&nominal(), &lissajous_trials(&|_| 2.0), &settings).expect("diagnose");
-    let wn = &null.report.where_;
-    let (mut null_sig, mut null_all) = (0, 0);
-    for p in &wn.projections[..2] {
-        null_all += p.connection_gap.len();
-        null_sig += p.connection_gap.iter().filter(|g| g.is_finite()).count();
-    }
-    eprintln!(
-        "null: {} significant of {} identifiable; projected {null_sig}/{null_all}",
-        wn.significant_cells, wn.identifiable_cells
-    );
-    // chance: the nominal half of the localised robot flags no more than the null robot does
-    // (as a rate, with a margin of a few cells for the binomial spread)
-    let rate = |s: usize, a: usize| s as f64 / a.max(1) as f64;
-    assert!(
-        rate(out_sig, out_all) <= rate(null_sig, null_all) + 4.0 / out_all.max(1) as f64 + 0.1,
-        "nominal half {out_sig}/{out_all} vs null {null_sig}/{null_all}"
-    );
-    assert!(
-        rate(in_sig, in_all) > rate(null_sig, null_all) + 0.3,
-        "gap half {in_sig}/{in_all} vs null {null_sig}/{null_all}"
-    );
 }

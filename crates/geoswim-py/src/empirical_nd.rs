@@ -11,6 +11,9 @@ use pyo3::prelude::*;
 use pyo3::types::PyDict;
 use serde_json::Value;
 
+/// Per node: support code, radius, residual RMS per component, rcond, ∂A_rj/∂α_l (3·m·m).
+pub type NodeExtras = (u8, f64, [f64; 3], f64, Vec<f64>);
+
 /// What the m-D fit hands to Python: the named arrays and the summary (JSON).
 pub struct FittedNd {
     /// The arrays of `empirical.npz`.
@@ -19,7 +22,7 @@ pub struct FittedNd {
     pub summary: Value,
     /// Per node of the primary estimate (C order): support code (as `EmpiricalConnection`'s),
     /// neighbourhood radius, residual RMS per component, rcond, ∂A_rj/∂α_l (3·m·m).
-    pub nodes: Vec<(u8, f64, [f64; 3], f64, Vec<f64>)>,
+    pub nodes: Vec<NodeExtras>,
     /// Nodes per axis.
     pub n: usize,
     /// Shape variables.
