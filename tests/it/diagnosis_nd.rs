@@ -21,7 +21,7 @@ fn root() -> PathBuf {
 }
 
 /// A 3-D Fourier gait: (mean, cos, sin) per joint.
-type Fourier = (Vec<f64>, Vec<Vec<f64>>, Vec<Vec<f64>>);
+pub(crate) type Fourier = (Vec<f64>, Vec<Vec<f64>>, Vec<Vec<f64>>);
 
 /// The gaits of the two logs: the travelling wave of examples/systems/four_link_gait.toml,
 /// and a wave of other phase relations and amplitudes about a bent mean shape (so that the
@@ -99,7 +99,7 @@ fn backbone_point(alpha: &[f64], u: f64) -> Vector2<f64> {
 /// (x, y, θ) with ξ = −A_lumped(α) α̇ (8 steps per frame), markers at the rig's arc positions
 /// on the backbone, `noise_m` Gaussian noise per coordinate.
 #[allow(clippy::too_many_arguments)]
-fn record(
+pub(crate) fn record(
     rig: &Rig,
     r: f64,
     gait: &Fourier,
