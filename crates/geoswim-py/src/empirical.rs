@@ -13,7 +13,8 @@ use std::sync::Arc;
 use geoswim_core::BaseFrame;
 use geoswim_datadriven::Result as DataResult;
 use geoswim_datadriven::empirical::{
-    EmpiricalConnection, EmpiricalSettings, Neighbourhood, NodeFit, Samples, Support, fit_empirical,
+    EmpiricalConnection, EmpiricalSettings, Neighbourhood, NodeFit, Samples, SmoothSettings,
+    Support, fit_empirical, fit_empirical_smooth,
 };
 use geoswim_datadriven::markers::MarkerTrajectories;
 use geoswim_datadriven::rig::Rig;
@@ -553,7 +554,7 @@ pub fn empirical<'py>(
         "window" => (Neighbourhood::SquareWindow { factor: 0.9 }, false),
         other => {
             return Err(crate::errors::ConfigError::new_err(format!(
-                "method takes knn, window or smooth (m != 2), not '{other}'"
+                "method takes knn, window or smooth, not '{other}'"
             )));
         }
     };
@@ -593,14 +594,6 @@ pub fn empirical<'py>(
             let f = crate::empirical_nd::fit(&trials, &settings, smooth, range.as_deref())?;
             return Ok((Fitted::Nd(f), logs));
         }
-        if smooth {
-            return Err(geoswim_datadriven::Error::invalid(
-                "method",
-                "'smooth' is the m != 2 estimator here; for 2 shape variables empirical() is the \
-                 kNN (knn) or the square window (window); the 2-D smooth fit: `geoswim \
-                 empirical --out DIR` and System.from_empirical(DIR/empirical.npz)",
-            ));
-        }
         let mut settings = settings;
         settings.range = match range.as_deref() {
             None => None,
@@ -618,7 +611,12 @@ pub fn empirical<'py>(
             }
         };
         let samples = Samples::from_motions(trials.iter().map(|t| &t.motion))?;
-        let fit = fit_empirical(&samples, &settings)?;
+        let fit = if smooth {
+            // the CLI's default: the spline fit on the grid (its `A`, `stderr`, `ccf`, …)
+            fit_empirical_smooth(&samples, &settings, &SmoothSettings::default())?.0
+        } else {
+            fit_empirical(&samples, &settings)?
+        };
         Ok((Fitted::Planar(fit), logs))
     })?;
     let list = PyList::empty(py);

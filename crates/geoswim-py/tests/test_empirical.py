@@ -51,6 +51,34 @@ def test_empirical_equals_cli_npz(tmp_path: Path, geoswim_cli: Any, lawnmower: P
     assert json.loads(json.dumps(d)) == summary
 
 
+def test_smooth_equals_the_cli_default_and_covers_the_model(
+        tmp_path: Path, geoswim_cli: Any, lawnmower: Path, fit: geoswim.EmpiricalResult) -> None:
+    # the CLI's default estimator is the spline fit: its empirical.npz arrays, bit for bit
+    summary = geoswim_cli("empirical", "--data", str(lawnmower), "--grid", "9",
+                          "--out", str(tmp_path / "cli"), "--json")
+    assert summary["estimator"] == "smooth"
+    npz = np.load(tmp_path / "cli" / "empirical.npz")
+    smooth = geoswim.empirical([lawnmower], grid=9, method="smooth")
+    assert smooth.estimator == "smooth" and smooth.to_dict()["estimator"] == "smooth"
+    for key in NPZ_KEYS:
+        assert np.array_equal(np.asarray(smooth.arrays()[key], dtype=npz[key].dtype), npz[key],
+                              equal_nan=True), key
+    # a different estimate from the kNN's, and one the truth lies within +-2 se of: the log is
+    # synthesised from the nominal piecewise model, so A_model is the truth
+    assert not np.array_equal(smooth.A, fit.A, equal_nan=True)
+    s = geoswim.System.preset("piecewise")
+    inside = []
+    for i, j in zip(*np.nonzero(smooth.supported)):
+        model = s.connection([smooth.alpha1[i], smooth.alpha2[j]])
+        inside.append(np.abs(smooth.A[i, j] - model) <= 2.0 * smooth.stderr[i, j])
+    assert len(inside) >= 20
+    coverage = np.mean(inside, axis=0)  # per (row, column) entry of A
+    assert (coverage >= 0.8).all(), coverage
+    back = pickle.loads(pickle.dumps(smooth))
+    assert back.estimator == "smooth"
+    assert np.array_equal(back.A, smooth.A, equal_nan=True)
+
+
 def test_empirical_options_equal_cli(tmp_path: Path, geoswim_cli: Any, lawnmower: Path) -> None:
     geoswim_cli("empirical", "--data", str(lawnmower), "--grid", "7", "--range", "-2,2,-2.5,2.5",
                 "--rcond", "0.5", "--k-min", "8", "--method", "window", "--system", "piecewise",

@@ -153,12 +153,12 @@ def test_bad_settings_name_the_dimension(logs: List[Path]) -> None:
         r.predict([0.0, 0.0, 0.0], [1.0, 0.0, 0.0])
 
 
-def test_smooth_is_the_m_d_estimator(tmp_path: Path) -> None:
+def test_planar_results_take_the_m_d_range_forms(tmp_path: Path) -> None:
     two = tmp_path / "two.mcap"
     geoswim.synth(geoswim.System.preset("piecewise"), geoswim.Gait.circle(radius=1.0), periods=2.0,
                   out=two)
-    with pytest.raises(geoswim.ConfigError, match="for 2 shape variables"):
-        geoswim.empirical(two, grid=5, method="smooth")
+    # m = 2 with method="smooth" is the planar spline fit (test_empirical.py checks it)
+    assert type(geoswim.empirical(two, grid=5, method="smooth")) is geoswim.EmpiricalResult
     # and the planar result is unchanged by the m-D range forms
     a = geoswim.empirical(two, grid=5, range=(-1.5, 1.5))
     b = geoswim.empirical(two, grid=5, range=((-1.5, 1.5), (-1.5, 1.5)))

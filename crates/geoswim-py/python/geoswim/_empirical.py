@@ -149,6 +149,9 @@ class EmpiricalResult:
         residual_rms: (N1, N2, 3) residual RMS per component.
         ccf: (N1, N2, 3) ``DA = -(dA_2/dalpha_1 - dA_1/dalpha_2) + [A_1, A_2]`` from the fit.
         n_samples: samples fitted; logs: one summary dict per log.
+        estimator: ``"knn"`` (also for the square window, whose ``settings`` say ``window``)
+            or ``"smooth"`` (the spline fit on the grid: A, stderr, gradient and ccf are the
+            spline's; k, radius and rcond describe the data disc of its support).
 
     Pickles (the fit is rebuilt exactly from its arrays).
     """
@@ -170,11 +173,14 @@ class EmpiricalResult:
         "ccf",
         "n_samples",
         "settings",
+        "estimator",
     )
 
     _SUPPORT = np.array(["supported", "too-few-samples", "low-rcond", "singular", "imprecise"])
 
-    def __init__(self, native: _geoswim.EmpiricalConnection, logs: List[Dict[str, Any]]) -> None:
+    def __init__(
+        self, native: _geoswim.EmpiricalConnection, logs: List[Dict[str, Any]], estimator: str = "knn"
+    ) -> None:
         a = native.arrays()
         self._native = native
         self.logs: List[Dict[str, Any]] = logs
@@ -192,6 +198,7 @@ class EmpiricalResult:
         self.ccf: FloatArray = a["ccf"]
         self.n_samples: int = int(a["n_samples"])
         self.settings: Dict[str, Any] = dict(a["settings"])
+        self.estimator: str = estimator
 
     def predict(self, alpha: npt.ArrayLike, alpha_dot: npt.ArrayLike) -> FloatArray:
         """The predicted body velocity ``xi = -A(alpha) alpha_dot``, shape (..., 3).
@@ -223,8 +230,9 @@ class EmpiricalResult:
         ``units``, ``logs``, ``samples``, ``grid``, ``settings``, ``supported``, ``unsupported``."""
         d = dict(self._native.summary())
         d["logs"] = [dict(log) for log in self.logs]
-        # Python's empirical() is the rcond-adaptive kNN (the CLI's `--method knn`)
-        d.setdefault("estimator", "knn")
+        # `knn`/`window` (the CLI's `--method knn`/`window`) or `smooth` (its default; the
+        # CLI's summary then also holds the kNN beside it and the data's optimal coordinates)
+        d["estimator"] = self.estimator if self.estimator == "smooth" else d.get("estimator", "knn")
         return d
 
     def arrays(self) -> Dict[str, Any]:
@@ -246,7 +254,7 @@ class EmpiricalResult:
         }
 
     def __reduce__(self) -> Tuple[Any, Tuple[Any, ...]]:
-        return (_rebuild, (self._native.arrays(), self.logs))
+        return (_rebuild, (self._native.arrays(), self.logs, self.estimator))
 
     def __repr__(self) -> str:
         n = int(self.supported.sum())
@@ -256,8 +264,10 @@ class EmpiricalResult:
         )
 
 
-def _rebuild(state: Dict[str, Any], logs: List[Dict[str, Any]]) -> EmpiricalResult:
-    return EmpiricalResult(_geoswim.EmpiricalConnection.from_arrays(state), logs)
+def _rebuild(
+    state: Dict[str, Any], logs: List[Dict[str, Any]], estimator: str = "knn"
+) -> EmpiricalResult:
+    return EmpiricalResult(_geoswim.EmpiricalConnection.from_arrays(state), logs, estimator)
 
 
 class EmpiricalResultNd(EmpiricalResult):
@@ -293,7 +303,7 @@ class EmpiricalResultNd(EmpiricalResult):
     :meth:`connection_at` are 2-D. Pickles.
     """
 
-    __slots__ = ("shape_variables", "estimator", "alpha", "axes", "ccf_stderr", "ccf_pairs", "_fitted")
+    __slots__ = ("shape_variables", "alpha", "axes", "ccf_stderr", "ccf_pairs", "_fitted")
 
     def __init__(self, fitted: Dict[str, Any], logs: List[Dict[str, Any]]) -> None:
         arrays: Dict[str, FloatArray] = dict(fitted["arrays"])
@@ -419,8 +429,13 @@ def empirical(
         k_min: smallest neighbourhood (>= 6).
         max_radius: largest neighbourhood radius (default: the grid spacing).
         method: ``"knn"`` (rcond-adaptive), ``"window"`` (sysplotter's square
-            window of 0.9 grid spacings; 2-D only) or ``"smooth"`` (m != 2 only: the m-D
-            spline fit with the kNN beside it).
+            window of 0.9 grid spacings; 2-D only) or ``"smooth"`` (the CLI's default: the
+            tensor-product spline fit with a cross-validated penalty, docs/empirical.md, on the
+            grid; for m = 2 its arrays are the CLI's ``A``, ``stderr``, ``ccf``, ... and
+            ``k``/``radius``/``rcond`` describe the data disc of each node's support; for
+            m != 2 with the kNN beside it). For the 2-D smooth fit as a system (optimal
+            coordinates, simulation, optimisation) use ``System.from_empirical`` on the
+            CLI's ``empirical.npz``.
         rig: overrides the logs' ``geoswim.rig`` records.
         base_frame: body frame measured (``center`` by default; the CLI uses the
             ``--system``'s base frame).
@@ -428,7 +443,7 @@ def empirical(
 
     Raises:
         DataError (too few usable samples, logs of different dimensions), ConfigError (a bad
-        setting: ``window`` for m != 2, ``smooth`` for m = 2, a range of the wrong length, a
+        setting: ``window`` for m != 2, a range of the wrong length, a
         grid of more than 10^6 nodes), ValueError (a range that is not pairs), and the errors
         of :func:`load_trial`.
     """
@@ -451,4 +466,4 @@ def empirical(
     )
     if isinstance(native, dict):
         return EmpiricalResultNd(native, [dict(s) for s in summaries])
-    return EmpiricalResult(native, [dict(s) for s in summaries])
+    return EmpiricalResult(native, [dict(s) for s in summaries], "smooth" if method == "smooth" else "knn")
