@@ -63,17 +63,24 @@ def test_smooth_equals_the_cli_default_and_covers_the_model(
     for key in NPZ_KEYS:
         assert np.array_equal(np.asarray(smooth.arrays()[key], dtype=npz[key].dtype), npz[key],
                               equal_nan=True), key
-    # a different estimate from the kNN's, and one the truth lies within +-2 se of: the log is
-    # synthesised from the nominal piecewise model, so A_model is the truth
-    assert not np.array_equal(smooth.A, fit.A, equal_nan=True)
+    # the log is synthesised from the nominal piecewise model, so A_model is the truth: the
+    # spline fit meets docs/empirical.md's accuracy bar (median error <= 5 % of the row's
+    # largest |A| on supported nodes) and is more accurate than the kNN on the same nodes (its
+    # standard errors are sampling errors only: at 0.1 mm noise they are far below the
+    # extraction's systematic part, so coverage is checked on the independent logs, in Rust)
     s = geoswim.System.preset("piecewise")
-    inside = []
-    for i, j in zip(*np.nonzero(smooth.supported)):
-        model = s.connection([smooth.alpha1[i], smooth.alpha2[j]])
-        inside.append(np.abs(smooth.A[i, j] - model) <= 2.0 * smooth.stderr[i, j])
-    assert len(inside) >= 20
-    coverage = np.mean(inside, axis=0)  # per (row, column) entry of A
-    assert (coverage >= 0.8).all(), coverage
+    both = smooth.supported & fit.supported
+    assert both.sum() >= 20
+
+    def median_error(r: geoswim.EmpiricalResult) -> Any:
+        errors = []
+        for i, j in zip(*np.nonzero(both)):
+            model = s.connection([r.alpha1[i], r.alpha2[j]])
+            errors.append(np.abs(r.A[i, j] - model) / np.abs(model).max(axis=1, keepdims=True))
+        return np.median(errors, axis=0)
+
+    assert (median_error(smooth) <= 0.05).all(), median_error(smooth)
+    assert (median_error(smooth) < median_error(fit)).all()
     back = pickle.loads(pickle.dumps(smooth))
     assert back.estimator == "smooth"
     assert np.array_equal(back.A, smooth.A, equal_nan=True)
