@@ -207,32 +207,36 @@ impl EmpiricalField {
             && self.node(i + 1, j + 1)
     }
 
-    /// Candidate cells along one axis for coordinate x (two near a grid line).
-    fn cells_of(axis: &[f64], x: f64) -> Vec<usize> {
+    /// Candidate cells along one axis for coordinate x (two near a grid line): the cells and
+    /// how many of them (no heap: this runs at every evaluation of the field).
+    fn cells_of(axis: &[f64], x: f64) -> ([usize; 3], usize) {
         let n = axis.len();
         let h = (axis[n - 1] - axis[0]) / (n - 1) as f64;
         let t = (x - axis[0]) / h;
         if !(t >= -EDGE_TOLERANCE && t <= (n - 1) as f64 + EDGE_TOLERANCE) {
-            return Vec::new();
+            return ([0; 3], 0);
         }
         let c = (t.floor().max(0.0) as usize).min(n - 2);
         let f = t - c as f64;
-        let mut out = vec![c];
+        let mut out = ([c, 0, 0], 1);
         if f < EDGE_TOLERANCE && c > 0 {
-            out.push(c - 1);
+            out.0[out.1] = c - 1;
+            out.1 += 1;
         }
         if f > 1.0 - EDGE_TOLERANCE && c + 2 < n {
-            out.push(c + 1);
+            out.0[out.1] = c + 1;
+            out.1 += 1;
         }
         out
     }
 
     /// Whether α is inside the support (see the module documentation).
     pub fn inside(&self, alpha: [f64; 2]) -> bool {
-        let ci = Self::cells_of(&self.alpha1, alpha[0]);
-        let cj = Self::cells_of(&self.alpha2, alpha[1]);
-        ci.iter()
-            .any(|&i| cj.iter().any(|&j| self.cell_supported(i, j)))
+        let (ci, ni) = Self::cells_of(&self.alpha1, alpha[0]);
+        let (cj, nj) = Self::cells_of(&self.alpha2, alpha[1]);
+        ci[..ni]
+            .iter()
+            .any(|&i| cj[..nj].iter().any(|&j| self.cell_supported(i, j)))
     }
 
     /// The largest rectangle of supported cells, [(lo₁, hi₁), (lo₂, hi₂)] (None: no cell is

@@ -192,27 +192,43 @@ impl Basis {
         self.segments + 3
     }
 
-    /// First basis index and the values and derivatives of the four non-zero functions at x
-    /// (the end segments are extended polynomially outside [lo, hi]).
+    /// First basis index and the values of the four non-zero functions at x (the end segments
+    /// are extended polynomially outside [lo, hi]).
+    pub(super) fn values(&self, x: f64) -> (usize, [f64; 4]) {
+        let (s, u) = self.locate(x);
+        (s, cubic(u))
+    }
+
+    /// [`Basis::values`] and the derivatives of the four functions at x.
     pub(super) fn eval(&self, x: f64) -> (usize, [f64; 4], [f64; 4]) {
-        let t = (x - self.lo) / self.h;
-        let s = (t.floor().max(0.0) as usize).min(self.segments - 1);
-        let u = t - s as f64;
+        let (s, u) = self.locate(x);
         let v = 1.0 - u;
-        let b = [
-            v * v * v / 6.0,
-            (3.0 * u * u * u - 6.0 * u * u + 4.0) / 6.0,
-            (-3.0 * u * u * u + 3.0 * u * u + 3.0 * u + 1.0) / 6.0,
-            u * u * u / 6.0,
-        ];
         let d = [
             -0.5 * v * v / self.h,
             (1.5 * u * u - 2.0 * u) / self.h,
             (-1.5 * u * u + u + 0.5) / self.h,
             0.5 * u * u / self.h,
         ];
-        (s, b, d)
+        (s, cubic(u), d)
     }
+
+    /// The segment of x and the position u in it (outside [lo, hi]: the end segment's).
+    fn locate(&self, x: f64) -> (usize, f64) {
+        let t = (x - self.lo) / self.h;
+        let s = (t.floor().max(0.0) as usize).min(self.segments - 1);
+        (s, t - s as f64)
+    }
+}
+
+/// The four uniform cubic B-spline pieces at u ∈ [0, 1) of a segment.
+fn cubic(u: f64) -> [f64; 4] {
+    let v = 1.0 - u;
+    [
+        v * v * v / 6.0,
+        (3.0 * u * u * u - 6.0 * u * u + 4.0) / 6.0,
+        (-3.0 * u * u * u + 3.0 * u * u + 3.0 * u + 1.0) / 6.0,
+        u * u * u / 6.0,
+    ]
 }
 
 /// The smooth fit: coefficients, their covariance and the chosen penalties.
@@ -340,8 +356,13 @@ pub(super) struct Chol(faer::linalg::solvers::Llt<f64>);
 
 impl Chol {
     fn new(h: &DMatrix<f64>) -> Option<Self> {
-        let m = faer::Mat::<f64>::from_fn(h.nrows(), h.ncols(), |i, j| h[(i, j)]);
-        m.llt(faer::Side::Lower).ok().map(Chol)
+        Self::of(&faer::Mat::<f64>::from_fn(h.nrows(), h.ncols(), |i, j| {
+            h[(i, j)]
+        }))
+    }
+
+    fn of(h: &faer::Mat<f64>) -> Option<Self> {
+        h.llt(faer::Side::Lower).ok().map(Chol)
     }
 
     fn solve(&self, rhs: &DVector<f64>) -> DVector<f64> {
@@ -390,9 +411,9 @@ pub(super) fn accumulate(
                     let y = obs.row(q, &mut row);
                     if xtx {
                         for (a, &(ia, va)) in row.iter().enumerate() {
-                            let base = ia * p;
+                            let out = &mut f.xtx[ia * p..(ia + 1) * p];
                             for &(ib, vb) in &row[a..] {
-                                f.xtx[base + ib] += va * vb;
+                                out[ib] += va * vb;
                             }
                         }
                     }
@@ -439,17 +460,23 @@ pub(super) fn cross_validate(
     let k = folds.len();
     let xtx = to_matrix(&total.xtx, p);
     let xtx_fold: Vec<DMatrix<f64>> = folds.iter().map(|f| to_matrix(&f.xtx, p)).collect();
+    // XᵀX of the other folds, formed once per fold; each job adds its λ P + ridge I.
+    let rest: Vec<faer::Mat<f64>> = xtx_fold
+        .par_iter()
+        .map(|g| faer::Mat::from_fn(p, p, |r, c| xtx[(r, c)] - g[(r, c)]))
+        .collect();
     let jobs: Vec<(usize, usize)> = (0..lambdas.len())
         .flat_map(|l| (0..k).map(move |f| (l, f)))
         .collect();
     let errs: Vec<Option<[f64; 3]>> = jobs
         .par_iter()
         .map(|&(l, f)| {
-            let mut h = &xtx - &xtx_fold[f] + pen * lambdas[l];
-            for d in 0..p {
-                h[(d, d)] += ridge;
-            }
-            let ch = Chol::new(&h)?;
+            let (base, lam) = (&rest[f], lambdas[l]);
+            let h = faer::Mat::from_fn(p, p, |r, c| {
+                let v = base[(r, c)] + pen[(r, c)] * lam;
+                if r == c { v + ridge } else { v }
+            });
+            let ch = Chol::of(&h)?;
             let g = &xtx_fold[f];
             Some([0, 1, 2].map(|i| {
                 let rhs = DVector::from_iterator(
@@ -529,6 +556,10 @@ pub(super) fn solve_all(
 
 /// Residual statistics of the observations at `coef`: the block-score outer products
 /// Σ_b s_b s_bᵀ (if `scores`), Σ e² and Σ_b (Σ_{q∈b} e_q)², per component.
+///
+/// The outer products are accumulated on the upper triangle only, the three components of an
+/// entry side by side (one cache line, not three p × p matrices), over the coefficients a block
+/// touches in ascending order; the lower triangle is the mirror (s_u s_v = s_v s_u exactly).
 #[allow(clippy::type_complexity)]
 pub(super) fn residual_stats(
     obs: &dyn Observations,
@@ -542,9 +573,10 @@ pub(super) fn residual_stats(
         .div_ceil(rayon::current_num_threads().max(1) * 4)
         .max(1);
     let pp = if scores { p * p } else { 0 };
-    blk.par_chunks(chunk)
+    let (upper, ee, be) = blk
+        .par_chunks(chunk)
         .map(|bs| {
-            let mut omega: [Vec<f64>; 3] = [vec![0.0; pp], vec![0.0; pp], vec![0.0; pp]];
+            let mut omega = vec![[0.0; 3]; pp];
             let mut ee = [0.0; 3];
             let mut be = [0.0; 3];
             let mut score = vec![[0.0; 3]; if scores { p } else { 0 }];
@@ -580,10 +612,14 @@ pub(super) fn residual_stats(
                     be[i] += bsum[i] * bsum[i];
                 }
                 if scores {
-                    for &u in &touched {
-                        for &v in &touched {
+                    touched.sort_unstable();
+                    for (t, &u) in touched.iter().enumerate() {
+                        let su = score[u];
+                        let out = &mut omega[u * p..(u + 1) * p];
+                        for &v in &touched[t..] {
+                            let sv = score[v];
                             for i in 0..3 {
-                                omega[i][u * p + v] += score[u][i] * score[v][i];
+                                out[v][i] += su[i] * sv[i];
                             }
                         }
                     }
@@ -597,24 +633,32 @@ pub(super) fn residual_stats(
             (omega, ee, be)
         })
         .reduce(
-            || {
-                (
-                    [vec![0.0; pp], vec![0.0; pp], vec![0.0; pp]],
-                    [0.0; 3],
-                    [0.0; 3],
-                )
-            },
+            || (vec![[0.0; 3]; pp], [0.0; 3], [0.0; 3]),
             |mut a, b| {
-                for i in 0..3 {
-                    for (x, y) in a.0[i].iter_mut().zip(&b.0[i]) {
-                        *x += y;
+                for (x, y) in a.0.iter_mut().zip(&b.0) {
+                    for i in 0..3 {
+                        x[i] += y[i];
                     }
+                }
+                for i in 0..3 {
                     a.1[i] += b.1[i];
                     a.2[i] += b.2[i];
                 }
                 a
             },
-        )
+        );
+    let mut omega = [vec![0.0; pp], vec![0.0; pp], vec![0.0; pp]];
+    if scores {
+        for u in 0..p {
+            for v in u..p {
+                for (i, o) in omega.iter_mut().enumerate() {
+                    o[u * p + v] = upper[u * p + v][i];
+                    o[v * p + u] = upper[u * p + v][i];
+                }
+            }
+        }
+    }
+    (omega, ee, be)
 }
 
 /// Fits the smooth empirical connection (see the module documentation): the m = 2 case of

@@ -147,23 +147,68 @@ impl Tensor {
     fn axes_at(&self, alpha: &[f64]) -> AxesAt {
         let mut out = [(0usize, [0.0; 4]); MAX_M];
         for (l, b) in self.axes.iter().enumerate() {
-            let (s, v, _) = b.eval(alpha[l]);
-            out[l] = (s, v);
+            out[l] = b.values(alpha[l]);
         }
         out
     }
 
     /// Appends the design row of (α, α̇): (j·nᵐ + offset, −α̇_j Π_l B_{a_l}(α_l)), ascending
-    /// (the products in the planar module's order, ((−α̇_j · B_a₁) · B_a₂) ⋯).
+    /// (the products in the planar module's order, ((−α̇_j · B_a₁) · B_a₂) ⋯). Dispatches to
+    /// the fixed-size [`Tensor::design_row_m`] (every fit has m ≤ 5: [`MAX_UNKNOWNS`]).
     fn design_row(&self, alpha: &[f64], alpha_dot: &[f64], row: &mut Vec<(usize, f64)>) {
+        match self.m() {
+            1 => self.design_row_m::<1>(alpha, alpha_dot, row),
+            2 => self.design_row_m::<2>(alpha, alpha_dot, row),
+            3 => self.design_row_m::<3>(alpha, alpha_dot, row),
+            4 => self.design_row_m::<4>(alpha, alpha_dot, row),
+            5 => self.design_row_m::<5>(alpha, alpha_dot, row),
+            _ => self.design_row_any(alpha, alpha_dot, row),
+        }
+    }
+
+    /// [`Tensor::design_row`] for M shape variables known at compile time (no heap, the
+    /// 4ᴹ products unrolled; the same products in the same order as the general loop).
+    fn design_row_m<const M: usize>(
+        &self,
+        alpha: &[f64],
+        alpha_dot: &[f64],
+        row: &mut Vec<(usize, f64)>,
+    ) {
+        let mut parts = [(0usize, [0.0; 4]); M];
+        let mut strides = [0usize; M];
+        for l in 0..M {
+            parts[l] = self.axes[l].values(alpha[l]);
+            strides[l] = self.strides[l];
+        }
+        row.reserve(M << (2 * M));
+        for (j, &ad) in alpha_dot.iter().enumerate().take(M) {
+            let base = j * self.block;
+            for c in 0..1usize << (2 * M) {
+                let (mut off, mut w) = (base, -ad);
+                for l in 0..M {
+                    let a = (c >> (2 * (M - 1 - l))) & 3;
+                    off += (parts[l].0 + a) * strides[l];
+                    w *= parts[l].1[a];
+                }
+                row.push((off, w));
+            }
+        }
+    }
+
+    /// [`Tensor::design_row`] for any m (the reference the fixed-size rows are tested against).
+    fn design_row_any(&self, alpha: &[f64], alpha_dot: &[f64], row: &mut Vec<(usize, f64)>) {
         let m = self.m();
-        let parts = self.axes_at(alpha);
-        let combos = 1usize << (2 * m);
+        let parts: Vec<(usize, [f64; 4])> = self
+            .axes
+            .iter()
+            .zip(alpha)
+            .map(|(b, &x)| b.values(x))
+            .collect();
         for (j, &ad) in alpha_dot.iter().enumerate() {
             let base = j * self.block;
-            for c in 0..combos {
+            for c in 0..1usize << (2 * m) {
                 let (mut off, mut w) = (base, -ad);
-                for (l, (s, v)) in parts.iter().enumerate().take(m) {
+                for (l, (s, v)) in parts.iter().enumerate() {
                     let a = (c >> (2 * (m - 1 - l))) & 3;
                     off += (s + a) * self.strides[l];
                     w *= v[a];
@@ -202,90 +247,96 @@ struct Window {
     measured: [f64; 3],
 }
 
-/// Position-domain observations, x_w = Σ_k design_row(ᾱ_k, Δα_k), y_w = z_w − c_w.
+/// Position-domain observations, x_w = Σ_k design_row(ᾱ_k, Δα_k), y_w = z_w − c_w: the
+/// design rows are those of [`window_rows`] (the same in every pass), the responses change
+/// with the correction.
 struct PositionObs<'a> {
-    tensor: &'a Tensor,
-    samples: &'a SamplesNd,
+    rows: &'a [Vec<(usize, f64)>],
     windows: &'a [Window],
     correction: &'a [[f64; 3]],
 }
 
-/// Midpoint and step of the shape path between samples a and b.
-fn step_of(samples: &SamplesNd, a: usize, b: usize) -> (Vec<f64>, Vec<f64>) {
-    let (p, q) = (samples.alpha_of(a), samples.alpha_of(b));
-    (
-        p.iter().zip(q).map(|(x, y)| 0.5 * (x + y)).collect(),
-        p.iter().zip(q).map(|(x, y)| y - x).collect(),
-    )
-}
-
 impl Observations for PositionObs<'_> {
-    /// x_w = Σ_k design_row(ᾱ_k, Δα_k), summed on the dense patch of coefficients the window's
-    /// steps touch (their 4ᵐ supports), emitted in ascending index order.
     fn row(&self, q: usize, row: &mut Vec<(usize, f64)>) -> [f64; 3] {
         row.clear();
-        let w = &self.windows[q];
-        let t = self.tensor;
-        let m = t.m();
-        let mut steps: Vec<(AxesAt, [f64; MAX_M])> = Vec::with_capacity(w.frames.len());
-        let (mut lo, mut hi) = ([usize::MAX; MAX_M], [0usize; MAX_M]);
-        for k in w.frames.windows(2) {
-            let (p, r) = (self.samples.alpha_of(k[0]), self.samples.alpha_of(k[1]));
-            let mut mid = [0.0; MAX_M];
-            let mut d = [0.0; MAX_M];
-            for l in 0..m {
-                mid[l] = 0.5 * (p[l] + r[l]);
-                d[l] = r[l] - p[l];
-            }
-            let parts = t.axes_at(&mid[..m]);
-            for l in 0..m {
-                lo[l] = lo[l].min(parts[l].0);
-                hi[l] = hi[l].max(parts[l].0);
-            }
-            steps.push((parts, d));
+        row.extend_from_slice(&self.rows[q]);
+        let (w, c) = (&self.windows[q].measured, self.correction[q]);
+        [0, 1, 2].map(|i| w[i] - c[i])
+    }
+}
+
+/// The design rows of all windows (in parallel), computed once for every pass of the fit.
+fn window_rows(tensor: &Tensor, samples: &SamplesNd, windows: &[Window]) -> Vec<Vec<(usize, f64)>> {
+    windows
+        .par_iter()
+        .map(|w| {
+            let mut row = Vec::new();
+            window_row(tensor, samples, w, &mut row);
+            row
+        })
+        .collect()
+}
+
+/// x_w = Σ_k design_row(ᾱ_k, Δα_k) of one window, summed on the dense patch of coefficients
+/// the window's steps touch (their 4ᵐ supports), emitted in ascending index order.
+fn window_row(t: &Tensor, samples: &SamplesNd, w: &Window, row: &mut Vec<(usize, f64)>) {
+    row.clear();
+    let m = t.m();
+    let mut steps: Vec<(AxesAt, [f64; MAX_M])> = Vec::with_capacity(w.frames.len());
+    let (mut lo, mut hi) = ([usize::MAX; MAX_M], [0usize; MAX_M]);
+    for k in w.frames.windows(2) {
+        let (p, r) = (samples.alpha_of(k[0]), samples.alpha_of(k[1]));
+        let mut mid = [0.0; MAX_M];
+        let mut d = [0.0; MAX_M];
+        for l in 0..m {
+            mid[l] = 0.5 * (p[l] + r[l]);
+            d[l] = r[l] - p[l];
         }
-        let c = self.correction[q];
-        let y = [0, 1, 2].map(|i| w.measured[i] - c[i]);
-        if steps.is_empty() {
-            return y;
+        let parts = t.axes_at(&mid[..m]);
+        for l in 0..m {
+            lo[l] = lo[l].min(parts[l].0);
+            hi[l] = hi[l].max(parts[l].0);
         }
-        let mut dims = [0usize; MAX_M];
-        let mut pstride = [0usize; MAX_M];
-        let mut size = 1;
-        for l in (0..m).rev() {
-            dims[l] = hi[l] - lo[l] + 4;
-            pstride[l] = size;
-            size *= dims[l];
-        }
-        let mut patch = vec![0.0; m * size];
-        let mut touched = vec![false; m * size];
-        let combos = 1usize << (2 * m);
-        for (parts, d) in &steps {
-            for (j, &dj) in d.iter().enumerate().take(m) {
-                for cb in 0..combos {
-                    let (mut e, mut v) = (j * size, -dj);
-                    for (l, (s, b)) in parts.iter().enumerate().take(m) {
-                        let a = (cb >> (2 * (m - 1 - l))) & 3;
-                        e += (s - lo[l] + a) * pstride[l];
-                        v *= b[a];
-                    }
-                    patch[e] += v;
-                    touched[e] = true;
+        steps.push((parts, d));
+    }
+    if steps.is_empty() {
+        return;
+    }
+    let mut dims = [0usize; MAX_M];
+    let mut pstride = [0usize; MAX_M];
+    let mut size = 1;
+    for l in (0..m).rev() {
+        dims[l] = hi[l] - lo[l] + 4;
+        pstride[l] = size;
+        size *= dims[l];
+    }
+    let mut patch = vec![0.0; m * size];
+    let mut touched = vec![false; m * size];
+    let combos = 1usize << (2 * m);
+    for (parts, d) in &steps {
+        for (j, &dj) in d.iter().enumerate().take(m) {
+            for cb in 0..combos {
+                let (mut e, mut v) = (j * size, -dj);
+                for (l, (s, b)) in parts.iter().enumerate().take(m) {
+                    let a = (cb >> (2 * (m - 1 - l))) & 3;
+                    e += (s - lo[l] + a) * pstride[l];
+                    v *= b[a];
                 }
+                patch[e] += v;
+                touched[e] = true;
             }
         }
-        for j in 0..m {
-            for e in 0..size {
-                if touched[j * size + e] {
-                    let mut global = j * t.block;
-                    for l in 0..m {
-                        global += (lo[l] + (e / pstride[l]) % dims[l]) * t.strides[l];
-                    }
-                    row.push((global, patch[j * size + e]));
+    }
+    for j in 0..m {
+        for e in 0..size {
+            if touched[j * size + e] {
+                let mut global = j * t.block;
+                for l in 0..m {
+                    global += (lo[l] + (e / pstride[l]) % dims[l]) * t.strides[l];
                 }
+                row.push((global, patch[j * size + e]));
             }
         }
-        y
     }
 }
 
@@ -367,11 +418,17 @@ fn corrections(
         .map(|w| {
             let (mut x, mut y, mut th) = (0.0f64, 0.0f64, 0.0f64);
             let mut sum = [0.0; 3];
-            let mut row = Vec::new();
+            let m = tensor.m();
+            let mut row = Vec::with_capacity(m << (2 * m));
+            let (mut mid, mut d) = ([0.0; MAX_M], [0.0; MAX_M]);
             for k in w.frames.windows(2) {
-                let (mid, d) = step_of(samples, k[0], k[1]);
+                let (p, q) = (samples.alpha_of(k[0]), samples.alpha_of(k[1]));
+                for l in 0..m {
+                    mid[l] = 0.5 * (p[l] + q[l]);
+                    d[l] = q[l] - p[l];
+                }
                 row.clear();
-                tensor.design_row(&mid, &d, &mut row);
+                tensor.design_row(&mid[..m], &d[..m], &mut row);
                 let z = [0, 1, 2].map(|i| row.iter().map(|&(a, v)| v * coef[i][a]).sum::<f64>());
                 for i in 0..3 {
                     sum[i] += z[i];
@@ -504,17 +561,14 @@ impl SmoothConnectionNd {
     /// A without standard errors: `a` (3 × m, row-major).
     pub fn eval_a(&self, alpha: &[f64]) -> Vec<f64> {
         let m = self.m();
-        let loc = self.tensor.local(alpha, false);
+        // The design row of α̇ = (−1, …, −1) holds the basis products Π_l B_{a_l}(α_l)
+        // themselves, column j's 4ᵐ of them at j·4ᵐ…
+        let mut row = Vec::with_capacity(m << (2 * m));
+        self.tensor.design_row(alpha, &[-1.0; MAX_M][..m], &mut row);
         let mut a = vec![0.0; 3 * m];
         for i in 0..3 {
-            for j in 0..m {
-                let base = j * self.tensor.block;
-                a[i * m + j] = loc
-                    .off
-                    .iter()
-                    .zip(&loc.w)
-                    .map(|(&o, &w)| w * self.coef[i][base + o])
-                    .sum();
+            for (j, col) in row.chunks_exact(1 << (2 * m)).enumerate() {
+                a[i * m + j] = col.iter().map(|&(o, w)| w * self.coef[i][o]).sum();
             }
         }
         a
@@ -635,9 +689,12 @@ impl SmoothConnectionNd {
             let q = p + lag;
             if q < samples.len() && samples.run_of(q) == samples.run_of(p) {
                 let b = samples.alpha_of(q);
-                let mid: Vec<f64> = a.iter().zip(b).map(|(x, y)| 0.5 * (x + y)).collect();
-                let d: Vec<f64> = a.iter().zip(b).map(|(x, y)| y - x).collect();
-                let base = self.cell_of(&mid) * width + 1;
+                let (mut mid, mut d) = ([0.0; MAX_M], [0.0; MAX_M]);
+                for l in 0..m {
+                    mid[l] = 0.5 * (a[l] + b[l]);
+                    d[l] = b[l] - a[l];
+                }
+                let base = self.cell_of(&mid[..m]) * width + 1;
                 let mut t = 0;
                 for r in 0..m {
                     for c in r..m {
@@ -904,6 +961,11 @@ pub fn fit_smooth_nd(
         (Vec::new(), Vec::new())
     };
     let position = windows.len() >= MIN_WINDOWS && window_blocks.len() >= k;
+    let rows = if position {
+        window_rows(&tensor, samples, &windows)
+    } else {
+        Vec::new()
+    };
     let lambdas_for = |total: &Normal| -> (Vec<f64>, f64) {
         let xtx_trace: f64 = (0..p).map(|d| total.xtx[d * p + d]).sum();
         let scale = xtx_trace / pen.trace();
@@ -929,8 +991,7 @@ pub fn fit_smooth_nd(
     let mut fitted: Option<(Solution, [f64; 3], Curve)> = None;
     for pass in 0..passes {
         let pos = PositionObs {
-            tensor: &tensor,
-            samples,
+            rows: &rows,
             windows: &windows,
             correction: &correction,
         };
@@ -976,8 +1037,7 @@ pub fn fit_smooth_nd(
         return Err(Error::data("samples", "the smooth fit made no pass"));
     };
     let pos = PositionObs {
-        tensor: &tensor,
-        samples,
+        rows: &rows,
         windows: &windows,
         correction: &correction,
     };
@@ -1044,4 +1104,48 @@ pub fn fit_smooth_nd(
     };
     fit.locate_data(samples);
     Ok(fit)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The fixed-size design rows are the general loop's, bit for bit, for every m a fit admits
+    /// (and the basis products of `eval_a` are the tensor's `local` weights).
+    #[test]
+    fn fixed_size_design_rows_are_the_general_rows() {
+        for m in 1..=5 {
+            let axes = (0..m)
+                .map(|l| Basis {
+                    lo: -1.0 - 0.3 * l as f64,
+                    h: 0.37 + 0.05 * l as f64,
+                    segments: 4,
+                })
+                .collect();
+            let t = Tensor::new(axes);
+            for k in 0..7 {
+                // inside, on knots and outside the box (the end segments' extension)
+                let alpha: Vec<f64> = (0..m)
+                    .map(|l| -2.0 + 0.61 * k as f64 + 0.13 * l as f64)
+                    .collect();
+                let dot: Vec<f64> = (0..m)
+                    .map(|l| 0.7 - 0.4 * l as f64 + 0.1 * k as f64)
+                    .collect();
+                let (mut fast, mut any) = (Vec::new(), Vec::new());
+                t.design_row(&alpha, &dot, &mut fast);
+                t.design_row_any(&alpha, &dot, &mut any);
+                assert_eq!(fast.len(), m << (2 * m));
+                assert_eq!(fast, any, "m = {m}, α = {alpha:?}");
+                let loc = t.local(&alpha, false);
+                let mut ones = Vec::new();
+                t.design_row(&alpha, &vec![-1.0; m], &mut ones);
+                for (j, col) in ones.chunks_exact(1 << (2 * m)).enumerate() {
+                    for (q, &(o, w)) in col.iter().enumerate() {
+                        assert_eq!(o, j * t.block + loc.off[q]);
+                        assert_eq!(w, loc.w[q]);
+                    }
+                }
+            }
+        }
+    }
 }
