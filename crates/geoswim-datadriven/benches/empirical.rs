@@ -4,12 +4,15 @@
 //! for their cost); the position-domain samples (the default smooth fit) are one 8333 s run at
 //! 120 Hz along a Lissajous path over [−4, 4]², with the pose integrated exactly.
 //!
+//! The last bench times the optimal coordinates' bootstrap on the position-domain fit.
+//!
 //! `cargo bench -p geoswim-datadriven --bench empirical`
 #![allow(missing_docs)]
 
 use criterion::{Criterion, criterion_group, criterion_main};
 use geoswim_datadriven::empirical::{
-    EmpiricalSettings, Samples, SmoothSettings, fit_empirical, fit_empirical_smooth,
+    EmpiricalField, EmpiricalSettings, OptimalSettings, Samples, SmoothSettings, fit_empirical,
+    fit_empirical_smooth, fit_smooth, optimal_with_uncertainty,
 };
 
 /// 10⁶ samples of a smooth known connection, α̇ in random directions.
@@ -72,6 +75,25 @@ fn bench(c: &mut Criterion) {
             let m = fit_empirical_smooth(&s, &settings, &SmoothSettings::default()).expect("fit");
             (k, m)
         })
+    });
+    // The data's optimal coordinates with their bootstrap (48 draws, 21 finite-element nodes;
+    // `geoswim empirical` runs it by default) on the position-domain fit's 51 × 51 grid inset by
+    // one cell (2401 nodes), as `examples/empirical_scale.rs` times it once.
+    let smooth = fit_smooth(&run, &SmoothSettings::default()).expect("smooth fit");
+    let grid = smooth.to_grid(&run, &settings).expect("grid");
+    let (a1, a2) = (grid.alpha1.clone(), grid.alpha2.clone());
+    let inset = |a: &[f64]| {
+        let h = (a[a.len() - 1] - a[0]) / (a.len() - 1) as f64;
+        (a[0] + h, a[a.len() - 1] - h)
+    };
+    let optimal = OptimalSettings {
+        domain: Some([inset(&a1), inset(&a2)]),
+        ..Default::default()
+    };
+    let nodes = a1.len() * a2.len();
+    let field = EmpiricalField::from_parts(smooth, a1, a2, vec![true; nodes], None).expect("field");
+    g.bench_function("optimal_bootstrap_48_draws_2401_nodes", |b| {
+        b.iter(|| optimal_with_uncertainty(&field, &optimal).expect("optimal"))
     });
     g.finish();
 }

@@ -182,8 +182,11 @@ pub fn optimal_with_uncertainty(
         }
     }
     let ranges = [domain[0], domain[1]];
-    let build = |f: EmpiricalField| -> Result<(EmpiricalField, OptimalCoordinates)> {
-        let shared: Arc<dyn ShapeField> = Arc::new(f.clone());
+    // One copy of each draw's field, shared with its coordinates (a field holds its fit's
+    // covariances: 3 p² numbers).
+    let build = |f: EmpiricalField| -> Result<(Arc<EmpiricalField>, OptimalCoordinates)> {
+        let f = Arc::new(f);
+        let shared: Arc<dyn ShapeField> = f.clone();
         let oc = OptimalCoordinates::from_field(shared, settings.fe_nodes, &ranges)?;
         Ok((f, oc))
     };

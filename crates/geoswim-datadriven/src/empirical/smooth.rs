@@ -46,6 +46,11 @@
 use nalgebra::{DMatrix, DVector};
 use rayon::prelude::*;
 
+pub(super) mod basis;
+pub(super) mod pls;
+
+use basis::{Basis, Tensor};
+
 use super::smooth_nd::SmoothConnectionNd;
 use super::{
     EmpiricalConnection, EmpiricalSettings, NodeFit, Samples, SamplesNd, Support, rcond_2x2,
@@ -179,103 +184,21 @@ impl SmoothSettings {
     }
 }
 
-/// Uniform cubic B-spline basis on [lo, hi] with `segments` segments.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub(super) struct Basis {
-    pub(super) lo: f64,
-    pub(super) h: f64,
-    pub(super) segments: usize,
-}
-
-impl Basis {
-    pub(super) fn n(&self) -> usize {
-        self.segments + 3
-    }
-
-    /// First basis index and the values of the four non-zero functions at x (the end segments
-    /// are extended polynomially outside [lo, hi]).
-    pub(super) fn values(&self, x: f64) -> (usize, [f64; 4]) {
-        let (s, u) = self.locate(x);
-        (s, cubic(u))
-    }
-
-    /// [`Basis::values`] and the derivatives of the four functions at x.
-    pub(super) fn eval(&self, x: f64) -> (usize, [f64; 4], [f64; 4]) {
-        let (s, u) = self.locate(x);
-        let v = 1.0 - u;
-        let d = [
-            -0.5 * v * v / self.h,
-            (1.5 * u * u - 2.0 * u) / self.h,
-            (-1.5 * u * u + u + 0.5) / self.h,
-            0.5 * u * u / self.h,
-        ];
-        (s, cubic(u), d)
-    }
-
-    /// The segment of x and the position u in it (outside [lo, hi]: the end segment's).
-    fn locate(&self, x: f64) -> (usize, f64) {
-        let t = (x - self.lo) / self.h;
-        let s = (t.floor().max(0.0) as usize).min(self.segments - 1);
-        (s, t - s as f64)
-    }
-}
-
-/// The four uniform cubic B-spline pieces at u ∈ [0, 1) of a segment.
-fn cubic(u: f64) -> [f64; 4] {
-    let v = 1.0 - u;
-    [
-        v * v * v / 6.0,
-        (3.0 * u * u * u - 6.0 * u * u + 4.0) / 6.0,
-        (-3.0 * u * u * u + 3.0 * u * u + 3.0 * u + 1.0) / 6.0,
-        u * u * u / 6.0,
-    ]
-}
-
-/// The smooth fit: coefficients, their covariance and the chosen penalties.
+/// The smooth fit in the plane: the m = 2 fit of [`super::fit_smooth_nd`] (coefficients,
+/// covariances, the chosen penalties and the record of where the data are, all read through
+/// `Deref`: `fit.lambda`, `fit.domain`, `fit.cell_data`, …) with the fixed-size evaluation,
+/// prediction and the grid of the kNN's support rule.
 #[derive(Debug, Clone)]
 pub struct SmoothConnection {
-    basis: [Basis; 2],
-    /// Coefficients per component, `(j, a, b)` flattened as j·n² + a·n + b.
-    coef: [DVector<f64>; 3],
-    /// Block-sandwich covariance of the coefficients per component.
-    cov: [DMatrix<f64>; 3],
-    /// The penalties chosen by cross-validation, λ_i (absolute).
-    pub lambda: [f64; 3],
-    /// Cross-validated mean squared prediction error per component at the chosen λ.
-    pub cv_mse: [f64; 3],
-    /// The cross-validation curve: (λ, mean squared prediction error per component).
-    pub cv_curve: Vec<(f64, [f64; 3])>,
-    /// Per-frame velocity residual RMS per component of the final fit, e_p = ξ_p + A(α_p) α̇_p
-    /// (the noise of one predicted frame).
-    pub residual_rms: [f64; 3],
-    /// Variance inflation of the serially correlated per-frame residuals,
-    /// f = Σ_blocks (Σ e)² / Σ e² (n_eff of a node = samples / f).
-    pub inflation: [f64; 3],
-    /// The domain actually fitted (see [`SmoothSettings::domain`]).
-    pub domain: Domain,
-    /// Number of position-domain windows (0 in the velocity domain).
-    pub n_windows: usize,
-    /// RMS of the regression's own residuals per component (windows: body lengths and rad per
-    /// window; velocity: the same as `residual_rms`).
-    pub fit_residual_rms: [f64; 3],
-    /// Number of covariance blocks.
-    pub n_blocks: usize,
-    /// Number of samples fitted.
-    pub n_samples: usize,
-    /// Per cell of the basis (segments × segments, `[c₁ · segments + c₂]`): the number of
-    /// samples and the Gram sums (Σ Δα₁², Σ Δα₁Δα₂, Σ Δα₂²) of the chords Δα of the shape path
-    /// over one window (`window_s`) whose midpoints lie in the cell; empty for a fit
-    /// read back from its parts. Where the data are and which way they move, for the fit's own
-    /// support ([`super::EmpiricalField::fit_support`]).
-    pub cell_data: Vec<[f64; 4]>,
-    /// RMS chord component per axis over the whole log (s₁, s₂; NaN for a fit read back from
-    /// its parts): the direction test of [`SmoothConnection::data_near`] scales each axis by it.
-    pub chord_scale: [f64; 2],
-    /// Scale of each row of A over the data, S_i = √(mean_p ‖Â_i·(α_p)‖²) (NaN for a fit read
-    /// back from its parts).
-    pub scale: [f64; 3],
-    /// Settings used.
-    pub settings: SmoothSettings,
+    nd: SmoothConnectionNd,
+}
+
+impl std::ops::Deref for SmoothConnection {
+    type Target = SmoothConnectionNd;
+
+    fn deref(&self) -> &SmoothConnectionNd {
+        &self.nd
+    }
 }
 
 /// One row of X: 32 (index, value) pairs, indices ascending.
@@ -302,365 +225,6 @@ fn design_row(
     (idx, val)
 }
 
-/// Per-fold normal equations.
-pub(super) struct Normal {
-    pub(super) xtx: Vec<f64>,
-    xty: [Vec<f64>; 3],
-    yty: [f64; 3],
-    count: usize,
-}
-
-impl Normal {
-    fn new(p: usize) -> Self {
-        Self::with_xtx(p, true)
-    }
-
-    /// With `xtx` false XᵀX is left empty (a pass that only forms Xᵀy).
-    fn with_xtx(p: usize, xtx: bool) -> Self {
-        Normal {
-            xtx: if xtx { vec![0.0; p * p] } else { Vec::new() },
-            xty: [vec![0.0; p], vec![0.0; p], vec![0.0; p]],
-            yty: [0.0; 3],
-            count: 0,
-        }
-    }
-
-    fn add(&mut self, other: &Normal) {
-        for (a, b) in self.xtx.iter_mut().zip(&other.xtx) {
-            *a += b;
-        }
-        for i in 0..3 {
-            for (a, b) in self.xty[i].iter_mut().zip(&other.xty[i]) {
-                *a += b;
-            }
-            self.yty[i] += other.yty[i];
-        }
-        self.count += other.count;
-    }
-}
-
-fn to_matrix(v: &[f64], p: usize) -> DMatrix<f64> {
-    // Only the upper triangle was accumulated.
-    let mut m = DMatrix::<f64>::from_row_slice(p, p, v);
-    for r in 0..p {
-        for c in 0..r {
-            m[(r, c)] = m[(c, r)];
-        }
-    }
-    m
-}
-
-/// Cholesky factor of a symmetric positive definite matrix (faer's blocked LLᵀ; None if not
-/// positive definite).
-pub(super) struct Chol(faer::linalg::solvers::Llt<f64>);
-
-impl Chol {
-    fn new(h: &DMatrix<f64>) -> Option<Self> {
-        Self::of(&faer::Mat::<f64>::from_fn(h.nrows(), h.ncols(), |i, j| {
-            h[(i, j)]
-        }))
-    }
-
-    fn of(h: &faer::Mat<f64>) -> Option<Self> {
-        h.llt(faer::Side::Lower).ok().map(Chol)
-    }
-
-    fn solve(&self, rhs: &DVector<f64>) -> DVector<f64> {
-        use faer::linalg::solvers::Solve;
-        let mut x = faer::Mat::<f64>::from_fn(rhs.len(), 1, |i, _| rhs[i]);
-        self.0.solve_in_place(x.as_mut());
-        DVector::from_fn(rhs.len(), |i, _| x[(i, 0)])
-    }
-
-    fn inverse(&self) -> DMatrix<f64> {
-        use faer::linalg::solvers::DenseSolveCore;
-        let inv = self.0.inverse();
-        DMatrix::from_fn(inv.nrows(), inv.ncols(), |i, j| inv[(i, j)])
-    }
-}
-
-/// The observations of a linear regression y_q = x_q · c_i + e_q,i shared by the three
-/// components: a sparse design row (indices strictly ascending) and the three responses.
-pub(super) trait Observations: Sync {
-    /// Writes the design row of observation q into `row` (cleared first) and returns y_q.
-    fn row(&self, q: usize, row: &mut Vec<(usize, f64)>) -> [f64; 3];
-}
-
-/// Per-fold normal equations of the observations, block b in fold b mod k (in parallel).
-/// With `xtx` false only Xᵀy and yᵀy are accumulated (XᵀX left zero: the design of a later
-/// pass of the position domain is the same, only its responses change).
-pub(super) fn accumulate(
-    obs: &dyn Observations,
-    blk: &[(usize, usize)],
-    p: usize,
-    k: usize,
-    xtx: bool,
-) -> Vec<Normal> {
-    let chunk = blk
-        .len()
-        .div_ceil(rayon::current_num_threads().max(1) * 4)
-        .max(1);
-    blk.par_chunks(chunk)
-        .enumerate()
-        .map(|(ci, bs)| {
-            let mut acc: Vec<Normal> = (0..k).map(|_| Normal::with_xtx(p, xtx)).collect();
-            let mut row = Vec::with_capacity(64);
-            for (bi, &(s, e)) in bs.iter().enumerate() {
-                let f = &mut acc[(ci * chunk + bi) % k];
-                for q in s..e {
-                    let y = obs.row(q, &mut row);
-                    if xtx {
-                        for (a, &(ia, va)) in row.iter().enumerate() {
-                            let out = &mut f.xtx[ia * p..(ia + 1) * p];
-                            for &(ib, vb) in &row[a..] {
-                                out[ib] += va * vb;
-                            }
-                        }
-                    }
-                    for i in 0..3 {
-                        for &(ia, va) in &row {
-                            f.xty[i][ia] += va * y[i];
-                        }
-                        f.yty[i] += y[i] * y[i];
-                    }
-                    f.count += 1;
-                }
-            }
-            acc
-        })
-        .reduce(
-            || (0..k).map(|_| Normal::with_xtx(p, xtx)).collect(),
-            |mut a, b| {
-                for (x, y) in a.iter_mut().zip(&b) {
-                    x.add(y);
-                }
-                a
-            },
-        )
-}
-
-pub(super) fn sum_folds(folds: &[Normal], p: usize) -> Normal {
-    let mut total = Normal::new(p);
-    for f in folds {
-        total.add(f);
-    }
-    total
-}
-
-/// Blocked cross-validation over `lambdas`: the best index per component and the curve.
-#[allow(clippy::type_complexity)]
-pub(super) fn cross_validate(
-    folds: &[Normal],
-    total: &Normal,
-    pen: &DMatrix<f64>,
-    lambdas: &[f64],
-    ridge: f64,
-) -> Result<([(f64, usize); 3], Vec<(f64, [f64; 3])>)> {
-    let p = pen.nrows();
-    let k = folds.len();
-    let xtx = to_matrix(&total.xtx, p);
-    let xtx_fold: Vec<DMatrix<f64>> = folds.iter().map(|f| to_matrix(&f.xtx, p)).collect();
-    // XᵀX of the other folds, formed once per fold; each job adds its λ P + ridge I.
-    let rest: Vec<faer::Mat<f64>> = xtx_fold
-        .par_iter()
-        .map(|g| faer::Mat::from_fn(p, p, |r, c| xtx[(r, c)] - g[(r, c)]))
-        .collect();
-    let jobs: Vec<(usize, usize)> = (0..lambdas.len())
-        .flat_map(|l| (0..k).map(move |f| (l, f)))
-        .collect();
-    let errs: Vec<Option<[f64; 3]>> = jobs
-        .par_iter()
-        .map(|&(l, f)| {
-            let (base, lam) = (&rest[f], lambdas[l]);
-            let h = faer::Mat::from_fn(p, p, |r, c| {
-                let v = base[(r, c)] + pen[(r, c)] * lam;
-                if r == c { v + ridge } else { v }
-            });
-            let ch = Chol::of(&h)?;
-            let g = &xtx_fold[f];
-            Some([0, 1, 2].map(|i| {
-                let rhs = DVector::from_iterator(
-                    p,
-                    total.xty[i]
-                        .iter()
-                        .zip(&folds[f].xty[i])
-                        .map(|(a, b)| a - b),
-                );
-                let c = ch.solve(&rhs);
-                let xy = DVector::from_column_slice(&folds[f].xty[i]);
-                folds[f].yty[i] - 2.0 * c.dot(&xy) + (g * &c).dot(&c)
-            }))
-        })
-        .collect();
-    let mut best = [(f64::INFINITY, 0usize); 3];
-    let mut curve = Vec::new();
-    for l in 0..lambdas.len() {
-        let mut sse = [0.0; 3];
-        let mut ok = true;
-        for f in 0..k {
-            match errs[l * k + f] {
-                Some(e) => (0..3).for_each(|i| sse[i] += e[i]),
-                None => ok = false,
-            }
-        }
-        if !ok {
-            continue;
-        }
-        let mse = sse.map(|e| e / total.count as f64);
-        curve.push((lambdas[l], mse));
-        for i in 0..3 {
-            if mse[i] < best[i].0 {
-                best[i] = (mse[i], l);
-            }
-        }
-    }
-    if best.iter().any(|b| !b.0.is_finite()) {
-        return Err(Error::data(
-            "samples",
-            "the smooth fit's normal equations are singular for every penalty",
-        ));
-    }
-    Ok((best, curve))
-}
-
-/// Coefficients per component and (if asked) the inverse Hessians.
-pub(super) type Solution = (Vec<DVector<f64>>, Vec<DMatrix<f64>>);
-
-/// The penalised solutions ĉ_i = (XᵀX + λ_i P + ridge)⁻¹ Xᵀy_i and, if asked, the inverses.
-pub(super) fn solve_all(
-    total: &Normal,
-    pen: &DMatrix<f64>,
-    lambda: [f64; 3],
-    ridge: f64,
-    inverse: bool,
-) -> Result<Solution> {
-    let p = pen.nrows();
-    let xtx = to_matrix(&total.xtx, p);
-    let mut coef = Vec::new();
-    let mut hinv = Vec::new();
-    for i in 0..3 {
-        let mut h = &xtx + pen * lambda[i];
-        for d in 0..p {
-            h[(d, d)] += ridge;
-        }
-        let ch = Chol::new(&h).ok_or_else(|| {
-            Error::data("samples", "the smooth fit's normal equations are singular")
-        })?;
-        coef.push(ch.solve(&DVector::from_column_slice(&total.xty[i])));
-        if inverse {
-            hinv.push(ch.inverse());
-        }
-    }
-    Ok((coef, hinv))
-}
-
-/// Residual statistics of the observations at `coef`: the block-score outer products
-/// Σ_b s_b s_bᵀ (if `scores`), Σ e² and Σ_b (Σ_{q∈b} e_q)², per component.
-///
-/// The outer products are accumulated on the upper triangle only, the three components of an
-/// entry side by side (one cache line, not three p × p matrices), over the coefficients a block
-/// touches in ascending order; the lower triangle is the mirror (s_u s_v = s_v s_u exactly).
-#[allow(clippy::type_complexity)]
-pub(super) fn residual_stats(
-    obs: &dyn Observations,
-    blk: &[(usize, usize)],
-    coef: &[DVector<f64>],
-    p: usize,
-    scores: bool,
-) -> ([Vec<f64>; 3], [f64; 3], [f64; 3]) {
-    let chunk = blk
-        .len()
-        .div_ceil(rayon::current_num_threads().max(1) * 4)
-        .max(1);
-    let pp = if scores { p * p } else { 0 };
-    let (upper, ee, be) = blk
-        .par_chunks(chunk)
-        .map(|bs| {
-            let mut omega = vec![[0.0; 3]; pp];
-            let mut ee = [0.0; 3];
-            let mut be = [0.0; 3];
-            let mut score = vec![[0.0; 3]; if scores { p } else { 0 }];
-            let mut touched: Vec<usize> = Vec::new();
-            let mut mark = vec![false; if scores { p } else { 0 }];
-            let mut row = Vec::with_capacity(64);
-            for &(s, e) in bs {
-                let mut bsum = [0.0; 3];
-                for q in s..e {
-                    let mut r = obs.row(q, &mut row);
-                    for &(ia, va) in &row {
-                        for (i, ri) in r.iter_mut().enumerate() {
-                            *ri -= va * coef[i][ia];
-                        }
-                    }
-                    for i in 0..3 {
-                        ee[i] += r[i] * r[i];
-                        bsum[i] += r[i];
-                    }
-                    if scores {
-                        for &(ia, va) in &row {
-                            if !mark[ia] {
-                                mark[ia] = true;
-                                touched.push(ia);
-                            }
-                            for i in 0..3 {
-                                score[ia][i] += va * r[i];
-                            }
-                        }
-                    }
-                }
-                for i in 0..3 {
-                    be[i] += bsum[i] * bsum[i];
-                }
-                if scores {
-                    touched.sort_unstable();
-                    for (t, &u) in touched.iter().enumerate() {
-                        let su = score[u];
-                        let out = &mut omega[u * p..(u + 1) * p];
-                        for &v in &touched[t..] {
-                            let sv = score[v];
-                            for i in 0..3 {
-                                out[v][i] += su[i] * sv[i];
-                            }
-                        }
-                    }
-                    for &u in &touched {
-                        score[u] = [0.0; 3];
-                        mark[u] = false;
-                    }
-                    touched.clear();
-                }
-            }
-            (omega, ee, be)
-        })
-        .reduce(
-            || (vec![[0.0; 3]; pp], [0.0; 3], [0.0; 3]),
-            |mut a, b| {
-                for (x, y) in a.0.iter_mut().zip(&b.0) {
-                    for i in 0..3 {
-                        x[i] += y[i];
-                    }
-                }
-                for i in 0..3 {
-                    a.1[i] += b.1[i];
-                    a.2[i] += b.2[i];
-                }
-                a
-            },
-        );
-    let mut omega = [vec![0.0; pp], vec![0.0; pp], vec![0.0; pp]];
-    if scores {
-        for u in 0..p {
-            for v in u..p {
-                for (i, o) in omega.iter_mut().enumerate() {
-                    o[u * p + v] = upper[u * p + v][i];
-                    o[v * p + u] = upper[u * p + v][i];
-                }
-            }
-        }
-    }
-    (omega, ee, be)
-}
-
 /// Fits the smooth empirical connection (see the module documentation): the m = 2 case of
 /// [`super::fit_smooth_nd`] (one implementation; this type keeps the fixed-size evaluation).
 pub fn fit_smooth(samples: &Samples, settings: &SmoothSettings) -> Result<SmoothConnection> {
@@ -675,34 +239,24 @@ pub fn fit_smooth(samples: &Samples, settings: &SmoothSettings) -> Result<Smooth
 }
 
 impl SmoothConnection {
-    /// The planar view of an m = 2 fit of [`super::fit_smooth_nd`] (the same coefficients,
-    /// covariances and record of where the data are).
+    /// The planar view of an m = 2 fit of [`super::fit_smooth_nd`].
     fn from_nd(nd: SmoothConnectionNd) -> Self {
-        let cell_data = nd
-            .cell_data
-            .chunks_exact(4)
-            .map(|c| [c[0], c[1], c[2], c[3]])
-            .collect();
-        let basis = [nd.tensor.axes[0], nd.tensor.axes[1]];
-        SmoothConnection {
-            basis,
-            coef: nd.coef,
-            cov: nd.cov,
-            lambda: nd.lambda,
-            cv_mse: nd.cv_mse,
-            cv_curve: nd.cv_curve,
-            residual_rms: nd.residual_rms,
-            inflation: nd.inflation,
-            domain: nd.domain,
-            n_windows: nd.n_windows,
-            fit_residual_rms: nd.fit_residual_rms,
-            n_blocks: nd.n_blocks,
-            n_samples: nd.n_samples,
-            cell_data,
-            chord_scale: [nd.chord_scale[0], nd.chord_scale[1]],
-            scale: nd.scale,
-            settings: nd.settings,
-        }
+        SmoothConnection { nd }
+    }
+
+    /// The two axes' bases.
+    fn axes(&self) -> [Basis; 2] {
+        [self.nd.tensor.axes[0], self.nd.tensor.axes[1]]
+    }
+
+    /// The coefficients of component i.
+    fn coef(&self, i: usize) -> &DVector<f64> {
+        &self.nd.coef[i]
+    }
+
+    /// The coefficient covariance of component i.
+    fn cov(&self, i: usize) -> &DMatrix<f64> {
+        &self.nd.cov[i]
     }
 }
 
@@ -740,11 +294,11 @@ impl SmoothConnection {
     /// The basis, coefficients, covariances and residual RMS.
     pub fn to_parts(&self) -> SmoothParts {
         SmoothParts {
-            lo: [self.basis[0].lo, self.basis[1].lo],
-            h: [self.basis[0].h, self.basis[1].h],
-            segments: self.basis[0].segments,
-            coef: [0, 1, 2].map(|i| self.coef[i].as_slice().to_vec()),
-            cov: [0, 1, 2].map(|i| self.cov[i].transpose().as_slice().to_vec()),
+            lo: self.axes().map(|b| b.lo),
+            h: self.axes().map(|b| b.h),
+            segments: self.segments(),
+            coef: [0, 1, 2].map(|i| self.coef(i).as_slice().to_vec()),
+            cov: [0, 1, 2].map(|i| self.cov(i).transpose().as_slice().to_vec()),
             residual_rms: self.residual_rms,
         }
     }
@@ -797,13 +351,15 @@ impl SmoothConnection {
                 ));
             }
         }
-        let basis = [0, 1].map(|i| Basis {
-            lo: parts.lo[i],
-            h: parts.h[i],
-            segments: seg,
-        });
-        Ok(SmoothConnection {
-            basis,
+        let axes = (0..2)
+            .map(|i| Basis {
+                lo: parts.lo[i],
+                h: parts.h[i],
+                segments: seg,
+            })
+            .collect();
+        Ok(SmoothConnection::from_nd(SmoothConnectionNd {
+            tensor: Tensor::new(axes),
             coef: [0, 1, 2].map(|i| DVector::from_column_slice(&parts.coef[i])),
             cov: [0, 1, 2].map(|i| DMatrix::from_row_slice(p, p, &parts.cov[i])),
             lambda: [f64::NAN; 3],
@@ -817,13 +373,13 @@ impl SmoothConnection {
             n_blocks: 0,
             n_samples: 0,
             cell_data: Vec::new(),
-            chord_scale: [f64::NAN; 2],
+            chord_scale: vec![f64::NAN; 2],
             scale: [f64::NAN; 3],
             settings: SmoothSettings {
                 segments: seg,
                 ..Default::default()
             },
-        })
+        }))
     }
 }
 
@@ -831,9 +387,10 @@ impl SmoothConnection {
     /// A, its gradient and standard errors at α (defined everywhere; trust it only
     /// inside the support, see [`SmoothConnection::to_grid`]).
     pub fn eval(&self, alpha: [f64; 2]) -> SmoothValue {
-        let n = self.basis[0].n();
-        let (s1, b1, d1) = self.basis[0].eval(alpha[0]);
-        let (s2, b2, d2) = self.basis[1].eval(alpha[1]);
+        let basis = self.axes();
+        let n = basis[0].n();
+        let (s1, b1, d1) = basis[0].eval(alpha[0]);
+        let (s2, b2, d2) = basis[1].eval(alpha[1]);
         // Weights of A_j, ∂A_j/∂α₁, ∂A_j/∂α₂ over the 16 coefficients of column j.
         let mut idx = [[0usize; 16]; 2];
         let mut w = [[[0.0; 16]; 3]; 2];
@@ -856,8 +413,7 @@ impl SmoothConnection {
             curl_stderr: [0.0; 3],
         };
         for i in 0..3 {
-            let c = &self.coef[i];
-            let cov = &self.cov[i];
+            let (c, cov) = (self.coef(i), self.cov(i));
             for j in 0..2 {
                 let dot = |k: usize| (0..16).map(|q| w[j][k][q] * c[idx[j][q]]).sum::<f64>();
                 v.a[i][j] = dot(0);
@@ -893,9 +449,10 @@ impl SmoothConnection {
     /// A and its gradient at α without the standard errors (the cheap part of
     /// [`SmoothConnection::eval`], for the bootstrap's many evaluations): `(a, gradient)`.
     pub fn eval_value(&self, alpha: [f64; 2]) -> ([[f64; 2]; 3], [[[f64; 2]; 2]; 3]) {
-        let n = self.basis[0].n();
-        let (s1, b1, d1) = self.basis[0].eval(alpha[0]);
-        let (s2, b2, d2) = self.basis[1].eval(alpha[1]);
+        let basis = self.axes();
+        let n = basis[0].n();
+        let (s1, b1, d1) = basis[0].eval(alpha[0]);
+        let (s2, b2, d2) = basis[1].eval(alpha[1]);
         let mut a = [[0.0; 2]; 3];
         let mut g = [[[0.0; 2]; 2]; 3];
         for j in 0..2 {
@@ -904,7 +461,7 @@ impl SmoothConnection {
                     let idx = j * n * n + (s1 + p) * n + s2 + q;
                     let (w, w1, w2) = (b1[p] * b2[q], d1[p] * b2[q], b1[p] * d2[q]);
                     for i in 0..3 {
-                        let c = self.coef[i][idx];
+                        let c = self.coef(i)[idx];
                         a[i][j] += w * c;
                         g[i][j][0] += w1 * c;
                         g[i][j][1] += w2 * c;
@@ -992,15 +549,15 @@ impl SmoothConnection {
     /// component, σ_i² = xᵀ Cov(ĉ_i) x + (residual RMS_i)² (x the design row of (α, α̇)):
     /// ξ_i ± 2σ_i is the ±2σ prediction interval of one frame.
     pub fn predict(&self, alpha: [f64; 2], alpha_dot: [f64; 2]) -> ([f64; 3], [f64; 3]) {
-        let (idx, val) = design_row(&self.basis, alpha, alpha_dot);
+        let (idx, val) = design_row(&self.axes(), alpha, alpha_dot);
         let mut xi = [0.0; 3];
         let mut sd = [0.0; 3];
         for i in 0..3 {
             let mut var = 0.0;
             for a in 0..32 {
-                xi[i] += val[a] * self.coef[i][idx[a]];
+                xi[i] += val[a] * self.coef(i)[idx[a]];
                 for b in 0..32 {
-                    var += val[a] * val[b] * self.cov[i][(idx[a], idx[b])];
+                    var += val[a] * val[b] * self.cov(i)[(idx[a], idx[b])];
                 }
             }
             sd[i] = (var.max(0.0) + self.residual_rms[i].powi(2)).sqrt();
@@ -1039,7 +596,7 @@ pub fn fit_empirical_smooth(
 impl SmoothConnection {
     /// Number of coefficients per component, p = 2 (segments + 3)².
     pub fn n_coefficients(&self) -> usize {
-        self.coef[0].len()
+        self.nd.n_coefficients()
     }
 
     /// A square root S_i of each coefficient covariance, S_i S_iᵀ = Cov ĉ_i: the Cholesky factor
@@ -1049,7 +606,7 @@ impl SmoothConnection {
     /// distribution.
     pub fn covariance_root(&self) -> [DMatrix<f64>; 3] {
         [0, 1, 2].map(|i| {
-            let sym = (&self.cov[i] + self.cov[i].transpose()) * 0.5;
+            let sym = (self.cov(i) + self.cov(i).transpose()) * 0.5;
             let p = sym.nrows();
             let eps = 1e-12 * sym.trace().max(0.0) / p.max(1) as f64;
             let mut jittered = sym.clone();
@@ -1070,52 +627,29 @@ impl SmoothConnection {
     }
 
     /// The samples within two segments (the half-width of a cubic B-spline's support) of α
-    /// along each axis, from [`SmoothConnection::cell_data`] (the cells overlapping that
-    /// square): their number and the rcond of D⁻¹ (Σ Δα Δαᵀ) D⁻¹, D = diag(`chord_scale`), the
-    /// Gram matrix of the path's chords, each axis scaled by its RMS chord over the log
-    /// there (the directions the shape moves in). None
-    /// for a fit read back from its parts.
+    /// along each axis ([`SmoothConnectionNd::data_near`]): their number and the rcond of
+    /// D⁻¹ (Σ Δα Δαᵀ) D⁻¹, D = diag(`chord_scale`), the Gram matrix of the path's chords there
+    /// (the directions the shape moves in), each axis scaled by its RMS chord over the log: the
+    /// test asks that the path move in both directions near α about as much as it does on
+    /// average, whatever the gait's speed ratio between the axes. None for a fit read back from
+    /// its parts.
     pub fn data_near(&self, alpha: [f64; 2]) -> Option<(f64, f64)> {
-        let seg = self.basis[0].segments;
-        if self.cell_data.len() != seg * seg {
-            return None;
-        }
-        let span = |b: &Basis, x: f64| -> Option<(usize, usize)> {
-            let lo = ((x - 2.0 * b.h - b.lo) / b.h).floor().max(0.0);
-            let hi = (((x + 2.0 * b.h - b.lo) / b.h).ceil() - 1.0).min(seg as f64 - 1.0);
-            (lo <= hi).then_some((lo as usize, hi as usize))
-        };
-        let (Some((a0, a1)), Some((b0, b1))) = (
-            span(&self.basis[0], alpha[0]),
-            span(&self.basis[1], alpha[1]),
-        ) else {
-            return Some((0.0, 0.0));
-        };
-        let mut sum = [0.0; 4];
-        for a in a0..=a1 {
-            for b in b0..=b1 {
-                for (s, v) in sum.iter_mut().zip(&self.cell_data[a * seg + b]) {
-                    *s += v;
-                }
-            }
-        }
-        // Each axis scaled by its RMS chord over the log, D⁻¹ G D⁻¹: the test asks that the
-        // path move in both directions near α about as much as it does on average, whatever the
-        // gait's speed ratio between the axes.
-        let [s1, s2] = self.chord_scale;
+        let (near, sum) = self.nd.data_near(&alpha)?;
+        let (s1, s2) = (self.chord_scale[0], self.chord_scale[1]);
+        let g = [sum[(0, 0)], sum[(0, 1)], sum[(1, 1)]];
         let g = if s1 > 0.0 && s2 > 0.0 {
-            [sum[1] / (s1 * s1), sum[2] / (s1 * s2), sum[3] / (s2 * s2)]
+            [g[0] / (s1 * s1), g[1] / (s1 * s2), g[2] / (s2 * s2)]
         } else {
-            [sum[1], sum[2], sum[3]]
+            g
         };
-        Some((sum[0], rcond_2x2(g)))
+        Some((near, rcond_2x2(g)))
     }
 
     /// The same fit with coefficients ĉ_i + δ_i (covariance, penalties and residuals kept).
     pub fn perturbed(&self, delta: &[DVector<f64>; 3]) -> SmoothConnection {
         let mut out = self.clone();
-        for i in 0..3 {
-            out.coef[i] += &delta[i];
+        for (c, d) in out.nd.coef.iter_mut().zip(delta) {
+            *c += d;
         }
         out
     }
@@ -1128,7 +662,7 @@ impl SmoothConnection {
         alpha_dot: [f64; 2],
         delta: &[DVector<f64>; 3],
     ) -> [f64; 3] {
-        let (idx, val) = design_row(&self.basis, alpha, alpha_dot);
+        let (idx, val) = design_row(&self.axes(), alpha, alpha_dot);
         [0, 1, 2].map(|i| (0..32).map(|a| val[a] * delta[i][idx[a]]).sum())
     }
 }

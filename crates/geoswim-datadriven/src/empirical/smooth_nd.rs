@@ -43,8 +43,9 @@ use rayon::prelude::*;
 use super::knn_nd::{
     EmpiricalConnectionNd, NodeFitNd, SamplesNd, bracket_variance, ranges_of, rcond, unknowns,
 };
-use super::smooth::{
-    Basis, Normal, Observations, Solution, accumulate, cross_validate, residual_stats, solve_all,
+use super::smooth::basis::{AxesAt, Basis, MAX_M, Tensor, penalty};
+use super::smooth::pls::{
+    Normal, Observations, Solution, accumulate, cross_validate, residual_stats, solve_all,
     sum_folds,
 };
 use super::{Domain, EmpiricalSettings, MIN_WINDOWS, SmoothSettings, Support};
@@ -73,157 +74,6 @@ pub fn default_segments(m: usize) -> usize {
         .find(|&s| smooth_unknowns(m, s).is_some_and(|u| u <= DEFAULT_UNKNOWNS))
         .unwrap_or(1)
 }
-
-/// The tensor-product basis: one uniform cubic B-spline basis per axis.
-#[derive(Debug, Clone, PartialEq)]
-pub(super) struct Tensor {
-    pub(super) axes: Vec<Basis>,
-    /// Basis functions per axis.
-    n: usize,
-    /// Coefficient strides per axis, n^{m−1−l}.
-    strides: Vec<usize>,
-    /// Coefficients per column of A, nᵐ.
-    block: usize,
-}
-
-/// The non-zero basis products at one shape: offsets (relative to a column's block) and
-/// weights of the 4ᵐ functions, and with derivatives their ∂/∂α_l (`deriv[l][c]`).
-struct Local {
-    off: Vec<usize>,
-    w: Vec<f64>,
-    deriv: Vec<Vec<f64>>,
-}
-
-impl Tensor {
-    fn new(axes: Vec<Basis>) -> Self {
-        let m = axes.len();
-        let n = axes[0].n();
-        let strides: Vec<usize> = (0..m).map(|l| n.pow((m - 1 - l) as u32)).collect();
-        Tensor {
-            axes,
-            n,
-            strides,
-            block: n.pow(m as u32),
-        }
-    }
-
-    fn m(&self) -> usize {
-        self.axes.len()
-    }
-
-    /// Coefficients per component, p = m nᵐ.
-    fn p(&self) -> usize {
-        self.m() * self.block
-    }
-
-    fn local(&self, alpha: &[f64], deriv: bool) -> Local {
-        let m = self.m();
-        let mut off = vec![0usize];
-        let mut w = vec![1.0];
-        let mut d: Vec<Vec<f64>> = if deriv { vec![vec![1.0]; m] } else { vec![] };
-        for (l, b) in self.axes.iter().enumerate() {
-            let (s, v, dv) = b.eval(alpha[l]);
-            let stride = self.strides[l];
-            off = off
-                .iter()
-                .flat_map(|&o| (0..4).map(move |a| o + (s + a) * stride))
-                .collect();
-            w = w
-                .iter()
-                .flat_map(|&x| v.iter().map(move |&y| x * y))
-                .collect();
-            for (k, dk) in d.iter_mut().enumerate() {
-                let f = if k == l { dv } else { v };
-                *dk = dk
-                    .iter()
-                    .flat_map(|&x| f.iter().map(move |&y| x * y))
-                    .collect();
-            }
-        }
-        Local { off, w, deriv: d }
-    }
-
-    /// The first basis index and the four values per axis at α.
-    fn axes_at(&self, alpha: &[f64]) -> AxesAt {
-        let mut out = [(0usize, [0.0; 4]); MAX_M];
-        for (l, b) in self.axes.iter().enumerate() {
-            out[l] = b.values(alpha[l]);
-        }
-        out
-    }
-
-    /// Appends the design row of (α, α̇): (j·nᵐ + offset, −α̇_j Π_l B_{a_l}(α_l)), ascending
-    /// (the products in the planar module's order, ((−α̇_j · B_a₁) · B_a₂) ⋯). Dispatches to
-    /// the fixed-size [`Tensor::design_row_m`] (every fit has m ≤ 5: [`MAX_UNKNOWNS`]).
-    fn design_row(&self, alpha: &[f64], alpha_dot: &[f64], row: &mut Vec<(usize, f64)>) {
-        match self.m() {
-            1 => self.design_row_m::<1>(alpha, alpha_dot, row),
-            2 => self.design_row_m::<2>(alpha, alpha_dot, row),
-            3 => self.design_row_m::<3>(alpha, alpha_dot, row),
-            4 => self.design_row_m::<4>(alpha, alpha_dot, row),
-            5 => self.design_row_m::<5>(alpha, alpha_dot, row),
-            _ => self.design_row_any(alpha, alpha_dot, row),
-        }
-    }
-
-    /// [`Tensor::design_row`] for M shape variables known at compile time (no heap, the
-    /// 4ᴹ products unrolled; the same products in the same order as the general loop).
-    fn design_row_m<const M: usize>(
-        &self,
-        alpha: &[f64],
-        alpha_dot: &[f64],
-        row: &mut Vec<(usize, f64)>,
-    ) {
-        let mut parts = [(0usize, [0.0; 4]); M];
-        let mut strides = [0usize; M];
-        for l in 0..M {
-            parts[l] = self.axes[l].values(alpha[l]);
-            strides[l] = self.strides[l];
-        }
-        row.reserve(M << (2 * M));
-        for (j, &ad) in alpha_dot.iter().enumerate().take(M) {
-            let base = j * self.block;
-            for c in 0..1usize << (2 * M) {
-                let (mut off, mut w) = (base, -ad);
-                for l in 0..M {
-                    let a = (c >> (2 * (M - 1 - l))) & 3;
-                    off += (parts[l].0 + a) * strides[l];
-                    w *= parts[l].1[a];
-                }
-                row.push((off, w));
-            }
-        }
-    }
-
-    /// [`Tensor::design_row`] for any m (the reference the fixed-size rows are tested against).
-    fn design_row_any(&self, alpha: &[f64], alpha_dot: &[f64], row: &mut Vec<(usize, f64)>) {
-        let m = self.m();
-        let parts: Vec<(usize, [f64; 4])> = self
-            .axes
-            .iter()
-            .zip(alpha)
-            .map(|(b, &x)| b.values(x))
-            .collect();
-        for (j, &ad) in alpha_dot.iter().enumerate() {
-            let base = j * self.block;
-            for c in 0..1usize << (2 * m) {
-                let (mut off, mut w) = (base, -ad);
-                for (l, (s, v)) in parts.iter().enumerate() {
-                    let a = (c >> (2 * (m - 1 - l))) & 3;
-                    off += (s + a) * self.strides[l];
-                    w *= v[a];
-                }
-                row.push((off, w));
-            }
-        }
-    }
-}
-
-/// Largest number of shape variables of a tensor (the unknowns' cap admits m ≤ 5).
-const MAX_M: usize = 8;
-
-/// The first basis index and the four values of each axis at one shape.
-type AxesAt = [(usize, [f64; 4]); MAX_M];
 
 /// Per-frame velocity observations.
 struct VelocityObs<'a> {
@@ -444,33 +294,6 @@ fn corrections(
         .collect()
 }
 
-/// The second-difference penalty along every axis of every column's coefficient grid.
-fn penalty(tensor: &Tensor) -> DMatrix<f64> {
-    let (m, n, block) = (tensor.m(), tensor.n, tensor.block);
-    let p = tensor.p();
-    let mut out = DMatrix::<f64>::zeros(p, p);
-    let d2 = [1.0, -2.0, 1.0];
-    for j in 0..m {
-        for l in 0..m {
-            let stride = tensor.strides[l];
-            for base in 0..block {
-                // `base` runs over the coefficients whose index along axis l is a start.
-                let a = (base / stride) % n;
-                if a + 2 >= n {
-                    continue;
-                }
-                let ix = [0, 1, 2].map(|t| j * block + base + t * stride);
-                for r in 0..3 {
-                    for c in 0..3 {
-                        out[(ix[r], ix[c])] += d2[r] * d2[c];
-                    }
-                }
-            }
-        }
-    }
-    out
-}
-
 /// The smooth fit in m shape variables: coefficients, their covariance and the chosen
 /// penalties (see the module documentation).
 #[derive(Debug, Clone)]
@@ -486,15 +309,18 @@ pub struct SmoothConnectionNd {
     pub cv_mse: [f64; 3],
     /// The cross-validation curve: (λ, mean squared prediction error per component).
     pub cv_curve: Vec<(f64, [f64; 3])>,
-    /// Per-frame velocity residual RMS per component of the final fit.
+    /// Per-frame velocity residual RMS per component of the final fit, e_p = ξ_p + A(α_p) α̇_p
+    /// (the noise of one predicted frame).
     pub residual_rms: [f64; 3],
-    /// Variance inflation of the serially correlated per-frame residuals.
+    /// Variance inflation of the serially correlated per-frame residuals,
+    /// f = Σ_blocks (Σ e)² / Σ e² (n_eff of a node = samples / f).
     pub inflation: [f64; 3],
-    /// The domain actually fitted.
+    /// The domain actually fitted (see [`SmoothSettings::domain`]).
     pub domain: Domain,
     /// Number of position-domain windows (0 in the velocity domain).
     pub n_windows: usize,
-    /// RMS of the regression's own residuals per component.
+    /// RMS of the regression's own residuals per component (windows: body lengths and rad per
+    /// window; velocity: the same as `residual_rms`).
     pub fit_residual_rms: [f64; 3],
     /// Number of covariance blocks.
     pub n_blocks: usize,
@@ -502,11 +328,16 @@ pub struct SmoothConnectionNd {
     pub n_samples: usize,
     /// Per cell of the basis (segmentsᵐ, C order): the number of samples and the upper
     /// triangle (row-major) of Σ Δα Δαᵀ of the window chords whose midpoints lie in the cell,
-    /// 1 + m(m + 1)/2 numbers per cell, flat.
+    /// 1 + m(m + 1)/2 numbers per cell, flat (for m = 2: n, Σ Δα₁², Σ Δα₁Δα₂, Σ Δα₂² at
+    /// `[4 (c₁ · segments + c₂)…]`); empty for a fit read back from its parts. Where the data
+    /// are and which way they move, for the fit's own support
+    /// ([`super::EmpiricalField::fit_support`], [`SmoothConnectionNd::node_support`]).
     pub cell_data: Vec<f64>,
-    /// RMS chord component per axis over the whole log, s_l (the direction test's scale).
+    /// RMS chord component per axis over the whole log, s_l (the direction test's scale; NaN
+    /// for a fit read back from its parts).
     pub chord_scale: Vec<f64>,
-    /// Scale of each row of A over the data, S_i = √(mean_p ‖Â_i·(α_p)‖²).
+    /// Scale of each row of A over the data, S_i = √(mean_p ‖Â_i·(α_p)‖²) (NaN for a fit read
+    /// back from its parts).
     pub scale: [f64; 3],
     /// Settings used.
     pub settings: SmoothSettings,
@@ -671,49 +502,78 @@ impl SmoothConnectionNd {
         let m = self.m();
         let seg = self.segments();
         let width = 1 + m * (m + 1) / 2;
-        let mut cells = vec![0.0; seg.pow(m as u32) * width];
         let mut dts: Vec<f64> = samples
             .time
             .windows(2)
             .map(|w| w[1] - w[0])
             .filter(|d| d.is_finite() && *d > 0.0)
             .collect();
-        dts.sort_by(f64::total_cmp);
-        let dt = dts.get(dts.len() / 2).copied().unwrap_or(1.0 / 120.0);
+        let mid = dts.len() / 2;
+        let dt = if dts.is_empty() {
+            1.0 / 120.0
+        } else {
+            *dts.select_nth_unstable_by(mid, f64::total_cmp).1
+        };
         let lag = ((self.settings.window_s / dt).round() as usize).max(1);
+        // Cells, Σ Δα_l² and the chord count over fixed chunks of samples in parallel, summed
+        // in chunk order (the same sums on any number of threads).
+        const CHUNK: usize = 1 << 16;
+        let n = samples.len();
+        let parts: Vec<(Vec<f64>, Vec<f64>, f64)> = (0..n.div_ceil(CHUNK))
+            .into_par_iter()
+            .map(|c| {
+                let mut cells = vec![0.0; seg.pow(m as u32) * width];
+                let mut chord2 = vec![0.0; m];
+                let mut chords = 0.0;
+                for p in c * CHUNK..((c + 1) * CHUNK).min(n) {
+                    let a = samples.alpha_of(p);
+                    cells[self.cell_of(a) * width] += 1.0;
+                    let q = p + lag;
+                    if q < n && samples.run_of(q) == samples.run_of(p) {
+                        let b = samples.alpha_of(q);
+                        let (mut mid, mut d) = ([0.0; MAX_M], [0.0; MAX_M]);
+                        for l in 0..m {
+                            mid[l] = 0.5 * (a[l] + b[l]);
+                            d[l] = b[l] - a[l];
+                        }
+                        let base = self.cell_of(&mid[..m]) * width + 1;
+                        let mut t = 0;
+                        for r in 0..m {
+                            for c in r..m {
+                                cells[base + t] += d[r] * d[c];
+                                t += 1;
+                            }
+                            chord2[r] += d[r] * d[r];
+                        }
+                        chords += 1.0;
+                    }
+                }
+                (cells, chord2, chords)
+            })
+            .collect();
+        let mut cells = vec![0.0; seg.pow(m as u32) * width];
         let mut chord2 = vec![0.0; m];
         let mut chords = 0.0;
-        for p in 0..samples.len() {
-            let a = samples.alpha_of(p);
-            cells[self.cell_of(a) * width] += 1.0;
-            let q = p + lag;
-            if q < samples.len() && samples.run_of(q) == samples.run_of(p) {
-                let b = samples.alpha_of(q);
-                let (mut mid, mut d) = ([0.0; MAX_M], [0.0; MAX_M]);
-                for l in 0..m {
-                    mid[l] = 0.5 * (a[l] + b[l]);
-                    d[l] = b[l] - a[l];
-                }
-                let base = self.cell_of(&mid[..m]) * width + 1;
-                let mut t = 0;
-                for r in 0..m {
-                    for c in r..m {
-                        cells[base + t] += d[r] * d[c];
-                        t += 1;
-                    }
-                    chord2[r] += d[r] * d[r];
-                }
-                chords += 1.0;
-            }
+        for (c, g, k) in &parts {
+            cells.iter_mut().zip(c).for_each(|(a, b)| *a += b);
+            chord2.iter_mut().zip(g).for_each(|(a, b)| *a += b);
+            chords += k;
         }
-        let stride = (samples.len() / 20_000).max(1);
-        let (mut sum, mut n) = ([0.0; 3], 0.0);
-        for p in (0..samples.len()).step_by(stride) {
-            let a = self.eval_a(samples.alpha_of(p));
-            for (i, s) in sum.iter_mut().enumerate() {
-                *s += a[i * m..(i + 1) * m].iter().map(|x| x * x).sum::<f64>();
+        let stride = (n / 20_000).max(1);
+        let picked: Vec<usize> = (0..n).step_by(stride).collect();
+        let rows: Vec<[f64; 3]> = picked
+            .par_iter()
+            .map(|&p| {
+                let a = self.eval_a(samples.alpha_of(p));
+                [0, 1, 2].map(|i| a[i * m..(i + 1) * m].iter().map(|x| x * x).sum::<f64>())
+            })
+            .collect();
+        let (mut sum, mut count) = ([0.0; 3], 0.0);
+        for r in &rows {
+            for (s, v) in sum.iter_mut().zip(r) {
+                *s += v;
             }
-            n += 1.0;
+            count += 1.0;
         }
         self.cell_data = cells;
         self.chord_scale = chord2
@@ -726,7 +586,13 @@ impl SmoothConnectionNd {
                 }
             })
             .collect();
-        self.scale = sum.map(|s| if n > 0.0 { (s / n).sqrt() } else { f64::NAN });
+        self.scale = sum.map(|s| {
+            if count > 0.0 {
+                (s / count).sqrt()
+            } else {
+                f64::NAN
+            }
+        });
     }
 
     /// The samples within two segments of α along every axis and their chords' Gram matrix
@@ -857,14 +723,9 @@ impl SmoothConnectionNd {
                 )
             })?;
         let ranges = ranges_of(samples, range)?;
-        let axes: Vec<Vec<f64>> = ranges
-            .iter()
-            .map(|&(lo, hi)| {
-                (0..n)
-                    .map(|i| lo + (hi - lo) * i as f64 / (n - 1) as f64)
-                    .collect()
-            })
-            .collect();
+        let axes = geoswim_core::ShapeGrid::uniform_ranges(n, &ranges)?
+            .axes()
+            .to_vec();
         let k_min = settings.k_min.max(unknowns(m));
         let reach = 2.0 * self.tensor.axes.iter().map(|b| b.h).fold(0.0, f64::max);
         let mut out = EmpiricalConnectionNd {
@@ -988,7 +849,8 @@ pub fn fit_smooth_nd(
     let passes = if position { settings.passes } else { 1 };
     let mut lambda = [0.0; 3];
     type Curve = Vec<(f64, [f64; 3])>;
-    let mut fitted: Option<(Solution, [f64; 3], Curve)> = None;
+    type Stats = ([Vec<f64>; 3], [f64; 3], [f64; 3]);
+    let mut fitted: Option<(Solution, [f64; 3], Curve, Stats)> = None;
     for pass in 0..passes {
         let pos = PositionObs {
             rows: &rows,
@@ -1027,26 +889,22 @@ pub fn fit_smooth_nd(
         }
         let (coef, hinv) = solve_all(&total, &pen, lambda, ridge, last)?;
         if last {
-            fitted = Some(((coef, hinv), cv_mse, curve));
+            // The covariance from the regression's own residuals at the final correction.
+            let stats = residual_stats(obs, blk, &coef, p, true);
+            fitted = Some(((coef, hinv), cv_mse, curve, stats));
         } else {
             let c3 = [coef[0].clone(), coef[1].clone(), coef[2].clone()];
             correction = corrections(&tensor, samples, &windows, &c3);
         }
     }
-    let Some(((coef, hinv), cv_mse, cv_curve)) = fitted else {
+    let Some(((coef, hinv), cv_mse, cv_curve, (omega, ee, be))) = fitted else {
         return Err(Error::data("samples", "the smooth fit made no pass"));
     };
-    let pos = PositionObs {
-        rows: &rows,
-        windows: &windows,
-        correction: &correction,
-    };
-    let (obs, blk): (&dyn Observations, &[(usize, usize)]) = if position {
-        (&pos, &window_blocks)
+    let blk = if position {
+        &window_blocks
     } else {
-        (&velocity, &frame_blocks)
+        &frame_blocks
     };
-    let (omega, ee, be) = residual_stats(obs, blk, &coef, p, true);
     let n_obs = if position {
         windows.len()
     } else {
@@ -1104,48 +962,4 @@ pub fn fit_smooth_nd(
     };
     fit.locate_data(samples);
     Ok(fit)
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    /// The fixed-size design rows are the general loop's, bit for bit, for every m a fit admits
-    /// (and the basis products of `eval_a` are the tensor's `local` weights).
-    #[test]
-    fn fixed_size_design_rows_are_the_general_rows() {
-        for m in 1..=5 {
-            let axes = (0..m)
-                .map(|l| Basis {
-                    lo: -1.0 - 0.3 * l as f64,
-                    h: 0.37 + 0.05 * l as f64,
-                    segments: 4,
-                })
-                .collect();
-            let t = Tensor::new(axes);
-            for k in 0..7 {
-                // inside, on knots and outside the box (the end segments' extension)
-                let alpha: Vec<f64> = (0..m)
-                    .map(|l| -2.0 + 0.61 * k as f64 + 0.13 * l as f64)
-                    .collect();
-                let dot: Vec<f64> = (0..m)
-                    .map(|l| 0.7 - 0.4 * l as f64 + 0.1 * k as f64)
-                    .collect();
-                let (mut fast, mut any) = (Vec::new(), Vec::new());
-                t.design_row(&alpha, &dot, &mut fast);
-                t.design_row_any(&alpha, &dot, &mut any);
-                assert_eq!(fast.len(), m << (2 * m));
-                assert_eq!(fast, any, "m = {m}, α = {alpha:?}");
-                let loc = t.local(&alpha, false);
-                let mut ones = Vec::new();
-                t.design_row(&alpha, &vec![-1.0; m], &mut ones);
-                for (j, col) in ones.chunks_exact(1 << (2 * m)).enumerate() {
-                    for (q, &(o, w)) in col.iter().enumerate() {
-                        assert_eq!(o, j * t.block + loc.off[q]);
-                        assert_eq!(w, loc.w[q]);
-                    }
-                }
-            }
-        }
-    }
 }

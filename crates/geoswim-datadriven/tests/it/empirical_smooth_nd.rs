@@ -280,8 +280,8 @@ fn for_two_shape_variables_the_m_d_fit_is_the_planar_fit() {
             }
         }
         // the record of where the data are, for the fit's own support
-        let cells: Vec<f64> = a.cell_data.iter().flatten().copied().collect();
-        assert_eq!(cells, b.cell_data);
+        assert_eq!(a.cell_data.len(), 4 * 8 * 8);
+        assert_eq!(a.cell_data, b.cell_data);
     }
 }
 
