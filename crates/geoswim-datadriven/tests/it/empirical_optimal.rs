@@ -38,6 +38,17 @@ fn synth_motion(system: &System, gait: &Gait, period_s: f64, periods: f64, seed:
     extract_motion(&out.markers, &settings.rig, &ms).expect("motion")
 }
 
+/// One 60 s period of a lawnmower over ±4² with `lanes` lanes each way.
+fn lawnmower(system: &System, lanes: usize, seed: u64) -> Motion {
+    synth_motion(
+        system,
+        &Gait::lawnmower([-4.0, -4.0], [4.0, 4.0], lanes),
+        60.0,
+        1.0,
+        seed,
+    )
+}
+
 fn fit(motions: &[&Motion]) -> (EmpiricalConnection, SmoothConnection) {
     fit_on(motions, None, 13)
 }
@@ -127,13 +138,7 @@ fn coverage(system: &System, opt: &EmpiricalOptimal) -> ([f64; 3], [f64; 3], [f6
 #[test]
 fn optimal_coordinates_of_a_synthetic_log_cover_the_true_ones() {
     let system = truth();
-    let m = synth_motion(
-        &system,
-        &Gait::lawnmower([-4.0, -4.0], [4.0, 4.0], 9),
-        60.0,
-        1.0,
-        5,
-    );
+    let m = lawnmower(&system, 9, 5);
     let (grid, smooth) = fit(&[&m]);
     let field = EmpiricalField::new(smooth, &grid, None).expect("field");
     let opt = optimal_with_uncertainty(&field, &OptimalSettings::default()).expect("optimal");
@@ -173,13 +178,7 @@ fn the_bootstrap_se_is_not_optimistic_over_independent_logs() {
     // One grid and one rectangle for all four (their bounding boxes and supports differ).
     let fields: Vec<EmpiricalField> = (0..4)
         .map(|seed| {
-            let m = synth_motion(
-                &system,
-                &Gait::lawnmower([-4.0, -4.0], [4.0, 4.0], 9),
-                60.0,
-                1.0,
-                100 + seed,
-            );
+            let m = lawnmower(&system, 9, 100 + seed);
             let (grid, smooth) = fit_on(&[&m], Some([(-3.6, 3.6); 2]), 13);
             whole(smooth, &grid)
         })
@@ -309,13 +308,7 @@ fn a_partially_supported_synthetic_log_has_optimal_coordinates_on_its_supported_
     // (two directions within the spline's reach, a precise estimate) over most of the square —
     // not all of it: the outer band, where only the turnarounds run one way, is left out.
     let system = truth();
-    let m = synth_motion(
-        &system,
-        &Gait::lawnmower([-4.0, -4.0], [4.0, 4.0], 5),
-        60.0,
-        1.0,
-        5,
-    );
+    let m = lawnmower(&system, 5, 5);
     let (field, opt) = supported_optimal(&[&m]);
     let n = field.n_supported();
     assert!(
@@ -403,13 +396,7 @@ fn the_bootstrap_se_covers_the_truth_where_the_support_rule_is_patchy() {
 #[test]
 fn the_held_out_trajectory_matches_the_measured_one_within_its_interval() {
     let system = truth();
-    let train = synth_motion(
-        &system,
-        &Gait::lawnmower([-4.0, -4.0], [4.0, 4.0], 9),
-        60.0,
-        1.0,
-        7,
-    );
+    let train = lawnmower(&system, 9, 7);
     let (grid, smooth) = fit(&[&train]);
     let held = synth_motion(&system, &Gait::circle([0.5, -0.5], 2.5), 4.0, 3.0, 8);
     let p = predict_holdout(&grid, Some(&smooth), &held, &HoldoutSettings::default())
@@ -456,13 +443,7 @@ fn the_held_out_trajectory_matches_the_measured_one_within_its_interval() {
 #[test]
 fn a_gap_in_the_held_out_log_is_a_gap_in_the_predicted_trajectory() {
     let system = truth();
-    let train = synth_motion(
-        &system,
-        &Gait::lawnmower([-4.0, -4.0], [4.0, 4.0], 9),
-        60.0,
-        1.0,
-        7,
-    );
+    let train = lawnmower(&system, 9, 7);
     let (grid, smooth) = fit(&[&train]);
     let mut held = synth_motion(&system, &Gait::circle([0.5, -0.5], 2.5), 4.0, 3.0, 9);
     let n = held.len();
@@ -498,13 +479,7 @@ fn the_knn_estimator_predicts_a_held_out_trajectory_but_offers_no_interval_for_i
     // and no trajectory interval — it says so instead of drawing one that is too narrow.
     let system = truth();
     for (lanes, seed) in [(9usize, 7u64), (17, 11)] {
-        let train = synth_motion(
-            &system,
-            &Gait::lawnmower([-4.0, -4.0], [4.0, 4.0], lanes),
-            60.0,
-            1.0,
-            seed,
-        );
+        let train = lawnmower(&system, lanes, seed);
         let samples = Samples::from_motions([&train]).expect("samples");
         let knn = fit_empirical(
             &samples,
