@@ -99,7 +99,8 @@ pub struct SmoothSettings {
     pub range: Option<[(f64, f64); 2]>,
     /// The regression's domain. [`Domain::Position`] needs the samples' poses
     /// ([`Samples::has_poses`]); without them (or with fewer than [`MIN_WINDOWS`] windows)
-    /// the fit falls back to [`Domain::Velocity`] and says so in [`SmoothConnection::domain`].
+    /// the fit falls back to [`Domain::Velocity`] and says so in [`SmoothConnectionNd::domain`]
+    /// (read through [`SmoothConnection`]).
     pub domain: Domain,
     /// Window length of the position domain, seconds.
     pub window_s: f64,
