@@ -38,6 +38,8 @@ mod field;
 mod holdout;
 mod holdout_nd;
 mod knn_nd;
+#[cfg(test)]
+mod knn_pinned_tests;
 mod optimal;
 mod smooth;
 mod smooth_nd;
