@@ -26,9 +26,7 @@
 //! rcond-adaptive regression for m ≥ 1 shape variables, with m + m² unknowns per component (the
 //! neighbours needed grow as m + m²; the types here are the 2-D ones).
 
-use kiddo::{ImmutableKdTree, SquaredEuclidean};
-use nalgebra::{Matrix6, Vector6};
-use rayon::prelude::*;
+use kiddo::ImmutableKdTree;
 
 use crate::error::{Error, Result};
 use crate::motion::Motion;
@@ -423,6 +421,24 @@ impl NodeFit {
         }
     }
 
+    /// The planar view of an m = 2 fit of `knn_nd.rs` (the same numbers, 2-D arrays).
+    fn from_nd(n: &NodeFitNd) -> Self {
+        let mut f = NodeFit::unsupported(n.support, n.k, n.radius, n.rcond);
+        for i in 0..3 {
+            for j in 0..2 {
+                f.a[i][j] = n.a[i * 2 + j];
+                f.stderr[i][j] = n.stderr[i * 2 + j];
+                for l in 0..2 {
+                    f.gradient[i][j][l] = n.gradient[(i * 2 + j) * 2 + l];
+                }
+            }
+            f.ccf_stderr[i] = n.ccf_stderr[0][i];
+        }
+        f.residual_rms = n.residual_rms;
+        f.n_eff = n.n_eff;
+        f
+    }
+
     /// The constraint curvature from the fitted derivatives:
     /// DA = −(∂A₂/∂α₁ − ∂A₁/∂α₂) + [A₁, A₂], [a, b] = (a_y b_θ − b_y a_θ, b_x a_θ − a_x b_θ, 0).
     pub fn ccf(&self) -> [f64; 3] {
@@ -542,147 +558,8 @@ pub(crate) fn sort_prefix(v: &mut [(f64, usize)], done: usize, end: usize) -> us
     end
 }
 
-/// Fits the regression to the samples `idx` around `center`.
-fn fit_node(
-    samples: &Samples,
-    idx: &[usize],
-    center: [f64; 2],
-    radius: f64,
-    rcond: f64,
-    max_condition: f64,
-) -> NodeFit {
-    let k = idx.len();
-    // Offsets scaled by the radius keep the normal equations well scaled.
-    let scale = if radius > 0.0 { radius } else { 1.0 };
-    let mut xtx = Matrix6::<f64>::zeros();
-    let mut xty = [Vector6::<f64>::zeros(); 3];
-    let mut yty = [0.0; 3];
-    let row = |p: usize| -> Vector6<f64> {
-        let d1 = (samples.alpha[p][0] - center[0]) / scale;
-        let d2 = (samples.alpha[p][1] - center[1]) / scale;
-        let [v1, v2] = samples.alpha_dot[p];
-        Vector6::new(v1, v2, v1 * d1, v1 * d2, v2 * d1, v2 * d2)
-    };
-    for &p in idx {
-        let x = row(p);
-        xtx += x * x.transpose();
-        for i in 0..3 {
-            xty[i] += x * samples.xi[p][i];
-            yty[i] += samples.xi[p][i] * samples.xi[p][i];
-        }
-    }
-    // One common scale (the RMS shape speed) for every column, *not* per-column
-    // equilibration: a column that is small because the samples do not spread
-    // in α (a lone lane) must look small, so that its derivative is not invented.
-    let common = (0.5 * (xtx[(0, 0)] + xtx[(1, 1)])).sqrt();
-    let d = [common; 6];
-    if d.iter().any(|&v| !(v > 0.0)) {
-        return NodeFit::unsupported(Support::Singular, k, radius, rcond);
-    }
-    let mut s = xtx;
-    for r in 0..6 {
-        for c in 0..6 {
-            s[(r, c)] /= d[r] * d[c];
-        }
-    }
-    let eig = s.symmetric_eigen();
-    let (emin, emax) = eig
-        .eigenvalues
-        .iter()
-        .fold((f64::INFINITY, 0.0f64), |(lo, hi), &e| {
-            (lo.min(e), hi.max(e))
-        });
-    if !(emin * max_condition > emax) {
-        return NodeFit::unsupported(Support::Singular, k, radius, rcond);
-    }
-    let mut inv_s = Matrix6::zeros();
-    for q in 0..6 {
-        let v = eig.eigenvectors.column(q);
-        inv_s += v * v.transpose() / eig.eigenvalues[q];
-    }
-    let mut cov = inv_s;
-    for r in 0..6 {
-        for c in 0..6 {
-            cov[(r, c)] /= d[r] * d[c];
-        }
-    }
-    let dof = k as f64 - 6.0;
-    let mut fit = NodeFit::unsupported(Support::Supported, k, radius, rcond);
-    let betas: [Vector6<f64>; 3] = [0, 1, 2].map(|i| cov * xty[i]);
-    // Residuals in sample order, for the serial correlation within runs.
-    let mut order: Vec<usize> = idx.to_vec();
-    order.sort_unstable();
-    let mut e = vec![[0.0; 3]; k];
-    for (q, &p) in order.iter().enumerate() {
-        let x = row(p);
-        for i in 0..3 {
-            e[q][i] = samples.xi[p][i] - betas[i].dot(&x);
-        }
-    }
-    let inflation = hac_inflation(samples, &order, &e);
-    let mut var = [[0.0; 2]; 3];
-    for i in 0..3 {
-        let beta = betas[i];
-        let rss = (yty[i] - 2.0 * beta.dot(&xty[i]) + (xtx * beta).dot(&beta)).max(0.0);
-        fit.residual_rms[i] = (rss / k as f64).sqrt();
-        let sigma2 = if dof > 0.0 { rss / dof } else { f64::NAN } * inflation[i];
-        fit.n_eff[i] = k as f64 / inflation[i];
-        // A = −J; the δ columns carry derivatives per unit scaled offset.
-        for j in 0..2 {
-            fit.a[i][j] = -beta[j];
-            var[i][j] = sigma2 * cov[(j, j)];
-            fit.stderr[i][j] = var[i][j].sqrt();
-        }
-        fit.gradient[i][0][0] = -beta[2] / scale;
-        fit.gradient[i][0][1] = -beta[3] / scale;
-        fit.gradient[i][1][0] = -beta[4] / scale;
-        fit.gradient[i][1][1] = -beta[5] / scale;
-        // −(∂A_i2/∂α₁ − ∂A_i1/∂α₂) = (β₄ − β₃)/scale.
-        let curl_var = sigma2 * (cov[(4, 4)] + cov[(3, 3)] - 2.0 * cov[(3, 4)]) / (scale * scale);
-        fit.ccf_stderr[i] = curl_var;
-    }
-    let bracket = bracket_variance(&fit.a, &var);
-    for i in 0..3 {
-        fit.ccf_stderr[i] = (fit.ccf_stderr[i] + bracket[i]).sqrt();
-    }
-    fit
-}
-
 /// Largest lag (frames) of the serial-correlation sums.
 pub const HAC_LAG: usize = 60;
-
-/// The variance inflation f_i = Σ_p Σ_q w(|p − q|) e_p e_q / Σ_p e_p² per component, over
-/// pairs of the same run at most [`HAC_LAG`] apart (uniform weights), floored at 1.
-/// `order` is sorted by sample index, `e[q]` the residual of sample `order[q]`.
-fn hac_inflation(samples: &Samples, order: &[usize], e: &[[f64; 3]]) -> [f64; 3] {
-    let mut s0 = [0.0; 3];
-    let mut s1 = [0.0; 3];
-    for a in 0..order.len() {
-        for i in 0..3 {
-            s0[i] += e[a][i] * e[a][i];
-        }
-        let run = samples.run_of(order[a]);
-        for b in a + 1..order.len() {
-            let lag = order[b] - order[a];
-            if lag > HAC_LAG || samples.run_of(order[b]) != run {
-                break;
-            }
-            // Uniform weights: the smoother's correlation is strong over its whole window,
-            // where Bartlett weights would undercount it.
-            let w = 1.0;
-            for i in 0..3 {
-                s1[i] += 2.0 * w * e[a][i] * e[b][i];
-            }
-        }
-    }
-    [0, 1, 2].map(|i| {
-        if s0[i] > 0.0 {
-            ((s0[i] + s1[i]) / s0[i]).max(1.0)
-        } else {
-            1.0
-        }
-    })
-}
 
 /// Delta-method variance of the bracket [A₁, A₂] = (a1y a2θ − a2y a1θ, a2x a1θ − a1x a2θ, 0)
 /// from independent entry variances `var[i][j]` of A.
@@ -774,7 +651,9 @@ impl Grid {
 }
 
 /// Fits the empirical connection to `samples` by the local (kNN or window) regression,
-/// in parallel over nodes. See [`fit_empirical_smooth`] for the smooth global estimator.
+/// in parallel over nodes: the m = 2 case of [`fit_empirical_nd`] (one regression, neighbourhood
+/// growth and serial-correlation inflation for any m; `knn_nd.rs`), on the planar grid.
+/// See [`fit_empirical_smooth`] for the smooth global estimator.
 pub fn fit_empirical(
     samples: &Samples,
     settings: &EmpiricalSettings,
@@ -782,25 +661,13 @@ pub fn fit_empirical(
     settings.validate()?;
     samples.check()?;
     let grid = Grid::new(samples, settings)?;
-    let tree = grid.tree(samples)?;
-    let h = grid.h;
-    let nodes: Vec<NodeFit> = (0..grid.n * grid.n)
-        .into_par_iter()
-        .map(|q| {
-            let center = grid.center(q);
-            match settings.neighbourhood {
-                Neighbourhood::AdaptiveKnn => {
-                    adaptive_node(&tree, samples, center, grid.max_radius, settings)
-                }
-                Neighbourhood::SquareWindow { factor } => window_node(
-                    &tree,
-                    samples,
-                    center,
-                    [factor * h[0], factor * h[1]],
-                    settings.max_condition,
-                ),
-            }
-        })
+    let centers: Vec<Vec<f64>> = (0..grid.n * grid.n)
+        .map(|q| grid.center(q).to_vec())
+        .collect();
+    let nd = SamplesNd::from_planar(samples);
+    let nodes = knn_nd::fit_centers(&nd, &centers, &grid.h, grid.max_radius, settings)
+        .iter()
+        .map(NodeFit::from_nd)
         .collect();
     Ok(EmpiricalConnection {
         alpha1: grid.alpha1,
@@ -811,392 +678,5 @@ pub fn fit_empirical(
     })
 }
 
-fn adaptive_node(
-    tree: &ImmutableKdTree<f64, 2>,
-    samples: &Samples,
-    center: [f64; 2],
-    max_radius: f64,
-    settings: &EmpiricalSettings,
-) -> NodeFit {
-    let mut want = (4 * settings.k_min).min(settings.k_max);
-    let mut next_try = settings.k_min;
-    let mut singular = false;
-    let mut best: Option<NodeFit> = None;
-    // The samples within the radius, nearest first (ties by index), at most k_max of them: one
-    // radius query instead of growing nearest-n queries (the same neighbourhoods).
-    let mut near: Vec<(f64, usize)> = tree
-        .query(&center)
-        .within::<SquaredEuclidean<f64>>(max_radius * max_radius)
-        .execute()
-        .iter()
-        .map(|r| (r.distance, r.item as usize))
-        .filter(|&(d2, _)| d2.sqrt() <= max_radius)
-        .collect();
-    let mut sorted = 0;
-    loop {
-        next_try = next_try.max(settings.k_min);
-        if want == 0 {
-            return NodeFit::unsupported(Support::TooFewSamples, 0, f64::NAN, f64::NAN);
-        }
-        // The batch of the `want` nearest samples, those within the radius.
-        sorted = sort_prefix(&mut near, sorted, want);
-        let within: Vec<(usize, f64)> = near
-            .iter()
-            .take(want)
-            .map(|&(d2, p)| (p, d2.sqrt()))
-            .collect();
-        let exhausted = within.len() < want || want >= settings.k_max;
-        // Grow k one sample at a time through this batch (the batch restarts from the nearest).
-        let mut g = [0.0; 3];
-        let mut last_rcond = 0.0;
-        for (k, &(p, _)) in within.iter().enumerate() {
-            let [v1, v2] = samples.alpha_dot[p];
-            g[0] += v1 * v1;
-            g[1] += v1 * v2;
-            g[2] += v2 * v2;
-            let kk = k + 1;
-            if kk >= settings.k_min {
-                last_rcond = rcond_2x2(g);
-                if last_rcond >= settings.rcond && kk >= next_try {
-                    let idx: Vec<usize> = within[..kk].iter().map(|&(p, _)| p).collect();
-                    let fit = fit_node(
-                        samples,
-                        &idx,
-                        center,
-                        within[k].1,
-                        last_rcond,
-                        settings.max_condition,
-                    );
-                    if fit.support == Support::Supported {
-                        let n_eff = fit.n_eff.iter().fold(f64::INFINITY, |m, &v| m.min(v));
-                        if n_eff >= settings.min_effective {
-                            return fit;
-                        }
-                        // Conditioned but too few independent samples: grow towards the target.
-                        let grow = (settings.min_effective / n_eff.max(1.0)).clamp(1.25, 4.0);
-                        next_try = ((kk as f64 * grow).ceil() as usize).max(kk + 1);
-                        best = Some(fit);
-                        continue;
-                    }
-                    // Enough directions of α̇ but not enough spread in α: grow by a quarter.
-                    singular = true;
-                    next_try = kk + kk.div_ceil(4);
-                }
-            }
-        }
-        if exhausted {
-            if let Some(fit) = best {
-                return fit;
-            }
-            let radius = within.last().map_or(f64::NAN, |w| w.1);
-            let support = if within.len() < settings.k_min {
-                Support::TooFewSamples
-            } else if singular {
-                Support::Singular
-            } else {
-                Support::LowRcond
-            };
-            return NodeFit::unsupported(support, within.len(), radius, last_rcond);
-        }
-        want = (want * 4).min(settings.k_max);
-    }
-}
-
-fn window_node(
-    tree: &ImmutableKdTree<f64, 2>,
-    samples: &Samples,
-    center: [f64; 2],
-    half: [f64; 2],
-    max_condition: f64,
-) -> NodeFit {
-    let r2 = half[0] * half[0] + half[1] * half[1];
-    let found = tree
-        .query(&center)
-        .within::<SquaredEuclidean<f64>>(r2)
-        .execute();
-    let idx: Vec<usize> = found
-        .iter()
-        .map(|r| r.item as usize)
-        .filter(|&p| {
-            (samples.alpha[p][0] - center[0]).abs() <= half[0]
-                && (samples.alpha[p][1] - center[1]).abs() <= half[1]
-        })
-        .collect();
-    let mut g = [0.0; 3];
-    for &p in &idx {
-        let [v1, v2] = samples.alpha_dot[p];
-        g[0] += v1 * v1;
-        g[1] += v1 * v2;
-        g[2] += v2 * v2;
-    }
-    let rcond = rcond_2x2(g);
-    let radius = idx
-        .iter()
-        .map(|&p| {
-            ((samples.alpha[p][0] - center[0]).powi(2) + (samples.alpha[p][1] - center[1]).powi(2))
-                .sqrt()
-        })
-        .fold(0.0, f64::max);
-    if idx.len() < 6 {
-        return NodeFit::unsupported(Support::TooFewSamples, idx.len(), radius, rcond);
-    }
-    fit_node(samples, &idx, center, radius, rcond, max_condition)
-}
-
 #[cfg(test)]
-mod tests {
-    use super::*;
-
-    /// A known linear-in-α connection, sampled with α̇ in all directions.
-    fn synthetic(n: usize) -> (Samples, impl Fn([f64; 2]) -> [[f64; 2]; 3]) {
-        let a_of = |a: [f64; 2]| -> [[f64; 2]; 3] {
-            [
-                [0.3 + 0.1 * a[0], -0.2 * a[1]],
-                [0.05 * a[0] * a[1], 1.0 - 0.3 * a[0]],
-                [0.7, 0.2 * a[0] + 0.1 * a[1]],
-            ]
-        };
-        let mut s = Samples::default();
-        let mut x: u64 = 12345;
-        let mut rnd = || {
-            x ^= x << 13;
-            x ^= x >> 7;
-            x ^= x << 17;
-            (x >> 11) as f64 / (1u64 << 53) as f64
-        };
-        for _ in 0..n {
-            let a = [4.0 * rnd() - 2.0, 4.0 * rnd() - 2.0];
-            let ang = std::f64::consts::TAU * rnd();
-            let d = [ang.cos() * 3.0, ang.sin() * 3.0];
-            let am = a_of(a);
-            let xi = [0, 1, 2].map(|r| -(am[r][0] * d[0] + am[r][1] * d[1]));
-            s.push(a, d, xi);
-        }
-        (s, a_of)
-    }
-
-    #[test]
-    fn recovers_a_smooth_connection_and_its_derivatives() {
-        let (s, a_of) = synthetic(20_000);
-        let fit = fit_empirical(
-            &s,
-            &EmpiricalSettings {
-                grid: 9,
-                ..Default::default()
-            },
-        )
-        .expect("fit");
-        assert!(fit.n_supported() >= 70, "{}", fit.n_supported());
-        for (q, node) in fit.nodes.iter().enumerate() {
-            if node.support != Support::Supported {
-                continue;
-            }
-            let c = [fit.alpha1[q / 9], fit.alpha2[q % 9]];
-            let exact = a_of(c);
-            for r in 0..3 {
-                for k in 0..2 {
-                    // The model is exact up to the α₁α₂ term, which is quadratic in δ.
-                    assert!(
-                        (node.a[r][k] - exact[r][k]).abs() < 5e-3,
-                        "node {q} A[{r}][{k}] {} vs {}",
-                        node.a[r][k],
-                        exact[r][k]
-                    );
-                }
-            }
-            // ∂A_x1/∂α₁ = 0.1, ∂A_θ2/∂α₁ = 0.2, ∂A_θ2/∂α₂ = 0.1 (rows x and θ are exactly linear)
-            assert!(
-                (node.gradient[0][0][0] - 0.1).abs() < 1e-6,
-                "{:?}",
-                node.gradient
-            );
-            assert!(
-                (node.gradient[2][1][0] - 0.2).abs() < 1e-6
-                    && (node.gradient[2][1][1] - 0.1).abs() < 1e-6
-            );
-            assert!(node.rcond >= 0.7 && node.k >= 6);
-        }
-    }
-
-    #[test]
-    fn square_window_agrees_on_exact_data() {
-        let (s, a_of) = synthetic(20_000);
-        let fit = fit_empirical(
-            &s,
-            &EmpiricalSettings {
-                grid: 9,
-                neighbourhood: Neighbourhood::SquareWindow { factor: 0.9 },
-                ..Default::default()
-            },
-        )
-        .expect("fit");
-        let node = fit.node(4, 4);
-        let exact = a_of([0.0, 0.0]);
-        assert_eq!(node.support, Support::Supported);
-        for r in 0..3 {
-            for k in 0..2 {
-                assert!((node.a[r][k] - exact[r][k]).abs() < 1e-3);
-            }
-        }
-    }
-
-    #[test]
-    fn parallel_shape_velocities_are_unsupported_not_invented() {
-        // Every sample moves along α₁ only: G is singular, rcond = 0.
-        let mut s = Samples::default();
-        for i in 0..500 {
-            let a = [(i % 50) as f64 * 0.1 - 2.5, (i / 50) as f64 * 0.1];
-            s.push(a, [1.0, 0.0], [0.1, 0.0, 0.2]);
-        }
-        let fit = fit_empirical(
-            &s,
-            &EmpiricalSettings {
-                grid: 5,
-                ..Default::default()
-            },
-        )
-        .expect("fit");
-        assert_eq!(fit.n_supported(), 0);
-        assert!(
-            fit.nodes
-                .iter()
-                .all(|n| n.a[0][0].is_nan() && n.support == Support::LowRcond)
-        );
-    }
-
-    #[test]
-    fn bad_settings_and_samples_are_errors() {
-        let (s, _) = synthetic(100);
-        assert!(
-            fit_empirical(
-                &s,
-                &EmpiricalSettings {
-                    rcond: 0.0,
-                    ..Default::default()
-                }
-            )
-            .is_err()
-        );
-        assert!(
-            fit_empirical(
-                &s,
-                &EmpiricalSettings {
-                    k_min: 3,
-                    ..Default::default()
-                }
-            )
-            .is_err()
-        );
-        let mut bad = s.clone();
-        bad.xi[7][1] = f64::NAN;
-        let e = fit_empirical(&bad, &EmpiricalSettings::default())
-            .expect_err("nan")
-            .to_string();
-        assert!(e.contains("sample 7"), "{e}");
-    }
-
-    #[test]
-    fn smooth_fit_recovers_a_polynomial_connection_exactly() {
-        // Cubic splines hold A's bilinear entries exactly: the fit is exact up to the tiny ridge.
-        let (s, a_of) = synthetic(20_000);
-        let (fit, model) = fit_empirical_smooth(
-            &s,
-            &EmpiricalSettings {
-                grid: 9,
-                ..Default::default()
-            },
-            &SmoothSettings::default(),
-        )
-        .expect("fit");
-        assert!(fit.n_supported() >= 70, "{}", fit.n_supported());
-        for (q, node) in fit.nodes.iter().enumerate() {
-            if node.support != Support::Supported {
-                continue;
-            }
-            let exact = a_of([fit.alpha1[q / 9], fit.alpha2[q % 9]]);
-            for r in 0..3 {
-                for k in 0..2 {
-                    assert!(
-                        (node.a[r][k] - exact[r][k]).abs() < 1e-6,
-                        "node {q} A[{r}][{k}] {} vs {}",
-                        node.a[r][k],
-                        exact[r][k]
-                    );
-                }
-            }
-            assert!(
-                (node.gradient[2][1][0] - 0.2).abs() < 1e-5,
-                "{:?}",
-                node.gradient
-            );
-        }
-        // The prediction is −A α̇ at any supported shape.
-        let (xi, sd) = model.predict([0.5, -0.3], [1.0, 2.0]);
-        let a = a_of([0.5, -0.3]);
-        for r in 0..3 {
-            assert!((xi[r] + a[r][0] + 2.0 * a[r][1]).abs() < 1e-6);
-            assert!(sd[r] < 1e-6);
-        }
-    }
-
-    #[test]
-    fn samples_record_runs() {
-        let mut s = Samples::default();
-        s.push([0.0; 2], [1.0, 0.0], [0.0; 3]);
-        s.push([0.1, 0.0], [1.0, 0.0], [0.0; 3]);
-        s.break_run();
-        s.push([0.2, 0.0], [1.0, 0.0], [0.0; 3]);
-        assert_eq!(s.segment, vec![0, 0, 1]);
-        assert!(s.consecutive(0) && !s.consecutive(1) && !s.consecutive(2));
-    }
-
-    #[test]
-    fn serially_correlated_residuals_inflate_the_variance() {
-        // Residuals constant over runs of 10 (perfectly correlated): f = 10; alternating: f = 1.
-        let mut s = Samples::default();
-        for i in 0..100 {
-            if i % 10 == 0 {
-                s.break_run();
-            }
-            s.push([i as f64, 0.0], [1.0, 0.0], [0.0; 3]);
-        }
-        let order: Vec<usize> = (0..100).collect();
-        let e: Vec<[f64; 3]> = (0..100)
-            .map(|i| {
-                let c = if (i / 10) % 2 == 0 { 1.0 } else { -1.0 };
-                let alt = if i % 2 == 0 { 1.0 } else { -1.0 };
-                [c, alt, 0.0]
-            })
-            .collect();
-        let f = hac_inflation(&s, &order, &e);
-        assert!((f[0] - 10.0).abs() < 1e-12, "{f:?}");
-        assert_eq!(f[1], 1.0);
-        assert_eq!(f[2], 1.0);
-    }
-
-    #[test]
-    fn rcond_matches_its_definition() {
-        // G = [[2, 1], [1, 3]]: ‖G‖₁ = 4, G⁻¹ = [[3, −1], [−1, 2]]/5, ‖G⁻¹‖₁ = 4/5.
-        assert!((rcond_2x2([2.0, 1.0, 3.0]) - 1.0 / (4.0 * 0.8)).abs() < 1e-15);
-        assert!((rcond_2x2([1.0, 0.0, 1.0]) - 1.0).abs() < 1e-15);
-    }
-}
-#[cfg(test)]
-mod neighbourhood_tests {
-    use super::*;
-
-    /// Two crossing lanes give α̇ in both directions (rcond 1) but no spread of α
-    /// across either lane: the cross derivatives are not identifiable.
-    #[test]
-    fn crossing_lanes_do_not_identify_cross_derivatives() {
-        let mut s = Samples::default();
-        for k in -3..=3 {
-            let x = k as f64 * 0.05;
-            s.push([x, 0.0], [1.0, 0.0], [0.3, 0.1, 0.2]);
-            s.push([0.0, x + 0.01], [0.0, 1.0], [0.3, 0.1, 0.2]);
-        }
-        let idx: Vec<usize> = (0..s.len()).collect();
-        let f = fit_node(&s, &idx, [0.0, 0.0], 0.2, 1.0, 1e6);
-        assert_eq!(f.support, Support::Singular, "{f:?}");
-    }
-}
+mod tests;

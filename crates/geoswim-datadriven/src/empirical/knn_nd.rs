@@ -19,9 +19,11 @@
 //! it in all m directions. The grid has n^m nodes (at most [`MAX_NODES`]).
 //!
 //! **Neighbour search.** A uniform bucket grid of cell size r_max over the samples' box: a
-//! radius query visits the 3^m buckets around the node and sorts by (distance², index), so the
-//! neighbourhoods are those of the 2-D k-d tree (for m = 2 this module reproduces
-//! [`super::fit_empirical`] to rounding; tested).
+//! radius query visits the 3^m buckets around the node and sorts by (distance², index).
+//!
+//! **The planar kNN is this module's m = 2 case**: [`super::fit_empirical`] converts its samples
+//! ([`SamplesNd::from_planar`]) and fits its nodes with [`fit_centers`] (the square window too);
+//! `knn_pinned_tests.rs` pins its output to the former separate planar implementation to 1e-9.
 
 use std::collections::HashMap;
 
@@ -420,7 +422,7 @@ pub(super) fn rcond(g: &DMatrix<f64>) -> f64 {
 }
 
 /// The serial-correlation inflation of [`super::NodeFit::n_eff`] for m-D samples.
-fn hac_inflation(samples: &SamplesNd, order: &[usize], e: &[[f64; 3]]) -> [f64; 3] {
+pub(super) fn hac_inflation(samples: &SamplesNd, order: &[usize], e: &[[f64; 3]]) -> [f64; 3] {
     let mut s0 = [0.0; 3];
     let mut s1 = [0.0; 3];
     for a in 0..order.len() {
@@ -458,7 +460,7 @@ pub(super) fn bracket_variance(a: [f64; 3], b: [f64; 3], va: [f64; 3], vb: [f64;
 }
 
 /// The regression of the module docs on the samples `idx` around `center`.
-fn fit_node(
+pub(super) fn fit_node(
     samples: &SamplesNd,
     idx: &[usize],
     center: &[f64],
@@ -728,6 +730,67 @@ fn adaptive_node(
     }
 }
 
+/// The reference program's fixed window around `center`: every sample with |δ_l| ≤ `half[l]`
+/// (queried from `buckets` of side ≥ |half|), the same regression, no rcond test.
+fn window_node(
+    buckets: &Buckets,
+    samples: &SamplesNd,
+    center: &[f64],
+    half: &[f64],
+    max_condition: f64,
+) -> NodeFitNd {
+    let m = samples.m;
+    let reach = half.iter().map(|h| h * h).sum::<f64>().sqrt();
+    let mut found = buckets.within(samples, center, reach);
+    found.retain(|&(_, p)| {
+        let a = samples.alpha_of(p);
+        (0..m).all(|l| (a[l] - center[l]).abs() <= half[l])
+    });
+    found.sort_unstable_by_key(|&(_, p)| p);
+    let idx: Vec<usize> = found.iter().map(|&(_, p)| p).collect();
+    let mut g = DMatrix::<f64>::zeros(m, m);
+    for &p in &idx {
+        let v = samples.alpha_dot_of(p);
+        g += DMatrix::from_fn(m, m, |r, c| v[r] * v[c]);
+    }
+    let rc = rcond(&g);
+    let radius = found.iter().map(|&(d2, _)| d2.sqrt()).fold(0.0, f64::max);
+    if idx.len() < unknowns(m) {
+        return NodeFitNd::unsupported(m, Support::TooFewSamples, idx.len(), radius, rc);
+    }
+    fit_node(samples, &idx, center, radius, rc, max_condition)
+}
+
+/// The fits at `centers` by the neighbourhood rule of `settings` (the kNN within `max_radius`,
+/// or the square window of half-width factor × `spacing` per axis), in parallel: the planar
+/// [`super::fit_empirical`] and [`fit_empirical_nd`] both fit their nodes here.
+pub(super) fn fit_centers(
+    samples: &SamplesNd,
+    centers: &[Vec<f64>],
+    spacing: &[f64],
+    max_radius: f64,
+    settings: &EmpiricalSettings,
+) -> Vec<NodeFitNd> {
+    let k_min = settings.k_min.max(unknowns(samples.m));
+    match settings.neighbourhood {
+        Neighbourhood::AdaptiveKnn => {
+            let buckets = Buckets::new(samples, max_radius);
+            centers
+                .par_iter()
+                .map(|c| adaptive_node(&buckets, samples, c, max_radius, settings, k_min))
+                .collect()
+        }
+        Neighbourhood::SquareWindow { factor } => {
+            let half: Vec<f64> = spacing.iter().map(|h| factor * h).collect();
+            let buckets = Buckets::new(samples, half.iter().map(|h| h * h).sum::<f64>().sqrt());
+            centers
+                .par_iter()
+                .map(|c| window_node(&buckets, samples, c, &half, settings.max_condition))
+                .collect()
+        }
+    }
+}
+
 /// The grid's range per shape variable: `range` (one (lo, hi) per variable) or the samples'
 /// bounding box; an error if a variable does not vary or the count is wrong.
 pub(super) fn ranges_of(
@@ -811,23 +874,16 @@ pub fn fit_empirical_nd(
         .map(|(lo, hi)| (hi - lo) / (n - 1) as f64)
         .fold(0.0, f64::max);
     let max_radius = settings.max_radius.unwrap_or(h);
-    let k_min = settings.k_min.max(unknowns(m));
-    let buckets = Buckets::new(samples, max_radius);
     let mut out = EmpiricalConnectionNd {
         m,
         axes,
         nodes: Vec::new(),
         settings: *settings,
-        k_min,
+        k_min: settings.k_min.max(unknowns(m)),
         n_samples: samples.len(),
     };
-    out.nodes = (0..nodes)
-        .into_par_iter()
-        .map(|q| {
-            let center = out.point(q);
-            adaptive_node(&buckets, samples, &center, max_radius, settings, k_min)
-        })
-        .collect();
+    let centers: Vec<Vec<f64>> = (0..nodes).map(|q| out.point(q)).collect();
+    out.nodes = fit_centers(samples, &centers, &vec![h; m], max_radius, settings);
     Ok(out)
 }
 
@@ -843,55 +899,6 @@ mod tests {
             x ^= x << 17;
             (x >> 11) as f64 / (1u64 << 53) as f64
         }
-    }
-
-    #[test]
-    fn for_two_shape_variables_it_is_the_planar_fit() {
-        let a_of = |a: [f64; 2]| -> [[f64; 2]; 3] {
-            [
-                [0.3 + 0.1 * a[0], -0.2 * a[1]],
-                [0.05 * a[0] * a[1], 1.0 - 0.3 * a[0]],
-                [0.7, 0.2 * a[0] + 0.1 * a[1]],
-            ]
-        };
-        let mut rnd = rng(12345);
-        let mut s = Samples::default();
-        for q in 0..6000 {
-            if q % 700 == 0 {
-                s.break_run();
-            }
-            let a = [4.0 * rnd() - 2.0, 4.0 * rnd() - 2.0];
-            let ang = std::f64::consts::TAU * rnd();
-            let d = [ang.cos() * 3.0, ang.sin() * 3.0];
-            let am = a_of(a);
-            let noise = 0.01 * (rnd() - 0.5);
-            let xi = [0, 1, 2].map(|r| -(am[r][0] * d[0] + am[r][1] * d[1]) + noise);
-            s.push(a, d, xi);
-        }
-        let settings = EmpiricalSettings {
-            grid: 7,
-            ..Default::default()
-        };
-        let planar = super::super::fit_empirical(&s, &settings).expect("2-D");
-        let nd = fit_empirical_nd(&SamplesNd::from_planar(&s), &settings, None).expect("m-D");
-        assert_eq!(nd.n_supported(), planar.n_supported());
-        assert!(planar.n_supported() > 30);
-        let mut worst = 0.0_f64;
-        for (p, q) in planar.nodes.iter().zip(&nd.nodes) {
-            assert_eq!((p.support, p.k), (q.support, q.k));
-            if p.support != Support::Supported {
-                continue;
-            }
-            for r in 0..3 {
-                for j in 0..2 {
-                    worst = worst.max((p.a[r][j] - q.a[r * 2 + j]).abs());
-                    worst = worst.max((p.stderr[r][j] - q.stderr[r * 2 + j]).abs());
-                }
-                worst = worst.max((p.ccf()[r] - q.ccf[0][r]).abs());
-                worst = worst.max((p.ccf_stderr[r] - q.ccf_stderr[0][r]).abs());
-            }
-        }
-        assert!(worst < 1e-9, "{worst}");
     }
 
     #[test]

@@ -86,9 +86,12 @@ fn cases() -> Vec<(&'static str, EmpiricalSettings)> {
     ]
 }
 
+/// One node's pinned values (NaN as None).
+type Pinned = (String, usize, Vec<Option<f64>>);
+
 /// The pinned numbers of one node: support, k, then radius, rcond, A, gradient, se, n_eff,
 /// residual RMS, CCF, CCF se.
-fn values(n: &NodeFit) -> (String, usize, Vec<Option<f64>>) {
+fn values(n: &NodeFit) -> Pinned {
     let mut v = vec![n.radius, n.rcond];
     v.extend(n.a.iter().flatten());
     v.extend(n.gradient.iter().flatten().flatten());
@@ -122,8 +125,7 @@ fn knn_pinned_planar_output_equals_the_former_planar_implementation() {
         return;
     }
     let text = std::fs::read_to_string(path()).expect("pinned values");
-    let want: Vec<(String, Vec<(String, usize, Vec<Option<f64>>)>)> =
-        serde_json::from_str(&text).expect("pinned json");
+    let want: Vec<(String, Vec<Pinned>)> = serde_json::from_str(&text).expect("pinned json");
     assert_eq!(want.len(), all.len());
     let mut supported = 0;
     for ((wn, wnodes), (gn, gnodes)) in want.iter().zip(&all) {

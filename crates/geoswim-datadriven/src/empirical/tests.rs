@@ -1,0 +1,259 @@
+//! Unit tests of the planar empirical connection (`empirical.rs`).
+
+use super::*;
+
+/// A known linear-in-α connection, sampled with α̇ in all directions.
+fn synthetic(n: usize) -> (Samples, impl Fn([f64; 2]) -> [[f64; 2]; 3]) {
+    let a_of = |a: [f64; 2]| -> [[f64; 2]; 3] {
+        [
+            [0.3 + 0.1 * a[0], -0.2 * a[1]],
+            [0.05 * a[0] * a[1], 1.0 - 0.3 * a[0]],
+            [0.7, 0.2 * a[0] + 0.1 * a[1]],
+        ]
+    };
+    let mut s = Samples::default();
+    let mut x: u64 = 12345;
+    let mut rnd = || {
+        x ^= x << 13;
+        x ^= x >> 7;
+        x ^= x << 17;
+        (x >> 11) as f64 / (1u64 << 53) as f64
+    };
+    for _ in 0..n {
+        let a = [4.0 * rnd() - 2.0, 4.0 * rnd() - 2.0];
+        let ang = std::f64::consts::TAU * rnd();
+        let d = [ang.cos() * 3.0, ang.sin() * 3.0];
+        let am = a_of(a);
+        let xi = [0, 1, 2].map(|r| -(am[r][0] * d[0] + am[r][1] * d[1]));
+        s.push(a, d, xi);
+    }
+    (s, a_of)
+}
+
+#[test]
+fn recovers_a_smooth_connection_and_its_derivatives() {
+    let (s, a_of) = synthetic(20_000);
+    let fit = fit_empirical(
+        &s,
+        &EmpiricalSettings {
+            grid: 9,
+            ..Default::default()
+        },
+    )
+    .expect("fit");
+    assert!(fit.n_supported() >= 70, "{}", fit.n_supported());
+    for (q, node) in fit.nodes.iter().enumerate() {
+        if node.support != Support::Supported {
+            continue;
+        }
+        let c = [fit.alpha1[q / 9], fit.alpha2[q % 9]];
+        let exact = a_of(c);
+        for r in 0..3 {
+            for k in 0..2 {
+                // The model is exact up to the α₁α₂ term, which is quadratic in δ.
+                assert!(
+                    (node.a[r][k] - exact[r][k]).abs() < 5e-3,
+                    "node {q} A[{r}][{k}] {} vs {}",
+                    node.a[r][k],
+                    exact[r][k]
+                );
+            }
+        }
+        // ∂A_x1/∂α₁ = 0.1, ∂A_θ2/∂α₁ = 0.2, ∂A_θ2/∂α₂ = 0.1 (rows x and θ are exactly linear)
+        assert!(
+            (node.gradient[0][0][0] - 0.1).abs() < 1e-6,
+            "{:?}",
+            node.gradient
+        );
+        assert!(
+            (node.gradient[2][1][0] - 0.2).abs() < 1e-6
+                && (node.gradient[2][1][1] - 0.1).abs() < 1e-6
+        );
+        assert!(node.rcond >= 0.7 && node.k >= 6);
+    }
+}
+
+#[test]
+fn square_window_agrees_on_exact_data() {
+    let (s, a_of) = synthetic(20_000);
+    let fit = fit_empirical(
+        &s,
+        &EmpiricalSettings {
+            grid: 9,
+            neighbourhood: Neighbourhood::SquareWindow { factor: 0.9 },
+            ..Default::default()
+        },
+    )
+    .expect("fit");
+    let node = fit.node(4, 4);
+    let exact = a_of([0.0, 0.0]);
+    assert_eq!(node.support, Support::Supported);
+    for r in 0..3 {
+        for k in 0..2 {
+            assert!((node.a[r][k] - exact[r][k]).abs() < 1e-3);
+        }
+    }
+}
+
+#[test]
+fn parallel_shape_velocities_are_unsupported_not_invented() {
+    // Every sample moves along α₁ only: G is singular, rcond = 0.
+    let mut s = Samples::default();
+    for i in 0..500 {
+        let a = [(i % 50) as f64 * 0.1 - 2.5, (i / 50) as f64 * 0.1];
+        s.push(a, [1.0, 0.0], [0.1, 0.0, 0.2]);
+    }
+    let fit = fit_empirical(
+        &s,
+        &EmpiricalSettings {
+            grid: 5,
+            ..Default::default()
+        },
+    )
+    .expect("fit");
+    assert_eq!(fit.n_supported(), 0);
+    assert!(
+        fit.nodes
+            .iter()
+            .all(|n| n.a[0][0].is_nan() && n.support == Support::LowRcond)
+    );
+}
+
+#[test]
+fn bad_settings_and_samples_are_errors() {
+    let (s, _) = synthetic(100);
+    assert!(
+        fit_empirical(
+            &s,
+            &EmpiricalSettings {
+                rcond: 0.0,
+                ..Default::default()
+            }
+        )
+        .is_err()
+    );
+    assert!(
+        fit_empirical(
+            &s,
+            &EmpiricalSettings {
+                k_min: 3,
+                ..Default::default()
+            }
+        )
+        .is_err()
+    );
+    let mut bad = s.clone();
+    bad.xi[7][1] = f64::NAN;
+    let e = fit_empirical(&bad, &EmpiricalSettings::default())
+        .expect_err("nan")
+        .to_string();
+    assert!(e.contains("sample 7"), "{e}");
+}
+
+#[test]
+fn smooth_fit_recovers_a_polynomial_connection_exactly() {
+    // Cubic splines hold A's bilinear entries exactly: the fit is exact up to the tiny ridge.
+    let (s, a_of) = synthetic(20_000);
+    let (fit, model) = fit_empirical_smooth(
+        &s,
+        &EmpiricalSettings {
+            grid: 9,
+            ..Default::default()
+        },
+        &SmoothSettings::default(),
+    )
+    .expect("fit");
+    assert!(fit.n_supported() >= 70, "{}", fit.n_supported());
+    for (q, node) in fit.nodes.iter().enumerate() {
+        if node.support != Support::Supported {
+            continue;
+        }
+        let exact = a_of([fit.alpha1[q / 9], fit.alpha2[q % 9]]);
+        for r in 0..3 {
+            for k in 0..2 {
+                assert!(
+                    (node.a[r][k] - exact[r][k]).abs() < 1e-6,
+                    "node {q} A[{r}][{k}] {} vs {}",
+                    node.a[r][k],
+                    exact[r][k]
+                );
+            }
+        }
+        assert!(
+            (node.gradient[2][1][0] - 0.2).abs() < 1e-5,
+            "{:?}",
+            node.gradient
+        );
+    }
+    // The prediction is −A α̇ at any supported shape.
+    let (xi, sd) = model.predict([0.5, -0.3], [1.0, 2.0]);
+    let a = a_of([0.5, -0.3]);
+    for r in 0..3 {
+        assert!((xi[r] + a[r][0] + 2.0 * a[r][1]).abs() < 1e-6);
+        assert!(sd[r] < 1e-6);
+    }
+}
+
+#[test]
+fn samples_record_runs() {
+    let mut s = Samples::default();
+    s.push([0.0; 2], [1.0, 0.0], [0.0; 3]);
+    s.push([0.1, 0.0], [1.0, 0.0], [0.0; 3]);
+    s.break_run();
+    s.push([0.2, 0.0], [1.0, 0.0], [0.0; 3]);
+    assert_eq!(s.segment, vec![0, 0, 1]);
+    assert!(s.consecutive(0) && !s.consecutive(1) && !s.consecutive(2));
+}
+
+#[test]
+fn serially_correlated_residuals_inflate_the_variance() {
+    // Residuals constant over runs of 10 (perfectly correlated): f = 10; alternating: f = 1.
+    let mut s = Samples::default();
+    for i in 0..100 {
+        if i % 10 == 0 {
+            s.break_run();
+        }
+        s.push([i as f64, 0.0], [1.0, 0.0], [0.0; 3]);
+    }
+    let order: Vec<usize> = (0..100).collect();
+    let e: Vec<[f64; 3]> = (0..100)
+        .map(|i| {
+            let c = if (i / 10) % 2 == 0 { 1.0 } else { -1.0 };
+            let alt = if i % 2 == 0 { 1.0 } else { -1.0 };
+            [c, alt, 0.0]
+        })
+        .collect();
+    let f = knn_nd::hac_inflation(&SamplesNd::from_planar(&s), &order, &e);
+    assert!((f[0] - 10.0).abs() < 1e-12, "{f:?}");
+    assert_eq!(f[1], 1.0);
+    assert_eq!(f[2], 1.0);
+}
+
+#[test]
+fn rcond_matches_its_definition() {
+    // G = [[2, 1], [1, 3]]: ‖G‖₁ = 4, G⁻¹ = [[3, −1], [−1, 2]]/5, ‖G⁻¹‖₁ = 4/5.
+    assert!((rcond_2x2([2.0, 1.0, 3.0]) - 1.0 / (4.0 * 0.8)).abs() < 1e-15);
+    assert!((rcond_2x2([1.0, 0.0, 1.0]) - 1.0).abs() < 1e-15);
+}
+
+/// Two crossing lanes give α̇ in both directions (rcond 1) but no spread of α
+/// across either lane: the cross derivatives are not identifiable.
+#[test]
+fn crossing_lanes_do_not_identify_cross_derivatives() {
+    let mut s = Samples::default();
+    for k in -3..=3 {
+        let x = k as f64 * 0.05;
+        s.push([x, 0.0], [1.0, 0.0], [0.3, 0.1, 0.2]);
+        s.push([0.0, x + 0.01], [0.0, 1.0], [0.3, 0.1, 0.2]);
+    }
+    let idx: Vec<usize> = (0..s.len()).collect();
+    let f = knn_nd::fit_node(
+        &SamplesNd::from_planar(&s),
+        &idx,
+        &[0.0, 0.0],
+        0.2,
+        1.0,
+        1e6,
+    );
+    assert_eq!(f.support, Support::Singular, "{f:?}");
+}
