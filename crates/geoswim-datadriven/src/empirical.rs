@@ -35,6 +35,7 @@ mod advice;
 mod field;
 mod holdout;
 mod holdout_nd;
+mod knn_jackknife;
 mod knn_nd;
 #[cfg(test)]
 mod knn_pinned_tests;
@@ -263,11 +264,25 @@ pub struct EmpiricalSettings {
     /// the neighbourhood keeps growing until every component has n_eff ≥ this (or a limit is hit;
     /// the standard errors then say how little the node knows).
     pub min_effective: f64,
+    /// How the kNN's standard errors are computed (and when its neighbourhood stops growing).
+    pub errors: KnnErrors,
+}
+
+/// The kNN's standard errors (docs/empirical.md, "How the kNN's standard errors are computed").
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum KnnErrors {
+    /// The delete-one-pass jackknife over the passes through the neighbourhood, widened by the
+    /// Student-t quantile of its G − 1 degrees of freedom (`knn_jackknife.rs`); the neighbourhood
+    /// also grows until it holds more passes than unknowns. The default.
+    PassJackknife,
+    /// The least-squares standard errors times √f ([`NodeFit::n_eff`]), the neighbourhood grown
+    /// until n_eff ≥ `min_effective` only: the former method, which under-covers (kept to compare).
+    Inflated,
 }
 
 impl Default for EmpiricalSettings {
     /// 21 × 21 nodes on the samples' bounding box, τ = 0.7, k from 6 to 4096, radius ≤ grid spacing,
-    /// condition ≤ 1e4, n_eff ≥ 24.
+    /// condition ≤ 1e4, n_eff ≥ 24, pass-jackknife standard errors.
     fn default() -> Self {
         EmpiricalSettings {
             grid: 21,
@@ -279,6 +294,7 @@ impl Default for EmpiricalSettings {
             neighbourhood: Neighbourhood::AdaptiveKnn,
             max_condition: 1e4,
             min_effective: 24.0,
+            errors: KnnErrors::PassJackknife,
         }
     }
 }
@@ -665,10 +681,8 @@ pub fn fit_empirical(
         .map(|q| grid.center(q).to_vec())
         .collect();
     let nd = SamplesNd::from_planar(samples);
-    let nodes = knn_nd::fit_centers(&nd, &centers, &grid.h, grid.max_radius, settings)
-        .iter()
-        .map(NodeFit::from_nd)
-        .collect();
+    let nds = knn_nd::fit_centers(&nd, &centers, &grid.h, grid.max_radius, settings);
+    let nodes = nds.iter().map(NodeFit::from_nd).collect();
     Ok(EmpiricalConnection {
         alpha1: grid.alpha1,
         alpha2: grid.alpha2,

@@ -32,7 +32,7 @@ use nalgebra::DMatrix;
 use rayon::prelude::*;
 use serde::Serialize;
 
-use super::{EmpiricalSettings, HAC_LAG, Neighbourhood, Samples, Support, sort_prefix};
+use super::{EmpiricalSettings, HAC_LAG, KnnErrors, Neighbourhood, Samples, Support, sort_prefix};
 use crate::error::{Error, Result};
 use crate::motion::Motion;
 
@@ -268,6 +268,8 @@ pub struct NodeFitNd {
     pub rcond: f64,
     /// Support status.
     pub support: Support,
+    /// Whether the standard errors are the delete-one-pass jackknife's (`knn_jackknife.rs`).
+    pub(crate) jackknifed: bool,
 }
 
 impl NodeFitNd {
@@ -291,6 +293,7 @@ impl NodeFitNd {
             radius,
             rcond,
             support,
+            jackknifed: false,
         }
     }
 }
@@ -467,6 +470,7 @@ pub(super) fn fit_node(
     radius: f64,
     rc: f64,
     max_condition: f64,
+    errors: KnnErrors,
 ) -> NodeFitNd {
     let m = samples.m;
     let u = unknowns(m);
@@ -533,18 +537,32 @@ pub(super) fn fit_node(
     let dot = |a: &[f64], b: &[f64]| -> f64 { a.iter().zip(b).map(|(x, y)| x * y).sum() };
     let mut order: Vec<usize> = idx.to_vec();
     order.sort_unstable();
+    let rows: Vec<Vec<f64>> = order.iter().map(|&p| row(p)).collect();
     let e: Vec<[f64; 3]> = order
         .iter()
-        .map(|&p| {
-            let x = row(p);
-            [0, 1, 2].map(|i| samples.xi[p][i] - dot(&betas[i], &x))
-        })
+        .zip(&rows)
+        .map(|(&p, x)| [0, 1, 2].map(|i| samples.xi[p][i] - dot(&betas[i], x)))
         .collect();
     let inflation = hac_inflation(samples, &order, &e);
+    let jack = match errors {
+        KnnErrors::PassJackknife => super::knn_jackknife::jackknife(
+            samples,
+            &order,
+            &rows,
+            &xtx,
+            &xty,
+            &betas,
+            common,
+            max_condition,
+        ),
+        KnnErrors::Inflated => None,
+    };
     let dof = k as f64 - u as f64;
     let mut fit = NodeFitNd::unsupported(m, Support::Supported, k, radius, rc);
     let mut var = vec![0.0; 3 * m];
     let mut sigma2 = [0.0; 3];
+    let mut covs: Vec<DMatrix<f64>> = Vec::new();
+    fit.jackknifed = jack.is_some();
     for i in 0..3 {
         let beta = &betas[i];
         let xtx_beta: Vec<f64> = (0..u)
@@ -554,9 +572,14 @@ pub(super) fn fit_node(
         fit.residual_rms[i] = (rss / k as f64).sqrt();
         sigma2[i] = if dof > 0.0 { rss / dof } else { f64::NAN } * inflation[i];
         fit.n_eff[i] = k as f64 / inflation[i];
+        let cv = match &jack {
+            Some(jk) => jk[i].clone(),
+            None => &cov * sigma2[i],
+        };
+        covs.push(cv.clone());
         for j in 0..m {
             fit.a[i * m + j] = -beta[j];
-            var[i * m + j] = sigma2[i] * cov[(j, j)];
+            var[i * m + j] = cv[(j, j)];
             fit.stderr[i * m + j] = var[i * m + j].sqrt();
             for l in 0..m {
                 fit.gradient[(i * m + j) * m + l] = -beta[m + j * m + l] / scale;
@@ -579,8 +602,8 @@ pub(super) fn fit_node(
             for r in 0..3 {
                 let beta = &betas[r];
                 fit.ccf[p][r] = (beta[bj] - beta[bi]) / scale + br[r];
-                let curl_var = sigma2[r] * (cov[(bj, bj)] + cov[(bi, bi)] - 2.0 * cov[(bi, bj)])
-                    / (scale * scale);
+                let cv = &covs[r];
+                let curl_var = (cv[(bj, bj)] + cv[(bi, bi)] - 2.0 * cv[(bi, bj)]) / (scale * scale);
                 fit.ccf_stderr[p][r] = (curl_var + bv[r]).sqrt();
             }
             p += 1;
@@ -697,10 +720,12 @@ fn adaptive_node(
                     within[kk0].1,
                     last_rcond,
                     settings.max_condition,
+                    settings.errors,
                 );
                 if fit.support == Support::Supported {
                     let n_eff = fit.n_eff.iter().fold(f64::INFINITY, |a, &v| a.min(v));
-                    if n_eff >= settings.min_effective {
+                    let passes = fit.jackknifed || settings.errors == KnnErrors::Inflated;
+                    if n_eff >= settings.min_effective && passes {
                         return fit;
                     }
                     let grow = (settings.min_effective / n_eff.max(1.0)).clamp(1.25, 4.0);
@@ -738,6 +763,7 @@ fn window_node(
     center: &[f64],
     half: &[f64],
     max_condition: f64,
+    errors: KnnErrors,
 ) -> NodeFitNd {
     let m = samples.m;
     let reach = half.iter().map(|h| h * h).sum::<f64>().sqrt();
@@ -758,7 +784,7 @@ fn window_node(
     if idx.len() < unknowns(m) {
         return NodeFitNd::unsupported(m, Support::TooFewSamples, idx.len(), radius, rc);
     }
-    fit_node(samples, &idx, center, radius, rc, max_condition)
+    fit_node(samples, &idx, center, radius, rc, max_condition, errors)
 }
 
 /// The fits at `centers` by the neighbourhood rule of `settings` (the kNN within `max_radius`,
@@ -785,7 +811,16 @@ pub(super) fn fit_centers(
             let buckets = Buckets::new(samples, half.iter().map(|h| h * h).sum::<f64>().sqrt());
             centers
                 .par_iter()
-                .map(|c| window_node(&buckets, samples, c, &half, settings.max_condition))
+                .map(|c| {
+                    window_node(
+                        &buckets,
+                        samples,
+                        c,
+                        &half,
+                        settings.max_condition,
+                        settings.errors,
+                    )
+                })
                 .collect()
         }
     }

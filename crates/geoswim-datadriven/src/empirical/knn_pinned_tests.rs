@@ -1,7 +1,8 @@
 //! The planar kNN's output pinned to the values of its former own implementation (before it
 //! became a view of the m-D fit, `knn_nd.rs`): every node's A, gradient, n_eff, support, k,
-//! radius, rcond, CCF and the variance part of the standard errors on a fixed, serially
-//! correlated synthetic data set, to 1e-9 (relative). The values were recorded from the old
+//! radius, rcond, CCF and standard errors on a fixed, serially correlated synthetic data set, to
+//! 1e-9 (relative), with the former standard errors ([`KnnErrors::Inflated`]; the default
+//! pass jackknife changes the se and grows larger neighbourhoods, tested in `tests.rs`). The values were recorded from the old
 //! code with `GEOSWIM_RECORD_PINNED=1 cargo test -p geoswim-datadriven --lib knn_pinned`.
 
 use super::*;
@@ -53,6 +54,7 @@ fn cases() -> Vec<(&'static str, EmpiricalSettings)> {
             "default",
             EmpiricalSettings {
                 grid: 6,
+                errors: KnnErrors::Inflated,
                 ..Default::default()
             },
         ),
@@ -63,6 +65,7 @@ fn cases() -> Vec<(&'static str, EmpiricalSettings)> {
                 k_min: 9,
                 min_effective: 0.0,
                 rcond: 0.5,
+                errors: KnnErrors::Inflated,
                 ..Default::default()
             },
         ),
@@ -72,6 +75,7 @@ fn cases() -> Vec<(&'static str, EmpiricalSettings)> {
                 grid: 7,
                 rcond: 0.9,
                 max_radius: Some(0.12),
+                errors: KnnErrors::Inflated,
                 ..Default::default()
             },
         ),
@@ -80,6 +84,7 @@ fn cases() -> Vec<(&'static str, EmpiricalSettings)> {
             EmpiricalSettings {
                 grid: 5,
                 neighbourhood: Neighbourhood::SquareWindow { factor: 0.9 },
+                errors: KnnErrors::Inflated,
                 ..Default::default()
             },
         ),
@@ -95,11 +100,11 @@ fn values(n: &NodeFit) -> Pinned {
     let mut v = vec![n.radius, n.rcond];
     v.extend(n.a.iter().flatten());
     v.extend(n.gradient.iter().flatten().flatten());
-    v.extend(variance_stderr(n).iter().flatten());
+    v.extend(n.stderr.iter().flatten());
     v.extend(n.n_eff);
     v.extend(n.residual_rms);
     v.extend(n.ccf());
-    v.extend(variance_ccf_stderr(n));
+    v.extend(n.ccf_stderr);
     // NaN (an unsupported node) as null.
     let v = v.into_iter().map(|x| (!x.is_nan()).then_some(x)).collect();
     (n.support.as_str().to_string(), n.k, v)
@@ -147,14 +152,4 @@ fn knn_pinned_planar_output_equals_the_former_planar_implementation() {
     }
     // The data set exercises supported nodes in every case (and unsupported ones).
     assert!(supported > 40, "{supported}");
-}
-
-/// The standard errors without any calibration term (the least-squares ones times √f).
-fn variance_stderr(n: &NodeFit) -> [[f64; 2]; 3] {
-    n.stderr
-}
-
-/// The CCF standard errors without any calibration term.
-fn variance_ccf_stderr(n: &NodeFit) -> [f64; 3] {
-    n.ccf_stderr
 }

@@ -254,6 +254,113 @@ fn crossing_lanes_do_not_identify_cross_derivatives() {
         0.2,
         1.0,
         1e6,
+        KnnErrors::PassJackknife,
     );
     assert_eq!(f.support, Support::Singular, "{f:?}");
+}
+
+/// Straight passes through [−2, 2]² in random directions, each with its own constant error
+/// (fully correlated within the pass, independent between passes) on top of white noise; A is the
+/// linear-in-α connection of [`synthetic`] in rows x and θ, so the local model is exact there.
+fn passes_with_offsets(seed: u64) -> Samples {
+    let mut x = seed;
+    let mut rnd = move || {
+        x ^= x << 13;
+        x ^= x >> 7;
+        x ^= x << 17;
+        (x >> 11) as f64 / (1u64 << 53) as f64
+    };
+    let mut gauss = move || {
+        let (u, v) = (rnd().max(1e-300), rnd());
+        let g = (-2.0 * u.ln()).sqrt() * (std::f64::consts::TAU * v).cos();
+        (g, rnd())
+    };
+    let a_of = |a: [f64; 2]| -> [[f64; 2]; 3] {
+        [
+            [0.3 + 0.1 * a[0], -0.2 * a[1]],
+            [0.05 * a[0] * a[1], 1.0 - 0.3 * a[0]],
+            [0.7, 0.2 * a[0] + 0.1 * a[1]],
+        ]
+    };
+    let mut s = Samples::default();
+    for _ in 0..80 {
+        s.break_run();
+        let (g0, u0) = gauss();
+        let (g1, u1) = gauss();
+        let (g2, u2) = gauss();
+        let offset = [0.05 * g0, 0.05 * g1, 0.05 * g2];
+        let ang = std::f64::consts::TAU * u0;
+        let d = [ang.cos(), ang.sin()];
+        // A chord through a random point of the box, 4 units long at 1 unit/s, 60 frames/s.
+        let mid = [4.0 * u1 - 2.0, 4.0 * u2 - 2.0];
+        for f in 0..240 {
+            let t = (f as f64 - 120.0) / 60.0;
+            let a = [mid[0] + d[0] * t, mid[1] + d[1] * t];
+            let am = a_of(a);
+            let (w, _) = gauss();
+            let xi = [0, 1, 2].map(|r| -(am[r][0] * d[0] + am[r][1] * d[1]) + offset[r] + 0.01 * w);
+            s.push(a, d, xi);
+        }
+    }
+    s
+}
+
+#[test]
+fn the_pass_jackknife_covers_errors_that_are_correlated_over_whole_passes() {
+    // Rows x and θ (exact local model): the fraction of entries within ±2 se of the truth over
+    // four data sets. The residual-based inflation cannot see an error that is constant over a
+    // pass (the regression absorbs part of it and the rest looks like signal); the jackknife can.
+    let truth = |a: [f64; 2]| {
+        [
+            [0.3 + 0.1 * a[0], -0.2 * a[1]],
+            [0.7, 0.2 * a[0] + 0.1 * a[1]],
+        ]
+    };
+    let mut inside = [0usize; 2];
+    let mut total = [0usize; 2];
+    let mut jackknifed = 0;
+    for seed in [11, 12, 13, 14] {
+        let s = passes_with_offsets(seed);
+        for (e, errors) in [KnnErrors::PassJackknife, KnnErrors::Inflated]
+            .into_iter()
+            .enumerate()
+        {
+            let settings = EmpiricalSettings {
+                grid: 5,
+                range: Some([(-1.5, 1.5); 2]),
+                errors,
+                ..Default::default()
+            };
+            let nd = SamplesNd::from_planar(&s);
+            let fit = fit_empirical_nd(&nd, &settings, Some(&[(-1.5, 1.5); 2])).expect("fit");
+            for (q, n) in fit.nodes.iter().enumerate() {
+                // the jackknife where it is defined (more passes than unknowns), the inflated
+                // least-squares errors at all their supported nodes
+                if n.support != Support::Supported || !(e == 1 || n.jackknifed) {
+                    continue;
+                }
+                let p = fit.point(q);
+                let t = truth([p[0], p[1]]);
+                for (row, r) in [(0, 0), (2, 1)] {
+                    for c in 0..2 {
+                        total[e] += 1;
+                        let err = (n.a[row * 2 + c] - t[r][c]).abs();
+                        inside[e] += usize::from(err <= 2.0 * n.stderr[row * 2 + c]);
+                    }
+                }
+                jackknifed += usize::from(e == 0);
+            }
+        }
+    }
+    let cov = [0, 1].map(|e| inside[e] as f64 / total[e].max(1) as f64);
+    eprintln!("coverage (jackknife, inflated) {cov:?} of {total:?} entries");
+    assert!(jackknifed >= 50, "{jackknifed} supported nodes");
+    assert!(
+        cov[0] >= 0.9,
+        "jackknife coverage {cov:?} ({total:?} entries)"
+    );
+    assert!(
+        cov[1] < 0.8,
+        "inflated coverage {cov:?}: the test no longer discriminates"
+    );
 }

@@ -10,7 +10,7 @@ use std::path::PathBuf;
 
 use geoswim_core::{Gait, System};
 use geoswim_datadriven::empirical::{
-    Domain, EmpiricalConnection, EmpiricalSettings, Samples, SmoothSettings, Support,
+    Domain, EmpiricalConnection, EmpiricalSettings, KnnErrors, Samples, SmoothSettings, Support,
     fit_empirical, fit_empirical_smooth,
 };
 use geoswim_datadriven::motion::{MotionSettings, extract_motion};
@@ -147,6 +147,48 @@ fn ccf_score(fit: &EmpiricalConnection, system: &System) -> ([f64; 3], [f64; 3])
     (cov, med)
 }
 
+/// The kNN's error budget (printed): per component the RMS of z = (Â − A)/se, the attenuation
+/// slope Σ (Â − A) A / Σ A² (errors-in-variables bias would make it negative) and the medians of
+/// k, n_eff and the radius.
+fn budget(fit: &EmpiricalConnection, system: &System, what: &str) {
+    let n2 = fit.alpha2.len();
+    let (mut z2, mut ea, mut aa, mut cnt) = ([0.0; 3], [0.0; 3], [0.0; 3], 0usize);
+    let (mut ks, mut ne, mut rad) = (Vec::new(), Vec::new(), Vec::new());
+    for (q, node) in fit.nodes.iter().enumerate() {
+        if node.support != Support::Supported {
+            continue;
+        }
+        let t = system
+            .connection(&[fit.alpha1[q / n2], fit.alpha2[q % n2]])
+            .expect("model");
+        cnt += 1;
+        ks.push(node.k as f64);
+        ne.push(node.n_eff.iter().fold(f64::INFINITY, |a, &b| a.min(b)));
+        rad.push(node.radius);
+        for r in 0..3 {
+            for c in 0..2 {
+                let e = node.a[r][c] - t[(r, c)];
+                z2[r] += (e / node.stderr[r][c]).powi(2) / 2.0;
+                ea[r] += e * t[(r, c)];
+                aa[r] += t[(r, c)] * t[(r, c)];
+            }
+        }
+    }
+    let med = |v: &mut Vec<f64>| {
+        v.sort_by(f64::total_cmp);
+        v.get(v.len() / 2).copied().unwrap_or(f64::NAN)
+    };
+    let n = cnt.max(1) as f64;
+    eprintln!(
+        "  budget {what}: rms z {:.2?}, attenuation slope {:.3?}, median k {}, n_eff {:.0}, radius {:.2}",
+        z2.map(|v| (v / n).sqrt()),
+        [0, 1, 2].map(|r| ea[r] / aa[r]),
+        med(&mut ks),
+        med(&mut ne),
+        med(&mut rad)
+    );
+}
+
 fn settings() -> EmpiricalSettings {
     EmpiricalSettings {
         grid: 11,
@@ -163,6 +205,7 @@ fn both(samples: &Samples, system: &System, what: &str) -> (Score, Score) {
     let (a, b) = (score(&knn, system), score(&smooth, system));
     eprintln!("{what}: {} samples", samples.len());
     eprintln!("  knn    {a:?}");
+    budget(&knn, system, "knn");
     eprintln!(
         "  smooth {b:?} λ {:?} inflation {:?}",
         sm.lambda, sm.inflation
@@ -210,7 +253,7 @@ fn check(s: &Score, what: &str, coverage: f64, median: f64) {
 fn independent_null_scenarios_are_covered_and_accurate() {
     let system = nominal();
     // (id, knn coverage, knn median)
-    for (id, kc, km) in [("1c4720ee", 0.6, 0.12), ("f50a101a", 0.55, 0.25)] {
+    for (id, kc, km) in [("1c4720ee", 0.7, 0.09), ("f50a101a", 0.55, 0.21)] {
         let samples = independent_samples(id, &system);
         let (knn, smooth) = both(&samples, &system, id);
         check(&smooth, &format!("{id} smooth"), 0.9, 0.05);
@@ -239,11 +282,43 @@ fn synth_samples(lanes: usize, seed: u64, noise_m: f64) -> Samples {
 fn synthetic_lawnmowers_of_three_densities_are_covered_and_accurate() {
     let system = nominal();
     // (lanes, seed, knn coverage, knn median): the smooth fit meets the targets on all three.
-    for (lanes, seed, kc, km) in [(5, 2, 0.6, 0.2), (9, 3, 0.7, 0.13), (17, 4, 0.7, 0.10)] {
+    for (lanes, seed, kc, km) in [(5, 2, 0.7, 0.17), (9, 3, 0.75, 0.07), (17, 4, 0.7, 0.035)] {
         let samples = synth_samples(lanes, seed, 2e-4);
         let (knn, smooth) = both(&samples, &system, &format!("synth {lanes} lanes"));
         check(&smooth, &format!("synth {lanes} smooth"), 0.9, 0.05);
         check(&knn, &format!("synth {lanes} knn"), kc, km);
+    }
+}
+
+#[test]
+fn the_knn_grown_by_passes_is_more_accurate_than_the_inflated_one_on_synthetic_logs() {
+    // The default kNN errors (pass jackknife; neighbourhoods grown until they hold more passes
+    // than unknowns) against the former rule (n_eff ≥ 24 only) on geoswim's own lawnmowers: the
+    // larger neighbourhoods lower the median error in every component and the coverage of ±2 se
+    // does not fall (docs/empirical.md has the numbers).
+    let system = nominal();
+    for (lanes, seed) in [(9, 3), (17, 4)] {
+        let samples = synth_samples(lanes, seed, 2e-4);
+        let new = score(&fit_empirical(&samples, &settings()).expect("knn"), &system);
+        let old_settings = EmpiricalSettings {
+            errors: KnnErrors::Inflated,
+            ..settings()
+        };
+        let old = score(
+            &fit_empirical(&samples, &old_settings).expect("knn"),
+            &system,
+        );
+        eprintln!("synth {lanes} lanes: jackknife {new:?}\n  inflated {old:?}");
+        for r in 0..3 {
+            assert!(
+                new.median[r] < 0.8 * old.median[r],
+                "{lanes} lanes {r}: {new:?} vs {old:?}"
+            );
+            assert!(
+                new.coverage[r] >= old.coverage[r] - 0.02,
+                "{lanes} lanes {r}"
+            );
+        }
     }
 }
 
