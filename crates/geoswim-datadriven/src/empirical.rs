@@ -11,9 +11,18 @@
 //! **Neighbourhood (rcond-adaptive kNN).** Take the `k_min` (default 6, the
 //! number of unknowns) nearest samples and grow k until the Gram matrix of
 //! their shape velocities G = Σ α̇_p α̇_pᵀ has rcond(G) = 1/(‖G‖₁‖G⁻¹‖₁) ≥ τ
-//! (default 0.7). Growth stops at `max_radius` (default: the grid spacing) or
-//! `k_max`; a node that cannot meet τ there, or whose design matrix is
-//! singular, is **unsupported**: masked with its reason, never a number.
+//! (default 0.7), every component has n_eff ≥ `min_effective` and (with the default
+//! [`KnnErrors::PassJackknife`]) the neighbourhood holds G > 6 passes. Growth stops at
+//! `max_radius` (default: the grid spacing) or `k_max`; a node that cannot meet τ there, or whose
+//! design matrix is singular, is **unsupported**: masked with its reason, never a number.
+//!
+//! **Standard errors.** The delete-one-pass jackknife over the G passes (chains of one run at
+//! most [`HAC_LAG`] frames apart): Cov(β) = (G − 1)/G · (t₀.₉₇₅,G−1/z₀.₉₇₅)² ·
+//! Σ_c (β₍₋c₎ − β̂)(β₍₋c₎ − β̂)ᵀ with β₍₋c₎ the fit without pass c (`empirical/knn_jackknife.rs`);
+//! where G ≤ 6 (or a refit is singular), the least-squares errors times √f ([`NodeFit::n_eff`]).
+//!
+//! **One implementation for any m.** [`fit_empirical`] is the m = 2 case of the m-D kNN
+//! (`empirical/knn_nd.rs`, `fit_centers`), its output pinned to the former planar code.
 //!
 //! **Second method.** The reference program's fixed square window: all
 //! samples with |δᵢ| ≤ 0.9 hᵢ (hᵢ the grid spacing), the same regression, no
@@ -260,7 +269,7 @@ pub struct EmpiricalSettings {
     /// a worse neighbourhood keeps growing (or, at its limits, is unsupported as singular).
     pub max_condition: f64,
     /// Smallest effective number of independent samples n_eff = k / f (f the variance
-    /// inflation of serially correlated residuals, see [`NodeFit::inflation`]): once rcond ≥ τ,
+    /// inflation of serially correlated residuals, see [`NodeFit::n_eff`]): once rcond ≥ τ,
     /// the neighbourhood keeps growing until every component has n_eff ≥ this (or a limit is hit;
     /// the standard errors then say how little the node knows).
     pub min_effective: f64,
@@ -400,8 +409,9 @@ pub struct NodeFit {
     pub a: [[f64; 2]; 3],
     /// ∂A_ij/∂α_l as `gradient[i][j][l]`.
     pub gradient: [[[f64; 2]; 2]; 3],
-    /// Standard errors of A, with the serial correlation of the residuals:
-    /// the least-squares standard error times √f (see `inflation`).
+    /// Standard errors of A: the delete-one-pass jackknife (module docs) where the neighbourhood
+    /// holds more passes than unknowns, else the least-squares standard error times √f
+    /// (f = k / n_eff); [`KnnErrors::Inflated`]: always the latter.
     pub stderr: [[f64; 2]; 3],
     /// Residual RMS per component.
     pub residual_rms: [f64; 3],
@@ -480,7 +490,7 @@ pub struct EmpiricalConnection {
     pub alpha1: Vec<f64>,
     /// Node coordinates along α₂.
     pub alpha2: Vec<f64>,
-    /// Fits, `nodes[i * alpha2.len() + j]` at (alpha1[i], alpha2[j]).
+    /// Fits, `nodes[i * alpha2.len() + j]` at (`alpha1[i]`, `alpha2[j]`).
     pub nodes: Vec<NodeFit>,
     /// Settings used.
     pub settings: EmpiricalSettings,

@@ -10,7 +10,9 @@
 //! squares; A = −J. The neighbourhood starts at k = max(k_min, m + m²) nearest samples and grows
 //! until the shape-velocity Gram matrix G = Σ α̇ α̇ᵀ (m × m) has rcond(G) = 1/(‖G‖₁‖G⁻¹‖₁) ≥ τ,
 //! the normal matrix (α̇ scaled by its RMS, δ by the radius) has condition ≤ `max_condition`
-//! and every component has n_eff ≥ `min_effective` — as in 2-D.
+//! and every component has n_eff ≥ `min_effective` — as in 2-D — and, with the default
+//! [`KnnErrors::PassJackknife`], until it holds G > m + m² passes, whose delete-one-pass
+//! jackknife gives the standard errors (`knn_jackknife.rs`; else least squares × √f).
 //!
 //! **The cost of dimension.** The samples needed per node grow as m + m² (the unknowns), and a
 //! neighbourhood of fixed radius r holds a fraction ~ rᵐ of the samples spread over the box, so
