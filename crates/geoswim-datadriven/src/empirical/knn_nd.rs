@@ -10,7 +10,9 @@
 //! squares; A = −J. The neighbourhood starts at k = max(k_min, m + m²) nearest samples and grows
 //! until the shape-velocity Gram matrix G = Σ α̇ α̇ᵀ (m × m) has rcond(G) = 1/(‖G‖₁‖G⁻¹‖₁) ≥ τ,
 //! the normal matrix (α̇ scaled by its RMS, δ by the radius) has condition ≤ `max_condition`
-//! and every component has n_eff ≥ `min_effective` — as in 2-D.
+//! and every component has n_eff ≥ `min_effective` — as in 2-D — and, with the default
+//! [`KnnErrors::PassJackknife`], until it holds G > m + m² passes, whose delete-one-pass
+//! jackknife gives the standard errors (`knn_jackknife.rs`; else least squares × √f).
 //!
 //! **The cost of dimension.** The samples needed per node grow as m + m² (the unknowns), and a
 //! neighbourhood of fixed radius r holds a fraction ~ rᵐ of the samples spread over the box, so
@@ -19,9 +21,11 @@
 //! it in all m directions. The grid has n^m nodes (at most [`MAX_NODES`]).
 //!
 //! **Neighbour search.** A uniform bucket grid of cell size r_max over the samples' box: a
-//! radius query visits the 3^m buckets around the node and sorts by (distance², index), so the
-//! neighbourhoods are those of the 2-D k-d tree (for m = 2 this module reproduces
-//! [`super::fit_empirical`] to rounding; tested).
+//! radius query visits the 3^m buckets around the node and sorts by (distance², index).
+//!
+//! **The planar kNN is this module's m = 2 case**: [`super::fit_empirical`] converts its samples
+//! ([`SamplesNd::from_planar`]) and fits its nodes with [`fit_centers`] (the square window too);
+//! `knn_pinned_tests.rs` pins its output to the former separate planar implementation to 1e-9.
 
 use std::collections::HashMap;
 
@@ -30,7 +34,7 @@ use nalgebra::DMatrix;
 use rayon::prelude::*;
 use serde::Serialize;
 
-use super::{EmpiricalSettings, HAC_LAG, Neighbourhood, Samples, Support, sort_prefix};
+use super::{EmpiricalSettings, HAC_LAG, KnnErrors, Neighbourhood, Samples, Support, sort_prefix};
 use crate::error::{Error, Result};
 use crate::motion::Motion;
 
@@ -266,6 +270,8 @@ pub struct NodeFitNd {
     pub rcond: f64,
     /// Support status.
     pub support: Support,
+    /// Whether the standard errors are the delete-one-pass jackknife's (`knn_jackknife.rs`).
+    pub(crate) jackknifed: bool,
 }
 
 impl NodeFitNd {
@@ -289,6 +295,7 @@ impl NodeFitNd {
             radius,
             rcond,
             support,
+            jackknifed: false,
         }
     }
 }
@@ -420,7 +427,7 @@ pub(super) fn rcond(g: &DMatrix<f64>) -> f64 {
 }
 
 /// The serial-correlation inflation of [`super::NodeFit::n_eff`] for m-D samples.
-fn hac_inflation(samples: &SamplesNd, order: &[usize], e: &[[f64; 3]]) -> [f64; 3] {
+pub(super) fn hac_inflation(samples: &SamplesNd, order: &[usize], e: &[[f64; 3]]) -> [f64; 3] {
     let mut s0 = [0.0; 3];
     let mut s1 = [0.0; 3];
     for a in 0..order.len() {
@@ -458,13 +465,14 @@ pub(super) fn bracket_variance(a: [f64; 3], b: [f64; 3], va: [f64; 3], vb: [f64;
 }
 
 /// The regression of the module docs on the samples `idx` around `center`.
-fn fit_node(
+pub(super) fn fit_node(
     samples: &SamplesNd,
     idx: &[usize],
     center: &[f64],
     radius: f64,
     rc: f64,
     max_condition: f64,
+    errors: KnnErrors,
 ) -> NodeFitNd {
     let m = samples.m;
     let u = unknowns(m);
@@ -531,18 +539,32 @@ fn fit_node(
     let dot = |a: &[f64], b: &[f64]| -> f64 { a.iter().zip(b).map(|(x, y)| x * y).sum() };
     let mut order: Vec<usize> = idx.to_vec();
     order.sort_unstable();
+    let rows: Vec<Vec<f64>> = order.iter().map(|&p| row(p)).collect();
     let e: Vec<[f64; 3]> = order
         .iter()
-        .map(|&p| {
-            let x = row(p);
-            [0, 1, 2].map(|i| samples.xi[p][i] - dot(&betas[i], &x))
-        })
+        .zip(&rows)
+        .map(|(&p, x)| [0, 1, 2].map(|i| samples.xi[p][i] - dot(&betas[i], x)))
         .collect();
     let inflation = hac_inflation(samples, &order, &e);
+    let jack = match errors {
+        KnnErrors::PassJackknife => super::knn_jackknife::jackknife(
+            samples,
+            &order,
+            &rows,
+            &xtx,
+            &xty,
+            &betas,
+            common,
+            max_condition,
+        ),
+        KnnErrors::Inflated => None,
+    };
     let dof = k as f64 - u as f64;
     let mut fit = NodeFitNd::unsupported(m, Support::Supported, k, radius, rc);
     let mut var = vec![0.0; 3 * m];
     let mut sigma2 = [0.0; 3];
+    let mut covs: Vec<DMatrix<f64>> = Vec::new();
+    fit.jackknifed = jack.is_some();
     for i in 0..3 {
         let beta = &betas[i];
         let xtx_beta: Vec<f64> = (0..u)
@@ -552,9 +574,14 @@ fn fit_node(
         fit.residual_rms[i] = (rss / k as f64).sqrt();
         sigma2[i] = if dof > 0.0 { rss / dof } else { f64::NAN } * inflation[i];
         fit.n_eff[i] = k as f64 / inflation[i];
+        let cv = match &jack {
+            Some(jk) => jk[i].clone(),
+            None => &cov * sigma2[i],
+        };
+        covs.push(cv.clone());
         for j in 0..m {
             fit.a[i * m + j] = -beta[j];
-            var[i * m + j] = sigma2[i] * cov[(j, j)];
+            var[i * m + j] = cv[(j, j)];
             fit.stderr[i * m + j] = var[i * m + j].sqrt();
             for l in 0..m {
                 fit.gradient[(i * m + j) * m + l] = -beta[m + j * m + l] / scale;
@@ -577,8 +604,8 @@ fn fit_node(
             for r in 0..3 {
                 let beta = &betas[r];
                 fit.ccf[p][r] = (beta[bj] - beta[bi]) / scale + br[r];
-                let curl_var = sigma2[r] * (cov[(bj, bj)] + cov[(bi, bi)] - 2.0 * cov[(bi, bj)])
-                    / (scale * scale);
+                let cv = &covs[r];
+                let curl_var = (cv[(bj, bj)] + cv[(bi, bi)] - 2.0 * cv[(bi, bj)]) / (scale * scale);
                 fit.ccf_stderr[p][r] = (curl_var + bv[r]).sqrt();
             }
             p += 1;
@@ -695,10 +722,12 @@ fn adaptive_node(
                     within[kk0].1,
                     last_rcond,
                     settings.max_condition,
+                    settings.errors,
                 );
                 if fit.support == Support::Supported {
                     let n_eff = fit.n_eff.iter().fold(f64::INFINITY, |a, &v| a.min(v));
-                    if n_eff >= settings.min_effective {
+                    let passes = fit.jackknifed || settings.errors == KnnErrors::Inflated;
+                    if n_eff >= settings.min_effective && passes {
                         return fit;
                     }
                     let grow = (settings.min_effective / n_eff.max(1.0)).clamp(1.25, 4.0);
@@ -725,6 +754,77 @@ fn adaptive_node(
             return NodeFitNd::unsupported(m, support, within.len(), radius, last_rcond);
         }
         want = (want * 4).min(settings.k_max);
+    }
+}
+
+/// The reference program's fixed window around `center`: every sample with |δ_l| ≤ `half[l]`
+/// (queried from `buckets` of side ≥ |half|), the same regression, no rcond test.
+fn window_node(
+    buckets: &Buckets,
+    samples: &SamplesNd,
+    center: &[f64],
+    half: &[f64],
+    max_condition: f64,
+    errors: KnnErrors,
+) -> NodeFitNd {
+    let m = samples.m;
+    let reach = half.iter().map(|h| h * h).sum::<f64>().sqrt();
+    let mut found = buckets.within(samples, center, reach);
+    found.retain(|&(_, p)| {
+        let a = samples.alpha_of(p);
+        (0..m).all(|l| (a[l] - center[l]).abs() <= half[l])
+    });
+    found.sort_unstable_by_key(|&(_, p)| p);
+    let idx: Vec<usize> = found.iter().map(|&(_, p)| p).collect();
+    let mut g = DMatrix::<f64>::zeros(m, m);
+    for &p in &idx {
+        let v = samples.alpha_dot_of(p);
+        g += DMatrix::from_fn(m, m, |r, c| v[r] * v[c]);
+    }
+    let rc = rcond(&g);
+    let radius = found.iter().map(|&(d2, _)| d2.sqrt()).fold(0.0, f64::max);
+    if idx.len() < unknowns(m) {
+        return NodeFitNd::unsupported(m, Support::TooFewSamples, idx.len(), radius, rc);
+    }
+    fit_node(samples, &idx, center, radius, rc, max_condition, errors)
+}
+
+/// The fits at `centers` by the neighbourhood rule of `settings` (the kNN within `max_radius`,
+/// or the square window of half-width factor × `spacing` per axis), in parallel: the planar
+/// [`super::fit_empirical`] and [`fit_empirical_nd`] both fit their nodes here.
+pub(super) fn fit_centers(
+    samples: &SamplesNd,
+    centers: &[Vec<f64>],
+    spacing: &[f64],
+    max_radius: f64,
+    settings: &EmpiricalSettings,
+) -> Vec<NodeFitNd> {
+    let k_min = settings.k_min.max(unknowns(samples.m));
+    match settings.neighbourhood {
+        Neighbourhood::AdaptiveKnn => {
+            let buckets = Buckets::new(samples, max_radius);
+            centers
+                .par_iter()
+                .map(|c| adaptive_node(&buckets, samples, c, max_radius, settings, k_min))
+                .collect()
+        }
+        Neighbourhood::SquareWindow { factor } => {
+            let half: Vec<f64> = spacing.iter().map(|h| factor * h).collect();
+            let buckets = Buckets::new(samples, half.iter().map(|h| h * h).sum::<f64>().sqrt());
+            centers
+                .par_iter()
+                .map(|c| {
+                    window_node(
+                        &buckets,
+                        samples,
+                        c,
+                        &half,
+                        settings.max_condition,
+                        settings.errors,
+                    )
+                })
+                .collect()
+        }
     }
 }
 
@@ -811,23 +911,16 @@ pub fn fit_empirical_nd(
         .map(|(lo, hi)| (hi - lo) / (n - 1) as f64)
         .fold(0.0, f64::max);
     let max_radius = settings.max_radius.unwrap_or(h);
-    let k_min = settings.k_min.max(unknowns(m));
-    let buckets = Buckets::new(samples, max_radius);
     let mut out = EmpiricalConnectionNd {
         m,
         axes,
         nodes: Vec::new(),
         settings: *settings,
-        k_min,
+        k_min: settings.k_min.max(unknowns(m)),
         n_samples: samples.len(),
     };
-    out.nodes = (0..nodes)
-        .into_par_iter()
-        .map(|q| {
-            let center = out.point(q);
-            adaptive_node(&buckets, samples, &center, max_radius, settings, k_min)
-        })
-        .collect();
+    let centers: Vec<Vec<f64>> = (0..nodes).map(|q| out.point(q)).collect();
+    out.nodes = fit_centers(samples, &centers, &vec![h; m], max_radius, settings);
     Ok(out)
 }
 
@@ -843,55 +936,6 @@ mod tests {
             x ^= x << 17;
             (x >> 11) as f64 / (1u64 << 53) as f64
         }
-    }
-
-    #[test]
-    fn for_two_shape_variables_it_is_the_planar_fit() {
-        let a_of = |a: [f64; 2]| -> [[f64; 2]; 3] {
-            [
-                [0.3 + 0.1 * a[0], -0.2 * a[1]],
-                [0.05 * a[0] * a[1], 1.0 - 0.3 * a[0]],
-                [0.7, 0.2 * a[0] + 0.1 * a[1]],
-            ]
-        };
-        let mut rnd = rng(12345);
-        let mut s = Samples::default();
-        for q in 0..6000 {
-            if q % 700 == 0 {
-                s.break_run();
-            }
-            let a = [4.0 * rnd() - 2.0, 4.0 * rnd() - 2.0];
-            let ang = std::f64::consts::TAU * rnd();
-            let d = [ang.cos() * 3.0, ang.sin() * 3.0];
-            let am = a_of(a);
-            let noise = 0.01 * (rnd() - 0.5);
-            let xi = [0, 1, 2].map(|r| -(am[r][0] * d[0] + am[r][1] * d[1]) + noise);
-            s.push(a, d, xi);
-        }
-        let settings = EmpiricalSettings {
-            grid: 7,
-            ..Default::default()
-        };
-        let planar = super::super::fit_empirical(&s, &settings).expect("2-D");
-        let nd = fit_empirical_nd(&SamplesNd::from_planar(&s), &settings, None).expect("m-D");
-        assert_eq!(nd.n_supported(), planar.n_supported());
-        assert!(planar.n_supported() > 30);
-        let mut worst = 0.0_f64;
-        for (p, q) in planar.nodes.iter().zip(&nd.nodes) {
-            assert_eq!((p.support, p.k), (q.support, q.k));
-            if p.support != Support::Supported {
-                continue;
-            }
-            for r in 0..3 {
-                for j in 0..2 {
-                    worst = worst.max((p.a[r][j] - q.a[r * 2 + j]).abs());
-                    worst = worst.max((p.stderr[r][j] - q.stderr[r * 2 + j]).abs());
-                }
-                worst = worst.max((p.ccf()[r] - q.ccf[0][r]).abs());
-                worst = worst.max((p.ccf_stderr[r] - q.ccf_stderr[0][r]).abs());
-            }
-        }
-        assert!(worst < 1e-9, "{worst}");
     }
 
     #[test]
