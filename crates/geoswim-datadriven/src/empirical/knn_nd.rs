@@ -117,6 +117,12 @@ impl SamplesNd {
         let poses = s.has_poses();
         out.alpha.reserve(2 * s.len());
         out.alpha_dot.reserve(2 * s.len());
+        out.xi.reserve(s.len());
+        out.segment.reserve(s.len());
+        if poses {
+            out.pose.reserve(s.len());
+            out.time.reserve(s.len());
+        }
         for p in 0..s.len() {
             if p > 0 && s.run_of(p) != s.run_of(p - 1) {
                 out.break_run();
