@@ -26,7 +26,7 @@
 //! Exact (to rounding and the quadrature's own error) wherever λ is twice
 //! differentiable along the body: no elongation, quadratic elongation, and
 //! `absolute` elongation on piecewise-constant bases off the kink planes.
-//! For the other laws [`System::exact_derivatives_supported`] is false and
+//! For the other laws [`crate::System::exact_derivatives_supported`] is false and
 //! [`crate::ccf`] uses fourth-order differences of the exact A.
 
 use nalgebra::{DMatrix, Matrix3, Matrix3xX, Vector3};

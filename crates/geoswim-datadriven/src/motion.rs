@@ -53,7 +53,7 @@ pub struct Motion {
     pub alpha: Vec<f64>,
     /// α̇ per second, frames × m.
     pub alpha_dot: Vec<f64>,
-    /// Smoothed pose (x, y [m], θ [rad], unwrapped).
+    /// Smoothed pose (x, y \[m\], θ \[rad\], unwrapped).
     pub pose: Vec<[f64; 3]>,
     /// Body velocity (v_x, v_y [m/s], ω [rad/s]).
     pub body_velocity: Vec<[f64; 3]>,

@@ -39,7 +39,7 @@ pub struct FrameShape {
     pub stretch: Vec<f64>,
     /// Physical arc length of each actuator over its whole extent, metres.
     pub arc_length: Vec<f64>,
-    /// World pose (x, y [m], θ [rad], wrapped to (−π, π]) of the chosen base frame.
+    /// World pose (x, y \[m\], θ \[rad\], wrapped to (−π, π]) of the chosen base frame.
     pub pose: [f64; 3],
     /// RMS distance between the markers and the rebuilt backbone, metres.
     pub fit_rms_m: f64,

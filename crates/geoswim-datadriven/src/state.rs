@@ -22,7 +22,7 @@ pub struct SwimmerState {
     pub stamp_ns: i64,
     /// Source frame number.
     pub frame_number: u32,
-    /// World pose (x [m], y [m], θ [rad], unwrapped) of the body frame.
+    /// World pose (x \[m\], y \[m\], θ \[rad\], unwrapped) of the body frame.
     pub pose: [f64; 3],
     /// Body velocity (v_x, v_y [m/s], ω [rad/s]) in the body frame.
     pub body_velocity: [f64; 3],

@@ -23,8 +23,8 @@ use crate::plot::{self, Curve, HeatmapField, StyledLinePlot, StyledSeries};
 /// inextensible body whose length is the RMS length of the stretching body
 /// along its optimal gait. Writes sweep.csv, sweep.json and the figures (.png,
 /// .svg) to --out: displacement_vs_cost (thesis fig. 3.11), efficiency_vs_b
-/// and efficiency_vs_b_<system> (fig. 3.12, twins dashed) and
-/// ccf_<system>_<kind>_b<index> (fig. 3.10: the CCF in optimal coordinates
+/// and `efficiency_vs_b_<system>` (fig. 3.12, twins dashed) and
+/// `ccf_<system>_<kind>_b<index>` (fig. 3.10: the CCF in optimal coordinates
 /// with the optimal gait, at five evenly spaced b from the first to the last).
 /// Every row records its shape window (sweep.csv: window_lo, window_hi;
 /// sweep.json: "window").

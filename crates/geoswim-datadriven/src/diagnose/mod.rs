@@ -220,10 +220,10 @@ pub fn diagnose_with_progress(
 
 /// As [`diagnose`], reporting each step to `observer` as an [`Event::Stage`]; a
 /// [`Flow::Stop`] ends it at the next step with [`geoswim_core::Error::Cancelled`]. The steps of the
-/// module documentation, in order: [`check_trials`], rig calibration, [`noise_floors`], the
-/// velocity domain ([`velocity::VelocityDomain`]), the position-domain windows, the fits and
-/// the selection ([`select::select`]), identifiability and the verdict ([`verdict`]), where
-/// ([`where_map::localise`]) and how far (the held-out velocities before and after).
+/// module documentation, in order: `check_trials`, rig calibration, `noise_floors`, the
+/// velocity domain (`velocity::VelocityDomain`), the position-domain windows, the fits and
+/// the selection (`select::select`), identifiability and the verdict (`verdict`), where
+/// (`where_map::localise`) and how far (the held-out velocities before and after).
 pub fn diagnose_observed(
     nominal: &SystemSpec,
     trials: &[Trial],

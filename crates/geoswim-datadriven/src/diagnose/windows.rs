@@ -204,7 +204,7 @@ fn compose(acc: [f64; 3], step: &nalgebra::Isometry2<f64>) -> [f64; 3] {
 }
 
 /// The pose change Π exp(twist_k) along a window's path (x, y in the start frame, θ summed),
-/// step by step ([`shape_step`]), then passed through the pose smoother's stencils at both ends
+/// step by step (`shape_step`), then passed through the pose smoother's stencils at both ends
 /// ([`Stencil`]) as the measured change was.
 pub fn predict_window(model: &dyn StepModel, w: &Window, m: usize) -> Result<[f64; 3]> {
     let n = w.points(m);

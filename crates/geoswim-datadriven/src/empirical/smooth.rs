@@ -593,7 +593,7 @@ pub fn fit_empirical_smooth(
 }
 
 /// Parametric bootstrap and linear propagation of the coefficient uncertainty
-/// ([`super::optimal`], [`super::holdout`]).
+/// (modules `empirical::optimal` and `empirical::holdout`).
 impl SmoothConnection {
     /// Number of coefficients per component, p = 2 (segments + 3)².
     pub fn n_coefficients(&self) -> usize {

@@ -20,7 +20,7 @@ use crate::state::SwimmerState;
 /// MCAP magic bytes.
 const MAGIC: &[u8; 8] = b"\x89MCAP0\r\n";
 
-/// Read an MCAP file. See the [module documentation](self).
+/// Read an MCAP file. See the module documentation of `mcap_log::read`.
 pub fn read_log(path: &Path) -> Result<Recording> {
     let bytes = std::fs::read(path).map_err(|e| Error::io(path, e))?;
     read_log_bytes(&bytes, path)
