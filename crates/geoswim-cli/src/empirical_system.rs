@@ -2,116 +2,25 @@
 //! data-defined system (docs/empirical.md, "The empirical connection as a system").
 //!
 //! Reads the `alpha1`, `alpha2`, `smooth_supported` (else `supported`) arrays and the smooth fit (`smooth_basis`,
-//! `smooth_coef`, `smooth_cov`, `smooth_residual_rms`) of the archive; a minimal NPY reader
-//! (format 1.x/2.x, C order, `<f8` or `|b1`), every failure naming the file and the array.
+//! `smooth_coef`, `smooth_cov`, `smooth_residual_rms`; [`SmoothParts::from_arrays`]) of the
+//! archive ([`geoswim_output::npz::read_npz`]), every failure naming the file and the array.
 
-use std::collections::HashMap;
-use std::io::Read;
 use std::path::Path;
 
 use anyhow::{Context, Result, anyhow, bail};
 use geoswim_core::{OptimalCoordinates, System};
-use geoswim_datadriven::empirical::{EmpiricalField, SmoothConnection, SmoothParts};
+use geoswim_datadriven::empirical::{EmpiricalField, NamedArray, SmoothConnection, SmoothParts};
+use geoswim_output::npz::{NpyArray, read_npz};
 
 /// Whether a `--system` value names an empirical archive.
 pub fn is_empirical(system: &str) -> bool {
     system.ends_with(".npz")
 }
 
-/// One array: shape and values (bools as 0/1).
-type Array = (Vec<usize>, Vec<f64>);
-
-fn parse_npy(name: &str, bytes: &[u8]) -> Result<Array> {
-    if bytes.len() < 10 || &bytes[..6] != b"\x93NUMPY" {
-        bail!("array '{name}' is not an NPY file (bad magic)");
-    }
-    let (len, start) = match bytes[6] {
-        1 => (u16::from_le_bytes([bytes[8], bytes[9]]) as usize, 10),
-        2 | 3 if bytes.len() >= 12 => (
-            u32::from_le_bytes([bytes[8], bytes[9], bytes[10], bytes[11]]) as usize,
-            12,
-        ),
-        v => bail!("array '{name}': NPY version {v} is not supported"),
-    };
-    let end = start + len;
-    let dict = bytes
-        .get(start..end)
-        .and_then(|d| std::str::from_utf8(d).ok())
-        .ok_or_else(|| anyhow!("array '{name}': truncated NPY header"))?;
-    let value_of = |key: &str| -> Result<&str> {
-        let at = dict
-            .find(&format!("'{key}'"))
-            .ok_or_else(|| anyhow!("array '{name}': NPY header has no '{key}'"))?;
-        Ok(dict[at + key.len() + 2..].trim_start_matches([':', ' ']))
-    };
-    let descr = value_of("descr")?;
-    let bool_type = descr.starts_with("'|b1'");
-    if !(descr.starts_with("'<f8'") || bool_type) {
-        bail!("array '{name}': dtype {descr:.8} is not float64 ('<f8') or bool");
-    }
-    if value_of("fortran_order")?.starts_with("True") {
-        bail!("array '{name}' is in Fortran order; geoswim writes C order");
-    }
-    let shape_text = value_of("shape")?;
-    let close = shape_text
-        .find(')')
-        .ok_or_else(|| anyhow!("array '{name}': bad shape in the NPY header"))?;
-    let shape: Vec<usize> = shape_text[1..close]
-        .split(',')
-        .map(str::trim)
-        .filter(|t| !t.is_empty())
-        .map(|t| {
-            t.parse::<usize>()
-                .map_err(|_| anyhow!("array '{name}': bad shape entry '{t}'"))
-        })
-        .collect::<Result<_>>()?;
-    let count: usize = shape.iter().product();
-    let data = &bytes[end..];
-    let values = if bool_type {
-        if data.len() != count {
-            bail!("array '{name}': {} bytes for {count} bools", data.len());
-        }
-        data.iter().map(|&b| f64::from(u8::from(b != 0))).collect()
-    } else {
-        if data.len() != 8 * count {
-            bail!(
-                "array '{name}': {} bytes for {count} float64 values",
-                data.len()
-            );
-        }
-        data.chunks_exact(8)
-            .map(|c| f64::from_le_bytes([c[0], c[1], c[2], c[3], c[4], c[5], c[6], c[7]]))
-            .collect()
-    };
-    Ok((shape, values))
-}
-
-/// All arrays of an `.npz` archive.
-pub fn read_npz(path: &Path) -> Result<HashMap<String, Array>> {
-    let file =
-        std::fs::File::open(path).with_context(|| format!("cannot open {}", path.display()))?;
-    let mut zip = zip::ZipArchive::new(file)
-        .with_context(|| format!("{} is not an npz (zip) archive", path.display()))?;
-    let mut out = HashMap::new();
-    for i in 0..zip.len() {
-        let mut entry = zip
-            .by_index(i)
-            .with_context(|| format!("{}: cannot read entry {i}", path.display()))?;
-        let name = entry.name().trim_end_matches(".npy").to_string();
-        let mut bytes = Vec::new();
-        entry
-            .read_to_end(&mut bytes)
-            .with_context(|| format!("{}: cannot read array '{name}'", path.display()))?;
-        let array = parse_npy(&name, &bytes).with_context(|| path.display().to_string())?;
-        out.insert(name, array);
-    }
-    Ok(out)
-}
-
 /// Loads `empirical.npz` as a data-defined system; `metric` prices the gaits (None: identity).
 pub fn load_empirical(path: &Path, metric: Option<System>) -> Result<EmpiricalField> {
     let arrays = read_npz(path)?;
-    let get = |name: &str| -> Result<&Array> {
+    let get = |name: &str| -> Result<&NpyArray> {
         arrays.get(name).ok_or_else(|| {
             anyhow!(
                 "{}: no array '{name}' (write it with `geoswim empirical` of this version, \
@@ -135,42 +44,13 @@ pub fn load_empirical(path: &Path, metric: Option<System>) -> Result<EmpiricalFi
             alpha2.len()
         );
     }
-    let (_, basis) = get("smooth_basis")?;
-    if basis.len() != 5 {
-        bail!(
-            "{}: 'smooth_basis' needs 5 values (lo1, h1, lo2, h2, segments), has {}",
-            path.display(),
-            basis.len()
-        );
-    }
-    let (_, coef) = get("smooth_coef")?;
-    let (_, cov) = get("smooth_cov")?;
-    let (_, rms) = get("smooth_residual_rms")?;
-    let seg = basis[4];
-    if !((1.0..=60.0).contains(&seg) && seg.fract() == 0.0) || rms.len() != 3 {
-        bail!(
-            "{}: 'smooth_basis' segments {seg} or 'smooth_residual_rms' ({} values) is invalid",
-            path.display(),
-            rms.len()
-        );
-    }
-    let p = coef.len() / 3;
-    if coef.len() != 3 * p || cov.len() != 3 * p * p {
-        bail!(
-            "{}: 'smooth_coef' ({}) and 'smooth_cov' ({}) do not hold 3 components",
-            path.display(),
-            coef.len(),
-            cov.len()
-        );
-    }
-    let parts = SmoothParts {
-        lo: [basis[0], basis[2]],
-        h: [basis[1], basis[3]],
-        segments: seg as usize,
-        coef: [0, 1, 2].map(|i| coef[i * p..(i + 1) * p].to_vec()),
-        cov: [0, 1, 2].map(|i| cov[i * p * p..(i + 1) * p * p].to_vec()),
-        residual_rms: [rms[0], rms[1], rms[2]],
-    };
+    let parts = SmoothParts::from_arrays(
+        &get("smooth_basis")?.1,
+        &get("smooth_coef")?.1,
+        &get("smooth_cov")?.1,
+        &get("smooth_residual_rms")?.1,
+    )
+    .with_context(|| path.display().to_string())?;
     let smooth =
         SmoothConnection::from_parts(&parts).with_context(|| path.display().to_string())?;
     EmpiricalField::from_parts(
@@ -183,26 +63,9 @@ pub fn load_empirical(path: &Path, metric: Option<System>) -> Result<EmpiricalFi
     .with_context(|| path.display().to_string())
 }
 
-/// The `smooth_*` arrays of `empirical.npz` for a fit.
-pub fn smooth_arrays(fit: &SmoothConnection) -> Vec<(&'static str, Vec<usize>, Vec<f64>)> {
-    let parts = fit.to_parts();
-    let p = parts.coef[0].len();
-    vec![
-        (
-            "smooth_basis",
-            vec![5],
-            vec![
-                parts.lo[0],
-                parts.h[0],
-                parts.lo[1],
-                parts.h[1],
-                parts.segments as f64,
-            ],
-        ),
-        ("smooth_coef", vec![3, p], parts.coef.concat()),
-        ("smooth_cov", vec![3, p, p], parts.cov.concat()),
-        ("smooth_residual_rms", vec![3], parts.residual_rms.to_vec()),
-    ]
+/// The `smooth_*` arrays of `empirical.npz` for a fit ([`SmoothParts::to_arrays`]).
+pub fn smooth_arrays(fit: &SmoothConnection) -> [NamedArray; 4] {
+    fit.to_parts().to_arrays()
 }
 
 /// A physical system or a data-defined one (`--system empirical.npz`); one per run.

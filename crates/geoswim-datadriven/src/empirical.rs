@@ -41,6 +41,7 @@ use crate::error::{Error, Result};
 use crate::motion::Motion;
 
 mod advice;
+mod archive;
 mod field;
 mod holdout;
 mod holdout_nd;
@@ -52,6 +53,7 @@ mod optimal;
 mod smooth;
 mod smooth_nd;
 pub use advice::{POOR_SUPPORT, excitation_advice};
+pub use archive::NamedArray;
 pub use field::{EmpiricalField, EmpiricalValue};
 pub use holdout::{
     HoldoutPrediction, HoldoutSettings, HoldoutSummary, predict_holdout, predict_holdout_field,

@@ -1,11 +1,13 @@
-//! A minimal writer for NumPy `.npz` archives.
+//! A minimal writer and reader for NumPy `.npz` archives.
 //!
 //! An `.npz` file is a zip archive of `.npy` files, one per named array. This writer stores
 //! the entries uncompressed (like `numpy.savez`), each in NPY format version 1.0, C order,
 //! with dtype `'<f8'` (little-endian float64) or `'|b1'` (bool). Load the result with
-//! `numpy.load("file.npz")["name"]`.
+//! `numpy.load("file.npz")["name"]`. [`read_npz`] reads such an archive back (and one
+//! written by `numpy.savez`).
 
-use std::io::{Cursor, Write};
+use std::collections::HashMap;
+use std::io::{Cursor, Read, Write};
 use std::path::Path;
 
 use anyhow::{Context, Result, anyhow, bail};
@@ -134,11 +136,102 @@ fn npy_header(descr: &str, shape: &[usize]) -> Result<Vec<u8>> {
     Ok(header)
 }
 
+/// One array: shape and values (bools as 0/1).
+pub type NpyArray = (Vec<usize>, Vec<f64>);
+
+/// One `.npy` file: its shape and values; errors name the array `name`.
+fn parse_npy(name: &str, bytes: &[u8]) -> Result<NpyArray> {
+    if bytes.len() < 10 || &bytes[..6] != b"\x93NUMPY" {
+        bail!("array '{name}' is not an NPY file (bad magic)");
+    }
+    let (len, start) = match bytes[6] {
+        1 => (u16::from_le_bytes([bytes[8], bytes[9]]) as usize, 10),
+        2 | 3 if bytes.len() >= 12 => (
+            u32::from_le_bytes([bytes[8], bytes[9], bytes[10], bytes[11]]) as usize,
+            12,
+        ),
+        v => bail!("array '{name}': NPY version {v} is not supported"),
+    };
+    let end = start + len;
+    let dict = bytes
+        .get(start..end)
+        .and_then(|d| std::str::from_utf8(d).ok())
+        .ok_or_else(|| anyhow!("array '{name}': truncated NPY header"))?;
+    let value_of = |key: &str| -> Result<&str> {
+        let at = dict
+            .find(&format!("'{key}'"))
+            .ok_or_else(|| anyhow!("array '{name}': NPY header has no '{key}'"))?;
+        Ok(dict[at + key.len() + 2..].trim_start_matches([':', ' ']))
+    };
+    let descr = value_of("descr")?;
+    let bool_type = descr.starts_with("'|b1'");
+    if !(descr.starts_with("'<f8'") || bool_type) {
+        bail!("array '{name}': dtype {descr:.8} is not float64 ('<f8') or bool");
+    }
+    if value_of("fortran_order")?.starts_with("True") {
+        bail!("array '{name}' is in Fortran order; geoswim writes C order");
+    }
+    let shape_text = value_of("shape")?;
+    let close = shape_text
+        .find(')')
+        .ok_or_else(|| anyhow!("array '{name}': bad shape in the NPY header"))?;
+    let shape: Vec<usize> = shape_text[1..close]
+        .split(',')
+        .map(str::trim)
+        .filter(|t| !t.is_empty())
+        .map(|t| {
+            t.parse::<usize>()
+                .map_err(|_| anyhow!("array '{name}': bad shape entry '{t}'"))
+        })
+        .collect::<Result<_>>()?;
+    let count: usize = shape.iter().product();
+    let data = &bytes[end..];
+    let values = if bool_type {
+        if data.len() != count {
+            bail!("array '{name}': {} bytes for {count} bools", data.len());
+        }
+        data.iter().map(|&b| f64::from(u8::from(b != 0))).collect()
+    } else {
+        if data.len() != 8 * count {
+            bail!(
+                "array '{name}': {} bytes for {count} float64 values",
+                data.len()
+            );
+        }
+        data.chunks_exact(8)
+            .map(|c| f64::from_le_bytes([c[0], c[1], c[2], c[3], c[4], c[5], c[6], c[7]]))
+            .collect()
+    };
+    Ok((shape, values))
+}
+
+/// All arrays of an `.npz` archive (any NPY version 1.x–3.x, C order, dtype `<f8` or
+/// `|b1`; bools as 0/1), by entry name without `.npy`. Errors name the file and the array.
+pub fn read_npz(path: &Path) -> Result<HashMap<String, NpyArray>> {
+    let file =
+        std::fs::File::open(path).with_context(|| format!("cannot open {}", path.display()))?;
+    let mut zip = zip::ZipArchive::new(file)
+        .with_context(|| format!("{} is not an npz (zip) archive", path.display()))?;
+    let mut out = HashMap::new();
+    for i in 0..zip.len() {
+        let mut entry = zip
+            .by_index(i)
+            .with_context(|| format!("{}: cannot read entry {i}", path.display()))?;
+        let name = entry.name().trim_end_matches(".npy").to_string();
+        let mut bytes = Vec::new();
+        entry
+            .read_to_end(&mut bytes)
+            .with_context(|| format!("{}: cannot read array '{name}'", path.display()))?;
+        let array = parse_npy(&name, &bytes).with_context(|| path.display().to_string())?;
+        out.insert(name, array);
+    }
+    Ok(out)
+}
+
 #[cfg(test)]
 #[allow(clippy::unwrap_used)] // a failing unwrap is a failing test
 mod tests {
     use super::*;
-    use std::io::Read;
 
     /// One parsed `.npy` entry: dtype descr, fortran flag, shape and raw data bytes.
     struct Npy {
@@ -331,5 +424,37 @@ mod tests {
     fn empty_archive_is_a_valid_zip() {
         let entries = read_npz(NpzWriter::new().to_bytes().unwrap());
         assert!(entries.is_empty());
+    }
+
+    /// The public reader gives back what the writer stored (values to the bit, bools as 0/1)
+    /// and names the file and the array when an entry is not NPY.
+    #[test]
+    fn public_reader_reads_what_the_writer_wrote_and_names_bad_entries() {
+        let dir = std::env::temp_dir().join(format!("geoswim-npz-read-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let path = dir.join("a.npz");
+        let mut npz = NpzWriter::new();
+        npz.add("m", &[2, 2], &[1.0, -0.0, f64::NAN, 2.5]).unwrap();
+        npz.add_bool("b", &[3], &[true, false, true]).unwrap();
+        npz.write(&path).unwrap();
+        let arrays = super::read_npz(&path).unwrap();
+        assert_eq!(arrays["m"].0, vec![2, 2]);
+        let bits: Vec<u64> = arrays["m"].1.iter().map(|v| v.to_bits()).collect();
+        let want: Vec<u64> = [1.0, -0.0, f64::NAN, 2.5]
+            .iter()
+            .map(|v: &f64| v.to_bits())
+            .collect();
+        assert_eq!(bits, want);
+        assert_eq!(arrays["b"], (vec![3], vec![1.0, 0.0, 1.0]));
+
+        let bad = dir.join("bad.npz");
+        let mut zip = ZipWriter::new(std::fs::File::create(&bad).unwrap());
+        zip.start_file("x.npy", SimpleFileOptions::default())
+            .unwrap();
+        zip.write_all(b"not an npy file").unwrap();
+        zip.finish().unwrap();
+        let err = format!("{:#}", super::read_npz(&bad).unwrap_err());
+        assert!(err.contains("bad.npz") && err.contains("'x'"), "{err}");
+        std::fs::remove_dir_all(&dir).unwrap();
     }
 }

@@ -63,35 +63,8 @@ impl PyEmpiricalField {
         residual_rms: Vec<f64>,
         metric: Option<PyRef<'_, PySystem>>,
     ) -> PyResult<Self> {
-        if basis.len() != 5 {
-            return Err(PyValueError::new_err(format!(
-                "smooth_basis needs 5 values (lo1, h1, lo2, h2, segments), has {}",
-                basis.len()
-            )));
-        }
-        let seg = basis[4];
-        if !((1.0..=60.0).contains(&seg) && seg.fract() == 0.0) || residual_rms.len() != 3 {
-            return Err(PyValueError::new_err(format!(
-                "smooth_basis segments {seg} or smooth_residual_rms ({} values) is invalid",
-                residual_rms.len()
-            )));
-        }
-        let p = coef.len() / 3;
-        if coef.len() != 3 * p || cov.len() != 3 * p * p {
-            return Err(PyValueError::new_err(format!(
-                "smooth_coef ({}) and smooth_cov ({}) do not hold 3 components",
-                coef.len(),
-                cov.len()
-            )));
-        }
-        let parts = SmoothParts {
-            lo: [basis[0], basis[2]],
-            h: [basis[1], basis[3]],
-            segments: seg as usize,
-            coef: [0, 1, 2].map(|i| coef[i * p..(i + 1) * p].to_vec()),
-            cov: [0, 1, 2].map(|i| cov[i * p * p..(i + 1) * p * p].to_vec()),
-            residual_rms: [residual_rms[0], residual_rms[1], residual_rms[2]],
-        };
+        let parts = SmoothParts::from_arrays(&basis, &coef, &cov, &residual_rms)
+            .map_err(|e| PyValueError::new_err(e.to_string()))?;
         let smooth = SmoothConnection::from_parts(&parts).map_err(data_err)?;
         let field = EmpiricalField::from_parts(
             smooth,

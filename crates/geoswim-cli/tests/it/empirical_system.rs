@@ -7,7 +7,7 @@ use std::path::{Path, PathBuf};
 use std::sync::OnceLock;
 
 use common::{geoswim, json, stderr};
-use geoswim_cli::empirical_system::read_npz;
+use geoswim_output::npz::read_npz;
 use serde_json::Value;
 
 /// A dense 17-lane lawnmower of `piecewise` over [−4, 4]², 0.2 mm noise, fitted once for

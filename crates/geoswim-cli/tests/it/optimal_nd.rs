@@ -9,7 +9,7 @@ use std::path::{Path, PathBuf};
 use std::process::Output;
 
 use common::{args_with, example, fails_with, geoswim, json, vec3};
-use geoswim_cli::empirical_system::read_npz;
+use geoswim_output::npz::read_npz;
 
 fn four_link() -> String {
     example("four_link.toml")
