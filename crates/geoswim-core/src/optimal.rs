@@ -455,30 +455,45 @@ pub(crate) fn solve_pinned_pair(
         .collect())
 }
 
-/// Rotation: K φ = b with K_ij = ∫∇Nᵢ·∇Nⱼ, bᵢ = ∫∇Nᵢ·A_θ; node 0 held at 0.
-fn solve_rotation(n: usize, h: [f64; 2], a_q: &[Matrix3xX<f64>]) -> Result<Vec<f64>> {
-    let dofs = n * n;
-    let mut trip = Vec::new();
-    let mut rhs = vec![0.0; dofs];
+/// Visits every 2×2 Gauss point of every cell of the n×n grid of spacing `h`, in cell order:
+/// `visit(corner nodes, (Nᵢ, ∇Nᵢ) of the four corners at the point, A at the point, weight)`,
+/// the weight being ¼ h₁h₂ (the cell's area over the four points), so that
+/// Σ visit ≈ ∫ over the grid.
+fn each_gauss_point(
+    n: usize,
+    h: [f64; 2],
+    a_q: &[Matrix3xX<f64>],
+    mut visit: impl FnMut(&[usize; 4], &[(f64, [f64; 2]); 4], &Matrix3xX<f64>, f64),
+) {
     let w = 0.25 * h[0] * h[1];
     for ci in 0..n - 1 {
         for cj in 0..n - 1 {
             let nodes = corner_nodes(n, ci, cj);
             for q in 0..4 {
                 let a = &a_q[(ci * (n - 1) + cj) * 4 + q];
-                let at = [a[(2, 0)], a[(2, 1)]];
                 let f = q1(GAUSS2[q / 2], GAUSS2[q % 2], h);
-                for (li, &ni) in nodes.iter().enumerate() {
-                    let gi = f[li].1;
-                    rhs[ni] += w * (gi[0] * at[0] + gi[1] * at[1]);
-                    for (lj, &nj) in nodes.iter().enumerate() {
-                        let gj = f[lj].1;
-                        trip.push((ni, nj, w * (gi[0] * gj[0] + gi[1] * gj[1])));
-                    }
-                }
+                visit(&nodes, &f, a, w);
             }
         }
     }
+}
+
+/// Rotation: K φ = b with K_ij = ∫∇Nᵢ·∇Nⱼ, bᵢ = ∫∇Nᵢ·A_θ; node 0 held at 0.
+fn solve_rotation(n: usize, h: [f64; 2], a_q: &[Matrix3xX<f64>]) -> Result<Vec<f64>> {
+    let dofs = n * n;
+    let mut trip = Vec::new();
+    let mut rhs = vec![0.0; dofs];
+    each_gauss_point(n, h, a_q, |nodes, f, a, w| {
+        let at = [a[(2, 0)], a[(2, 1)]];
+        for (li, &ni) in nodes.iter().enumerate() {
+            let gi = f[li].1;
+            rhs[ni] += w * (gi[0] * at[0] + gi[1] * at[1]);
+            for (lj, &nj) in nodes.iter().enumerate() {
+                let gj = f[lj].1;
+                trip.push((ni, nj, w * (gi[0] * gj[0] + gi[1] * gj[1])));
+            }
+        }
+    });
     // node 0 held; the constant is shifted later
     solve_held_at_node0(dofs, &trip, &rhs)
 }
@@ -496,35 +511,27 @@ fn solve_translation(
     let dofs = 2 * nn;
     let mut trip = Vec::new();
     let mut rhs = vec![0.0; dofs];
-    let w = 0.25 * h[0] * h[1];
-    for ci in 0..n - 1 {
-        for cj in 0..n - 1 {
-            let nodes = corner_nodes(n, ci, cj);
-            for q in 0..4 {
-                let a = &a_q[(ci * (n - 1) + cj) * 4 + q];
-                let ax = [a[(0, 0)], a[(0, 1)]];
-                let ay = [a[(1, 0)], a[(1, 1)]];
-                let at = [a[(2, 0)], a[(2, 1)]];
-                let at2 = at[0] * at[0] + at[1] * at[1];
-                let f = q1(GAUSS2[q / 2], GAUSS2[q % 2], h);
-                let dot = |u: [f64; 2], v: [f64; 2]| u[0] * v[0] + u[1] * v[1];
-                for (li, &ni) in nodes.iter().enumerate() {
-                    let (ni_v, gi) = f[li];
-                    rhs[ni] += w * (dot(gi, ax) - ni_v * dot(at, ay));
-                    rhs[nn + ni] += w * (ni_v * dot(at, ax) + dot(gi, ay));
-                    for (lj, &nj) in nodes.iter().enumerate() {
-                        let (nj_v, gj) = f[lj];
-                        let diag = dot(gi, gj) + ni_v * nj_v * at2;
-                        let xy = dot(gi, at) * nj_v - ni_v * dot(at, gj);
-                        trip.push(Triplet::new(ni, nj, w * diag));
-                        trip.push(Triplet::new(nn + ni, nn + nj, w * diag));
-                        trip.push(Triplet::new(ni, nn + nj, w * xy));
-                        trip.push(Triplet::new(nn + nj, ni, w * xy));
-                    }
-                }
+    let dot = |u: [f64; 2], v: [f64; 2]| u[0] * v[0] + u[1] * v[1];
+    each_gauss_point(n, h, a_q, |nodes, f, a, w| {
+        let ax = [a[(0, 0)], a[(0, 1)]];
+        let ay = [a[(1, 0)], a[(1, 1)]];
+        let at = [a[(2, 0)], a[(2, 1)]];
+        let at2 = at[0] * at[0] + at[1] * at[1];
+        for (li, &ni) in nodes.iter().enumerate() {
+            let (ni_v, gi) = f[li];
+            rhs[ni] += w * (dot(gi, ax) - ni_v * dot(at, ay));
+            rhs[nn + ni] += w * (ni_v * dot(at, ax) + dot(gi, ay));
+            for (lj, &nj) in nodes.iter().enumerate() {
+                let (nj_v, gj) = f[lj];
+                let diag = dot(gi, gj) + ni_v * nj_v * at2;
+                let xy = dot(gi, at) * nj_v - ni_v * dot(at, gj);
+                trip.push(Triplet::new(ni, nj, w * diag));
+                trip.push(Triplet::new(nn + ni, nn + nj, w * diag));
+                trip.push(Triplet::new(ni, nn + nj, w * xy));
+                trip.push(Triplet::new(nn + nj, ni, w * xy));
             }
         }
-    }
+    });
     let sol = solve_pinned_pair(&trip, &rhs, weights)?;
     Ok((sol[..nn].to_vec(), sol[nn..].to_vec()))
 }
