@@ -6,10 +6,18 @@
 //! `gap.shrink` ≥ the oracle band's lower bound. On top of the rules: the parameter error within
 //! the issue's 10 % target and the 95 % intervals covering the truth in ≥ 90 % of the
 //! single-effect scenarios (here: all but at most one of five).
+//!
+//! **The where-map** (issue 13, item 7: only cells where the empirical and the nominal
+//! connection differ by more than their combined uncertainty) on the same logs: on the two
+//! recordings of the nominal robot every flagged cell is a false alarm, and a 2-se test claims
+//! at most ~5 % of the cells where the errors are calibrated (asserted: ≤ 10 %); with a single
+//! effect the map flags cells, and at the flagged cells it reports the true gap
+//! ‖A_true,r − A_nominal,r‖ (A_true: the nominal model with the truth's effect) within 3 se.
 
 use std::path::{Path, PathBuf};
 
-use geoswim_core::SystemSpec;
+use geoswim_core::{Elongation, System, SystemSpec};
+use geoswim_datadriven::diagnose::report::WhereMap;
 use geoswim_datadriven::diagnose::{DiagnoseSettings, diagnose};
 use geoswim_datadriven::trial::{TrialOptions, load_trial};
 use serde_json::Value;
@@ -45,6 +53,52 @@ struct Outcome {
     why: String,
     param_error: Option<f64>,
     covered: Option<bool>,
+    /// The where-map: (significant cells, identifiable cells).
+    flagged: (usize, usize),
+    /// At the flagged cells (top ten): (cells whose gap is within 3 se of the true gap, cells).
+    gap_agrees: Option<(usize, usize)>,
+}
+
+/// The nominal model with the effect of the truth file (None for null and the decoy).
+fn truth_model(spec: &SystemSpec, truth: &Value) -> Option<SystemSpec> {
+    let p = &truth["expected"]["parameters"];
+    let mut t = spec.clone();
+    match truth["expected"]["effect"].as_str()? {
+        "elongation" => {
+            let b = p["b"].as_f64()?;
+            t.elongation = match p["kind"].as_str()? {
+                "quadratic" => Elongation::Quadratic { b },
+                "absolute" => Elongation::Absolute { b },
+                _ => return None,
+            };
+        }
+        "drag-ratio" => t.drag_ratio = p["r"].as_f64()?,
+        "head-drag" => t.head_drag = p["c_head"].as_f64()?,
+        _ => return None,
+    }
+    Some(t)
+}
+
+/// The where-map's gap at its flagged cells against the true gap (see the module docs).
+fn gap_agreement(spec: &SystemSpec, truth: &SystemSpec, w: &WhereMap) -> (usize, usize) {
+    let nominal = System::new(spec.clone()).expect("nominal");
+    let truth = System::new(truth.clone()).expect("truth model");
+    let row = ["x", "y", "theta"]
+        .iter()
+        .position(|c| *c == w.component)
+        .expect("component");
+    let agree = w
+        .shape_cells_detail
+        .iter()
+        .filter(|c| {
+            let an = nominal.connection(&c.alpha).expect("A nominal");
+            let at = truth.connection(&c.alpha).expect("A truth");
+            let g = ((at[(row, 0)] - an[(row, 0)]).powi(2) + (at[(row, 1)] - an[(row, 1)]).powi(2))
+                .sqrt();
+            (c.gap - g).abs() <= 3.0 * c.stderr
+        })
+        .count();
+    (agree, w.shape_cells_detail.len())
 }
 
 fn judge(id: &str) -> Outcome {
@@ -70,6 +124,9 @@ fn judge(id: &str) -> Outcome {
     let d = diagnose(&spec, &trials, &DiagnoseSettings::default())
         .unwrap_or_else(|e| panic!("{id}: {e}"));
     let rep = &d.report.to_json();
+    let w = &d.report.where_;
+    let flagged = (w.significant_cells, w.identifiable_cells);
+    let gap_agrees = truth_model(&spec, &truth).map(|t| gap_agreement(&spec, &t, w));
     let label = truth["label"].as_str().unwrap_or("?").to_string();
     let want = truth["expected"]["effect"]
         .as_str()
@@ -82,6 +139,8 @@ fn judge(id: &str) -> Outcome {
         why: String::new(),
         param_error: None,
         covered: None,
+        flagged,
+        gap_agrees,
     };
     if got != want {
         out.why = format!("effect {got:?} != {want:?} ({})", rep["why"]);
@@ -136,13 +195,16 @@ fn diagnosis_is_right_on_all_eight_independent_development_scenarios() {
     let outcomes: Vec<Outcome> = ids.iter().map(|id| judge(id)).collect();
     for o in &outcomes {
         eprintln!(
-            "{} {:<18} {:<5} err {:>8} covered {:?} {}",
+            "{} {:<18} {:<5} err {:>8} covered {:?} where {}/{} gap agrees {:?} {}",
             o.id,
             o.label,
             if o.ok { "ok" } else { "WRONG" },
             o.param_error
                 .map_or("-".into(), |e| format!("{:.1} %", 100.0 * e)),
             o.covered,
+            o.flagged.0,
+            o.flagged.1,
+            o.gap_agrees,
             o.why
         );
     }
@@ -164,4 +226,30 @@ fn diagnosis_is_right_on_all_eight_independent_development_scenarios() {
         covered >= 4,
         "95 % intervals cover the truth in {covered} of 5"
     );
+    for o in &outcomes {
+        let (flagged, identifiable) = o.flagged;
+        assert!(
+            identifiable >= 20,
+            "{} {}: {identifiable} identifiable cells",
+            o.id,
+            o.label
+        );
+        if o.label.starts_with("null") {
+            assert!(
+                flagged as f64 <= 0.10 * identifiable as f64,
+                "{} {}: the where-map flags {flagged} of {identifiable} cells of the nominal robot",
+                o.id,
+                o.label
+            );
+        }
+        if let Some((agree, n)) = o.gap_agrees {
+            assert!(n > 0, "{} {}: the where-map flags no cell", o.id, o.label);
+            assert!(
+                agree as f64 >= 0.8 * n as f64,
+                "{} {}: the gap agrees with the truth's at {agree} of {n} flagged cells",
+                o.id,
+                o.label
+            );
+        }
+    }
 }

@@ -343,10 +343,10 @@ pub fn diagnose_observed(
         skipped_steps.push(SkippedStep {
             step: "where (shape cells)",
             why: format!(
-                "no node of the {}^{m} grid is identifiable: no neighbourhood's shape velocities \
-                 span all {m} directions (the m-D kNN's rcond test); the recorded gaits pass each \
-                 region of shape space in too few directions, so only the phase and the \
-                 component say where the gap lies",
+                "no node of the {}^{m} grid is identifiable: near no node do the shape paths span \
+                 all {m} directions (the smooth fit's support: rcond of the nearby 0.2 s chords \
+                 ≥ ½); the recorded gaits pass each region of shape space in too few \
+                 directions, so only the phase and the component say where the gap lies",
                 where_map.nd.as_ref().map_or(0, |n| n.nodes_per_axis)
             ),
         });

@@ -2,11 +2,18 @@
 //! and the first harmonics), and per shape cell the empirical connection against the nominal
 //! one, shown only where they differ by more than their combined uncertainty.
 //!
-//! **Any number of shape variables.** For m = 2 the cells are the nodes of the 2-D kNN fit
-//! ([`fit_empirical`]). For m ≠ 2 they are the nodes of the m-D kNN fit ([`fit_empirical_nd`])
-//! on an n^m grid over the samples' bounding box, n = min(`grid`, ⌊[`ND_NODE_BUDGET`]^{1/m}⌋),
-//! with the same rule: a node counts where the worst row's gap ‖A_emp,r − A_nom,r‖ (over the m
-//! columns) exceeds twice its standard error √(Σ_j se_rj²). The maps drawn for m > 2 are
+//! **The estimate** is the smooth spline fit of the empirical connection (the default estimator,
+//! [`fit_empirical_smooth`] / [`fit_smooth_nd`]: position domain, blocked-CV roughness penalty,
+//! block-sandwich standard errors that cover the truth on the independent development logs) on
+//! the grid's nodes inside the fit's own support. Its errors are calibrated; the kNN's
+//! under-cover on logs with few passes per node (docs/empirical.md), which made the map claim
+//! a gap in a quarter to a third of the supported cells of a recording of the nominal robot.
+//!
+//! **Any number of shape variables.** For m = 2 the cells are the nodes of the `grid`×`grid`
+//! grid over the samples' bounding box. For m ≠ 2 they are the nodes of an n^m grid over the
+//! samples' bounding box, n = min(`grid`, ⌊[`ND_NODE_BUDGET`]^{1/m}⌋), with the same rule: a
+//! node counts where the worst row's gap ‖A_emp,r − A_nom,r‖ (over the m columns) exceeds twice
+//! its standard error √(Σ_j se_rj²) (the nominal model is exact). The maps drawn for m > 2 are
 //! **projections** onto each coordinate plane (α_i, α_j): per cell, the largest significant
 //! gap over the other shape variables, and the CCF difference DA_emp,ij − DA_nom,ij of the
 //! supported node of largest |difference| over them (signed); `map` is the (α₁, α₂) one.
@@ -17,7 +24,8 @@ use super::DiagnoseSettings;
 use super::report::*;
 use super::velocity::Frames;
 use crate::empirical::{
-    EmpiricalSettings, Samples, SamplesNd, Support, fit_empirical, fit_empirical_nd,
+    EmpiricalSettings, Samples, SamplesNd, SmoothSettings, Support, default_segments,
+    fit_empirical_smooth, fit_smooth_nd,
 };
 use crate::error::Result;
 use crate::trial::Trial;
@@ -104,7 +112,10 @@ pub(super) fn nd_nodes_per_axis(grid: usize, m: usize) -> usize {
     n
 }
 
-/// The shape cells of two shape variables: the 2-D kNN fit against the nominal.
+/// Fewest samples near a node for it to be mapped.
+const WHERE_K_MIN: usize = 20;
+
+/// The shape cells of two shape variables: the 2-D smooth fit against the nominal.
 fn cells_2d(
     nominal: &SystemSpec,
     worst: usize,
@@ -113,13 +124,14 @@ fn cells_2d(
     p: PhaseSummary,
 ) -> Result<WhereMap> {
     let samples = Samples::from_motions(trials.iter().map(|t| &t.motion))?;
-    let emp = fit_empirical(
+    let (emp, _) = fit_empirical_smooth(
         &samples,
         &EmpiricalSettings {
             grid: settings.grid,
-            k_min: 20,
+            k_min: WHERE_K_MIN,
             ..Default::default()
         },
+        &SmoothSettings::default(),
     )?;
     let system = geoswim_core::System::new(nominal.clone())?;
     let mut cells = Vec::new();
@@ -182,7 +194,8 @@ fn cells_2d(
 /// One significant node of the m-D grid: (node, gap, se, rcond).
 type NdCell = (usize, f64, f64, f64);
 
-/// The shape cells of m ≠ 2 shape variables: the m-D kNN fit against the nominal (module docs).
+/// The shape cells of m ≠ 2 shape variables: the m-D smooth fit against the nominal (module
+/// docs).
 fn cells_nd(
     nominal: &SystemSpec,
     worst: usize,
@@ -193,11 +206,15 @@ fn cells_nd(
     let samples = SamplesNd::from_motions(trials.iter().map(|t| &t.motion))?;
     let m = samples.m;
     let n = nd_nodes_per_axis(settings.grid, m);
-    let emp = fit_empirical_nd(
+    let smooth = SmoothSettings {
+        segments: default_segments(m),
+        ..Default::default()
+    };
+    let emp = fit_smooth_nd(&samples, &smooth, None)?.to_grid(
         &samples,
         &EmpiricalSettings {
             grid: n,
-            k_min: 20,
+            k_min: WHERE_K_MIN,
             ..Default::default()
         },
         None,
