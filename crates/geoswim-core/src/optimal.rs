@@ -93,6 +93,27 @@ impl OptimalCoordinates {
         n: usize,
         ranges: &[(f64, f64)],
     ) -> Result<Self> {
+        if field.n_shapes() != 2 || ranges.len() != 2 {
+            return Err(Error::invalid(
+                "coords",
+                format!(
+                    "optimal coordinates need 2 shape variables, the system has {}",
+                    field.n_shapes()
+                ),
+            ));
+        }
+        let elements = FiniteElements::new(n, ranges)?;
+        Self::from_field_on(field, &elements)
+    }
+
+    /// [`OptimalCoordinates::from_field`] on prepared finite elements (the same result bit for
+    /// bit): many fields on one grid, e.g. the draws of a bootstrap, share the parts of the
+    /// solve that do not depend on A.
+    pub fn from_field_on(
+        field: std::sync::Arc<dyn ShapeField>,
+        elements: &FiniteElements,
+    ) -> Result<Self> {
+        let (n, ranges) = (elements.n, &elements.ranges[..]);
         let system = &*field;
         if system.n_shapes() != 2 || ranges.len() != 2 {
             return Err(Error::invalid(
@@ -146,14 +167,14 @@ impl OptimalCoordinates {
         for s in samples {
             a_q.push(s?);
         }
-        let theta = solve_rotation(n, h, &a_q)?;
+        let theta = solve_rotation(n, h, &a_q, elements)?;
         let spline = |v: &[f64]| Spline2::new(lo[0], h[0], n, lo[1], h[1], n, v);
         let mut theta_nodes = theta;
         let shift = spline(&theta_nodes).eval(reference[0], reference[1]).0;
         theta_nodes.iter_mut().for_each(|t| *t -= shift);
         let theta_spline = spline(&theta_nodes);
         let weights = theta_spline.cardinal_weights(reference[0], reference[1]);
-        let (bx, by) = solve_translation(n, h, &a_q, &weights)?;
+        let (bx, by) = solve_translation(n, h, &a_q, &weights, elements)?;
         let beta = [spline(&bx), spline(&by), theta_spline];
         Ok(Self {
             field: field.clone(),
@@ -433,6 +454,17 @@ pub(crate) fn solve_pinned_pair(
                 ),
             )
         })?;
+    pinned_pair_solution(&llt, rhs, weights)
+}
+
+/// [`solve_pinned_pair`] with the factor of K.
+fn pinned_pair_solution(
+    llt: &faer::sparse::linalg::solvers::Llt<usize, f64>,
+    rhs: &[f64],
+    weights: &[f64],
+) -> Result<Vec<f64>> {
+    let nn = weights.len();
+    let dofs = 2 * nn;
     // columns: b, Cᵀ's column for β_x, Cᵀ's column for β_y
     let b = Mat::from_fn(dofs, 3, |i, c| match c {
         0 => rhs[i],
@@ -455,10 +487,131 @@ pub(crate) fn solve_pinned_pair(
         .collect())
 }
 
-/// Rotation: K φ = b with K_ij = ∫∇Nᵢ·∇Nⱼ, bᵢ = ∫∇Nᵢ·A_θ; node 0 held at 0.
-fn solve_rotation(n: usize, h: [f64; 2], a_q: &[Matrix3xX<f64>]) -> Result<Vec<f64>> {
+/// The grid-only parts of the finite-element solve of [`OptimalCoordinates`]: the rotation
+/// problem's stiffness matrix K_ij = ∫∇Nᵢ·∇Nⱼ (node 0 held) and its Cholesky factor, and the
+/// translation problem's sparsity pattern and symbolic factorisation (its values depend on
+/// A_θ). Prepared once, it serves every field on the same grid
+/// ([`OptimalCoordinates::from_field_on`]).
+#[derive(Debug, Clone)]
+pub struct FiniteElements {
+    n: usize,
+    ranges: [(f64, f64); 2],
+    rotation: faer::sparse::linalg::solvers::Llt<usize, f64>,
+    translation: (
+        faer::sparse::SymbolicSparseColMat<usize>,
+        faer::sparse::Argsort<usize>,
+        faer::sparse::linalg::solvers::SymbolicLlt<usize>,
+    ),
+}
+
+impl FiniteElements {
+    /// The finite elements of an n×n grid over `ranges` (two shape variables).
+    pub fn new(n: usize, ranges: &[(f64, f64)]) -> Result<Self> {
+        if ranges.len() != 2 {
+            return Err(Error::invalid(
+                "coords",
+                format!(
+                    "optimal coordinates need 2 shape variables, got {} ranges",
+                    ranges.len()
+                ),
+            ));
+        }
+        if n < 3 {
+            return Err(Error::invalid(
+                "coords.nodes",
+                format!("need at least 3 nodes per axis, got {n}"),
+            ));
+        }
+        for (lo, hi) in ranges {
+            if !(lo.is_finite() && hi.is_finite() && lo < hi) {
+                return Err(Error::invalid(
+                    "coords.range",
+                    format!("need finite lo < hi, got {ranges:?}"),
+                ));
+            }
+        }
+        let h = [
+            (ranges[0].1 - ranges[0].0) / (n - 1) as f64,
+            (ranges[1].1 - ranges[1].0) / (n - 1) as f64,
+        ];
+        // rotation: K with node 0's row and column removed
+        let dofs = n * n;
+        let mut trip = Vec::new();
+        let w = 0.25 * h[0] * h[1];
+        for ci in 0..n - 1 {
+            for cj in 0..n - 1 {
+                let nodes = corner_nodes(n, ci, cj);
+                for q in 0..4 {
+                    let f = q1(GAUSS2[q / 2], GAUSS2[q % 2], h);
+                    for (li, &ni) in nodes.iter().enumerate() {
+                        let gi = f[li].1;
+                        for (lj, &nj) in nodes.iter().enumerate() {
+                            let gj = f[lj].1;
+                            trip.push((ni, nj, w * (gi[0] * gj[0] + gi[1] * gj[1])));
+                        }
+                    }
+                }
+            }
+        }
+        let reduced: Vec<Triplet<usize, usize, f64>> = trip
+            .iter()
+            .filter(|(i, j, _)| *i != 0 && *j != 0)
+            .map(|&(i, j, v)| Triplet::new(i - 1, j - 1, v))
+            .collect();
+        let rotation = sparse(dofs - 1, &reduced)?
+            .sp_cholesky(faer::Side::Lower)
+            .map_err(|e| {
+                Error::invalid(
+                    "coords",
+                    format!("rotation system is not positive definite: {e:?}"),
+                )
+            })?;
+        // translation: the pattern of translation_values' entries
+        let mut idx = Vec::new();
+        translation_entries(n, h, None, |i, j, _| {
+            idx.push(faer::sparse::Pair { row: i, col: j })
+        });
+        let (symbolic, argsort) =
+            faer::sparse::SymbolicSparseColMat::try_new_from_indices(2 * dofs, 2 * dofs, &idx)
+                .map_err(|e| {
+                    Error::invalid(
+                        "coords",
+                        format!("cannot assemble the finite-element system: {e:?}"),
+                    )
+                })?;
+        let llt = faer::sparse::linalg::solvers::SymbolicLlt::try_new(
+            symbolic.as_ref(),
+            faer::Side::Lower,
+        )
+        .map_err(|e| {
+            Error::invalid(
+                "coords",
+                format!("cannot factor the finite-element system: {e:?}"),
+            )
+        })?;
+        Ok(FiniteElements {
+            n,
+            ranges: [ranges[0], ranges[1]],
+            rotation,
+            translation: (symbolic, argsort, llt),
+        })
+    }
+
+    /// Nodes per axis.
+    pub fn nodes(&self) -> usize {
+        self.n
+    }
+}
+
+/// Rotation: K φ = b with K_ij = ∫∇Nᵢ·∇Nⱼ (factored in `elements`), bᵢ = ∫∇Nᵢ·A_θ; node 0
+/// held at 0.
+fn solve_rotation(
+    n: usize,
+    h: [f64; 2],
+    a_q: &[Matrix3xX<f64>],
+    elements: &FiniteElements,
+) -> Result<Vec<f64>> {
     let dofs = n * n;
-    let mut trip = Vec::new();
     let mut rhs = vec![0.0; dofs];
     let w = 0.25 * h[0] * h[1];
     for ci in 0..n - 1 {
@@ -471,43 +624,54 @@ fn solve_rotation(n: usize, h: [f64; 2], a_q: &[Matrix3xX<f64>]) -> Result<Vec<f
                 for (li, &ni) in nodes.iter().enumerate() {
                     let gi = f[li].1;
                     rhs[ni] += w * (gi[0] * at[0] + gi[1] * at[1]);
-                    for (lj, &nj) in nodes.iter().enumerate() {
-                        let gj = f[lj].1;
-                        trip.push((ni, nj, w * (gi[0] * gj[0] + gi[1] * gj[1])));
-                    }
                 }
             }
         }
     }
     // node 0 held; the constant is shifted later
-    solve_held_at_node0(dofs, &trip, &rhs)
+    let x = elements
+        .rotation
+        .solve(&Mat::from_fn(dofs - 1, 1, |i, _| rhs[i + 1]));
+    let mut phi = vec![0.0; dofs];
+    for i in 1..dofs {
+        phi[i] = x[(i - 1, 0)];
+    }
+    Ok(phi)
 }
 
-/// Translation: the normal equations of
-/// ∫ |∇β_x + β_y a_θ − a_x|² + |∇β_y − β_x a_θ − a_y|², with β_x(α_ref) = β_y(α_ref) = 0
-/// imposed through the spline weights `w` by Lagrange multipliers.
-fn solve_translation(
+/// The translation problem's matrix entries (row, column, value) in assembly order, and with
+/// A at the Gauss points its right-hand side (None: the pattern only, values 0).
+fn translation_entries(
     n: usize,
     h: [f64; 2],
-    a_q: &[Matrix3xX<f64>],
-    weights: &[f64],
-) -> Result<(Vec<f64>, Vec<f64>)> {
+    a_q: Option<(&[Matrix3xX<f64>], &mut [f64])>,
+    mut emit: impl FnMut(usize, usize, f64),
+) {
     let nn = n * n;
-    let dofs = 2 * nn;
-    let mut trip = Vec::new();
-    let mut rhs = vec![0.0; dofs];
     let w = 0.25 * h[0] * h[1];
+    let mut a_q = a_q;
     for ci in 0..n - 1 {
         for cj in 0..n - 1 {
             let nodes = corner_nodes(n, ci, cj);
             for q in 0..4 {
-                let a = &a_q[(ci * (n - 1) + cj) * 4 + q];
+                let f = q1(GAUSS2[q / 2], GAUSS2[q % 2], h);
+                let dot = |u: [f64; 2], v: [f64; 2]| u[0] * v[0] + u[1] * v[1];
+                let Some((aq, rhs)) = a_q.as_mut() else {
+                    for &ni in &nodes {
+                        for &nj in &nodes {
+                            emit(ni, nj, 0.0);
+                            emit(nn + ni, nn + nj, 0.0);
+                            emit(ni, nn + nj, 0.0);
+                            emit(nn + nj, ni, 0.0);
+                        }
+                    }
+                    continue;
+                };
+                let a = &aq[(ci * (n - 1) + cj) * 4 + q];
                 let ax = [a[(0, 0)], a[(0, 1)]];
                 let ay = [a[(1, 0)], a[(1, 1)]];
                 let at = [a[(2, 0)], a[(2, 1)]];
                 let at2 = at[0] * at[0] + at[1] * at[1];
-                let f = q1(GAUSS2[q / 2], GAUSS2[q % 2], h);
-                let dot = |u: [f64; 2], v: [f64; 2]| u[0] * v[0] + u[1] * v[1];
                 for (li, &ni) in nodes.iter().enumerate() {
                     let (ni_v, gi) = f[li];
                     rhs[ni] += w * (dot(gi, ax) - ni_v * dot(at, ay));
@@ -516,15 +680,54 @@ fn solve_translation(
                         let (nj_v, gj) = f[lj];
                         let diag = dot(gi, gj) + ni_v * nj_v * at2;
                         let xy = dot(gi, at) * nj_v - ni_v * dot(at, gj);
-                        trip.push(Triplet::new(ni, nj, w * diag));
-                        trip.push(Triplet::new(nn + ni, nn + nj, w * diag));
-                        trip.push(Triplet::new(ni, nn + nj, w * xy));
-                        trip.push(Triplet::new(nn + nj, ni, w * xy));
+                        emit(ni, nj, w * diag);
+                        emit(nn + ni, nn + nj, w * diag);
+                        emit(ni, nn + nj, w * xy);
+                        emit(nn + nj, ni, w * xy);
                     }
                 }
             }
         }
     }
-    let sol = solve_pinned_pair(&trip, &rhs, weights)?;
+}
+
+/// Translation: the normal equations of
+/// ∫ |∇β_x + β_y a_θ − a_x|² + |∇β_y − β_x a_θ − a_y|², with β_x(α_ref) = β_y(α_ref) = 0
+/// imposed through the spline weights `w` by Lagrange multipliers (the pattern and symbolic
+/// factorisation from `elements`).
+fn solve_translation(
+    n: usize,
+    h: [f64; 2],
+    a_q: &[Matrix3xX<f64>],
+    weights: &[f64],
+    elements: &FiniteElements,
+) -> Result<(Vec<f64>, Vec<f64>)> {
+    let nn = n * n;
+    let dofs = 2 * nn;
+    let mut rhs = vec![0.0; dofs];
+    let mut values = Vec::with_capacity(256 * (n - 1) * (n - 1));
+    translation_entries(n, h, Some((a_q, &mut rhs)), |_, _, v| values.push(v));
+    let (symbolic, argsort, llt) = &elements.translation;
+    let mat = SparseColMat::new_from_argsort(symbolic.clone(), argsort, &values).map_err(|e| {
+        Error::invalid(
+            "coords",
+            format!("cannot assemble the finite-element system: {e:?}"),
+        )
+    })?;
+    let llt = faer::sparse::linalg::solvers::Llt::try_new_with_symbolic(
+        llt.clone(),
+        mat.as_ref(),
+        faer::Side::Lower,
+    )
+    .map_err(|e| {
+        Error::invalid(
+            "coords",
+            format!(
+                "the translation part of the optimal coordinates is singular ({e:?}): \
+                 A_θ vanishes on the whole domain"
+            ),
+        )
+    })?;
+    let sol = pinned_pair_solution(&llt, &rhs, weights)?;
     Ok((sol[..nn].to_vec(), sol[nn..].to_vec()))
 }

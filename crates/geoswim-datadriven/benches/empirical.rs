@@ -4,7 +4,8 @@
 //! for their cost); the position-domain samples (the default smooth fit) are one 8333 s run at
 //! 120 Hz along a Lissajous path over [−4, 4]², with the pose integrated exactly.
 //!
-//! The last bench times the optimal coordinates' bootstrap on the position-domain fit.
+//! The last two time the optimal coordinates' bootstrap on the position-domain fit, and the
+//! whole smooth path of `geoswim empirical` (fit, grid, own support, optimal coordinates).
 //!
 //! `cargo bench -p geoswim-datadriven --bench empirical`
 #![allow(missing_docs)]
@@ -94,6 +95,17 @@ fn bench(c: &mut Criterion) {
     let field = EmpiricalField::from_parts(smooth, a1, a2, vec![true; nodes], None).expect("field");
     g.bench_function("optimal_bootstrap_48_draws_2401_nodes", |b| {
         b.iter(|| optimal_with_uncertainty(&field, &optimal).expect("optimal"))
+    });
+    // What `geoswim empirical` runs for its smooth estimate (the kNN beside it is benched
+    // above): the fit with its grid, the fit's own support and the optimal coordinates with
+    // their bootstrap on the largest supported rectangle.
+    g.bench_function("smooth_support_optimal_1e6_samples_51x51", |b| {
+        b.iter(|| {
+            let (grid, smooth) =
+                fit_empirical_smooth(&run, &settings, &SmoothSettings::default()).expect("fit");
+            let own = EmpiricalField::new(smooth, &grid, None).expect("field");
+            optimal_with_uncertainty(&own, &OptimalSettings::default()).expect("optimal")
+        })
     });
     g.finish();
 }

@@ -7,8 +7,8 @@
 use std::time::Instant;
 
 use geoswim_datadriven::empirical::{
-    EmpiricalField, EmpiricalSettings, OptimalSettings, SmoothSettings, fit_empirical, fit_smooth,
-    optimal_with_uncertainty,
+    EmpiricalField, EmpiricalSettings, OptimalSettings, SmoothSettings, fit_empirical,
+    fit_empirical_smooth, fit_smooth, optimal_with_uncertainty,
 };
 
 #[path = "../benches/support/scale_samples.rs"]
@@ -107,5 +107,24 @@ fn main() {
             Err(e) => format!("error: {e}"),
         },
         t_fit + t_grid + t_opt
+    );
+    // What `geoswim empirical` runs for its smooth estimate, end to end: the fit and its grid
+    // (the grid's k-d tree built beside the fit), the fit's own support, and the optimal
+    // coordinates with their bootstrap on the largest supported rectangle (the kNN it runs
+    // beside is timed above).
+    let (t, c5) = (Instant::now(), cpu_seconds());
+    let (g, smooth) =
+        fit_empirical_smooth(&run, &grid, &SmoothSettings::default()).expect("smooth fit");
+    let own = EmpiricalField::new(smooth, &g, None).expect("field");
+    let opt = optimal_with_uncertainty(&own, &OptimalSettings::default());
+    let (t_cli, c6) = (t.elapsed().as_secs_f64(), cpu_seconds());
+    println!(
+        "as `geoswim empirical` runs it (fit + grid + own support + optimal on its rectangle, {}): \
+         {t_cli:.3} s wall, {:.2} s CPU",
+        match &opt {
+            Ok(o) => format!("{} nodes", o.n_inside()),
+            Err(e) => format!("error: {e}"),
+        },
+        c6 - c5
     );
 }

@@ -22,6 +22,7 @@
 
 use std::sync::Arc;
 
+use geoswim_core::optimal::FiniteElements;
 use geoswim_core::{OptimalCoordinates, ShapeField};
 use nalgebra::DVector;
 use rand::rngs::StdRng;
@@ -141,6 +142,48 @@ fn node_values(
         .collect()
 }
 
+/// [`node_values`] of one bootstrap draw, with DA_opt from the gauge covariance of the CCF,
+///
+///   DA_opt(α) = Ad_{β(α)⁻¹} DA(α),
+///
+/// exact for A_opt = Ad_{β⁻¹} A − J_β with J_β the spline's exact Jacobian (the flat part J_β
+/// has no curvature), instead of [`OptimalCoordinates::ccf`]'s fourth-order differences of
+/// A_opt (eight more evaluations of A and β per node; the two agree to the differences'
+/// truncation error, `draw_ccf_is_the_covariant_ccf`). A_opt, β and DA are
+/// [`node_values`]'s, bit for bit.
+fn draw_values(
+    field: &EmpiricalField,
+    oc: &OptimalCoordinates,
+    nodes: &[[f64; 2]],
+) -> Result<NodeValues> {
+    nodes
+        .iter()
+        .map(|&alpha| {
+            let (pose, j) = oc.beta(&alpha)?;
+            let ad = geoswim_core::se2::adjoint(&pose.inverse());
+            let a = ad * field.connection(&alpha)? - j;
+            let body = field.ccf_value(alpha)?;
+            let d = ad * nalgebra::Vector3::new(body[0], body[1], body[2]);
+            let mut am = [[0.0; 2]; 3];
+            for (r, row) in am.iter_mut().enumerate() {
+                for (c, v) in row.iter_mut().enumerate() {
+                    *v = a[(r, c)];
+                }
+            }
+            Ok((
+                am,
+                [d[0], d[1], d[2]],
+                [
+                    pose.translation.vector[0],
+                    pose.translation.vector[1],
+                    pose.rotation.angle(),
+                ],
+                body,
+            ))
+        })
+        .collect()
+}
+
 /// A_opt, DA_opt and β of the empirical field `field` on the nodes `alpha1` × `alpha2`, with
 /// bootstrap standard errors (module documentation). Err when no rectangle of the grid is
 /// supported or the settings are out of range.
@@ -184,10 +227,13 @@ pub fn optimal_with_uncertainty(
     let ranges = [domain[0], domain[1]];
     // One copy of each draw's field, shared with its coordinates (a field holds its fit's
     // covariances: 3 p² numbers).
+    // The finite elements' grid-only parts (the rotation's factor, the translation's pattern),
+    // shared by the centre and every draw.
+    let elements = FiniteElements::new(settings.fe_nodes, &ranges)?;
     let build = |f: EmpiricalField| -> Result<(Arc<EmpiricalField>, OptimalCoordinates)> {
         let f = Arc::new(f);
         let shared: Arc<dyn ShapeField> = f.clone();
-        let oc = OptimalCoordinates::from_field(shared, settings.fe_nodes, &ranges)?;
+        let oc = OptimalCoordinates::from_field_on(shared, &elements)?;
         Ok((f, oc))
     };
     let (f0, oc0) = build(field.clone())?;
@@ -217,7 +263,7 @@ pub fn optimal_with_uncertainty(
             )
             .ok()?;
             let (f, oc) = build(f).ok()?;
-            node_values(&f, &oc, &nodes).ok()
+            draw_values(&f, &oc, &nodes).ok()
         })
         .collect();
     let draws: Vec<NodeValues> = draws.into_iter().flatten().collect();
@@ -278,4 +324,97 @@ pub fn optimal_with_uncertainty(
         q += 1;
     }
     Ok(out)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::empirical::{EmpiricalSettings, Samples, SmoothSettings, fit_empirical_smooth};
+
+    /// The bootstrap's DA_opt = Ad_{β⁻¹} DA is the differentiated DA_opt of
+    /// [`OptimalCoordinates::ccf`] (fourth-order differences of A_opt), and its A_opt, β and
+    /// body DA are [`node_values`]'s bit for bit.
+    #[test]
+    fn draw_ccf_is_the_covariant_ccf() {
+        // A noiseless run along a Lissajous path of a curved connection.
+        let conn = |a: [f64; 2]| {
+            [
+                [0.3 + 0.1 * a[0].sin(), -0.2 * a[1]],
+                [0.05 * a[0] * a[1], 1.0 - 0.3 * a[0]],
+                [0.7 + 0.1 * a[1], 0.2 * a[0].cos()],
+            ]
+        };
+        let mut s = Samples::default();
+        let dt = 1.0 / 120.0;
+        let mut pose = [0.0f64; 3];
+        for k in 0..40_000 {
+            let t = k as f64 * dt;
+            let w = std::f64::consts::TAU;
+            let a = [
+                2.0 * (w * 0.131 * t).sin(),
+                2.0 * (w * 0.0517 * t + 1.0).sin(),
+            ];
+            let d = [
+                2.0 * w * 0.131 * (w * 0.131 * t).cos(),
+                2.0 * w * 0.0517 * (w * 0.0517 * t + 1.0).cos(),
+            ];
+            let c = conn(a);
+            let xi = [0, 1, 2].map(|r| -(c[r][0] * d[0] + c[r][1] * d[1]));
+            s.push_with_pose(a, d, xi, pose, t);
+            let (sn, cs) = pose[2].sin_cos();
+            pose[0] += (cs * xi[0] - sn * xi[1]) * dt;
+            pose[1] += (sn * xi[0] + cs * xi[1]) * dt;
+            pose[2] += xi[2] * dt;
+        }
+        let grid = EmpiricalSettings {
+            grid: 11,
+            ..Default::default()
+        };
+        let (g, smooth) = fit_empirical_smooth(&s, &grid, &SmoothSettings::default()).expect("fit");
+        let n = g.nodes.len();
+        let field = EmpiricalField::from_parts(
+            smooth,
+            g.alpha1.clone(),
+            g.alpha2.clone(),
+            vec![true; n],
+            None,
+        )
+        .expect("field");
+        let h = g.alpha1[1] - g.alpha1[0];
+        let domain = [(g.alpha1[1], g.alpha1[9]), (g.alpha2[1], g.alpha2[9])];
+        let f = Arc::new(field.clone());
+        let shared: Arc<dyn ShapeField> = f.clone();
+        let oc = OptimalCoordinates::from_field(shared, 21, &domain).expect("β");
+        // grid nodes, finite-element nodes (knots of β) and points between them
+        let nodes: Vec<[f64; 2]> = (0..=16)
+            .flat_map(|i| (0..=16).map(move |j| (i, j)))
+            .map(|(i, j)| {
+                [
+                    domain[0].0 + (domain[0].1 - domain[0].0) * i as f64 / 16.0 + 0.01 * h,
+                    domain[1].0 + (domain[1].1 - domain[1].0) * j as f64 / 16.0,
+                ]
+            })
+            .filter(|a| a[0] <= domain[0].1)
+            .collect();
+        let old = node_values(&f, &oc, &nodes).expect("values");
+        let new = draw_values(&f, &oc, &nodes).expect("values");
+        let scale = old
+            .iter()
+            .flat_map(|v| v.1)
+            .fold(0.0f64, |m, x| m.max(x.abs()));
+        assert!(scale > 0.05, "a curved connection: max |DA_opt| {scale}");
+        for (o, n) in old.iter().zip(&new) {
+            assert_eq!(o.0, n.0);
+            assert_eq!(o.2, n.2);
+            assert_eq!(o.3, n.3);
+            for r in 0..3 {
+                assert!(
+                    (o.1[r] - n.1[r]).abs() <= 1e-6 * scale,
+                    "DA_opt {:?} by differences, {:?} covariant",
+                    o.1,
+                    n.1
+                );
+            }
+        }
+    }
 }

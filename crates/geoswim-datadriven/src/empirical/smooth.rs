@@ -362,7 +362,9 @@ impl SmoothConnection {
         Ok(SmoothConnection::from_nd(SmoothConnectionNd {
             tensor: Tensor::new(axes),
             coef: [0, 1, 2].map(|i| DVector::from_column_slice(&parts.coef[i])),
-            cov: [0, 1, 2].map(|i| DMatrix::from_row_slice(p, p, &parts.cov[i])),
+            cov: std::sync::Arc::new(
+                [0, 1, 2].map(|i| DMatrix::from_row_slice(p, p, &parts.cov[i])),
+            ),
             lambda: [f64::NAN; 3],
             cv_mse: [f64::NAN; 3],
             cv_curve: Vec::new(),
@@ -483,10 +485,18 @@ impl SmoothConnection {
         samples: &Samples,
         settings: &EmpiricalSettings,
     ) -> Result<EmpiricalConnection> {
-        settings.validate()?;
-        samples.check()?;
-        let grid = super::Grid::new(samples, settings)?;
-        let tree = grid.tree(samples)?;
+        let (grid, tree) = grid_and_tree(samples, settings)?;
+        self.to_grid_on(samples, settings, grid, &tree)
+    }
+
+    /// [`SmoothConnection::to_grid`] on the grid and k-d tree of [`grid_and_tree`].
+    fn to_grid_on(
+        &self,
+        samples: &Samples,
+        settings: &EmpiricalSettings,
+        grid: super::Grid,
+        tree: &kiddo::ImmutableKdTree<f64, 2>,
+    ) -> Result<EmpiricalConnection> {
         let nodes: Vec<NodeFit> = (0..grid.n * grid.n)
             .into_par_iter()
             .map(|q| {
@@ -581,14 +591,33 @@ impl SmoothConnection {
     }
 }
 
-/// The smooth fit on the grid of `settings` (see [`SmoothConnection::to_grid`]), and the fit itself.
+/// The grid of `settings` and the k-d tree of the samples' shapes (the support rule's
+/// neighbourhoods of [`SmoothConnection::to_grid`]).
+fn grid_and_tree(
+    samples: &Samples,
+    settings: &EmpiricalSettings,
+) -> Result<(super::Grid, kiddo::ImmutableKdTree<f64, 2>)> {
+    settings.validate()?;
+    samples.check()?;
+    let grid = super::Grid::new(samples, settings)?;
+    let tree = grid.tree(samples)?;
+    Ok((grid, tree))
+}
+
+/// The smooth fit on the grid of `settings` (see [`SmoothConnection::to_grid`]), and the fit
+/// itself. The grid's k-d tree (a sequential build over all samples) is made beside the fit.
 pub fn fit_empirical_smooth(
     samples: &Samples,
     settings: &EmpiricalSettings,
     smooth: &SmoothSettings,
 ) -> Result<(EmpiricalConnection, SmoothConnection)> {
-    let fit = fit_smooth(samples, smooth)?;
-    let grid = fit.to_grid(samples, settings)?;
+    let (fit, prepared) = rayon::join(
+        || fit_smooth(samples, smooth),
+        || grid_and_tree(samples, settings),
+    );
+    let fit = fit?;
+    let (grid, tree) = prepared?;
+    let grid = fit.to_grid_on(samples, settings, grid, &tree)?;
     Ok((grid, fit))
 }
 

@@ -301,8 +301,9 @@ pub struct SmoothConnectionNd {
     pub(super) tensor: Tensor,
     /// Coefficients per component, `(j, a₁, …, a_m)` at j·nᵐ + Σ_l a_l n^{m−1−l}.
     pub(super) coef: [DVector<f64>; 3],
-    /// Block-sandwich covariance of the coefficients per component.
-    pub(super) cov: [DMatrix<f64>; 3],
+    /// Block-sandwich covariance of the coefficients per component (shared: the bootstrap's
+    /// perturbed copies of a fit keep it, 3 p² numbers).
+    pub(super) cov: std::sync::Arc<[DMatrix<f64>; 3]>,
     /// The penalties chosen by cross-validation, λ_i (absolute).
     pub lambda: [f64; 3],
     /// Cross-validated mean squared prediction error per component at the chosen λ.
@@ -923,6 +924,7 @@ pub fn fit_smooth_nd(
     };
     let fit_inflation = infl(ee, be);
     let cov: Vec<DMatrix<f64>> = (0..3)
+        .into_par_iter()
         .map(|i| {
             let sigma2 = ee[i] / n_obs;
             let omega = DMatrix::from_row_slice(p, p, &omega[i]) * small
@@ -940,7 +942,10 @@ pub fn fit_smooth_nd(
     let mut fit = SmoothConnectionNd {
         tensor,
         coef: [coef[0].clone(), coef[1].clone(), coef[2].clone()],
-        cov: [cov[0].clone(), cov[1].clone(), cov[2].clone()],
+        cov: std::sync::Arc::new(
+            <[DMatrix<f64>; 3]>::try_from(cov)
+                .map_err(|_| Error::data("samples", "the smooth fit made no covariance"))?,
+        ),
         lambda,
         cv_mse,
         cv_curve,

@@ -244,20 +244,26 @@ pub(in crate::empirical) fn solve_all(
 ) -> Result<Solution> {
     let p = pen.nrows();
     let xtx = to_matrix(&total.xtx, p);
+    // The three components in parallel (each its own factorisation).
+    let parts: Vec<(DVector<f64>, Option<DMatrix<f64>>)> = (0..3)
+        .into_par_iter()
+        .map(|i| {
+            let mut h = &xtx + pen * lambda[i];
+            for d in 0..p {
+                h[(d, d)] += ridge;
+            }
+            let ch = Chol::new(&h).ok_or_else(|| {
+                Error::data("samples", "the smooth fit's normal equations are singular")
+            })?;
+            let c = ch.solve(&DVector::from_column_slice(&total.xty[i]));
+            Ok((c, inverse.then(|| ch.inverse())))
+        })
+        .collect::<Result<_>>()?;
     let mut coef = Vec::new();
     let mut hinv = Vec::new();
-    for i in 0..3 {
-        let mut h = &xtx + pen * lambda[i];
-        for d in 0..p {
-            h[(d, d)] += ridge;
-        }
-        let ch = Chol::new(&h).ok_or_else(|| {
-            Error::data("samples", "the smooth fit's normal equations are singular")
-        })?;
-        coef.push(ch.solve(&DVector::from_column_slice(&total.xty[i])));
-        if inverse {
-            hinv.push(ch.inverse());
-        }
+    for (c, h) in parts {
+        coef.push(c);
+        hinv.extend(h);
     }
     Ok((coef, hinv))
 }
