@@ -183,28 +183,6 @@ pub fn load_empirical(path: &Path, metric: Option<System>) -> Result<EmpiricalFi
     .with_context(|| path.display().to_string())
 }
 
-/// The `smooth_*` arrays of `empirical.npz` for a fit.
-pub fn smooth_arrays(fit: &SmoothConnection) -> Vec<(&'static str, Vec<usize>, Vec<f64>)> {
-    let parts = fit.to_parts();
-    let p = parts.coef[0].len();
-    vec![
-        (
-            "smooth_basis",
-            vec![5],
-            vec![
-                parts.lo[0],
-                parts.h[0],
-                parts.lo[1],
-                parts.h[1],
-                parts.segments as f64,
-            ],
-        ),
-        ("smooth_coef", vec![3, p], parts.coef.concat()),
-        ("smooth_cov", vec![3, p, p], parts.cov.concat()),
-        ("smooth_residual_rms", vec![3], parts.residual_rms.to_vec()),
-    ]
-}
-
 /// A physical system or a data-defined one (`--system empirical.npz`); one per run.
 #[allow(clippy::large_enum_variant)]
 pub enum Model {

@@ -16,12 +16,14 @@
 //! `A_knn_stderr`, `ccf_knn`, `ccf_knn_stderr`, `k_knn` (0 where unsupported), `supported_knn`;
 //! with a model, `A_model` (3 × m at every node).
 
-use serde_json::{Value, json};
-
 use crate::empirical::{
     EmpiricalConnectionNd, EmpiricalSettings, MAX_UNKNOWNS, Neighbourhood, NodeFitNd, SamplesNd,
     SmoothConnectionNd, SmoothSettings, Support, default_segments, fit_empirical_nd, fit_smooth_nd,
     smooth_unknowns, unknowns,
+};
+use crate::empirical_report::{
+    CostOfDimension, EmpiricalSummary, GridSummary, KnnSummary, LogSummary, SettingsSummary,
+    SmoothSummary, UnsupportedSummary,
 };
 use crate::error::{Error, Result};
 use crate::trial::Trial;
@@ -172,86 +174,103 @@ impl EmpiricalFitNd {
     }
 
     /// The summary of `empirical.json` for the fit of `trials` (every key but `files` and
-    /// `holdout`; docs/interfaces.md §6): `comparison` against `system` when given (else null),
-    /// `arrays` the shapes of [`Self::arrays`].
+    /// `holdout`; docs/interfaces.md §6): `comparison` against `system` when given (else null;
+    /// [`EmpiricalConnectionNd::compare_with`]), `arrays` the shapes of [`Self::arrays`].
     pub fn summary(
         &self,
         trials: &[Trial],
         settings: &EmpiricalSettings,
         system: Option<&System>,
-    ) -> Result<Value> {
+    ) -> Result<EmpiricalSummary> {
         let m = self.m;
         let fit = &self.knn;
-        let compare = |f: &EmpiricalConnectionNd| -> Result<Value> {
-            match system {
-                Some(s) => serde_json::to_value(f.compare_with(s)?)
-                    .map_err(|e| Error::data("the comparison with the model", e.to_string())),
-                None => Ok(Value::Null),
-            }
-        };
+        let compare = |f: &EmpiricalConnectionNd| system.map(|s| f.compare_with(s)).transpose();
         let comparison_knn = compare(fit)?;
         let comparison = match &self.smooth {
             Some(s) => compare(&s.grid)?,
             None => comparison_knn.clone(),
         };
-        let mut arrays = serde_json::Map::new();
-        for (name, shape, _) in self.arrays(system)? {
-            arrays.insert(name.to_string(), json!(shape));
-        }
+        let arrays = self
+            .arrays(system)?
+            .into_iter()
+            .map(|(name, shape, _)| (name.to_string(), shape))
+            .collect();
         let primary = self.primary();
-        let count = |s: Support| primary.nodes.iter().filter(|n| n.support == s).count();
-        let smooth = self.smooth.is_some();
-        let mut summary = json!({
-            "convention": "xi = -A alpha_dot",
-            "units": "body lengths per second and rad/s",
-            "estimator": if smooth { "smooth" } else { "knn" },
-            "shape_variables": m,
-            "logs": trials.iter().map(|t| json!({
-                "path": t.path, "frames": t.motion.len(), "usable_frames": t.motion.n_usable(),
-            })).collect::<Vec<_>>(),
-            "samples": fit.n_samples,
-            "grid": {"nodes": self.nodes_per_axis(), "points": fit.nodes.len(),
-                     "range": fit.axes.iter().map(|a| [a[0], a[a.len() - 1]]).collect::<Vec<_>>(),
-                     "indexing": "C order: the first shape variable varies slowest; alpha[k] is node k"},
-            "settings": {"rcond": settings.rcond, "k_min": fit.k_min, "k_max": settings.k_max,
-                         "max_radius": settings.max_radius, "max_condition": settings.max_condition,
-                         "min_effective": settings.min_effective,
-                         "method": if smooth { "smooth" } else { "knn" }},
-            "cost_of_dimension": {
-                "unknowns_per_component": unknowns(m),
-                "note": format!("each kNN node regresses A and its first derivatives: m + m^2 = {} unknowns per body component, so at least that many neighbours (k_min = max(--k-min, m + m^2)) spread in all {m} directions", unknowns(m)),
-            },
-            "supported": count(Support::Supported),
-            "unsupported": {"too_few_samples": count(Support::TooFewSamples), "low_rcond": count(Support::LowRcond), "singular": count(Support::Singular), "imprecise": count(Support::Imprecise)},
-            "comparison": comparison,
-            "arrays": arrays,
-        });
+        let supported = primary.n_supported();
+        let estimator = if self.smooth.is_some() {
+            "smooth"
+        } else {
+            "knn"
+        };
+        let mut cost = CostOfDimension {
+            note: format!(
+                "each kNN node regresses A and its first derivatives: m + m^2 = {} unknowns per \
+                 body component, so at least that many neighbours (k_min = max(--k-min, m + \
+                 m^2)) spread in all {m} directions",
+                unknowns(m)
+            ),
+            smooth_max_unknowns: None,
+            smooth_note: None,
+            smooth_unknowns: None,
+            unknowns_per_component: unknowns(m),
+        };
+        let mut smooth = None;
         if let Some(s) = &self.smooth {
             let f = &s.fit;
             let segments = f.segments();
             let total = smooth_unknowns(m, segments).unwrap_or(usize::MAX);
-            summary["cost_of_dimension"]["smooth_unknowns"] = json!(total);
-            summary["cost_of_dimension"]["smooth_max_unknowns"] = json!(MAX_UNKNOWNS);
-            summary["cost_of_dimension"]["smooth_note"] = json!(format!(
+            cost.smooth_unknowns = Some(total);
+            cost.smooth_max_unknowns = Some(MAX_UNKNOWNS);
+            cost.smooth_note = Some(format!(
                 "the smooth fit has 3·m·(segments + 3)^m = 3·{m}·{}^{m} = {total} unknowns \
                  ({segments} segments per axis, the finest within the default budget); dense \
                  normal matrices of (m (segments + 3)^m)² entries; more than {MAX_UNKNOWNS} are \
                  refused",
                 segments + 3
             ));
-            summary["smooth"] = json!({
-                "segments": segments, "folds": f.settings.folds,
-                "block_frames": f.settings.block_frames, "blocks": f.n_blocks,
-                "lambda": f.lambda, "cv_mse": f.cv_mse, "residual_rms": f.residual_rms,
-                "variance_inflation": f.inflation, "domain": f.domain.as_str(),
-                "windows": f.n_windows, "window_s": f.settings.window_s,
-                "fit_residual_rms": f.fit_residual_rms, "supported": count(Support::Supported),
-                "chord_scale": f.chord_scale,
-            });
-            summary["knn"] = json!({"supported": fit.n_supported(),
-                "min_effective": settings.min_effective, "comparison": comparison_knn});
+            let mut summary = SmoothSummary::new(f, segments, supported);
+            summary.chord_scale = Some(f.chord_scale.clone());
+            smooth = Some(summary);
         }
-        Ok(summary)
+        let mut knn_settings = SettingsSummary::new(settings, fit.k_min, estimator);
+        knn_settings.min_effective = Some(settings.min_effective);
+        Ok(EmpiricalSummary {
+            advice: None,
+            arrays: Some(arrays),
+            comparison: Some(comparison),
+            convention: "xi = -A alpha_dot",
+            cost_of_dimension: Some(cost),
+            estimator,
+            files: Vec::new(),
+            grid: GridSummary {
+                alpha1: None,
+                alpha2: None,
+                indexing: Some(
+                    "C order: the first shape variable varies slowest; alpha[k] is node k",
+                ),
+                nodes: self.nodes_per_axis(),
+                points: Some(fit.nodes.len()),
+                range: Some(fit.axes.iter().map(|a| [a[0], a[a.len() - 1]]).collect()),
+            },
+            holdout: None,
+            knn: self.smooth.as_ref().map(|_| KnnSummary {
+                comparison: Some(comparison_knn),
+                min_effective: settings.min_effective,
+                supported: fit.n_supported(),
+            }),
+            logs: trials.iter().map(|t| LogSummary::of(t, false)).collect(),
+            model_comparison: None,
+            model_comparison_knn: None,
+            model_comparison_optimal: None,
+            optimal: None,
+            samples: fit.n_samples,
+            settings: knn_settings,
+            shape_variables: Some(m),
+            smooth,
+            supported,
+            units: "body lengths per second and rad/s",
+            unsupported: UnsupportedSummary::count(primary.nodes.iter().map(|n| n.support), true),
+        })
     }
 }
 

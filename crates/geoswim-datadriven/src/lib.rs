@@ -71,6 +71,7 @@
 //! - [`motion`]: shape, pose and their rates over a recording ([`differentiate`]: the smoother);
 //! - [`empirical`]: the rcond-adaptive kNN regression of the local connection;
 //! - [`empirical_nd`]: the m-D empirical connection as the CLI and Python report it;
+//! - [`empirical_report`]: the planar analysis and the typed summaries of `empirical.json`;
 //! - [`state`]: the per-frame swimmer state written as `/geoswim/state`;
 //! - [`diagnose`]: where the sim-to-real gap lies, which effect causes it, how far it shrinks;
 //! - [`trial`]: one recording from its file to measured motion;
@@ -86,6 +87,7 @@ pub mod diagnose;
 pub mod differentiate;
 pub mod empirical;
 pub mod empirical_nd;
+pub mod empirical_report;
 pub mod error;
 pub mod identity;
 pub mod import;

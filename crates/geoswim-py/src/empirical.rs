@@ -13,9 +13,9 @@ use std::sync::Arc;
 use geoswim_core::BaseFrame;
 use geoswim_datadriven::Result as DataResult;
 use geoswim_datadriven::empirical::{
-    EmpiricalConnection, EmpiricalSettings, Neighbourhood, NodeFit, Samples, SmoothSettings,
-    Support, fit_empirical, fit_empirical_smooth,
+    EmpiricalConnection, EmpiricalSettings, Neighbourhood, NodeFit, Support,
 };
+use geoswim_datadriven::empirical_report::{EmpiricalSummary, analyse};
 use geoswim_datadriven::markers::MarkerTrajectories;
 use geoswim_datadriven::rig::Rig;
 use geoswim_datadriven::trial::{Trial, TrialOptions, load_trial as dd_load_trial};
@@ -469,48 +469,6 @@ impl PyEmpiricalConnection {
         Ok(Array3::from_shape_fn((out.len(), 3, 2), |(k, r, c)| out[k][r][c]).into_pyarray(py))
     }
 
-    /// The CLI's summary fields (without `logs` and `files`).
-    fn summary<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
-        let f = &self.inner;
-        let count = |s: Support| f.nodes.iter().filter(|n| n.support == s).count();
-        let d = PyDict::new(py);
-        d.set_item("convention", "xi = -A alpha_dot")?;
-        d.set_item(
-            "units",
-            "body lengths per second and rad/s; alpha in rad per body length",
-        )?;
-        d.set_item("samples", f.n_samples)?;
-        let grid = PyDict::new(py);
-        grid.set_item("alpha1", [f.alpha1[0], f.alpha1[f.alpha1.len() - 1]])?;
-        grid.set_item("alpha2", [f.alpha2[0], f.alpha2[f.alpha2.len() - 1]])?;
-        grid.set_item("nodes", f.alpha1.len())?;
-        d.set_item("grid", grid)?;
-        let s = PyDict::new(py);
-        s.set_item("rcond", f.settings.rcond)?;
-        s.set_item("k_min", f.settings.k_min)?;
-        s.set_item("k_max", f.settings.k_max)?;
-        s.set_item("max_radius", f.settings.max_radius)?;
-        s.set_item("max_condition", f.settings.max_condition)?;
-        let method = match f.settings.neighbourhood {
-            Neighbourhood::AdaptiveKnn => "knn",
-            Neighbourhood::SquareWindow { .. } => "window",
-        };
-        s.set_item("method", method)?;
-        d.set_item("settings", s)?;
-        d.set_item("supported", count(Support::Supported))?;
-        let u = PyDict::new(py);
-        u.set_item("too_few_samples", count(Support::TooFewSamples))?;
-        u.set_item("low_rcond", count(Support::LowRcond))?;
-        u.set_item("singular", count(Support::Singular))?;
-        d.set_item("unsupported", u)?;
-        if let Some((advice, _)) = geoswim_datadriven::empirical::excitation_advice(f) {
-            let text = serde_json::to_string(&advice)
-                .map_err(|e| pyo3::exceptions::PyValueError::new_err(e.to_string()))?;
-            d.set_item("advice", py.import("json")?.call_method1("loads", (text,))?)?;
-        }
-        Ok(d)
-    }
-
     fn __reduce__<'py>(slf: &Bound<'py, Self>) -> PyResult<Bound<'py, PyTuple>> {
         let py = slf.py();
         let ctor = py
@@ -521,20 +479,24 @@ impl PyEmpiricalConnection {
     }
 }
 
-/// What [`empirical`] fitted: the planar connection (m = 2) or the m-D arrays and summary.
+/// What [`empirical`] fitted: the planar connection (m = 2) with the summary of
+/// `empirical.json` ([`analyse`]), or the m-D arrays and summary.
 enum Fitted {
-    Planar(EmpiricalConnection),
-    Nd(crate::empirical_nd::FittedNd),
+    Planar(Box<(EmpiricalConnection, EmpiricalSummary)>),
+    Nd(Box<crate::empirical_nd::FittedNd>),
 }
 
 /// `_geoswim.empirical(sources, ...)`: the trials of `sources` (paths or log
 /// dicts) and the empirical connection fitted to their usable frames.
-/// Returns `(connection, [trial summary dicts])`; for recordings of m ≠ 2 shape variables the
-/// connection is `{"arrays": {name: ndarray}, "summary": dict}` (`crate::empirical_nd`).
-/// `range`: none, one (lo, hi) for every axis, or one per axis. `method`: `knn`, `window`
-/// (2-D) or `smooth` (m ≠ 2: the spline fit with the kNN beside it).
+/// Returns `(fitted, [trial summary dicts])`: for a planar recording `fitted` is
+/// `{"connection": EmpiricalConnection, "summary": dict}` (the primary estimate and
+/// `empirical.json` without `files` and `holdout`, [`analyse`]), for m ≠ 2 shape variables
+/// `{"arrays": {name: ndarray}, "summary": dict, …}` (`crate::empirical_nd`). `range`: none,
+/// one (lo, hi) for every axis, or one per axis. `method`: `knn`, `window` (2-D) or `smooth`
+/// (the spline fit with the kNN beside it). With `system` the summary compares with that
+/// model, and the body frame measured is its base frame unless `base_frame` says otherwise.
 #[pyfunction]
-#[pyo3(signature = (sources, *, grid=21, range=None, rcond=0.7, k_min=6, max_radius=None, method="knn", rig=None, base_frame=None, lenient=false))]
+#[pyo3(signature = (sources, *, grid=21, range=None, rcond=0.7, k_min=6, max_radius=None, method="knn", rig=None, base_frame=None, lenient=false, system=None))]
 pub fn empirical<'py>(
     py: Python<'py>,
     sources: Vec<Bound<'py, PyAny>>,
@@ -547,7 +509,9 @@ pub fn empirical<'py>(
     rig: Option<&Bound<'py, PyDict>>,
     base_frame: Option<String>,
     lenient: bool,
+    system: Option<PyRef<'py, crate::system::PySystem>>,
 ) -> PyResult<Bound<'py, PyTuple>> {
+    let system: Option<geoswim_core::System> = system.map(|s| s.inner().clone());
     let (neighbourhood, smooth) = match method {
         "knn" => (Neighbourhood::AdaptiveKnn, false),
         "smooth" => (Neighbourhood::AdaptiveKnn, true),
@@ -571,7 +535,11 @@ pub fn empirical<'py>(
     if sources.is_empty() {
         return Err(PyValueError::new_err("empirical needs at least one log"));
     }
-    let options = trial_options(opt_rig(rig)?, base_frame.as_deref(), lenient)?;
+    let mut options = trial_options(opt_rig(rig)?, base_frame.as_deref(), lenient)?;
+    if let (Some(s), None) = (&system, &base_frame) {
+        // as `geoswim empirical --system`: the model's base frame is the body frame measured
+        options.motion.base_frame = s.spec().base_frame;
+    }
     let (fit, logs) = interruptible_data(py, move || {
         let trials: Vec<Trial> = sources
             .iter()
@@ -591,8 +559,14 @@ pub fn empirical<'py>(
             .collect();
         let m = trials.first().map_or(2, |t| t.motion.n_shape);
         if m != 2 {
-            let f = crate::empirical_nd::fit(&trials, &settings, smooth, range.as_deref())?;
-            return Ok((Fitted::Nd(f), logs));
+            let f = crate::empirical_nd::fit(
+                &trials,
+                &settings,
+                smooth,
+                range.as_deref(),
+                system.as_ref(),
+            )?;
+            return Ok((Fitted::Nd(Box::new(f)), logs));
         }
         let mut settings = settings;
         settings.range = match range.as_deref() {
@@ -610,14 +584,10 @@ pub fn empirical<'py>(
                 ));
             }
         };
-        let samples = Samples::from_motions(trials.iter().map(|t| &t.motion))?;
-        let fit = if smooth {
-            // the CLI's default: the spline fit on the grid (its `A`, `stderr`, `ccf`, …)
-            fit_empirical_smooth(&samples, &settings, &SmoothSettings::default())?.0
-        } else {
-            fit_empirical(&samples, &settings)?
-        };
-        Ok((Fitted::Planar(fit), logs))
+        // the CLI's analysis: with `smooth` the spline fit on the grid (its `A`, `stderr`,
+        // `ccf`, …), the kNN beside it and the data's optimal coordinates
+        let a = analyse(&trials, &settings, smooth, system.as_ref())?;
+        Ok((Fitted::Planar(Box::new((a.fit, a.summary))), logs))
     })?;
     let list = PyList::empty(py);
     for (path, frames, usable, axis_map, filled) in logs {
@@ -630,14 +600,17 @@ pub fn empirical<'py>(
         list.append(d)?;
     }
     let conn = match fit {
-        Fitted::Planar(fit) => Bound::new(
-            py,
-            PyEmpiricalConnection {
+        Fitted::Planar(planar) => {
+            let (fit, summary) = *planar;
+            let d = PyDict::new(py);
+            let conn = PyEmpiricalConnection {
                 inner: Arc::new(fit),
-            },
-        )?
-        .into_any(),
-        Fitted::Nd(f) => crate::empirical_nd::to_py(py, f)?.into_any(),
+            };
+            d.set_item("connection", Bound::new(py, conn)?)?;
+            d.set_item("summary", crate::empirical_nd::json_to_py(py, &summary)?)?;
+            d.into_any()
+        }
+        Fitted::Nd(f) => crate::empirical_nd::to_py(py, *f)?.into_any(),
     };
     PyTuple::new(py, [conn, list.into_any()])
 }

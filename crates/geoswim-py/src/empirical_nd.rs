@@ -4,12 +4,12 @@
 
 use geoswim_datadriven::empirical::{EmpiricalSettings, SamplesNd};
 use geoswim_datadriven::empirical_nd::{NamedArray, fit_nd, ranges_for};
+use geoswim_datadriven::empirical_report::EmpiricalSummary;
 use geoswim_datadriven::trial::Trial;
 use numpy::IntoPyArray;
 use numpy::ndarray::{ArrayD, IxDyn};
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
-use serde_json::Value;
 
 /// Per node: support code, radius, residual RMS per component, rcond, ∂A_rj/∂α_l (3·m·m).
 pub type NodeExtras = (u8, f64, [f64; 3], f64, Vec<f64>);
@@ -19,7 +19,7 @@ pub struct FittedNd {
     /// The arrays of `empirical.npz`.
     pub arrays: Vec<NamedArray>,
     /// The summary of `empirical.json`.
-    pub summary: Value,
+    pub summary: EmpiricalSummary,
     /// Per node of the primary estimate (C order): support code (as `EmpiricalConnection`'s),
     /// neighbourhood radius, residual RMS per component, rcond, ∂A_rj/∂α_l (3·m·m).
     pub nodes: Vec<NodeExtras>,
@@ -36,6 +36,7 @@ pub fn fit(
     settings: &EmpiricalSettings,
     smooth: bool,
     range: Option<&[(f64, f64)]>,
+    system: Option<&geoswim_core::System>,
 ) -> geoswim_datadriven::Result<FittedNd> {
     let samples = SamplesNd::from_motions(trials.iter().map(|t| &t.motion))?;
     let ranges = ranges_for(range, samples.m)?;
@@ -55,8 +56,8 @@ pub fn fit(
         })
         .collect();
     Ok(FittedNd {
-        arrays: fit.arrays(None)?,
-        summary: fit.summary(trials, settings, None)?,
+        arrays: fit.arrays(system)?,
+        summary: fit.summary(trials, settings, system)?,
         nodes,
         n: fit.nodes_per_axis(),
         m: fit.m,
@@ -90,8 +91,6 @@ pub fn to_py<'py>(py: Python<'py>, f: FittedNd) -> PyResult<Bound<'py, PyDict>> 
             .map_err(|e| crate::errors::internal_err(format!("array {name}: {e}")))?;
         arrays.set_item(name, a.into_pyarray(py))?;
     }
-    let text = serde_json::to_string(&f.summary)
-        .map_err(|e| crate::errors::internal_err(format!("the summary: {e}")))?;
     let d = PyDict::new(py);
     d.set_item("arrays", arrays)?;
     d.set_item("support_code", code.into_pyarray(py))?;
@@ -99,9 +98,16 @@ pub fn to_py<'py>(py: Python<'py>, f: FittedNd) -> PyResult<Bound<'py, PyDict>> 
     d.set_item("residual_rms", rms.into_pyarray(py))?;
     d.set_item("rcond", rcond.into_pyarray(py))?;
     d.set_item("gradient", gradient.into_pyarray(py))?;
-    d.set_item(
-        "summary",
-        py.import("json")?.call_method1("loads", (text,))?,
-    )?;
+    d.set_item("summary", json_to_py(py, &f.summary)?)?;
     Ok(d)
+}
+
+/// `value` serialised (its JSON, e.g. a summary of `empirical.json`) as Python objects.
+pub fn json_to_py<'py, T: serde::Serialize>(
+    py: Python<'py>,
+    value: &T,
+) -> PyResult<Bound<'py, PyAny>> {
+    let text = serde_json::to_string(value)
+        .map_err(|e| crate::errors::internal_err(format!("the summary: {e}")))?;
+    py.import("json")?.call_method1("loads", (text,))
 }

@@ -13,6 +13,7 @@ from hypothesis import given
 from hypothesis import strategies as st
 
 import geoswim
+from conftest import assert_same_json
 
 NPZ_KEYS = ["alpha1", "alpha2", "A", "supported", "k", "radius", "rcond", "stderr",
             "residual_rms", "gradient", "ccf"]
@@ -85,6 +86,42 @@ def test_smooth_equals_the_cli_default_and_covers_the_model(
     back = pickle.loads(pickle.dumps(smooth))
     assert back.estimator == "smooth"
     assert np.array_equal(back.A, smooth.A, equal_nan=True)
+
+
+def test_smooth_summary_with_a_model_equals_the_cli_json(
+        tmp_path: Path, geoswim_cli: Any, lawnmower: Path) -> None:
+    # the CLI's default run with a model: empirical.json (without files) is the library's
+    # EmpiricalSummary, which Python returns serialised from the same struct
+    cli = geoswim_cli("empirical", "--data", str(lawnmower), "--grid", "9", "--system",
+                      "piecewise", "--out", str(tmp_path / "cli"), "--json")
+    cli.pop("files")
+    model = geoswim.System.preset("piecewise")
+    r = geoswim.empirical([lawnmower], grid=9, method="smooth", system=model)
+    for key in ["smooth", "knn", "optimal", "model_comparison", "model_comparison_knn",
+                "model_comparison_optimal"]:
+        assert key in r.summary, key
+    assert_same_json(json.loads(json.dumps(r.to_dict())), cli)
+    # the comparison, recomputed here from the arrays and the model's A at the nodes:
+    # e = A - A_model on supported nodes; median of |e| / (row max of |A_model| over all
+    # nodes) per row (upper median), and the fraction of entries with |e| <= 2 se
+    truth = np.array([[model.connection((a1, a2)) for a2 in r.alpha2] for a1 in r.alpha1])
+    row_max = np.abs(truth).max(axis=(0, 1, 3))
+    e = np.abs(r.A - truth)[r.supported]  # (supported nodes, 3, 2)
+    se = r.stderr[r.supported]
+    c = r.summary["model_comparison"]
+    for row in range(3):
+        rel = np.sort((e[:, row, :] / row_max[row]).ravel())
+        assert c["median_error_relative_to_row_max"][row] == pytest.approx(
+            rel[rel.size // 2], rel=1e-12)
+        inside = np.mean(e[:, row, :] <= 2.0 * se[:, row, :])
+        assert c["coverage_2se"][row] == pytest.approx(inside, rel=1e-12)
+    assert c["max_error"] == pytest.approx(e.max(), rel=1e-12)
+    assert c["max_abs_A_model"] == pytest.approx(np.abs(truth).max(), rel=1e-12)
+    # the data's optimal coordinates: as many nodes inside as the opt_inside array of the npz
+    npz = np.load(tmp_path / "cli" / "empirical.npz")
+    assert r.summary["optimal"]["nodes_inside"] == int(npz["opt_inside"].sum())
+    # pickling keeps the summary
+    assert pickle.loads(pickle.dumps(r)).to_dict() == r.to_dict()
 
 
 def test_empirical_options_equal_cli(tmp_path: Path, geoswim_cli: Any, lawnmower: Path) -> None:

@@ -24,10 +24,11 @@ use geoswim_datadriven::empirical::{
     EmpiricalSettings, HoldoutSettings, Neighbourhood, SamplesNd, predict_holdout_nd,
 };
 use geoswim_datadriven::empirical_nd::fit_nd;
+use geoswim_datadriven::empirical_report::HoldoutReport;
 use geoswim_datadriven::trial::{Trial, TrialOptions, load_trial};
-use serde_json::{Value, json};
+use serde_json::Value;
 
-use crate::atomic::write_atomic;
+use crate::commands::empirical;
 use crate::npz::NpzWriter;
 
 /// Fits and writes the m-D empirical connection of `trials` (all of `m` shape variables).
@@ -83,16 +84,9 @@ pub fn write(
             .with_context(|| format!("loading the held-out log {}", h.display()))?;
         let p = predict_holdout_nd(f, g, &trial.motion, &HoldoutSettings::default())
             .with_context(|| format!("predicting the held-out log {}", h.display()))?;
-        let mut value = serde_json::to_value(&p.summary)?;
-        value["path"] = json!(trial.path);
-        summary["holdout"] = value;
-        crate::commands::empirical::write_holdout_npz(&p, &out.join("holdout.npz"))?;
+        summary.holdout = Some(HoldoutReport::new(&trial.path, &p, None));
+        empirical::write_holdout_npz(&p, &out.join("holdout.npz"))?;
         files.push("holdout.npz".into());
     }
-    summary["files"] = json!(files);
-    write_atomic(
-        &out.join("empirical.json"),
-        serde_json::to_string_pretty(&summary)?.as_bytes(),
-    )?;
-    Ok(summary)
+    empirical::write_summary(summary, files, out)
 }

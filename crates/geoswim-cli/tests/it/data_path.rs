@@ -101,6 +101,16 @@ fn synth_empirical_and_diagnose_write_what_the_interfaces_promise() {
     for key in ["trajectory_rmse", "trajectory_coverage_2sigma", "runs"] {
         assert!(!v["holdout"][key].is_null(), "holdout.{key}: {v}");
     }
+    // empirical.json is the library's typed summary serialised: its keys sorted at every
+    // level (as the file has always had them), the same document as --json printed
+    let text = std::fs::read_to_string(emp.join("empirical.json")).expect("empirical.json");
+    let file: serde_json::Value = serde_json::from_str(&text).expect("JSON");
+    assert_eq!(file, v);
+    assert_eq!(
+        text,
+        serde_json::to_string_pretty(&file).expect("JSON"),
+        "empirical.json's keys are not in sorted order"
+    );
     // diagnose: docs/interfaces.md §7 keys, diagnosis.json, report.html with inline figures
     let diag = d.join("diag");
     let o = geoswim(&args_with(

@@ -15,7 +15,7 @@ import numpy.typing as npt
 
 from . import _geoswim
 from ._logs import BoolArray, IntArray, Log, Markers, Rig, RigLike, U8Array, UIntArray, _rig_dict
-from ._system import FloatArray, StrPath
+from ._system import FloatArray, StrPath, System
 
 __all__ = ["EmpiricalResult", "EmpiricalResultNd", "Trial", "empirical", "load_trial"]
 
@@ -152,6 +152,12 @@ class EmpiricalResult:
         estimator: ``"knn"`` (also for the square window, whose ``settings`` say ``window``)
             or ``"smooth"`` (the spline fit on the grid: A, stderr, gradient and ccf are the
             spline's; k, radius and rcond describe the data disc of its support).
+        summary: the CLI's ``empirical.json`` for the same logs and settings without ``files``
+            and ``holdout`` (the same library struct serialised): ``grid``, ``settings``,
+            ``supported``, ``unsupported``, ``advice`` (poor support); with
+            ``method="smooth"`` also ``smooth`` (the spline fit), ``knn`` (the kNN beside it)
+            and ``optimal`` (the data's optimal coordinates); with ``system`` the comparisons
+            ``model_comparison``, ``model_comparison_knn`` and ``model_comparison_optimal``.
 
     Pickles (the fit is rebuilt exactly from its arrays).
     """
@@ -174,12 +180,16 @@ class EmpiricalResult:
         "n_samples",
         "settings",
         "estimator",
+        "summary",
     )
 
     _SUPPORT = np.array(["supported", "too-few-samples", "low-rcond", "singular", "imprecise"])
 
     def __init__(
-        self, native: _geoswim.EmpiricalConnection, logs: List[Dict[str, Any]], estimator: str = "knn"
+        self,
+        native: _geoswim.EmpiricalConnection,
+        logs: List[Dict[str, Any]],
+        summary: Dict[str, Any],
     ) -> None:
         a = native.arrays()
         self._native = native
@@ -198,7 +208,8 @@ class EmpiricalResult:
         self.ccf: FloatArray = a["ccf"]
         self.n_samples: int = int(a["n_samples"])
         self.settings: Dict[str, Any] = dict(a["settings"])
-        self.estimator: str = estimator
+        self.summary: Dict[str, Any] = summary
+        self.estimator: str = "smooth" if summary["estimator"] == "smooth" else "knn"
 
     def predict(self, alpha: npt.ArrayLike, alpha_dot: npt.ArrayLike) -> FloatArray:
         """The predicted body velocity ``xi = -A(alpha) alpha_dot``, shape (..., 3).
@@ -226,13 +237,11 @@ class EmpiricalResult:
         return self._native.connection_at(a.reshape(-1, 2)).reshape(a.shape[:-1] + (3, 2))
 
     def to_dict(self) -> Dict[str, Any]:
-        """The CLI's summary (``empirical.json`` without ``files``): ``convention``,
-        ``units``, ``logs``, ``samples``, ``grid``, ``settings``, ``supported``, ``unsupported``."""
-        d = dict(self._native.summary())
-        d["logs"] = [dict(log) for log in self.logs]
-        # `knn`/`window` (the CLI's `--method knn`/`window`) or `smooth` (its default; the
-        # CLI's summary then also holds the kNN beside it and the data's optimal coordinates)
-        d["estimator"] = self.estimator if self.estimator == "smooth" else d.get("estimator", "knn")
+        """A copy of :attr:`summary`: the CLI's ``empirical.json`` without ``files`` and
+        ``holdout`` (``convention``, ``units``, ``logs``, ``samples``, ``grid``, ``settings``,
+        ``estimator``, ``supported``, ``unsupported``, and ``smooth``, ``knn``, ``optimal``,
+        ``model_comparison*``, ``advice`` when they apply)."""
+        d: Dict[str, Any] = copy.deepcopy(self.summary)
         return d
 
     def arrays(self) -> Dict[str, Any]:
@@ -254,7 +263,7 @@ class EmpiricalResult:
         }
 
     def __reduce__(self) -> Tuple[Any, Tuple[Any, ...]]:
-        return (_rebuild, (self._native.arrays(), self.logs, self.estimator))
+        return (_rebuild, (self._native.arrays(), self.logs, self.summary))
 
     def __repr__(self) -> str:
         n = int(self.supported.sum())
@@ -265,9 +274,9 @@ class EmpiricalResult:
 
 
 def _rebuild(
-    state: Dict[str, Any], logs: List[Dict[str, Any]], estimator: str = "knn"
+    state: Dict[str, Any], logs: List[Dict[str, Any]], summary: Dict[str, Any]
 ) -> EmpiricalResult:
-    return EmpiricalResult(_geoswim.EmpiricalConnection.from_arrays(state), logs, estimator)
+    return EmpiricalResult(_geoswim.EmpiricalConnection.from_arrays(state), logs, summary)
 
 
 class EmpiricalResultNd(EmpiricalResult):
@@ -298,8 +307,8 @@ class EmpiricalResultNd(EmpiricalResult):
         n_samples, settings, logs: as :class:`EmpiricalResult`.
 
     :meth:`arrays` has every array of ``empirical.npz`` (``A_knn``, ``smooth_coef``, ...);
-    :meth:`to_dict` is ``empirical.json`` without ``files`` and ``holdout`` (``comparison`` null:
-    compare with a model through ``System.connection`` at ``alpha``). :meth:`predict` and
+    :meth:`to_dict` (a copy of ``summary``) is ``empirical.json`` without ``files`` and
+    ``holdout`` (``comparison`` null without ``system``; with it ``arrays()`` has ``A_model``). :meth:`predict` and
     :meth:`connection_at` are 2-D. Pickles.
     """
 
@@ -347,6 +356,7 @@ class EmpiricalResultNd(EmpiricalResult):
         ).reshape(-1, 2)
         self.n_samples = int(summary["samples"])
         self.settings = dict(summary["settings"])
+        self.summary = summary
 
     def predict(self, alpha: npt.ArrayLike, alpha_dot: npt.ArrayLike) -> FloatArray:
         """2-D only (raises ValueError): evaluate ``A`` at the nodes for m != 2."""
@@ -364,7 +374,7 @@ class EmpiricalResultNd(EmpiricalResult):
 
     def to_dict(self) -> Dict[str, Any]:
         """``empirical.json`` of ``geoswim empirical`` for the same logs and settings, without
-        ``files`` and ``holdout`` (``comparison`` null, as without ``--system``)."""
+        ``files`` and ``holdout`` (``comparison`` null without ``system``)."""
         summary: Dict[str, Any] = copy.deepcopy(self._fitted["summary"])
         return summary
 
@@ -408,6 +418,7 @@ def empirical(
     rig: Optional[RigLike] = None,
     base_frame: Optional[str] = None,
     lenient: bool = False,
+    system: Optional[System] = None,
 ) -> EmpiricalResult:
     """Regress the local connection from motion-capture logs: ``geoswim empirical
     --data LOG ... --grid N --rcond TAU`` (bit for bit the arrays of its ``empirical.npz``).
@@ -440,6 +451,9 @@ def empirical(
         base_frame: body frame measured (``center`` by default; the CLI uses the
             ``--system``'s base frame).
         lenient: ``--lenient`` (see :func:`load_trial`).
+        system: ``--system``: a model (a physical :class:`System`) whose fields the summary
+            compares with (``model_comparison*`` for m = 2, ``comparison`` for m != 2); its
+            base frame is the body frame measured unless ``base_frame`` is given.
 
     Raises:
         DataError (too few usable samples, logs of different dimensions), ConfigError (a bad
@@ -463,7 +477,9 @@ def empirical(
         rig=_rig_dict(rig),
         base_frame=base_frame,
         lenient=lenient,
+        system=None if system is None else system._inner,
     )
-    if isinstance(native, dict):
-        return EmpiricalResultNd(native, [dict(s) for s in summaries])
-    return EmpiricalResult(native, [dict(s) for s in summaries], "smooth" if method == "smooth" else "knn")
+    logs_out = [dict(s) for s in summaries]
+    if "connection" in native:
+        return EmpiricalResult(native["connection"], logs_out, dict(native["summary"]))
+    return EmpiricalResultNd(native, logs_out)
