@@ -199,3 +199,72 @@ impl OptimalComparison {
     }
 }
 
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::empirical::{EmpiricalSettings, NodeFit};
+
+    fn node(a: [[f64; 2]; 3], se: f64, support: Support) -> NodeFit {
+        NodeFit {
+            a,
+            gradient: [[[0.0; 2]; 2]; 3],
+            stderr: [[se; 2]; 3],
+            residual_rms: [0.0; 3],
+            n_eff: [f64::NAN; 3],
+            ccf_stderr: [f64::NAN; 3],
+            k: 10,
+            radius: 1.0,
+            rcond: 1.0,
+            support,
+        }
+    }
+
+    #[test]
+    fn the_upper_median_of_the_finite_values() {
+        assert_eq!(median_finite(vec![3.0, f64::NAN, 1.0, 2.0]), 2.0);
+        assert_eq!(median_finite(vec![4.0, 1.0, 3.0, 2.0]), 3.0);
+        assert!(median_finite(vec![f64::NAN]).is_nan());
+    }
+
+    #[test]
+    fn the_body_comparison_by_hand() {
+        // two nodes; the second unsupported (it counts in the model's maxima only)
+        let model = ModelFields {
+            a: vec![
+                [[1.0, 2.0], [3.0, 4.0], [5.0, -6.0]],
+                [[0.5, 0.0], [0.0, 8.0], [0.0, 0.0]],
+            ],
+            ccf: vec![[0.0; 3]; 2],
+        };
+        let e = [[0.1, -0.2], [0.4, 0.0], [0.0, 0.5]];
+        let a = std::array::from_fn(|r| std::array::from_fn(|c| model.a[0][r][c] + e[r][c]));
+        let fit = EmpiricalConnection {
+            alpha1: vec![0.0, 1.0],
+            alpha2: vec![0.0],
+            nodes: vec![
+                node(a, 0.15, Support::Supported),
+                node([[f64::NAN; 2]; 3], f64::NAN, Support::LowRcond),
+            ],
+            settings: EmpiricalSettings::default(),
+            n_samples: 100,
+        };
+        let system = System::preset("piecewise").expect("preset");
+        let c = ModelComparison::new(&fit, &model, &system);
+        let close = |x: f64, y: f64| (x - y).abs() < 1e-12;
+        assert!(close(c.max_abs_a_model, 8.0), "{c:?}");
+        assert!(close(c.max_error, 0.5), "{c:?}");
+        assert!(close(c.max_error_relative, 0.5 / 8.0), "{c:?}");
+        assert!(close(c.rms_error, (0.46f64 / 6.0).sqrt()), "{c:?}");
+        // row maxima of |A_model| over both nodes: 2, 8, 6; entries |e| / row max, upper median
+        let medians = [0.2 / 2.0, 0.4 / 8.0, 0.5 / 6.0];
+        let coverage = [1.0, 0.5, 0.5]; // |e| <= 0.3
+        for r in 0..3 {
+            assert!(
+                close(c.median_error_relative_to_row_max[r], medians[r]),
+                "{c:?}"
+            );
+            assert!(close(c.coverage_2se[r], coverage[r]), "{c:?}");
+        }
+        assert_eq!(c.system, "piecewise");
+    }
+}
