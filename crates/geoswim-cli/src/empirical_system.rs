@@ -9,7 +9,7 @@ use std::path::Path;
 
 use anyhow::{Context, Result, anyhow, bail};
 use geoswim_core::{OptimalCoordinates, System};
-use geoswim_datadriven::empirical::{EmpiricalField, NamedArray, SmoothConnection, SmoothParts};
+use geoswim_datadriven::empirical::{EmpiricalField, SmoothConnection, SmoothParts};
 use geoswim_output::npz::{NpyArray, read_npz};
 
 /// Whether a `--system` value names an empirical archive.
@@ -61,11 +61,6 @@ pub fn load_empirical(path: &Path, metric: Option<System>) -> Result<EmpiricalFi
         metric,
     )
     .with_context(|| path.display().to_string())
-}
-
-/// The `smooth_*` arrays of `empirical.npz` for a fit ([`SmoothParts::to_arrays`]).
-pub fn smooth_arrays(fit: &SmoothConnection) -> [NamedArray; 4] {
-    fit.to_parts().to_arrays()
 }
 
 /// A physical system or a data-defined one (`--system empirical.npz`); one per run.
