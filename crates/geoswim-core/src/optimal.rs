@@ -115,7 +115,8 @@ impl OptimalCoordinates {
     ) -> Result<Self> {
         let (n, ranges) = (elements.n, &elements.ranges[..]);
         let system = &*field;
-        if system.n_shapes() != 2 || ranges.len() != 2 {
+        // n ≥ 3 and the ranges were checked by `FiniteElements::new`.
+        if system.n_shapes() != 2 {
             return Err(Error::invalid(
                 "coords",
                 format!(
@@ -123,20 +124,6 @@ impl OptimalCoordinates {
                     system.n_shapes()
                 ),
             ));
-        }
-        if n < 3 {
-            return Err(Error::invalid(
-                "coords.nodes",
-                format!("need at least 3 nodes per axis, got {n}"),
-            ));
-        }
-        for (lo, hi) in ranges {
-            if !(lo.is_finite() && hi.is_finite() && lo < hi) {
-                return Err(Error::invalid(
-                    "coords.range",
-                    format!("need finite lo < hi, got {ranges:?}"),
-                ));
-            }
         }
         let lo = [ranges[0].0, ranges[1].0];
         let h = [

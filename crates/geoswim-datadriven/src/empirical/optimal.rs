@@ -110,6 +110,22 @@ pub(crate) fn standard_normal(rng: &mut StdRng) -> f64 {
 /// Values of one connection at the nodes inside: (A_opt, DA_opt, β, DA body).
 type NodeValues = Vec<([[f64; 2]; 3], [f64; 3], [f64; 3], [f64; 3])>;
 
+/// One node's (A_opt, DA_opt, β as (x, y, θ), body DA).
+fn node_value(
+    a: impl Fn(usize, usize) -> f64,
+    d: [f64; 3],
+    beta: &nalgebra::Isometry2<f64>,
+    body: [f64; 3],
+) -> ([[f64; 2]; 3], [f64; 3], [f64; 3], [f64; 3]) {
+    let v = beta.translation.vector;
+    (
+        [0, 1, 2].map(|r| [a(r, 0), a(r, 1)]),
+        d,
+        [v[0], v[1], beta.rotation.angle()],
+        body,
+    )
+}
+
 fn node_values(
     field: &EmpiricalField,
     oc: &OptimalCoordinates,
@@ -122,20 +138,10 @@ fn node_values(
             let d = oc.ccf(&alpha)?;
             let (pose, _) = oc.beta(&alpha)?;
             let body = field.ccf_value(alpha)?;
-            let mut am = [[0.0; 2]; 3];
-            for (r, row) in am.iter_mut().enumerate() {
-                for (c, v) in row.iter_mut().enumerate() {
-                    *v = a[(r, c)];
-                }
-            }
-            Ok((
-                am,
+            Ok(node_value(
+                |r, c| a[(r, c)],
                 [d[0], d[1], d[2]],
-                [
-                    pose.translation.vector[0],
-                    pose.translation.vector[1],
-                    pose.rotation.angle(),
-                ],
+                &pose,
                 body,
             ))
         })
@@ -164,20 +170,10 @@ fn draw_values(
             let a = ad * field.connection(&alpha)? - j;
             let body = field.ccf_value(alpha)?;
             let d = ad * nalgebra::Vector3::new(body[0], body[1], body[2]);
-            let mut am = [[0.0; 2]; 3];
-            for (r, row) in am.iter_mut().enumerate() {
-                for (c, v) in row.iter_mut().enumerate() {
-                    *v = a[(r, c)];
-                }
-            }
-            Ok((
-                am,
+            Ok(node_value(
+                |r, c| a[(r, c)],
                 [d[0], d[1], d[2]],
-                [
-                    pose.translation.vector[0],
-                    pose.translation.vector[1],
-                    pose.rotation.angle(),
-                ],
+                &pose,
                 body,
             ))
         })
