@@ -38,7 +38,7 @@ pub struct GridSummary {
     pub range: Option<Vec<[f64; 2]>>,
 }
 
-/// The data's optimal coordinates (`optimal`, [`optimal_with_uncertainty`]). The medians run
+/// The data's optimal coordinates (`optimal`, [`crate::empirical::optimal_with_uncertainty`]). The medians run
 /// over the nodes inside the coordinates' rectangle (finite values only, upper median, per row
 /// r of (x, y, θ)).
 #[derive(Debug, Clone, PartialEq, Serialize)]
