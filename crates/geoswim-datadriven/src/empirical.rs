@@ -48,6 +48,7 @@ mod knn_jackknife;
 mod knn_nd;
 #[cfg(test)]
 mod knn_pinned_tests;
+mod knn_position;
 mod optimal;
 mod smooth;
 mod smooth_nd;
@@ -273,8 +274,15 @@ pub struct EmpiricalSettings {
     /// the neighbourhood keeps growing until every component has n_eff ≥ this (or a limit is hit;
     /// the standard errors then say how little the node knows).
     pub min_effective: f64,
-    /// How the kNN's standard errors are computed (and when its neighbourhood stops growing).
+    /// How the kNN's per-frame standard errors are computed (and when its neighbourhood stops
+    /// growing).
     pub errors: KnnErrors,
+    /// The kNN's regression on the chosen neighbourhood: [`Domain::Position`] (the default)
+    /// regresses the pose change over short windows of its frames, with the serial-correlation
+    /// sandwich standard errors (`empirical/knn_position.rs`; samples without poses, or a
+    /// neighbourhood with too few windows, fall back to the per-frame fit); [`Domain::Velocity`]
+    /// is the thesis's per-frame regression with the `errors` rule.
+    pub domain: Domain,
 }
 
 /// The kNN's standard errors (docs/empirical.md, "How the kNN's standard errors are computed").
@@ -291,7 +299,7 @@ pub enum KnnErrors {
 
 impl Default for EmpiricalSettings {
     /// 21 × 21 nodes on the samples' bounding box, τ = 0.7, k from 6 to 4096, radius ≤ grid spacing,
-    /// condition ≤ 1e4, n_eff ≥ 24, pass-jackknife standard errors.
+    /// condition ≤ 1e4, n_eff ≥ 24, the position-domain estimate (pass-jackknife growth).
     fn default() -> Self {
         EmpiricalSettings {
             grid: 21,
@@ -304,6 +312,7 @@ impl Default for EmpiricalSettings {
             max_condition: 1e4,
             min_effective: 24.0,
             errors: KnnErrors::PassJackknife,
+            domain: Domain::Position,
         }
     }
 }

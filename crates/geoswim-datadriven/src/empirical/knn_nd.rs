@@ -34,7 +34,10 @@ use nalgebra::DMatrix;
 use rayon::prelude::*;
 use serde::Serialize;
 
-use super::{EmpiricalSettings, HAC_LAG, KnnErrors, Neighbourhood, Samples, Support, sort_prefix};
+use super::knn_position::{self, PositionFit};
+use super::{
+    Domain, EmpiricalSettings, HAC_LAG, KnnErrors, Neighbourhood, Samples, Support, sort_prefix,
+};
 use crate::error::{Error, Result};
 use crate::motion::Motion;
 
@@ -567,8 +570,6 @@ pub(super) fn fit_node(
     };
     let dof = k as f64 - u as f64;
     let mut fit = NodeFitNd::unsupported(m, Support::Supported, k, radius, rc);
-    let mut var = vec![0.0; 3 * m];
-    let mut sigma2 = [0.0; 3];
     let mut covs: Vec<DMatrix<f64>> = Vec::new();
     fit.jackknifed = jack.is_some();
     for i in 0..3 {
@@ -578,13 +579,25 @@ pub(super) fn fit_node(
             .collect();
         let rss = (yty[i] - 2.0 * dot(beta, &xty[i]) + dot(&xtx_beta, beta)).max(0.0);
         fit.residual_rms[i] = (rss / k as f64).sqrt();
-        sigma2[i] = if dof > 0.0 { rss / dof } else { f64::NAN } * inflation[i];
+        let sigma2 = if dof > 0.0 { rss / dof } else { f64::NAN } * inflation[i];
         fit.n_eff[i] = k as f64 / inflation[i];
-        let cv = match &jack {
+        covs.push(match &jack {
             Some(jk) => jk[i].clone(),
-            None => &cov * sigma2[i],
-        };
-        covs.push(cv.clone());
+            None => &cov * sigma2,
+        });
+    }
+    fill(&mut fit, &betas, &covs, scale);
+    fit
+}
+
+/// Sets A = −J, its gradient, standard errors and the CCF (with its delta-method standard
+/// error) of `fit` from the coefficients `betas` and their covariances `covs` (per component,
+/// the regression's layout: J, then ∂J/∂α scaled by `scale`).
+pub(super) fn fill(fit: &mut NodeFitNd, betas: &[Vec<f64>], covs: &[DMatrix<f64>], scale: f64) {
+    let m = fit.a.len() / 3;
+    let mut var = vec![0.0; 3 * m];
+    for i in 0..3 {
+        let (beta, cv) = (&betas[i], &covs[i]);
         for j in 0..m {
             fit.a[i * m + j] = -beta[j];
             var[i * m + j] = cv[(j, j)];
@@ -617,7 +630,6 @@ pub(super) fn fit_node(
             p += 1;
         }
     }
-    fit
 }
 
 /// Samples bucketed into cubes of side `cell` for radius queries in m dimensions.
@@ -688,12 +700,22 @@ fn adaptive_node(
     max_radius: f64,
     settings: &EmpiricalSettings,
     k_min: usize,
-) -> NodeFitNd {
+) -> (NodeFitNd, Option<PositionFit>) {
     let m = samples.m;
     let mut want = (4 * k_min).min(settings.k_max.max(k_min));
     let mut next_try = k_min;
     let mut singular = false;
-    let mut best: Option<NodeFitNd> = None;
+    let mut best: Option<(NodeFitNd, Vec<usize>)> = None;
+    let position = settings.domain == Domain::Position && samples.has_poses();
+    let finish = |fit: NodeFitNd, idx: &[usize]| -> (NodeFitNd, Option<PositionFit>) {
+        let pf = if position {
+            let scale = if fit.radius > 0.0 { fit.radius } else { 1.0 };
+            knn_position::fit(samples, idx, center, scale, settings.max_condition)
+        } else {
+            None
+        };
+        (fit, pf)
+    };
     let mut near = buckets.within(samples, center, max_radius);
     let mut sorted = 0;
     loop {
@@ -734,11 +756,11 @@ fn adaptive_node(
                     let n_eff = fit.n_eff.iter().fold(f64::INFINITY, |a, &v| a.min(v));
                     let passes = fit.jackknifed || settings.errors == KnnErrors::Inflated;
                     if n_eff >= settings.min_effective && passes {
-                        return fit;
+                        return finish(fit, &idx);
                     }
                     let grow = (settings.min_effective / n_eff.max(1.0)).clamp(1.25, 4.0);
                     next_try = ((kk as f64 * grow).ceil() as usize).max(kk + 1);
-                    best = Some(fit);
+                    best = Some((fit, idx));
                     continue;
                 }
                 singular = true;
@@ -746,8 +768,8 @@ fn adaptive_node(
             }
         }
         if exhausted {
-            if let Some(fit) = best {
-                return fit;
+            if let Some((fit, idx)) = best {
+                return finish(fit, &idx);
             }
             let radius = within.last().map_or(f64::NAN, |w| w.1);
             let support = if within.len() < k_min {
@@ -757,10 +779,39 @@ fn adaptive_node(
             } else {
                 Support::LowRcond
             };
-            return NodeFitNd::unsupported(m, support, within.len(), radius, last_rcond);
+            let fit = NodeFitNd::unsupported(m, support, within.len(), radius, last_rcond);
+            return (fit, None);
         }
         want = (want * 4).min(settings.k_max);
     }
+}
+
+/// The nodes with a position-domain fit take its estimate and sandwich standard errors, with
+/// the residual autocorrelation pooled over all of them (`knn_position.rs`); the others keep
+/// the per-frame fit.
+fn position_estimates(fits: Vec<(NodeFitNd, Option<PositionFit>)>) -> Vec<NodeFitNd> {
+    let rho: Vec<_> = (0..knn_position::LEVELS)
+        .map(|level| {
+            knn_position::global_rho(
+                fits.iter()
+                    .filter_map(|(_, p)| p.as_ref())
+                    .filter(|p| p.level == level),
+            )
+        })
+        .collect();
+    fits.into_par_iter()
+        .map(|(mut fit, pf)| {
+            if let Some(pf) = pf {
+                let scale = if fit.radius > 0.0 { fit.radius } else { 1.0 };
+                let covs: Vec<DMatrix<f64>> = (0..3)
+                    .map(|i| pf.covariance(i, &rho[pf.level][i]))
+                    .collect();
+                fill(&mut fit, &pf.betas, &covs, scale);
+                fit.jackknifed = false;
+            }
+            fit
+        })
+        .collect()
 }
 
 /// The reference program's fixed window around `center`: every sample with |δ_l| ≤ `half[l]`
@@ -809,10 +860,11 @@ pub(super) fn fit_centers(
     match settings.neighbourhood {
         Neighbourhood::AdaptiveKnn => {
             let buckets = Buckets::new(samples, max_radius);
-            centers
+            let fits: Vec<(NodeFitNd, Option<PositionFit>)> = centers
                 .par_iter()
                 .map(|c| adaptive_node(&buckets, samples, c, max_radius, settings, k_min))
-                .collect()
+                .collect();
+            position_estimates(fits)
         }
         Neighbourhood::SquareWindow { factor } => {
             let half: Vec<f64> = spacing.iter().map(|h| factor * h).collect();

@@ -364,3 +364,149 @@ fn the_pass_jackknife_covers_errors_that_are_correlated_over_whole_passes() {
         "inflated coverage {cov:?}: the test no longer discriminates"
     );
 }
+
+/// Lawnmower-like passes over [−2, 2]² at 120 Hz through a linear connection (the local model is
+/// exact), the pose integrated exactly on SE(2); AR(1) noise (φ = 0.9) on the recorded shape and
+/// pose, the velocities their central differences over ±6 frames — noise correlated along each pass, in both
+/// the regressor and the response, as in an extracted log.
+fn passes_with_ar1_noise(seed: u64) -> (Samples, impl Fn([f64; 2]) -> [[f64; 2]; 3]) {
+    let a_of = |a: [f64; 2]| -> [[f64; 2]; 3] {
+        [
+            [0.3 + 0.1 * a[0], -0.2 + 0.05 * a[1]],
+            [0.1 - 0.05 * a[1], 0.5 + 0.1 * a[0]],
+            [0.4 + 0.1 * a[1], 0.2 * a[0] - 0.1],
+        ]
+    };
+    let mut x = seed;
+    let mut rnd = move || {
+        x ^= x << 13;
+        x ^= x >> 7;
+        x ^= x << 17;
+        (x >> 11) as f64 / (1u64 << 53) as f64 - 0.5
+    };
+    let dt = 1.0 / 120.0;
+    let mut s = Samples::default();
+    let mut t = 0.0;
+    for pass in 0..80 {
+        s.break_run();
+        // straight passes in alternating directions, each at its own offset and slope
+        let dir = if pass % 2 == 0 { 1.0 } else { -1.0 };
+        let horizontal = pass % 4 < 2;
+        let offset = 3.6 * (rnd() + 0.5) - 1.8;
+        let slope = 0.6 * rnd();
+        let n = 400;
+        let path: Vec<[f64; 2]> = (0..n)
+            .map(|k| {
+                let u = dir * (-2.0 + 4.0 * k as f64 / (n - 1) as f64);
+                let v = (offset + slope * u).clamp(-2.0, 2.0);
+                if horizontal { [u, v] } else { [v, u] }
+            })
+            .collect();
+        let mut g = [4.0 * rnd(), 4.0 * rnd(), rnd()];
+        let mut poses = vec![g];
+        for k in 0..n - 1 {
+            let (p, q) = (path[k], path[k + 1]);
+            let am = a_of([0.5 * (p[0] + q[0]), 0.5 * (p[1] + q[1])]);
+            let d = [q[0] - p[0], q[1] - p[1]];
+            let z = [0, 1, 2].map(|r| -(am[r][0] * d[0] + am[r][1] * d[1]));
+            let step = geoswim_core::se2::exp(&nalgebra::Vector3::new(z[0], z[1], z[2]));
+            let (sn, cs) = g[2].sin_cos();
+            g = [
+                g[0] + cs * step.translation.x - sn * step.translation.y,
+                g[1] + sn * step.translation.x + cs * step.translation.y,
+                g[2] + z[2],
+            ];
+            poses.push(g);
+        }
+        let mut ar = [0.0; 5];
+        let noisy: Vec<([f64; 2], [f64; 3])> = (0..n)
+            .map(|k| {
+                for v in &mut ar {
+                    *v = 0.9 * *v + 4e-3 * rnd();
+                }
+                let p = poses[k];
+                (
+                    [path[k][0] + ar[0], path[k][1] + ar[1]],
+                    [p[0] + ar[2], p[1] + ar[3], p[2] + ar[4]],
+                )
+            })
+            .collect();
+        // differences over ±6 frames (a smoothing differentiator's span): the velocity noise is
+        // correlated over 12 frames
+        let h = 6;
+        let dt = h as f64 * dt;
+        for k in h..n - h {
+            let (a0, a1) = (noisy[k - h].0, noisy[k + h].0);
+            let (p0, p1) = (noisy[k - h].1, noisy[k + h].1);
+            let th = noisy[k].1[2];
+            let (sn, cs) = th.sin_cos();
+            let (vx, vy) = ((p1[0] - p0[0]) / (2.0 * dt), (p1[1] - p0[1]) / (2.0 * dt));
+            let xi = [
+                cs * vx + sn * vy,
+                -sn * vx + cs * vy,
+                (p1[2] - p0[2]) / (2.0 * dt),
+            ];
+            let ad = [(a1[0] - a0[0]) / (2.0 * dt), (a1[1] - a0[1]) / (2.0 * dt)];
+            s.push_with_pose(noisy[k].0, ad, xi, noisy[k].1, t);
+            t += 1.0 / 120.0;
+        }
+        t += 1.0;
+    }
+    (s, a_of)
+}
+
+/// Per component, the fraction of supported entries with |Â − A| ≤ 2 se.
+fn coverage(fit: &EmpiricalConnection, truth: &impl Fn([f64; 2]) -> [[f64; 2]; 3]) -> [f64; 3] {
+    let mut inside = [0.0; 3];
+    let mut n = 0.0;
+    for (i, &a1) in fit.alpha1.iter().enumerate() {
+        for (j, &a2) in fit.alpha2.iter().enumerate() {
+            let node = fit.node(i, j);
+            if node.support != Support::Supported {
+                continue;
+            }
+            n += 2.0;
+            let t = truth([a1, a2]);
+            for r in 0..3 {
+                for c in 0..2 {
+                    let e = (node.a[r][c] - t[r][c]).abs();
+                    inside[r] += f64::from(u8::from(e <= 2.0 * node.stderr[r][c]));
+                }
+            }
+        }
+    }
+    inside.map(|v| v / n)
+}
+
+#[test]
+fn the_position_domain_sandwich_covers_serially_correlated_errors() {
+    // The default kNN (position-domain windows, sandwich errors with the pooled residual
+    // autocorrelation) covers the truth at ≥ 0.9 per component over three seeds; the former
+    // per-frame rule (least squares × √f) under-covers on the same data.
+    let (mut new, mut old) = ([0.0; 3], [0.0; 3]);
+    for seed in [11u64, 12, 13] {
+        let (s, truth) = passes_with_ar1_noise(seed);
+        let grid = EmpiricalSettings {
+            grid: 6,
+            ..Default::default()
+        };
+        let former = EmpiricalSettings {
+            errors: KnnErrors::Inflated,
+            domain: Domain::Velocity,
+            ..grid
+        };
+        let a = fit_empirical(&s, &grid).expect("position fit");
+        let b = fit_empirical(&s, &former).expect("velocity fit");
+        assert!(a.n_supported() >= 10, "{}", a.n_supported());
+        let (ca, cb) = (coverage(&a, &truth), coverage(&b, &truth));
+        eprintln!("seed {seed}: position {ca:.3?}, former {cb:.3?}");
+        for r in 0..3 {
+            new[r] += ca[r] / 3.0;
+            old[r] += cb[r] / 3.0;
+        }
+    }
+    for r in 0..3 {
+        assert!(new[r] >= 0.9, "component {r}: {new:?}");
+    }
+    assert!(old.iter().sum::<f64>() / 3.0 < 0.85, "{old:?}");
+}

@@ -246,18 +246,37 @@ fn check(s: &Score, what: &str, coverage: f64, median: f64) {
 
 // Targets (issue 13): coverage of ±2 se ≥ 0.9 per component and median error ≤ 5 % of the row
 // maximum, on the development logs, for the default (smooth, position-domain) estimator. The kNN
-// (thesis method, velocity domain) is asserted at its measured level with a margin, so a
-// regression fails; docs/empirical.md has both side by side.
+// (thesis neighbourhoods, position-domain windows and sandwich errors by default) is asserted at
+// ≥ 0.9 where it reaches it and otherwise at its measured level with a margin, so a regression
+// fails; docs/empirical.md has both side by side.
 
 #[test]
 fn independent_null_scenarios_are_covered_and_accurate() {
     let system = nominal();
     // (id, knn coverage, knn median)
-    for (id, kc, km) in [("1c4720ee", 0.7, 0.09), ("f50a101a", 0.55, 0.21)] {
+    for (id, kc, km) in [("1c4720ee", 0.9, 0.06), ("f50a101a", 0.85, 0.13)] {
         let samples = independent_samples(id, &system);
         let (knn, smooth) = both(&samples, &system, id);
         check(&smooth, &format!("{id} smooth"), 0.9, 0.05);
         check(&knn, &format!("{id} knn"), kc, km);
+        // the per-frame (velocity-domain) kNN on the same neighbourhoods: less accurate and
+        // under-covering (its x row attenuated by the noise of the differentiated α̇)
+        let velocity = EmpiricalSettings {
+            domain: Domain::Velocity,
+            ..settings()
+        };
+        let v = score(&fit_empirical(&samples, &velocity).expect("knn"), &system);
+        eprintln!("  knn, velocity domain {v:?}");
+        for r in 0..3 {
+            assert!(
+                knn.median[r] < 0.8 * v.median[r],
+                "{id} {r}: {knn:?} vs {v:?}"
+            );
+            assert!(
+                knn.coverage[r] > v.coverage[r],
+                "{id} {r}: {knn:?} vs {v:?}"
+            );
+        }
     }
 }
 
@@ -282,7 +301,7 @@ fn synth_samples(lanes: usize, seed: u64, noise_m: f64) -> Samples {
 fn synthetic_lawnmowers_of_three_densities_are_covered_and_accurate() {
     let system = nominal();
     // (lanes, seed, knn coverage, knn median): the smooth fit meets the targets on all three.
-    for (lanes, seed, kc, km) in [(5, 2, 0.7, 0.17), (9, 3, 0.75, 0.07), (17, 4, 0.7, 0.035)] {
+    for (lanes, seed, kc, km) in [(5, 2, 0.9, 0.27), (9, 3, 0.83, 0.03), (17, 4, 0.65, 0.012)] {
         let samples = synth_samples(lanes, seed, 2e-4);
         let (knn, smooth) = both(&samples, &system, &format!("synth {lanes} lanes"));
         check(&smooth, &format!("synth {lanes} smooth"), 0.9, 0.05);
@@ -292,17 +311,21 @@ fn synthetic_lawnmowers_of_three_densities_are_covered_and_accurate() {
 
 #[test]
 fn the_knn_grown_by_passes_is_more_accurate_than_the_inflated_one_on_synthetic_logs() {
-    // The default kNN errors (pass jackknife; neighbourhoods grown until they hold more passes
-    // than unknowns) against the former rule (n_eff ≥ 24 only) on geoswim's own lawnmowers: the
-    // larger neighbourhoods lower the median error in every component and the coverage of ±2 se
-    // does not fall (docs/empirical.md has the numbers).
+    // The per-frame kNN's default errors (pass jackknife; neighbourhoods grown until they hold
+    // more passes than unknowns) against the former rule (n_eff ≥ 24 only) on geoswim's own
+    // lawnmowers: the larger neighbourhoods lower the median error in every component and the
+    // coverage of ±2 se does not fall (docs/empirical.md has the numbers).
     let system = nominal();
+    let velocity = EmpiricalSettings {
+        domain: Domain::Velocity,
+        ..settings()
+    };
     for (lanes, seed) in [(9, 3), (17, 4)] {
         let samples = synth_samples(lanes, seed, 2e-4);
-        let new = score(&fit_empirical(&samples, &settings()).expect("knn"), &system);
+        let new = score(&fit_empirical(&samples, &velocity).expect("knn"), &system);
         let old_settings = EmpiricalSettings {
             errors: KnnErrors::Inflated,
-            ..settings()
+            ..velocity
         };
         let old = score(
             &fit_empirical(&samples, &old_settings).expect("knn"),
