@@ -20,6 +20,10 @@
 //! most [`HAC_LAG`] frames apart): Cov(β) = (G − 1)/G · (t₀.₉₇₅,G−1/z₀.₉₇₅)² ·
 //! Σ_c (β₍₋c₎ − β̂)(β₍₋c₎ − β̂)ᵀ with β₍₋c₎ the fit without pass c (`empirical/knn_jackknife.rs`);
 //! where G ≤ 6 (or a refit is singular), the least-squares errors times √f ([`NodeFit::n_eff`]).
+//! That is the per-frame fit ([`Domain::Velocity`]). **By default** ([`Domain::Position`]) the
+//! node's estimate and standard errors come instead from the pose change over short windows of
+//! the neighbourhood's frames, with the serial-correlation sandwich of the window residuals'
+//! autocorrelation pooled over all nodes (`empirical/knn_position.rs`).
 //!
 //! **One implementation for any m.** [`fit_empirical`] is the m = 2 case of the m-D kNN
 //! (`empirical/knn_nd.rs`, `fit_centers`), its output pinned to the former planar code.

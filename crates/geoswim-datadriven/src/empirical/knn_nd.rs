@@ -706,7 +706,9 @@ fn adaptive_node(
     let mut next_try = k_min;
     let mut singular = false;
     let mut best: Option<(NodeFitNd, Vec<usize>)> = None;
-    let position = settings.domain == Domain::Position && samples.has_poses();
+    // the position domain is used for m ≤ 2 (in 3-D its worst nodes, with few windows for 12
+    // unknowns, were measured worse than the per-frame fit's; not yet validated there)
+    let position = settings.domain == Domain::Position && samples.m <= 2 && samples.has_poses();
     let finish = |fit: NodeFitNd, idx: &[usize]| -> (NodeFitNd, Option<PositionFit>) {
         let pf = if position {
             let scale = if fit.radius > 0.0 { fit.radius } else { 1.0 };
