@@ -20,6 +20,10 @@
 //! most [`HAC_LAG`] frames apart): Cov(β) = (G − 1)/G · (t₀.₉₇₅,G−1/z₀.₉₇₅)² ·
 //! Σ_c (β₍₋c₎ − β̂)(β₍₋c₎ − β̂)ᵀ with β₍₋c₎ the fit without pass c (`empirical/knn_jackknife.rs`);
 //! where G ≤ 6 (or a refit is singular), the least-squares errors times √f ([`NodeFit::n_eff`]).
+//! That is the per-frame fit ([`Domain::Velocity`]). **By default** ([`Domain::Position`]) the
+//! node's estimate and standard errors come instead from the pose change over short windows of
+//! the neighbourhood's frames, with the serial-correlation sandwich of the window residuals'
+//! autocorrelation pooled over all nodes (`empirical/knn_position.rs`).
 //!
 //! **One implementation for any m.** [`fit_empirical`] is the m = 2 case of the m-D kNN
 //! (`empirical/knn_nd.rs`, `fit_centers`), its output pinned to the former planar code.
@@ -49,6 +53,7 @@ mod knn_jackknife;
 mod knn_nd;
 #[cfg(test)]
 mod knn_pinned_tests;
+mod knn_position;
 mod optimal;
 mod smooth;
 mod smooth_nd;
@@ -275,8 +280,15 @@ pub struct EmpiricalSettings {
     /// the neighbourhood keeps growing until every component has n_eff ≥ this (or a limit is hit;
     /// the standard errors then say how little the node knows).
     pub min_effective: f64,
-    /// How the kNN's standard errors are computed (and when its neighbourhood stops growing).
+    /// How the kNN's per-frame standard errors are computed (and when its neighbourhood stops
+    /// growing).
     pub errors: KnnErrors,
+    /// The kNN's regression on the chosen neighbourhood: [`Domain::Position`] (the default)
+    /// regresses the pose change over short windows of its frames, with the serial-correlation
+    /// sandwich standard errors (`empirical/knn_position.rs`; samples without poses, or a
+    /// neighbourhood with too few windows, fall back to the per-frame fit); [`Domain::Velocity`]
+    /// is the thesis's per-frame regression with the `errors` rule.
+    pub domain: Domain,
 }
 
 /// The kNN's standard errors (docs/empirical.md, "How the kNN's standard errors are computed").
@@ -293,7 +305,7 @@ pub enum KnnErrors {
 
 impl Default for EmpiricalSettings {
     /// 21 × 21 nodes on the samples' bounding box, τ = 0.7, k from 6 to 4096, radius ≤ grid spacing,
-    /// condition ≤ 1e4, n_eff ≥ 24, pass-jackknife standard errors.
+    /// condition ≤ 1e4, n_eff ≥ 24, the position-domain estimate (pass-jackknife growth).
     fn default() -> Self {
         EmpiricalSettings {
             grid: 21,
@@ -306,6 +318,7 @@ impl Default for EmpiricalSettings {
             max_condition: 1e4,
             min_effective: 24.0,
             errors: KnnErrors::PassJackknife,
+            domain: Domain::Position,
         }
     }
 }
