@@ -111,11 +111,12 @@ fn step_row(samples: &SamplesNd, p: usize, q: usize, center: &[f64], scale: f64,
     }
 }
 
-/// The correction c_w = z(Π_k exp ζ_k) − Σ_k ζ_k of a window's steps at `betas`.
-fn correction(steps: &[Vec<f64>], betas: &[Vec<f64>]) -> [f64; 3] {
+/// The correction c_w = z(Π_k exp ζ_k) − Σ_k ζ_k of a window's steps at `betas` (`steps`: the
+/// step rows one after the other, as many values each as a β has).
+fn correction(steps: &[f64], betas: &[Vec<f64>]) -> [f64; 3] {
     let (mut x, mut y, mut th) = (0.0f64, 0.0f64, 0.0f64);
     let mut sum = [0.0; 3];
-    for row in steps {
+    for row in steps.chunks_exact(betas[0].len()) {
         let z = [0, 1, 2].map(|i| betas[i].iter().zip(row).map(|(b, v)| b * v).sum::<f64>());
         for i in 0..3 {
             sum[i] += z[i];
@@ -142,18 +143,27 @@ pub(super) fn fit(
     let u = unknowns(samples.m);
     let mut order = idx.to_vec();
     order.sort_unstable();
-    let fits: Vec<Option<PositionFit>> = (0..=LEVELS)
-        .map(|level| {
-            let window_s = KNN_WINDOW_S / f64::from(1u32 << level);
-            fit_level(samples, &order, center, scale, max_condition, window_s)
-                .map(|f| PositionFit { level, ..f })
-        })
-        .collect();
+    // The levels are fitted on demand, each at most once: usually the first and, for the
+    // bias, the second.
+    let compute = |level: usize| {
+        let window_s = KNN_WINDOW_S / f64::from(1u32 << level);
+        fit_level(samples, &order, center, scale, max_condition, window_s)
+            .map(|f| PositionFit { level, ..f })
+    };
+    let mut fits: Vec<Option<Option<PositionFit>>> = vec![None; LEVELS + 1];
     let chosen = (0..LEVELS)
-        .find(|&l| fits[l].as_ref().is_some_and(|f| f.n >= 2 * u))
-        .or_else(|| (0..LEVELS).find(|&l| fits[l].is_some()))?;
-    let mut f = fits[chosen].clone()?;
-    if let Some(half) = &fits[chosen + 1] {
+        .find(|&l| {
+            fits[l]
+                .get_or_insert_with(|| compute(l))
+                .as_ref()
+                .is_some_and(|f| f.n >= 2 * u)
+        })
+        .or_else(|| (0..LEVELS).find(|&l| fits[l].get_or_insert_with(|| compute(l)).is_some()))?;
+    let half = fits[chosen + 1]
+        .get_or_insert_with(|| compute(chosen + 1))
+        .take();
+    let mut f = fits[chosen].take().flatten()?;
+    if let Some(half) = &half {
         for i in 0..3 {
             f.bias[i] = f.betas[i]
                 .iter()
@@ -182,19 +192,18 @@ fn fit_level(
     if n <= u + 1 {
         return None;
     }
-    let mut steps: Vec<Vec<Vec<f64>>> = Vec::with_capacity(n);
+    // each window's step rows, u values per step, one after the other
+    let mut steps: Vec<Vec<f64>> = Vec::with_capacity(n);
     let mut xs: Vec<Vec<f64>> = Vec::with_capacity(n);
     let mut zs: Vec<[f64; 3]> = Vec::with_capacity(n);
     for (_, frames) in &wins {
-        let mut st = Vec::with_capacity(frames.len() - 1);
+        let mut st = vec![0.0; u * (frames.len() - 1)];
         let mut x = vec![0.0; u];
-        for k in frames.windows(2) {
-            let mut r = vec![0.0; u];
-            step_row(samples, k[0], k[1], center, scale, &mut r);
-            for (a, b) in x.iter_mut().zip(&r) {
+        for (k, r) in frames.windows(2).zip(st.chunks_exact_mut(u)) {
+            step_row(samples, k[0], k[1], center, scale, r);
+            for (a, b) in x.iter_mut().zip(r.iter()) {
                 *a += b;
             }
-            st.push(r);
         }
         let (p0, p1) = (
             samples.pose[frames[0]],
