@@ -391,6 +391,27 @@ fn sparse(dim: usize, triplets: &[Triplet<usize, usize, f64>]) -> Result<SparseC
     })
 }
 
+/// The Cholesky factor of K (`dofs` × `dofs`, triplets `trip`) with node 0's row and column
+/// removed; Err when it is not positive definite.
+fn held_at_node0_factor(
+    dofs: usize,
+    trip: &[(usize, usize, f64)],
+) -> Result<faer::sparse::linalg::solvers::Llt<usize, f64>> {
+    let reduced: Vec<Triplet<usize, usize, f64>> = trip
+        .iter()
+        .filter(|(i, j, _)| *i != 0 && *j != 0)
+        .map(|&(i, j, v)| Triplet::new(i - 1, j - 1, v))
+        .collect();
+    sparse(dofs - 1, &reduced)?
+        .sp_cholesky(faer::Side::Lower)
+        .map_err(|e| {
+            Error::invalid(
+                "coords",
+                format!("rotation system is not positive definite: {e:?}"),
+            )
+        })
+}
+
 /// The rotation problem's solve, for any m: K φ = b with the node 0 held at φ₀ = 0 (its row
 /// and column removed, which leaves K symmetric positive definite on a connected mesh).
 pub(crate) fn solve_held_at_node0(
@@ -398,19 +419,7 @@ pub(crate) fn solve_held_at_node0(
     trip: &[(usize, usize, f64)],
     rhs: &[f64],
 ) -> Result<Vec<f64>> {
-    let reduced: Vec<Triplet<usize, usize, f64>> = trip
-        .iter()
-        .filter(|(i, j, _)| *i != 0 && *j != 0)
-        .map(|&(i, j, v)| Triplet::new(i - 1, j - 1, v))
-        .collect();
-    let llt = sparse(dofs - 1, &reduced)?
-        .sp_cholesky(faer::Side::Lower)
-        .map_err(|e| {
-            Error::invalid(
-                "coords",
-                format!("rotation system is not positive definite: {e:?}"),
-            )
-        })?;
+    let llt = held_at_node0_factor(dofs, trip)?;
     let x = llt.solve(&Mat::from_fn(dofs - 1, 1, |i, _| rhs[i + 1]));
     let mut phi = vec![0.0; dofs];
     for i in 1..dofs {
@@ -524,35 +533,16 @@ impl FiniteElements {
         // rotation: K with node 0's row and column removed
         let dofs = n * n;
         let mut trip = Vec::new();
-        let w = 0.25 * h[0] * h[1];
-        for ci in 0..n - 1 {
-            for cj in 0..n - 1 {
-                let nodes = corner_nodes(n, ci, cj);
-                for q in 0..4 {
-                    let f = q1(GAUSS2[q / 2], GAUSS2[q % 2], h);
-                    for (li, &ni) in nodes.iter().enumerate() {
-                        let gi = f[li].1;
-                        for (lj, &nj) in nodes.iter().enumerate() {
-                            let gj = f[lj].1;
-                            trip.push((ni, nj, w * (gi[0] * gj[0] + gi[1] * gj[1])));
-                        }
-                    }
+        each_gauss_point(n, h, |_, nodes, f, w| {
+            for (li, &ni) in nodes.iter().enumerate() {
+                let gi = f[li].1;
+                for (lj, &nj) in nodes.iter().enumerate() {
+                    let gj = f[lj].1;
+                    trip.push((ni, nj, w * (gi[0] * gj[0] + gi[1] * gj[1])));
                 }
             }
-        }
-        let reduced: Vec<Triplet<usize, usize, f64>> = trip
-            .iter()
-            .filter(|(i, j, _)| *i != 0 && *j != 0)
-            .map(|&(i, j, v)| Triplet::new(i - 1, j - 1, v))
-            .collect();
-        let rotation = sparse(dofs - 1, &reduced)?
-            .sp_cholesky(faer::Side::Lower)
-            .map_err(|e| {
-                Error::invalid(
-                    "coords",
-                    format!("rotation system is not positive definite: {e:?}"),
-                )
-            })?;
+        });
+        let rotation = held_at_node0_factor(dofs, &trip)?;
         // translation: the pattern of translation_values' entries
         let mut idx = Vec::new();
         translation_entries(n, h, None, |i, j, _| {
@@ -590,6 +580,27 @@ impl FiniteElements {
     }
 }
 
+/// Visits every 2×2 Gauss point of every cell of the n×n grid of spacing `h`, in cell order:
+/// `visit(point, corner nodes, (Nᵢ, ∇Nᵢ) of the four corners there, weight)`, `point` the
+/// index of A at that point (cell · 4 + q) and the weight ¼ h₁h₂ (the cell's area over its four
+/// points), so that Σ visit ≈ ∫ over the grid.
+fn each_gauss_point(
+    n: usize,
+    h: [f64; 2],
+    mut visit: impl FnMut(usize, &[usize; 4], &[(f64, [f64; 2]); 4], f64),
+) {
+    let w = 0.25 * h[0] * h[1];
+    for ci in 0..n - 1 {
+        for cj in 0..n - 1 {
+            let nodes = corner_nodes(n, ci, cj);
+            for q in 0..4 {
+                let f = q1(GAUSS2[q / 2], GAUSS2[q % 2], h);
+                visit((ci * (n - 1) + cj) * 4 + q, &nodes, &f, w);
+            }
+        }
+    }
+}
+
 /// Rotation: K φ = b with K_ij = ∫∇Nᵢ·∇Nⱼ (factored in `elements`), bᵢ = ∫∇Nᵢ·A_θ; node 0
 /// held at 0.
 fn solve_rotation(
@@ -600,21 +611,14 @@ fn solve_rotation(
 ) -> Result<Vec<f64>> {
     let dofs = n * n;
     let mut rhs = vec![0.0; dofs];
-    let w = 0.25 * h[0] * h[1];
-    for ci in 0..n - 1 {
-        for cj in 0..n - 1 {
-            let nodes = corner_nodes(n, ci, cj);
-            for q in 0..4 {
-                let a = &a_q[(ci * (n - 1) + cj) * 4 + q];
-                let at = [a[(2, 0)], a[(2, 1)]];
-                let f = q1(GAUSS2[q / 2], GAUSS2[q % 2], h);
-                for (li, &ni) in nodes.iter().enumerate() {
-                    let gi = f[li].1;
-                    rhs[ni] += w * (gi[0] * at[0] + gi[1] * at[1]);
-                }
-            }
+    each_gauss_point(n, h, |point, nodes, f, w| {
+        let a = &a_q[point];
+        let at = [a[(2, 0)], a[(2, 1)]];
+        for (li, &ni) in nodes.iter().enumerate() {
+            let gi = f[li].1;
+            rhs[ni] += w * (gi[0] * at[0] + gi[1] * at[1]);
         }
-    }
+    });
     // node 0 held; the constant is shifted later
     let x = elements
         .rotation
@@ -635,47 +639,40 @@ fn translation_entries(
     mut emit: impl FnMut(usize, usize, f64),
 ) {
     let nn = n * n;
-    let w = 0.25 * h[0] * h[1];
     let mut a_q = a_q;
-    for ci in 0..n - 1 {
-        for cj in 0..n - 1 {
-            let nodes = corner_nodes(n, ci, cj);
-            for q in 0..4 {
-                let f = q1(GAUSS2[q / 2], GAUSS2[q % 2], h);
-                let dot = |u: [f64; 2], v: [f64; 2]| u[0] * v[0] + u[1] * v[1];
-                let Some((aq, rhs)) = a_q.as_mut() else {
-                    for &ni in &nodes {
-                        for &nj in &nodes {
-                            emit(ni, nj, 0.0);
-                            emit(nn + ni, nn + nj, 0.0);
-                            emit(ni, nn + nj, 0.0);
-                            emit(nn + nj, ni, 0.0);
-                        }
-                    }
-                    continue;
-                };
-                let a = &aq[(ci * (n - 1) + cj) * 4 + q];
-                let ax = [a[(0, 0)], a[(0, 1)]];
-                let ay = [a[(1, 0)], a[(1, 1)]];
-                let at = [a[(2, 0)], a[(2, 1)]];
-                let at2 = at[0] * at[0] + at[1] * at[1];
-                for (li, &ni) in nodes.iter().enumerate() {
-                    let (ni_v, gi) = f[li];
-                    rhs[ni] += w * (dot(gi, ax) - ni_v * dot(at, ay));
-                    rhs[nn + ni] += w * (ni_v * dot(at, ax) + dot(gi, ay));
-                    for (lj, &nj) in nodes.iter().enumerate() {
-                        let (nj_v, gj) = f[lj];
-                        let diag = dot(gi, gj) + ni_v * nj_v * at2;
-                        let xy = dot(gi, at) * nj_v - ni_v * dot(at, gj);
-                        emit(ni, nj, w * diag);
-                        emit(nn + ni, nn + nj, w * diag);
-                        emit(ni, nn + nj, w * xy);
-                        emit(nn + nj, ni, w * xy);
-                    }
+    let dot = |u: [f64; 2], v: [f64; 2]| u[0] * v[0] + u[1] * v[1];
+    each_gauss_point(n, h, |point, nodes, f, w| {
+        let Some((aq, rhs)) = a_q.as_mut() else {
+            for &ni in nodes {
+                for &nj in nodes {
+                    emit(ni, nj, 0.0);
+                    emit(nn + ni, nn + nj, 0.0);
+                    emit(ni, nn + nj, 0.0);
+                    emit(nn + nj, ni, 0.0);
                 }
             }
+            return;
+        };
+        let a = &aq[point];
+        let ax = [a[(0, 0)], a[(0, 1)]];
+        let ay = [a[(1, 0)], a[(1, 1)]];
+        let at = [a[(2, 0)], a[(2, 1)]];
+        let at2 = at[0] * at[0] + at[1] * at[1];
+        for (li, &ni) in nodes.iter().enumerate() {
+            let (ni_v, gi) = f[li];
+            rhs[ni] += w * (dot(gi, ax) - ni_v * dot(at, ay));
+            rhs[nn + ni] += w * (ni_v * dot(at, ax) + dot(gi, ay));
+            for (lj, &nj) in nodes.iter().enumerate() {
+                let (nj_v, gj) = f[lj];
+                let diag = dot(gi, gj) + ni_v * nj_v * at2;
+                let xy = dot(gi, at) * nj_v - ni_v * dot(at, gj);
+                emit(ni, nj, w * diag);
+                emit(nn + ni, nn + nj, w * diag);
+                emit(ni, nn + nj, w * xy);
+                emit(nn + nj, ni, w * xy);
+            }
         }
-    }
+    });
 }
 
 /// Translation: the normal equations of

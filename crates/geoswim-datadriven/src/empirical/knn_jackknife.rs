@@ -73,23 +73,7 @@ pub(super) fn jackknife(
                 }
             }
         }
-        let s = &a / (common * common);
-        let eig = s.symmetric_eigen();
-        let (lo, hi) = eig
-            .eigenvalues
-            .iter()
-            .fold((f64::INFINITY, 0.0f64), |(lo, hi), &e| {
-                (lo.min(e), hi.max(e))
-            });
-        if !(lo * max_condition > hi) {
-            return None;
-        }
-        let mut inv = DMatrix::<f64>::zeros(u, u);
-        for q in 0..u {
-            let v = eig.eigenvectors.column(q);
-            inv += v * v.transpose() / eig.eigenvalues[q];
-        }
-        inv /= common * common;
+        let inv = super::knn_nd::conditioned_inverse(&a, common, max_condition)?;
         for i in 0..3 {
             let d: Vec<f64> = (0..u)
                 .map(|r| (0..u).map(|c| inv[(r, c)] * b[i][c]).sum::<f64>() - betas[i][r])

@@ -473,6 +473,34 @@ pub(super) fn bracket_variance(a: [f64; 3], b: [f64; 3], va: [f64; 3], vb: [f64;
     ]
 }
 
+/// (XᵀX)⁻¹ of a local fit with every column scaled by one `common` scale: with
+/// S = XᵀX / common² = V Λ Vᵀ, None when λ_min · `max_condition` ≤ λ_max (or not finite), else
+/// V Λ⁻¹ Vᵀ / common².
+pub(super) fn conditioned_inverse(
+    xtx: &DMatrix<f64>,
+    common: f64,
+    max_condition: f64,
+) -> Option<DMatrix<f64>> {
+    let u = xtx.nrows();
+    let eig = (xtx / (common * common)).symmetric_eigen();
+    let (lo, hi) = eig
+        .eigenvalues
+        .iter()
+        .fold((f64::INFINITY, 0.0f64), |(lo, hi), &e| {
+            (lo.min(e), hi.max(e))
+        });
+    if !(lo * max_condition > hi) {
+        return None;
+    }
+    let mut inv = DMatrix::<f64>::zeros(u, u);
+    for q in 0..u {
+        let v = eig.eigenvectors.column(q);
+        inv += v * v.transpose() / eig.eigenvalues[q];
+    }
+    inv /= common * common;
+    Some(inv)
+}
+
 /// The regression of the module docs on the samples `idx` around `center`.
 pub(super) fn fit_node(
     samples: &SamplesNd,
@@ -521,23 +549,9 @@ pub(super) fn fit_node(
     if !(common > 0.0) {
         return NodeFitNd::unsupported(m, Support::Singular, k, radius, rc);
     }
-    let s = &xtx / (common * common);
-    let eig = s.symmetric_eigen();
-    let (emin, emax) = eig
-        .eigenvalues
-        .iter()
-        .fold((f64::INFINITY, 0.0f64), |(lo, hi), &e| {
-            (lo.min(e), hi.max(e))
-        });
-    if !(emin * max_condition > emax) {
+    let Some(cov) = conditioned_inverse(&xtx, common, max_condition) else {
         return NodeFitNd::unsupported(m, Support::Singular, k, radius, rc);
-    }
-    let mut cov = DMatrix::<f64>::zeros(u, u);
-    for q in 0..u {
-        let v = eig.eigenvectors.column(q);
-        cov += v * v.transpose() / eig.eigenvalues[q];
-    }
-    cov /= common * common;
+    };
     let betas: Vec<Vec<f64>> = (0..3)
         .map(|i| {
             (0..u)

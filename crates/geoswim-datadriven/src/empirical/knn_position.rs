@@ -227,22 +227,7 @@ fn fit_level(
     if !(common > 0.0) {
         return None;
     }
-    let eig = (&xtx / (common * common)).symmetric_eigen();
-    let (lo, hi) = eig
-        .eigenvalues
-        .iter()
-        .fold((f64::INFINITY, 0.0f64), |(lo, hi), &e| {
-            (lo.min(e), hi.max(e))
-        });
-    if !(lo * max_condition > hi) {
-        return None;
-    }
-    let mut inv = DMatrix::<f64>::zeros(u, u);
-    for q in 0..u {
-        let v = eig.eigenvectors.column(q);
-        inv += v * v.transpose() / eig.eigenvalues[q];
-    }
-    inv /= common * common;
+    let inv = super::knn_nd::conditioned_inverse(&xtx, common, max_condition)?;
     let solve = |corr: &[[f64; 3]]| -> Vec<Vec<f64>> {
         (0..3)
             .map(|i| {
